@@ -1,0 +1,23 @@
+"""Gymnasium registration of the package's environment ids, idempotent.
+
+Gymnasium 1.x does not load plugin entry points, so ids are registered when ``idmts_env`` is
+imported; ``gym.make("idmts_env:idmts/highway-v0")`` imports the package first and therefore
+works in fresh ``SubprocVecEnv`` workers too.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+ENV_IDS: dict[str, str] = {
+    "idmts/highway-v0": "idmts_env.envs.highway:IDMTSHighwayEnv",
+    "idmts/distraction-v0": "idmts_env.envs.distraction:DistractionEnv",
+    "idmts/platoon-v0": "idmts_env.envs.platoon:PlatoonEnv",
+}
+
+
+def register_envs() -> None:
+    """Register every id of :data:`ENV_IDS` that is not registered yet."""
+    for env_id, entry_point in ENV_IDS.items():
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point=entry_point)

@@ -1,0 +1,219 @@
+"""A follower simulated behind an observed leader, batched over parameter sets and trajectories.
+
+The compiled kernel runs the time loop outside and the candidates inside: for each time step,
+for each trajectory (leader), for each parameter set (contiguous). Calibration evaluates a whole
+optimiser population over many leader-follower pairs in one call of :func:`batch_gap_sse`;
+:func:`follow_leader` records full trajectories. Both use :func:`idmts_env.models.law` and
+:func:`idmts_env.sim.integrator.ballistic`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numba as nb
+import numpy as np
+
+from ..models.laws import law, model_id
+from ..models.params import FIELDS, DriverParams
+from .integrator import ballistic
+
+FASTMATH = {"contract", "arcp", "nsz", "afn", "reassoc"}  # no nnan/ninf: inf gaps are legal
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _follow_kernel(model, t, lx, lv, ll, dem, obs, k0, k1, x0, v0,
+                   A, B, S0, V0, TT, DL, GM, CAP,
+                   record, X, V, G, ACC, REG, sse, min_gap):  # pragma: no cover - compiled
+    P, K = A.shape
+    x = x0.copy()
+    v = v0.copy()
+    kmin = k0.min()
+    kmax = k1.max()
+    for k in range(kmin, kmax):
+        for p in range(P):
+            if k < k0[p] or k >= k1[p]:
+                continue
+            last = k + 1 >= k1[p]
+            dt = 0.0 if last else t[p, k + 1] - t[p, k]
+            rear = lx[p, k] - ll[p]
+            vl = lv[p, k]
+            d = dem[p, k]
+            o = obs[p, k]
+            for j in range(K):
+                gap = rear - x[p, j]
+                acc, reg = law(model, gap, v[p, j], v[p, j] - vl, A[p, j], B[p, j], S0[p, j],
+                               V0[p, j], TT[p, j], DL[p, j], GM[p, j], d, CAP[p, j])
+                e = gap - o
+                sse[p, j] += e * e
+                min_gap[p, j] = min(min_gap[p, j], gap)
+                if record:
+                    X[p, j, k] = x[p, j]
+                    V[p, j, k] = v[p, j]
+                    G[p, j, k] = gap
+                    ACC[p, j, k] = acc
+                    REG[p, j, k] = reg
+                x[p, j], v[p, j] = ballistic(x[p, j], v[p, j], acc, dt)
+
+
+def _as_pk(values: Any, P: int, K: int) -> np.ndarray:
+    arr = np.asarray(values, dtype=float)
+    if arr.ndim == 1 and arr.shape[0] == P and K != P:
+        arr = arr[:, None]
+    return np.ascontiguousarray(np.broadcast_to(arr, (P, K)), dtype=float)
+
+
+def _time_arrays(t, leader_x, leader_v, demand, obs):
+    lx = np.ascontiguousarray(np.atleast_2d(np.asarray(leader_x, float)))
+    P, N = lx.shape
+    lv = np.ascontiguousarray(np.broadcast_to(np.asarray(leader_v, float), (P, N)))
+    tt = np.ascontiguousarray(np.broadcast_to(np.asarray(t, float), (P, N)))
+    dem = np.ascontiguousarray(np.broadcast_to(np.asarray(demand, float), (P, N)))
+    ob = np.zeros((P, N)) if obs is None else np.ascontiguousarray(
+        np.broadcast_to(np.asarray(obs, float), (P, N)))
+    return tt, lx, lv, dem, ob
+
+
+def batch_gap_sse(
+    model: str,
+    params: dict[str, np.ndarray] | DriverParams,
+    t: np.ndarray,
+    leader_x: np.ndarray,
+    leader_v: np.ndarray,
+    leader_length: Any,
+    obs_gap: np.ndarray,
+    x0: Any,
+    v0: Any,
+    start: Any = 0,
+    stop: Any = None,
+    demand: Any = 0.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sum of squared gap errors of K parameter sets on each of P trajectories.
+
+    Arrays of time have shape (P, N) (padded; only ``start <= k < stop`` is read). ``params``
+    fields have shape (P, K) or (K,) (the same K candidates on every trajectory). The follower
+    starts at ``start[p]`` from ``x0``, ``v0`` (shape (P,) or (P, K)). Returns ``sse`` (P, K)
+    in m2, the number of samples per trajectory ``n`` (P,) (RMSE = sqrt(sse / n)), and the
+    smallest simulated gap ``min_gap`` (P, K) in m (<= 0 means a collision)."""
+    tt, lx, lv, dem, ob = _time_arrays(t, leader_x, leader_v, demand, obs_gap)
+    P, N = lx.shape
+    pa = params.arrays() if isinstance(params, DriverParams) else params
+    shape = np.broadcast_shapes(*(np.shape(pa[n]) for n in FIELDS if n in pa))
+    K = shape[-1] if shape else 1
+    cols = {n: _as_pk(pa.get(n, DriverParams.__dataclass_fields__[n].default), P, K)
+            for n in FIELDS}
+    k0 = np.ascontiguousarray(np.broadcast_to(np.asarray(start, np.int64), (P,)))
+    k1 = np.ascontiguousarray(np.broadcast_to(
+        np.asarray(N if stop is None else stop, np.int64), (P,)))
+    if np.any(k1 <= k0) or np.any(k0 < 0) or np.any(k1 > N):
+        raise ValueError("need 0 <= start < stop <= N for every trajectory")
+    sse = np.zeros((P, K))
+    mg = np.full((P, K), np.inf)
+    empty = np.empty((0, 0, 0))
+    _follow_kernel(model_id(model), tt, lx, lv,
+                   np.ascontiguousarray(np.broadcast_to(np.asarray(leader_length, float), (P,))),
+                   dem, ob, k0, k1, _as_pk(x0, P, K), _as_pk(v0, P, K),
+                   cols["a"], cols["b"], cols["s0"], cols["v0"], cols["T"], cols["delta"],
+                   cols["gamma"], cols["capacity"], False, empty, empty, empty, empty,
+                   np.empty((0, 0, 0), np.int64), sse, mg)
+    return sse, (k1 - k0).astype(float), mg
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Simulated follower; arrays have the batch shape followed by time (padding: NaN, -1).
+
+    Attributes: ``t`` (s), ``x`` front position (m), ``v`` (m/s), ``gap`` bumper-to-bumper gap
+    to the leader (m), ``acc`` acceleration applied over [t_k, t_k+1] (m/s2), ``regime``
+    (0 FDR, 1 CFR, 2 BAR), ``collided`` (batch shape; gap <= 0 at some step) and
+    ``first_collision`` (index of the first such step, -1 if none).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    v: np.ndarray
+    gap: np.ndarray
+    acc: np.ndarray
+    regime: np.ndarray
+    collided: np.ndarray
+    first_collision: np.ndarray
+
+    def rmse(self, obs_gap: np.ndarray) -> np.ndarray:
+        """RMSE (m) of the simulated gap against ``obs_gap`` over the valid samples (Eq. 43)."""
+        err = self.gap - np.asarray(obs_gap, float)
+        return np.sqrt(np.nanmean(err**2, axis=-1))
+
+
+def follow_leader(
+    model: str,
+    params: DriverParams,
+    t: Any,
+    leader_x: Any,
+    leader_v: Any,
+    leader_length: Any,
+    x0: Any,
+    v0: Any,
+    demand: Any = 0.0,
+    n_steps: Any = None,
+) -> Trajectory:
+    """Simulate followers of ``model`` behind observed leaders (one ballistic scheme, v >= 0).
+
+    ``t``, ``leader_x`` (front position, m), ``leader_v`` (m/s) and ``demand`` have shape
+    (*T, N) with T the trajectory batch (``()`` for one leader); ``leader_length`` (m) has
+    shape T. Trajectories of unequal length are padded to N and ``n_steps`` (shape T) gives
+    each one's valid length; trailing NaN in ``leader_x`` are detected as padding too.
+    ``params`` fields broadcast with T into the batch shape, e.g. fields of shape (K,) with
+    one leader give one row per parameter set, fields of shape (K, 1) with P leaders give
+    (K, P). ``x0`` (front position, m) and ``v0`` (m/s) broadcast to the batch shape. The
+    step size is t[k+1] - t[k] (0.1 s for NGSIM)."""
+    lx = np.asarray(leader_x, float)
+    tshape = lx.shape[:-1]
+    N = lx.shape[-1]
+    P = int(np.prod(tshape, dtype=int))
+    lx2 = lx.reshape(P, N)
+    if n_steps is None:
+        valid = ~np.isnan(lx2)
+        n = np.where(valid.all(axis=1), N, np.argmin(valid, axis=1))
+    else:
+        n = np.broadcast_to(np.asarray(n_steps, np.int64), tshape).reshape(P)
+    if np.any(n < 1):
+        raise ValueError("every trajectory needs at least one valid sample")
+    batch = np.broadcast_shapes(params.shape, tshape)
+    B = int(np.prod(batch, dtype=int))
+    traj = np.broadcast_to(np.arange(P).reshape(tshape), batch).reshape(B)
+    order = np.argsort(traj, kind="stable")
+    K = B // P
+    pa = params.arrays(batch)
+    cols = {f: np.ascontiguousarray(pa[f].reshape(B)[order].reshape(P, K)) for f in FIELDS}
+    x0b = np.broadcast_to(np.asarray(x0, float), batch).reshape(B)[order].reshape(P, K)
+    v0b = np.broadcast_to(np.asarray(v0, float), batch).reshape(B)[order].reshape(P, K)
+    tt, lxc, lvc, dem, ob = _time_arrays(
+        np.broadcast_to(np.asarray(t, float), tshape + (N,)).reshape(P, N), lx2,
+        np.broadcast_to(np.asarray(leader_v, float), tshape + (N,)).reshape(P, N),
+        np.broadcast_to(np.asarray(demand, float), tshape + (N,)).reshape(P, N), None)
+    if np.any(~np.isfinite(x0b)) or np.any(~np.isfinite(v0b)) or np.any(v0b < 0):
+        raise ValueError("x0 must be finite and v0 finite and >= 0")
+    X, V, G, ACC = (np.full((P, K, N), np.nan) for _ in range(4))
+    REG = np.full((P, K, N), -1, np.int64)
+    sse = np.zeros((P, K))
+    mg = np.full((P, K), np.inf)
+    ll = np.ascontiguousarray(np.broadcast_to(np.asarray(leader_length, float), tshape).reshape(P))
+    _follow_kernel(model_id(model), tt, lxc, np.nan_to_num(lvc), ll, dem, ob,
+                   np.zeros(P, np.int64), n.astype(np.int64), np.ascontiguousarray(x0b),
+                   np.ascontiguousarray(v0b), cols["a"], cols["b"], cols["s0"], cols["v0"],
+                   cols["T"], cols["delta"], cols["gamma"], cols["capacity"],
+                   True, X, V, G, ACC, REG, sse, mg)
+    inv = np.empty_like(order)
+    inv[order] = np.arange(B)
+
+    def back(arr: np.ndarray) -> np.ndarray:
+        return arr.reshape(B, N)[inv].reshape(batch + (N,))
+
+    g = back(G)
+    hit = np.nan_to_num(g, nan=1.0) <= 0.0
+    collided = hit.any(axis=-1)
+    first = np.where(collided, np.argmax(hit, axis=-1), -1)
+    t_out = np.broadcast_to(np.asarray(t, float), tshape + (N,))
+    return Trajectory(t=t_out, x=back(X), v=back(V), gap=g, acc=back(ACC), regime=back(REG),
+                      collided=collided, first_collision=first)
