@@ -62,14 +62,14 @@ def law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pr
     follow = 1.0 - q * q
     if model == 0:
         return a * (free + follow - 1.0), (CFR if q * q > r2 * r2 else FDR)
+    # branch-free selects below, so that compiled loops over drivers vectorise
     reg = CFR if follow < free else FDR
     best = min(free, follow)
     if model == 2:
         ts = max((v * T / s + demand) / capacity, _TS_MIN)
         adapt = 1.0 - math.exp(gamma * math.log(ts)) / (1.0 - delta)
-        if adapt < best:
-            best = adapt
-            reg = BAR
+        reg = BAR if adapt < best else reg
+        best = min(best, adapt)
     return a * best, reg
 
 

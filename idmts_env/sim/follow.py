@@ -22,39 +22,48 @@ from .integrator import ballistic
 FASTMATH = {"contract", "arcp", "nsz", "afn", "reassoc"}  # no nnan/ninf: inf gaps are legal
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _follow_row(model, p, k, dt, rear, vl, d, o, x, v, A, B, S0, V0, TT, DL, GM, CAP,
+                record, X, V, G, ACC, REG, sse, min_gap):  # pragma: no cover - compiled
+    for j in range(A.shape[1]):
+        gap = rear - x[p, j]
+        acc, reg = law(model, gap, v[p, j], v[p, j] - vl, A[p, j], B[p, j], S0[p, j],
+                       V0[p, j], TT[p, j], DL[p, j], GM[p, j], d, CAP[p, j])
+        e = gap - o
+        sse[p, j] += e * e
+        min_gap[p, j] = min(min_gap[p, j], gap)
+        if record:
+            X[p, j, k] = x[p, j]
+            V[p, j, k] = v[p, j]
+            G[p, j, k] = gap
+            ACC[p, j, k] = acc
+            REG[p, j, k] = reg
+        x[p, j], v[p, j] = ballistic(x[p, j], v[p, j], acc, dt)
+
+
 @nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _follow_kernel(model, t, lx, lv, ll, dem, obs, k0, k1, x0, v0,
                    A, B, S0, V0, TT, DL, GM, CAP,
                    record, X, V, G, ACC, REG, sse, min_gap):  # pragma: no cover - compiled
-    P, K = A.shape
+    P = A.shape[0]
     x = x0.copy()
     v = v0.copy()
-    kmin = k0.min()
-    kmax = k1.max()
-    for k in range(kmin, kmax):
+    for k in range(k0.min(), k1.max()):
         for p in range(P):
             if k < k0[p] or k >= k1[p]:
                 continue
-            last = k + 1 >= k1[p]
-            dt = 0.0 if last else t[p, k + 1] - t[p, k]
+            dt = 0.0 if k + 1 >= k1[p] else t[p, k + 1] - t[p, k]
             rear = lx[p, k] - ll[p]
-            vl = lv[p, k]
-            d = dem[p, k]
-            o = obs[p, k]
-            for j in range(K):
-                gap = rear - x[p, j]
-                acc, reg = law(model, gap, v[p, j], v[p, j] - vl, A[p, j], B[p, j], S0[p, j],
-                               V0[p, j], TT[p, j], DL[p, j], GM[p, j], d, CAP[p, j])
-                e = gap - o
-                sse[p, j] += e * e
-                min_gap[p, j] = min(min_gap[p, j], gap)
-                if record:
-                    X[p, j, k] = x[p, j]
-                    V[p, j, k] = v[p, j]
-                    G[p, j, k] = gap
-                    ACC[p, j, k] = acc
-                    REG[p, j, k] = reg
-                x[p, j], v[p, j] = ballistic(x[p, j], v[p, j], acc, dt)
+            # the model id is made a constant of each copy of the inner loop
+            if model == 0:
+                _follow_row(0, p, k, dt, rear, lv[p, k], dem[p, k], obs[p, k], x, v, A, B, S0,
+                            V0, TT, DL, GM, CAP, record, X, V, G, ACC, REG, sse, min_gap)
+            elif model == 1:
+                _follow_row(1, p, k, dt, rear, lv[p, k], dem[p, k], obs[p, k], x, v, A, B, S0,
+                            V0, TT, DL, GM, CAP, record, X, V, G, ACC, REG, sse, min_gap)
+            else:
+                _follow_row(2, p, k, dt, rear, lv[p, k], dem[p, k], obs[p, k], x, v, A, B, S0,
+                            V0, TT, DL, GM, CAP, record, X, V, G, ACC, REG, sse, min_gap)
 
 
 def _as_pk(values: Any, P: int, K: int) -> np.ndarray:

@@ -1,0 +1,29 @@
+"""Where the package finds its bundled data and YAML configs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+DATA_DIR = PACKAGE_DIR / "data"
+"""Package data: the bundled NGSIM I-80 sample."""
+
+_CONFIG_DIRS = (PACKAGE_DIR.parent / "configs", PACKAGE_DIR / "configs")
+
+
+def config_path(kind: str, name: str | Path) -> Path:
+    """Resolve a YAML config: an existing path as given, else ``configs/<kind>/<name>.yaml``
+    of the project checkout (or of the installed package). Raises ``FileNotFoundError``
+    listing the configs that exist."""
+    p = Path(name)
+    if p.suffix in (".yaml", ".yml") and p.exists():
+        return p
+    stem = p.name if p.suffix not in (".yaml", ".yml") else p.stem
+    for root in _CONFIG_DIRS:
+        for suffix in (".yaml", ".yml"):
+            cand = root / kind / f"{stem}{suffix}"
+            if cand.exists():
+                return cand
+    known = sorted({c.stem for root in _CONFIG_DIRS if (root / kind).is_dir()
+                    for c in (root / kind).glob("*.y*ml")})
+    raise FileNotFoundError(f"no {kind} config {str(name)!r}; known: {known}")
