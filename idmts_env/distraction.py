@@ -1,0 +1,407 @@
+"""Distraction schedules: the secondary-task demand of each driver over time (DESIGN.md §6).
+
+A schedule covers ``n_drivers`` drivers (indices 0..n-1; the user of the schedule maps indices
+to vehicles). After :meth:`DistractionSchedule.reset`, :meth:`~DistractionSchedule.demand`
+gives the demand at time ``t`` (s) to add to each driver's task demand (units of nominal task
+capacity, Table 1 / Eq. 1 of the paper: the total demand is the sum over tasks) and
+:meth:`~DistractionSchedule.active` says who is engaged in a secondary task.
+
+Two ways a distraction acts (``mode``):
+
+- ``"additive"`` (default): the demand enters task saturation TS = (v T / s + demand) / capacity.
+- ``"switch"``: no extra demand; while a driver is distracted, the driver uses a *distracted*
+  parameter set (``distracted``: a population name/path/mapping such as
+  ``simulator_distracted_idmts`` (the paper's Table 4), or per-driver DriverParams), mirroring
+  the paper's separately calibrated normal and distracted drivers. :meth:`demand` then
+  returns zeros and :meth:`active` drives the switch.
+- ``"both"``: the two together.
+
+``make_schedule({"type": "fixed", "intervals": [[20, 60]], "demand": 0.3})`` builds one from a
+config mapping; the types are ``none``, ``fixed``, ``stochastic`` and ``agent``.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+MODES = ("additive", "switch", "both")
+
+
+@dataclass(frozen=True)
+class Task:
+    """A naturalistic secondary task.
+
+    Attributes:
+        name: label.
+        exposure: long-run fraction of driving time spent on the task (0 < exposure < 1).
+        mean_duration: mean episode duration, s.
+        sd_duration: standard deviation of the episode duration, s (None: equal to the mean,
+            i.e. coefficient of variation 1, an assumption where no sd is published).
+        demand: task demand while engaged, units of nominal task capacity (an assumption:
+            no published source gives it on this scale).
+    """
+
+    name: str
+    exposure: float
+    mean_duration: float
+    sd_duration: float | None = None
+    demand: float = 0.3
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.exposure < 1.0:
+            raise ValueError(f"task {self.name!r}: exposure must lie in (0, 1), got "
+                             f"{self.exposure!r}")
+        if not self.mean_duration > 0:
+            raise ValueError(f"task {self.name!r}: mean_duration must be > 0")
+        if self.sd_duration is not None and not self.sd_duration > 0:
+            raise ValueError(f"task {self.name!r}: sd_duration must be > 0")
+        if not (self.demand >= 0 and math.isfinite(self.demand)):
+            raise ValueError(f"task {self.name!r}: demand must be finite and >= 0")
+
+    @property
+    def lognormal(self) -> tuple[float, float]:
+        """(mu, sigma) of the lognormal duration whose mean and sd match the task's."""
+        sd = self.mean_duration if self.sd_duration is None else self.sd_duration
+        s2 = math.log1p((sd / self.mean_duration) ** 2)
+        return math.log(self.mean_duration) - s2 / 2.0, math.sqrt(s2)
+
+    @property
+    def mean_off(self) -> float:
+        """Mean time between episodes (s) so that the fraction of time on the task equals
+        ``exposure``: mean_on * (1 - exposure) / exposure."""
+        return self.mean_duration * (1.0 - self.exposure) / self.exposure
+
+
+NATURALISTIC_TASKS: tuple[Task, ...] = (
+    Task("talking_on_phone", 0.329, 92.7, 176.3, demand=0.3),
+    Task("dialling", 0.357, 12.9, None, demand=0.5),
+    Task("manipulating_audio", 0.943, 5.5, None, demand=0.2),
+    Task("conversing", 0.8, 74.0, None, demand=0.15),
+)
+"""Task statistics as used by OpenTrafficSim's stochastic distraction model (exposure, mean and
+sd of duration). Read here as: exposure = fraction of driving time on the task; durations
+lognormal; missing sd = mean; the demand levels are assumptions of this package."""
+
+
+def _select(drivers: Any, n: int, rng: np.random.Generator, where: str) -> np.ndarray:
+    """Boolean mask of the drivers a schedule applies to: "all", a list of indices, or a
+    fraction in [0, 1] (that share of drivers, picked at random)."""
+    mask = np.zeros(n, dtype=bool)
+    if isinstance(drivers, str):
+        if drivers != "all":
+            raise ValueError(f"{where}: drivers must be 'all', a list of indices or a fraction, "
+                             f"got {drivers!r}")
+        mask[:] = True
+        return mask
+    if isinstance(drivers, (float, np.floating)):
+        frac = float(drivers)
+        if not 0.0 <= frac <= 1.0:
+            raise ValueError(f"{where}: drivers fraction must lie in [0, 1], got {drivers!r}")
+        k = int(round(frac * n))
+        if k:
+            mask[rng.choice(n, size=k, replace=False)] = True
+        return mask
+    if isinstance(drivers, Sequence) or isinstance(drivers, np.ndarray):
+        for i in drivers:
+            if isinstance(i, bool) or not isinstance(i, (int, np.integer)):
+                raise ValueError(f"{where}: driver index {i!r} is not an integer")
+            if not 0 <= int(i) < n:
+                # indices beyond the current number of drivers are ignored (fewer vehicles)
+                continue
+            mask[int(i)] = True
+        return mask
+    raise ValueError(f"{where}: drivers must be 'all', a list of indices or a fraction, got "
+                     f"{drivers!r}")
+
+
+class DistractionSchedule:
+    """Base class. Subclasses implement :meth:`_task_demand` (demand of every driver at t).
+
+    Args:
+        drivers: who the schedule applies to: "all", a list of indices, or a fraction.
+        mode: "additive" | "switch" | "both" (see the module docstring).
+        distracted: the distracted parameter set used in "switch"/"both" mode: a population
+            name/path/mapping, a DriverPopulation, or a batch DriverParams (one per driver).
+    """
+
+    kind = "base"
+
+    def __init__(self, drivers: Any = "all", mode: str = "additive", distracted: Any = None
+                 ) -> None:
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {list(MODES)}, got {mode!r}")
+        if mode != "additive" and distracted is None:
+            raise ValueError(f"mode {mode!r} needs a distracted parameter set ('distracted')")
+        self.drivers = drivers
+        self.mode = mode
+        self.distracted = distracted
+        self.n_drivers = 0
+        self.mask = np.zeros(0, dtype=bool)
+        _select(drivers, 1, np.random.default_rng(0), "drivers")  # validate early
+
+    @property
+    def additive(self) -> bool:
+        """Whether the demand enters task saturation."""
+        return self.mode in ("additive", "both")
+
+    @property
+    def switches(self) -> bool:
+        """Whether distracted drivers switch to the distracted parameter set."""
+        return self.mode in ("switch", "both")
+
+    def reset(self, n_drivers: int, rng: np.random.Generator) -> None:
+        """Start a new episode for ``n_drivers`` drivers, drawing any randomness from ``rng``."""
+        if int(n_drivers) != n_drivers or n_drivers < 0:
+            raise ValueError(f"n_drivers must be a non-negative integer, got {n_drivers!r}")
+        self.n_drivers = int(n_drivers)
+        self.mask = _select(self.drivers, self.n_drivers, rng, "drivers")
+        self._reset(rng)
+
+    def _reset(self, rng: np.random.Generator) -> None:
+        pass
+
+    def _task_demand(self, t: float) -> np.ndarray:
+        raise NotImplementedError
+
+    def task_demand(self, t: float) -> np.ndarray:
+        """Secondary-task demand of each driver at time t (s), whatever the mode, >= 0."""
+        return np.where(self.mask, self._task_demand(float(t)), 0.0)
+
+    def demand(self, t: float) -> np.ndarray:
+        """Demand (n_drivers,) >= 0 to add in task saturation at time t (s); zeros in
+        "switch" mode."""
+        if not self.additive:
+            return np.zeros(self.n_drivers)
+        return self.task_demand(t)
+
+    def active(self, t: float) -> np.ndarray:
+        """Boolean array (n_drivers,): engaged in a secondary task at time t (s)."""
+        return self.task_demand(t) > 0.0
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(drivers={self.drivers!r}, mode={self.mode!r})"
+
+
+class NoDistraction(DistractionSchedule):
+    """Nobody is ever distracted."""
+
+    kind = "none"
+
+    def __init__(self) -> None:
+        super().__init__(drivers="all")
+
+    def _task_demand(self, t: float) -> np.ndarray:
+        return np.zeros(self.n_drivers)
+
+
+class FixedIntervals(DistractionSchedule):
+    """A task of constant ``demand`` during fixed time intervals, e.g. a phone call from t2 to
+    t4 (the paper's Fig. 1): ``FixedIntervals([(20.0, 60.0)], demand=0.3)``.
+
+    Args:
+        intervals: list of (t_start, t_end) in s, t_start < t_end; the task is on for
+            t_start <= t < t_end. Overlapping intervals add their demand.
+        demand: demand of the task, units of nominal task capacity (>= 0).
+    """
+
+    kind = "fixed"
+
+    def __init__(self, intervals: Sequence[Sequence[float]] = ((20.0, 60.0),),
+                 demand: float = 0.3, drivers: Any = "all", mode: str = "additive",
+                 distracted: Any = None) -> None:
+        super().__init__(drivers, mode, distracted)
+        ivs = []
+        for k, iv in enumerate(intervals):
+            try:
+                t0, t1 = (float(x) for x in iv)
+            except (TypeError, ValueError):
+                raise ValueError(f"intervals[{k}] must be a pair (t_start, t_end), got "
+                                 f"{iv!r}") from None
+            if not (math.isfinite(t0) and math.isfinite(t1) and t0 < t1):
+                raise ValueError(f"intervals[{k}] must satisfy t_start < t_end, got {iv!r}")
+            ivs.append((t0, t1))
+        demand = float(demand)
+        if not (demand >= 0 and math.isfinite(demand)):
+            raise ValueError(f"demand must be finite and >= 0, got {demand!r}")
+        self.intervals = ivs
+        self.level = demand
+
+    def _task_demand(self, t: float) -> np.ndarray:
+        d = sum(self.level for t0, t1 in self.intervals if t0 <= t < t1)
+        return np.full(self.n_drivers, float(d))
+
+
+class StochasticEpisodes(DistractionSchedule):
+    """Naturalistic distraction: per driver and task an alternating on/off renewal process.
+
+    Assumptions (stated, as the published statistics leave them open): episode durations are
+    lognormal with the task's mean and sd; gaps between episodes are exponential with mean
+    mean_on (1 - exposure) / exposure, so the long-run fraction of time on the task is the
+    task's exposure; at t = 0 a driver is on the task with probability exposure (with a fresh
+    duration); tasks are independent and their demands add (Eq. 1).
+
+    Args:
+        tasks: Task objects or mappings of Task fields; default :data:`NATURALISTIC_TASKS`.
+        demand_scale: factor on every task's demand.
+    """
+
+    kind = "stochastic"
+
+    def __init__(self, tasks: Sequence[Task | Mapping[str, Any]] | None = None,
+                 drivers: Any = "all", mode: str = "additive", distracted: Any = None,
+                 demand_scale: float = 1.0) -> None:
+        super().__init__(drivers, mode, distracted)
+        out = []
+        for k, tk in enumerate(NATURALISTIC_TASKS if tasks is None else tasks):
+            if isinstance(tk, Task):
+                out.append(tk)
+                continue
+            if not isinstance(tk, Mapping):
+                raise ValueError(f"tasks[{k}] must be a mapping of Task fields")
+            bad = sorted(set(tk) - {"name", "exposure", "mean_duration", "sd_duration", "demand"})
+            if bad:
+                raise ValueError(f"tasks[{k}]: unknown key(s) {bad}")
+            try:
+                out.append(Task(**{"name": f"task{k}", **tk}))
+            except TypeError as exc:
+                raise ValueError(f"tasks[{k}]: {exc}") from None
+        if not out:
+            raise ValueError("tasks must not be empty")
+        scale = float(demand_scale)
+        if not (scale >= 0 and math.isfinite(scale)):
+            raise ValueError(f"demand_scale must be finite and >= 0, got {demand_scale!r}")
+        self.tasks = tuple(out)
+        self.demand_scale = scale
+        self._streams: list[list[np.random.Generator]] = []
+        self._starts: list[list[list[float]]] = []
+        self._ends: list[list[list[float]]] = []
+        self._horizon: list[list[float]] = []
+
+    def _reset(self, rng: np.random.Generator) -> None:
+        n, k = self.n_drivers, len(self.tasks)
+        seeds = rng.integers(0, 2**63 - 1, size=(n, k))
+        self._streams = [[np.random.default_rng(int(seeds[i, j])) for j in range(k)]
+                         for i in range(n)]
+        self._starts = [[[] for _ in range(k)] for _ in range(n)]
+        self._ends = [[[] for _ in range(k)] for _ in range(n)]
+        self._horizon = [[0.0] * k for _ in range(n)]
+        for i in range(n):
+            for j, task in enumerate(self.tasks):
+                g = self._streams[i][j]
+                if g.random() < task.exposure:
+                    self._push(i, j, 0.0)
+                else:
+                    self._horizon[i][j] = float(g.exponential(task.mean_off))
+
+    def _push(self, i: int, j: int, start: float) -> None:
+        g = self._streams[i][j]
+        mu, sigma = self.tasks[j].lognormal
+        end = start + float(g.lognormal(mu, sigma))
+        self._starts[i][j].append(start)
+        self._ends[i][j].append(end)
+        self._horizon[i][j] = end + float(g.exponential(self.tasks[j].mean_off))
+
+    def episodes(self, i: int, j: int, until: float) -> list[tuple[float, float]]:
+        """Episodes (start, end) in s of driver i on task j that start before ``until``."""
+        while self._horizon[i][j] <= until:
+            self._push(i, j, self._horizon[i][j])
+        pairs = zip(self._starts[i][j], self._ends[i][j], strict=True)
+        return [(a, b) for a, b in pairs if a < until]
+
+    def _task_demand(self, t: float) -> np.ndarray:
+        out = np.zeros(self.n_drivers)
+        for i in range(self.n_drivers):
+            if not self.mask[i]:
+                continue
+            total = 0.0
+            for j, task in enumerate(self.tasks):
+                while self._horizon[i][j] <= t:
+                    self._push(i, j, self._horizon[i][j])
+                starts = self._starts[i][j]
+                k = bisect.bisect_right(starts, t) - 1
+                if k >= 0 and t < self._ends[i][j][k]:
+                    total += task.demand
+            out[i] = total * self.demand_scale
+        return out
+
+
+class AgentControlled(DistractionSchedule):
+    """Demand set from outside (e.g. by an RL agent): :meth:`set` changes a driver's demand,
+    which stays until set again."""
+
+    kind = "agent"
+
+    def __init__(self, drivers: Any = "all", mode: str = "additive", distracted: Any = None
+                 ) -> None:
+        super().__init__(drivers, mode, distracted)
+        self._level = np.zeros(0)
+
+    def _reset(self, rng: np.random.Generator) -> None:
+        self._level = np.zeros(self.n_drivers)
+
+    def set(self, i: int, demand: float) -> None:
+        """Set driver ``i``'s demand (>= 0, units of nominal task capacity)."""
+        demand = float(demand)
+        if not (demand >= 0 and math.isfinite(demand)):
+            raise ValueError(f"demand must be finite and >= 0, got {demand!r}")
+        if not 0 <= int(i) < self.n_drivers:
+            raise ValueError(f"driver index {i} out of range [0, {self.n_drivers})")
+        self._level[int(i)] = demand
+
+    def set_all(self, demand: Any) -> None:
+        """Set every driver's demand at once (scalar or array of shape (n_drivers,))."""
+        d = np.broadcast_to(np.asarray(demand, dtype=float), (self.n_drivers,))
+        if np.any(~np.isfinite(d)) or np.any(d < 0):
+            raise ValueError("demand must be finite and >= 0")
+        self._level = d.copy()
+
+    def _task_demand(self, t: float) -> np.ndarray:
+        return self._level.copy()
+
+
+SCHEDULES: dict[str, type[DistractionSchedule]] = {
+    "none": NoDistraction,
+    "fixed": FixedIntervals,
+    "stochastic": StochasticEpisodes,
+    "agent": AgentControlled,
+}
+_KEYS: dict[str, tuple[str, ...]] = {
+    "none": (),
+    "fixed": ("intervals", "demand", "drivers", "mode", "distracted"),
+    "stochastic": ("tasks", "drivers", "mode", "distracted", "demand_scale"),
+    "agent": ("drivers", "mode", "distracted"),
+}
+
+
+def make_schedule(config: Mapping[str, Any] | DistractionSchedule | str | None
+                  ) -> DistractionSchedule:
+    """Build a schedule from a config mapping ``{"type": ..., **kwargs}`` (None or "none":
+    no distraction; a type name alone uses its defaults). Unknown types or keys raise
+    ``ValueError`` naming them."""
+    if config is None:
+        return NoDistraction()
+    if isinstance(config, DistractionSchedule):
+        return config
+    if isinstance(config, str):
+        config = {"type": config}
+    if not isinstance(config, Mapping):
+        raise ValueError(f"distraction config must be a mapping, got {type(config).__name__}")
+    cfg = dict(config)
+    kind = cfg.pop("type", "none")
+    if kind not in SCHEDULES:
+        raise ValueError(f"distraction.type: unknown schedule {kind!r}; expected one of "
+                         f"{list(SCHEDULES)}")
+    bad = sorted(set(cfg) - set(_KEYS[kind]))
+    if bad:
+        raise ValueError(f"distraction: unknown key(s) {bad} for type {kind!r}; allowed "
+                         f"{list(_KEYS[kind])}")
+    try:
+        return SCHEDULES[kind](**cfg)
+    except ValueError as exc:
+        raise ValueError(f"distraction: {exc}") from None
