@@ -78,7 +78,7 @@ def law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pr
      " float64, float64, float64, float64)"],
     cache=True,
 )
-def _acc_ufunc(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pragma: no cover
+def _acc_ufunc(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # noqa: E501
     return law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity)[0]
 
 
@@ -87,7 +87,7 @@ def _acc_ufunc(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity)
      " float64, float64, float64, float64)"],
     cache=True,
 )
-def _reg_ufunc(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pragma: no cover
+def _reg_ufunc(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # noqa: E501
     return law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity)[1]
 
 

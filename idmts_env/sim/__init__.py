@@ -4,7 +4,15 @@ One integrator (:func:`ballistic`) and one law (:func:`idmts_env.models.law`) se
 simulator; nothing here imports highway-env.
 """
 
-from .chain import Chain, ChainRun, ChainState, chain_step, simulate_platoon, simulate_ring, uniform_ring
+from .chain import (
+           Chain,
+           ChainRun,
+           ChainState,
+           chain_step,
+           simulate_platoon,
+           simulate_ring,
+           uniform_ring,
+)
 from .follow import Trajectory, batch_gap_sse, follow_leader
 from .integrator import ballistic
 

@@ -96,7 +96,7 @@ class Chain:
 
     def step(self, dt: float, demand: Any = 0.0, override: Any = None,
              head_rear: float = np.inf, head_v: float = 0.0) -> ChainState:
-        """Advance by ``dt`` (s); ``demand`` per vehicle, ``override`` accelerations (NaN = none)."""
+        """Advance by ``dt`` (s); ``demand`` per vehicle, ``override`` accelerations (NaN: none)."""
         c = self._cols
         s = self.state
         dem = np.ascontiguousarray(np.broadcast_to(np.asarray(demand, float), (self.n,)))

@@ -23,22 +23,48 @@ FASTMATH = {"contract", "arcp", "nsz", "afn", "reassoc"}  # no nnan/ninf: inf ga
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def _follow_row(model, p, k, dt, rear, vl, d, o, x, v, A, B, S0, V0, TT, DL, GM, CAP,
-                record, X, V, G, ACC, REG, sse, min_gap):  # pragma: no cover - compiled
-    for j in range(A.shape[1]):
-        gap = rear - x[p, j]
-        acc, reg = law(model, gap, v[p, j], v[p, j] - vl, A[p, j], B[p, j], S0[p, j],
-                       V0[p, j], TT[p, j], DL[p, j], GM[p, j], d, CAP[p, j])
+def _follow_row(model, dt, rear, vl, d, o, x, v, A, B, S0, V0, TT, DL, GM, CAP,
+                sse, min_gap):  # pragma: no cover - compiled
+    """One step of every candidate behind one leader (1-D contiguous rows: vectorises)."""
+    for j in range(A.shape[0]):
+        gap = rear - x[j]
+        acc, reg = law(model, gap, v[j], v[j] - vl, A[j], B[j], S0[j], V0[j], TT[j], DL[j],
+                       GM[j], d, CAP[j])
         e = gap - o
-        sse[p, j] += e * e
-        min_gap[p, j] = min(min_gap[p, j], gap)
-        if record:
-            X[p, j, k] = x[p, j]
-            V[p, j, k] = v[p, j]
-            G[p, j, k] = gap
-            ACC[p, j, k] = acc
-            REG[p, j, k] = reg
-        x[p, j], v[p, j] = ballistic(x[p, j], v[p, j], acc, dt)
+        sse[j] += e * e
+        min_gap[j] = min(min_gap[j], gap)
+        x[j], v[j] = ballistic(x[j], v[j], acc, dt)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _follow_row_record(model, k, dt, rear, vl, d, o, x, v, A, B, S0, V0, TT, DL, GM, CAP,
+                       sse, min_gap, X, V, G, ACC, REG):  # pragma: no cover - compiled
+    """As :func:`_follow_row`, also storing the state at step ``k``."""
+    for j in range(A.shape[0]):
+        gap = rear - x[j]
+        acc, reg = law(model, gap, v[j], v[j] - vl, A[j], B[j], S0[j], V0[j], TT[j], DL[j],
+                       GM[j], d, CAP[j])
+        e = gap - o
+        sse[j] += e * e
+        min_gap[j] = min(min_gap[j], gap)
+        X[j, k] = x[j]
+        V[j, k] = v[j]
+        G[j, k] = gap
+        ACC[j, k] = acc
+        REG[j, k] = reg
+        x[j], v[j] = ballistic(x[j], v[j], acc, dt)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _follow_step(model, p, k, dt, rear, vl, d, o, x, v, A, B, S0, V0, TT, DL, GM, CAP,
+                 record, X, V, G, ACC, REG, sse, min_gap):  # pragma: no cover - compiled
+    if record:
+        _follow_row_record(model, k, dt, rear, vl, d, o, x[p], v[p], A[p], B[p], S0[p], V0[p],
+                           TT[p], DL[p], GM[p], CAP[p], sse[p], min_gap[p], X[p], V[p], G[p],
+                           ACC[p], REG[p])
+    else:
+        _follow_row(model, dt, rear, vl, d, o, x[p], v[p], A[p], B[p], S0[p], V0[p], TT[p],
+                    DL[p], GM[p], CAP[p], sse[p], min_gap[p])
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -56,14 +82,14 @@ def _follow_kernel(model, t, lx, lv, ll, dem, obs, k0, k1, x0, v0,
             rear = lx[p, k] - ll[p]
             # the model id is made a constant of each copy of the inner loop
             if model == 0:
-                _follow_row(0, p, k, dt, rear, lv[p, k], dem[p, k], obs[p, k], x, v, A, B, S0,
-                            V0, TT, DL, GM, CAP, record, X, V, G, ACC, REG, sse, min_gap)
+                _follow_step(0, p, k, dt, rear, lv[p, k], dem[p, k], obs[p, k], x, v, A, B, S0,
+                             V0, TT, DL, GM, CAP, record, X, V, G, ACC, REG, sse, min_gap)
             elif model == 1:
-                _follow_row(1, p, k, dt, rear, lv[p, k], dem[p, k], obs[p, k], x, v, A, B, S0,
-                            V0, TT, DL, GM, CAP, record, X, V, G, ACC, REG, sse, min_gap)
+                _follow_step(1, p, k, dt, rear, lv[p, k], dem[p, k], obs[p, k], x, v, A, B, S0,
+                             V0, TT, DL, GM, CAP, record, X, V, G, ACC, REG, sse, min_gap)
             else:
-                _follow_row(2, p, k, dt, rear, lv[p, k], dem[p, k], obs[p, k], x, v, A, B, S0,
-                            V0, TT, DL, GM, CAP, record, X, V, G, ACC, REG, sse, min_gap)
+                _follow_step(2, p, k, dt, rear, lv[p, k], dem[p, k], obs[p, k], x, v, A, B, S0,
+                             V0, TT, DL, GM, CAP, record, X, V, G, ACC, REG, sse, min_gap)
 
 
 def _as_pk(values: Any, P: int, K: int) -> np.ndarray:
@@ -119,13 +145,13 @@ def batch_gap_sse(
         raise ValueError("need 0 <= start < stop <= N for every trajectory")
     sse = np.zeros((P, K))
     mg = np.full((P, K), np.inf)
-    empty = np.empty((0, 0, 0))
+    empty = np.empty((P, 0, 0))
     _follow_kernel(model_id(model), tt, lx, lv,
                    np.ascontiguousarray(np.broadcast_to(np.asarray(leader_length, float), (P,))),
                    dem, ob, k0, k1, _as_pk(x0, P, K), _as_pk(v0, P, K),
                    cols["a"], cols["b"], cols["s0"], cols["v0"], cols["T"], cols["delta"],
                    cols["gamma"], cols["capacity"], False, empty, empty, empty, empty,
-                   np.empty((0, 0, 0), np.int64), sse, mg)
+                   np.empty((P, 0, 0), np.int64), sse, mg)
     return sse, (k1 - k0).astype(float), mg
 
 

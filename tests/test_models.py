@@ -1,0 +1,241 @@
+"""The laws, equilibria and linear-stability quantities against independent derivations."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from idmts_env.models import (
+    BAR,
+    FDR,
+    KMH,
+    TABLE2_BOUNDS,
+    DriverParams,
+    acceleration,
+    adaptation_level,
+    equilibrium_flow,
+    equilibrium_gap,
+    equilibrium_speed,
+    fundamental_diagram_grid,
+    max_admissible_delta,
+    partial_derivatives,
+    phase_diagram,
+    rational_driving,
+    regime,
+    string_stability_margin,
+    task_saturation,
+)
+
+
+def _reference(model, s, v, dv, p, demand=0.0, cap=1.0):
+    """Plain-Python transcription of Eqs. (4), (6)-(10) with the s* max of DESIGN.md §3."""
+    s_star = p.s0 + max(0.0, v * p.T + v * dv / (2 * math.sqrt(p.a * p.b)))
+    free = 1 - (v / p.v0) ** 4
+    follow = 1 - (s_star / s) ** 2
+    adapt = 1 - ((v * p.T / s + demand) / cap) ** p.gamma / (1 - p.delta)
+    if model == "idm":
+        return p.a * (1 - (v / p.v0) ** 4 - (s_star / s) ** 2)
+    if model == "idm+":
+        return p.a * min(free, follow)
+    return p.a * min(free, follow, adapt)
+
+
+params_st = st.builds(
+    DriverParams,
+    a=st.floats(0.5, 4.0), b=st.floats(0.5, 4.5), s0=st.floats(1.0, 10.0),
+    v0=st.floats(10.0, 33.4), T=st.floats(0.2, 3.0), delta=st.floats(0.0, 0.9),
+    gamma=st.floats(1.0, 4.0),
+)
+state_st = st.tuples(st.floats(0.5, 150.0), st.floats(0.0, 35.0), st.floats(-10.0, 10.0))
+
+
+@pytest.mark.parametrize(
+    "field,value",
+    [("a", 0.0), ("b", -1.0), ("s0", -0.1), ("v0", 0.0), ("T", -1.0), ("delta", 1.0),
+     ("delta", -0.1), ("gamma", 0.0), ("capacity", 0.0), ("a", float("nan"))],
+)
+def test_params_validation_names_field(field, value):
+    kw = dict(a=1.0, b=1.5, s0=2.0, v0=30.0, T=1.2, delta=0.5, gamma=2.0)
+    kw[field] = value
+    with pytest.raises(ValueError, match=rf"DriverParams\.{field}="):
+        DriverParams(**kw)
+
+
+def test_params_batch_and_helpers():
+    p = DriverParams(a=np.array([1.0, 2.0]), b=1.5, s0=2.0, v0=30.0, T=1.2)
+    assert p.shape == (2,) and p.size == 2 and len(p) == 2
+    assert float(p[1].a) == 2.0
+    with pytest.raises(ValueError, match="unknown"):
+        DriverParams.from_dict({"a": 1, "b": 1, "s0": 1, "v0": 1, "T": 1, "DELTA": 4})
+    with pytest.raises(ValueError, match=r"DriverParams\.a"):
+        DriverParams(a=np.array([1.0, -1.0]), b=1.5, s0=2.0, v0=30.0, T=1.2)
+    q = DriverParams.from_kmh(v0_kmh=120.0, a=1, b=1.5, s0=2, T=1.2)
+    assert q.v0 == pytest.approx(33.333333, rel=1e-6)
+    assert TABLE2_BOUNDS["v0"][1] == pytest.approx(120 * KMH)
+
+
+@settings(max_examples=300, deadline=None)
+@given(p=params_st, x=state_st, model=st.sampled_from(["idm", "idm+", "idmts"]))
+def test_acceleration_matches_reference(p, x, model):
+    s, v, dv = x
+    got = float(acceleration(model, s, v, dv, p))
+    assert got == pytest.approx(_reference(model, s, v, dv, p), rel=1e-9, abs=1e-9)
+
+
+@settings(max_examples=300, deadline=None)
+@given(p=params_st, x=state_st, demand=st.floats(0.0, 1.0), cap=st.floats(0.5, 2.0))
+def test_idmts_equals_idm_plus_where_bar_not_minimum(p, x, demand, cap):
+    s, v, dv = x
+    a_ts = float(acceleration("idmts", s, v, dv, p, demand, cap))
+    a_plus = float(acceleration("idm+", s, v, dv, p))
+    reg = int(regime(s, v, dv, p, demand, cap))
+    assert a_ts <= p.a + 1e-12 and a_plus <= p.a + 1e-12  # never above a
+    assert a_ts <= a_plus + 1e-12
+    if reg != BAR:
+        assert a_ts == a_plus
+    else:
+        ts = (v * p.T / s + demand) / cap
+        assert a_ts == pytest.approx(p.a * (1 - ts**p.gamma / (1 - p.delta)), rel=1e-9, abs=1e-9)
+
+
+def _numeric(model, s, v, dv, p, h=1e-6):
+    f = lambda *z: float(acceleration(model, *z, p))  # noqa: E731
+    return ((f(s + h, v, dv) - f(s - h, v, dv)) / (2 * h),
+            (f(s, v + h, dv) - f(s, v - h, dv)) / (2 * h),
+            (f(s, v, dv + h) - f(s, v, dv - h)) / (2 * h))
+
+
+@settings(max_examples=300, deadline=None)
+@given(p=params_st, x=state_st, model=st.sampled_from(["idm", "idm+", "idmts"]))
+def test_partial_derivatives_match_finite_differences(p, x, model):
+    s, v, dv = x
+    assume(v > 0.05)
+    # stay away from kinks: regime switches and the max(0, .) of s*
+    h = 1e-4
+    regs = {int(regime(s + a, v + b, dv + c, p, model=model))
+            for a in (-h, h) for b in (-h, h) for c in (-h, h)}
+    assume(len(regs) == 1)
+    assume(abs(v * p.T + v * dv / (2 * math.sqrt(p.a * p.b))) > 1e-3)
+    analytic = partial_derivatives(model, s, v, dv, p)
+    numeric = _numeric(model, s, v, dv, p)
+    for an, nu in zip(analytic, numeric, strict=True):
+        assert float(an) == pytest.approx(nu, rel=1e-4, abs=1e-6 * max(1.0, abs(nu)))
+
+
+@settings(max_examples=300, deadline=None)
+@given(p=params_st, x=state_st, model=st.sampled_from(["idm", "idm+", "idmts"]))
+def test_rational_driving_constraints(p, x, model):
+    s, v, dv = x
+    f_s, f_v, f_dv = partial_derivatives(model, s, v, dv, p)
+    # dv = v - v_leader: closing in faster must not increase acceleration (paper: f_dv >= 0
+    # with its opposite sign)
+    assert bool(rational_driving(f_s, f_v, f_dv))
+
+
+def test_regimes_free_road_and_standstill_are_finite():
+    p = DriverParams(a=1.0, b=1.5, s0=2.0, v0=30.0, T=1.2, delta=0.8, gamma=3.0)
+    assert int(regime(np.inf, 10.0, 0.0, p)) == FDR
+    assert float(acceleration("idmts", np.inf, 30.0, 0.0, p)) == pytest.approx(0.0, abs=1e-12)
+    a0 = acceleration("idmts", np.array([0.0, -3.0, 1e-9]), 0.0, 0.0, p)
+    assert np.all(np.isfinite(a0)) and np.all(a0 < 0)  # at contact: brake, never NaN
+    # a collision at speed brakes hard but finitely
+    assert np.isfinite(acceleration("idmts", -1.0, 30.0, 30.0, p))
+
+
+def test_task_saturation_is_eq3_for_nominal_driver():
+    p = DriverParams(a=1.0, b=1.5, s0=2.0, v0=30.0, T=1.2)
+    assert float(task_saturation(24.0, 20.0, p)) == pytest.approx(1.0)
+    assert float(task_saturation(24.0, 20.0, p, demand=0.3, capacity=0.5)) == pytest.approx(2.6)
+
+
+@settings(max_examples=200, deadline=None)
+@given(p=params_st, s=st.floats(0.5, 200.0), v=st.floats(0.0, 35.0))
+def test_admissible_delta_bound_keeps_bar_term_above_minus_b(p, s, v):
+    bound = float(max_admissible_delta(s, v, p))
+    ts = v * p.T / s
+    term = lambda d: p.a * (1 - ts**p.gamma / (1 - d))  # noqa: E731
+    if bound > 0:
+        for frac in (0.0, 0.5, 0.999):
+            assert term(frac * bound) > -p.b - 1e-9
+    if bound < 0.999:  # just above the bound the term falls below -b
+        assert term(max(bound, 0.0) + 1e-3) < -p.b + 1e-9
+
+
+# -- equilibrium --------------------------------------------------------------------------------
+@settings(max_examples=200, deadline=None)
+@given(p=params_st, s=st.floats(2.0, 300.0), model=st.sampled_from(["idm", "idm+", "idmts"]),
+       demand=st.floats(0.0, 0.5))
+def test_equilibrium_speed_is_a_root_of_the_law(p, s, model, demand):
+    v = float(equilibrium_speed(s, p, model, demand=demand))
+    assume(0.01 < v < p.v0 - 1e-6)
+    acc = float(acceleration(model, s, v, 0.0, p, demand))
+    assert acc == pytest.approx(0.0, abs=1e-6)
+    # and the law accelerates below it, brakes above it
+    assert float(acceleration(model, s, v * 0.98, 0.0, p, demand)) > 0
+    assert float(acceleration(model, s, v * 1.02, 0.0, p, demand)) < 0
+    assert float(equilibrium_gap(v, p, model, demand)) == pytest.approx(s, rel=1e-6)
+
+
+def test_equilibrium_closed_forms_and_errata():
+    p = DriverParams(a=1.0, b=1.5, s0=2.0, v0=120 * KMH, T=1.2, delta=0.8, gamma=3.0)
+    kappa = 0.2 ** (1 / 3)
+    assert float(adaptation_level(p)) == pytest.approx(kappa)
+    # BAR equilibrium, corrected Eq. (13)
+    assert float(equilibrium_speed(50.0, p)) == pytest.approx(kappa * 50.0 / 1.2)
+    # the printed (1 - delta) s / T would be far lower: the erratum matters for gamma != 1
+    assert 0.2 * 50 / 1.2 < 0.6 * float(equilibrium_speed(50.0, p))
+    # DESIGN.md §6 example: T 1.2, s0 2, gamma 3, 20 m/s, demand 0.3
+    assert float(equilibrium_gap(20.0, p)) == pytest.approx(41.0, abs=0.1)
+    assert float(equilibrium_gap(20.0, p, demand=0.3)) == pytest.approx(84.3, abs=0.1)
+    q = p.replace(delta=0.2)
+    assert float(equilibrium_gap(20.0, q)) == pytest.approx(26.0)  # CFR: s0 + vT
+    assert float(equilibrium_gap(20.0, q, demand=0.3)) == pytest.approx(38.2, abs=0.1)
+    # capacity (Eq. 16 corrected): BAR caps the flow at kappa / T (veh/s) for rho = 1/s
+    rho = np.linspace(1e-4, 0.49, 20000)
+    assert np.max(equilibrium_flow(rho, p)) == pytest.approx(kappa / 1.2, rel=1e-3)
+    grid = fundamental_diagram_grid(p, deltas=np.array([0.0, 0.8]))
+    assert grid["flow"].max(axis=1)[1] == pytest.approx(kappa / 1.2 * 3600, rel=2e-3)
+    assert grid["flow_printed"].max(axis=1)[1] == pytest.approx(0.2 / 1.2 * 3600, rel=2e-3)
+
+
+def test_phase_diagram_regime_boundaries_closed_form():
+    p = DriverParams(a=1.0, b=1.5, s0=2.0, v0=120 * KMH, T=1.2, delta=0.8, gamma=3.0)
+    out = phase_diagram(p)
+    v, s = np.meshgrid(out["speed"], out["gap"], indexing="ij")
+    free = 1 - (v / p.v0) ** 4
+    follow = 1 - ((p.s0 + v * p.T) / s) ** 2
+    adapt = 1 - (v * p.T / s) ** p.gamma / (1 - p.delta)
+    expect = np.argmin(np.stack([free, follow, adapt]), axis=0)
+    assert np.array_equal(out["regime"], expect)
+    low = phase_diagram(p.replace(delta=0.2))
+    assert out["share"][BAR] > low["share"][BAR]
+    assert out["share"].sum() == pytest.approx(1.0)
+
+
+# -- stability ------------------------------------------------------------------------------------
+def test_string_stability_bar_matches_corrected_eq39():
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        p = DriverParams(a=rng.uniform(0.5, 4), b=rng.uniform(0.5, 4.5), s0=1.0, v0=40.0,
+                         T=rng.uniform(0.5, 3), delta=rng.uniform(0.3, 0.9),
+                         gamma=rng.uniform(0.5, 4))
+        v = rng.uniform(5, 30)
+        kappa = (1 - p.delta) ** (1 / p.gamma)
+        if v * p.T / kappa <= p.s0 + v * p.T + 0.5:  # BAR must govern the equilibrium
+            continue
+        margin = float(string_stability_margin("idmts", v, p))
+        criterion = p.a * p.gamma * p.T / (v * kappa) - 2
+        assert np.sign(margin) == np.sign(criterion)
+
+
+def test_string_stability_cfr_matches_eq38():
+    # Eq. (38) (paper, dv sign aside): 1 + v/T sqrt(1/(ab)) - s/(a T^2) > 0 at s = s0 + vT
+    rng = np.random.default_rng(2)
+    for _ in range(100):
+        p = DriverParams(a=rng.uniform(0.1, 4), b=1.5, s0=2.0, v0=1e6, T=rng.uniform(0.1, 4))
+        v = rng.uniform(1, 30)
+        s = p.s0 + v * p.T
+        eq38 = 1 + v / p.T * math.sqrt(1 / (p.a * p.b)) - s / (p.a * p.T**2)
+        assert np.sign(float(string_stability_margin("idm+", v, p))) == np.sign(eq38)

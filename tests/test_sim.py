@@ -1,0 +1,172 @@
+"""The simulators against a plain-Python ballistic reference, batching and robustness."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from idmts_env.models import DriverParams, acceleration, equilibrium_gap
+from idmts_env.sim import (
+    ballistic,
+    batch_gap_sse,
+    follow_leader,
+    simulate_platoon,
+    simulate_ring,
+    uniform_ring,
+)
+
+P = DriverParams(a=1.5, b=2.0, s0=2.0, v0=30.0, T=1.2, delta=0.6, gamma=2.5)
+
+
+def _leader(n=400, dt=0.1, seed=0):
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * dt
+    acc = np.repeat(rng.uniform(-2.5, 1.5, n // 40 + 1), 40)[:n]
+    v = np.empty(n)
+    x = np.empty(n)
+    x[0], v[0] = 40.0, 12.0
+    for k in range(n - 1):
+        v[k + 1] = max(0.0, v[k] + acc[k] * dt)
+        x[k + 1] = x[k] + 0.5 * (v[k] + v[k + 1]) * dt
+    return t, x, v
+
+
+def _reference(model, p, t, lx, lv, ll, x0, v0, demand=0.0):
+    """Independent loop: ballistic update with the exact stop, law from the NumPy API."""
+    x, v = x0, v0
+    xs, gaps = [], []
+    for k in range(len(t)):
+        gap = lx[k] - ll - x
+        xs.append(x)
+        gaps.append(gap)
+        if k + 1 == len(t):
+            break
+        dt = t[k + 1] - t[k]
+        acc = float(acceleration(model, gap, v, v - lv[k], p, demand))
+        if v + acc * dt < 0:
+            x, v = x - v * v / (2 * acc), 0.0
+        else:
+            x, v = x + v * dt + 0.5 * acc * dt * dt, v + acc * dt
+    return np.array(xs), np.array(gaps)
+
+
+def test_ballistic_exact_stop():
+    assert ballistic(0.0, 1.0, -2.0, 1.0) == pytest.approx((0.25, 0.0))
+    assert ballistic(0.0, 1.0, 0.5, 2.0) == pytest.approx((3.0, 2.0))
+
+
+@pytest.mark.parametrize("model", ["idm", "idm+", "idmts"])
+def test_follow_leader_matches_reference(model):
+    t, lx, lv = _leader()
+    tr = follow_leader(model, P, t, lx, lv, 4.5, 0.0, 10.0)
+    xs, gaps = _reference(model, P, t, lx, lv, 4.5, 0.0, 10.0)
+    np.testing.assert_allclose(tr.x, xs, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(tr.gap, gaps, rtol=0, atol=1e-8)
+    assert np.all(tr.v >= 0)
+    assert tr.regime.shape == t.shape
+
+
+def test_batch_over_params_and_unequal_trajectories():
+    t, lx, lv = _leader(400, seed=1)
+    t2, lx2, lv2 = _leader(250, seed=2)
+    pk = P.replace(delta=np.array([0.1, 0.5, 0.85]), T=np.array([0.8, 1.2, 1.6]))
+    # (K,) parameter sets on one leader: one row each
+    tr = follow_leader("idmts", pk, t, lx, lv, 4.5, 0.0, 10.0)
+    assert tr.gap.shape == (3, 400)
+    for k in range(3):
+        one = follow_leader("idmts", pk[k], t, lx, lv, 4.5, 0.0, 10.0)
+        np.testing.assert_array_equal(tr.gap[k], one.gap)
+    # (K, 1) x P padded leaders of unequal length
+    LX = np.full((2, 400), np.nan)
+    LV = np.zeros((2, 400))
+    LX[0], LV[0] = lx, lv
+    LX[1, :250], LV[1, :250] = lx2, lv2
+    pk2 = pk.replace(delta=pk.delta[:, None], T=pk.T[:, None])
+    trb = follow_leader("idmts", pk2, t, LX, LV, np.array([4.5, 3.0]), 0.0, 10.0)
+    assert trb.gap.shape == (3, 2, 400)
+    for k in range(3):
+        short = follow_leader("idmts", pk[k], t2, lx2, lv2, 3.0, 0.0, 10.0)
+        np.testing.assert_array_equal(trb.gap[k, 1, :250], short.gap)
+        assert np.all(np.isnan(trb.gap[k, 1, 250:])) and np.all(trb.regime[k, 1, 250:] == -1)
+        np.testing.assert_array_equal(trb.gap[k, 0], tr.gap[k])
+
+
+def test_batch_gap_sse_equals_rmse_of_recorded_runs():
+    t, lx, lv = _leader(300, seed=3)
+    obs = lx - 4.5 - (lx[0] - 4.5 - 25.0) - np.cumsum(np.r_[0, np.diff(lx)]) * 0.97
+    rng = np.random.default_rng(0)
+    K = 7
+    pa = {k: rng.uniform(lo, hi, K) for k, (lo, hi) in
+          {"a": (0.5, 4), "b": (0.5, 4.5), "s0": (1, 10), "v0": (10, 33), "T": (0.2, 3),
+           "delta": (0, 0.9), "gamma": (1, 4)}.items()}
+    x_obs = lx - 4.5 - obs
+    start, stop = 60, 280
+    sse, n, mg = batch_gap_sse("idmts", pa, t[None], lx[None], lv[None], [4.5], obs[None],
+                               [x_obs[start]], [max(lv[start] * 0.9, 0.0)], start, stop)
+    assert n[0] == stop - start
+    for k in range(K):
+        pk = DriverParams(**{f: pa[f][k] for f in pa})
+        tr = follow_leader("idmts", pk, t[start:stop], lx[start:stop], lv[start:stop], 4.5,
+                           x_obs[start], max(lv[start] * 0.9, 0.0))
+        assert math.sqrt(sse[0, k] / n[0]) == pytest.approx(
+            float(tr.rmse(obs[start:stop])), rel=1e-12)
+        assert mg[0, k] == pytest.approx(np.min(tr.gap))
+
+
+def test_collision_is_reported_not_hidden():
+    # IDM-type braking is unbounded, so only a cut-in at negative gap collides: a car appears
+    # at k = 50 overlapping the follower (a teleporting leader, as a bad merge would give)
+    t = np.arange(0, 10, 0.1)
+    lv = np.zeros_like(t)
+    lx = np.full_like(t, 1000.0)
+    p = P.replace(b=0.5, a=0.5)
+    free = follow_leader("idm+", p, t, lx, lv, 5.0, 0.0, 30.0)
+    assert not free.collided and free.first_collision == -1
+    lx[50:] = free.x[50] + 5.0 - 0.5
+    tr = follow_leader("idm+", p, t, lx, lv, 5.0, 0.0, 30.0)
+    assert tr.collided and tr.first_collision == 50
+    assert np.all(np.isfinite(tr.x)) and np.all(np.isfinite(tr.acc)) and np.all(tr.v >= 0)
+    assert tr.v[-1] == 0.0
+
+
+@settings(max_examples=60, deadline=None)
+@given(a=st.floats(0.01, 10), b=st.floats(0.01, 10), s0=st.floats(0, 20), v0=st.floats(0.1, 60),
+       T=st.floats(0.01, 5), delta=st.floats(0, 0.999), gamma=st.floats(0.05, 8),
+       cap=st.floats(0.05, 5), demand=st.floats(0, 5), seed=st.integers(0, 10),
+       v_init=st.floats(0, 40), gap0=st.floats(-5, 200), model=st.sampled_from(["idm", "idm+",
+                                                                                 "idmts"]))
+def test_no_nan_or_inf_for_any_valid_parameters(a, b, s0, v0, T, delta, gamma, cap, demand,
+                                                seed, v_init, gap0, model):
+    p = DriverParams(a=a, b=b, s0=s0, v0=v0, T=T, delta=delta, gamma=gamma, capacity=cap)
+    t, lx, lv = _leader(200, seed=seed)
+    tr = follow_leader(model, p, t, lx, lv, 4.5, lx[0] - 4.5 - gap0, v_init, demand=demand)
+    for arr in (tr.x, tr.v, tr.gap, tr.acc):
+        assert np.all(np.isfinite(arr))
+    assert np.all(tr.v >= 0)
+
+
+def test_ring_at_equilibrium_stays_there_and_matches_law():
+    n, L = 10, 300.0
+    p = P.replace(delta=0.3)
+    x, _ = uniform_ring(n, L)
+    gap = L / n - 5.0
+    from idmts_env.models import equilibrium_speed
+
+    ve = float(equilibrium_speed(gap, p))
+    run = simulate_ring("idmts", p, L, x, ve, dt=0.1, n_steps=200)
+    np.testing.assert_allclose(run.v[-1], ve, atol=1e-9)
+    np.testing.assert_allclose(run.gap[0], gap, atol=1e-9)
+    assert float(equilibrium_gap(ve, p)) == pytest.approx(gap)
+
+
+def test_platoon_follower_equals_follow_leader():
+    t, lx, lv = _leader(300, seed=4)
+    x0 = np.array([lx[0] - 4.5 - 20.0, lx[0] - 4.5 - 45.0])
+    run = simulate_platoon("idmts", P, lx, lv, 4.5, x0, [10.0, 10.0], dt=0.1, length=5.0)
+    tr = follow_leader("idmts", P, t, lx, lv, 4.5, x0[0], 10.0)
+    np.testing.assert_allclose(run.x[:, 0], tr.x, atol=1e-9)
+    # the second follows the first: same law with the first as leader
+    tr2 = follow_leader("idmts", P, t, run.x[:, 0], run.v[:, 0], 5.0, x0[1], 10.0)
+    np.testing.assert_allclose(run.x[:, 1], tr2.x, atol=1e-9)
