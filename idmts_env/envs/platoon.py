@@ -1,0 +1,554 @@
+"""``idmts/platoon-v0``: a single-lane ring road (Sugiyama et al. 2008) of IDMTS drivers in which
+an agent drives one vehicle to damp stop-and-go waves.
+
+The ring is simulated with the vectorised chain integrator of :mod:`idmts_env.sim` (the same law
+and ballistic update as everywhere in the package), not with highway-env objects. The agent's
+action replaces the controlled vehicle's acceleration; every other vehicle follows its own
+IDMTS parameters, task demand (distraction schedule) and its leader.
+
+Time: the integration step is ``dt`` (default 0.1 s, the step of the NGSIM data and of the
+calibration); the agent acts every ``action_repeat`` integration steps (default 5, i.e. every
+0.5 s), and the demand of the distraction schedule is sampled at the start of each agent step.
+An episode runs ``warmup`` seconds of all-human driving (so that waves can form) and then
+``duration`` seconds under control; it is truncated at the end and terminated on a collision
+(``terminate_on_collision``).
+
+Observation (float32, clipped to [-10, 10], always finite), see :data:`OBS_NAMES`: own speed,
+gap to the leader, leader speed, gap of the follower, mean and standard deviation of all
+speeds, own last acceleration. Speeds are divided by ``speed_scale`` (m/s), gaps by the mean
+gap ``ring_length / n_vehicles - vehicle_length``, the acceleration by ``max_accel``.
+
+Reward per agent step: ``speed_reward * mean_speed / speed_scale - speed_std_penalty *
+speed_std / speed_scale - jerk_penalty * (delta_acc / (max_accel + max_decel))**2 -
+hard_braking_penalty * hard_braking_events - collision_penalty * new_collisions``, where
+mean_speed and speed_std (the spread of speeds across vehicles) are averaged over the
+integration steps of the agent step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium as gym
+import numba as nb
+import numpy as np
+from gymnasium import spaces
+
+from ..models.equilibrium import equilibrium_speed
+from ..models.laws import model_id
+from ..models.params import FIELDS, DriverParams
+from ..sim.chain import chain_step
+
+OBS_NAMES: tuple[str, ...] = ("speed", "gap", "leader_speed", "follower_gap", "mean_speed",
+                              "speed_std", "last_acc")
+"""Components of the observation vector, in order."""
+
+DEFAULT_DRIVER = DriverParams(a=1.0, b=1.5, s0=2.0, v0=30.0, T=1.0, delta=0.5, gamma=3.0)
+"""Default driver of the ring (SI): the IDM values of the Flow ring benchmark (Wu et al. 2017)
+with IDMTS delta 0.5 and gamma 3. 22 such drivers on 230 m form stop-and-go waves."""
+
+_STATS = 14
+(_S_SUMV, _S_SUMSTD, _S_MINGAP, _S_MINTTC, _S_HB, _S_COLL, _S_R0, _S_R1, _S_R2, _S_NSUB,
+ _S_EGOACC, _S_NCONTACT, _S_HUMAN_STEPS, _S_SPARE) = range(_STATS)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _advance(model, x, v, length, ring_length, dem, override, dt, n_sub, P, acc, reg, gap,
+             vs, ctrl, hb_thr, hb_state, coll_state, stats):  # pragma: no cover - compiled
+    """Advance the ring by ``n_sub`` integration steps and accumulate statistics in ``stats``
+    (reset here). Statistics refer to the state at the start of each integration step."""
+    n = x.shape[0]
+    stats[:] = 0.0
+    stats[_S_MINGAP] = np.inf
+    stats[_S_MINTTC] = np.inf
+    for _ in range(n_sub):
+        sv = 0.0
+        sv2 = 0.0
+        for i in range(n):
+            vs[i] = v[i]
+            sv += v[i]
+            sv2 += v[i] * v[i]
+        m = sv / n
+        var = max(sv2 / n - m * m, 0.0)
+        stats[_S_SUMV] += m
+        stats[_S_SUMSTD] += math.sqrt(var)
+        chain_step(model, x, v, length, ring_length, np.inf, 0.0, dem, override, dt,
+                   P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], acc, reg, gap)
+        # gap/acc/reg (and vs) are those at the start of the step
+        for i in range(n):
+            g = gap[i]
+            if g < stats[_S_MINGAP]:
+                stats[_S_MINGAP] = g
+            j = n - 1 if i == 0 else i - 1
+            closing = vs[i] - vs[j]
+            if closing > 1e-9 and g > 0.0:
+                ttc = g / closing
+                if ttc < stats[_S_MINTTC]:
+                    stats[_S_MINTTC] = ttc
+            if acc[i] <= -hb_thr:
+                if hb_state[i] == 0:
+                    stats[_S_HB] += 1.0
+                    hb_state[i] = 1
+            else:
+                hb_state[i] = 0
+            if g <= 0.0:
+                stats[_S_NCONTACT] += 1.0
+                if coll_state[i] == 0:
+                    stats[_S_COLL] += 1.0
+                    coll_state[i] = 1
+            else:
+                coll_state[i] = 0
+            if i != ctrl:
+                stats[_S_R0 + reg[i]] += 1.0
+                stats[_S_HUMAN_STEPS] += 1.0
+        stats[_S_NSUB] += 1.0
+    if ctrl >= 0:
+        stats[_S_EGOACC] = acc[ctrl]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _observe(x, v, length, ring_length, k, last_acc, speed_scale, gap_scale, acc_scale,
+             obs):  # pragma: no cover - compiled
+    """Write the observation of vehicle ``k`` into ``obs`` (float32), clipped to [-10, 10]."""
+    n = x.shape[0]
+    lead = n - 1 if k == 0 else k - 1
+    foll = 0 if k == n - 1 else k + 1
+    lead_rear = x[lead] - length[lead] + (ring_length if k == 0 else 0.0)
+    own_rear = x[k] - length[k] + (ring_length if foll == 0 else 0.0)
+    sv = 0.0
+    sv2 = 0.0
+    for i in range(n):
+        sv += v[i]
+        sv2 += v[i] * v[i]
+    m = sv / n
+    std = math.sqrt(max(sv2 / n - m * m, 0.0))
+    vals = (v[k] / speed_scale, (lead_rear - x[k]) / gap_scale, v[lead] / speed_scale,
+            (own_rear - x[foll]) / gap_scale, m / speed_scale, std / speed_scale,
+            last_acc / acc_scale)
+    for i in range(7):
+        val = vals[i]
+        if not (val == val):
+            val = 0.0
+        obs[i] = min(max(val, -10.0), 10.0)
+
+
+def _validate_positive(cfg: Mapping[str, Any], key: str, allow_zero: bool = False) -> float:
+    try:
+        val = float(cfg[key])
+    except (TypeError, ValueError):
+        raise ValueError(f"config[{key!r}] must be a number, got {cfg[key]!r}") from None
+    ok = (val >= 0.0 if allow_zero else val > 0.0) and math.isfinite(val)
+    if not ok:
+        rel = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"config[{key!r}] must be finite and {rel}, got {cfg[key]!r}")
+    return val
+
+
+def _validate_int(cfg: Mapping[str, Any], key: str, low: int) -> int:
+    val = cfg[key]
+    if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < low:
+        raise ValueError(f"config[{key!r}] must be an integer >= {low}, got {val!r}")
+    return int(val)
+
+
+class PlatoonEnv(gym.Env):
+    """Ring road of IDMTS drivers; the agent drives one vehicle (continuous acceleration).
+
+    Configuration: ``gym.make("idmts/platoon-v0", config={...})`` or keyword arguments (both
+    merge over :meth:`default_config`; an unknown key raises ``ValueError`` naming it).
+
+    Keys: ``n_vehicles`` (22), ``ring_length`` (m, 230), ``vehicle_length`` (m, 5), ``model``
+    ("idmts" | "idm+" | "idm"), ``population`` (None = :data:`DEFAULT_DRIVER`; a
+    :class:`~idmts_env.models.DriverParams` of one driver or of ``n_vehicles`` drivers; a dict of
+    DriverParams fields overriding the default driver; a population name, YAML path, dict with
+    ``parameters`` or ``DriverPopulation``, sampled per episode), ``driver_overrides`` (dict of
+    fields set on every driver after sampling, e.g. ``{"delta": 0.8}``), ``distraction`` (None,
+    a ``make_schedule`` config dict or a ``DistractionSchedule``; additive demand, and in
+    "switch"/"both" mode distracted drivers take the schedule's distracted parameter set),
+    ``controlled_vehicle`` (index or None for an all-human ring whose actions are ignored),
+    ``dt`` (s, 0.1),
+    ``action_repeat`` (5), ``duration`` (s under control, 300), ``warmup`` (s, 60),
+    ``initial_jitter`` (m, uniform position noise, 1), ``initial_speed`` (m/s; None =
+    equilibrium speed of each driver at the mean gap), ``max_accel`` / ``max_decel`` (m/s2,
+    action range, 1.5 / 3), ``hard_braking`` (m/s2 deceleration threshold of a hard-braking
+    event, 3), ``speed_scale`` (m/s, 10), reward weights ``speed_reward`` (1), ``speed_std_penalty``
+    (1), ``jerk_penalty`` (0.1), ``hard_braking_penalty`` (0.1), ``collision_penalty`` (10),
+    ``terminate_on_collision`` (True), ``screen_size`` (px, 400).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        """The default configuration (a fresh dict)."""
+        return {
+            "n_vehicles": 22,
+            "ring_length": 230.0,
+            "vehicle_length": 5.0,
+            "model": "idmts",
+            "population": None,
+            "driver_overrides": None,
+            "distraction": None,
+            "controlled_vehicle": 0,
+            "dt": 0.1,
+            "action_repeat": 5,
+            "duration": 300.0,
+            "warmup": 60.0,
+            "initial_jitter": 1.0,
+            "initial_speed": None,
+            "max_accel": 1.5,
+            "max_decel": 3.0,
+            "hard_braking": 3.0,
+            "speed_scale": 10.0,
+            "speed_reward": 1.0,
+            "speed_std_penalty": 1.0,
+            "jerk_penalty": 0.1,
+            "hard_braking_penalty": 0.1,
+            "collision_penalty": 10.0,
+            "terminate_on_collision": True,
+            "screen_size": 400,
+        }
+
+    def __init__(self, config: Mapping[str, Any] | None = None, render_mode: str | None = None,
+                 **kwargs: Any) -> None:
+        super().__init__()
+        cfg = self.default_config()
+        for source in (config or {}), kwargs:
+            if not isinstance(source, Mapping):
+                raise ValueError(f"config must be a mapping, got {type(source).__name__}")
+            unknown = sorted(set(source) - set(cfg))
+            if unknown:
+                raise ValueError(f"unknown platoon-v0 config key(s) {unknown}; "
+                                 f"known: {sorted(cfg)}")
+            cfg.update(source)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        self.config = cfg
+        self._validate()
+        n = self.n
+        self.observation_space = spaces.Box(-10.0, 10.0, (len(OBS_NAMES),), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        # preallocated state (filled in reset)
+        self._x = np.zeros(n)
+        self._v = np.zeros(n)
+        self._len = np.full(n, self._veh_len)
+        self._acc = np.zeros(n)
+        self._reg = np.zeros(n, np.int64)
+        self._gap = np.zeros(n)
+        self._dem = np.zeros(n)
+        self._ov = np.full(n, np.nan)
+        self._hb = np.zeros(n, np.int64)
+        self._coll = np.zeros(n, np.int64)
+        self._stats = np.zeros(_STATS)
+        self._vs = np.zeros(n)
+        self._obs = np.zeros(len(OBS_NAMES), np.float32)
+        self._P = np.zeros((len(FIELDS), n))
+        self._P_normal = self._P.copy()
+        self._P_distracted: np.ndarray | None = None
+        self._t = 0.0
+        self._steps = 0
+        self._last_acc = 0.0
+        self._ep = {"collisions": 0, "hard_braking": 0}
+        self._background: np.ndarray | None = None
+        self.params: DriverParams | None = None
+
+    # -- configuration ------------------------------------------------------------------------
+    def _validate(self) -> None:
+        cfg = self.config
+        self._fixed_params: DriverParams | None = None
+        self.n = _validate_int(cfg, "n_vehicles", 2)
+        self.ring_length = _validate_positive(cfg, "ring_length")
+        self._veh_len = _validate_positive(cfg, "vehicle_length")
+        if self.ring_length <= self.n * self._veh_len:
+            raise ValueError(f"config['ring_length']={self.ring_length} m leaves no gap for "
+                             f"{self.n} vehicles of {self._veh_len} m")
+        try:
+            self._model = model_id(cfg["model"])
+        except ValueError as exc:
+            raise ValueError(f"config['model']: {exc}") from None
+        self.dt = _validate_positive(cfg, "dt")
+        self.action_repeat = _validate_int(cfg, "action_repeat", 1)
+        self.duration = _validate_positive(cfg, "duration")
+        self.warmup = _validate_positive(cfg, "warmup", allow_zero=True)
+        self._jitter = _validate_positive(cfg, "initial_jitter", allow_zero=True)
+        self.mean_gap = self.ring_length / self.n - self._veh_len
+        if self._jitter >= 0.5 * self.mean_gap:
+            raise ValueError(f"config['initial_jitter']={self._jitter} m must be below half the "
+                             f"mean gap ({0.5 * self.mean_gap:.3g} m)")
+        if cfg["initial_speed"] is not None:
+            _validate_positive(cfg, "initial_speed", allow_zero=True)
+        for key in ("max_accel", "max_decel", "hard_braking", "speed_scale"):
+            _validate_positive(cfg, key)
+        for key in ("speed_reward", "speed_std_penalty", "jerk_penalty", "hard_braking_penalty",
+                    "collision_penalty"):
+            try:
+                val = float(cfg[key])
+            except (TypeError, ValueError):
+                raise ValueError(f"config[{key!r}] must be a number, got {cfg[key]!r}") from None
+            if not math.isfinite(val):
+                raise ValueError(f"config[{key!r}] must be finite, got {cfg[key]!r}")
+        ctrl = cfg["controlled_vehicle"]
+        if ctrl is None:
+            self.controlled = -1
+        else:
+            if isinstance(ctrl, bool) or not isinstance(ctrl, (int, np.integer)) \
+                    or not 0 <= ctrl < self.n:
+                raise ValueError(f"config['controlled_vehicle'] must be None or an index in "
+                                 f"[0, {self.n}), got {ctrl!r}")
+            self.controlled = int(ctrl)
+        _validate_int(cfg, "screen_size", 16)
+        self.max_steps = max(1, int(round(self.duration / (self.dt * self.action_repeat))))
+        self._warmup_steps = int(round(self.warmup / self.dt))
+        overrides = cfg["driver_overrides"] or {}
+        if not isinstance(overrides, Mapping):
+            raise ValueError("config['driver_overrides'] must be a dict of DriverParams fields")
+        bad = sorted(set(overrides) - set(FIELDS))
+        if bad:
+            raise ValueError(f"config['driver_overrides'] has unknown field(s) {bad}; "
+                             f"expected some of {list(FIELDS)}")
+        self._overrides = dict(overrides)
+        self._population = self._resolve_population(cfg["population"])
+        self._schedule = self._resolve_schedule(cfg["distraction"])
+        if isinstance(self._population, DriverParams):
+            self._fixed_params = self._finish_params(self._population)
+
+    def _resolve_population(self, pop: Any) -> Any:
+        if pop is None:
+            return DEFAULT_DRIVER
+        if isinstance(pop, DriverParams):
+            if pop.shape not in ((), (self.n,)):
+                raise ValueError(f"config['population'] DriverParams has shape {pop.shape}; "
+                                 f"expected () or ({self.n},)")
+            return pop
+        if isinstance(pop, Mapping) and set(pop) <= set(FIELDS):
+            try:
+                return DEFAULT_DRIVER.replace(**pop)
+            except ValueError as exc:
+                raise ValueError(f"config['population']: {exc}") from None
+        if hasattr(pop, "sample"):
+            return pop
+        try:
+            from ..population import as_population
+        except ImportError:  # pragma: no cover - population module absent
+            raise ValueError("config['population'] must be DriverParams or a dict of its "
+                             "fields (driver populations are not available)") from None
+        try:
+            return as_population(pop)
+        except (ValueError, FileNotFoundError, KeyError, TypeError) as exc:
+            raise ValueError(f"config['population']: {exc}") from exc
+
+    @staticmethod
+    def _resolve_schedule(dist: Any) -> Any:
+        if dist is None:
+            return None
+        if hasattr(dist, "demand") and hasattr(dist, "reset"):
+            return dist
+        if not isinstance(dist, Mapping):
+            raise ValueError("config['distraction'] must be None, a make_schedule config dict "
+                             f"or a DistractionSchedule, got {type(dist).__name__}")
+        from ..distraction import make_schedule
+        try:
+            return make_schedule(dict(dist))
+        except ValueError as exc:
+            raise ValueError(f"config['distraction']: {exc}") from exc
+
+    def _finish_params(self, p: DriverParams) -> DriverParams:
+        if self._overrides:
+            try:
+                p = p.replace(**self._overrides)
+            except ValueError as exc:
+                raise ValueError(f"config['driver_overrides']: {exc}") from None
+        return p.broadcast_to((self.n,))
+
+    # -- gymnasium API ------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        rng = self.np_random
+        n = self.n
+        if self._fixed_params is not None:
+            p = self._fixed_params
+        else:
+            p = self._finish_params(self._population.sample(n, rng))
+        self.params = p
+        for k, name in enumerate(FIELDS):
+            self._P[k] = getattr(p, name)
+        self._P_normal = self._P.copy()
+        self._P_distracted = None
+        if self._schedule is not None and getattr(self._schedule, "switches", False):
+            d = self._schedule.distracted
+            pd = d if isinstance(d, DriverParams) else self._resolve_population(d)
+            pd = pd if isinstance(pd, DriverParams) else pd.sample(n, rng)
+            pd = self._finish_params(pd)
+            self._P_distracted = np.stack([np.asarray(getattr(pd, f), float) for f in FIELDS])
+        spacing = self.ring_length / n
+        self._x[:] = self.ring_length - spacing * np.arange(n)
+        if self._jitter:
+            self._x += rng.uniform(-self._jitter, self._jitter, n)
+        v0 = self.config["initial_speed"]
+        if v0 is None:
+            self._v[:] = equilibrium_speed(self.mean_gap, p, model=("idm", "idm+",
+                                                                     "idmts")[self._model])
+        else:
+            self._v[:] = float(v0)
+        self._acc[:] = 0.0
+        self._gap[:] = self.mean_gap
+        self._reg[:] = 0
+        self._hb[:] = 0
+        self._coll[:] = 0
+        self._ov[:] = np.nan
+        self._dem[:] = 0.0
+        self._t = 0.0
+        self._steps = 0
+        self._last_acc = 0.0
+        self._ep = {"collisions": 0, "hard_braking": 0}
+        self._stats[:] = 0.0
+        self._stats[_S_MINGAP] = self._stats[_S_MINTTC] = np.inf
+        if self._schedule is not None:
+            self._schedule.reset(n, rng)
+        if self._warmup_steps:
+            if self._schedule is None:
+                self._integrate(self._warmup_steps, control=False)
+            else:  # sample the schedule as often as under control
+                left = self._warmup_steps
+                while left > 0:
+                    k = min(left, self.action_repeat)
+                    self._integrate(k, control=False)
+                    left -= k
+            self._ep = {"collisions": 0, "hard_braking": 0}
+        ego = max(self.controlled, 0)
+        self._last_acc = float(self._acc[ego])
+        return self._observation(), self._info()
+
+    def _integrate(self, n_sub: int, control: bool) -> None:
+        if self._schedule is not None:
+            self._dem[:] = self._schedule.demand(self._t)
+            if self._P_distracted is not None:
+                active = self._schedule.active(self._t)
+                np.copyto(self._P, np.where(active, self._P_distracted, self._P_normal))
+        ctrl = self.controlled if control else -1
+        _advance(self._model, self._x, self._v, self._len, self.ring_length, self._dem,
+                 self._ov, self.dt, n_sub, self._P, self._acc, self._reg, self._gap,
+                 self._vs, ctrl, self.config["hard_braking"], self._hb, self._coll, self._stats)
+        self._t += n_sub * self.dt
+        self._ep["collisions"] += int(self._stats[_S_COLL])
+        self._ep["hard_braking"] += int(self._stats[_S_HB])
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        cfg = self.config
+        ctrl = self.controlled
+        if ctrl >= 0:
+            u = float(np.asarray(action, dtype=float).reshape(-1)[0])
+            if not math.isfinite(u):
+                u = 0.0
+            u = min(max(u, -1.0), 1.0)
+            acc_cmd = u * (cfg["max_accel"] if u >= 0.0 else cfg["max_decel"])
+            self._ov[ctrl] = acc_cmd
+        self._integrate(self.action_repeat, control=True)
+        self._steps += 1
+        st = self._stats
+        nsub = st[_S_NSUB]
+        mean_speed = st[_S_SUMV] / nsub
+        speed_std = st[_S_SUMSTD] / nsub
+        ego = max(ctrl, 0)
+        ego_acc = float(self._acc[ego])
+        jerk = (ego_acc - self._last_acc) / (cfg["max_accel"] + cfg["max_decel"])
+        self._last_acc = ego_acc
+        scale = cfg["speed_scale"]
+        reward = (cfg["speed_reward"] * mean_speed / scale
+                  - cfg["speed_std_penalty"] * speed_std / scale
+                  - cfg["jerk_penalty"] * jerk * jerk
+                  - cfg["hard_braking_penalty"] * st[_S_HB]
+                  - cfg["collision_penalty"] * st[_S_COLL])
+        terminated = bool(cfg["terminate_on_collision"] and st[_S_NCONTACT] > 0)
+        truncated = self._steps >= self.max_steps
+        info = self._info()
+        info["mean_speed"] = float(mean_speed)
+        info["speed_std"] = float(speed_std)
+        return self._observation(), float(reward), terminated, truncated, info
+
+    def _observation(self) -> np.ndarray:
+        cfg = self.config
+        _observe(self._x, self._v, self._len, self.ring_length, max(self.controlled, 0),
+                 self._last_acc, cfg["speed_scale"], self.mean_gap, cfg["max_accel"], self._obs)
+        return self._obs.copy()
+
+    def _info(self) -> dict[str, Any]:
+        st = self._stats
+        human = max(st[_S_HUMAN_STEPS], 1.0)
+        v = self._v
+        return {
+            "t": self._t,
+            "mean_speed": float(v.mean()),
+            "speed_std": float(v.std()),
+            "share_fdr": float(st[_S_R0] / human),
+            "share_cfr": float(st[_S_R1] / human),
+            "share_bar": float(st[_S_R2] / human),
+            "min_gap": float(st[_S_MINGAP]),
+            "min_ttc": float(st[_S_MINTTC]),
+            "collisions": int(st[_S_COLL]),
+            "hard_braking": int(st[_S_HB]),
+            "episode_collisions": self._ep["collisions"],
+            "episode_hard_braking": self._ep["hard_braking"],
+            "ego_speed": float(v[max(self.controlled, 0)]),
+            "ego_acc": float(self._acc[max(self.controlled, 0)]),
+        }
+
+    # -- helpers for analysis -----------------------------------------------------------------
+    @property
+    def positions(self) -> np.ndarray:
+        """Front positions (m, unwrapped; vehicle i follows vehicle i-1)."""
+        return self._x.copy()
+
+    @property
+    def speeds(self) -> np.ndarray:
+        """Speeds (m/s)."""
+        return self._v.copy()
+
+    @property
+    def gaps(self) -> np.ndarray:
+        """Current bumper-to-bumper gaps (m) to each vehicle's leader."""
+        lead_rear = np.roll(self._x - self._len, 1)
+        lead_rear[0] += self.ring_length
+        return lead_rear - self._x
+
+    @property
+    def time(self) -> float:
+        """Simulated time since reset (s), warm-up included."""
+        return self._t
+
+    # -- rendering ----------------------------------------------------------------------------
+    def render(self) -> np.ndarray | None:
+        """An RGB image (H, W, 3 uint8) of the ring: vehicles coloured from red (stopped) to
+        green (``speed_scale`` or faster); the controlled vehicle is blue."""
+        if self.render_mode != "rgb_array":
+            return None
+        size = int(self.config["screen_size"])
+        if self._background is None:
+            yy, xx = np.mgrid[0:size, 0:size]
+            r = np.hypot(xx - size / 2, yy - size / 2)
+            img = np.full((size, size, 3), 255, np.uint8)
+            radius = 0.4 * size
+            road = np.abs(r - radius) < max(2.0, 0.03 * size)
+            img[road] = (170, 170, 170)
+            self._background = img
+        img = self._background.copy()
+        radius = 0.4 * size
+        theta = 2 * np.pi * np.mod(self._x, self.ring_length) / self.ring_length
+        cx = np.round(size / 2 + radius * np.cos(theta)).astype(int)
+        cy = np.round(size / 2 - radius * np.sin(theta)).astype(int)
+        frac = np.clip(self._v / self.config["speed_scale"], 0.0, 1.0)
+        colours = np.stack([255 * (1 - frac), 200 * frac, np.zeros_like(frac)], 1).astype(np.uint8)
+        if self.controlled >= 0:
+            colours[self.controlled] = (0, 60, 255)
+        half = max(1, int(0.012 * size)) if self.n <= 200 else 1
+        for i in range(self.n):
+            img[max(cy[i] - half, 0):cy[i] + half + 1, max(cx[i] - half, 0):cx[i] + half + 1] = \
+                colours[i]
+        return img
+
+
+__all__ = ["DEFAULT_DRIVER", "OBS_NAMES", "PlatoonEnv"]
