@@ -1,0 +1,29 @@
+# idmts/platoon-v0: Sugiyama-style ring road of IDMTS drivers, the agent drives vehicle 0.
+# Every key is optional (these are the defaults); gym.make("idmts/platoon-v0", config=...)
+# rejects unknown keys by name. SI units.
+n_vehicles: 22
+ring_length: 230.0          # m (Sugiyama et al. 2008)
+vehicle_length: 5.0         # m
+model: idmts                # idmts | idm+ | idm
+population: null            # null = default driver (a 1.0, b 1.5, s0 2, v0 30, T 1.0, delta 0.5, gamma 3);
+                            # or a population name (configs/populations), or a dict of DriverParams fields
+driver_overrides: null      # e.g. {delta: 0.8}: set on every sampled driver
+distraction: null           # make_schedule config, e.g. {type: fixed, intervals: [[60, 120]], demand: 0.3}
+controlled_vehicle: 0       # null = all-human ring (actions ignored)
+dt: 0.1                     # s, integration step
+action_repeat: 5            # integration steps per agent step (agent acts every 0.5 s)
+duration: 300.0             # s under control per episode
+warmup: 60.0                # s of all-human driving after reset
+initial_jitter: 1.0         # m, uniform noise on the start positions
+initial_speed: null         # m/s; null = each driver's equilibrium speed at the mean gap
+max_accel: 1.5              # m/s2, action +1
+max_decel: 3.0              # m/s2, action -1
+hard_braking: 3.0           # m/s2, deceleration threshold of a hard-braking event
+speed_scale: 10.0           # m/s, observation and reward normalisation
+speed_reward: 1.0
+speed_std_penalty: 1.0
+jerk_penalty: 0.1
+hard_braking_penalty: 0.1
+collision_penalty: 10.0
+terminate_on_collision: true
+screen_size: 400
