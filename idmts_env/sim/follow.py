@@ -47,11 +47,11 @@ def _follow_row_record(model, k, dt, rear, vl, d, o, x, v, A, B, S0, V0, TT, DL,
         e = gap - o
         sse[j] += e * e
         min_gap[j] = min(min_gap[j], gap)
-        X[j, k] = x[j]
-        V[j, k] = v[j]
-        G[j, k] = gap
-        ACC[j, k] = acc
-        REG[j, k] = reg
+        X[k, j] = x[j]
+        V[k, j] = v[j]
+        G[k, j] = gap
+        ACC[k, j] = acc
+        REG[k, j] = reg
         x[j], v[j] = ballistic(x[j], v[j], acc, dt)
 
 
@@ -229,8 +229,9 @@ def follow_leader(
         np.broadcast_to(np.asarray(demand, float), tshape + (N,)).reshape(P, N), None)
     if np.any(~np.isfinite(x0b)) or np.any(~np.isfinite(v0b)) or np.any(v0b < 0):
         raise ValueError("x0 must be finite and v0 finite and >= 0")
-    X, V, G, ACC = (np.full((P, K, N), np.nan) for _ in range(4))
-    REG = np.full((P, K, N), -1, np.int64)
+    # recorded as (P, N, K): contiguous stores in the candidate loop
+    X, V, G, ACC = (np.full((P, N, K), np.nan) for _ in range(4))
+    REG = np.full((P, N, K), -1, np.int64)
     sse = np.zeros((P, K))
     mg = np.full((P, K), np.inf)
     ll = np.ascontiguousarray(np.broadcast_to(np.asarray(leader_length, float), tshape).reshape(P))
@@ -243,7 +244,7 @@ def follow_leader(
     inv[order] = np.arange(B)
 
     def back(arr: np.ndarray) -> np.ndarray:
-        return arr.reshape(B, N)[inv].reshape(batch + (N,))
+        return arr.transpose(0, 2, 1).reshape(B, N)[inv].reshape(batch + (N,))
 
     g = back(G)
     hit = np.nan_to_num(g, nan=1.0) <= 0.0
