@@ -1,0 +1,399 @@
+"""highway-env vehicle behaviours driven by the IDM+ and IDMTS laws of :mod:`idmts_env.models`.
+
+``IDMPlusVehicle`` and ``IDMTSVehicle`` subclass highway-env's ``IDMVehicle``: lane changes stay
+MOBIL's, the longitudinal acceleration is the package's compiled scalar law
+(:func:`idmts_env.models.law`) on the bumper-to-bumper gap. They drop into any stock highway-env
+environment::
+
+    gym.make("highway-v0", config={"other_vehicles_type": "idmts_env.vehicles.IDMTSVehicle"})
+
+Differences from ``IDMVehicle`` (all deliberate):
+
+- Parameters are per instance (``vehicle.driver``, a scalar DriverParams), drawn from the
+  class's population (``POPULATION``, a name under ``configs/populations``, a path, a mapping
+  or a DriverPopulation; an instance may set ``vehicle.population``). ``randomize_behavior()``
+  draws a new driver from that population unless the driver was preset
+  (``driver=...`` or :meth:`DriverVehicle.set_driver`).
+- The desired speed is the driver's v0 from the population, not the spawn speed highway-env
+  writes into ``target_speed``; ``target_speed`` is overwritten with v0 so that highway-env
+  code that reads it (rewards, rendering) sees the driver's desired speed. As in
+  ``IDMVehicle``, v0 is capped by the lane's speed limit where the lane has one.
+- When MOBIL asks for the acceleration of another vehicle, a vehicle of these classes is
+  predicted with its own parameters and current demand; any other vehicle with the asking
+  driver's parameters and the other vehicle's ``target_speed``.
+- Speed never becomes negative: highway-env integrates with forward Euler (x += v dt,
+  v += a dt), so the commanded deceleration is limited to v / dt over each step.
+- The command is clipped to [-MAX_BRAKING, ACC_MAX] (9 and 6 m/s2); IDMVehicle clips at +-6.
+
+After every ``act()`` a vehicle exposes ``regime`` (0 FDR, 1 CFR, 2 BAR; the binding one when a
+lane change makes the target lane's leader binding), ``task_saturation`` (TS = (v T / s +
+demand) / capacity), ``gap`` (m, bumper to bumper, to the leader in its lane; inf without one),
+``ttc`` (s, gap / closing speed; inf when not closing in) and ``commanded_acceleration``.
+``demand`` (secondary-task demand, units of nominal task capacity) is set from outside, e.g. by
+a distraction schedule; :meth:`DriverVehicle.set_distracted` switches to a distracted
+parameter set.
+
+Bound classes: :func:`population_class` returns a subclass bound to a population;
+dotted paths ``idmts_env.vehicles.NGSIMIDMTSVehicle`` etc. name the shipped ones, and
+``idmts_env.vehicles.IDMTSVehicle__<population name>`` resolves any population name of
+``configs/populations``, also in a fresh process.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.kinematics import Vehicle
+
+from .models import S_MIN, DriverParams, law, model_id
+from .population import DriverPopulation, as_population
+
+_POPULATION_CACHE: dict[Any, DriverPopulation] = {}
+
+
+def load_population(value: Any) -> DriverPopulation:
+    """A DriverPopulation from a name/path/mapping/population, cached by name or path."""
+    if isinstance(value, DriverPopulation):
+        return value
+    if isinstance(value, (str, Path)):
+        key = str(value)
+        pop = _POPULATION_CACHE.get(key)
+        if pop is None:
+            pop = _POPULATION_CACHE[key] = as_population(value)
+        return pop
+    if isinstance(value, Mapping):
+        return as_population(value)
+    raise ValueError(f"population must be a name, path, mapping or DriverPopulation, got "
+                     f"{type(value).__name__}")
+
+
+def check_population(pop: DriverPopulation, model: str, where: str = "population") -> None:
+    """IDMTS vehicles need an IDMTS population (an IDM+ one lacks delta and gamma)."""
+    if model == "idmts" and pop.model != "idmts":
+        raise ValueError(f"{where}: population {pop.name!r} is for model {pop.model!r}; "
+                         f"IDMTS vehicles need an 'idmts' population")
+
+
+class DriverVehicle(IDMVehicle):
+    """Base of the law-driven vehicles (use :class:`IDMPlusVehicle` or :class:`IDMTSVehicle`)."""
+
+    MODEL = "idm+"
+    POPULATION: Any = "ngsim_i80_idmplus"
+    """Population the class draws drivers from (name, path, mapping or DriverPopulation)."""
+    MAX_BRAKING = 9.0
+    """Largest deceleration commanded, m/s2 (about a tyre's limit on dry asphalt)."""
+
+    def __init__(self, road, position, heading: float = 0, speed: float = 0,
+                 target_lane_index=None, target_speed: float | None = None, route=None,
+                 enable_lane_change: bool = True, timer: float | None = None,
+                 driver: DriverParams | None = None, demand: float = 0.0) -> None:
+        super().__init__(road, position, heading, speed, target_lane_index, target_speed,
+                         route, enable_lane_change, timer)
+        self._model_id = model_id(self.MODEL)
+        self._driver: DriverParams | None = None
+        self._normal: DriverParams | None = None
+        self._distracted_driver: DriverParams | None = None
+        self._values: tuple[float, ...] | None = None
+        self._preset = False
+        self.distracted = False
+        self.demand = float(demand)
+        self.regime = -1
+        self.task_saturation = 0.0
+        self.gap = math.inf
+        self.ttc = math.inf
+        self.commanded_acceleration = 0.0
+        if driver is not None:
+            self.set_driver(driver)
+
+    # -- drivers ------------------------------------------------------------------------------
+    @classmethod
+    def get_population(cls) -> DriverPopulation:
+        """The class's population (loaded once)."""
+        pop = load_population(cls.POPULATION)
+        check_population(pop, cls.MODEL, f"{cls.__name__}.POPULATION")
+        return pop
+
+    def _population(self) -> DriverPopulation:
+        own = self.__dict__.get("population")
+        if own is None:
+            return self.get_population()
+        pop = load_population(own)
+        check_population(pop, self.MODEL, "population")
+        return pop
+
+    def _rng(self) -> np.random.Generator:
+        rng = getattr(self.road, "np_random", None) if self.road is not None else None
+        return rng if isinstance(rng, np.random.Generator) else np.random.default_rng()
+
+    @property
+    def driver(self) -> DriverParams:
+        """This driver's parameters now (the distracted set while switched), SI."""
+        if self._driver is None:
+            self._assign(self._population().sample_one(self._rng()), preset=False)
+        return self._driver
+
+    @driver.setter
+    def driver(self, params: DriverParams) -> None:
+        self.set_driver(params)
+
+    @property
+    def normal_driver(self) -> DriverParams:
+        """The driver's own (undistracted) parameters."""
+        self.driver  # noqa: B018 - draws one if needed
+        return self._normal
+
+    @property
+    def distracted_driver(self) -> DriverParams | None:
+        """The parameters used while distracted (None: no switching)."""
+        return self._distracted_driver
+
+    def set_driver(self, params: DriverParams, distracted: DriverParams | None = None,
+                   preset: bool = True) -> None:
+        """Give this vehicle a driver (scalar DriverParams, SI) and optionally a distracted
+        parameter set; a preset driver survives ``randomize_behavior()``."""
+        if not isinstance(params, DriverParams) or params.shape != ():
+            raise ValueError("driver must be a scalar DriverParams")
+        if distracted is not None and (not isinstance(distracted, DriverParams)
+                                       or distracted.shape != ()):
+            raise ValueError("distracted driver must be a scalar DriverParams")
+        self._distracted_driver = distracted
+        self._assign(params, preset)
+
+    def _assign(self, params: DriverParams, preset: bool) -> None:
+        self._normal = params
+        self._preset = preset
+        self._use(self._distracted_driver if self.distracted and self._distracted_driver
+                  is not None else params)
+
+    def _use(self, p: DriverParams) -> None:
+        self._driver = p
+        self._values = (float(p.a), float(p.b), float(p.s0), float(p.v0), float(p.T),
+                        float(p.delta), float(p.gamma), float(p.capacity))
+        self.target_speed = float(p.v0)
+
+    def set_distracted(self, flag: bool) -> None:
+        """Switch to (True) or back from (False) the distracted parameter set, if any."""
+        flag = bool(flag)
+        if flag == self.distracted:
+            return
+        self.distracted = flag
+        if self._driver is None:
+            self.driver  # noqa: B018
+        target = self._distracted_driver if flag and self._distracted_driver is not None \
+            else self._normal
+        if target is not self._driver:
+            self._use(target)
+
+    def randomize_behavior(self) -> None:
+        """Draw a new driver from this vehicle's population (a preset driver is kept)."""
+        if self._preset:
+            return
+        self._assign(self._population().sample_one(self._rng()), preset=False)
+
+    @classmethod
+    def create_from(cls, vehicle) -> DriverVehicle:
+        """Copy of ``vehicle``'s dynamic state; its driver and demand too if it has them."""
+        v = super().create_from(vehicle)
+        if isinstance(vehicle, DriverVehicle):
+            if vehicle._normal is not None:
+                v._distracted_driver = vehicle._distracted_driver
+                v.distracted = vehicle.distracted
+                v._assign(vehicle._normal, vehicle._preset)
+            v.demand = vehicle.demand
+            v.population = vehicle.__dict__.get("population")
+        return v
+
+    # -- longitudinal law ---------------------------------------------------------------------
+    def _law(self, ego, front) -> tuple[float, int, float, float]:
+        """(acceleration m/s2, regime, gap m, approach rate m/s) of ``ego`` behind ``front``."""
+        if isinstance(ego, DriverVehicle):
+            if ego._values is None:
+                ego.driver  # noqa: B018
+            a, b, s0, v0, T, delta, gamma, cap = ego._values
+            demand = ego.demand
+            mid = ego._model_id
+        else:
+            if self._values is None:
+                self.driver  # noqa: B018
+            a, b, s0, v0, T, delta, gamma, cap = self._values
+            v0 = float(getattr(ego, "target_speed", v0) or 0.0)
+            demand = 0.0
+            mid = self._model_id
+        lane = ego.lane
+        if lane is not None and lane.speed_limit is not None and v0 > lane.speed_limit:
+            v0 = lane.speed_limit
+        if v0 < 0.01:
+            v0 = 0.01
+        v = float(ego.speed)
+        if front is not None:
+            s = float(ego.lane_distance_to(front)) - 0.5 * (ego.LENGTH + front.LENGTH)
+            dv = v - float(front.speed) * math.cos(front.heading - ego.heading)
+            if s != s:  # NaN (no lane): treat as contact
+                s = S_MIN
+        else:
+            s, dv = math.inf, 0.0
+        acc, reg = law(mid, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, cap)
+        return acc, reg, s, dv
+
+    def acceleration(self, ego_vehicle, front_vehicle=None, rear_vehicle=None) -> float:
+        """Acceleration command (m/s2) of ``ego_vehicle`` behind ``front_vehicle`` (highway-env's
+        signature; also used by MOBIL for neighbours)."""
+        if not ego_vehicle or not isinstance(ego_vehicle, Vehicle):
+            return 0.0
+        return self._law(ego_vehicle, front_vehicle)[0]
+
+    def desired_gap(self, ego_vehicle, front_vehicle=None, projected: bool = True) -> float:
+        """Desired centre-to-centre distance (m): s* of Eq. (8) with the max, plus half of both
+        lengths (highway-env compares it with ``lane_distance_to``)."""
+        p = ego_vehicle.driver if isinstance(ego_vehicle, DriverVehicle) else self.driver
+        v = max(float(ego_vehicle.speed), 0.0)
+        dv = v - float(front_vehicle.speed) if front_vehicle is not None else 0.0
+        z = v * p.T + v * dv / (2.0 * math.sqrt(p.a * p.b))
+        half = 0.5 * (ego_vehicle.LENGTH + (front_vehicle.LENGTH if front_vehicle else 0.0))
+        return p.s0 + max(z, 0.0) + half
+
+    def act(self, action: dict | str | None = None) -> None:
+        """MOBIL lane change and steering as IDMVehicle; acceleration from the law."""
+        if self.crashed:
+            return
+        self.follow_road()
+        if self.enable_lane_change:
+            self.change_lane_policy()
+        steering = float(self.steering_control(self.target_lane_index))
+        steering = min(max(steering, -self.MAX_STEERING_ANGLE), self.MAX_STEERING_ANGLE)
+        front, _ = self.road.neighbour_vehicles(self, self.lane_index)
+        acc, reg, s, dv = self._law(self, front)
+        if self.lane_index != self.target_lane_index:
+            front2, _ = self.road.neighbour_vehicles(self, self.target_lane_index)
+            acc2, reg2, _, _ = self._law(self, front2)
+            if acc2 < acc:
+                acc, reg = acc2, reg2
+        acc = min(max(acc, -self.MAX_BRAKING), self.ACC_MAX)
+        _, _, _, _, T, _, _, cap = self._values
+        v = max(float(self.speed), 0.0)
+        self.regime = int(reg)
+        self.gap = s
+        self.ttc = s / dv if (front is not None and dv > 0.0) else math.inf
+        self.task_saturation = (v * T / max(s, S_MIN) + self.demand) / cap
+        self.commanded_acceleration = acc
+        Vehicle.act(self, {"steering": steering, "acceleration": acc})
+
+    def step(self, dt: float) -> None:
+        """Advance by ``dt`` (s) with highway-env's integrator, never below zero speed."""
+        if not self.crashed and dt > 0:
+            floor = -max(float(self.speed), 0.0) / dt
+            if self.action["acceleration"] < floor:
+                self.action["acceleration"] = floor
+        super().step(dt)
+
+
+class IDMPlusVehicle(DriverVehicle):
+    """IDM+ driver (Schakel et al. 2012): a min[free road, interaction]; no adaptation."""
+
+    MODEL = "idm+"
+    POPULATION: Any = "ngsim_i80_idmplus"
+
+
+class IDMTSVehicle(DriverVehicle):
+    """IDMTS driver (Eq. 10): IDM+ plus the task-saturation behaviour-adaptation regime."""
+
+    MODEL = "idmts"
+    POPULATION: Any = "ngsim_i80"
+
+
+_BASES: dict[str, type[DriverVehicle]] = {"idm+": IDMPlusVehicle, "idmts": IDMTSVehicle}
+_BOUND: dict[Any, type[DriverVehicle]] = {}
+
+
+def _ident(text: str) -> str:
+    return re.sub(r"\W", "_", text)
+
+
+def population_class(population: Any, model: str | None = None) -> type[DriverVehicle]:
+    """A vehicle class drawing its drivers from ``population`` (name, path, mapping or
+    DriverPopulation); ``model`` defaults to the population's own ("idm+" | "idmts").
+
+    For a population name of ``configs/populations`` the class is also reachable by dotted
+    path ``idmts_env.vehicles.<IDMTSVehicle|IDMPlusVehicle>__<name>``, e.g. as highway-env's
+    ``other_vehicles_type``."""
+    pop = load_population(population)
+    model = (model or pop.model).lower().replace("plus", "+")
+    if model not in _BASES:
+        raise ValueError(f"model must be 'idm+' or 'idmts', got {model!r}")
+    check_population(pop, model)
+    key = (model, str(population) if isinstance(population, (str, Path)) else id(pop))
+    cls = _BOUND.get(key)
+    if cls is None:
+        base = _BASES[model]
+        if isinstance(population, str) and re.fullmatch(r"\w+", population):
+            name = f"{base.__name__}__{population}"
+        else:
+            name = f"{base.__name__}__{_ident(pop.name)}_{len(_BOUND)}"
+        cls = type(name, (base,), {"POPULATION": pop, "__module__": __name__,
+                                   "__qualname__": name,
+                                   "__doc__": f"{base.__doc__} Population: {pop.name}."})
+        _BOUND[key] = cls
+        globals()[name] = cls
+    return cls
+
+
+class NGSIMIDMTSVehicle(IDMTSVehicle):
+    """IDMTS drivers of NGSIM I-80 (paper Table 5)."""
+
+    POPULATION = "ngsim_i80"
+
+
+class NGSIMIDMPlusVehicle(IDMPlusVehicle):
+    """IDM+ drivers of NGSIM I-80 (paper Table 5)."""
+
+    POPULATION = "ngsim_i80_idmplus"
+
+
+class SimulatorNormalIDMTSVehicle(IDMTSVehicle):
+    """IDMTS drivers of the driving-simulator study, normal driving (paper Table 3)."""
+
+    POPULATION = "simulator_normal_idmts"
+
+
+class SimulatorDistractedIDMTSVehicle(IDMTSVehicle):
+    """IDMTS drivers of the driving-simulator study, distracted driving (paper Table 4)."""
+
+    POPULATION = "simulator_distracted_idmts"
+
+
+class SimulatorNormalIDMPlusVehicle(IDMPlusVehicle):
+    """IDM+ drivers of the driving-simulator study, normal driving (paper Table 3)."""
+
+    POPULATION = "simulator_normal_idmplus"
+
+
+class SimulatorDistractedIDMPlusVehicle(IDMPlusVehicle):
+    """IDM+ drivers of the driving-simulator study, distracted driving (paper Table 4)."""
+
+    POPULATION = "simulator_distracted_idmplus"
+
+
+def __getattr__(name: str) -> Any:
+    """Resolve ``IDMTSVehicle__<population>`` / ``IDMPlusVehicle__<population>`` on demand."""
+    m = re.fullmatch(r"(IDMTSVehicle|IDMPlusVehicle)__(\w+)", name)
+    if m is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    model = "idmts" if m.group(1) == "IDMTSVehicle" else "idm+"
+    try:
+        return population_class(m.group(2), model)
+    except FileNotFoundError as exc:
+        raise AttributeError(str(exc)) from None
+
+
+__all__ = [
+    "DriverVehicle", "IDMPlusVehicle", "IDMTSVehicle", "NGSIMIDMPlusVehicle",
+    "NGSIMIDMTSVehicle", "SimulatorDistractedIDMPlusVehicle", "SimulatorDistractedIDMTSVehicle",
+    "SimulatorNormalIDMPlusVehicle", "SimulatorNormalIDMTSVehicle", "check_population",
+    "load_population", "population_class",
+]
