@@ -1,0 +1,1 @@
+"""Calibration of IDM / IDM+ / IDMTS on leader-follower trajectories (paper §5-§6)."""

@@ -1,0 +1,412 @@
+"""``idmts calibrate``: fit IDM / IDM+ / IDMTS to leader-follower pairs and write the results.
+
+Pairs are calibrated in chunks; each finished chunk is written at once (``<out>/chunks/``), so
+an interrupted run loses at most the chunks in progress and ``--resume`` continues with the
+pairs still missing. Chunks run in this process, in local worker processes (``--workers N``)
+or on a Dask cluster (``--backend dask --scheduler ADDR``); every pair's random stream comes from
+(seed, pair_id, model), so all three give the same numbers. Output (DESIGN.md §4):
+``params.csv``, ``summary.md``, ``population_<model>.yaml``, each written atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+DEFAULTS: dict[str, Any] = {
+    "models": "idm+,idmts", "pop": 200, "iters": 100, "seed": 0, "method": "woa+polish",
+    "gamma": "categorical", "gamma_max": 4.0, "chunk_size": 8, "workers": 1,
+    "out": "idmts-calibration", "filter": "auto", "cal_fraction": 0.7,
+    "polish_method": "L-BFGS-B", "polish_maxfev": 600,
+}
+"""Built-in defaults; ``configs/calibration/default.yaml`` overrides them when present."""
+
+METHOD_CHOICES = ("woa", "woa+polish", "de", "de+polish")
+
+
+def _config_defaults(name: str = "default") -> dict[str, Any]:
+    out = dict(DEFAULTS)
+    try:
+        import yaml
+
+        from ..paths import config_path
+
+        with open(config_path("calibration", name)) as fh:
+            cfg = yaml.safe_load(fh) or {}
+        out.update({k.replace("-", "_"): v for k, v in cfg.items()})
+    except (FileNotFoundError, OSError):
+        pass
+    return out
+
+
+def configure_calibrate(parser: argparse.ArgumentParser) -> None:
+    """Flags of ``idmts calibrate`` (defaults from configs/calibration/default.yaml)."""
+    d = _config_defaults()
+    parser.add_argument("--data", default=None, metavar="CSV",
+                        help="pair CSV (gzip or not) or raw NGSIM trajectory file; default: the "
+                             "bundled NGSIM I-80 sample")
+    parser.add_argument("--models", default=d["models"],
+                        help="comma-separated: idm, idm+, idmts (default %(default)s)")
+    parser.add_argument("--pop", type=int, default=d["pop"], help="population (%(default)s)")
+    parser.add_argument("--iters", type=int, default=d["iters"],
+                        help="iterations (%(default)s; pop x iters evaluations per pair)")
+    parser.add_argument("--seed", type=int, default=d["seed"], help="seed (%(default)s)")
+    parser.add_argument("--method", default=d["method"], choices=METHOD_CHOICES,
+                        help="optimiser: Whale Optimization, optionally polished by a bounded "
+                             "local search, or differential evolution (default %(default)s)")
+    parser.add_argument("--gamma", default=d["gamma"], choices=("categorical", "continuous"),
+                        help="IDMTS gamma in {1..gamma-max} or in [1, gamma-max]")
+    parser.add_argument("--gamma-max", type=float, default=d["gamma_max"],
+                        help="upper bound of gamma (Table 2: 4)")
+    parser.add_argument("--pairs", default=None,
+                        help="pair ids to calibrate, e.g. 0,3,10-20")
+    parser.add_argument("--limit", type=int, default=None, help="calibrate the first N pairs")
+    parser.add_argument("--filter", default=d["filter"], choices=("auto", "paper", "all"),
+                        help="'paper': rows with paper_filter true; 'auto': paper if the "
+                             "column exists (default %(default)s)")
+    parser.add_argument("--min-initial-dv", type=float, default=None,
+                        help="raw NGSIM input: minimum initial |speed difference| (m/s)")
+    parser.add_argument("--min-duration", type=float, default=60.0,
+                        help="raw NGSIM input: minimum pair duration (s)")
+    parser.add_argument("--workers", type=int, default=d["workers"],
+                        help="local worker processes (default %(default)s)")
+    parser.add_argument("--backend", default="local", choices=("local", "dask"))
+    parser.add_argument("--scheduler", default=None, metavar="ADDR",
+                        help="Dask scheduler address (tcp://host:port); without it a local "
+                             "Dask cluster of --workers processes is started")
+    parser.add_argument("--chunk-size", type=int, default=d["chunk_size"],
+                        help="pairs per chunk (%(default)s)")
+    parser.add_argument("--out", default=d["out"], help="output folder (%(default)s)")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue an interrupted run in --out")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _parse_pairs(text: str | None) -> list[int] | None:
+    if text is None:
+        return None
+    out: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        try:
+            if "-" in part[1:]:
+                lo, hi = part.split("-", 1) if not part.startswith("-") else (part, "")
+                out += list(range(int(lo), int(hi) + 1))
+            else:
+                out.append(int(part))
+        except ValueError:
+            raise ValueError(f"--pairs: cannot read {part!r}; use ids like 0,3,10-20") from None
+    return out
+
+
+def _models(text: str) -> list[str]:
+    from ..models import model_id
+
+    names = {0: "idm", 1: "idm+", 2: "idmts"}
+    out = []
+    for m in text.split(","):
+        if m.strip():
+            out.append(names[model_id(m.strip())])
+    if not out:
+        raise ValueError("--models: give at least one of idm, idm+, idmts")
+    return list(dict.fromkeys(out))
+
+
+def _fail(msg: str) -> int:
+    print(f"idmts calibrate: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    """Run the calibration; exit status 0, or 2 with a one-line message on bad input."""
+    import warnings
+
+    from .data import DataError
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("always")
+            return _run(args)
+    except DataError as exc:
+        return _fail(str(exc))
+    except (ValueError, FileNotFoundError) as exc:
+        return _fail(str(exc))
+    except KeyboardInterrupt:
+        print(f"\nidmts calibrate: interrupted; finished chunks are kept, continue with "
+              f"--resume --out {args.out}", file=sys.stderr)
+        return 130
+
+
+def _load(args: argparse.Namespace):
+    import pandas as pd
+
+    from .data import SAMPLE_PATH, is_ngsim_raw, load_ngsim_pairs, load_pairs
+
+    pairs = _parse_pairs(args.pairs)
+    path = Path(args.data) if args.data else SAMPLE_PATH
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such file")
+    if is_ngsim_raw(path):
+        batch = load_ngsim_pairs(path, min_duration=args.min_duration,
+                                 min_initial_dv=args.min_initial_dv)
+        if pairs is not None:
+            batch = batch.select(pairs)
+        used = "raw NGSIM extraction"
+    else:
+        flt = args.filter
+        if flt == "auto":
+            cols = pd.read_csv(path, nrows=0).columns
+            flt = "paper" if "paper_filter" in cols else "all"
+        batch = load_pairs(path, paper_filter=flt == "paper", pairs=pairs)
+        used = "paper_filter pairs" if flt == "paper" else "all pairs"
+    if args.limit is not None:
+        batch = batch.subset(slice(0, int(args.limit)))
+    return batch, path, used
+
+
+def _chunks(batch, done: set, models: list[str], size: int) -> list[tuple[str, Any]]:
+    import numpy as np
+
+    tasks = []
+    # heavier models first, so that parallel workers finish together
+    for m in sorted(models, key=lambda m: {"idmts": 0, "idm+": 1, "idm": 2}[m]):
+        todo = np.array([i for i, p in enumerate(batch.pair_id) if (int(p), m) not in done],
+                        dtype=np.int64)
+        for k in range(0, len(todo), size):
+            tasks.append((m, todo[k:k + size]))
+    return tasks
+
+
+def _run(args: argparse.Namespace) -> int:
+    import numpy as np
+    import pandas as pd
+    from tqdm.auto import tqdm
+
+    from .pipeline import RESULT_COLUMNS, CalibrationSettings, calibrate_chunk
+    from .report import write_atomic
+
+    if args.pop < 2 or args.iters < 1:
+        raise ValueError("--pop must be >= 2 and --iters >= 1")
+    if args.chunk_size < 1 or args.workers < 1:
+        raise ValueError("--chunk-size and --workers must be >= 1")
+    if args.gamma_max < 1:
+        raise ValueError("--gamma-max must be >= 1")
+    models = _models(args.models)
+    settings = CalibrationSettings(
+        pop=args.pop, iters=args.iters, seed=args.seed, method=args.method, gamma=args.gamma,
+        gamma_max=args.gamma_max,
+        cal_fraction=float(getattr(args, "cal_fraction", DEFAULTS["cal_fraction"])),
+        polish_method=getattr(args, "polish_method", DEFAULTS["polish_method"]),
+        polish_maxfev=int(getattr(args, "polish_maxfev", DEFAULTS["polish_maxfev"])))
+    batch, path, used = _load(args)
+    out = Path(args.out)
+    chunk_dir = out / "chunks"
+    manifest = {"data": str(path.resolve()), "selection": used, "pairs": args.pairs,
+                "limit": args.limit, "settings": settings.to_dict()}
+    done_rows: list[pd.DataFrame] = []
+    if args.resume and (out / "run.json").exists():
+        old = json.loads((out / "run.json").read_text())
+        diff = [k for k in ("data", "selection", "pairs", "limit") if old.get(k) != manifest[k]]
+        diff += [k for k, v in settings.to_dict().items() if old["settings"].get(k) != v]
+        if diff:
+            raise ValueError(f"--resume: {out} holds a run with other settings ({diff}); use "
+                             "the same flags or another --out")
+        for f in sorted(chunk_dir.glob("chunk-*.csv")):
+            done_rows.append(pd.read_csv(f))
+    else:
+        chunk_dir.mkdir(parents=True, exist_ok=True)
+        for f in chunk_dir.glob("chunk-*.csv"):
+            f.unlink()
+        write_atomic(out / "run.json", json.dumps(manifest, indent=1))
+    chunk_dir.mkdir(parents=True, exist_ok=True)
+    done = set()
+    for d in done_rows:
+        done |= {(int(p), str(m)) for p, m in zip(d["pair_id"], d["model"], strict=True)}
+    wanted = {(int(p), m) for p in batch.pair_id for m in models}
+    done &= wanted
+    tasks = _chunks(batch, done, models, args.chunk_size)
+    n_total = len(wanted)
+    print(f"calibrating {len(batch)} pairs ({used}) of {path.name} with "
+          f"{', '.join(m.upper() for m in models)}: {settings.method}, pop {settings.pop} x "
+          f"{settings.iters} iterations; {len(done)} of {n_total} pair-models done"
+          + (" (resumed)" if done else ""), flush=True)
+    t0 = time.perf_counter()
+    results = list(done_rows)
+    bar = tqdm(total=n_total, initial=len(done), unit="pair", disable=args.no_progress,
+               dynamic_ncols=True, file=sys.stderr)
+    best: dict[str, float] = {}
+
+    def finish(model: str, idx: np.ndarray, df: pd.DataFrame) -> None:
+        name = f"chunk-{model.replace('+', 'plus')}-{int(batch.pair_id[idx[0]])}-{len(idx)}.csv"
+        write_atomic(chunk_dir / name, df.to_csv(index=False))
+        results.append(df)
+        best[model] = min(best.get(model, np.inf), float(df["rmse_cal"].min()))
+        bar.update(len(idx))
+        bar.set_postfix_str(", ".join(f"{m} best {v:.2f} m" for m, v in best.items()))
+
+    sdict = settings.to_dict()
+    try:
+        if args.backend == "dask":
+            _run_dask(args, batch, tasks, sdict, finish)
+        elif args.workers > 1 and len(tasks) > 1:
+            _run_processes(args.workers, batch, tasks, sdict, finish)
+        else:
+            for m, idx in tasks:
+                finish(m, idx, calibrate_chunk(batch.subset(idx), m, sdict))
+    finally:
+        bar.close()
+    wall = time.perf_counter() - t0
+    params = pd.concat(results, ignore_index=True) if results else pd.DataFrame(
+        columns=list(RESULT_COLUMNS))
+    params = params.drop_duplicates(["pair_id", "model"], keep="last")
+    order = {int(p): i for i, p in enumerate(batch.pair_id)}
+    params = params[[(int(p), m) in wanted for p, m in zip(params["pair_id"], params["model"],
+                                                            strict=True)]]
+    params = params.assign(_m=params["model"].map({m: i for i, m in enumerate(models)}),
+                           _p=params["pair_id"].map(order)).sort_values(["_m", "_p"])
+    params = params[list(RESULT_COLUMNS)].reset_index(drop=True)
+    write_atomic(out / "params.csv", params.to_csv(index=False, float_format="%.6g"))
+    text = _summary(batch, params, models, settings, path, used, wall, out)
+    print(text.split("\n## Notes")[0])
+    print(f"wrote {out / 'params.csv'}, {out / 'summary.md'} and "
+          + ", ".join(str(out / f"population_{m}.yaml") for m in models))
+    return 0
+
+
+def _run_processes(workers: int, batch, tasks, sdict, finish) -> None:
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    from .pipeline import calibrate_chunk
+
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(["idmts_env.calibration.pipeline"])
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+        futs = {ex.submit(calibrate_chunk, batch.subset(idx), m, sdict): (m, idx)
+                for m, idx in tasks}
+        try:
+            for fut in as_completed(futs):
+                m, idx = futs[fut]
+                finish(m, idx, fut.result())
+        except BaseException:
+            for f in futs:
+                f.cancel()
+            raise
+
+
+def _run_dask(args: argparse.Namespace, batch, tasks, sdict, finish) -> None:
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise ValueError("--backend dask needs the 'distributed' package "
+                         "(pip install idmts-env[dask])") from None
+    from .pipeline import calibrate_chunk
+
+    cluster = None
+    if args.scheduler:
+        try:
+            client = Client(args.scheduler, timeout=20)
+        except (OSError, TimeoutError) as exc:
+            raise ValueError(f"--scheduler {args.scheduler}: cannot connect ({exc})") from None
+    else:
+        cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None)
+        client = Client(cluster)
+    try:
+        futs, flist = {}, []
+        for m, idx in tasks:
+            f = client.submit(calibrate_chunk, batch.subset(idx), m, sdict, pure=False)
+            futs[f.key] = (m, idx)
+            flist.append(f)
+        for fut in as_completed(flist):
+            m, idx = futs[fut.key]
+            finish(m, idx, fut.result())
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _summary(batch, params, models, settings, path, used, wall, out: Path) -> str:
+    from .report import (
+        idmts_vs_idmplus,
+        population_dict,
+        population_transfer,
+        table5_markdown,
+        write_atomic,
+        write_population,
+    )
+
+    cat = settings.gamma == "categorical"
+    lines = [f"# Calibration results: {path.name}", "",
+             f"{len(batch)} leader-follower pairs ({used}), models "
+             f"{', '.join(m.upper() for m in models)}; optimiser {settings.method}, population "
+             f"{settings.pop} x {settings.iters} iterations, seed {settings.seed}; gamma "
+             f"{settings.gamma} in [1, {settings.gamma_max:g}]; wall time {wall:.1f} s.", "",
+             "Goodness of fit: RMSE of the bumper-to-bumper gap (Eq. 43; spacing as measure of "
+             "performance and RMSE as goodness of fit, Punzo et al. 2021). RMSE calibration: "
+             f"first {settings.cal_fraction:.0%} of each pair; RMSE validation: last "
+             f"{1 - settings.cal_fraction:.0%}, simulated from the observed follower state at "
+             "its start with the calibrated parameters. v0 is in km/h in this table and in m/s "
+             "in params.csv. Paper: Kashifi, Table 5 (NGSIM I-80, 396 lane-2 pairs).", "",
+             "## Calibrated parameters (Table 5 layout)", "",
+             table5_markdown(params, models, cat), ""]
+    if "idm+" in models and "idmts" in models:
+        cmp_ = idmts_vs_idmplus(params)
+        worse = cmp_[cmp_["idmts_worse"]]
+        lines += ["## IDMTS against IDM+ per pair", "",
+                  f"IDMTS calibration RMSE lower than IDM+'s on "
+                  f"{int((cmp_['diff'] < -1e-3).sum())} pairs, equal within 1 mm on "
+                  f"{int((cmp_['diff'].abs() <= 1e-3).sum())}, higher on {len(worse)} "
+                  f"(mean difference {cmp_['diff'].mean():+.3f} m). Within Table 2 bounds "
+                  "IDMTS does not contain IDM+: a driver following closer than v*T has TS > 1, "
+                  "and the BAR term brakes whatever delta is; raising gamma's upper bound "
+                  "(--gamma-max) lets IDMTS approach IDM+ there.", ""]
+        if len(worse):
+            lines += ["| pair | IDM+ RMSE (m) | IDMTS RMSE (m) | IDMTS - IDM+ (m) |",
+                      "|---|---|---|---|"]
+            for pid, r in worse.sort_values("diff", ascending=False).iterrows():
+                lines.append(f"| {pid} | {r['idm+']:.3f} | {r['idmts']:.3f} | "
+                             f"{r['diff']:+.3f} |")
+            lines.append("")
+    lines += ["## Generalisation to unseen drivers (split by follower vehicle)", ""]
+    rows = []
+    for m in models:
+        tr = population_transfer(batch, params, m, settings.seed)
+        if tr:
+            rows.append(f"| {m.upper()} | {tr['n_cal_drivers']} / {tr['n_val_drivers']} | "
+                        f"{tr['own']:.2f} | {tr['median_set']:.2f} | {tr['random_member']:.2f}"
+                        f" | {tr['best_member']:.2f} |")
+    if rows:
+        lines += ["Follower vehicles split 70/30 (seeded). Each unseen driver's pair simulated "
+                  "over its whole duration with: its own calibrated parameters; the median "
+                  "parameter set of the calibration drivers; every calibration driver's set "
+                  "(mean: a randomly drawn driver of the population); the best of them. Mean "
+                  "gap RMSE (m) over the unseen drivers:", "",
+                  "| model | drivers cal / val | own | population median | random member | "
+                  "best member |", "|---|---|---|---|---|---|", *rows, ""]
+    else:
+        lines += ["Too few pairs for a split by driver.", ""]
+    lines += ["## Notes", "",
+              "* params.csv: one row per pair and model; v0 in m/s; delta and gamma empty for "
+              "IDM and IDM+.",
+              "* population_<model>.yaml: the per-pair parameter sets as an empirical driver "
+              "population (bootstrap), loadable with idmts_env.population.DriverPopulation.",
+              f"* Bounds: Table 2 (v0 36-120 km/h), gamma up to {settings.gamma_max:g}.", ""]
+    text = "\n".join(lines)
+    write_atomic(out / "summary.md", text)
+    for m in models:
+        if (params["model"] == m).any():
+            write_population(out / f"population_{m}.yaml", population_dict(
+                params, m, name=f"calibrated_{m.replace('+', 'plus')}",
+                source=f"idmts calibrate on {path.name} ({used}, "
+                       f"{int((params['model'] == m).sum())} pairs), {settings.method} "
+                       f"pop {settings.pop} x {settings.iters}",
+                categorical_gamma=cat, gamma_max=settings.gamma_max))
+    return text

@@ -1,0 +1,196 @@
+"""Results of a calibration run: Table 5 style summary, driver split, population YAML.
+
+``summary.md`` follows the layout of the paper's Table 5 (mean / std / min / max per parameter
+and RMSE, per model; v0 in km/h there, m/s in ``params.csv``) with the paper's values beside
+ours. The split by follower vehicle (70/30, seeded) measures how a population of parameter sets
+fitted on the calibration drivers reproduces drivers it has not seen.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from ..models import KMH
+from .data import PairBatch
+from .pipeline import model_fields, params_matrix, simulate_rmse
+
+PAPER_TABLE5: dict[str, dict[str, tuple[float, float, float, float]]] = {
+    "idm+": {"a": (2.16, 1.23, 0.73, 4.00), "b": (2.92, 1.39, 0.50, 4.50),
+             "s0": (2.23, 1.57, 0.5, 4.30), "v0": (96.76, 25.17, 54.16, 113.99),
+             "T": (2.06, 0.54, 0.50, 2.50), "rmse_cal": (4.72, 1.90, 1.08, 12.15),
+             "rmse_val": (5.32, 1.80, 2.45, 12.09)},
+    "idmts": {"a": (2.31, 1.15, 0.72, 4.00), "b": (2.52, 1.24, 0.50, 4.50),
+              "s0": (2.26, 1.28, 0.50, 5.23), "v0": (99.46, 23.39, 54.87, 115.54),
+              "T": (1.65, 0.58, 0.51, 2.50), "delta": (0.60, 0.29, 0.0, 0.9),
+              "gamma": (3.00, 1.06, 1.00, 4.00), "rmse_cal": (3.98, 2.08, 0.64, 12.23),
+              "rmse_val": (4.81, 1.72, 1.71, 11.45)},
+}
+"""The paper's Table 5 (NGSIM I-80, 396 lane-2 pairs): mean, std, min, max; v0 in km/h; the
+gamma 'mean' is its mode (categorical)."""
+
+LABELS = {"a": "a (m/s2)", "b": "b (m/s2)", "s0": "s0 (m)", "v0": "v0 (km/h)", "T": "T (s)",
+          "delta": "delta", "gamma": "gamma", "rmse_cal": "RMSE calibration (m)",
+          "rmse_val": "RMSE validation (m)"}
+
+
+def write_atomic(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` via a temporary file and ``os.replace`` (never half-written)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _stats(x: np.ndarray) -> tuple[float, float, float, float]:
+    x = np.asarray(x, float)
+    return (float(np.mean(x)), float(np.std(x, ddof=1)) if len(x) > 1 else 0.0,
+            float(np.min(x)), float(np.max(x)))
+
+
+def _mode(x: np.ndarray) -> float:
+    vals, counts = np.unique(np.rint(x), return_counts=True)
+    return float(vals[np.argmax(counts)])
+
+
+def table5(params: pd.DataFrame, model: str, categorical_gamma: bool = True
+           ) -> dict[str, tuple[float, float, float, float]]:
+    """Per-parameter and RMSE statistics of one model's rows (v0 in km/h; gamma's mean is its
+    mode when categorical)."""
+    rows = params[params["model"] == model]
+    out = {}
+    for f in model_fields(model) + ("rmse_cal", "rmse_val"):
+        x = rows[f].to_numpy(float)
+        if f == "v0":
+            x = x / KMH
+        st = _stats(x)
+        if f == "gamma" and categorical_gamma:
+            st = (_mode(x),) + st[1:]
+        out[f] = st
+    return out
+
+
+def table5_markdown(params: pd.DataFrame, models: list[str], categorical_gamma: bool = True,
+                    paper: bool = True) -> str:
+    """The Table 5 layout as markdown: per model, ours (mean std min max) and the paper's."""
+    lines = []
+    for m in models:
+        rows = params[params["model"] == m]
+        if len(rows) == 0:
+            continue
+        ours = table5(params, m, categorical_gamma)
+        pap = PAPER_TABLE5.get(m) if paper else None
+        head = f"| {m.upper()} ({len(rows)} pairs) | mean | std | min | max |"
+        sep = "|---|---|---|---|---|"
+        if pap:
+            head += " paper mean | paper std | paper min | paper max |"
+            sep += "---|---|---|---|"
+        lines += [head, sep]
+        for f, st in ours.items():
+            mean = f"{st[0]:.2f}" + ("*" if f == "gamma" and categorical_gamma else "")
+            cells = [mean] + [f"{v:.2f}" for v in st[1:]]
+            if pap:
+                ps = pap.get(f)
+                cells += [f"{v:.2f}" for v in ps] if ps else [""] * 4
+            lines.append(f"| {LABELS[f]} | " + " | ".join(cells) + " |")
+        lines.append("")
+    if categorical_gamma and any(m == "idmts" for m in models):
+        lines.append("\\* mode of gamma (categorical, values 1..gamma_max).")
+    return "\n".join(lines)
+
+
+def idmts_vs_idmplus(params: pd.DataFrame, tol: float = 1e-3) -> pd.DataFrame:
+    """Per pair: IDM+ and IDMTS calibration RMSE and their difference (IDMTS - IDM+)."""
+    a = params[params["model"] == "idm+"].set_index("pair_id")["rmse_cal"]
+    b = params[params["model"] == "idmts"].set_index("pair_id")["rmse_cal"]
+    both = pd.DataFrame({"idm+": a, "idmts": b}).dropna()
+    both["diff"] = both["idmts"] - both["idm+"]
+    both["idmts_worse"] = both["diff"] > tol
+    return both
+
+
+def driver_split(batch: PairBatch, seed: int = 0, fraction: float = 0.7
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Boolean masks (calibration, validation) over the pairs of ``batch``, splitting the
+    follower vehicles (not rows or pairs) ``fraction`` / rest with ``seed``."""
+    keys = batch.driver_keys()
+    drivers = np.array(sorted(set(keys)))
+    rng = np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(70,)))
+    perm = rng.permutation(len(drivers))
+    n_cal = int(round(fraction * len(drivers)))
+    cal_drivers = set(drivers[perm[:n_cal]].tolist())
+    cal = np.array([k in cal_drivers for k in keys])
+    return cal, ~cal
+
+
+def population_transfer(batch: PairBatch, params: pd.DataFrame, model: str, seed: int = 0,
+                        fraction: float = 0.7) -> dict[str, Any] | None:
+    """How the parameter sets of the calibration drivers reproduce the unseen drivers.
+
+    Every validation pair is simulated over its whole duration with (i) its own calibrated
+    parameters (fitted on its first 70 %, the reference), (ii) the median parameter set of the
+    calibration drivers, (iii) each calibration driver's set (mean over the population: a
+    randomly drawn driver) and (iv) the best of them for that pair. Returns mean RMSEs (m)."""
+    rows = params[params["model"] == model].set_index("pair_id")
+    ok = np.isin(batch.pair_id, rows.index.to_numpy())
+    if ok.sum() < 4:
+        return None
+    b = batch.subset(ok)
+    cal, val = driver_split(b, seed, fraction)
+    if cal.sum() < 2 or val.sum() < 1:
+        return None
+    pop = params_matrix(rows.loc[b.pair_id[cal]].reset_index(), model)
+    vb = b.subset(val)
+    own = params_matrix(rows.loc[vb.pair_id].reset_index(), model)
+    fields = model_fields(model)
+    med = np.median(pop, axis=0)
+    if "gamma" in fields:
+        g = fields.index("gamma")
+        med[g] = _mode(pop[:, g]) if np.allclose(pop[:, g], np.rint(pop[:, g])) else med[g]
+    r_own, _ = simulate_rmse(model, vb, own[:, None, :])
+    r_med, _ = simulate_rmse(model, vb, med[None, :])
+    r_pop, _ = simulate_rmse(model, vb, pop)
+    return {"n_cal_drivers": int(cal.sum()), "n_val_drivers": int(val.sum()),
+            "own": float(r_own.mean()), "median_set": float(r_med.mean()),
+            "random_member": float(r_pop.mean()), "best_member": float(r_pop.min(axis=1).mean())}
+
+
+def population_dict(params: pd.DataFrame, model: str, name: str, source: str,
+                    categorical_gamma: bool = True, gamma_max: float = 4.0) -> dict[str, Any]:
+    """A DriverPopulation mapping (SI units): ``dist: empirical`` per parameter with summary
+    statistics, and the per-driver ``samples`` that the empirical distribution bootstraps."""
+    rows = params[params["model"] == model]
+    fields = model_fields(model)
+    X = params_matrix(rows, model)
+    pars: dict[str, Any] = {}
+    for i, f in enumerate(fields):
+        x = X[:, i]
+        pars[f] = {"dist": "empirical", "mean": round(float(x.mean()), 4),
+                   "std": round(float(x.std(ddof=1)) if len(x) > 1 else 0.0, 4),
+                   "min": round(float(x.min()), 4), "max": round(float(x.max()), 4)}
+        if f == "gamma" and categorical_gamma:
+            vals = np.arange(1, int(gamma_max) + 1)
+            counts = np.array([(np.rint(x) == v).sum() for v in vals], float)
+            pars[f]["values"] = vals.tolist()
+            pars[f]["probs"] = np.round(counts / counts.sum(), 4).tolist()
+    samples = [{f: round(float(v), 4) for f, v in zip(fields, x, strict=True)} for x in X]
+    return {"name": name, "model": model, "source": source, "parameters": pars,
+            "samples": samples, "pair_ids": [int(p) for p in rows["pair_id"]]}
+
+
+def write_population(path: str | Path, pop: dict[str, Any]) -> None:
+    """Write a population mapping as YAML, atomically."""
+    write_atomic(path, yaml.safe_dump(pop, sort_keys=False, default_flow_style=None, width=100))

@@ -1,0 +1,344 @@
+"""Whale Optimization Algorithm (Mirjalili & Lewis 2016), batched, plus baselines and a polish.
+
+Every optimiser here minimises a *vectorised* objective: the whole population is evaluated in
+one call. Two calling conventions:
+
+* one problem: ``f(X)`` with ``X`` of shape (K, dim) returns (K,);
+* a batch of B independent problems advanced in lockstep (``batch=B``): ``f(X)`` with ``X``
+  of shape (B, K, dim) returns (B, K). Calibration uses this to fit P leader-follower pairs
+  at once, one :func:`idmts_env.sim.batch_gap_sse` call per iteration. Each problem has its
+  own random stream (one seed per problem), so a problem's result does not depend on which
+  other problems share its batch. Per-problem methods (differential evolution, the polish)
+  call ``f(X, index=idx)`` with ``X`` of shape (len(idx), K, dim) for the problems ``idx``.
+
+Integer dimensions (e.g. IDMTS's gamma in {1, 2, 3, 4}) are searched as continuous positions in
+[lo - 0.5, hi + 0.5] and evaluated rounded to the nearest integer (clipped to [lo, hi]).
+Non-finite objective values count as +inf.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+Seed = int | np.random.SeedSequence | np.random.Generator | None
+
+
+@dataclass
+class OptimizeResult:
+    """Result of a minimisation (batched results carry a leading problem axis B).
+
+    Attributes: ``x`` best solution (dim,) or (B, dim) (integer dimensions rounded); ``fun``
+    best objective value, float or (B,); ``history`` best value so far after each iteration,
+    (n_iter,) or (B, n_iter); ``n_evals`` objective evaluations per problem (int or (B,));
+    ``method`` what ran ("woa", "de", "woa+polish", ...).
+    """
+
+    x: np.ndarray
+    fun: Any
+    history: np.ndarray
+    n_evals: Any
+    method: str
+
+    def __getitem__(self, b: int) -> OptimizeResult:
+        """The result of problem ``b`` of a batched run."""
+        return OptimizeResult(x=self.x[b], fun=float(self.fun[b]), history=self.history[b],
+                              n_evals=int(np.broadcast_to(self.n_evals, self.fun.shape)[b]),
+                              method=self.method)
+
+
+def _rngs(seed: Any, B: int | None) -> list[np.random.Generator]:
+    n = 1 if B is None else B
+    if isinstance(seed, Sequence) and not isinstance(seed, (str, bytes)):
+        if len(seed) != n:
+            raise ValueError(f"got {len(seed)} seeds for {n} problem(s)")
+        return [s if isinstance(s, np.random.Generator) else np.random.default_rng(s)
+                for s in seed]
+    if isinstance(seed, np.random.Generator):
+        if n == 1:
+            return [seed]
+        return [np.random.default_rng(s) for s in seed.bit_generator.seed_seq.spawn(n)]
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    if n == 1:
+        return [np.random.default_rng(ss)]
+    return [np.random.default_rng(s) for s in ss.spawn(n)]
+
+
+def _bounds(bounds: Any, B: int, integer: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    bd = np.asarray(bounds, dtype=float)
+    if bd.ndim == 2:
+        bd = np.broadcast_to(bd, (B,) + bd.shape)
+    if bd.ndim != 3 or bd.shape[0] != B or bd.shape[2] != 2:
+        raise ValueError(f"bounds must have shape (dim, 2) or ({B}, dim, 2), got {bd.shape}")
+    lo, hi = bd[..., 0].copy(), bd[..., 1].copy()
+    if np.any(~np.isfinite(lo)) or np.any(~np.isfinite(hi)) or np.any(hi < lo):
+        raise ValueError("bounds must be finite with lower <= upper")
+    dim = lo.shape[1]
+    imask = np.zeros(dim, bool) if integer is None else np.asarray(integer, bool).reshape(dim)
+    return lo, hi, imask
+
+
+class _Evaluator:
+    """Rounds integer dimensions, calls the objective, counts evaluations."""
+
+    def __init__(self, f: Callable, batched: bool, lo: np.ndarray, hi: np.ndarray,
+                 imask: np.ndarray):
+        self.f, self.batched, self.lo, self.hi, self.imask = f, batched, lo, hi, imask
+        self.n = np.zeros(lo.shape[0], np.int64)
+
+    def decode(self, X: np.ndarray, index: np.ndarray | None = None) -> np.ndarray:
+        if not self.imask.any():
+            return X
+        X = X.copy()
+        lo = self.lo if index is None else self.lo[index]
+        hi = self.hi if index is None else self.hi[index]
+        m = self.imask
+        X[..., m] = np.clip(np.rint(X[..., m]), lo[:, None, m], hi[:, None, m])
+        return X
+
+    def __call__(self, X: np.ndarray, index: np.ndarray | None = None) -> np.ndarray:
+        Xd = self.decode(X, index)
+        if self.batched:
+            out = self.f(Xd) if index is None else self.f(Xd, index=index)
+        else:
+            out = np.asarray(self.f(Xd[0]))[None]
+        out = np.asarray(out, dtype=float).reshape(X.shape[:2])
+        self.n[slice(None) if index is None else index] += X.shape[1]
+        return np.where(np.isfinite(out), out, np.inf)
+
+
+def woa(
+    f: Callable,
+    bounds: Any,
+    *,
+    n_pop: int = 200,
+    n_iter: int = 100,
+    seed: Any = None,
+    integer: Any = None,
+    batch: int | None = None,
+    spiral_b: float = 1.0,
+    x0: Any = None,
+) -> OptimizeResult:
+    """Minimise ``f`` with the Whale Optimization Algorithm (Mirjalili & Lewis 2016).
+
+    ``n_pop`` whales, ``n_iter`` iterations (``n_pop * n_iter`` evaluations per problem: the
+    random initial population, then ``n_iter - 1`` moves). In each move ``a`` decreases
+    linearly from 2 to 0; per whale A = 2 a r1 - a and C = 2 r2 (drawn once per whale and
+    iteration) and p, l uniform in [0, 1] and [-1, 1]. With p < 0.5 a whale encircles the best
+    whale X* (``X* - A |C X* - X|``) when |A| < 1 and searches around a random whale otherwise;
+    with p >= 0.5 it spirals towards X* (``|X* - X| e^(b l) cos(2 pi l) + X*``, b =
+    ``spiral_b``). Positions leaving ``bounds`` are clipped back. X* is the best position found
+    so far (elitist). ``seed`` is an int, SeedSequence or Generator, or with ``batch`` one
+    seed per problem; ``x0`` (dim,) or (B, dim) replaces whale 0 of the initial population.
+    """
+    B = 1 if batch is None else int(batch)
+    if n_pop < 2 or n_iter < 1:
+        raise ValueError("woa needs n_pop >= 2 and n_iter >= 1")
+    lo, hi, imask = _bounds(bounds, B, integer)
+    slo, shi = lo - 0.5 * imask, hi + 0.5 * imask   # search box (integer cells of width 1)
+    shi = np.where(imask, np.nextafter(shi, slo), shi)
+    ev = _Evaluator(f, batch is not None, lo, hi, imask)
+    rngs = _rngs(seed, batch)
+    K, dim = int(n_pop), lo.shape[1]
+    L, H = slo[:, None, :], shi[:, None, :]
+    X = L + np.stack([r.random((K, dim)) for r in rngs]) * (H - L)
+    if x0 is not None:
+        X[:, 0, :] = np.clip(np.broadcast_to(np.asarray(x0, float), (B, dim)), slo, shi)
+    fit = ev(X)
+    j = np.argmin(fit, axis=1)
+    rows = np.arange(B)
+    best_x, best_f = X[rows, j].copy(), fit[rows, j].copy()
+    hist = np.empty((B, n_iter))
+    hist[:, 0] = best_f
+    for it in range(n_iter - 1):
+        a = 2.0 * (1.0 - it / max(n_iter - 1, 1))
+        U = np.stack([r.random((K, 5)) for r in rngs])          # (B, K, 5)
+        A = (2.0 * a * U[..., 0] - a)[..., None]
+        C = (2.0 * U[..., 1])[..., None]
+        p = U[..., 2][..., None]
+        lsp = (2.0 * U[..., 3] - 1.0)[..., None]
+        ridx = np.minimum((U[..., 4] * K).astype(np.int64), K - 1)
+        Xs = best_x[:, None, :]
+        Xr = np.take_along_axis(X, ridx[..., None], axis=1)
+        lead = np.where(np.abs(A) < 1.0, Xs, Xr)
+        shrink = lead - A * np.abs(C * lead - X)
+        spiral = np.abs(Xs - X) * np.exp(spiral_b * lsp) * np.cos(2.0 * np.pi * lsp) + Xs
+        X = np.clip(np.where(p < 0.5, shrink, spiral), L, H)
+        fit = ev(X)
+        j = np.argmin(fit, axis=1)
+        better = fit[rows, j] < best_f
+        best_x[better] = X[rows[better], j[better]]
+        best_f[better] = fit[rows[better], j[better]]
+        hist[:, it + 1] = best_f
+    xb = ev.decode(best_x[:, None, :])[:, 0, :]
+    res = OptimizeResult(x=xb, fun=best_f, history=hist, n_evals=ev.n.copy(), method="woa")
+    return res if batch is not None else res[0]
+
+
+def differential_evolution(
+    f: Callable,
+    bounds: Any,
+    *,
+    n_pop: int = 200,
+    n_iter: int = 100,
+    seed: Any = None,
+    integer: Any = None,
+    batch: int | None = None,
+    strategy: str = "best1bin",
+    polish: bool = False,
+) -> OptimizeResult:
+    """Baseline: :func:`scipy.optimize.differential_evolution` with ``vectorized=True``, one
+    run per problem, behind the interface of :func:`woa` (about ``n_pop * n_iter``
+    evaluations; scipy's ``popsize`` is ``n_pop / dim``). Integer dimensions use scipy's
+    ``integrality``. History: best value after each generation (padded with the last)."""
+    from scipy.optimize import differential_evolution as sp_de
+
+    B = 1 if batch is None else int(batch)
+    lo, hi, imask = _bounds(bounds, B, integer)
+    ev = _Evaluator(f, batch is not None, lo, hi, imask)
+    rngs = _rngs(seed, batch)
+    dim = lo.shape[1]
+    popsize = max(int(round(n_pop / dim)), 2)
+    xs, fs, hs = [], [], []
+    for b in range(B):
+        idx = np.array([b])
+        trace: list[float] = []
+
+        def fun(x: np.ndarray, idx=idx) -> np.ndarray:
+            return ev(np.asarray(x, float).T[None], idx)[0]
+
+        cb = _tracer(trace)
+
+        r = sp_de(fun, list(zip(lo[b], hi[b], strict=True)), maxiter=max(n_iter - 1, 1),
+                  popsize=popsize, seed=rngs[b], vectorized=True, updating="deferred",
+                  polish=polish, tol=0.0, atol=0.0, strategy=strategy,
+                  integrality=imask if imask.any() else None, callback=cb)
+        h = np.full(n_iter, float(r.fun))
+        h[: min(len(trace), n_iter)] = trace[:n_iter]
+        xs.append(np.asarray(r.x, float))
+        fs.append(float(r.fun))
+        hs.append(h)
+    res = OptimizeResult(x=np.array(xs), fun=np.array(fs), history=np.array(hs),
+                         n_evals=ev.n.copy(), method="de")
+    return res if batch is not None else res[0]
+
+
+def _tracer(trace: list[float]) -> Callable:
+    def callback(intermediate_result: Any) -> None:
+        trace.append(float(intermediate_result.fun))
+
+    return callback
+
+
+def polish(
+    f: Callable,
+    result: OptimizeResult,
+    bounds: Any,
+    *,
+    integer: Any = None,
+    batch: int | None = None,
+    method: str = "L-BFGS-B",
+    maxfev: int = 600,
+    rel_step: float = 1e-6,
+) -> OptimizeResult:
+    """Local refinement of each problem's best solution with :func:`scipy.optimize.minimize`
+    in the bounds (integer dimensions held at their value). ``"L-BFGS-B"`` gets the objective
+    and a forward-difference gradient (step ``rel_step`` times the bound width) from one
+    vectorised call of dim + 1 points; ``"Nelder-Mead"`` uses scalar calls. The refined point
+    replaces the start only if it is better; ``n_evals`` and ``history`` include the polish."""
+    from scipy.optimize import minimize
+
+    B = 1 if batch is None else int(batch)
+    lo, hi, imask = _bounds(bounds, B, integer)
+    ev = _Evaluator(f, batch is not None, lo, hi, imask)
+    X0 = np.atleast_2d(np.asarray(result.x, float))
+    F0 = np.atleast_1d(np.asarray(result.fun, float))
+    free = ~imask
+    xs, fs = X0.copy(), F0.copy()
+    for b in range(B):
+        idx = np.array([b])
+        base = X0[b].copy()
+        span = np.maximum(hi[b, free] - lo[b, free], 1e-12)
+        # optimise u in [0, 1]^d (the scaled free dimensions), well-conditioned for L-BFGS-B
+        u0 = np.clip((base[free] - lo[b, free]) / span, 0.0, 1.0)
+
+        def full(U: np.ndarray, base=base, b=b, span=span) -> np.ndarray:
+            Xf = np.broadcast_to(base, U.shape[:-1] + base.shape).copy()
+            Xf[..., free] = lo[b, free] + np.clip(U, 0.0, 1.0) * span
+            return Xf
+
+        if method == "L-BFGS-B":
+            d = int(free.sum())
+            h = rel_step
+
+            def fg(u: np.ndarray, idx=idx, full=full, d=d, h=h) -> tuple[float, np.ndarray]:
+                steps = np.where(u + h <= 1.0, h, -h)
+                U = np.repeat(u[None], d + 1, axis=0)
+                U[1 + np.arange(d), np.arange(d)] += steps
+                vals = ev(full(U)[None], idx)[0]
+                if not np.isfinite(vals[0]):
+                    return 1e300, np.zeros(d)
+                g = np.where(np.isfinite(vals[1:]), (vals[1:] - vals[0]) / steps, 0.0)
+                return float(vals[0]), g
+
+            r = minimize(fg, u0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * d,
+                         options={"maxfun": max(maxfev // (d + 1), 2)})
+        elif method == "Nelder-Mead":
+            def f1(u: np.ndarray, idx=idx, full=full) -> float:
+                return float(ev(full(u[None])[None], idx)[0, 0])
+
+            r = minimize(f1, u0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * len(u0),
+                         options={"maxfev": maxfev, "xatol": 1e-6, "fatol": 1e-9,
+                                  "initial_simplex": _simplex(u0)})
+        else:
+            raise ValueError(f"unknown polish method {method!r}; use 'L-BFGS-B' or 'Nelder-Mead'")
+        xr = full(np.asarray(r.x, float)[None])[0]
+        fr = float(ev(xr[None, None], idx)[0, 0])
+        if fr < fs[b]:
+            xs[b], fs[b] = xr, fr
+    hist = np.atleast_2d(result.history)
+    hist = np.concatenate([hist, fs[:, None]], axis=1)
+    n = np.atleast_1d(result.n_evals) + ev.n
+    res = OptimizeResult(x=xs, fun=fs, history=hist, n_evals=n,
+                         method=f"{result.method}+polish")
+    return res if batch is not None else res[0]
+
+
+def _simplex(u0: np.ndarray, size: float = 0.05) -> np.ndarray:
+    d = len(u0)
+    S = np.repeat(u0[None], d + 1, axis=0)
+    for i in range(d):
+        S[i + 1, i] += size if u0[i] + size <= 1.0 else -size
+    return S
+
+
+METHODS = ("woa", "woa+polish", "de", "de+polish")
+"""Optimisers :func:`minimize` offers."""
+
+
+def minimize(
+    f: Callable,
+    bounds: Any,
+    *,
+    method: str = "woa",
+    n_pop: int = 200,
+    n_iter: int = 100,
+    seed: Any = None,
+    integer: Any = None,
+    batch: int | None = None,
+    polish_method: str = "L-BFGS-B",
+    polish_maxfev: int = 600,
+) -> OptimizeResult:
+    """Minimise with ``method`` in :data:`METHODS` (``"+polish"`` adds :func:`polish`)."""
+    base, _, extra = method.partition("+")
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; expected one of {list(METHODS)}")
+    kw = dict(n_pop=n_pop, n_iter=n_iter, seed=seed, integer=integer, batch=batch)
+    res = woa(f, bounds, **kw) if base == "woa" else differential_evolution(f, bounds, **kw)
+    if extra == "polish":
+        res = polish(f, res, bounds, integer=integer, batch=batch, method=polish_method,
+                     maxfev=polish_maxfev)
+    return res
