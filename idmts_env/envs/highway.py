@@ -1,0 +1,145 @@
+"""``idmts/highway-v0``: highway-env's multi-lane highway with IDMTS traffic.
+
+The agent drives the ego vehicle exactly as in ``highway-v0`` (any highway-env action and
+observation type; default DiscreteMetaAction and Kinematics; highway-env's reward). The other
+vehicles are :class:`~idmts_env.vehicles.IDMTSVehicle` drivers (IDM+ drivers for an ``idm+``
+population) drawn from ``config["population"]`` (a name under ``configs/populations``, a path
+or a mapping of the population layout), with the distraction schedule ``config["distraction"]``
+(see :func:`idmts_env.distraction.make_schedule`; schedule index i = the i-th traffic vehicle
+in spawn order) applied at every simulation frame.
+
+``info`` adds, over the simulation frames of the step: ``share_fdr``, ``share_cfr``,
+``share_bar`` (regime shares of the traffic), ``mean_task_saturation``, ``min_ttc`` (s, over
+traffic and ego; inf when nobody closes in), ``hard_braking`` (vehicle-frames with an applied
+acceleration below ``config["hard_braking"]`` m/s2), ``collisions`` (vehicles that crashed),
+their ``episode_*`` totals, and ``distracted`` (drivers on a secondary task now).
+
+Defaults differ from ``highway-v0`` to keep it fast: 3 lanes, 20 vehicles, 10 Hz simulation.
+Unknown config keys raise ``ValueError`` naming them.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from highway_env import utils
+from highway_env.envs.highway_env import HighwayEnv
+
+from ..distraction import NoDistraction
+from ..vehicles import DriverVehicle, population_class
+from .common import (
+    SafetyMetrics,
+    TrafficDistraction,
+    check_keys,
+    number,
+    population_from_config,
+    schedule_from_config,
+    ttc_to_front,
+)
+
+
+class IDMTSHighwayEnv(HighwayEnv):
+    """Multi-lane highway; the traffic are IDMTS drivers from a population, optionally
+    distracted."""
+
+    @classmethod
+    def default_config(cls) -> dict:
+        config = super().default_config()
+        utils.update_config(config, {
+            "population": "ngsim_i80",
+            "distraction": None,
+            "hard_braking": -3.0,  # m/s2
+            "other_vehicles_type": None,  # None: IDMTS/IDM+ class bound to "population"
+            "lanes_count": 3,
+            "vehicles_count": 20,
+            "simulation_frequency": 10,
+            "duration": 40,
+        })
+        return config
+
+    def configure(self, config: dict | None) -> None:
+        check_keys(config, self.default_config(), type(self).__name__)
+        super().configure(config)
+        self._validate()
+
+    def _validate(self) -> None:
+        cfg = self.config
+        self._population = population_from_config(cfg)
+        self._schedule = schedule_from_config(cfg)
+        self._hard_braking = number(cfg, "hard_braking", high=0.0)
+        for key, low in (("vehicles_count", 0), ("lanes_count", 1), ("controlled_vehicles", 1),
+                         ("simulation_frequency", 1), ("policy_frequency", 1)):
+            val = cfg[key]
+            if isinstance(val, bool) or not isinstance(val, int) or val < low:
+                raise ValueError(f"config[{key!r}] must be an integer >= {low}, got {val!r}")
+        if cfg["simulation_frequency"] < cfg["policy_frequency"]:
+            raise ValueError("config['simulation_frequency'] must be >= policy_frequency")
+        number(cfg, "duration", low=0.0, strict=True)
+        number(cfg, "vehicles_density", low=0.0, strict=True)
+        if cfg["other_vehicles_type"] is not None:
+            try:
+                utils.class_from_path(cfg["other_vehicles_type"])
+            except (ImportError, AttributeError, ValueError) as exc:
+                raise ValueError(f"config['other_vehicles_type']: {exc}") from None
+            self._traffic_path = cfg["other_vehicles_type"]
+        else:
+            cls = population_class(cfg["population"] if isinstance(cfg["population"], str)
+                                   else self._population)
+            self._traffic_path = f"{cls.__module__}.{cls.__name__}"
+
+    # -- scene --------------------------------------------------------------------------------
+    def _create_vehicles(self) -> None:
+        original = self.config["other_vehicles_type"]
+        self.config["other_vehicles_type"] = self._traffic_path
+        try:
+            super()._create_vehicles()
+        finally:
+            self.config["other_vehicles_type"] = original
+        self._start_traffic()
+
+    def _traffic(self) -> list[DriverVehicle]:
+        controlled = {id(v) for v in self.controlled_vehicles}
+        return [v for v in self.road.vehicles
+                if isinstance(v, DriverVehicle) and id(v) not in controlled]
+
+    def _start_traffic(self) -> None:
+        traffic = self._traffic()
+        bound = self.config["other_vehicles_type"] is None
+        self._distraction = TrafficDistraction(
+            self._schedule if traffic else NoDistraction(), traffic, self.np_random,
+            population=self._population if bound else None)
+        self._distraction.apply(0.0)
+        self._metrics = SafetyMetrics(self._hard_braking)
+        self._step_info = self._metrics.end()
+
+    @property
+    def distraction(self) -> TrafficDistraction:
+        """The schedule applied to the traffic and the vehicles it drives."""
+        return self._distraction
+
+    # -- dynamics -----------------------------------------------------------------------------
+    def _simulate(self, action: Any = None) -> None:
+        freq = self.config["simulation_frequency"]
+        frames = int(freq // self.config["policy_frequency"])
+        self._metrics.begin()
+        for frame in range(frames):
+            if action is not None and not self.config["manual_control"] \
+                    and self.steps % frames == 0:
+                self.action_type.act(action)
+            self._distraction.apply(self.steps / freq)
+            self.road.act()
+            self.road.step(1 / freq)
+            self.steps += 1
+            ego_ttc = ttc_to_front(self.vehicle) if self.vehicle is not None else math.inf
+            self._metrics.frame(self.road.vehicles, ego_ttc)
+            if frame < frames - 1:
+                self._automatic_rendering()
+        self.enable_auto_render = False
+        self._step_info = self._metrics.end()
+
+    def _info(self, obs: Any, action: Any = None) -> dict:
+        info = super()._info(obs, action)
+        info.update(self._step_info)
+        info["distracted"] = self._distraction.n_distracted
+        return info
