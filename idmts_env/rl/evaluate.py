@@ -1,0 +1,339 @@
+"""Evaluate trained agents and the environments' non-learning baselines on the same seeds.
+
+Per episode: return, collisions, minimum time-to-collision (s), hard-braking events, mean speed
+(m/s) and the share of time the IDMTS drivers spend in each regime (FDR/CFR/BAR), read from the
+``info`` dicts the environments return (keys ``collisions`` or ``crashed``, ``min_ttc``,
+``hard_braking``, ``mean_speed`` or ``speed``, ``share_fdr``/``share_cfr``/``share_bar``; other
+numeric per-step keys listed in :data:`EXTRA_SUM_KEYS` are summed).
+
+Baselines: an environment may offer its own through a ``baseline_policies()`` method of the
+unwrapped env returning ``{name: policy}`` (a policy is a callable ``obs -> action`` or has
+``predict(obs)``), optionally with config overrides as ``{name: (policy, overrides)}``. Otherwise:
+platoon-v0 the all-human ring (``controlled_vehicle: None``); highway-v0 keep lane at the
+current speed (IDLE, so the ego's speed and lane are those of its start); distraction-v0
+never / always deliver a secondary task.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+Policy = Callable[[Any], Any]
+
+EXTRA_SUM_KEYS: tuple[str, ...] = ("tasks_delivered", "delivered", "tasks_completed",
+                                   "deliveries")
+"""Per-step counters summed over the episode when an env reports them."""
+
+
+@dataclass
+class EpisodeStats:
+    """Statistics of one episode (see the module docstring)."""
+
+    ret: float = 0.0
+    length: int = 0
+    collisions: float = 0.0
+    min_ttc: float = math.inf
+    hard_braking: float = 0.0
+    mean_speed: float = math.nan
+    shares: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    extra: dict[str, float] = field(default_factory=dict)
+    trace: list[dict[str, float]] = field(default_factory=list)
+
+
+def _num(x: Any) -> float | None:
+    if isinstance(x, (bool, np.bool_)):
+        return float(x)
+    if isinstance(x, (int, float, np.integer, np.floating)):
+        return float(x)
+    return None
+
+
+def run_episode(env: gym.Env, policy: Policy, seed: int, record_trace: bool = False,
+                frames: list[np.ndarray] | None = None, max_steps: int = 100_000
+                ) -> EpisodeStats:
+    """Roll out ``policy`` for one episode from ``env.reset(seed=seed)``."""
+    obs, info = env.reset(seed=seed)
+    st = EpisodeStats()
+    speeds: list[float] = []
+    shares: list[tuple[float, float, float]] = []
+    crashed = False
+    sums = dict.fromkeys(EXTRA_SUM_KEYS, 0.0)
+    seen: set[str] = set()
+    if frames is not None:
+        frames.append(env.render())
+    for _ in range(max_steps):
+        action = policy(obs)
+        obs, reward, term, trunc, info = env.step(action)
+        st.ret += float(reward)
+        st.length += 1
+        c = _num(info.get("collisions"))
+        if c is not None:
+            st.collisions += c
+        elif info.get("crashed"):
+            crashed = True
+        ttc = _num(info.get("min_ttc"))
+        if ttc is not None and ttc < st.min_ttc:
+            st.min_ttc = ttc
+        hb = _num(info.get("hard_braking"))
+        if hb is not None:
+            st.hard_braking += hb
+        sp = _num(info.get("mean_speed", info.get("speed")))
+        if sp is not None:
+            speeds.append(sp)
+        if "share_bar" in info:
+            shares.append((float(info.get("share_fdr", math.nan)),
+                           float(info.get("share_cfr", math.nan)), float(info["share_bar"])))
+        for key in EXTRA_SUM_KEYS:
+            val = _num(info.get(key))
+            if val is not None:
+                sums[key] += val
+                seen.add(key)
+        if record_trace:
+            row = {"step": float(st.length), "reward": float(reward)}
+            for key, val in info.items():
+                v = _num(val)
+                if v is not None:
+                    row[key] = v
+            st.trace.append(row)
+        if frames is not None:
+            frames.append(env.render())
+        if term or trunc:
+            break
+    if crashed:
+        st.collisions += 1.0
+    if speeds:
+        st.mean_speed = float(np.mean(speeds))
+    if shares:
+        st.shares = tuple(float(x) for x in np.nanmean(np.array(shares), axis=0))
+    st.extra = {k: sums[k] for k in seen}
+    return st
+
+
+def model_policy(model: Any, deterministic: bool = True) -> Policy:
+    """A policy callable from an SB3 model."""
+    def act(obs: Any) -> Any:
+        return model.predict(obs, deterministic=deterministic)[0]
+    return act
+
+
+def _as_policy(p: Any) -> Policy:
+    if hasattr(p, "predict"):
+        def act(obs: Any) -> Any:
+            out = p.predict(obs)
+            return out[0] if isinstance(out, tuple) else out
+        return act
+    if callable(p):
+        return p
+    raise TypeError(f"baseline policy {p!r} is neither callable nor has predict()")
+
+
+def baselines(env_id: str, env_config: Mapping[str, Any] | None = None
+              ) -> dict[str, tuple[Policy, dict[str, Any]]]:
+    """The non-learning baselines of an environment: ``{name: (policy, config overrides)}``."""
+    env = make_eval_env(env_id, env_config)
+    try:
+        offered = getattr(env.unwrapped, "baseline_policies", None)
+        if callable(offered):
+            out = {}
+            for name, spec in dict(offered()).items():
+                pol, over = spec if isinstance(spec, tuple) else (spec, {})
+                out[name] = (_as_policy(pol), dict(over))
+            if out:
+                return out
+        space = env.action_space
+        short = env_id.split("/")[-1]
+        if short.startswith("platoon"):
+            zero = np.zeros(space.shape, space.dtype)
+            return {"all-human ring": (lambda obs: zero, {"controlled_vehicle": None})}
+        if short.startswith("highway"):
+            idle = _highway_idle(env)
+            return {"keep lane (IDLE)": (lambda obs: idle, {})}
+        if short.startswith("distraction") and isinstance(space, gym.spaces.Discrete):
+            never, always = 0, space.n - 1
+            return {"never deliver": (lambda obs: never, {}),
+                    "always deliver": (lambda obs: always, {})}
+        return {}
+    finally:
+        env.close()
+
+
+def _highway_idle(env: gym.Env) -> Any:
+    at = getattr(env.unwrapped, "action_type", None)
+    idx = getattr(at, "actions_indexes", None)
+    if isinstance(idx, Mapping) and "IDLE" in idx:
+        return idx["IDLE"]
+    space = env.action_space
+    if isinstance(space, gym.spaces.Discrete):
+        return 1 if space.n > 1 else 0
+    return np.zeros(space.shape, space.dtype)
+
+
+def make_eval_env(env_id: str, env_config: Mapping[str, Any] | None = None,
+                  render_mode: str | None = None) -> gym.Env:
+    """``gym.make(env_id, config=env_config)`` (no config argument when empty)."""
+    import idmts_env  # noqa: F401  (registers the ids)
+
+    kwargs: dict[str, Any] = {}
+    if env_config:
+        kwargs["config"] = dict(env_config)
+    if render_mode:
+        kwargs["render_mode"] = render_mode
+    return gym.make(env_id, **kwargs)
+
+
+def evaluate(policy: Policy, env_id: str, env_config: Mapping[str, Any] | None, episodes: int,
+             seed: int = 0, record_trace: bool = False,
+             frames: list[np.ndarray] | None = None) -> list[EpisodeStats]:
+    """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; the first episode is
+    traced / rendered into ``frames`` when asked."""
+    env = make_eval_env(env_id, env_config, "rgb_array" if frames is not None else None)
+    try:
+        return [run_episode(env, policy, seed + k, record_trace and k == 0,
+                            frames if k == 0 else None) for k in range(episodes)]
+    finally:
+        env.close()
+
+
+def summarise(stats: list[EpisodeStats]) -> dict[str, float]:
+    """Means over episodes (minimum TTC: the minimum over episodes)."""
+    arr = lambda f: np.array([f(s) for s in stats], float)  # noqa: E731
+    shares = np.array([s.shares for s in stats], float)
+    out = {
+        "episodes": float(len(stats)),
+        "return": float(arr(lambda s: s.ret).mean()),
+        "return_std": float(arr(lambda s: s.ret).std()),
+        "collisions": float(arr(lambda s: s.collisions).mean()),
+        "min_ttc": float(arr(lambda s: s.min_ttc).min()),
+        "hard_braking": float(arr(lambda s: s.hard_braking).mean()),
+        "mean_speed": float(np.nanmean(arr(lambda s: s.mean_speed)))
+        if np.any(np.isfinite(arr(lambda s: s.mean_speed))) else math.nan,
+        "fdr": math.nan, "cfr": math.nan, "bar": math.nan,
+    }
+    if np.any(np.isfinite(shares)):
+        out["fdr"], out["cfr"], out["bar"] = (float(x) for x in np.nanmean(shares, axis=0))
+    keys = sorted({k for s in stats for k in s.extra})
+    for k in keys:
+        out[k] = float(np.mean([s.extra.get(k, 0.0) for s in stats]))
+    return out
+
+
+def format_table(rows: Mapping[str, Mapping[str, float]]) -> str:
+    """A Markdown table, one row per policy."""
+    extra = sorted({k for r in rows.values() for k in r} - set(_COLUMNS)
+                   - {"episodes", "return_std"})
+    cols = list(_COLUMNS) + extra
+    head = ["policy"] + [_COLUMNS.get(c, c) for c in cols]
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * len(head)) + "|"]
+    for name, r in rows.items():
+        cells = [name]
+        for c in cols:
+            v = r.get(c, math.nan)
+            if c == "return":
+                cells.append(f"{v:.2f} ± {r.get('return_std', 0.0):.2f}")
+            elif c in ("fdr", "cfr", "bar"):
+                cells.append("-" if not math.isfinite(v) else f"{100 * v:.1f}")
+            elif math.isinf(v):
+                cells.append("inf")
+            elif math.isnan(v):
+                cells.append("-")
+            else:
+                cells.append(f"{v:.2f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+_COLUMNS = {"return": "return", "collisions": "collisions / ep", "min_ttc": "min TTC (s)",
+            "hard_braking": "hard brakes / ep", "mean_speed": "mean speed (m/s)",
+            "fdr": "FDR %", "cfr": "CFR %", "bar": "BAR %"}
+
+
+def save_video(frames: list[np.ndarray], path: str | Path, fps: int = 10) -> Path:
+    """Write frames with imageio when installed (any format it knows); else an animated GIF
+    through Pillow (``.gif``), else a PNG contact sheet of up to 16 frames via matplotlib."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    frames = [np.asarray(f) for f in frames if f is not None]
+    if not frames:
+        raise ValueError("no frames to save: the environment rendered nothing")
+    try:
+        import imageio.v2 as imageio
+
+        imageio.mimsave(path, frames, fps=fps)
+        return path
+    except ImportError:
+        pass
+    if path.suffix.lower() == ".gif":
+        from PIL import Image
+
+        step = max(1, len(frames) // 300)
+        imgs = [Image.fromarray(f) for f in frames[::step]]
+        imgs[0].save(path, save_all=True, append_images=imgs[1:],
+                     duration=int(1000 * step / fps), loop=0)
+        return path
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pick = np.linspace(0, len(frames) - 1, min(16, len(frames))).astype(int)
+    cols = 4
+    rows = math.ceil(len(pick) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3 * cols, 3 * rows))
+    for ax, k in zip(np.atleast_1d(axes).ravel(), list(pick) + [None] * (rows * cols)):
+        ax.axis("off")
+        if k is not None:
+            ax.imshow(frames[k])
+            ax.set_title(f"step {k}", fontsize=8)
+    fig.tight_layout()
+    out = path if path.suffix.lower() in (".png", ".pdf", ".svg") else path.with_suffix(".png")
+    fig.savefig(out, dpi=80)
+    plt.close(fig)
+    return out
+
+
+def plot_trace(trace: list[dict[str, float]], path: str | Path, title: str = "") -> Path:
+    """Time series of one episode (reward, speeds, regime shares, safety) as an image."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if not trace:
+        raise ValueError("empty episode trace")
+    xkey = "t" if all("t" in r for r in trace) else "step"
+    t = np.array([r[xkey] for r in trace])
+    groups = [("reward", ("reward",)), ("speed (m/s)", ("mean_speed", "speed_std", "ego_speed",
+                                                       "speed")),
+              ("regime share", ("share_fdr", "share_cfr", "share_bar")),
+              ("safety", ("min_gap", "min_ttc", "hard_braking", "collisions"))]
+    groups = [(lab, [k for k in keys if any(k in r for r in trace)]) for lab, keys in groups]
+    groups = [g for g in groups if g[1]]
+    fig, axes = plt.subplots(len(groups), 1, figsize=(8, 2.2 * len(groups)), sharex=True)
+    for ax, (label, keys) in zip(np.atleast_1d(axes), groups):
+        for k in keys:
+            y = np.array([r.get(k, np.nan) for r in trace], float)
+            y[~np.isfinite(y)] = np.nan
+            ax.plot(t, y, label=k, lw=1)
+        ax.set_ylabel(label)
+        ax.legend(fontsize=7, loc="upper right")
+    np.atleast_1d(axes)[-1].set_xlabel("t (s)" if xkey == "t" else "agent step")
+    if title:
+        np.atleast_1d(axes)[0].set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+__all__ = ["EXTRA_SUM_KEYS", "EpisodeStats", "baselines", "evaluate", "format_table",
+           "make_eval_env", "model_policy", "plot_trace", "run_episode", "save_video",
+           "summarise"]
