@@ -34,8 +34,8 @@ def _json_mapping(text: str) -> dict[str, Any]:
 # -- train ------------------------------------------------------------------------------------
 def configure_train(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", help="recipe name (configs/agents/<name>.yaml) or YAML path")
-    parser.add_argument("--env", help="env id (idmts/platoon-v0, idmts/highway-v0, "
-                                      "idmts/distraction-v0) or shorthand platoon|highway|distraction")
+    parser.add_argument("--env", help="env id (idmts/platoon-v0, idmts/highway-v0, idmts/"
+                                      "distraction-v0) or platoon | highway | distraction")
     parser.add_argument("--algo", choices=["ppo", "sac", "dqn"], help="algorithm")
     parser.add_argument("--timesteps", type=int, help="budget: total env steps (overrides the "
                                                       "recipe's total_timesteps)")

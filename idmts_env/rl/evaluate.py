@@ -286,7 +286,8 @@ def save_video(frames: list[np.ndarray], path: str | Path, fps: int = 10) -> Pat
     cols = 4
     rows = math.ceil(len(pick) / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3 * cols, 3 * rows))
-    for ax, k in zip(np.atleast_1d(axes).ravel(), list(pick) + [None] * (rows * cols)):
+    for ax, k in zip(np.atleast_1d(axes).ravel(), list(pick) + [None] * (rows * cols),
+                     strict=False):
         ax.axis("off")
         if k is not None:
             ax.imshow(frames[k])
@@ -318,7 +319,7 @@ def plot_trace(trace: list[dict[str, float]], path: str | Path, title: str = "")
     groups = [(lab, [k for k in keys if any(k in r for r in trace)]) for lab, keys in groups]
     groups = [g for g in groups if g[1]]
     fig, axes = plt.subplots(len(groups), 1, figsize=(8, 2.2 * len(groups)), sharex=True)
-    for ax, (label, keys) in zip(np.atleast_1d(axes), groups):
+    for ax, (label, keys) in zip(np.atleast_1d(axes), groups, strict=True):
         for k in keys:
             y = np.array([r.get(k, np.nan) for r in trace], float)
             y[~np.isfinite(y)] = np.nan
