@@ -3,7 +3,7 @@ algo: ppo
 env: idmts/platoon-v0
 env_config: {}              # the ring defaults: 22 IDMTS drivers on 230 m, vehicle 0 controlled
 n_envs: 4
-vec_env: auto               # subproc for n_envs > 1 (see benchmarks/bench_ppo.py for dummy vs subproc)
+vec_env: dummy              # the ring steps in ~50 us: DummyVecEnv beats SubprocVecEnv 2x (benchmarks/bench_ppo.py)
 seed: 0
 total_timesteps: 200000     # 4 envs x 600 agent steps per episode (300 s at 0.5 s)
 policy: MlpPolicy
