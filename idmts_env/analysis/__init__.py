@@ -1,0 +1,41 @@
+"""Analysis: the data behind the paper's figures and tables, their plots and the report.
+
+Every figure has a ``figN_data`` function returning the plotted arrays (tests check those
+numbers) and a ``plot_figN`` function in :mod:`idmts_env.analysis.plots`;
+:func:`build_report` writes all of them with a reading each (``idmts figures``).
+"""
+
+from .equilibrium import (
+    capacity_closed_form,
+    capacity_printed,
+    fig2_data,
+    fig3_data,
+    phase_boundaries,
+)
+from .scenario import adaptation_table, fig1_data, leader_trajectory
+from .stability import (
+    bar_criterion,
+    fig4_data,
+    fig5_data,
+    platoon_growth,
+    platoon_response,
+    printed_eq39,
+)
+from .tables import PAPER_TABLES, comparison_table, read_params, summarize
+from .trajectories import fig9_data, representative_pairs, simulate_pair
+
+
+def build_report(*args, **kwargs):  # noqa: ANN002, ANN003 - thin lazy wrapper
+    """See :func:`idmts_env.analysis.report.build_report` (imports matplotlib lazily)."""
+    from .report import build_report as _build
+
+    return _build(*args, **kwargs)
+
+
+__all__ = [
+    "PAPER_TABLES", "adaptation_table", "bar_criterion", "build_report", "capacity_closed_form",
+    "capacity_printed", "comparison_table", "fig1_data", "fig2_data", "fig3_data", "fig4_data",
+    "fig5_data", "fig9_data", "leader_trajectory", "phase_boundaries", "platoon_growth",
+    "platoon_response", "printed_eq39", "read_params", "representative_pairs", "simulate_pair",
+    "summarize",
+]

@@ -1,0 +1,48 @@
+"""``idmts figures``: reproduce the paper's Figs. 1-5, 9-10 and Tables 3-5 into a folder with
+PNGs and ``report.md``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def configure_figures(parser: argparse.ArgumentParser) -> None:
+    """Flags of ``idmts figures``."""
+    parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    parser.add_argument("--calibration", default=None, metavar="DIR",
+                        help="folder with params.csv from `idmts calibrate` (Table 5, Figs. "
+                             "9-10); default: calibrate the bundled sample with a small budget")
+    parser.add_argument("--data", default=None, metavar="CSV",
+                        help="pair CSV for Figs. 9-10 (default: the calibration's data, else "
+                             "the bundled sample)")
+    parser.add_argument("--table", action="append", default=[], metavar="LABEL=DIR",
+                        help="another calibration in the Tables 3-5 layout; LABEL normal / "
+                             "distracted compares with the paper's Table 3 / 4 (repeatable)")
+    parser.add_argument("--calib-pop", type=int, default=40,
+                        help="population when calibrating here (%(default)s)")
+    parser.add_argument("--calib-iters", type=int, default=25,
+                        help="iterations when calibrating here (%(default)s)")
+    parser.add_argument("--quick", action="store_true",
+                        help="coarse grids and a tiny calibration budget (a smoke test)")
+
+
+def run_figures(args: argparse.Namespace) -> int:
+    """Build the report; exit status 0, or 2 with a one-line message on bad input."""
+    tables = {}
+    for item in args.table:
+        if "=" not in item:
+            print(f"idmts figures: error: --table expects LABEL=DIR, got {item!r}",
+                  file=sys.stderr)
+            return 2
+        label, folder = item.split("=", 1)
+        tables[label] = folder
+    from .report import build_report
+
+    try:
+        build_report(args.out, calibration=args.calibration, data=args.data, tables=tables,
+                     quick=args.quick, calib_pop=args.calib_pop, calib_iters=args.calib_iters)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"idmts figures: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
