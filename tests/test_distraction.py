@@ -1,0 +1,123 @@
+"""Distraction schedules: fixed intervals, naturalistic episodes, agent control, configs."""
+
+import math
+
+import numpy as np
+import pytest
+
+from idmts_env.distraction import (
+    NATURALISTIC_TASKS,
+    AgentControlled,
+    FixedIntervals,
+    NoDistraction,
+    StochasticEpisodes,
+    Task,
+    make_schedule,
+)
+
+
+def test_none():
+    s = make_schedule(None)
+    s.reset(4, np.random.default_rng(0))
+    assert isinstance(s, NoDistraction)
+    assert np.all(s.demand(10.0) == 0) and not s.active(10.0).any()
+
+
+def test_fixed_phone_call_t2_t4():
+    s = FixedIntervals([(2.0, 4.0)], demand=0.3)
+    s.reset(3, np.random.default_rng(0))
+    assert np.all(s.demand(1.99) == 0)
+    assert np.allclose(s.demand(2.0), 0.3) and np.allclose(s.demand(3.9), 0.3)
+    assert np.all(s.demand(4.0) == 0)
+    assert s.active(3.0).all() and not s.active(5.0).any()
+
+
+def test_overlapping_intervals_add():
+    s = FixedIntervals([(0, 10), (5, 15)], demand=0.2)
+    s.reset(1, np.random.default_rng(0))
+    assert np.allclose(s.demand(7.0), 0.4)
+
+
+def test_driver_selection():
+    s = FixedIntervals([(0, 1)], drivers=[1, 3])
+    s.reset(5, np.random.default_rng(0))
+    assert s.active(0.5).tolist() == [False, True, False, True, False]
+    s = FixedIntervals([(0, 1)], drivers=0.4)
+    s.reset(10, np.random.default_rng(0))
+    assert s.active(0.5).sum() == 4
+
+
+def test_lognormal_fit_matches_mean_and_sd():
+    t = Task("phone", 0.329, 92.7, 176.3)
+    mu, sigma = t.lognormal
+    assert math.isclose(math.exp(mu + sigma**2 / 2), 92.7, rel_tol=1e-12)
+    sd = math.sqrt((math.exp(sigma**2) - 1) * math.exp(2 * mu + sigma**2))
+    assert math.isclose(sd, 176.3, rel_tol=1e-12)
+
+
+def test_stochastic_long_run_exposure_and_durations():
+    """Over a long horizon, the fraction of time on each task is its exposure and the mean
+    episode duration its mean (renewal-reward theorem)."""
+    s = StochasticEpisodes(tasks=[Task("dial", 0.357, 12.9, None, 0.5),
+                                  Task("audio", 0.2, 5.5, 3.0, 0.2)])
+    n, horizon = 60, 4000.0
+    s.reset(n, np.random.default_rng(0))
+    for j, task in enumerate(s.tasks):
+        on, durs = 0.0, []
+        for i in range(n):
+            eps = s.episodes(i, j, horizon)
+            on += sum(min(b, horizon) - a for a, b in eps)
+            durs += [b - a for a, b in eps[1:]]
+        assert abs(on / (n * horizon) - task.exposure) < 0.03, task.name
+        assert abs(np.mean(durs) / task.mean_duration - 1) < 0.1, task.name
+    # demand adds up over tasks
+    t = 123.4
+    d = s.demand(t)
+    for i in range(n):
+        exp = sum(task.demand for j, task in enumerate(s.tasks)
+                  if any(a <= t < b for a, b in s.episodes(i, j, t + 1)))
+        assert math.isclose(d[i], exp)
+
+
+def test_stochastic_deterministic_for_seed_and_query_pattern_independent():
+    a = make_schedule({"type": "stochastic"})
+    b = make_schedule({"type": "stochastic"})
+    a.reset(5, np.random.default_rng(3))
+    b.reset(5, np.random.default_rng(3))
+    da = [a.demand(t) for t in np.arange(0, 300, 0.1)]
+    db = [b.demand(t) for t in np.arange(0, 300, 7.0)]  # coarser queries, same episodes
+    assert np.allclose(da[::70], db)
+    assert len(NATURALISTIC_TASKS) == 4
+
+
+def test_agent_controlled():
+    s = AgentControlled()
+    s.reset(3, np.random.default_rng(0))
+    s.set(1, 0.4)
+    assert s.demand(0).tolist() == [0.0, 0.4, 0.0]
+    with pytest.raises(ValueError):
+        s.set(1, -1.0)
+
+
+def test_switch_mode_has_no_additive_demand():
+    s = make_schedule({"type": "fixed", "intervals": [[0, 5]], "mode": "switch",
+                       "distracted": "simulator_distracted_idmts"})
+    s.reset(2, np.random.default_rng(0))
+    assert np.all(s.demand(1.0) == 0) and s.active(1.0).all()
+    assert np.allclose(s.task_demand(1.0), 0.3)
+
+
+@pytest.mark.parametrize("cfg,word", [
+    ({"type": "phone"}, "type"),
+    ({"type": "fixed", "when": 1}, "when"),
+    ({"type": "fixed", "intervals": [[5, 2]]}, "intervals"),
+    ({"type": "fixed", "demand": -1}, "demand"),
+    ({"type": "fixed", "mode": "switch"}, "distracted"),
+    ({"type": "fixed", "mode": "blend"}, "mode"),
+    ({"type": "stochastic", "tasks": [{"name": "x", "exposure": 1.5, "mean_duration": 2}]},
+     "exposure"),
+    ({"type": "fixed", "drivers": "some"}, "drivers"),
+])
+def test_bad_configs_name_the_key(cfg, word):
+    with pytest.raises(ValueError, match=word):
+        make_schedule(cfg)
