@@ -14,8 +14,8 @@ from idmts_env.analysis.stability import head_trajectory, platoon_growth, platoo
 from idmts_env.models import (
     BAR,
     CFR,
-    DriverParams,
     KMH,
+    DriverParams,
     equilibrium_derivatives,
     equilibrium_regime,
     equilibrium_speed,
