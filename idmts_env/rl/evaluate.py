@@ -4,14 +4,15 @@ Per episode: return, collisions, minimum time-to-collision (s), hard-braking eve
 (m/s) and the share of time the IDMTS drivers spend in each regime (FDR/CFR/BAR), read from the
 ``info`` dicts the environments return (keys ``collisions`` or ``crashed``, ``min_ttc``,
 ``hard_braking``, ``mean_speed`` or ``speed``, ``share_fdr``/``share_cfr``/``share_bar``; other
-numeric per-step keys listed in :data:`EXTRA_SUM_KEYS` are summed).
+numeric per-step keys listed in :data:`EXTRA_SUM_KEYS` are summed; an env that reports one
+driver's ``regime`` instead of shares gets the share of steps in each regime).
 
 Baselines: an environment may offer its own through a ``baseline_policies()`` method of the
 unwrapped env returning ``{name: policy}`` (a policy is a callable ``obs -> action`` or has
 ``predict(obs)``), optionally with config overrides as ``{name: (policy, overrides)}``. Otherwise:
 platoon-v0 the all-human ring (``controlled_vehicle: None``); highway-v0 keep lane at the
 current speed (IDLE, so the ego's speed and lane are those of its start); distraction-v0
-never / always deliver a secondary task.
+never deliver, always deliver, and deliver while task saturation <= 0.8.
 """
 
 from __future__ import annotations
@@ -27,9 +28,11 @@ import numpy as np
 
 Policy = Callable[[Any], Any]
 
-EXTRA_SUM_KEYS: tuple[str, ...] = ("tasks_delivered", "delivered", "tasks_completed",
-                                   "deliveries")
+EXTRA_SUM_KEYS: tuple[str, ...] = ("delivered", "expired")
 """Per-step counters summed over the episode when an env reports them."""
+
+EXTRA_MEAN_KEYS: tuple[str, ...] = ("speed_std", "mean_task_saturation")
+"""Per-step values averaged over the episode when an env reports them."""
 
 
 @dataclass
@@ -64,7 +67,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, record_trace: bool = Fa
     speeds: list[float] = []
     shares: list[tuple[float, float, float]] = []
     crashed = False
-    sums = dict.fromkeys(EXTRA_SUM_KEYS, 0.0)
+    sums = dict.fromkeys(EXTRA_SUM_KEYS + EXTRA_MEAN_KEYS, 0.0)
     seen: set[str] = set()
     if frames is not None:
         frames.append(env.render())
@@ -90,7 +93,9 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, record_trace: bool = Fa
         if "share_bar" in info:
             shares.append((float(info.get("share_fdr", math.nan)),
                            float(info.get("share_cfr", math.nan)), float(info["share_bar"])))
-        for key in EXTRA_SUM_KEYS:
+        elif isinstance(info.get("regime"), (int, np.integer)) and 0 <= info["regime"] <= 2:
+            shares.append(tuple(float(info["regime"] == r) for r in range(3)))  # one driver
+        for key in EXTRA_SUM_KEYS + EXTRA_MEAN_KEYS:
             val = _num(info.get(key))
             if val is not None:
                 sums[key] += val
@@ -112,7 +117,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, record_trace: bool = Fa
         st.mean_speed = float(np.mean(speeds))
     if shares:
         st.shares = tuple(float(x) for x in np.nanmean(np.array(shares), axis=0))
-    st.extra = {k: sums[k] for k in seen}
+    st.extra = {k: sums[k] / (st.length if k in EXTRA_MEAN_KEYS else 1) for k in seen}
     return st
 
 
@@ -156,9 +161,15 @@ def baselines(env_id: str, env_config: Mapping[str, Any] | None = None
             idle = _highway_idle(env)
             return {"keep lane (IDLE)": (lambda obs: idle, {})}
         if short.startswith("distraction") and isinstance(space, gym.spaces.Discrete):
-            never, always = 0, space.n - 1
-            return {"never deliver": (lambda obs: never, {}),
-                    "always deliver": (lambda obs: always, {})}
+            out = {"never deliver": (lambda obs: 0, {})}
+            try:
+                from ..envs.distraction import AlwaysDeliver, SaturationThreshold
+            except ImportError:  # pragma: no cover - env module absent
+                out["always deliver"] = (lambda obs: space.n - 1, {})
+                return out
+            out["always deliver"] = (_as_policy(AlwaysDeliver()), {})
+            out["TS threshold 0.8"] = (_as_policy(SaturationThreshold(0.8)), {})
+            return out
         return {}
     finally:
         env.close()
@@ -335,6 +346,6 @@ def plot_trace(trace: list[dict[str, float]], path: str | Path, title: str = "")
     return path
 
 
-__all__ = ["EXTRA_SUM_KEYS", "EpisodeStats", "baselines", "evaluate", "format_table",
-           "make_eval_env", "model_policy", "plot_trace", "run_episode", "save_video",
-           "summarise"]
+__all__ = ["EXTRA_MEAN_KEYS", "EXTRA_SUM_KEYS", "EpisodeStats", "baselines", "evaluate",
+           "format_table", "make_eval_env", "model_policy", "plot_trace", "run_episode",
+           "save_video", "summarise"]
