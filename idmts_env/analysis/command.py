@@ -12,16 +12,16 @@ def configure_figures(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
     parser.add_argument("--calibration", default=None, metavar="DIR",
                         help="folder with params.csv from `idmts calibrate` (Table 5, Figs. "
-                             "9-10); default: calibrate the bundled sample with a small budget")
+                             "9-10); default: calibrate the bundled sample (or --data) here")
     parser.add_argument("--data", default=None, metavar="CSV",
                         help="pair CSV for Figs. 9-10 (default: the calibration's data, else "
                              "the bundled sample)")
     parser.add_argument("--table", action="append", default=[], metavar="LABEL=DIR",
                         help="another calibration in the Tables 3-5 layout; LABEL normal / "
                              "distracted compares with the paper's Table 3 / 4 (repeatable)")
-    parser.add_argument("--calib-pop", type=int, default=40,
+    parser.add_argument("--calib-pop", type=int, default=200,
                         help="population when calibrating here (%(default)s)")
-    parser.add_argument("--calib-iters", type=int, default=25,
+    parser.add_argument("--calib-iters", type=int, default=100,
                         help="iterations when calibrating here (%(default)s)")
     parser.add_argument("--quick", action="store_true",
                         help="coarse grids and a tiny calibration budget (a smoke test)")

@@ -105,6 +105,7 @@ def read_fig2(d: dict[str, Any]) -> str:
                      f"{d['q_max_printed'][i]:.0f} printed" for i in picks)
     p = d["params"]
     d_on = 1 - (p.v0 * p.T / (p.v0 * p.T + p.s0)) ** d["gamma"]
+    d_pr = 1 - p.v0 * p.T / (p.v0 * p.T + p.s0)
     return (
         f"γ = {d['gamma']:g} (the paper does not state it; 3 is its calibrated mode), the "
         f"Fig. 3 driver (a 1.0, b 1.5, s0 2 m, v0 120 km/h, T 1.2 s), density ρ = 1/s "
@@ -115,9 +116,9 @@ def read_fig2(d: dict[str, Any]) -> str:
         f"(1-δ)^(1/γ)/T, congested branch (1-ρs0)/T. Capacity (maximum of the surface, equal "
         f"to the closed form min[v0/(v0T+s0), (1-δ)^(1/γ)/T] within {100 * err:.2f} %): "
         f"{caps}. BAR caps the flow only for δ > {d_on:.3f}; below that, IDMTS has IDM+'s "
-        f"capacity. The printed form understates the capacity drop's onset and exaggerates "
-        f"it: for γ = 3 it lowers the capacity linearly in δ, the corrected one as "
-        f"(1-δ)^(1/3). The paper's qualitative reading (higher δ, lower flow and speed) "
+        f"capacity; the printed form starts the drop earlier (δ > {d_pr:.3f}) and makes it "
+        f"much deeper: linear in δ instead of (1-δ)^(1/γ). The paper's qualitative reading "
+        f"(higher δ, lower flow and speed) "
         f"holds for both forms; its numbers follow the printed form only for γ = 1.")
 
 
@@ -241,9 +242,9 @@ def read_fig9(d: dict[str, Any], source: str) -> str:
         f"observed state at the split, as `idmts calibrate` scores them; the recomputed "
         f"calibration RMSE matches params.csv within {dev:.1e} m. Over all {len(w)} pairs "
         f"IDMTS has the lower calibration RMSE on {_pct(better)} and the lower validation RMSE "
-        f"on {_pct(vb)} (second figure). IDMTS nests IDM+ (δ = 0 and large γ make BAR "
-        f"inactive), so a lower calibration RMSE is expected whenever the optimiser finds the "
-        f"nested optimum; validation is the fair comparison.")
+        f"on {_pct(vb)} (second figure). IDMTS does not strictly contain IDM+ within the "
+        f"Table 2 bounds (with TS > 1 its BAR term brakes for every δ), so a lower "
+        f"calibration RMSE is not guaranteed; validation is the fair comparison.")
 
 
 def read_table(ours: dict[str, Any], table: str | None) -> str:
@@ -294,7 +295,7 @@ def _pairs_for(cal: Path, data: str | None) -> Any:
 
 def build_report(out: str | Path, calibration: str | Path | None = None,
                  data: str | Path | None = None, tables: dict[str, str] | None = None,
-                 quick: bool = False, calib_pop: int = 40, calib_iters: int = 25,
+                 quick: bool = False, calib_pop: int = 200, calib_iters: int = 100,
                  log: Callable[[str], Any] = print) -> Path:
     """Write every figure (PNG) and ``report.md`` into ``out``; returns the report path.
 
@@ -345,8 +346,8 @@ def build_report(out: str | Path, calibration: str | Path | None = None,
         pop, iters = (16, 8) if quick else (calib_pop, calib_iters)
         cal = timed("calibration", lambda: _calibrate(out, data, pop, iters, log))
         source = (f"computed here on {'the bundled NGSIM I-80 sample' if not data else data} "
-                  f"with `idmts calibrate --pop {pop} --iters {iters}` (a small budget; the "
-                  f"paper used 200 x 100)")
+                  f"with `idmts calibrate --pop {pop} --iters {iters}` (the paper's budget is "
+                  f"200 x 100)")
     else:
         cal = Path(calibration)
         source = f"read from `{cal}`"
