@@ -27,6 +27,20 @@ def configure_figures(parser: argparse.ArgumentParser) -> None:
                         help="coarse grids and a tiny calibration budget (a smoke test)")
 
 
+def _command_line(args: argparse.Namespace) -> str:
+    parts = ["idmts figures", "--out", str(args.out)]
+    for flag, value in (("--calibration", args.calibration), ("--data", args.data)):
+        if value:
+            parts += [flag, str(value)]
+    for item in args.table:
+        parts += ["--table", item]
+    if args.calibration is None:
+        parts += ["--calib-pop", str(args.calib_pop), "--calib-iters", str(args.calib_iters)]
+    if args.quick:
+        parts.append("--quick")
+    return " ".join(parts)
+
+
 def run_figures(args: argparse.Namespace) -> int:
     """Build the report; exit status 0, or 2 with a one-line message on bad input."""
     tables = {}
@@ -41,7 +55,8 @@ def run_figures(args: argparse.Namespace) -> int:
 
     try:
         build_report(args.out, calibration=args.calibration, data=args.data, tables=tables,
-                     quick=args.quick, calib_pop=args.calib_pop, calib_iters=args.calib_iters)
+                     quick=args.quick, calib_pop=args.calib_pop, calib_iters=args.calib_iters,
+                     command=_command_line(args))
     except (ValueError, FileNotFoundError) as exc:
         print(f"idmts figures: error: {exc}", file=sys.stderr)
         return 2

@@ -77,7 +77,7 @@ def plot_fig1(data: dict[str, Any], path: str | Path) -> Path:
         col[0].set_title(f"({'ab'[j]}) {kind} driver, δ = {d:g}")
         col[0].set_ylabel("speed (m/s)")
         col[1].set_ylabel("gap (m)")
-        col[2].set_ylabel("task saturation (-)")
+        col[2].set_ylabel("task saturation incl. demand (-)")
         col[3].set_ylabel("regime")
         col[3].set_xlabel("time (s)")
         for ax, k in zip(col[:3], range(3), strict=False):

@@ -178,7 +178,20 @@ def read_fig4(d: dict[str, Any]) -> str:
         f"paper says. 'Higher speed stabilises' holds only for a > b: at s_e = s0 + vT, "
         f"Eq. (38) is 1 - s0/(aT²) + (v/(aT))(sqrt(a/b) - 1), increasing in v iff a > b; with "
         f"b = {p.b:g} the 120 km/h panel is less stable for a < {p.b:g} m/s² and more "
-        f"stable above it.")
+        f"stable above it" + _speed_effect(d) + ".")
+
+
+def _speed_effect(d: dict[str, Any]) -> str:
+    if len(d["panels"]) != 2:
+        return ""
+    lo, hi = d["panels"]
+    b = float(lo["params"].b)
+    a = lo["grid"]["a"]
+    below, above = a < b, a > b
+    s_lo, s_hi = lo["grid"]["stable"], hi["grid"]["stable"]
+    return (f" (stable share for a < b: {_pct(s_lo[below].mean())} at {lo['v0_kmh']:g} km/h vs "
+            f"{_pct(s_hi[below].mean())} at {hi['v0_kmh']:g} km/h; for a > b: "
+            f"{_pct(s_lo[above].mean())} vs {_pct(s_hi[above].mean())})")
 
 
 def read_fig5(d: dict[str, Any], drv: dict[str, float]) -> str:
@@ -231,9 +244,19 @@ def read_fig9(d: dict[str, Any], source: str) -> str:
         parts.append(txt)
     dev = max((abs(s["rmse_cal"] - s["rmse_cal_file"]) for pr in d["pairs"]
                for s in pr["models"].values()), default=float("nan"))
-    better = float(np.mean(w["rmse_cal_idmts"] < w["rmse_cal_idm+"])) if len(w) else np.nan
-    vb = (float(np.mean(w["rmse_val_idmts"] < w["rmse_val_idm+"]))
-          if len(w) and "rmse_val_idmts" in w else np.nan)
+    diff = (w["rmse_cal_idmts"] - w["rmse_cal_idm+"]).to_numpy(float) if len(w) else np.zeros(0)
+    vdiff = ((w["rmse_val_idmts"] - w["rmse_val_idm+"]).to_numpy(float)
+             if len(w) and "rmse_val_idmts" in w else np.zeros(0))
+
+    def three(x: np.ndarray) -> str:
+        x = x[np.isfinite(x)]
+        return (f"lower on {int(np.sum(x < -1e-3))}, equal within 1 mm on "
+                f"{int(np.sum(np.abs(x) <= 1e-3))}, higher on {int(np.sum(x > 1e-3))}")
+
+    med = ""
+    if len(w) and "rmse_val_idmts" in w:
+        med = (f"; median validation RMSE {np.nanmedian(w['rmse_val_idm+']):.2f} m (IDM+) vs "
+               f"{np.nanmedian(w['rmse_val_idmts']):.2f} m (IDMTS)")
     return (
         f"Calibration: {source}. Gap RMSE calibration / validation: " + "; ".join(parts)
         + f". Pairs chosen by rule: the largest calibration-RMSE improvement of IDMTS over "
@@ -241,8 +264,8 @@ def read_fig9(d: dict[str, Any], source: str) -> str:
         f"state at the first sample, the validation part (after the dotted line) from the "
         f"observed state at the split, as `idmts calibrate` scores them; the recomputed "
         f"calibration RMSE matches params.csv within {dev:.1e} m. Over all {len(w)} pairs "
-        f"IDMTS has the lower calibration RMSE on {_pct(better)} and the lower validation RMSE "
-        f"on {_pct(vb)} (second figure). IDMTS does not strictly contain IDM+ within the "
+        f"IDMTS's calibration RMSE is {three(diff)} pairs, its validation RMSE "
+        f"{three(vdiff)}{med} (second figure). IDMTS does not strictly contain IDM+ within the "
         f"Table 2 bounds (with TS > 1 its BAR term brakes for every δ), so a lower "
         f"calibration RMSE is not guaranteed; validation is the fair comparison.")
 
@@ -296,13 +319,14 @@ def _pairs_for(cal: Path, data: str | None) -> Any:
 def build_report(out: str | Path, calibration: str | Path | None = None,
                  data: str | Path | None = None, tables: dict[str, str] | None = None,
                  quick: bool = False, calib_pop: int = 200, calib_iters: int = 100,
-                 log: Callable[[str], Any] = print) -> Path:
+                 log: Callable[[str], Any] = print, command: str | None = None) -> Path:
     """Write every figure (PNG) and ``report.md`` into ``out``; returns the report path.
 
     ``calibration``: a folder with ``params.csv`` from ``idmts calibrate`` (Table 5 and Figs.
     9-10); without it the bundled sample (or ``data``) is calibrated with ``calib_pop`` x
     ``calib_iters``. ``tables``: more calibrations {label: folder}; labels ``normal`` and
-    ``distracted`` are compared with the paper's Tables 3 and 4. ``quick``: coarser grids."""
+    ``distracted`` are compared with the paper's Tables 3 and 4. ``quick``: coarser grids.
+    ``command``: the command line to print in the report's header."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()
@@ -357,7 +381,10 @@ def build_report(out: str | Path, calibration: str | Path | None = None,
             st = info.get("settings", {})
             source += (f" ({Path(info.get('data', '?')).name}, {info.get('selection', '')}, "
                        f"{st.get('method', '?')} pop {st.get('pop', '?')} x "
-                       f"{st.get('iters', '?')} iterations)")
+                       f"{st.get('iters', '?')} iterations; made by `idmts calibrate --data "
+                       f"{Path(info.get('data', '?')).name} --pop {st.get('pop', '?')} --iters "
+                       f"{st.get('iters', '?')} --seed {st.get('seed', '?')} --method "
+                       f"{st.get('method', '?')} --gamma {st.get('gamma', '?')}`)")
     df = read_params(cal)
     batch = _pairs_for(cal, None if data is None else str(data))
     d9 = timed("Figs. 9-10", lambda: fig9_data(df, batch))
@@ -383,10 +410,11 @@ def build_report(out: str | Path, calibration: str | Path | None = None,
         "# IDMTS paper reproduction: figures and tables",
         "Kashifi, *A Task-difficulty Car-following Model* (IDMTS). Every figure below is "
         "regenerated by `idmts figures` from functions of `idmts_env.analysis` that return "
-        "the plotted data; the paper's printed errors (DESIGN.md §5: Eqs. 12, 13, 15, 16, 39) "
+        "the plotted data; the paper's printed errors (DESIGN.md §5: Eqs. 13, 15, 16, 39) "
         "are corrected and the printed forms drawn next to the corrected ones. SI units "
         "unless stated; regime colours FDR green, CFR vermillion, BAR blue (Okabe-Ito).",
-        f"Generated in {total:.0f} s ({', '.join(f'{k} {v:.1f} s' for k, v in times.items())})"
+        (f"Command: `{command}`. " if command else "")
+        + f"Generated in {total:.0f} s ({', '.join(f'{k} {v:.1f} s' for k, v in times.items())})"
         f"{' with --quick' if quick else ''}; {_versions()}.",
     ]
     path = out / "report.md"
