@@ -1,0 +1,104 @@
+"""Research question (a): does a PPO controller in a ring of 22 IDMTS drivers damp stop-and-go
+waves better than the all-human ring, and how does that depend on the drivers' risk
+sensitivity delta?
+
+For each delta, PPO (recipe configs/agents/ppo_platoon.yaml) is trained on idmts/platoon-v0
+with every driver's delta set to that value, then the trained controller and the all-human
+ring are run on the same evaluation seeds. Writes ``platoon_delta.md`` (and the runs under
+``--runs``). Run: ``python experiments/rl/platoon_delta.py [--timesteps N] [--episodes K]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import stable_baselines3 as sb3
+import torch
+
+from idmts_env.rl.evaluate import evaluate, model_policy
+from idmts_env.rl.recipes import Recipe
+from idmts_env.rl.train import train
+
+HERE = Path(__file__).resolve().parent
+COLUMNS = ("delta", "policy", "mean speed", "speed std", "hard brakes / ep", "min TTC (s)",
+           "collisions / ep", "BAR %", "return")
+
+
+def _header(cols: tuple[str, ...]) -> str:
+    return "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
+
+
+def _row(stats: list) -> dict[str, float]:
+    arr = lambda f: np.array([f(s) for s in stats], float)  # noqa: E731
+    return {
+        "return": arr(lambda s: s.ret).mean(),
+        "speed": arr(lambda s: s.mean_speed).mean(),
+        "std": arr(lambda s: s.extra["speed_std"]).mean(),
+        "std_sd": arr(lambda s: s.extra["speed_std"]).std(),
+        "hb": arr(lambda s: s.hard_braking).mean(),
+        "ttc": arr(lambda s: s.min_ttc).min(),
+        "coll": arr(lambda s: s.collisions).mean(),
+        "bar": np.nanmean(arr(lambda s: s.shares[2])),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--deltas", default="0.2,0.5,0.8")
+    ap.add_argument("--timesteps", type=int, default=200_000)
+    ap.add_argument("--episodes", type=int, default=10)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--runs", default=str(HERE / "runs"))
+    ap.add_argument("--out", default=str(HERE / "platoon_delta.md"))
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    base = Recipe.from_yaml("ppo_platoon")
+    lines = []
+    t_all = time.perf_counter()
+    for delta in (float(d) for d in args.deltas.split(",")):
+        cfg = {"driver_overrides": {"delta": delta}}
+        recipe = base.with_overrides(name=f"ppo_platoon_delta{delta}",
+                                     total_timesteps=args.timesteps, seed=args.seed,
+                                     env_config=cfg)
+        res = train(recipe, Path(args.runs) / recipe.name, progress_bar=False)
+        model = sb3.PPO.load(res.model_path, device="cpu")
+        seeds = 10_000
+        agent = _row(evaluate(model_policy(model), recipe.env, cfg, args.episodes, seeds))
+        human = _row(evaluate(lambda o: np.zeros(1, np.float32), recipe.env,
+                              {**cfg, "controlled_vehicle": None}, args.episodes, seeds))
+        print(f"delta {delta}: trained {res.timesteps} steps in {res.seconds:.0f} s; "
+              f"speed std agent {agent['std']:.2f} vs human {human['std']:.2f} m/s")
+        for name, r in (("all-human ring", human), ("PPO controller", agent)):
+            lines.append(f"| {delta:.1f} | {name} | {r['speed']:.2f} | {r['std']:.2f} ± "
+                         f"{r['std_sd']:.2f} | {r['hb']:.1f} | {r['ttc']:.2f} | {r['coll']:.2f} |"
+                         f" {100 * r['bar']:.1f} | {r['return']:.1f} |")
+    minutes = (time.perf_counter() - t_all) / 60
+    text = f"""# PPO wave damping on the IDMTS ring (idmts/platoon-v0), by risk sensitivity delta
+
+Question: does one PPO-driven vehicle in a ring of 22 IDMTS drivers (230 m, Sugiyama set-up)
+damp stop-and-go waves better than the all-human ring, and how does that change with delta?
+
+Set-up: default ring of `configs/envs/platoon.yaml` (drivers a 1.0, b 1.5, s0 2 m, v0 30 m/s,
+T 1.0 s, gamma 3; every driver's delta set as in the table), 60 s all-human warm-up, then
+300 s with vehicle 0 under control (agent step 0.5 s, integration step 0.1 s). PPO recipe
+`configs/agents/ppo_platoon.yaml` (4 envs, MLP 64x64), budget **{args.timesteps:,} env steps
+per delta**, training seed {args.seed}; evaluation on {args.episodes} episodes (seeds
+{seeds}..{seeds + args.episodes - 1}, the same for both policies, deterministic actions).
+Total wall time {minutes:.1f} min on 2 CPU cores. Script: `experiments/rl/platoon_delta.py`.
+
+Columns: mean speed over vehicles and time (m/s); speed std = spread of speeds across the
+22 vehicles, averaged over the episode (m/s; mean ± sd over episodes), the size of the
+waves; hard-braking events (deceleration beyond 3 m/s2) per episode, all vehicles; minimum
+time-to-collision over all episodes (s); collisions per episode; BAR = share of
+human-driver time in the behaviour-adaptation regime (%); return = episode reward.
+
+""" + _header(COLUMNS) + "\n".join(lines) + "\n"
+    Path(args.out).write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
