@@ -39,24 +39,26 @@ class Task:
 
     Attributes:
         name: label.
-        exposure: long-run fraction of driving time spent on the task (0 < exposure < 1).
+        exposure: fraction of drivers who engage in the task at all (0 < exposure <= 1).
+        rate: episodes per hour of driving of an exposed driver (> 0).
         mean_duration: mean episode duration, s.
-        sd_duration: standard deviation of the episode duration, s (None: equal to the mean,
-            i.e. coefficient of variation 1, an assumption where no sd is published).
-        demand: task demand while engaged, units of nominal task capacity (an assumption:
-            no published source gives it on this scale).
+        sd_duration: standard deviation of the episode duration, s (None: equal to the mean).
+        demand: task demand while engaged, units of nominal task capacity.
     """
 
     name: str
     exposure: float
+    rate: float
     mean_duration: float
     sd_duration: float | None = None
     demand: float = 0.3
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.exposure < 1.0:
-            raise ValueError(f"task {self.name!r}: exposure must lie in (0, 1), got "
+        if not 0.0 < self.exposure <= 1.0:
+            raise ValueError(f"task {self.name!r}: exposure must lie in (0, 1], got "
                              f"{self.exposure!r}")
+        if not (self.rate > 0 and math.isfinite(self.rate)):
+            raise ValueError(f"task {self.name!r}: rate must be finite and > 0 (episodes/h)")
         if not self.mean_duration > 0:
             raise ValueError(f"task {self.name!r}: mean_duration must be > 0")
         if self.sd_duration is not None and not self.sd_duration > 0:
@@ -73,20 +75,38 @@ class Task:
 
     @property
     def mean_off(self) -> float:
-        """Mean time between episodes (s) so that the fraction of time on the task equals
-        ``exposure``: mean_on * (1 - exposure) / exposure."""
-        return self.mean_duration * (1.0 - self.exposure) / self.exposure
+        """Mean time between episodes of an exposed driver (s): one cycle (on + off) lasts
+        3600 / rate on average, so mean_off = 3600 / rate - mean_duration (at least 10 % of
+        a cycle, should a task's statistics leave no room)."""
+        cycle = 3600.0 / self.rate
+        return max(cycle - self.mean_duration, 0.1 * cycle)
+
+    @property
+    def time_share(self) -> float:
+        """Long-run fraction of driving time an exposed driver spends on the task."""
+        return self.mean_duration / (self.mean_duration + self.mean_off)
+
+
+_BASELINE_HOURS = 207.14
+"""Hours of naturalistic driving behind the statistics of :data:`NATURALISTIC_TASKS`."""
+
+
+def _rate(occurrences: int, exposure: float) -> float:
+    return occurrences / (_BASELINE_HOURS * exposure)
 
 
 NATURALISTIC_TASKS: tuple[Task, ...] = (
-    Task("talking_on_phone", 0.329, 92.7, 176.3, demand=0.3),
-    Task("dialling", 0.357, 12.9, None, demand=0.5),
-    Task("manipulating_audio", 0.943, 5.5, None, demand=0.2),
-    Task("conversing", 0.8, 74.0, None, demand=0.15),
+    Task("talking_on_phone", 0.329, _rate(100, 0.329), 92.65, 176.29, demand=0.3),
+    Task("dialling", 0.357, _rate(122, 0.357), 12.85, 13.41, demand=0.5),
+    Task("manipulating_audio", 0.943, _rate(1539, 0.943), 5.46, 8.63, demand=0.3),
+    Task("conversing", 0.8, _rate(1558, 0.8), 74.04, 234.5, demand=0.3),
 )
-"""Task statistics as used by OpenTrafficSim's stochastic distraction model (exposure, mean and
-sd of duration). Read here as: exposure = fraction of driving time on the task; durations
-lognormal; missing sd = mean; the demand levels are assumptions of this package."""
+"""Naturalistic task statistics of Lindorfer's study as OpenTrafficSim's stochastic distraction
+model uses them (``DefaultDistraction``): exposure is the share of drivers exposed to the task;
+the episode rate per exposed driver is occurrences / (207.14 h x exposure); mean and sd of the
+duration in s. Demand levels follow OpenTrafficSim's SDM demonstration settings (phone call
+0.3 after its initial peak, conversing 0.3, audio 0.3); dialling 0.5 is this package's
+assumption (visual-manual task)."""
 
 
 def _select(drivers: Any, n: int, rng: np.random.Generator, where: str) -> np.ndarray:
@@ -240,11 +260,11 @@ class FixedIntervals(DistractionSchedule):
 class StochasticEpisodes(DistractionSchedule):
     """Naturalistic distraction: per driver and task an alternating on/off renewal process.
 
-    Assumptions (stated, as the published statistics leave them open): episode durations are
-    lognormal with the task's mean and sd; gaps between episodes are exponential with mean
-    mean_on (1 - exposure) / exposure, so the long-run fraction of time on the task is the
-    task's exposure; at t = 0 a driver is on the task with probability exposure (with a fresh
-    duration); tasks are independent and their demands add (Eq. 1).
+    Each driver is exposed to each task with probability ``exposure`` (drawn at reset); an
+    exposed driver alternates episodes (lognormal durations with the task's mean and sd) and
+    exponential gaps (mean :attr:`Task.mean_off`), so that episodes start ``rate`` times per
+    hour; at t = 0 the process is stationary (on with probability ``time_share``). Tasks are
+    independent and their demands add (Eq. 1).
 
     Args:
         tasks: Task objects or mappings of Task fields; default :data:`NATURALISTIC_TASKS`.
@@ -264,7 +284,8 @@ class StochasticEpisodes(DistractionSchedule):
                 continue
             if not isinstance(tk, Mapping):
                 raise ValueError(f"tasks[{k}] must be a mapping of Task fields")
-            bad = sorted(set(tk) - {"name", "exposure", "mean_duration", "sd_duration", "demand"})
+            bad = sorted(set(tk) - {"name", "exposure", "rate", "mean_duration", "sd_duration",
+                                    "demand"})
             if bad:
                 raise ValueError(f"tasks[{k}]: unknown key(s) {bad}")
             try:
@@ -291,10 +312,14 @@ class StochasticEpisodes(DistractionSchedule):
         self._starts = [[[] for _ in range(k)] for _ in range(n)]
         self._ends = [[[] for _ in range(k)] for _ in range(n)]
         self._horizon = [[0.0] * k for _ in range(n)]
+        self.exposed = np.zeros((n, k), dtype=bool)
         for i in range(n):
             for j, task in enumerate(self.tasks):
                 g = self._streams[i][j]
-                if g.random() < task.exposure:
+                self.exposed[i, j] = g.random() < task.exposure
+                if not self.exposed[i, j]:
+                    self._horizon[i][j] = math.inf
+                elif g.random() < task.time_share:
                     self._push(i, j, 0.0)
                 else:
                     self._horizon[i][j] = float(g.exponential(task.mean_off))

@@ -48,7 +48,7 @@ def test_driver_selection():
 
 
 def test_lognormal_fit_matches_mean_and_sd():
-    t = Task("phone", 0.329, 92.7, 176.3)
+    t = Task("phone", 0.329, 1.47, 92.7, 176.3)
     mu, sigma = t.lognormal
     assert math.isclose(math.exp(mu + sigma**2 / 2), 92.7, rel_tol=1e-12)
     sd = math.sqrt((math.exp(sigma**2) - 1) * math.exp(2 * mu + sigma**2))
@@ -56,19 +56,25 @@ def test_lognormal_fit_matches_mean_and_sd():
 
 
 def test_stochastic_long_run_exposure_and_durations():
-    """Over a long horizon, the fraction of time on each task is its exposure and the mean
-    episode duration its mean (renewal-reward theorem)."""
-    s = StochasticEpisodes(tasks=[Task("dial", 0.357, 12.9, None, 0.5),
-                                  Task("audio", 0.2, 5.5, 3.0, 0.2)])
-    n, horizon = 60, 4000.0
+    """Over a long horizon: the share of drivers ever on a task is its exposure; exposed
+    drivers start ``rate`` episodes per hour and spend mean_duration on each (renewal-reward
+    theorem), so their time share is rate * mean_duration / 3600."""
+    s = StochasticEpisodes(tasks=[Task("dial", 0.357, 40.0, 12.9, None, 0.5),
+                                  Task("audio", 0.6, 90.0, 5.5, 3.0, 0.2)])
+    n, horizon = 300, 4000.0
     s.reset(n, np.random.default_rng(0))
     for j, task in enumerate(s.tasks):
-        on, durs = 0.0, []
+        on, durs, starts, exposed = 0.0, [], 0, 0
         for i in range(n):
             eps = s.episodes(i, j, horizon)
+            exposed += bool(eps)
             on += sum(min(b, horizon) - a for a, b in eps)
             durs += [b - a for a, b in eps[1:]]
-        assert abs(on / (n * horizon) - task.exposure) < 0.03, task.name
+            starts += len(eps)
+        assert abs(exposed / n - task.exposure) < 0.07, task.name
+        share = on / (exposed * horizon)
+        assert abs(share - task.rate * task.mean_duration / 3600) < 0.03, task.name
+        assert abs(starts / exposed / (horizon / 3600) / task.rate - 1) < 0.1, task.name
         assert abs(np.mean(durs) / task.mean_duration - 1) < 0.1, task.name
     # demand adds up over tasks
     t = 123.4
@@ -114,7 +120,8 @@ def test_switch_mode_has_no_additive_demand():
     ({"type": "fixed", "demand": -1}, "demand"),
     ({"type": "fixed", "mode": "switch"}, "distracted"),
     ({"type": "fixed", "mode": "blend"}, "mode"),
-    ({"type": "stochastic", "tasks": [{"name": "x", "exposure": 1.5, "mean_duration": 2}]},
+    ({"type": "stochastic", "tasks": [{"name": "x", "exposure": 1.5, "rate": 2,
+                                                "mean_duration": 2}]},
      "exposure"),
     ({"type": "fixed", "drivers": "some"}, "drivers"),
 ])

@@ -140,8 +140,8 @@ class DistractionEnv(HighwayEnv):
                 raise ValueError(f"config['tasks'][{k}]: missing {missing}")
             share = number(t, "share", low=0.0) if "share" in t else 1.0
             try:
-                self._tasks.append(Task(name=str(t.get("name", f"task{k}")), exposure=0.5,
-                                        mean_duration=float(t["mean_duration"]),
+                self._tasks.append(Task(name=str(t.get("name", f"task{k}")), exposure=1.0,
+                                        rate=1.0, mean_duration=float(t["mean_duration"]),
                                         sd_duration=t.get("sd_duration"),
                                         demand=float(t["demand"])))
             except (TypeError, ValueError) as exc:
