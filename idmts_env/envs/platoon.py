@@ -369,10 +369,13 @@ class PlatoonEnv(gym.Env):
         super().reset(seed=seed)
         rng = self.np_random
         n = self.n
+        # one seed for the normal and the distracted draw: with the same parameter layout the
+        # two draws are quantile-coupled (a driver keeps its rank when distracted)
+        draw_seed = int(rng.integers(0, 2**63 - 1))
         if self._fixed_params is not None:
             p = self._fixed_params
         else:
-            p = self._finish_params(self._population.sample(n, rng))
+            p = self._finish_params(self._population.sample(n, np.random.default_rng(draw_seed)))
         self.params = p
         for k, name in enumerate(FIELDS):
             self._P[k] = getattr(p, name)
@@ -381,7 +384,8 @@ class PlatoonEnv(gym.Env):
         if self._schedule is not None and getattr(self._schedule, "switches", False):
             d = self._schedule.distracted
             pd = d if isinstance(d, DriverParams) else self._resolve_population(d)
-            pd = pd if isinstance(pd, DriverParams) else pd.sample(n, rng)
+            pd = pd if isinstance(pd, DriverParams) else \
+                pd.sample(n, np.random.default_rng(draw_seed))
             pd = self._finish_params(pd)
             self._P_distracted = np.stack([np.asarray(getattr(pd, f), float) for f in FIELDS])
         spacing = self.ring_length / n
