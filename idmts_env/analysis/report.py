@@ -387,6 +387,10 @@ def build_report(out: str | Path, calibration: str | Path | None = None,
                        f"{st.get('method', '?')} --gamma {st.get('gamma', '?')}`)")
     df = read_params(cal)
     batch = _pairs_for(cal, None if data is None else str(data))
+    common = set(df["pair_id"].astype(int)) & set(int(p) for p in batch.pair_id)
+    if not common:
+        raise ValueError(f"{cal / 'params.csv'}: none of its pair ids is in {batch.source}; "
+                         f"pass the calibrated data with --data")
     d9 = timed("Figs. 9-10", lambda: fig9_data(df, batch))
     plots.plot_fig9(d9, out / "fig9_10_pairs.png")
     plots.plot_rmse(d9, out / "fig9_10_rmse.png")
