@@ -275,7 +275,7 @@ def _run(args: argparse.Namespace) -> int:
     text = _summary(batch, params, models, settings, path, used, wall, out)
     print(text.split("\n## Notes")[0])
     print(f"wrote {out / 'params.csv'}, {out / 'summary.md'} and "
-          + ", ".join(str(out / f"population_{m}.yaml") for m in models))
+          + ", ".join(str(out / f"population_{m}.yaml") for m in models if m != "idm"))
     return 0
 
 
@@ -402,7 +402,7 @@ def _summary(batch, params, models, settings, path, used, wall, out: Path) -> st
     text = "\n".join(lines)
     write_atomic(out / "summary.md", text)
     for m in models:
-        if (params["model"] == m).any():
+        if m != "idm" and (params["model"] == m).any():  # populations hold IDM+ / IDMTS drivers
             write_population(out / f"population_{m}.yaml", population_dict(
                 params, m, name=f"calibrated_{m.replace('+', 'plus')}",
                 source=f"idmts calibrate on {path.name} ({used}, "

@@ -50,7 +50,8 @@ class CalibrationSettings:
 
     ``method``: "woa" | "woa+polish" | "de" | "de+polish"; ``gamma``: "categorical" (gamma in
     {1, ..., gamma_max}, as the paper) or "continuous" ([1, gamma_max]); ``cal_fraction``: the
-    share of each pair's samples used for calibration (rest: validation)."""
+    share of each pair's samples used for calibration (rest: validation); ``greedy``: the
+    per-whale elitist WOA variant (:func:`idmts_env.calibration.woa.woa`)."""
 
     pop: int = 200
     iters: int = 100
@@ -61,6 +62,9 @@ class CalibrationSettings:
     cal_fraction: float = 0.7
     polish_method: str = "L-BFGS-B"
     polish_maxfev: int = 600
+    greedy: bool = False
+    islands: int = 1
+    polish_starts: int = 4
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -136,7 +140,8 @@ def calibrate(batch: PairBatch, model: str, settings: CalibrationSettings | None
     res = minimize(obj, bounds_for(model, s.gamma_max), method=s.method, n_pop=s.pop,
                    n_iter=s.iters, seed=pair_seeds(s.seed, batch.pair_id, model),
                    integer=integer, batch=P, polish_method=s.polish_method,
-                   polish_maxfev=s.polish_maxfev)
+                   polish_maxfev=s.polish_maxfev, polish_starts=s.polish_starts,
+                   greedy=s.greedy, islands=s.islands)
     X = np.asarray(res.x)
     rmse_cal = obj(X[:, None, :])[:, 0]
     val = GapObjective(model, batch, kcal, batch.n)

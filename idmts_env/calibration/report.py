@@ -170,25 +170,31 @@ def population_transfer(batch: PairBatch, params: pd.DataFrame, model: str, seed
 
 def population_dict(params: pd.DataFrame, model: str, name: str, source: str,
                     categorical_gamma: bool = True, gamma_max: float = 4.0) -> dict[str, Any]:
-    """A DriverPopulation mapping (SI units): ``dist: empirical`` per parameter with summary
-    statistics, and the per-driver ``samples`` that the empirical distribution bootstraps."""
+    """A DriverPopulation mapping (SI units, layout of :mod:`idmts_env.population`):
+    ``dist: empirical`` with the per-driver ``samples`` it bootstraps, summary statistics of
+    each parameter (and the pair ids) in ``notes``."""
     rows = params[params["model"] == model]
     fields = model_fields(model)
     X = params_matrix(rows, model)
-    pars: dict[str, Any] = {}
+    notes = [f"{len(X)} calibrated drivers (one per pair); summary, SI units:"]
     for i, f in enumerate(fields):
         x = X[:, i]
-        pars[f] = {"dist": "empirical", "mean": round(float(x.mean()), 4),
-                   "std": round(float(x.std(ddof=1)) if len(x) > 1 else 0.0, 4),
-                   "min": round(float(x.min()), 4), "max": round(float(x.max()), 4)}
+        st = _stats(x)
+        line = f"{f}: mean {st[0]:.4g}, std {st[1]:.4g}, min {st[2]:.4g}, max {st[3]:.4g}"
         if f == "gamma" and categorical_gamma:
             vals = np.arange(1, int(gamma_max) + 1)
-            counts = np.array([(np.rint(x) == v).sum() for v in vals], float)
-            pars[f]["values"] = vals.tolist()
-            pars[f]["probs"] = np.round(counts / counts.sum(), 4).tolist()
-    samples = [{f: round(float(v), 4) for f, v in zip(fields, x, strict=True)} for x in X]
-    return {"name": name, "model": model, "source": source, "parameters": pars,
-            "samples": samples, "pair_ids": [int(p) for p in rows["pair_id"]]}
+            counts = [int((np.rint(x) == v).sum()) for v in vals]
+            line += ", counts " + ", ".join(f"{v}: {c}" for v, c in zip(vals, counts,
+                                                                           strict=True))
+        notes.append(line)
+    notes.append("pair ids: " + ", ".join(str(int(p)) for p in rows["pair_id"]))
+    out: dict[str, Any] = {"name": name, "model": model, "source": source,
+                           "notes": "\n".join(notes)}
+    if "gamma" in fields and gamma_max > 4.0:
+        out["bounds"] = {"gamma": [1.0, float(gamma_max)]}
+    out["dist"] = "empirical"
+    out["samples"] = [{f: float(v) for f, v in zip(fields, x, strict=True)} for x in X]
+    return out
 
 
 def write_population(path: str | Path, pop: dict[str, Any]) -> None:

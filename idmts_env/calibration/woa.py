@@ -34,7 +34,9 @@ class OptimizeResult:
     Attributes: ``x`` best solution (dim,) or (B, dim) (integer dimensions rounded); ``fun``
     best objective value, float or (B,); ``history`` best value so far after each iteration,
     (n_iter,) or (B, n_iter); ``n_evals`` objective evaluations per problem (int or (B,));
-    ``method`` what ran ("woa", "de", "woa+polish", ...).
+    ``method`` what ran ("woa", "de", "woa+polish", ...); ``starts_x`` (B, S, dim) and
+    ``starts_fun`` (B, S): further good points (best of each island, best at each value of a
+    single integer dimension), the starting points of :func:`polish`; None if there are none.
     """
 
     x: np.ndarray
@@ -42,12 +44,17 @@ class OptimizeResult:
     history: np.ndarray
     n_evals: Any
     method: str
+    starts_x: np.ndarray | None = None
+    starts_fun: np.ndarray | None = None
 
     def __getitem__(self, b: int) -> OptimizeResult:
         """The result of problem ``b`` of a batched run."""
         return OptimizeResult(x=self.x[b], fun=float(self.fun[b]), history=self.history[b],
                               n_evals=int(np.broadcast_to(self.n_evals, self.fun.shape)[b]),
-                              method=self.method)
+                              method=self.method,
+                              starts_x=None if self.starts_x is None else self.starts_x[b:b + 1],
+                              starts_fun=None if self.starts_fun is None
+                              else self.starts_fun[b:b + 1])
 
 
 def _rngs(seed: Any, B: int | None) -> list[np.random.Generator]:
@@ -121,6 +128,8 @@ def woa(
     batch: int | None = None,
     spiral_b: float = 1.0,
     x0: Any = None,
+    greedy: bool = False,
+    islands: int = 1,
 ) -> OptimizeResult:
     """Minimise ``f`` with the Whale Optimization Algorithm (Mirjalili & Lewis 2016).
 
@@ -133,26 +142,48 @@ def woa(
     ``spiral_b``). Positions leaving ``bounds`` are clipped back. X* is the best position found
     so far (elitist). ``seed`` is an int, SeedSequence or Generator, or with ``batch`` one
     seed per problem; ``x0`` (dim,) or (B, dim) replaces whale 0 of the initial population.
+
+    Options beyond the original algorithm (defaults reproduce it): ``greedy=True`` keeps a
+    whale where it was when its move made it worse (per-whale elitism); ``islands=I`` splits
+    the population into I pods of ``n_pop // I`` whales that each follow their own X* and
+    pick random whales among themselves (independent searches in the same vectorised call;
+    every pod's best is a starting point of :func:`polish`).
     """
     B = 1 if batch is None else int(batch)
-    if n_pop < 2 or n_iter < 1:
-        raise ValueError("woa needs n_pop >= 2 and n_iter >= 1")
+    I = int(islands)
+    if n_pop < 2 or n_iter < 1 or I < 1 or n_pop % I or n_pop // I < 2:
+        raise ValueError("woa needs n_pop >= 2, n_iter >= 1 and n_pop a multiple of islands "
+                         "with >= 2 whales per island")
     lo, hi, imask = _bounds(bounds, B, integer)
     slo, shi = lo - 0.5 * imask, hi + 0.5 * imask   # search box (integer cells of width 1)
     shi = np.where(imask, np.nextafter(shi, slo), shi)
     ev = _Evaluator(f, batch is not None, lo, hi, imask)
     rngs = _rngs(seed, batch)
     K, dim = int(n_pop), lo.shape[1]
+    Ki = K // I
+    pod = np.arange(K) // Ki                         # island of each whale
     L, H = slo[:, None, :], shi[:, None, :]
     X = L + np.stack([r.random((K, dim)) for r in rngs]) * (H - L)
     if x0 is not None:
         X[:, 0, :] = np.clip(np.broadcast_to(np.asarray(x0, float), (B, dim)), slo, shi)
     fit = ev(X)
-    j = np.argmin(fit, axis=1)
-    rows = np.arange(B)
-    best_x, best_f = X[rows, j].copy(), fit[rows, j].copy()
+    best_x = np.zeros((B, I, dim))
+    best_f = np.full((B, I), np.inf)
+
+    def update_best(Xn: np.ndarray, fn: np.ndarray) -> None:
+        fi = fn.reshape(B, I, Ki)
+        j = np.argmin(fi, axis=2)                    # (B, I)
+        fj = np.take_along_axis(fi, j[..., None], axis=2)[..., 0]
+        better = fj < best_f
+        xj = np.take_along_axis(Xn.reshape(B, I, Ki, dim), j[..., None, None], axis=2)[:, :, 0]
+        best_x[better] = xj[better]
+        best_f[better] = fj[better]
+
+    update_best(X, fit)
     hist = np.empty((B, n_iter))
-    hist[:, 0] = best_f
+    hist[:, 0] = best_f.min(axis=1)
+    levels = _Levels(lo, hi, imask, ev)
+    levels.update(X, fit)
     for it in range(n_iter - 1):
         a = 2.0 * (1.0 - it / max(n_iter - 1, 1))
         U = np.stack([r.random((K, 5)) for r in rngs])          # (B, K, 5)
@@ -160,22 +191,60 @@ def woa(
         C = (2.0 * U[..., 1])[..., None]
         p = U[..., 2][..., None]
         lsp = (2.0 * U[..., 3] - 1.0)[..., None]
-        ridx = np.minimum((U[..., 4] * K).astype(np.int64), K - 1)
-        Xs = best_x[:, None, :]
+        ridx = pod * Ki + np.minimum((U[..., 4] * Ki).astype(np.int64), Ki - 1)
+        Xs = best_x[:, pod, :]
         Xr = np.take_along_axis(X, ridx[..., None], axis=1)
         lead = np.where(np.abs(A) < 1.0, Xs, Xr)
         shrink = lead - A * np.abs(C * lead - X)
         spiral = np.abs(Xs - X) * np.exp(spiral_b * lsp) * np.cos(2.0 * np.pi * lsp) + Xs
-        X = np.clip(np.where(p < 0.5, shrink, spiral), L, H)
-        fit = ev(X)
-        j = np.argmin(fit, axis=1)
-        better = fit[rows, j] < best_f
-        best_x[better] = X[rows[better], j[better]]
-        best_f[better] = fit[rows[better], j[better]]
-        hist[:, it + 1] = best_f
-    xb = ev.decode(best_x[:, None, :])[:, 0, :]
-    res = OptimizeResult(x=xb, fun=best_f, history=hist, n_evals=ev.n.copy(), method="woa")
+        Xn = np.clip(np.where(p < 0.5, shrink, spiral), L, H)
+        fn = ev(Xn)
+        levels.update(Xn, fn)
+        if greedy:
+            keep = fn < fit
+            X = np.where(keep[..., None], Xn, X)
+            fit = np.where(keep, fn, fit)
+        else:
+            X, fit = Xn, fn
+        update_best(Xn, fn)
+        hist[:, it + 1] = best_f.min(axis=1)
+    rows = np.arange(B)
+    g = np.argmin(best_f, axis=1)
+    xb = ev.decode(best_x[rows, g][:, None, :])[:, 0, :]
+    sx, sf = best_x, best_f
+    if levels.x is not None:
+        sx = np.concatenate([sx, levels.x], axis=1)
+        sf = np.concatenate([sf, levels.f], axis=1)
+    res = OptimizeResult(x=xb, fun=best_f[rows, g], history=hist, n_evals=ev.n.copy(),
+                         method="woa", starts_x=ev.decode(sx), starts_fun=sf)
     return res if batch is not None else res[0]
+
+
+class _Levels:
+    """Best position per value of the (single) integer dimension, for a multi-start polish."""
+
+    def __init__(self, lo: np.ndarray, hi: np.ndarray, imask: np.ndarray, ev: _Evaluator):
+        self.ev = ev
+        self.dim = int(np.flatnonzero(imask)[0]) if imask.sum() == 1 else None
+        if self.dim is None:
+            self.x = self.f = None
+            return
+        self.vals = np.arange(int(lo[:, self.dim].min()), int(hi[:, self.dim].max()) + 1)
+        B, L = lo.shape[0], len(self.vals)
+        self.x = np.zeros((B, L, lo.shape[1]))
+        self.f = np.full((B, L), np.inf)
+
+    def update(self, X: np.ndarray, fit: np.ndarray) -> None:
+        if self.dim is None:
+            return
+        lev = self.ev.decode(X)[..., self.dim]
+        rows = np.arange(X.shape[0])
+        for i, v in enumerate(self.vals):
+            f = np.where(lev == v, fit, np.inf)
+            j = np.argmin(f, axis=1)
+            better = f[rows, j] < self.f[:, i]
+            self.x[better, i] = X[rows[better], j[better]]
+            self.f[better, i] = f[rows[better], j[better]]
 
 
 def differential_evolution(
@@ -243,14 +312,16 @@ def polish(
     method: str = "L-BFGS-B",
     maxfev: int = 600,
     rel_step: float = 1e-6,
+    n_starts: int = 4,
 ) -> OptimizeResult:
     """Local refinement of each problem's best solution with :func:`scipy.optimize.minimize`
     in the bounds (integer dimensions held at their value). ``"L-BFGS-B"`` gets the objective
     and a forward-difference gradient (step ``rel_step`` times the bound width) from one
     vectorised call of dim + 1 points; ``"Nelder-Mead"`` uses scalar calls. The refined point
-    replaces the start only if it is better; ``n_evals`` and ``history`` include the polish."""
-    from scipy.optimize import minimize
-
+    replaces the start only if it is better; ``n_evals`` and ``history`` include the polish.
+    Up to ``n_starts`` distinct starting points are polished: the best solution, then the
+    best of ``result.starts_x`` (island bests, the best point at each value of an integer
+    dimension such as gamma's categories); the best outcome is kept."""
     B = 1 if batch is None else int(batch)
     lo, hi, imask = _bounds(bounds, B, integer)
     ev = _Evaluator(f, batch is not None, lo, hi, imask)
@@ -258,53 +329,71 @@ def polish(
     F0 = np.atleast_1d(np.asarray(result.fun, float))
     free = ~imask
     xs, fs = X0.copy(), F0.copy()
+    starts = [[X0[b]] for b in range(B)]
+    if result.starts_x is not None and n_starts > 1:
+        sx = np.asarray(result.starts_x, float).reshape(B, -1, X0.shape[1])
+        sf = np.asarray(result.starts_fun, float).reshape(B, -1)
+        for b in range(B):
+            for i in np.argsort(sf[b], kind="stable"):
+                if len(starts[b]) >= n_starts:
+                    break
+                if np.isfinite(sf[b, i]) and not any(
+                        np.allclose(sx[b, i], s0, rtol=0, atol=1e-9) for s0 in starts[b]):
+                    starts[b].append(sx[b, i])
     for b in range(B):
-        idx = np.array([b])
-        base = X0[b].copy()
-        span = np.maximum(hi[b, free] - lo[b, free], 1e-12)
-        # optimise u in [0, 1]^d (the scaled free dimensions), well-conditioned for L-BFGS-B
-        u0 = np.clip((base[free] - lo[b, free]) / span, 0.0, 1.0)
-
-        def full(U: np.ndarray, base=base, b=b, span=span) -> np.ndarray:
-            Xf = np.broadcast_to(base, U.shape[:-1] + base.shape).copy()
-            Xf[..., free] = lo[b, free] + np.clip(U, 0.0, 1.0) * span
-            return Xf
-
-        if method == "L-BFGS-B":
-            d = int(free.sum())
-            h = rel_step
-
-            def fg(u: np.ndarray, idx=idx, full=full, d=d, h=h) -> tuple[float, np.ndarray]:
-                steps = np.where(u + h <= 1.0, h, -h)
-                U = np.repeat(u[None], d + 1, axis=0)
-                U[1 + np.arange(d), np.arange(d)] += steps
-                vals = ev(full(U)[None], idx)[0]
-                if not np.isfinite(vals[0]):
-                    return 1e300, np.zeros(d)
-                g = np.where(np.isfinite(vals[1:]), (vals[1:] - vals[0]) / steps, 0.0)
-                return float(vals[0]), g
-
-            r = minimize(fg, u0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * d,
-                         options={"maxfun": max(maxfev // (d + 1), 2)})
-        elif method == "Nelder-Mead":
-            def f1(u: np.ndarray, idx=idx, full=full) -> float:
-                return float(ev(full(u[None])[None], idx)[0, 0])
-
-            r = minimize(f1, u0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * len(u0),
-                         options={"maxfev": maxfev, "xatol": 1e-6, "fatol": 1e-9,
-                                  "initial_simplex": _simplex(u0)})
-        else:
-            raise ValueError(f"unknown polish method {method!r}; use 'L-BFGS-B' or 'Nelder-Mead'")
-        xr = full(np.asarray(r.x, float)[None])[0]
-        fr = float(ev(xr[None, None], idx)[0, 0])
-        if fr < fs[b]:
-            xs[b], fs[b] = xr, fr
+        for base in starts[b]:
+            xr, fr = _polish_one(ev, b, base.copy(), lo, hi, free, method, maxfev, rel_step)
+            if fr < fs[b]:
+                xs[b], fs[b] = xr, fr
     hist = np.atleast_2d(result.history)
     hist = np.concatenate([hist, fs[:, None]], axis=1)
     n = np.atleast_1d(result.n_evals) + ev.n
     res = OptimizeResult(x=xs, fun=fs, history=hist, n_evals=n,
                          method=f"{result.method}+polish")
     return res if batch is not None else res[0]
+
+
+def _polish_one(ev: _Evaluator, b: int, base: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                free: np.ndarray, method: str, maxfev: int, rel_step: float
+                ) -> tuple[np.ndarray, float]:
+    """Polish problem ``b`` from ``base`` (free dimensions only); returns (x, f)."""
+    from scipy.optimize import minimize
+
+    idx = np.array([b])
+    span = np.maximum(hi[b, free] - lo[b, free], 1e-12)
+    # optimise u in [0, 1]^d (the scaled free dimensions), well-conditioned for L-BFGS-B
+    u0 = np.clip((base[free] - lo[b, free]) / span, 0.0, 1.0)
+    d = int(free.sum())
+
+    def full(U: np.ndarray) -> np.ndarray:
+        Xf = np.broadcast_to(base, U.shape[:-1] + base.shape).copy()
+        Xf[..., free] = lo[b, free] + np.clip(U, 0.0, 1.0) * span
+        return Xf
+
+    if method == "L-BFGS-B":
+        def fg(u: np.ndarray) -> tuple[float, np.ndarray]:
+            steps = np.where(u + rel_step <= 1.0, rel_step, -rel_step)
+            U = np.repeat(u[None], d + 1, axis=0)
+            U[1 + np.arange(d), np.arange(d)] += steps
+            vals = ev(full(U)[None], idx)[0]
+            if not np.isfinite(vals[0]):
+                return 1e300, np.zeros(d)
+            g = np.where(np.isfinite(vals[1:]), (vals[1:] - vals[0]) / steps, 0.0)
+            return float(vals[0]), g
+
+        r = minimize(fg, u0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * d,
+                     options={"maxfun": max(maxfev // (d + 1), 2)})
+    elif method == "Nelder-Mead":
+        def f1(u: np.ndarray) -> float:
+            return float(ev(full(u[None])[None], idx)[0, 0])
+
+        r = minimize(f1, u0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * d,
+                     options={"maxfev": maxfev, "xatol": 1e-6, "fatol": 1e-9,
+                              "initial_simplex": _simplex(u0)})
+    else:
+        raise ValueError(f"unknown polish method {method!r}; use 'L-BFGS-B' or 'Nelder-Mead'")
+    xr = full(np.asarray(r.x, float)[None])[0]
+    return xr, float(ev(xr[None, None], idx)[0, 0])
 
 
 def _simplex(u0: np.ndarray, size: float = 0.05) -> np.ndarray:
@@ -331,14 +420,19 @@ def minimize(
     batch: int | None = None,
     polish_method: str = "L-BFGS-B",
     polish_maxfev: int = 600,
+    polish_starts: int = 4,
+    greedy: bool = False,
+    islands: int = 1,
 ) -> OptimizeResult:
-    """Minimise with ``method`` in :data:`METHODS` (``"+polish"`` adds :func:`polish`)."""
+    """Minimise with ``method`` in :data:`METHODS` (``"+polish"`` adds :func:`polish`);
+    ``greedy`` and ``islands`` are passed to :func:`woa`."""
     base, _, extra = method.partition("+")
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; expected one of {list(METHODS)}")
     kw = dict(n_pop=n_pop, n_iter=n_iter, seed=seed, integer=integer, batch=batch)
-    res = woa(f, bounds, **kw) if base == "woa" else differential_evolution(f, bounds, **kw)
+    res = woa(f, bounds, greedy=greedy, islands=islands, **kw) if base == "woa" else \
+        differential_evolution(f, bounds, **kw)
     if extra == "polish":
         res = polish(f, res, bounds, integer=integer, batch=batch, method=polish_method,
-                     maxfev=polish_maxfev)
+                     maxfev=polish_maxfev, n_starts=polish_starts)
     return res
