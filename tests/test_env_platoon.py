@@ -10,7 +10,7 @@ from gymnasium.utils.env_checker import check_env
 
 import idmts_env  # noqa: F401  (registers the ids)
 from idmts_env.envs.platoon import OBS_NAMES, PlatoonEnv
-from idmts_env.models import DriverParams, adaptation_level, equilibrium_speed
+from idmts_env.models import DriverParams, acceleration, adaptation_level, equilibrium_speed
 from idmts_env.sim import simulate_ring
 
 
@@ -79,6 +79,23 @@ def test_action_scaling_and_hard_braking():
     assert info["hard_braking"] >= 1
     # the ego's speed follows the ballistic update exactly: 5 + 0.1 (1.5 - 1.5 - 3.0)
     assert env.speeds[0] == pytest.approx(5.0 + 0.1 * (1.5 - 1.5 - 3.0))
+
+
+def test_safety_caps_the_command_by_the_driver_law():
+    env = PlatoonEnv(warmup=20.0, action_repeat=1, max_accel=8.0, safety="human")
+    env.reset(seed=1)
+    p = env.params[0]
+    for u in (1.0, -0.2, 1.0):
+        gap, v = env.gaps[0], env.speeds[0]
+        dv = v - env.speeds[-1]
+        human = float(acceleration("idmts", gap, v, dv, p))
+        _, _, _, _, info = env.step(np.array([u], np.float32))
+        assert info["ego_acc"] == pytest.approx(min(u * (8.0 if u > 0 else 3.0), human))
+    env.reset(seed=0)
+    for _ in range(env.max_steps):  # full throttle never crashes under the cap
+        _, _, term, trunc, info = env.step(np.array([1.0], np.float32))
+        assert not term
+    assert trunc and info["episode_collisions"] == 0 and info["min_gap"] > 1.0
 
 
 def _phone_call(delta: float) -> dict[str, float]:
@@ -212,6 +229,7 @@ def test_population_name_and_driver_overrides():
     ({"driver_overrides": {"DELTA": 0.5}}, "DELTA"),
     ({"distraction": {"type": "fixed", "when": 3}}, "when"),
     ({"jerk_penalty": float("nan")}, "jerk_penalty"),
+    ({"safety": "gipps"}, "safety"),
 ])
 def test_invalid_config_names_the_key(config, key):
     with pytest.raises(ValueError, match=key):

@@ -37,7 +37,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..models.equilibrium import equilibrium_speed
-from ..models.laws import model_id
+from ..models.laws import law, model_id
 from ..models.params import FIELDS, DriverParams
 from ..sim.chain import chain_step
 
@@ -56,14 +56,26 @@ _STATS = 14
 
 @nb.njit(cache=True, error_model="numpy")
 def _advance(model, x, v, length, ring_length, dem, override, dt, n_sub, P, acc, reg, gap,
-             vs, ctrl, hb_thr, hb_state, coll_state, stats):  # pragma: no cover - compiled
+             vs, ctrl, cmd, safe, hb_thr, hb_state, coll_state, stats):  # pragma: no cover
     """Advance the ring by ``n_sub`` integration steps and accumulate statistics in ``stats``
-    (reset here). Statistics refer to the state at the start of each integration step."""
+    (reset here). Statistics refer to the state at the start of each integration step.
+    Vehicle ``ctrl`` (if >= 0) applies ``cmd`` (m/s2), capped by its own driver law when
+    ``safe``."""
     n = x.shape[0]
     stats[:] = 0.0
     stats[_S_MINGAP] = np.inf
     stats[_S_MINTTC] = np.inf
     for _ in range(n_sub):
+        if ctrl >= 0:
+            u = cmd
+            if safe:
+                j = n - 1 if ctrl == 0 else ctrl - 1
+                rear = x[j] - length[j] + (ring_length if ctrl == 0 else 0.0)
+                human, _r = law(model, rear - x[ctrl], v[ctrl], v[ctrl] - v[j], P[0, ctrl],
+                                P[1, ctrl], P[2, ctrl], P[3, ctrl], P[4, ctrl], P[5, ctrl],
+                                P[6, ctrl], dem[ctrl], P[7, ctrl])
+                u = min(u, human)
+            override[ctrl] = u
         sv = 0.0
         sv2 = 0.0
         for i in range(n):
@@ -175,7 +187,9 @@ class PlatoonEnv(gym.Env):
     action range, 1.5 / 3), ``hard_braking`` (m/s2 deceleration threshold of a hard-braking
     event, 3), ``speed_scale`` (m/s, 10), reward weights ``speed_reward`` (1), ``speed_std_penalty``
     (1), ``jerk_penalty`` (0.1), ``hard_braking_penalty`` (0.1), ``collision_penalty`` (10),
-    ``terminate_on_collision`` (True), ``screen_size`` (px, 400).
+    ``terminate_on_collision`` (True), ``safety`` (None; "human": the commanded acceleration is
+    capped by what the controlled vehicle's own driver law would do, so the agent can be more
+    cautious than its driver but never more aggressive), ``screen_size`` (px, 400).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -208,6 +222,7 @@ class PlatoonEnv(gym.Env):
             "hard_braking_penalty": 0.1,
             "collision_penalty": 10.0,
             "terminate_on_collision": True,
+            "safety": None,
             "screen_size": 400,
         }
 
@@ -300,6 +315,10 @@ class PlatoonEnv(gym.Env):
                                  f"[0, {self.n}), got {ctrl!r}")
             self.controlled = int(ctrl)
         _validate_int(cfg, "screen_size", 16)
+        if cfg["safety"] not in (None, "none", "human"):
+            raise ValueError(f"config['safety'] must be None, 'none' or 'human', got "
+                             f"{cfg['safety']!r}")
+        self._safe = cfg["safety"] == "human"
         self.max_steps = max(1, int(round(self.duration / (self.dt * self.action_repeat))))
         self._warmup_steps = int(round(self.warmup / self.dt))
         overrides = cfg["driver_overrides"] or {}
@@ -427,7 +446,7 @@ class PlatoonEnv(gym.Env):
         self._last_acc = float(self._acc[ego])
         return self._observation(), self._info()
 
-    def _integrate(self, n_sub: int, control: bool) -> None:
+    def _integrate(self, n_sub: int, control: bool, cmd: float = 0.0) -> None:
         if self._schedule is not None:
             self._dem[:] = self._schedule.demand(self._t)
             if self._P_distracted is not None:
@@ -436,7 +455,8 @@ class PlatoonEnv(gym.Env):
         ctrl = self.controlled if control else -1
         _advance(self._model, self._x, self._v, self._len, self.ring_length, self._dem,
                  self._ov, self.dt, n_sub, self._P, self._acc, self._reg, self._gap,
-                 self._vs, ctrl, self.config["hard_braking"], self._hb, self._coll, self._stats)
+                 self._vs, ctrl, cmd, self._safe, self.config["hard_braking"], self._hb,
+                 self._coll, self._stats)
         self._t += n_sub * self.dt
         self._ep["collisions"] += int(self._stats[_S_COLL])
         self._ep["hard_braking"] += int(self._stats[_S_HB])
@@ -450,8 +470,9 @@ class PlatoonEnv(gym.Env):
                 u = 0.0
             u = min(max(u, -1.0), 1.0)
             acc_cmd = u * (cfg["max_accel"] if u >= 0.0 else cfg["max_decel"])
-            self._ov[ctrl] = acc_cmd
-        self._integrate(self.action_repeat, control=True)
+        else:
+            acc_cmd = 0.0
+        self._integrate(self.action_repeat, control=True, cmd=acc_cmd)
         self._steps += 1
         st = self._stats
         nsub = st[_S_NSUB]
