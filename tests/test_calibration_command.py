@@ -12,7 +12,8 @@ from idmts_env.calibration.data import load_pairs
 from idmts_env.calibration.pipeline import RESULT_COLUMNS, CalibrationSettings, calibrate
 from idmts_env.cli import main
 
-TINY = ["--pairs", "0,36,60,64,66", "--pop", "8", "--iters", "3", "--no-progress",
+TINY = ["--pairs", "0,36,60,64,66", "--pop", "8", "--iters", "3", "--islands", "2",
+        "--polish-starts", "2", "--polish-maxfev", "60", "--no-progress",
         "--models", "idm+,idmts"]
 
 
@@ -38,7 +39,7 @@ def test_outputs_layout_and_content(tmp_path, capsys):
     assert (params.n_evals >= 8 * 3).all()
     # the reported RMSEs are reproduced by the library on the same pairs and settings
     b = load_pairs(pairs=[0, 36, 60, 64, 66])
-    s = CalibrationSettings(pop=8, iters=3)
+    s = CalibrationSettings(pop=8, iters=3, islands=2, polish_starts=2, polish_maxfev=60)
     df, _ = calibrate(b, "idm+", s)
     assert np.allclose(df.rmse_cal, plus.rmse_cal, rtol=1e-5)
     summary = (out / "summary.md").read_text()

@@ -65,7 +65,7 @@ def noise_floor(model, p, batch):
     return np.array(out)
 
 
-SETTINGS = CalibrationSettings(pop=100, iters=40, method="woa+polish", islands=4,
+SETTINGS = CalibrationSettings(pop=100, iters=40, method="woa+polish", islands=4, polish_maxfev=600,
                                polish_starts=8)
 
 

@@ -5,8 +5,11 @@ pop: 200
 iters: 100
 seed: 0
 method: woa+polish        # woa | woa+polish | de | de+polish
+islands: 8                # WOA pods of pop/islands whales, each with its own best (1 = original)
+greedy: false             # per-whale elitist WOA variant
 polish_method: L-BFGS-B   # L-BFGS-B | Nelder-Mead
-polish_maxfev: 600        # objective evaluations of the polish per pair
+polish_starts: 8          # distinct points polished per pair (pod bests, gamma-level bests)
+polish_maxfev: 300        # objective evaluations per polish start
 gamma: categorical        # categorical {1..gamma_max} (paper) | continuous [1, gamma_max]
 gamma_max: 4.0
 cal_fraction: 0.7         # first 70 % of each pair calibrates, last 30 % validates

@@ -21,7 +21,8 @@ DEFAULTS: dict[str, Any] = {
     "models": "idm+,idmts", "pop": 200, "iters": 100, "seed": 0, "method": "woa+polish",
     "gamma": "categorical", "gamma_max": 4.0, "chunk_size": 8, "workers": 1,
     "out": "idmts-calibration", "filter": "auto", "cal_fraction": 0.7,
-    "polish_method": "L-BFGS-B", "polish_maxfev": 600,
+    "polish_method": "L-BFGS-B", "polish_maxfev": 300, "polish_starts": 8, "islands": 8,
+    "greedy": False,
 }
 """Built-in defaults; ``configs/calibration/default.yaml`` overrides them when present."""
 
@@ -58,6 +59,17 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--method", default=d["method"], choices=METHOD_CHOICES,
                         help="optimiser: Whale Optimization, optionally polished by a bounded "
                              "local search, or differential evolution (default %(default)s)")
+    parser.add_argument("--islands", type=int, default=d["islands"],
+                        help="WOA pods searching independently in one population "
+                             "(%(default)s; 1 = the original algorithm)")
+    parser.add_argument("--greedy", action=argparse.BooleanOptionalAction, default=d["greedy"],
+                        help="per-whale elitist WOA variant")
+    parser.add_argument("--polish-method", default=d["polish_method"],
+                        choices=("L-BFGS-B", "Nelder-Mead"))
+    parser.add_argument("--polish-starts", type=int, default=d["polish_starts"],
+                        help="distinct starting points polished per pair (%(default)s)")
+    parser.add_argument("--polish-maxfev", type=int, default=d["polish_maxfev"],
+                        help="evaluations per polish start (%(default)s)")
     parser.add_argument("--gamma", default=d["gamma"], choices=("categorical", "continuous"),
                         help="IDMTS gamma in {1..gamma-max} or in [1, gamma-max]")
     parser.add_argument("--gamma-max", type=float, default=d["gamma_max"],
@@ -201,9 +213,12 @@ def _run(args: argparse.Namespace) -> int:
     settings = CalibrationSettings(
         pop=args.pop, iters=args.iters, seed=args.seed, method=args.method, gamma=args.gamma,
         gamma_max=args.gamma_max,
-        cal_fraction=float(getattr(args, "cal_fraction", DEFAULTS["cal_fraction"])),
-        polish_method=getattr(args, "polish_method", DEFAULTS["polish_method"]),
-        polish_maxfev=int(getattr(args, "polish_maxfev", DEFAULTS["polish_maxfev"])))
+        cal_fraction=float(_config_defaults()["cal_fraction"]),
+        polish_method=args.polish_method, polish_maxfev=args.polish_maxfev,
+        polish_starts=args.polish_starts, islands=args.islands, greedy=bool(args.greedy))
+    if args.pop % args.islands or args.pop // args.islands < 2:
+        raise ValueError(f"--pop {args.pop} must be a multiple of --islands {args.islands} "
+                         "with >= 2 whales per island")
     batch, path, used = _load(args)
     out = Path(args.out)
     chunk_dir = out / "chunks"

@@ -61,10 +61,10 @@ class CalibrationSettings:
     gamma_max: float = 4.0
     cal_fraction: float = 0.7
     polish_method: str = "L-BFGS-B"
-    polish_maxfev: int = 600
+    polish_maxfev: int = 300
     greedy: bool = False
-    islands: int = 1
-    polish_starts: int = 4
+    islands: int = 8
+    polish_starts: int = 8
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
