@@ -98,6 +98,23 @@ def test_safety_caps_the_command_by_the_driver_law():
     assert trunc and info["episode_collisions"] == 0 and info["min_gap"] > 1.0
 
 
+def test_gipps_safety_cap_and_no_collision_at_full_throttle():
+    env = PlatoonEnv(warmup=20.0, action_repeat=1, max_accel=8.0, safety="gipps")
+    env.reset(seed=1)
+    s0 = float(env.params.s0[0])
+    for u in (1.0, 1.0, -1.0):
+        gap, v, vl = env.gaps[0], env.speeds[0], env.speeds[-1]
+        v_safe = -0.3 + np.sqrt(0.3**2 + vl**2 + 6.0 * (gap - s0))  # b = 3 m/s2, dt = 0.1 s
+        _, _, _, _, info = env.step(np.array([u], np.float32))
+        expect = min(u * (8.0 if u > 0 else 3.0), (v_safe - v) / 0.1)
+        assert info["ego_acc"] == pytest.approx(expect)
+    env.reset(seed=0)
+    for _ in range(env.max_steps):
+        _, _, term, trunc, info = env.step(np.array([1.0], np.float32))
+        assert not term
+    assert trunc and info["episode_collisions"] == 0
+
+
 def _phone_call(delta: float) -> dict[str, float]:
     """A stable, homogeneous ring (10 drivers, 400 m, no jitter); everybody takes a phone call
     (additive demand 0.3) from t2 = 60 s to t4 = 160 s."""
@@ -229,7 +246,7 @@ def test_population_name_and_driver_overrides():
     ({"driver_overrides": {"DELTA": 0.5}}, "DELTA"),
     ({"distraction": {"type": "fixed", "when": 3}}, "when"),
     ({"jerk_penalty": float("nan")}, "jerk_penalty"),
-    ({"safety": "gipps"}, "safety"),
+    ({"safety": "idm"}, "safety"),
 ])
 def test_invalid_config_names_the_key(config, key):
     with pytest.raises(ValueError, match=key):

@@ -26,5 +26,5 @@ jerk_penalty: 0.1
 hard_braking_penalty: 0.1
 collision_penalty: 10.0
 terminate_on_collision: true
-safety: null                # "human": cap the commanded acceleration by the driver's own law
+safety: null                # "human": cap the command by the driver's own law; "gipps": by Gipps' safe speed
 screen_size: 400

@@ -49,6 +49,9 @@ DEFAULT_DRIVER = DriverParams(a=1.0, b=1.5, s0=2.0, v0=30.0, T=1.0, delta=0.5, g
 """Default driver of the ring (SI): the IDM values of the Flow ring benchmark (Wu et al. 2017)
 with IDMTS delta 0.5 and gamma 3. 22 such drivers on 230 m form stop-and-go waves."""
 
+SAFETY: dict[Any, int] = {None: 0, "none": 0, "human": 1, "gipps": 2}
+"""Safety filters of the commanded acceleration (config key ``safety``)."""
+
 _STATS = 14
 (_S_SUMV, _S_SUMSTD, _S_MINGAP, _S_MINTTC, _S_HB, _S_COLL, _S_R0, _S_R1, _S_R2, _S_NSUB,
  _S_EGOACC, _S_NCONTACT, _S_HUMAN_STEPS, _S_SPARE) = range(_STATS)
@@ -56,11 +59,12 @@ _STATS = 14
 
 @nb.njit(cache=True, error_model="numpy")
 def _advance(model, x, v, length, ring_length, dem, override, dt, n_sub, P, acc, reg, gap,
-             vs, ctrl, cmd, safe, hb_thr, hb_state, coll_state, stats):  # pragma: no cover
+             vs, ctrl, cmd, safe, b_safe, hb_thr, hb_state, coll_state,
+             stats):  # pragma: no cover - compiled
     """Advance the ring by ``n_sub`` integration steps and accumulate statistics in ``stats``
     (reset here). Statistics refer to the state at the start of each integration step.
-    Vehicle ``ctrl`` (if >= 0) applies ``cmd`` (m/s2), capped by its own driver law when
-    ``safe``."""
+    Vehicle ``ctrl`` (if >= 0) applies ``cmd`` (m/s2), capped by its own driver law
+    (``safe == 1``) or by the Gipps safe speed for braking ``b_safe`` (``safe == 2``)."""
     n = x.shape[0]
     stats[:] = 0.0
     stats[_S_MINGAP] = np.inf
@@ -68,13 +72,19 @@ def _advance(model, x, v, length, ring_length, dem, override, dt, n_sub, P, acc,
     for _ in range(n_sub):
         if ctrl >= 0:
             u = cmd
-            if safe:
+            if safe > 0:
                 j = n - 1 if ctrl == 0 else ctrl - 1
                 rear = x[j] - length[j] + (ring_length if ctrl == 0 else 0.0)
-                human, _r = law(model, rear - x[ctrl], v[ctrl], v[ctrl] - v[j], P[0, ctrl],
-                                P[1, ctrl], P[2, ctrl], P[3, ctrl], P[4, ctrl], P[5, ctrl],
-                                P[6, ctrl], dem[ctrl], P[7, ctrl])
-                u = min(u, human)
+                s = rear - x[ctrl]
+                if safe == 1:
+                    human, _r = law(model, s, v[ctrl], v[ctrl] - v[j], P[0, ctrl], P[1, ctrl],
+                                    P[2, ctrl], P[3, ctrl], P[4, ctrl], P[5, ctrl],
+                                    P[6, ctrl], dem[ctrl], P[7, ctrl])
+                    u = min(u, human)
+                else:  # Gipps (1981) safe speed with braking b_safe and reaction time dt
+                    arg = (b_safe * dt) ** 2 + v[j] * v[j] + 2.0 * b_safe * (s - P[2, ctrl])
+                    v_safe = -b_safe * dt + math.sqrt(max(arg, 0.0))
+                    u = min(u, (v_safe - v[ctrl]) / dt)
             override[ctrl] = u
         sv = 0.0
         sv2 = 0.0
@@ -189,7 +199,10 @@ class PlatoonEnv(gym.Env):
     (1), ``jerk_penalty`` (0.1), ``hard_braking_penalty`` (0.1), ``collision_penalty`` (10),
     ``terminate_on_collision`` (True), ``safety`` (None; "human": the commanded acceleration is
     capped by what the controlled vehicle's own driver law would do, so the agent can be more
-    cautious than its driver but never more aggressive), ``screen_size`` (px, 400).
+    cautious than its driver but never more aggressive; "gipps": capped so that the speed stays
+    below Gipps' (1981) safe speed -b dt + sqrt((b dt)^2 + v_l^2 + 2 b (s - s0)) with
+    b = ``max_decel``, i.e. the vehicle can always stop behind a leader braking at b; the cap
+    may brake harder than ``max_decel``), ``screen_size`` (px, 400).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -315,10 +328,10 @@ class PlatoonEnv(gym.Env):
                                  f"[0, {self.n}), got {ctrl!r}")
             self.controlled = int(ctrl)
         _validate_int(cfg, "screen_size", 16)
-        if cfg["safety"] not in (None, "none", "human"):
-            raise ValueError(f"config['safety'] must be None, 'none' or 'human', got "
+        if cfg["safety"] not in SAFETY:
+            raise ValueError(f"config['safety'] must be one of {list(SAFETY)}, got "
                              f"{cfg['safety']!r}")
-        self._safe = cfg["safety"] == "human"
+        self._safe = SAFETY[cfg["safety"]]
         self.max_steps = max(1, int(round(self.duration / (self.dt * self.action_repeat))))
         self._warmup_steps = int(round(self.warmup / self.dt))
         overrides = cfg["driver_overrides"] or {}
@@ -455,7 +468,8 @@ class PlatoonEnv(gym.Env):
         ctrl = self.controlled if control else -1
         _advance(self._model, self._x, self._v, self._len, self.ring_length, self._dem,
                  self._ov, self.dt, n_sub, self._P, self._acc, self._reg, self._gap,
-                 self._vs, ctrl, cmd, self._safe, self.config["hard_braking"], self._hb,
+                 self._vs, ctrl, cmd, self._safe, self.config["max_decel"],
+                 self.config["hard_braking"], self._hb,
                  self._coll, self._stats)
         self._t += n_sub * self.dt
         self._ep["collisions"] += int(self._stats[_S_COLL])
@@ -576,4 +590,4 @@ class PlatoonEnv(gym.Env):
         return img
 
 
-__all__ = ["DEFAULT_DRIVER", "OBS_NAMES", "PlatoonEnv"]
+__all__ = ["DEFAULT_DRIVER", "OBS_NAMES", "SAFETY", "PlatoonEnv"]
