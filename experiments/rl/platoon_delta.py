@@ -50,6 +50,9 @@ def main() -> None:
     ap.add_argument("--deltas", default="0.2,0.5,0.8")
     ap.add_argument("--timesteps", type=int, default=200_000)
     ap.add_argument("--episodes", type=int, default=10)
+    ap.add_argument("--safety", default="none,human,gipps",
+                    help="controller variants: none (raw command), human (capped by the law), "
+                         "gipps (capped by the Gipps safe speed)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--runs", default=str(HERE / "runs"))
     ap.add_argument("--out", default=str(HERE / "platoon_delta.md"))
@@ -58,20 +61,26 @@ def main() -> None:
     base = Recipe.from_yaml("ppo_platoon")
     lines = []
     t_all = time.perf_counter()
+    seeds = 10_000
     for delta in (float(d) for d in args.deltas.split(",")):
         cfg = {"driver_overrides": {"delta": delta}}
-        recipe = base.with_overrides(name=f"ppo_platoon_delta{delta}",
-                                     total_timesteps=args.timesteps, seed=args.seed,
-                                     env_config=cfg)
-        res = train(recipe, Path(args.runs) / recipe.name, progress_bar=False)
-        model = sb3.PPO.load(res.model_path, device="cpu")
-        seeds = 10_000
-        agent = _row(evaluate(model_policy(model), recipe.env, cfg, args.episodes, seeds))
-        human = _row(evaluate(lambda o: np.zeros(1, np.float32), recipe.env,
+        human = _row(evaluate(lambda o: np.zeros(1, np.float32), base.env,
                               {**cfg, "controlled_vehicle": None}, args.episodes, seeds))
-        print(f"delta {delta}: trained {res.timesteps} steps in {res.seconds:.0f} s; "
-              f"speed std agent {agent['std']:.2f} vs human {human['std']:.2f} m/s")
-        for name, r in (("all-human ring", human), ("PPO controller", agent)):
+        rows = [("all-human ring", human)]
+        for safety in args.safety.split(","):
+            env_cfg = {**cfg, "safety": None if safety == "none" else safety}
+            recipe = base.with_overrides(name=f"ppo_platoon_delta{delta}_{safety}",
+                                         total_timesteps=args.timesteps, seed=args.seed,
+                                         env_config=env_cfg)
+            res = train(recipe, Path(args.runs) / recipe.name, progress_bar=False)
+            model = sb3.PPO.load(res.model_path, device="cpu")
+            agent = _row(evaluate(model_policy(model), recipe.env, env_cfg, args.episodes,
+                                  seeds))
+            label = "PPO" if safety == "none" else f"PPO, safety={safety}"
+            rows.append((label, agent))
+            print(f"delta {delta} {label}: trained {res.timesteps} steps in {res.seconds:.0f} s;"
+                  f" speed std agent {agent['std']:.2f} vs human {human['std']:.2f} m/s")
+        for name, r in rows:
             lines.append(f"| {delta:.1f} | {name} | {r['speed']:.2f} | {r['std']:.2f} ± "
                          f"{r['std_sd']:.2f} | {r['hb']:.1f} | {r['ttc']:.2f} | {r['coll']:.2f} |"
                          f" {100 * r['bar']:.1f} | {r['return']:.1f} |")
@@ -83,7 +92,11 @@ damp stop-and-go waves better than the all-human ring, and how does that change 
 
 Set-up: default ring of `configs/envs/platoon.yaml` (drivers a 1.0, b 1.5, s0 2 m, v0 30 m/s,
 T 1.0 s, gamma 3; every driver's delta set as in the table), 60 s all-human warm-up, then
-300 s with vehicle 0 under control (agent step 0.5 s, integration step 0.1 s). PPO recipe
+300 s with vehicle 0 under control (agent step 0.5 s, integration step 0.1 s). "PPO": the
+commanded acceleration is applied as is; "PPO, safety=human": it is capped by the controlled
+vehicle's own IDMTS law (env option `safety: human`), so the controller can only be more
+cautious than its driver; "PPO, safety=gipps": capped by Gipps' safe speed for braking at
+3 m/s2 (`safety: gipps`), which binds only when a collision could follow. PPO recipe
 `configs/agents/ppo_platoon.yaml` (4 envs, MLP 64x64), budget **{args.timesteps:,} env steps
 per delta**, training seed {args.seed}; evaluation on {args.episodes} episodes (seeds
 {seeds}..{seeds + args.episodes - 1}, the same for both policies, deterministic actions).
