@@ -85,7 +85,8 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--min-duration", type=float, default=60.0,
                         help="raw NGSIM input: minimum pair duration (s)")
     parser.add_argument("--workers", type=int, default=d["workers"],
-                        help="local worker processes (default %(default)s)")
+                        help="local worker processes (default %(default)s; 0 = in this "
+                             "process)")
     parser.add_argument("--backend", default="local", choices=("local", "dask"))
     parser.add_argument("--scheduler", default=None, metavar="ADDR",
                         help="Dask scheduler address (tcp://host:port); without it a local "
@@ -135,9 +136,18 @@ def _fail(msg: str) -> int:
     return 2
 
 
+SINGLE_THREAD_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+"""Set to 1 for the worker processes: the polish calls BLAS on tiny arrays, and multithreaded
+BLAS makes that several times slower."""
+
+
 def run_calibrate(args: argparse.Namespace) -> int:
     """Run the calibration; exit status 0, or 2 with a one-line message on bad input."""
+    import os
     import warnings
+
+    for k in SINGLE_THREAD_ENV:
+        os.environ.setdefault(k, "1")
 
     from .data import DataError
 
@@ -205,8 +215,8 @@ def _run(args: argparse.Namespace) -> int:
 
     if args.pop < 2 or args.iters < 1:
         raise ValueError("--pop must be >= 2 and --iters >= 1")
-    if args.chunk_size < 1 or args.workers < 1:
-        raise ValueError("--chunk-size and --workers must be >= 1")
+    if args.chunk_size < 1 or args.workers < 0:
+        raise ValueError("--chunk-size must be >= 1 and --workers >= 0")
     if args.gamma_max < 1:
         raise ValueError("--gamma-max must be >= 1")
     models = _models(args.models)
@@ -269,8 +279,9 @@ def _run(args: argparse.Namespace) -> int:
     try:
         if args.backend == "dask":
             _run_dask(args, batch, tasks, sdict, finish)
-        elif args.workers > 1 and len(tasks) > 1:
-            _run_processes(args.workers, batch, tasks, sdict, finish)
+        elif args.workers >= 1 and tasks:
+            # worker processes start with single-threaded BLAS (SINGLE_THREAD_ENV)
+            _run_processes(min(args.workers, len(tasks)), batch, tasks, sdict, finish)
         else:
             for m, idx in tasks:
                 finish(m, idx, calibrate_chunk(batch.subset(idx), m, sdict))
@@ -371,7 +382,11 @@ def _summary(batch, params, models, settings, path, used, wall, out: Path) -> st
              "its start with the calibrated parameters. v0 is in km/h in this table and in m/s "
              "in params.csv. Paper: Kashifi, Table 5 (NGSIM I-80, 396 lane-2 pairs).", "",
              "## Calibrated parameters (Table 5 layout)", "",
-             table5_markdown(params, models, cat), ""]
+             table5_markdown(params, models, cat), "",
+             "Median RMSE calibration / validation (m): " + "; ".join(
+                 f"{m.upper()} {params[params.model == m].rmse_cal.median():.2f} / "
+                 f"{params[params.model == m].rmse_val.median():.2f}" for m in models
+                 if (params.model == m).any()) + ".", ""]
     if "idm+" in models and "idmts" in models:
         cmp_ = idmts_vs_idmplus(params)
         worse = cmp_[cmp_["idmts_worse"]]
