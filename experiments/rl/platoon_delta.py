@@ -23,17 +23,21 @@ from idmts_env.rl.recipes import Recipe
 from idmts_env.rl.train import train
 
 HERE = Path(__file__).resolve().parent
-COLUMNS = ("delta", "policy", "mean speed", "speed std", "hard brakes / ep", "min TTC (s)",
-           "collisions / ep", "BAR %", "return")
+COLUMNS = ("delta", "policy", "mean speed", "speed std", "speed std, full episodes",
+           "ego gap (m)", "hard brakes / ep", "min TTC (s)", "collisions / ep", "BAR %", "return")
 
 
 def _header(cols: tuple[str, ...]) -> str:
     return "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
 
 
-def _row(stats: list) -> dict[str, float]:
+def _row(stats: list, full_length: int) -> dict[str, float]:
     arr = lambda f: np.array([f(s) for s in stats], float)  # noqa: E731
+    full = [s for s in stats if s.length == full_length]
     return {
+        "n_full": len(full),
+        "std_full": np.mean([s.extra["speed_std"] for s in full]) if full else np.nan,
+        "gap": arr(lambda s: s.extra["ego_gap"]).mean(),
         "return": arr(lambda s: s.ret).mean(),
         "speed": arr(lambda s: s.mean_speed).mean(),
         "std": arr(lambda s: s.extra["speed_std"]).mean(),
@@ -62,10 +66,12 @@ def main() -> None:
     lines = []
     t_all = time.perf_counter()
     seeds = 10_000
+    full_length = 600  # 300 s at 0.5 s per agent step
     for delta in (float(d) for d in args.deltas.split(",")):
         cfg = {"driver_overrides": {"delta": delta}}
         human = _row(evaluate(lambda o: np.zeros(1, np.float32), base.env,
-                              {**cfg, "controlled_vehicle": None}, args.episodes, seeds))
+                              {**cfg, "controlled_vehicle": None}, args.episodes, seeds),
+                     full_length)
         rows = [("all-human ring", human)]
         for safety in args.safety.split(","):
             env_cfg = {**cfg, "safety": None if safety == "none" else safety}
@@ -75,15 +81,16 @@ def main() -> None:
             res = train(recipe, Path(args.runs) / recipe.name, progress_bar=False)
             model = sb3.PPO.load(res.model_path, device="cpu")
             agent = _row(evaluate(model_policy(model), recipe.env, env_cfg, args.episodes,
-                                  seeds))
+                                  seeds), full_length)
             label = "PPO" if safety == "none" else f"PPO, safety={safety}"
             rows.append((label, agent))
             print(f"delta {delta} {label}: trained {res.timesteps} steps in {res.seconds:.0f} s;"
                   f" speed std agent {agent['std']:.2f} vs human {human['std']:.2f} m/s")
         for name, r in rows:
             lines.append(f"| {delta:.1f} | {name} | {r['speed']:.2f} | {r['std']:.2f} ± "
-                         f"{r['std_sd']:.2f} | {r['hb']:.1f} | {r['ttc']:.2f} | {r['coll']:.2f} |"
-                         f" {100 * r['bar']:.1f} | {r['return']:.1f} |")
+                         f"{r['std_sd']:.2f} | {r['std_full']:.2f} ({r['n_full']}/"
+                         f"{args.episodes}) | {r['gap']:.2f} | {r['hb']:.1f} | {r['ttc']:.2f} | "
+                         f"{r['coll']:.2f} | {100 * r['bar']:.1f} | {r['return']:.1f} |")
     minutes = (time.perf_counter() - t_all) / 60
     text = f"""# PPO wave damping on the IDMTS ring (idmts/platoon-v0), by risk sensitivity delta
 
@@ -99,14 +106,17 @@ cautious than its driver; "PPO, safety=gipps": capped by Gipps' safe speed for b
 3 m/s2 (`safety: gipps`), which binds only when a collision could follow. PPO recipe
 `configs/agents/ppo_platoon.yaml` (4 envs, MLP 64x64), budget **{args.timesteps:,} env steps
 per delta**, training seed {args.seed}; evaluation on {args.episodes} episodes (seeds
-{seeds}..{seeds + args.episodes - 1}, the same for both policies, deterministic actions).
+{seeds}..{seeds + args.episodes - 1}, the same for every policy, deterministic actions).
 Total wall time {minutes:.1f} min on 2 CPU cores. Script: `experiments/rl/platoon_delta.py`.
 
 Columns: mean speed over vehicles and time (m/s); speed std = spread of speeds across the
 22 vehicles, averaged over the episode (m/s; mean ± sd over episodes), the size of the
-waves; hard-braking events (deceleration beyond 3 m/s2) per episode, all vehicles; minimum
-time-to-collision over all episodes (s); collisions per episode; BAR = share of
-human-driver time in the behaviour-adaptation regime (%); return = episode reward.
+waves; the same over the episodes that ran the full 300 s without a collision (how many in
+brackets: an episode that ends in a crash early never sees the waves grow); ego gap = mean
+gap of vehicle 0 to its leader (m; the mean gap of the ring is 5.45 m); hard-braking events
+(deceleration beyond 3 m/s2) per episode, all vehicles; minimum time-to-collision over all
+episodes (s); collisions per episode; BAR = share of human-driver time in the
+behaviour-adaptation regime (%); return = episode reward.
 
 """ + _header(COLUMNS) + "\n".join(lines) + "\n"
     Path(args.out).write_text(text)

@@ -533,8 +533,15 @@ class PlatoonEnv(gym.Env):
             "episode_collisions": self._ep["collisions"],
             "episode_hard_braking": self._ep["hard_braking"],
             "ego_speed": float(v[max(self.controlled, 0)]),
+            "ego_gap": self._ego_gap(),
             "ego_acc": float(self._acc[max(self.controlled, 0)]),
         }
+
+    def _ego_gap(self) -> float:
+        k = max(self.controlled, 0)
+        j = self.n - 1 if k == 0 else k - 1
+        rear = self._x[j] - self._len[j] + (self.ring_length if k == 0 else 0.0)
+        return float(rear - self._x[k])
 
     # -- helpers for analysis -----------------------------------------------------------------
     @property

@@ -31,7 +31,7 @@ Policy = Callable[[Any], Any]
 EXTRA_SUM_KEYS: tuple[str, ...] = ("delivered", "expired")
 """Per-step counters summed over the episode when an env reports them."""
 
-EXTRA_MEAN_KEYS: tuple[str, ...] = ("speed_std", "mean_task_saturation")
+EXTRA_MEAN_KEYS: tuple[str, ...] = ("speed_std", "mean_task_saturation", "ego_gap")
 """Per-step values averaged over the episode when an env reports them."""
 
 
