@@ -79,6 +79,8 @@ def test_action_scaling_and_hard_braking():
     assert info["hard_braking"] >= 1
     # the ego's speed follows the ballistic update exactly: 5 + 0.1 (1.5 - 1.5 - 3.0)
     assert env.speeds[0] == pytest.approx(5.0 + 0.1 * (1.5 - 1.5 - 3.0))
+    x = env.positions
+    assert info["ego_gap"] == pytest.approx(x[-1] + 230.0 - 5.0 - x[0])  # leader one lap ahead
 
 
 def test_safety_caps_the_command_by_the_driver_law():
