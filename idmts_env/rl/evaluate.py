@@ -240,7 +240,7 @@ def format_table(rows: Mapping[str, Mapping[str, float]]) -> str:
     extra = sorted({k for r in rows.values() for k in r} - set(_COLUMNS)
                    - {"episodes", "return_std"})
     cols = list(_COLUMNS) + extra
-    head = ["policy"] + [_COLUMNS.get(c, c) for c in cols]
+    head = ["policy"] + [_COLUMNS.get(c, _EXTRA_LABELS.get(c, c)) for c in cols]
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * len(head)) + "|"]
     for name, r in rows.items():
         cells = [name]
@@ -263,6 +263,9 @@ def format_table(rows: Mapping[str, Mapping[str, float]]) -> str:
 _COLUMNS = {"return": "return", "collisions": "collisions / ep", "min_ttc": "min TTC (s)",
             "hard_braking": "hard brakes / ep", "mean_speed": "mean speed (m/s)",
             "fdr": "FDR %", "cfr": "CFR %", "bar": "BAR %"}
+_EXTRA_LABELS = {"delivered": "tasks delivered / ep", "expired": "tasks expired / ep",
+                 "mean_task_saturation": "mean TS", "speed_std": "speed std (m/s)",
+                 "ego_gap": "ego gap (m)"}
 
 
 def save_video(frames: list[np.ndarray], path: str | Path, fps: int = 10) -> Path:
