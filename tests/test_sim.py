@@ -115,6 +115,21 @@ def test_batch_gap_sse_equals_rmse_of_recorded_runs():
         assert mg[0, k] == pytest.approx(np.min(tr.gap))
 
 
+def test_batch_gap_sse_reads_1d_start_state_per_trajectory_even_when_p_equals_k():
+    legs = [_leader(200, seed=s) for s in (5, 6)]
+    t = np.stack([g[0] for g in legs])
+    lx = np.stack([g[1] for g in legs])
+    lv = np.stack([g[2] for g in legs])
+    obs = lx - 4.5 - np.array([[30.0], [12.0]])
+    x0 = lx[:, 0] - 4.5 - np.array([30.0, 12.0])
+    pa = {f: np.array([getattr(P, f)] * 2) for f in ("a", "b", "s0", "v0", "T", "delta",
+                                                     "gamma")}
+    sse, _, _ = batch_gap_sse("idmts", pa, t, lx, lv, [4.5, 4.5], obs, x0, [8.0, 8.0])
+    for p in range(2):
+        tr = follow_leader("idmts", P, t[p], lx[p], lv[p], 4.5, x0[p], 8.0)
+        np.testing.assert_allclose(sse[p], np.sum((tr.gap - obs[p]) ** 2), rtol=1e-12)
+
+
 def test_collision_is_reported_not_hidden():
     # IDM-type braking is unbounded, so only a cut-in at negative gap collides: a car appears
     # at k = 50 overlapping the follower (a teleporting leader, as a bad merge would give)

@@ -92,9 +92,11 @@ def _follow_kernel(model, t, lx, lv, ll, dem, obs, k0, k1, x0, v0,
                              V0, TT, DL, GM, CAP, record, X, V, G, ACC, REG, sse, min_gap)
 
 
-def _as_pk(values: Any, P: int, K: int) -> np.ndarray:
+def _as_pk(values: Any, P: int, K: int, per_trajectory: bool = False) -> np.ndarray:
+    """Broadcast to (P, K); a 1-D array is read per candidate (K,), or per trajectory (P,)
+    when ``per_trajectory``."""
     arr = np.asarray(values, dtype=float)
-    if arr.ndim == 1 and arr.shape[0] == P and K != P:
+    if per_trajectory and arr.ndim == 1:
         arr = arr[:, None]
     return np.ascontiguousarray(np.broadcast_to(arr, (P, K)), dtype=float)
 
@@ -128,9 +130,10 @@ def batch_gap_sse(
 
     Arrays of time have shape (P, N) (padded; only ``start <= k < stop`` is read). ``params``
     fields have shape (P, K) or (K,) (the same K candidates on every trajectory). The follower
-    starts at ``start[p]`` from ``x0``, ``v0`` (shape (P,) or (P, K)). Returns ``sse`` (P, K)
-    in m2, the number of samples per trajectory ``n`` (P,) (RMSE = sqrt(sse / n)), and the
-    smallest simulated gap ``min_gap`` (P, K) in m (<= 0 means a collision)."""
+    starts at ``start[p]`` from ``x0``, ``v0`` (shape (P,): per trajectory, or (P, K)).
+    Returns ``sse`` (P, K) in m2, the number of samples per trajectory ``n`` (P,)
+    (RMSE = sqrt(sse / n)), and the smallest simulated gap ``min_gap`` (P, K) in m (<= 0:
+    a collision)."""
     tt, lx, lv, dem, ob = _time_arrays(t, leader_x, leader_v, demand, obs_gap)
     P, N = lx.shape
     pa = params.arrays() if isinstance(params, DriverParams) else params
@@ -148,7 +151,7 @@ def batch_gap_sse(
     empty = np.empty((P, 0, 0))
     _follow_kernel(model_id(model), tt, lx, lv,
                    np.ascontiguousarray(np.broadcast_to(np.asarray(leader_length, float), (P,))),
-                   dem, ob, k0, k1, _as_pk(x0, P, K), _as_pk(v0, P, K),
+                   dem, ob, k0, k1, _as_pk(x0, P, K, True), _as_pk(v0, P, K, True),
                    cols["a"], cols["b"], cols["s0"], cols["v0"], cols["T"], cols["delta"],
                    cols["gamma"], cols["capacity"], False, empty, empty, empty, empty,
                    np.empty((P, 0, 0), np.int64), sse, mg)
