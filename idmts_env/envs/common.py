@@ -44,6 +44,35 @@ def number(config: Mapping[str, Any], key: str, low: float | None = None,
     return val
 
 
+def check_traffic_config(config: Mapping[str, Any], population: DriverPopulation,
+                         integer_keys: Iterable[str]) -> str:
+    """Check the highway-env keys both highway-env based environments share and return the
+    dotted path of the traffic's vehicle class (``other_vehicles_type`` if given, else a class
+    bound to ``population``)."""
+    from highway_env import utils
+
+    from ..vehicles import population_class
+
+    for key in integer_keys:
+        low = 0 if key == "vehicles_count" else 1
+        val = config[key]
+        if isinstance(val, bool) or not isinstance(val, int) or val < low:
+            raise ValueError(f"config[{key!r}] must be an integer >= {low}, got {val!r}")
+    if config["simulation_frequency"] < config["policy_frequency"]:
+        raise ValueError("config['simulation_frequency'] must be >= policy_frequency")
+    number(config, "duration", low=0.0, strict=True)
+    number(config, "vehicles_density", low=0.0, strict=True)
+    if config["other_vehicles_type"] is not None:
+        try:
+            utils.class_from_path(config["other_vehicles_type"])
+        except (ImportError, AttributeError, ValueError) as exc:
+            raise ValueError(f"config['other_vehicles_type']: {exc}") from None
+        return config["other_vehicles_type"]
+    cls = population_class(config["population"] if isinstance(config["population"], str)
+                           else population)
+    return f"{cls.__module__}.{cls.__name__}"
+
+
 def population_from_config(config: Mapping[str, Any], key: str = "population",
                            model: str | None = None) -> DriverPopulation:
     """Load config[key] as a population; errors name the key."""

@@ -39,10 +39,11 @@ from highway_env.vehicle.kinematics import Vehicle
 
 from ..distraction import Task
 from ..models import FIELDS, DriverParams
-from ..vehicles import IDMTSVehicle, population_class
+from ..vehicles import IDMTSVehicle
 from .common import (
     SafetyMetrics,
     check_keys,
+    check_traffic_config,
     number,
     paired_drivers,
     population_from_config,
@@ -161,27 +162,11 @@ class DistractionEnv(HighwayEnv):
             number(cfg, key, low=0.0)
         self._ttc_threshold = number(cfg, "ttc_threshold", low=0.0)
         self._hard_braking = number(cfg, "hard_braking", high=0.0)
-        for key, low in (("vehicles_count", 0), ("lanes_count", 1),
-                         ("simulation_frequency", 1), ("policy_frequency", 1)):
-            val = cfg[key]
-            if isinstance(val, bool) or not isinstance(val, int) or val < low:
-                raise ValueError(f"config[{key!r}] must be an integer >= {low}, got {val!r}")
-        if cfg["simulation_frequency"] < cfg["policy_frequency"]:
-            raise ValueError("config['simulation_frequency'] must be >= policy_frequency")
         if cfg["controlled_vehicles"] != 1:
             raise ValueError("config['controlled_vehicles'] must be 1 (one ego driver)")
-        number(cfg, "duration", low=0.0, strict=True)
-        number(cfg, "vehicles_density", low=0.0, strict=True)
-        if cfg["other_vehicles_type"] is not None:
-            try:
-                utils.class_from_path(cfg["other_vehicles_type"])
-            except (ImportError, AttributeError, ValueError) as exc:
-                raise ValueError(f"config['other_vehicles_type']: {exc}") from None
-            self._traffic_path = cfg["other_vehicles_type"]
-        else:
-            cls = population_class(cfg["population"] if isinstance(cfg["population"], str)
-                                   else self._population)
-            self._traffic_path = f"{cls.__module__}.{cls.__name__}"
+        self._traffic_path = check_traffic_config(
+            cfg, self._population, ("vehicles_count", "lanes_count", "simulation_frequency",
+                                    "policy_frequency"))
 
     # -- spaces -------------------------------------------------------------------------------
     def define_spaces(self) -> None:

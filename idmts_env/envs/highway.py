@@ -27,11 +27,12 @@ from highway_env import utils
 from highway_env.envs.highway_env import HighwayEnv
 
 from ..distraction import NoDistraction
-from ..vehicles import DriverVehicle, population_class
+from ..vehicles import DriverVehicle
 from .common import (
     SafetyMetrics,
     TrafficDistraction,
     check_keys,
+    check_traffic_config,
     number,
     population_from_config,
     schedule_from_config,
@@ -68,25 +69,9 @@ class IDMTSHighwayEnv(HighwayEnv):
         self._population = population_from_config(cfg)
         self._schedule = schedule_from_config(cfg)
         self._hard_braking = number(cfg, "hard_braking", high=0.0)
-        for key, low in (("vehicles_count", 0), ("lanes_count", 1), ("controlled_vehicles", 1),
-                         ("simulation_frequency", 1), ("policy_frequency", 1)):
-            val = cfg[key]
-            if isinstance(val, bool) or not isinstance(val, int) or val < low:
-                raise ValueError(f"config[{key!r}] must be an integer >= {low}, got {val!r}")
-        if cfg["simulation_frequency"] < cfg["policy_frequency"]:
-            raise ValueError("config['simulation_frequency'] must be >= policy_frequency")
-        number(cfg, "duration", low=0.0, strict=True)
-        number(cfg, "vehicles_density", low=0.0, strict=True)
-        if cfg["other_vehicles_type"] is not None:
-            try:
-                utils.class_from_path(cfg["other_vehicles_type"])
-            except (ImportError, AttributeError, ValueError) as exc:
-                raise ValueError(f"config['other_vehicles_type']: {exc}") from None
-            self._traffic_path = cfg["other_vehicles_type"]
-        else:
-            cls = population_class(cfg["population"] if isinstance(cfg["population"], str)
-                                   else self._population)
-            self._traffic_path = f"{cls.__module__}.{cls.__name__}"
+        self._traffic_path = check_traffic_config(
+            cfg, self._population, ("vehicles_count", "lanes_count", "controlled_vehicles",
+                                    "simulation_frequency", "policy_frequency"))
 
     # -- scene --------------------------------------------------------------------------------
     def _create_vehicles(self) -> None:
