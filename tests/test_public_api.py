@@ -1,0 +1,75 @@
+"""The public names users rely on (DESIGN.md §4) and the `idmts` command line."""
+
+import inspect
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import idmts_env
+from idmts_env import cli
+from idmts_env.models import (
+    DriverParams,
+    acceleration,
+    equilibrium_flow,
+    equilibrium_speed,
+    regime,
+    task_saturation,
+)
+from idmts_env.sim import follow_leader
+
+
+def test_registration_is_idempotent_and_ids_exist():
+    idmts_env.register_envs()
+    idmts_env.register_envs()
+    for env_id in ("idmts/highway-v0", "idmts/distraction-v0", "idmts/platoon-v0"):
+        assert env_id in gym.registry
+
+
+def test_documented_signatures():
+    sig = inspect.signature(acceleration)
+    assert list(sig.parameters)[:5] == ["model", "s", "v", "dv", "params"]
+    assert {"demand", "capacity"} <= set(sig.parameters)
+    assert list(inspect.signature(regime).parameters)[:4] == ["s", "v", "dv", "params"]
+    assert list(inspect.signature(follow_leader).parameters)[:8] == [
+        "model", "params", "t", "leader_x", "leader_v", "leader_length", "x0", "v0"]
+    p = DriverParams(a=1.0, b=1.5, s0=2.0, v0=33.3, T=1.2, delta=0.8, gamma=3.0)
+    # capacity=1.0 as documented is the same as the default (the driver's own capacity 1)
+    assert acceleration("idmts", 30.0, 20.0, 0.0, p, demand=0.2, capacity=1.0) == \
+        acceleration("idmts", 30.0, 20.0, 0.0, p, demand=0.2)
+    assert task_saturation(30.0, 20.0, p, 0.2, 2.0) == pytest.approx((0.8 + 0.2) / 2)
+    assert equilibrium_speed(np.array([10.0, 50.0]), p).shape == (2,)
+    assert np.all(equilibrium_flow(np.array([0.01, 0.05]), p) > 0)
+    tr = follow_leader("idmts", p.replace(delta=np.array([0.2, 0.5, 0.8])), np.arange(50) * 0.1,
+                       100 + np.arange(50) * 2.0, np.full(50, 20.0), 5.0, 0.0, 20.0)
+    for name in ("x", "v", "gap", "acc", "regime"):
+        assert getattr(tr, name).shape == (3, 50)
+
+
+def test_model_names_are_checked():
+    p = DriverParams(a=1.0, b=1.5, s0=2.0, v0=33.3, T=1.2)
+    with pytest.raises(ValueError, match="unknown model 'gipps'"):
+        acceleration("gipps", 30.0, 20.0, 0.0, p)
+    with pytest.raises(ValueError, match="demand"):
+        acceleration("idmts", 30.0, 20.0, 0.0, p, demand=-1.0)
+
+
+def test_cli_every_command_has_help(capsys):
+    parser = cli.build_parser()
+    names = set(parser._subparsers._group_actions[0].choices)
+    assert names == set(cli.COMMANDS)
+    for name in names:
+        with pytest.raises(SystemExit) as exc:
+            cli.main([name, "--help"])
+        assert exc.value.code == 0
+        assert "usage: idmts " + name in capsys.readouterr().out
+
+
+def test_cli_simulate_demo_runs_in_a_fresh_process():
+    out = subprocess.run([sys.executable, "-m", "idmts_env.cli", "simulate", "--demand", "0.3"],
+                         capture_output=True, text=True, timeout=120, check=True).stdout
+    rows = [line.split() for line in out.splitlines()[1:]]
+    assert len(rows) == 13 and {r[-1] for r in rows} <= {"FDR", "CFR", "BAR"}
+    assert "BAR" in {r[-1] for r in rows}  # the phone call makes the risk-averse driver adapt
