@@ -66,7 +66,7 @@ def noise_floor(model, p, batch):
 
 
 SETTINGS = CalibrationSettings(pop=100, iters=40, method="woa+polish", islands=4, polish_maxfev=600,
-                               polish_starts=8)
+                               polish_starts=8, polish_finish=1000)
 
 
 @pytest.mark.parametrize("model", ["idm+", "idmts"])

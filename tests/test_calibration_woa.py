@@ -155,3 +155,66 @@ def test_greedy_and_islands_variants():
     assert r.fun == pytest.approx(r.starts_fun.min())
     with pytest.raises(ValueError, match="islands"):
         woa(sphere, [(0, 1)], n_pop=10, n_iter=2, islands=3)
+
+
+def _rotated_quadratics():
+    # three problems: ill-conditioned (1:100) rotated quadratics with known optima, one
+    # optimum on the bound x0 = 1 (the unconstrained one lies outside the box)
+    rng = np.random.default_rng(0)
+    Q = np.linalg.qr(rng.standard_normal((3, 3)))[0]
+    A = Q @ np.diag([1.0, 10.0, 100.0]) @ Q.T
+    centres = np.array([[0.3, -0.4, 0.2], [-0.7, 0.5, 0.1], [1.3, 0.0, 0.0]])
+
+    def fb(X, index=None):
+        c = centres if index is None else centres[index]
+        Z = X - c[:, None, :]
+        return np.einsum("bki,ij,bkj->bk", Z, A, Z)
+
+    return fb, centres, A
+
+
+def test_pattern_polish_lockstep_equals_per_problem_and_reaches_optimum():
+    from idmts_env.calibration.woa import OptimizeResult, pattern_polish
+
+    fb, centres, A = _rotated_quadratics()
+    bounds = [(-1.0, 1.0)] * 3
+    x0 = np.array([[0.9, 0.9, -0.9], [0.0, -0.8, 0.8], [-0.5, 0.5, 0.5]])
+    start = OptimizeResult(x=x0, fun=fb(x0[:, None, :])[:, 0], history=np.zeros((3, 1)),
+                           n_evals=np.zeros(3, int), method="start")
+    calls = []
+
+    def counted(X, index=None):
+        calls.append(X.shape[0])
+        return fb(X, index)
+
+    rb = pattern_polish(counted, start, bounds, batch=3, maxfev=3000, min_step=1e-7,
+                        finish_maxfev=600, kicks=1, seed=[1, 2, 3])
+    assert max(calls) == 3                       # all problems in one call per iteration
+    # the optimum of problem 2 on the box: minimise over x0 = 1 (a 2-D quadratic, closed form)
+    c = centres[2]
+    y = c[1:] - np.linalg.solve(A[1:, 1:], A[1:, 0] * (1.0 - c[0]))
+    want = np.array([centres[0], centres[1], np.r_[1.0, y]])
+    assert np.allclose(rb.x, want, atol=1e-4)
+    for i in range(3):
+        single = OptimizeResult(x=x0[i], fun=float(start.fun[i]), history=np.zeros(1),
+                                n_evals=0, method="start")
+        ri = pattern_polish(lambda X, i=i: fb(X[None], index=[i])[0], single, bounds,
+                            maxfev=3000, min_step=1e-7, finish_maxfev=600, kicks=1,
+                            seed=[1, 2, 3][i])
+        assert np.array_equal(ri.x, rb.x[i]) and ri.fun == rb.fun[i]
+        assert ri.n_evals == rb.n_evals[i]       # padding in the batch is not counted
+
+
+def test_bfgs_finish_beats_compass_alone_in_a_narrow_valley():
+    from idmts_env.calibration.woa import OptimizeResult, pattern_polish
+
+    fb, centres, _ = _rotated_quadratics()
+    x0 = np.zeros((3, 3))
+    start = OptimizeResult(x=x0, fun=fb(x0[:, None, :])[:, 0], history=np.zeros((3, 1)),
+                           n_evals=np.zeros(3, int), method="start")
+    compass = pattern_polish(fb, start, [(-1.0, 1.0)] * 3, batch=3, maxfev=300)
+    both = pattern_polish(fb, start, [(-1.0, 1.0)] * 3, batch=3, maxfev=150,
+                          finish_maxfev=150)
+    assert np.all(both.fun[:2] < 1e-8) and np.all(compass.fun[:2] > 1e-3)
+    assert both.fun[2] == pytest.approx(compass.fun[2], rel=1e-6)   # on the bound: both reach it
+    assert np.all(both.n_evals <= 300 + 2)

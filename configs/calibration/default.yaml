@@ -7,9 +7,12 @@ seed: 0
 method: woa+polish        # woa | woa+polish | de | de+polish
 islands: 8                # WOA pods of pop/islands whales, each with its own best (1 = original)
 greedy: false             # per-whale elitist WOA variant
-polish_method: L-BFGS-B   # L-BFGS-B | Nelder-Mead
+polish_method: pattern    # pattern (all pairs in lockstep) | L-BFGS-B | Nelder-Mead (scipy, per pair)
 polish_starts: 8          # distinct points polished per pair (pod bests, gamma-level bests)
-polish_maxfev: 300        # objective evaluations per polish start
+polish_maxfev: 800        # objective evaluations per polish start
+polish_kicks: 2           # pattern: restart rounds around each pair's best (8 starts each)
+kick_size: 0.3            # pattern: restart draws, share of each bound's width
+polish_finish: 300        # pattern: final L-BFGS-B evaluations on each pair's best point
 gamma: categorical        # categorical {1..gamma_max} (paper) | continuous [1, gamma_max]
 gamma_max: 4.0
 cal_fraction: 0.7         # first 70 % of each pair calibrates, last 30 % validates

@@ -21,8 +21,9 @@ DEFAULTS: dict[str, Any] = {
     "models": "idm+,idmts", "pop": 200, "iters": 100, "seed": 0, "method": "woa+polish",
     "gamma": "categorical", "gamma_max": 4.0, "chunk_size": 8, "workers": 1,
     "out": "idmts-calibration", "filter": "auto", "cal_fraction": 0.7,
-    "polish_method": "L-BFGS-B", "polish_maxfev": 300, "polish_starts": 8, "islands": 8,
-    "greedy": False,
+    "polish_method": "pattern", "polish_maxfev": 800, "polish_starts": 8, "islands": 8,
+    "greedy": False, "polish_kicks": 2, "kick_size": 0.3,
+    "polish_finish": 300,
 }
 """Built-in defaults; ``configs/calibration/default.yaml`` overrides them when present."""
 
@@ -65,7 +66,20 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--greedy", action=argparse.BooleanOptionalAction, default=d["greedy"],
                         help="per-whale elitist WOA variant")
     parser.add_argument("--polish-method", default=d["polish_method"],
-                        choices=("L-BFGS-B", "Nelder-Mead"))
+                        choices=("pattern", "L-BFGS-B", "Nelder-Mead"),
+                        help="pattern: bounded pattern search of all pairs and starts in "
+                             "lockstep (one batched call per iteration); L-BFGS-B, "
+                             "Nelder-Mead: scipy, one run per pair and start "
+                             "(default %(default)s)")
+    parser.add_argument("--polish-kicks", type=int, default=d["polish_kicks"],
+                        help="pattern polish: restart rounds from points drawn around each "
+                             "pair's best (%(default)s)")
+    parser.add_argument("--kick-size", type=float, default=d["kick_size"],
+                        help="pattern polish: scale of the restart draws, as a share of each "
+                             "bound's width (%(default)s)")
+    parser.add_argument("--polish-finish", type=int, default=d["polish_finish"],
+                        help="pattern polish: evaluations of a final L-BFGS-B refinement of "
+                             "each pair's best point (%(default)s; 0 = none)")
     parser.add_argument("--polish-starts", type=int, default=d["polish_starts"],
                         help="distinct starting points polished per pair (%(default)s)")
     parser.add_argument("--polish-maxfev", type=int, default=d["polish_maxfev"],
@@ -225,7 +239,14 @@ def _run(args: argparse.Namespace) -> int:
         gamma_max=args.gamma_max,
         cal_fraction=float(_config_defaults()["cal_fraction"]),
         polish_method=args.polish_method, polish_maxfev=args.polish_maxfev,
-        polish_starts=args.polish_starts, islands=args.islands, greedy=bool(args.greedy))
+        polish_starts=args.polish_starts, islands=args.islands, greedy=bool(args.greedy),
+        polish_kicks=args.polish_kicks, kick_size=args.kick_size,
+        polish_finish=args.polish_finish)
+    if args.polish_kicks < 0 or args.kick_size <= 0:
+        raise ValueError("--polish-kicks must be >= 0 and --kick-size > 0")
+    if args.polish_method != "pattern":   # kicks and the finish belong to the pattern polish
+        settings = CalibrationSettings(**{**settings.to_dict(), "polish_kicks": 0,
+                                          "polish_finish": 0})
     if args.pop % args.islands or args.pop // args.islands < 2:
         raise ValueError(f"--pop {args.pop} must be a multiple of --islands {args.islands} "
                          "with >= 2 whales per island")

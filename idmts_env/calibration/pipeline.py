@@ -51,7 +51,9 @@ class CalibrationSettings:
     ``method``: "woa" | "woa+polish" | "de" | "de+polish"; ``gamma``: "categorical" (gamma in
     {1, ..., gamma_max}, as the paper) or "continuous" ([1, gamma_max]); ``cal_fraction``: the
     share of each pair's samples used for calibration (rest: validation); ``greedy``: the
-    per-whale elitist WOA variant (:func:`idmts_env.calibration.woa.woa`)."""
+    per-whale elitist WOA variant (:func:`idmts_env.calibration.woa.woa`); ``polish_*`` and
+    ``kick_size``: the local search after WOA (:func:`idmts_env.calibration.woa.polish`;
+    "pattern" is the lockstep pattern search with ``polish_kicks`` restart rounds)."""
 
     pop: int = 200
     iters: int = 100
@@ -60,11 +62,14 @@ class CalibrationSettings:
     gamma: str = "categorical"
     gamma_max: float = 4.0
     cal_fraction: float = 0.7
-    polish_method: str = "L-BFGS-B"
-    polish_maxfev: int = 300
+    polish_method: str = "pattern"
+    polish_maxfev: int = 800
     greedy: bool = False
     islands: int = 8
     polish_starts: int = 8
+    polish_kicks: int = 2
+    kick_size: float = 0.3
+    polish_finish: int = 300
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -137,10 +142,14 @@ def calibrate(batch: PairBatch, model: str, settings: CalibrationSettings | None
     kcal = split_index(batch.n, s.cal_fraction)
     obj = GapObjective(model, batch, 0, kcal)
     integer = np.array([f == "gamma" and s.gamma == "categorical" for f in fields])
+    seeds = pair_seeds(s.seed, batch.pair_id, model)
+    pattern = s.polish_method == "pattern"     # kicks and the finish belong to it
     res = minimize(obj, bounds_for(model, s.gamma_max), method=s.method, n_pop=s.pop,
-                   n_iter=s.iters, seed=pair_seeds(s.seed, batch.pair_id, model),
+                   n_iter=s.iters, seed=seeds,
                    integer=integer, batch=P, polish_method=s.polish_method,
                    polish_maxfev=s.polish_maxfev, polish_starts=s.polish_starts,
+                   polish_kicks=s.polish_kicks if pattern else 0, kick_size=s.kick_size,
+                   polish_finish=s.polish_finish if pattern else 0,
                    greedy=s.greedy, islands=s.islands)
     X = np.asarray(res.x)
     rmse_cal = obj(X[:, None, :])[:, 0]
