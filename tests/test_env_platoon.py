@@ -206,6 +206,72 @@ def test_collision_terminates_and_observations_stay_finite():
     assert info["episode_collisions"] >= 1 and trunc
 
 
+def test_collision_ends_the_episode_with_the_time_proportional_penalty():
+    env = PlatoonEnv(max_accel=8.0, warmup=0.0, initial_speed=3.0, duration=300.0,
+                     collision_penalty=7.0, collision_time_penalty=2.5)
+    env.reset(seed=0)
+    steps = 0
+    while steps < 200:
+        _, r, term, trunc, info = env.step(np.array([1.0], np.float32))
+        steps += 1
+        if term:
+            break
+        assert info["reward_terms"]["collision"] == 0.0
+    assert term and not trunc and info["collisions"] >= 1
+    remaining = 300.0 - steps * 0.5  # control time lost (s): 0.5 s per agent step
+    assert remaining > 200.0  # full throttle crashes early
+    terms = info["reward_terms"]
+    assert terms["collision"] == pytest.approx(-(7.0 * info["collisions"] + 2.5 * remaining))
+    assert r == pytest.approx(sum(terms.values()))
+    assert r < -2.5 * remaining  # the crash costs more than all the time it saves
+
+
+def test_reward_terms_closed_form_on_a_constructed_state():
+    # homogeneous ring at its equilibrium, no jitter: after one integration step with the
+    # ego commanding 0.6 m/s2 every quantity of the reward has a closed form
+    p = DriverParams(a=1.0, b=1.5, s0=2.0, v0=30.0, T=1.0, delta=0.5, gamma=3.0)
+    cfg = dict(warmup=0.0, action_repeat=1, initial_jitter=0.0, min_time_headway=1.5,
+               min_gap=2.0, max_accel=1.5, max_decel=3.0, speed_reward=1.3,
+               speed_std_penalty=0.7, accel_penalty=0.2, jerk_penalty=0.3, headway_penalty=0.9,
+               ttc_penalty=0.4, population=p)
+    env = PlatoonEnv(**cfg)
+    env.reset(seed=0)
+    gap0 = 230.0 / 22 - 5.0
+    v_e = float(equilibrium_speed(gap0, p, model="idmts"))
+    np.testing.assert_allclose(env.speeds, v_e, rtol=0, atol=1e-12)
+    obs, r, _, _, info = env.step(np.array([0.4], np.float32))
+    a, dt = 0.6, 0.1
+    v = v_e + a * dt
+    gap = gap0 - 0.5 * a * dt * dt
+    s_safe = 2.0 + 1.5 * v
+    expect = {"speed": 1.3 * v_e / 10.0, "speed_std": 0.0, "accel": -0.2 * (a / 3.0) ** 2,
+              "jerk": -0.3 * (a / 4.5) ** 2, "headway": -0.9 * (s_safe - gap) / s_safe,
+              "ttc": 0.0,  # closing at 0.06 m/s: TTC ~ 90 s, far above 3 s
+              "hard_braking": 0.0, "collision": 0.0}
+    assert set(info["reward_terms"]) == set(expect)
+    for key, val in expect.items():
+        assert info["reward_terms"][key] == pytest.approx(val, abs=1e-7), key
+    assert r == pytest.approx(sum(expect.values()), abs=1e-6)
+    assert info["ego_gap"] == pytest.approx(gap, abs=1e-9)
+    assert info["ego_ttc"] == pytest.approx(gap / (a * dt), rel=1e-6)
+    names = list(OBS_NAMES)
+    assert obs[names.index("headway_margin")] == pytest.approx((gap - s_safe) / gap0, rel=1e-5)
+    assert obs[names.index("closing_rate")] == pytest.approx(a * dt / gap, rel=1e-5)
+    # TTC, headway clipping, collision term: direct closed forms
+    full = {**PlatoonEnv.default_config(), "ttc_threshold": 4.0, "collision_penalty": 10.0,
+            "collision_time_penalty": 2.0}
+    t = PlatoonEnv.reward_terms(full, 3.0, 1.0, gap=6.0, v=5.0, v_leader=3.0, ego_acc=-1.5,
+                                last_acc=1.5, hard_braking=2, collisions=0, remaining_s=0.0)
+    assert t["ttc"] == pytest.approx(-1.0 * (1 - 3.0 / 4.0))  # TTC 6 / 2 = 3 s
+    assert t["headway"] == pytest.approx(-1.0 * (7.0 - 6.0) / 7.0)  # s_safe 2 + 5 x 1
+    assert t["speed_std"] == pytest.approx(-0.1) and t["hard_braking"] == pytest.approx(-0.2)
+    assert t["jerk"] == pytest.approx(-0.1 * (3.0 / 4.5) ** 2)
+    t = PlatoonEnv.reward_terms(full, 3.0, 0.0, gap=-0.5, v=5.0, v_leader=3.0, ego_acc=0.0,
+                                last_acc=0.0, hard_braking=0, collisions=1, remaining_s=100.0)
+    assert t["ttc"] == -1.0 and t["headway"] == -1.0  # both saturate in contact
+    assert t["collision"] == pytest.approx(-(10.0 + 2.0 * 100.0))
+
+
 @pytest.mark.parametrize("params", [
     {"delta": 0.99, "gamma": 0.2, "T": 0.05},
     {"delta": 0.0, "gamma": 4.0, "T": 3.0, "a": 4.0, "b": 0.5, "s0": 0.0},
@@ -249,6 +315,11 @@ def test_population_name_and_driver_overrides():
     ({"distraction": {"type": "fixed", "when": 3}}, "when"),
     ({"jerk_penalty": float("nan")}, "jerk_penalty"),
     ({"safety": "idm"}, "safety"),
+    ({"min_gap": 0.0}, "min_gap"),
+    ({"min_time_headway": -1.0}, "min_time_headway"),
+    ({"ttc_threshold": 0.0}, "ttc_threshold"),
+    ({"collision_time_penalty": "large"}, "collision_time_penalty"),
+    ({"headway_penalty": float("inf")}, "headway_penalty"),
 ])
 def test_invalid_config_names_the_key(config, key):
     with pytest.raises(ValueError, match=key):

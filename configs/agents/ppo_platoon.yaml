@@ -1,7 +1,8 @@
 name: ppo_platoon
 algo: ppo
 env: idmts/platoon-v0
-env_config: {}              # the ring defaults: 22 IDMTS drivers on 230 m, vehicle 0 controlled
+env_config: {}              # the ring defaults: 22 IDMTS drivers on 230 m, vehicle 0 controlled,
+                            # reward with headway/TTC terms (configs/envs/platoon.yaml)
 n_envs: 4
 vec_env: dummy              # the ring steps in ~50 us: DummyVecEnv beats SubprocVecEnv 2x (benchmarks/bench_ppo.py)
 seed: 0

@@ -1,7 +1,7 @@
 name: sac_platoon
 algo: sac
 env: idmts/platoon-v0
-env_config: {}
+env_config: {}              # ring defaults and reward of configs/envs/platoon.yaml
 n_envs: 1
 vec_env: dummy
 seed: 0

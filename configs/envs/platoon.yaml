@@ -20,11 +20,21 @@ max_accel: 1.5              # m/s2, action +1
 max_decel: 3.0              # m/s2, action -1
 hard_braking: 3.0           # m/s2, deceleration threshold of a hard-braking event
 speed_scale: 10.0           # m/s, observation and reward normalisation
-speed_reward: 1.0
-speed_std_penalty: 1.0
-jerk_penalty: 0.1
-hard_braking_penalty: 0.1
-collision_penalty: 10.0
+# reward per agent step (PlatoonEnv.reward_terms in idmts_env/envs/platoon.py); any finite weights:
+speed_reward: 1.0           # + w * mean speed of all vehicles / speed_scale (throughput)
+speed_std_penalty: 1.0      # - w * speed spread across vehicles / speed_scale (wave size)
+accel_penalty: 0.05         # - w * (ego acceleration / max_decel)^2 (smoothness)
+jerk_penalty: 0.1           # - w * (change of ego acceleration / (max_accel + max_decel))^2
+headway_penalty: 1.0        # - w * clip((s_safe - gap) / s_safe, 0, 1), s_safe = min_gap + v * min_time_headway
+min_time_headway: 1.0       # s (the drivers' T)
+min_gap: 2.0                # m (the drivers' s0)
+ttc_penalty: 1.0            # - w * clip(1 - TTC / ttc_threshold, 0, 1) of the controlled vehicle
+ttc_threshold: 3.0          # s
+hard_braking_penalty: 0.1   # - w * hard-braking events (all vehicles)
+collision_penalty: 10.0     # - w * new collisions
+collision_time_penalty: 2.0 # - w * control time left (s) when a collision ends the episode (1 per agent step)
 terminate_on_collision: true
+# the reward before the headway/TTC terms: headway_penalty 0, ttc_penalty 0, accel_penalty 0,
+# collision_time_penalty 0 (PPO then damps waves by tailgating and crashes)
 safety: null                # "human": cap the command by the driver's own law; "gipps": by Gipps' safe speed
 screen_size: 400

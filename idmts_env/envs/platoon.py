@@ -15,14 +15,34 @@ An episode runs ``warmup`` seconds of all-human driving (so that waves can form)
 
 Observation (float32, clipped to [-10, 10], always finite), see :data:`OBS_NAMES`: own speed,
 gap to the leader, leader speed, gap of the follower, mean and standard deviation of all
-speeds, own last acceleration. Speeds are divided by ``speed_scale`` (m/s), gaps by the mean
-gap ``ring_length / n_vehicles - vehicle_length``, the acceleration by ``max_accel``.
+speeds, own last acceleration, own headway margin ``gap - (min_gap + speed * min_time_headway)``
+and own closing rate ``max(speed - leader_speed, 0) / gap`` (1/s, the inverse time-to-collision).
+Speeds are divided by ``speed_scale`` (m/s), gaps and the headway margin by the mean gap
+``ring_length / n_vehicles - vehicle_length``, the acceleration by ``max_accel``.
 
-Reward per agent step: ``speed_reward * mean_speed / speed_scale - speed_std_penalty *
-speed_std / speed_scale - jerk_penalty * (delta_acc / (max_accel + max_decel))**2 -
-hard_braking_penalty * hard_braking_events - collision_penalty * new_collisions``, where
-mean_speed and speed_std (the spread of speeds across vehicles) are averaged over the
-integration steps of the agent step.
+Reward per agent step (:meth:`PlatoonEnv.reward_terms`; every weight is a config key)::
+
+    speed_reward * mean_speed / speed_scale                  throughput
+  - speed_std_penalty * speed_std / speed_scale              wave size
+  - accel_penalty * (ego_acc / max_decel)**2                 smoothness
+  - jerk_penalty * ((ego_acc - last_acc) / (max_accel + max_decel))**2
+  - headway_penalty * clip((s_safe - gap) / s_safe, 0, 1)    s_safe = min_gap + v min_time_headway
+  - ttc_penalty * clip(1 - ttc / ttc_threshold, 0, 1)        ttc = gap / (v - v_leader), closing
+  - hard_braking_penalty * hard_braking_events
+  - collision_penalty * new_collisions
+  - collision_time_penalty * remaining_s                     once, when a collision ends it
+
+mean_speed and speed_std (the spread of speeds across all vehicles) are averaged over the
+integration steps of the agent step; gap, v, v_leader and ego_acc are those of the controlled
+vehicle at the end of the agent step (ttc = 0 in contact, inf when not closing); remaining_s
+is the control time left (s) when a collision terminates the episode: the default 2 per s
+(1 per agent step of 0.5 s) makes a crash cost more than driving on with any per-step reward
+above -1 (the throughput term alone is about +0.35 on the default ring), so ending the
+episode early never pays. The headway and TTC terms (defaults: 1 s and 2 m, the human
+drivers' T and s0; 3 s) stop the controller from damping waves by tailgating, which the
+throughput term alone rewards: a vehicle that keeps a short gap hands its space to the
+others. Setting ``headway_penalty``, ``ttc_penalty``, ``accel_penalty`` and
+``collision_time_penalty`` to 0 gives the earlier reward.
 """
 
 from __future__ import annotations
@@ -42,7 +62,7 @@ from ..models.params import FIELDS, DriverParams
 from ..sim.chain import chain_step
 
 OBS_NAMES: tuple[str, ...] = ("speed", "gap", "leader_speed", "follower_gap", "mean_speed",
-                              "speed_std", "last_acc")
+                              "speed_std", "last_acc", "headway_margin", "closing_rate")
 """Components of the observation vector, in order."""
 
 DEFAULT_DRIVER = DriverParams(a=1.0, b=1.5, s0=2.0, v0=30.0, T=1.0, delta=0.5, gamma=3.0)
@@ -132,7 +152,7 @@ def _advance(model, x, v, length, ring_length, dem, override, dt, n_sub, P, acc,
 
 @nb.njit(cache=True, error_model="numpy")
 def _observe(x, v, length, ring_length, k, last_acc, speed_scale, gap_scale, acc_scale,
-             obs):  # pragma: no cover - compiled
+             min_gap, t_min, obs):  # pragma: no cover - compiled
     """Write the observation of vehicle ``k`` into ``obs`` (float32), clipped to [-10, 10]."""
     n = x.shape[0]
     lead = n - 1 if k == 0 else k - 1
@@ -146,10 +166,12 @@ def _observe(x, v, length, ring_length, k, last_acc, speed_scale, gap_scale, acc
         sv2 += v[i] * v[i]
     m = sv / n
     std = math.sqrt(max(sv2 / n - m * m, 0.0))
-    vals = (v[k] / speed_scale, (lead_rear - x[k]) / gap_scale, v[lead] / speed_scale,
+    gap = lead_rear - x[k]
+    closing = max(v[k] - v[lead], 0.0) / max(gap, 0.01)
+    vals = (v[k] / speed_scale, gap / gap_scale, v[lead] / speed_scale,
             (own_rear - x[foll]) / gap_scale, m / speed_scale, std / speed_scale,
-            last_acc / acc_scale)
-    for i in range(7):
+            last_acc / acc_scale, (gap - min_gap - v[k] * t_min) / gap_scale, closing)
+    for i in range(9):
         val = vals[i]
         if not (val == val):
             val = 0.0
@@ -195,9 +217,12 @@ class PlatoonEnv(gym.Env):
     ``initial_jitter`` (m, uniform position noise, 1), ``initial_speed`` (m/s; None =
     equilibrium speed of each driver at the mean gap), ``max_accel`` / ``max_decel`` (m/s2,
     action range, 1.5 / 3), ``hard_braking`` (m/s2 deceleration threshold of a hard-braking
-    event, 3), ``speed_scale`` (m/s, 10), reward weights ``speed_reward`` (1), ``speed_std_penalty``
-    (1), ``jerk_penalty`` (0.1), ``hard_braking_penalty`` (0.1), ``collision_penalty`` (10),
-    ``terminate_on_collision`` (True), ``safety`` (None; "human": the commanded acceleration is
+    event, 3), ``speed_scale`` (m/s, 10), reward weights (module docstring) ``speed_reward`` (1),
+    ``speed_std_penalty`` (1), ``accel_penalty`` (0.05), ``jerk_penalty`` (0.1),
+    ``headway_penalty`` (1), ``min_time_headway`` (s, 1), ``min_gap`` (m, 2), ``ttc_penalty`` (1),
+    ``ttc_threshold`` (s, 3), ``hard_braking_penalty`` (0.1), ``collision_penalty`` (10),
+    ``collision_time_penalty`` (per s of control time left, 2), ``terminate_on_collision``
+    (True), ``safety`` (None; "human": the commanded acceleration is
     capped by what the controlled vehicle's own driver law would do, so the agent can be more
     cautious than its driver but never more aggressive; "gipps": capped so that the speed stays
     below Gipps' (1981) safe speed -b dt + sqrt((b dt)^2 + v_l^2 + 2 b (s - s0)) with
@@ -231,9 +256,16 @@ class PlatoonEnv(gym.Env):
             "speed_scale": 10.0,
             "speed_reward": 1.0,
             "speed_std_penalty": 1.0,
+            "accel_penalty": 0.05,
             "jerk_penalty": 0.1,
+            "headway_penalty": 1.0,
+            "min_time_headway": 1.0,
+            "min_gap": 2.0,
+            "ttc_penalty": 1.0,
+            "ttc_threshold": 3.0,
             "hard_braking_penalty": 0.1,
             "collision_penalty": 10.0,
+            "collision_time_penalty": 2.0,
             "terminate_on_collision": True,
             "safety": None,
             "screen_size": 400,
@@ -308,10 +340,13 @@ class PlatoonEnv(gym.Env):
                              f"mean gap ({0.5 * self.mean_gap:.3g} m)")
         if cfg["initial_speed"] is not None:
             _validate_positive(cfg, "initial_speed", allow_zero=True)
-        for key in ("max_accel", "max_decel", "hard_braking", "speed_scale"):
+        for key in ("max_accel", "max_decel", "hard_braking", "speed_scale", "min_gap",
+                    "ttc_threshold"):
             _validate_positive(cfg, key)
-        for key in ("speed_reward", "speed_std_penalty", "jerk_penalty", "hard_braking_penalty",
-                    "collision_penalty"):
+        _validate_positive(cfg, "min_time_headway", allow_zero=True)
+        for key in ("speed_reward", "speed_std_penalty", "accel_penalty", "jerk_penalty",
+                    "headway_penalty", "ttc_penalty", "hard_braking_penalty",
+                    "collision_penalty", "collision_time_penalty"):
             try:
                 val = float(cfg[key])
             except (TypeError, ValueError):
@@ -494,25 +529,62 @@ class PlatoonEnv(gym.Env):
         speed_std = st[_S_SUMSTD] / nsub
         ego = max(ctrl, 0)
         ego_acc = float(self._acc[ego])
-        jerk = (ego_acc - self._last_acc) / (cfg["max_accel"] + cfg["max_decel"])
-        self._last_acc = ego_acc
-        scale = cfg["speed_scale"]
-        reward = (cfg["speed_reward"] * mean_speed / scale
-                  - cfg["speed_std_penalty"] * speed_std / scale
-                  - cfg["jerk_penalty"] * jerk * jerk
-                  - cfg["hard_braking_penalty"] * st[_S_HB]
-                  - cfg["collision_penalty"] * st[_S_COLL])
         terminated = bool(cfg["terminate_on_collision"] and st[_S_NCONTACT] > 0)
         truncated = self._steps >= self.max_steps
+        lead = self.n - 1 if ego == 0 else ego - 1
+        remaining = (self.max_steps - self._steps) * self.dt * self.action_repeat
+        terms = self.reward_terms(cfg, mean_speed, speed_std, self._ego_gap(),
+                                  float(self._v[ego]), float(self._v[lead]), ego_acc,
+                                  self._last_acc, st[_S_HB], st[_S_COLL],
+                                  remaining if terminated else 0.0)
+        self._last_acc = ego_acc
+        reward = sum(terms.values())
         info = self._info()
         info["mean_speed"] = float(mean_speed)
         info["speed_std"] = float(speed_std)
+        info["ego_ttc"] = self._ego_ttc()
+        info["reward_terms"] = terms
         return self._observation(), float(reward), terminated, truncated, info
+
+    @staticmethod
+    def reward_terms(cfg: Mapping[str, Any], mean_speed: float, speed_std: float, gap: float,
+                     v: float, v_leader: float, ego_acc: float, last_acc: float,
+                     hard_braking: float, collisions: float, remaining_s: float
+                     ) -> dict[str, float]:
+        """The signed reward terms of one agent step (see the module docstring; they sum to the
+        reward). Speeds in m/s, ``gap`` (m) and ``ego_acc``/``last_acc`` (m/s2) of the
+        controlled vehicle, ``remaining_s`` the control time (s) lost to a terminating
+        collision (0 otherwise)."""
+        scale = cfg["speed_scale"]
+        jerk = (ego_acc - last_acc) / (cfg["max_accel"] + cfg["max_decel"])
+        s_safe = cfg["min_gap"] + max(v, 0.0) * cfg["min_time_headway"]
+        shortfall = min(max((s_safe - gap) / s_safe, 0.0), 1.0)
+        closing = v - v_leader
+        if gap <= 0.0:
+            ttc = 0.0
+        elif closing > 0.0:
+            ttc = gap / closing
+        else:
+            ttc = math.inf
+        ttc_short = min(max(1.0 - ttc / cfg["ttc_threshold"], 0.0), 1.0)
+        terms = {
+            "speed": cfg["speed_reward"] * mean_speed / scale,
+            "speed_std": -cfg["speed_std_penalty"] * speed_std / scale,
+            "accel": -cfg["accel_penalty"] * (ego_acc / cfg["max_decel"]) ** 2,
+            "jerk": -cfg["jerk_penalty"] * jerk * jerk,
+            "headway": -cfg["headway_penalty"] * shortfall,
+            "ttc": -cfg["ttc_penalty"] * ttc_short,
+            "hard_braking": -cfg["hard_braking_penalty"] * float(hard_braking),
+            "collision": -(cfg["collision_penalty"] * float(collisions)
+                           + cfg["collision_time_penalty"] * remaining_s),
+        }
+        return {k: float(val) for k, val in terms.items()}
 
     def _observation(self) -> np.ndarray:
         cfg = self.config
         _observe(self._x, self._v, self._len, self.ring_length, max(self.controlled, 0),
-                 self._last_acc, cfg["speed_scale"], self.mean_gap, cfg["max_accel"], self._obs)
+                 self._last_acc, cfg["speed_scale"], self.mean_gap, cfg["max_accel"],
+                 cfg["min_gap"], cfg["min_time_headway"], self._obs)
         return self._obs.copy()
 
     def _info(self) -> dict[str, Any]:
@@ -536,6 +608,15 @@ class PlatoonEnv(gym.Env):
             "ego_gap": self._ego_gap(),
             "ego_acc": float(self._acc[max(self.controlled, 0)]),
         }
+
+    def _ego_ttc(self) -> float:
+        """Time-to-collision (s) of the controlled vehicle now (inf when not closing)."""
+        k = max(self.controlled, 0)
+        j = self.n - 1 if k == 0 else k - 1
+        gap, closing = self._ego_gap(), float(self._v[k] - self._v[j])
+        if gap <= 0.0:
+            return 0.0
+        return gap / closing if closing > 0.0 else math.inf
 
     def _ego_gap(self) -> float:
         k = max(self.controlled, 0)
