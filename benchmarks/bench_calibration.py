@@ -8,7 +8,8 @@ optimiser quality. Prints its figures; asserts nothing about time.
 2. Side by side on 3 pairs: the same calibration written the usual way (mealpy's OriginalWOA,
    one objective call per whale, the follower simulated by a scalar Python time loop) against
    ours (lockstep batched WOA + polish on the compiled kernel). The mealpy run with the scalar
-   objective is timed on a reduced budget and extrapolated per evaluation to the full budget;
+   objective is timed on a reduced budget and extrapolated per evaluation to the full budget
+   (the loop over Python lists of floats, and the same loop reading the numpy arrays);
    its RMSE at the full budget comes from the same mealpy run with the compiled objective
    (identical numbers, the objective only computes faster).
 3. Optimiser quality on 20 pairs and both models: each method's RMSE against the best found by
@@ -84,7 +85,8 @@ def paper_scale(workers: int) -> None:
           f"= {n_steps / wall / 1e6:.0f} M steps/s overall")
     for m in ("idm+", "idmts"):
         r = params[params.model == m]
-        print(f"  {m}: RMSE cal {r.rmse_cal.mean():.3f} m, val {r.rmse_val.mean():.3f} m")
+        print(f"  {m}: RMSE cal {r.rmse_cal.mean():.3f} m, val {r.rmse_val.mean():.3f} m; "
+              f"{r.n_evals.mean():.0f} evaluations per pair (WOA 20000 + polish)")
 
 
 # --------------------------------------------------------------- 2. the conventional way (mealpy)
@@ -122,6 +124,42 @@ def _scalar_rmse(model: str, x: np.ndarray, t, lx, lv, L, obs, x0, v0) -> float:
     return math.sqrt(sse / n)
 
 
+def _mealpy_per_eval(b, kcal, model, bd, obj, quick, plain_arrays, WOA, FloatVar,
+                     IntegerVar) -> tuple[float, int, float]:
+    """Seconds per evaluation of mealpy's OriginalWOA with the scalar objective (reduced
+    budget), evaluations timed, and the largest |scalar - kernel| RMSE difference."""
+    pop_r, ep_r = (10, 3) if quick else (20, 5)
+    n_eval = 0
+    t_scalar = 0.0
+    check = 0.0
+    for p in range(len(b)):
+        k = int(kcal[p])
+        args = (b.t[p, :k].tolist(), b.leader_x[p, :k].tolist(), b.leader_v[p, :k].tolist(),
+                float(b.leader_length[p]), b.gap[p, :k].tolist(), float(b.follower_x[p, 0]),
+                float(b.follower_v[p, 0]))
+        if plain_arrays:    # the loop reads the numpy arrays directly (no .tolist())
+            args = (b.t[p, :k], b.leader_x[p, :k], b.leader_v[p, :k],
+                    float(b.leader_length[p]), b.gap[p, :k], float(b.follower_x[p, 0]),
+                    float(b.follower_v[p, 0]))
+        count = [0]
+
+        def f_scalar(x, args=args, count=count, model=model):
+            count[0] += 1
+            return _scalar_rmse(model, np.asarray(x), *args)
+
+        prob = _problem(f_scalar, bd, model, FloatVar, IntegerVar)
+        t0 = time.perf_counter()
+        g = WOA.OriginalWOA(epoch=ep_r, pop_size=pop_r).solve(prob, seed=p)
+        t_scalar += time.perf_counter() - t0
+        n_eval += count[0]
+        # the scalar loop and the compiled kernel agree on the same parameters
+        xg = np.asarray(g.solution, float)
+        if model == "idmts":
+            xg[6] = round(xg[6])
+        check = max(check, abs(f_scalar(xg) - float(obj(xg[None, None, :], index=[p])[0, 0])))
+    return t_scalar / n_eval, n_eval, check
+
+
 def mealpy_comparison(quick: bool) -> None:
     from mealpy import WOA, FloatVar, IntegerVar
 
@@ -142,42 +180,24 @@ def mealpy_comparison(quick: bool) -> None:
         bd = bounds_for(model)
         dim = len(bd)
         obj = GapObjective(model, b, 0, kcal)
-        # (a) our implementation
-        t0 = time.perf_counter()
-        ours, _ = calibrate(b, model, CalibrationSettings())
-        t_ours = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        ours_plain, _ = calibrate(b, model, CalibrationSettings(method="woa"))
-        t_plain = time.perf_counter() - t0
-        # (b) mealpy with a scalar Python objective, reduced budget, timed per evaluation
-        pop_r, ep_r = (10, 3) if quick else (20, 5)
-        n_eval = 0
-        t_scalar = 0.0
-        check = 0.0
-        for p in range(len(b)):
-            k = int(kcal[p])
-            args = (b.t[p, :k].tolist(), b.leader_x[p, :k].tolist(), b.leader_v[p, :k].tolist(),
-                    float(b.leader_length[p]), b.gap[p, :k].tolist(), float(b.follower_x[p, 0]),
-                    float(b.follower_v[p, 0]))
-            count = [0]
-
-            def f_scalar(x, args=args, count=count, model=model):
-                count[0] += 1
-                return _scalar_rmse(model, np.asarray(x), *args)
-
-            prob = _problem(f_scalar, bd, model, FloatVar, IntegerVar)
+        # (a) our implementation (compiled and warm: best of 3 runs, same numbers each time)
+        calibrate(b, model, CalibrationSettings(pop=16, iters=2))
+        t_ours, t_plain = np.inf, np.inf
+        for _ in range(3):
             t0 = time.perf_counter()
-            g = WOA.OriginalWOA(epoch=ep_r, pop_size=pop_r).solve(prob, seed=p)
-            t_scalar += time.perf_counter() - t0
-            n_eval += count[0]
-            # the scalar loop and the compiled kernel agree on the same parameters
-            xg = np.asarray(g.solution, float)
-            if model == "idmts":
-                xg[6] = round(xg[6])
-            check = max(check, abs(f_scalar(xg) - float(obj(xg[None, None, :], index=[p])[0, 0])))
-        per_eval = t_scalar / n_eval
+            ours, _ = calibrate(b, model, CalibrationSettings())
+            t_ours = min(t_ours, time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            ours_plain, _ = calibrate(b, model, CalibrationSettings(method="woa", islands=1))
+            t_plain = min(t_plain, time.perf_counter() - t0)
+        per_eval, n_eval, check = _mealpy_per_eval(b, kcal, model, bd, obj, quick, False, WOA,
+                                                   FloatVar, IntegerVar)
+        per_eval_np, _, _ = _mealpy_per_eval(b, kcal, model, bd, obj, quick, True, WOA,
+                                             FloatVar, IntegerVar)
         full = 200 * 100 * len(b)
         t_mealpy_full = per_eval * full
+        t_np_full = per_eval_np * full
+        n_ours = int(ours.n_evals.sum())
         # (c) mealpy at the full budget with the compiled objective, for its RMSE
         rm = []
         for p in range(len(b)):
@@ -188,11 +208,16 @@ def mealpy_comparison(quick: bool) -> None:
             g = WOA.OriginalWOA(epoch=100, pop_size=200).solve(prob, seed=p)
             rm.append(float(g.target.fitness))
         rm = np.array(rm)
-        print(f"{model}: mealpy OriginalWOA + scalar Python loop: {per_eval * 1e3:.2f} ms per "
-              f"evaluation (timed on {n_eval} evaluations), extrapolated {t_mealpy_full:.0f} s "
-              f"for {full} evaluations; ours (woa+polish, batched): {t_ours:.2f} s -> "
-              f"{t_mealpy_full / t_ours:.0f}x faster; plain WOA batched {t_plain:.2f} s -> "
-              f"{t_mealpy_full / t_plain:.0f}x")
+        print(f"{model}: mealpy OriginalWOA + scalar Python loop over lists of floats: "
+              f"{per_eval * 1e3:.3f} ms per evaluation (timed on {n_eval} evaluations), "
+              f"extrapolated {t_mealpy_full:.1f} s for {full} evaluations (200 x 100 per pair); "
+              f"the same loop reading the numpy arrays: {per_eval_np * 1e3:.3f} ms, "
+              f"{t_np_full:.1f} s")
+        print(f"   ours, default woa+polish: {t_ours:.3f} s for {n_ours} evaluations "
+              f"({t_ours / n_ours * 1e6:.1f} us each) -> {t_mealpy_full / t_ours:.0f}x faster "
+              f"(lists) / {t_np_full / t_ours:.0f}x (arrays); ours, plain WOA: {t_plain:.3f} s "
+              f"for {full} evaluations ({t_plain / full * 1e6:.1f} us each) -> "
+              f"{t_mealpy_full / t_plain:.0f}x / {t_np_full / t_plain:.0f}x")
         print(f"   RMSE per pair (m): mealpy {np.round(rm, 3).tolist()}, ours "
               f"{np.round(ours.rmse_cal.to_numpy(), 3).tolist()}, our plain WOA "
               f"{np.round(ours_plain.rmse_cal.to_numpy(), 3).tolist()}; "
@@ -217,7 +242,8 @@ def _job(args):
     b = load_pairs(path, pairs=ids)
     t0 = time.perf_counter()
     df, _ = calibrate(b, model, CalibrationSettings(**kw))
-    return model, kw, df.rmse_cal.to_numpy(), time.perf_counter() - t0
+    return (model, kw, df.rmse_cal.to_numpy(), time.perf_counter() - t0,
+            float(df.n_evals.mean()))
 
 
 def quality(quick: bool, workers: int) -> None:
@@ -230,11 +256,16 @@ def quality(quick: bool, workers: int) -> None:
     ids = load_pairs(path, paper_filter=path is not None).pair_id[:n_pairs].tolist()
     methods = {"woa (paper, plain)": dict(method="woa", islands=1),
                "woa+polish (default)": dict(),
+               "woa+polish (default, seed 1)": dict(seed=1),
+               "woa+polish (default, seed 2)": dict(seed=2),
+               "woa+L-BFGS-B (old default)": dict(polish_method="L-BFGS-B", polish_maxfev=300),
                "de+polish (same budget)": dict(method="de+polish")}
     print(f"\n## 3. Optimiser quality: {n_pairs} pairs, reference = best of DE+polish with "
           f"{ref_iters // 100}x the budget ({len(seeds)} seeds) and of every method")
     jobs = [(path, ids, m, kw) for m in ("idmts", "idm+") for kw in methods.values()]
-    jobs += [(path, ids, m, dict(method="de+polish", iters=ref_iters, seed=s))
+    # the reference's polish is scipy's L-BFGS-B (independent of the method under test)
+    jobs += [(path, ids, m, dict(method="de+polish", iters=ref_iters, seed=s,
+                                 polish_method="L-BFGS-B", polish_maxfev=600))
              for m in ("idmts", "idm+") for s in seeds]
     with ProcessPoolExecutor(max_workers=workers) as ex:
         results = list(ex.map(_job, jobs))
@@ -244,9 +275,10 @@ def quality(quick: bool, workers: int) -> None:
         for name, kw in methods.items():
             r = next(x for x in res if x[1] == kw)
             ratio = r[2] / ref
-            print(f"{model} {name:26s}: within 2 % of reference on {(ratio <= 1.02).sum():2d}/"
+            print(f"{model} {name:28s}: within 2 % of reference on {(ratio <= 1.02).sum():2d}/"
                   f"{n_pairs}; mean RMSE {r[2].mean():.4f} m (reference {ref.mean():.4f}); "
-                  f"worst ratio {ratio.max():.3f}; {r[3]:.1f} s")
+                  f"worst ratio {ratio.max():.3f}; {r[4]:.0f} evaluations per pair; "
+                  f"{r[3]:.1f} s")
 
 
 def main() -> int:
