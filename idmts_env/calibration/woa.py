@@ -8,8 +8,10 @@ one call. Two calling conventions:
   of shape (B, K, dim) returns (B, K). Calibration uses this to fit P leader-follower pairs
   at once, one :func:`idmts_env.sim.batch_gap_sse` call per iteration. Each problem has its
   own random stream (one seed per problem), so a problem's result does not depend on which
-  other problems share its batch. Per-problem methods (differential evolution, the polish)
-  call ``f(X, index=idx)`` with ``X`` of shape (len(idx), K, dim) for the problems ``idx``.
+  other problems share its batch. The default polish (:func:`pattern_polish`, with a lockstep
+  BFGS finish) also advances all problems and all their starting points in lockstep; it and
+  the per-problem methods (differential evolution, the scipy polishes) call
+  ``f(X, index=idx)`` with ``X`` of shape (len(idx), K, dim) for the problems ``idx``.
 
 Integer dimensions (e.g. IDMTS's gamma in {1, 2, 3, 4}) are searched as continuous positions in
 [lo - 0.5, hi + 0.5] and evaluated rounded to the nearest integer (clipped to [lo, hi]).
