@@ -72,9 +72,11 @@ def main() -> None:
           f"{steps / 1e6:.1f} M follower-steps per call")
     args_sse = (d["t"], d["leader_x"], d["leader_v"], d["leader_length"], d["spacing"],
                 d["follower_x"][:, 0], d["follower_v"][:, 0], 0, d["n"])
-    for model in ("idm", "idm+", "idmts"):
-        sec = best_of(lambda m=model: batch_gap_sse(m, pa, *args_sse), args.repeats)
-        print(f"batch_gap_sse  {model:6s} {steps / sec / 1e6:7.1f} M follower-steps/s "
+    pa_int = dict(pa, gamma=rng.integers(1, 5, K).astype(float))  # categorical gamma {1..4}
+    for label, model, p in (("idm", "idm", pa), ("idm+", "idm+", pa),
+                            ("idmts", "idmts", pa), ("idmts, integer gamma", "idmts", pa_int)):
+        sec = best_of(lambda m=model, q=p: batch_gap_sse(m, q, *args_sse), args.repeats)
+        print(f"batch_gap_sse  {label:21s} {steps / sec / 1e6:7.1f} M follower-steps/s "
               f"({sec * 1e3:.0f} ms per population evaluation)")
     # full trajectories: a smaller batch (memory), same kernel with recording on
     P = min(20, len(d["n"]))
@@ -84,7 +86,7 @@ def main() -> None:
                                         d["leader_v"][:P], d["leader_length"][:P],
                                         d["follower_x"][:P, 0], d["follower_v"][:P, 0],
                                         n_steps=d["n"][:P]), 2)
-    print(f"follow_leader  idmts  {rec_steps / sec / 1e6:7.1f} M follower-steps/s "
+    print(f"follow_leader  {'idmts':21s} {rec_steps / sec / 1e6:7.1f} M follower-steps/s "
           f"(50 sets x {P} pairs, trajectories recorded)")
 
 

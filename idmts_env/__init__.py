@@ -5,7 +5,11 @@ Importing the package registers its Gymnasium environment ids (idempotently).
 
 from importlib.metadata import PackageNotFoundError, version
 
-from .registration import register_envs
+from . import _numba_cache
+
+_numba_cache.refresh()  # before any compiled kernel is loaded
+
+from .registration import register_envs  # noqa: E402
 
 try:
     __version__ = version("idmts-env")

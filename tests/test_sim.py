@@ -185,3 +185,39 @@ def test_platoon_follower_equals_follow_leader():
     # the second follows the first: same law with the first as leader
     tr2 = follow_leader("idmts", P, t, run.x[:, 0], run.v[:, 0], 5.0, x0[1], 10.0)
     np.testing.assert_allclose(run.x[:, 1], tr2.x, atol=1e-9)
+
+
+def test_integer_gamma_kernel_path_equals_general_power():
+    t, lx, lv = _leader(300, seed=7)
+    obs = lx - 4.5 - 20.0
+    gam = np.array([1.0, 2.0, 3.0, 4.0])
+    base = {f: np.full(4, getattr(P, f)) for f in ("a", "b", "s0", "v0", "T")}
+    base["delta"] = np.full(4, 0.7)
+    args = (t[None], lx[None], lv[None], [4.5], obs[None], [lx[0] - 24.5], [10.0])
+    exact, _, _ = batch_gap_sse("idmts", dict(base, gamma=gam), *args)
+    # a gamma off the integers by 1e-12 takes the general exp/log path
+    general, _, _ = batch_gap_sse("idmts", dict(base, gamma=gam + 1e-12), *args)
+    np.testing.assert_allclose(exact, general, rtol=1e-8)
+    assert len(set(np.round(exact[0], 6))) == 4  # the four gammas do differ
+
+
+def test_stale_numba_cache_is_dropped(tmp_path, monkeypatch):
+    from idmts_env import _numba_cache
+
+    (tmp_path / "models").mkdir()
+    (tmp_path / "sim").mkdir()
+    for rel in _numba_cache._SOURCES:
+        (tmp_path / rel).write_text("x = 1\n")
+    stale = tmp_path / "sim" / "__pycache__" / "follow._follow_kernel-1.py311.nbi"
+    stale.parent.mkdir()
+    stale.write_text("old")
+    monkeypatch.setattr(_numba_cache, "_ROOT", tmp_path)
+    monkeypatch.setattr(_numba_cache, "_STAMP", tmp_path / "__pycache__" / "stamp")
+    _numba_cache.refresh()
+    assert not stale.exists()
+    stale.write_text("fresh")  # same sources: kept
+    _numba_cache.refresh()
+    assert stale.exists()
+    (tmp_path / "models" / "laws.py").write_text("x = 2\n")  # the law changed: dropped
+    _numba_cache.refresh()
+    assert not stale.exists()

@@ -42,11 +42,74 @@ def model_id(model: str | int) -> int:
         raise ValueError(f"unknown model {model!r}; expected one of {list(MODELS)}")
     return MODELS[key]
 
+_LN2 = 0.6931471805599453
+_SQRT2 = 1.4142135623730951
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _pow_pos(x, y):  # pragma: no cover - compiled
+    """x**y for x > 0 from arithmetic and bit operations only (relative error ~1e-14).
+
+    numba without Intel SVML calls scalar libm exp and log, which keeps loops over drivers
+    from vectorising (half the speed of this form on the batch kernels). log: x = m 2^e with
+    m in [sqrt(1/2), sqrt(2)), ln m = 2 atanh((m-1)/(m+1)) by its series; exp: 2^n e^r with a
+    degree-13 Taylor polynomial, r in [-ln2/2, ln2/2]."""
+    bits = np.float64(x).view(np.int64)
+    e = (bits >> 52) - 1023
+    m = np.int64((bits & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000).view(np.float64)
+    big = m > _SQRT2
+    m = m * 0.5 if big else m
+    e = e + 1 if big else e
+    u = (m - 1.0) / (m + 1.0)
+    u2 = u * u
+    s = 1.0 / 21.0
+    for c in (19.0, 17.0, 15.0, 13.0, 11.0, 9.0, 7.0, 5.0, 3.0, 1.0):
+        s = s * u2 + 1.0 / c
+    z = y * (2.0 * u * s + e * _LN2)
+    z = min(max(z, -708.0), 709.0)
+    n = math.floor(z / _LN2 + 0.5)
+    r = z - n * _LN2
+    q = 1.0 / 6227020800.0
+    for c in (479001600.0, 39916800.0, 3628800.0, 362880.0, 40320.0, 5040.0, 720.0, 120.0,
+              24.0, 6.0, 2.0, 1.0, 1.0):
+        q = q * r + 1.0 / c
+    return q * np.int64((np.int64(n) + 1023) << 52).view(np.float64)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _pow_int(x, n):  # pragma: no cover - compiled
+    """x**n for an integer 1 <= n <= 15 by selects on n's bits (vectorises, exact products)."""
+    k = np.int64(n)
+    x2 = x * x
+    x4 = x2 * x2
+    r = x if k & 1 else 1.0
+    r = r * x2 if k & 2 else r
+    r = r * x4 if k & 4 else r
+    return r * (x4 * x4) if k & 8 else r
+
+
+INTEGER_GAMMA_MAX = 15
+"""Largest integer gamma served by the exact integer-power path of the kernels."""
+
+
+def kernel_model_id(model: str | int, gamma: Any) -> int:
+    """Id the compiled kernels use: IDMTS whose gamma values are all integers in
+    [1, INTEGER_GAMMA_MAX] (categorical gamma) runs the same law with an exact integer power
+    (internal id 3, about twice as fast)."""
+    mid = model_id(model)
+    if mid == MODELS["idmts"]:
+        g = np.asarray(gamma, dtype=float)
+        if g.size and np.all(g == np.round(g)) and np.all((g >= 1) & (g <= INTEGER_GAMMA_MAX)):
+            return 3
+    return mid
+
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pragma: no cover
     """Acceleration (m/s2) and regime id of one driver; the single implementation of the laws.
 
+    ``model``: 0 IDM, 1 IDM+, 2 IDMTS, 3 IDMTS with an integer gamma (see
+    :func:`kernel_model_id`).
     IDM (Treiber et al. 2000): a [1 - (v/v0)^4 - (s*/s)^2]; IDM+ (Schakel et al. 2012, Eq. 4):
     a min[1 - (v/v0)^4, 1 - (s*/s)^2]; IDMTS (Eq. 10) adds the behaviour-adaptation term
     1 - TS^gamma / (1 - delta), TS = (v T / s + demand) / capacity. s* = s0 + max(0, v T +
@@ -65,9 +128,10 @@ def law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pr
     # branch-free selects below, so that compiled loops over drivers vectorise
     reg = CFR if follow < free else FDR
     best = min(free, follow)
-    if model == 2:
+    if model >= 2:
         ts = max((v * T / s + demand) / capacity, _TS_MIN)
-        adapt = 1.0 - math.exp(gamma * math.log(ts)) / (1.0 - delta)
+        power = _pow_int(ts, gamma) if model == 3 else _pow_pos(ts, gamma)
+        adapt = 1.0 - power / (1.0 - delta)
         reg = BAR if adapt < best else reg
         best = min(best, adapt)
     return a * best, reg

@@ -15,7 +15,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from ..models.laws import law, model_id
+from ..models.laws import kernel_model_id, law
 from ..models.params import FIELDS, DriverParams
 from .integrator import ballistic
 
@@ -87,8 +87,11 @@ def _follow_kernel(model, t, lx, lv, ll, dem, obs, k0, k1, x0, v0,
             elif model == 1:
                 _follow_step(1, p, k, dt, rear, lv[p, k], dem[p, k], obs[p, k], x, v, A, B, S0,
                              V0, TT, DL, GM, CAP, record, X, V, G, ACC, REG, sse, min_gap)
-            else:
+            elif model == 2:
                 _follow_step(2, p, k, dt, rear, lv[p, k], dem[p, k], obs[p, k], x, v, A, B, S0,
+                             V0, TT, DL, GM, CAP, record, X, V, G, ACC, REG, sse, min_gap)
+            else:
+                _follow_step(3, p, k, dt, rear, lv[p, k], dem[p, k], obs[p, k], x, v, A, B, S0,
                              V0, TT, DL, GM, CAP, record, X, V, G, ACC, REG, sse, min_gap)
 
 
@@ -149,7 +152,7 @@ def batch_gap_sse(
     sse = np.zeros((P, K))
     mg = np.full((P, K), np.inf)
     empty = np.empty((P, 0, 0))
-    _follow_kernel(model_id(model), tt, lx, lv,
+    _follow_kernel(kernel_model_id(model, cols["gamma"]), tt, lx, lv,
                    np.ascontiguousarray(np.broadcast_to(np.asarray(leader_length, float), (P,))),
                    dem, ob, k0, k1, _as_pk(x0, P, K, True), _as_pk(v0, P, K, True),
                    cols["a"], cols["b"], cols["s0"], cols["v0"], cols["T"], cols["delta"],
@@ -238,7 +241,7 @@ def follow_leader(
     sse = np.zeros((P, K))
     mg = np.full((P, K), np.inf)
     ll = np.ascontiguousarray(np.broadcast_to(np.asarray(leader_length, float), tshape).reshape(P))
-    _follow_kernel(model_id(model), tt, lxc, np.nan_to_num(lvc), ll, dem, ob,
+    _follow_kernel(kernel_model_id(model, cols["gamma"]), tt, lxc, np.nan_to_num(lvc), ll, dem, ob,
                    np.zeros(P, np.int64), n.astype(np.int64), np.ascontiguousarray(x0b),
                    np.ascontiguousarray(v0b), cols["a"], cols["b"], cols["s0"], cols["v0"],
                    cols["T"], cols["delta"], cols["gamma"], cols["capacity"],
