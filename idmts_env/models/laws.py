@@ -110,6 +110,7 @@ def law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pr
 
     ``model``: 0 IDM, 1 IDM+, 2 IDMTS, 3 IDMTS with an integer gamma (see
     :func:`kernel_model_id`).
+
     IDM (Treiber et al. 2000): a [1 - (v/v0)^4 - (s*/s)^2]; IDM+ (Schakel et al. 2012, Eq. 4):
     a min[1 - (v/v0)^4, 1 - (s*/s)^2]; IDMTS (Eq. 10) adds the behaviour-adaptation term
     1 - TS^gamma / (1 - delta), TS = (v T / s + demand) / capacity. s* = s0 + max(0, v T +

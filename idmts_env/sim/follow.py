@@ -95,6 +95,13 @@ def _follow_kernel(model, t, lx, lv, ll, dem, obs, k0, k1, x0, v0,
                              V0, TT, DL, GM, CAP, record, X, V, G, ACC, REG, sse, min_gap)
 
 
+def _call_kernel(*args: Any) -> None:
+    """Run the kernel with every array C-contiguous and writable, so that all callers share one
+    compiled signature (numba types read-only views, e.g. from ``np.broadcast_to``, apart)."""
+    _follow_kernel(*(np.require(a, requirements=("C", "W")) if isinstance(a, np.ndarray) else a
+                     for a in args))
+
+
 def _as_pk(values: Any, P: int, K: int, per_trajectory: bool = False) -> np.ndarray:
     """Broadcast to (P, K); a 1-D array is read per candidate (K,), or per trajectory (P,)
     when ``per_trajectory``."""
@@ -152,7 +159,7 @@ def batch_gap_sse(
     sse = np.zeros((P, K))
     mg = np.full((P, K), np.inf)
     empty = np.empty((P, 0, 0))
-    _follow_kernel(kernel_model_id(model, cols["gamma"]), tt, lx, lv,
+    _call_kernel(kernel_model_id(model, cols["gamma"]), tt, lx, lv,
                    np.ascontiguousarray(np.broadcast_to(np.asarray(leader_length, float), (P,))),
                    dem, ob, k0, k1, _as_pk(x0, P, K, True), _as_pk(v0, P, K, True),
                    cols["a"], cols["b"], cols["s0"], cols["v0"], cols["T"], cols["delta"],
@@ -241,7 +248,7 @@ def follow_leader(
     sse = np.zeros((P, K))
     mg = np.full((P, K), np.inf)
     ll = np.ascontiguousarray(np.broadcast_to(np.asarray(leader_length, float), tshape).reshape(P))
-    _follow_kernel(kernel_model_id(model, cols["gamma"]), tt, lxc, np.nan_to_num(lvc), ll, dem, ob,
+    _call_kernel(kernel_model_id(model, cols["gamma"]), tt, lxc, np.nan_to_num(lvc), ll, dem, ob,
                    np.zeros(P, np.int64), n.astype(np.int64), np.ascontiguousarray(x0b),
                    np.ascontiguousarray(v0b), cols["a"], cols["b"], cols["s0"], cols["v0"],
                    cols["T"], cols["delta"], cols["gamma"], cols["capacity"],
