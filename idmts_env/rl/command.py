@@ -79,8 +79,21 @@ def _build_recipe(args: argparse.Namespace) -> tuple[Any, Path]:
     return recipe, out
 
 
+def _rl_missing(command: str) -> bool:
+    """Print a one-line hint and return True when Stable-Baselines3 is not installed."""
+    import importlib.util
+
+    if importlib.util.find_spec("stable_baselines3") is None:
+        print(f"idmts {command}: error: Stable-Baselines3 is not installed; "
+              "pip install 'idmts-env[rl]'", file=sys.stderr)
+        return True
+    return False
+
+
 def run_train(args: argparse.Namespace) -> int:
     """Train from a recipe; prints where the model went."""
+    if _rl_missing("train"):
+        return EXIT_CONFIG
     try:
         recipe, out = _build_recipe(args)
         _check_env_config(recipe.env, recipe.env_config)
@@ -168,6 +181,8 @@ def detect_algo(model_path: Path) -> str:
 
 def run_evaluate(args: argparse.Namespace) -> int:
     """Evaluate a model and the env's baselines on the same seeds; print a table."""
+    if _rl_missing("evaluate"):
+        return EXIT_CONFIG
     from .recipes import Recipe, algo_class, resolve_env_id
 
     try:
