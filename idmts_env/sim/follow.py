@@ -23,9 +23,10 @@ FASTMATH = {"contract", "arcp", "nsz", "afn", "reassoc"}  # no nnan/ninf: inf ga
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def _follow_row(model, dt, rear, vl, d, o, x, v, A, B, S0, V0, TT, DL, GM, CAP,
-                sse, min_gap):  # pragma: no cover - compiled
-    """One step of every candidate behind one leader (1-D contiguous rows: vectorises)."""
+def _follow_row(model, record, k, dt, rear, vl, d, o, x, v, A, B, S0, V0, TT, DL, GM, CAP,
+                sse, min_gap, X, V, G, ACC, REG):  # pragma: no cover - compiled
+    """One step of every candidate behind one leader (1-D contiguous rows: vectorises);
+    with ``record`` (a constant at each call site) also the state at step ``k``."""
     for j in range(A.shape[0]):
         gap = rear - x[j]
         acc, reg = law(model, gap, v[j], v[j] - vl, A[j], B[j], S0[j], V0[j], TT[j], DL[j],
@@ -33,25 +34,12 @@ def _follow_row(model, dt, rear, vl, d, o, x, v, A, B, S0, V0, TT, DL, GM, CAP,
         e = gap - o
         sse[j] += e * e
         min_gap[j] = min(min_gap[j], gap)
-        x[j], v[j] = ballistic(x[j], v[j], acc, dt)
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def _follow_row_record(model, k, dt, rear, vl, d, o, x, v, A, B, S0, V0, TT, DL, GM, CAP,
-                       sse, min_gap, X, V, G, ACC, REG):  # pragma: no cover - compiled
-    """As :func:`_follow_row`, also storing the state at step ``k``."""
-    for j in range(A.shape[0]):
-        gap = rear - x[j]
-        acc, reg = law(model, gap, v[j], v[j] - vl, A[j], B[j], S0[j], V0[j], TT[j], DL[j],
-                       GM[j], d, CAP[j])
-        e = gap - o
-        sse[j] += e * e
-        min_gap[j] = min(min_gap[j], gap)
-        X[k, j] = x[j]
-        V[k, j] = v[j]
-        G[k, j] = gap
-        ACC[k, j] = acc
-        REG[k, j] = reg
+        if record:
+            X[k, j] = x[j]
+            V[k, j] = v[j]
+            G[k, j] = gap
+            ACC[k, j] = acc
+            REG[k, j] = reg
         x[j], v[j] = ballistic(x[j], v[j], acc, dt)
 
 
@@ -59,12 +47,13 @@ def _follow_row_record(model, k, dt, rear, vl, d, o, x, v, A, B, S0, V0, TT, DL,
 def _follow_step(model, p, k, dt, rear, vl, d, o, x, v, A, B, S0, V0, TT, DL, GM, CAP,
                  record, X, V, G, ACC, REG, sse, min_gap):  # pragma: no cover - compiled
     if record:
-        _follow_row_record(model, k, dt, rear, vl, d, o, x[p], v[p], A[p], B[p], S0[p], V0[p],
-                           TT[p], DL[p], GM[p], CAP[p], sse[p], min_gap[p], X[p], V[p], G[p],
-                           ACC[p], REG[p])
+        _follow_row(model, True, k, dt, rear, vl, d, o, x[p], v[p], A[p], B[p], S0[p], V0[p],
+                    TT[p], DL[p], GM[p], CAP[p], sse[p], min_gap[p], X[p], V[p], G[p], ACC[p],
+                    REG[p])
     else:
-        _follow_row(model, dt, rear, vl, d, o, x[p], v[p], A[p], B[p], S0[p], V0[p], TT[p],
-                    DL[p], GM[p], CAP[p], sse[p], min_gap[p])
+        _follow_row(model, False, k, dt, rear, vl, d, o, x[p], v[p], A[p], B[p], S0[p], V0[p],
+                    TT[p], DL[p], GM[p], CAP[p], sse[p], min_gap[p], X[p], V[p], G[p], ACC[p],
+                    REG[p])
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
