@@ -2,6 +2,7 @@
 
 import math
 
+import numba as nb
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
@@ -27,6 +28,7 @@ from idmts_env.models import (
     string_stability_margin,
     task_saturation,
 )
+from idmts_env.models.laws import _pow_int, _pow_pos
 
 
 def _reference(model, s, v, dv, p, demand=0.0, cap=1.0):
@@ -239,3 +241,24 @@ def test_string_stability_cfr_matches_eq38():
         s = p.s0 + v * p.T
         eq38 = 1 + v / p.T * math.sqrt(1 / (p.a * p.b)) - s / (p.a * p.T**2)
         assert np.sign(float(string_stability_margin("idm+", v, p))) == np.sign(eq38)
+
+
+
+@nb.njit
+def _pow_pos_py(x, y):
+    return _pow_pos(x, y)
+
+
+@nb.njit
+def _pow_int_py(x, n):
+    return _pow_int(x, n)
+
+
+@settings(max_examples=500, deadline=None)
+@given(x=st.floats(1e-12, 1e12), y=st.floats(0.05, 8.0))
+def test_vectorisable_power_matches_libm(x, y):
+    ref = x**y
+    assume(1e-300 < ref < 1e300)
+    assert _pow_pos_py(x, y) == pytest.approx(ref, rel=5e-14)
+    n = float(max(1, min(15, round(y))))
+    assert _pow_int_py(x, n) == pytest.approx(x**n, rel=1e-14)
