@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..calibration.data import numeric_columns
 from ..models import KMH
 
 ROWS: tuple[str, ...] = ("a", "b", "s0", "v0", "T", "delta", "gamma", "rmse_cal", "rmse_val")
@@ -91,13 +92,7 @@ def read_params(path: str | Path) -> pd.DataFrame:
         raise ValueError(f"{path}: missing column(s) {missing}; params.csv needs "
                          f"{list(PARAMS_COLUMNS)}")
     df["model"] = df["model"].astype(str).str.lower()
-    for c in ("a", "b", "s0", "v0", "T", "rmse_cal"):
-        vals = pd.to_numeric(df[c], errors="coerce")
-        bad = np.flatnonzero(~np.isfinite(vals.to_numpy(float)))
-        if len(bad):
-            raise ValueError(f"{path}: column {c!r} has a missing or non-numeric value "
-                             f"{df[c].iloc[bad[0]]!r} at line {bad[0] + 2}")
-        df[c] = vals
+    numeric_columns(df, ("a", "b", "s0", "v0", "T", "rmse_cal"), path, error=ValueError)
     for c in ("delta", "gamma", "rmse_val", "n_evals"):
         df[c] = pd.to_numeric(df[c], errors="coerce")
     ts = df["model"] == "idmts"

@@ -132,6 +132,23 @@ def _line(df: pd.DataFrame, i: int) -> int:
     return int(df.index[i]) + 2
 
 
+def numeric_columns(df: pd.DataFrame, columns: Any, where: Any, error: type = None,
+                    context: Any = None) -> None:
+    """Convert ``columns`` of ``df`` to numbers in place; the first missing or non-numeric
+    value raises ``error`` (default DataError) naming ``where``, the column and the file line.
+    ``context(i)`` may add text about row ``i`` (e.g. its pair)."""
+    error = DataError if error is None else error
+    for c in columns:
+        vals = pd.to_numeric(df[c], errors="coerce")
+        bad = np.flatnonzero(~np.isfinite(vals.to_numpy(dtype=float)))
+        if len(bad):
+            i = bad[0]
+            extra = context(i) if context is not None else ""
+            raise error(f"{where}: column {c!r} has a missing or non-numeric value "
+                        f"{df[c].iloc[i]!r} at line {_line(df, i)}{extra}")
+        df[c] = vals
+
+
 def _read_csv(path: Path) -> pd.DataFrame:
     if not path.exists():
         raise DataError(f"{path}: no such file")
@@ -176,15 +193,10 @@ def load_pairs(
             pf = pf.astype(str).str.lower().isin(["true", "1", "yes"])
         df = df[pf.to_numpy()]
     cols = list(REQUIRED) + (["spacing"] if "spacing" in df.columns else [])
+    numeric_columns(df, cols, where, context=lambda i: f" (pair {df['pair_id'].iloc[i]!r})")
     for c in cols:
-        vals = pd.to_numeric(df[c], errors="coerce")
-        bad = np.flatnonzero(~np.isfinite(vals.to_numpy(dtype=float)))
-        if len(bad):
-            i = bad[0]
-            raise DataError(f"{where}: column {c!r} has a missing or non-numeric value "
-                            f"{df[c].iloc[i]!r} at line {_line(df, i)} (pair "
-                            f"{df['pair_id'].iloc[i]!r}); {len(bad)} such row(s)")
-        df[c] = vals.astype(float) if c != "pair_id" else vals
+        if c != "pair_id":
+            df[c] = df[c].astype(float)
     if (df["pair_id"] != np.round(df["pair_id"])).any():
         i = int(np.flatnonzero(df["pair_id"] != np.round(df["pair_id"]))[0])
         raise DataError(f"{where}: pair_id must be an integer, got {df['pair_id'].iloc[i]!r} "
@@ -314,13 +326,7 @@ def read_ngsim(path: str | Path) -> pd.DataFrame:
     missing = [c for c in NGSIM_COLUMNS if c not in df.columns]
     if missing:
         raise DataError(f"{path}: missing NGSIM column(s) {missing}; found {list(df.columns)}")
-    for c in NGSIM_COLUMNS:
-        vals = pd.to_numeric(df[c], errors="coerce")
-        bad = np.flatnonzero(~np.isfinite(vals.to_numpy(float)))
-        if len(bad):
-            raise DataError(f"{path}: column {c!r} has a missing or non-numeric value "
-                            f"{df[c].iloc[bad[0]]!r} at line {_line(df, bad[0])}")
-        df[c] = vals
+    numeric_columns(df, NGSIM_COLUMNS, path)
     return df
 
 
