@@ -27,6 +27,20 @@ def check_keys(config: Mapping[str, Any] | None, allowed: Iterable[str], env_nam
                          f"{env_name}.default_config() for the allowed keys")
 
 
+class CheckedConfig:
+    """Mixin for highway-env environments: ``configure`` rejects keys that
+    ``default_config()`` lacks (ValueError naming them), then calls the subclass's
+    ``_validate()`` on the merged config."""
+
+    def configure(self, config: dict | None) -> None:
+        check_keys(config, self.default_config(), type(self).__name__)
+        super().configure(config)
+        self._validate()
+
+    def _validate(self) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+
 def number(config: Mapping[str, Any], key: str, low: float | None = None,
            high: float | None = None, strict: bool = False) -> float:
     """config[key] as a finite float in [low, high] (open at ``low`` if strict)."""

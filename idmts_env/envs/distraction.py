@@ -41,8 +41,8 @@ from ..distraction import Task
 from ..models import FIELDS, DriverParams
 from ..vehicles import IDMTSVehicle
 from .common import (
+    CheckedConfig,
     SafetyMetrics,
-    check_keys,
     check_traffic_config,
     number,
     paired_drivers,
@@ -67,7 +67,7 @@ _TASK_KEYS = ("name", "demand", "mean_duration", "sd_duration", "share")
 _MODES = ("additive", "switch", "both")
 
 
-class DistractionEnv(HighwayEnv):
+class DistractionEnv(CheckedConfig, HighwayEnv):
     """Decide when to deliver secondary tasks to an IDMTS driver in highway traffic."""
 
     @classmethod
@@ -99,11 +99,6 @@ class DistractionEnv(HighwayEnv):
             "duration": 60,
         })
         return config
-
-    def configure(self, config: dict | None) -> None:
-        check_keys(config, self.default_config(), type(self).__name__)
-        super().configure(config)
-        self._validate()
 
     def _validate(self) -> None:
         cfg = self.config

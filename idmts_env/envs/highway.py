@@ -29,9 +29,9 @@ from highway_env.envs.highway_env import HighwayEnv
 from ..distraction import NoDistraction
 from ..vehicles import DriverVehicle
 from .common import (
+    CheckedConfig,
     SafetyMetrics,
     TrafficDistraction,
-    check_keys,
     check_traffic_config,
     number,
     population_from_config,
@@ -40,7 +40,7 @@ from .common import (
 )
 
 
-class IDMTSHighwayEnv(HighwayEnv):
+class IDMTSHighwayEnv(CheckedConfig, HighwayEnv):
     """Multi-lane highway; the traffic are IDMTS drivers from a population, optionally
     distracted."""
 
@@ -58,11 +58,6 @@ class IDMTSHighwayEnv(HighwayEnv):
             "duration": 40,
         })
         return config
-
-    def configure(self, config: dict | None) -> None:
-        check_keys(config, self.default_config(), type(self).__name__)
-        super().configure(config)
-        self._validate()
 
     def _validate(self) -> None:
         cfg = self.config
