@@ -170,14 +170,14 @@ def test_admissible_delta_bound_keeps_bar_term_above_minus_b(p, s, v):
 @given(p=params_st, s=st.floats(2.0, 300.0), model=st.sampled_from(["idm", "idm+", "idmts"]),
        demand=st.floats(0.0, 0.5))
 def test_equilibrium_speed_is_a_root_of_the_law(p, s, model, demand):
-    v = float(equilibrium_speed(s, p, model, demand=demand))
+    v = float(equilibrium_speed(s, p, demand, model=model))
     assume(0.01 < v < p.v0 - 1e-6)
     acc = float(acceleration(model, s, v, 0.0, p, demand))
     assert acc == pytest.approx(0.0, abs=1e-6)
     # and the law accelerates below it, brakes above it
     assert float(acceleration(model, s, v * 0.98, 0.0, p, demand)) > 0
     assert float(acceleration(model, s, v * 1.02, 0.0, p, demand)) < 0
-    assert float(equilibrium_gap(v, p, model, demand)) == pytest.approx(s, rel=1e-6)
+    assert float(equilibrium_gap(v, p, demand, model=model)) == pytest.approx(s, rel=1e-6)
 
 
 def test_equilibrium_closed_forms_and_errata():

@@ -73,3 +73,27 @@ def test_cli_simulate_demo_runs_in_a_fresh_process():
     rows = [line.split() for line in out.splitlines()[1:]]
     assert len(rows) == 13 and {r[-1] for r in rows} <= {"FDR", "CFR", "BAR"}
     assert "BAR" in {r[-1] for r in rows}  # the phone call makes the risk-averse driver adapt
+
+
+def test_model_comes_first_or_by_keyword_everywhere():
+    from idmts_env import models as m
+
+    p = DriverParams(a=1.0, b=1.5, s0=2.0, v0=33.3, T=1.2, delta=0.8, gamma=3.0)
+    s, v = np.array([15.0, 30.0, 60.0]), np.array([8.0, 20.0, 25.0])
+    # IDM+ and IDMTS differ at these states, so a model silently dropped would show
+    assert not np.array_equal(m.regime(s, v, 0.0, p, model="idm+"), m.regime(s, v, 0.0, p))
+    for f, args in [(m.regime, (s, v, 0.0, p)), (m.equilibrium_speed, (s, p)),
+                    (m.equilibrium_gap, (v, p)), (m.equilibrium_flow, (1.0 / s, p)),
+                    (m.string_stability_margin, (v, p)), (m.equilibrium_regime, (v, p)),
+                    (m.partial_derivatives, (s, v, 0.0, p))]:
+        first, keyword = f("idm+", *args), f(*args, model="idm+")
+        np.testing.assert_array_equal(np.asarray(first), np.asarray(keyword))
+        with pytest.raises(TypeError, match="model twice"):
+            f("idm+", *args, model="idmts")
+    np.testing.assert_array_equal(acceleration(model="idm+", s=s, v=v, dv=0.0, params=p),
+                                  acceleration("idm+", s, v, 0.0, p))
+    with pytest.raises(TypeError, match="demand must be a number"):
+        m.equilibrium_speed(s, p, "idm+")  # a model name where the demand goes
+    assert m.model_name("IDMplus") == "idm+" and m.model_id("idm_plus") == m.IDM_PLUS
+    with pytest.raises(ValueError, match="unknown model id 7"):
+        m.model_id(7)

@@ -102,7 +102,7 @@ def platoon_response(model: str, params: DriverParams, v_e: Any, sigma: Any = 15
     ve = np.ascontiguousarray(np.broadcast_to(np.asarray(v_e, float), shape).reshape(K))
     sg = np.ascontiguousarray(np.broadcast_to(np.asarray(sigma, float), shape).reshape(K))
     p = params.broadcast_to(shape)
-    s_e = np.asarray(equilibrium_gap(ve.reshape(shape), p, model), float).reshape(K)
+    s_e = np.asarray(equilibrium_gap(ve.reshape(shape), p, model=model), float).reshape(K)
     if np.any(ve <= 0):
         raise ValueError("platoon tests need an equilibrium speed v_e > 0")
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -197,7 +197,7 @@ def fig4_data(v0_kmh: tuple[float, ...] = (50.0, 120.0), n: int = 50, n_sim: int
         v_e = FIG_V_RATIO * vk * KMH
         g = stability_grid(p, ("T", T), ("a", a), v_e, model="idm+")
         pa = p.replace(T=T[None, :], a=a[:, None])
-        s_e = equilibrium_gap(v_e, pa, "idm+")
+        s_e = equilibrium_gap(v_e, pa, model="idm+")
         g["eq38"] = 1 + v_e / pa.T * np.sqrt(1 / (pa.a * pa.b)) - s_e / (pa.a * pa.T**2)
         panel = {"v0_kmh": vk, "v_e": v_e, "grid": g, "params": p}
         if simulate:

@@ -461,8 +461,7 @@ class PlatoonEnv(gym.Env):
             self._x += rng.uniform(-self._jitter, self._jitter, n)
         v0 = self.config["initial_speed"]
         if v0 is None:
-            self._v[:] = equilibrium_speed(self.mean_gap, p, model=("idm", "idm+",
-                                                                     "idmts")[self._model])
+            self._v[:] = equilibrium_speed(self.mean_gap, p, model=self._model)
         else:
             self._v[:] = float(v0)
         self._acc[:] = 0.0

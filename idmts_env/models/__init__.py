@@ -15,14 +15,20 @@ from .laws import (
     BAR,
     CFR,
     FDR,
+    IDM,
+    IDM_PLUS,
+    IDMTS,
+    MODEL_NAMES,
     MODELS,
     REGIME_NAMES,
     S_MIN,
     acceleration,
+    accepts_model_first,
     desired_gap,
     law,
     max_admissible_delta,
     model_id,
+    model_name,
     regime,
     task_saturation,
 )
@@ -49,7 +55,8 @@ from .stability import (
 )
 
 __all__ = [
-    "BAR", "CFR", "FDR", "FIELDS", "IDMTS_FIELDS", "IDM_FIELDS", "KMH", "MODELS",
+    "BAR", "CFR", "FDR", "FIELDS", "IDM", "IDMTS", "IDMTS_FIELDS", "IDM_FIELDS", "IDM_PLUS",
+    "KMH", "MODELS", "MODEL_NAMES", "accepts_model_first", "model_name",
     "PAPER_EXAMPLE", "REGIME_NAMES", "S_MIN", "TABLE2_BOUNDS", "UNITS", "DriverParams",
     "acceleration", "adaptation_level", "capacity_flow", "desired_gap", "equilibrium_derivatives",
     "equilibrium_flow", "equilibrium_gap", "equilibrium_regime", "equilibrium_speed",

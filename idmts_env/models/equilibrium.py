@@ -1,20 +1,42 @@
-"""Steady states of IDM, IDM+ and IDMTS: equilibrium speed, gap, flow (corrected Eqs. 13-16)."""
+"""Steady states of IDM, IDM+ and IDMTS: equilibrium speed, gap and flow (corrected Eqs. 13-16).
+
+Homogeneous traffic, every vehicle at the same speed and gap, ``dv = 0``. The paper prints the
+BAR branch with ``(1 - delta)``; the exact steady state of ``1 - TS^gamma / (1 - delta) = 0`` has
+``(1 - delta)^(1/gamma)`` (the two agree for gamma = 1 only). :func:`equilibrium_speed_as_printed`
+keeps the printed form to show the difference.
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from .laws import _capacity, _demand, model_id
+from .laws import IDM, IDMTS, _capacity, _demand, accepts_model_first, model_id
 from .params import DriverParams
 
 
-def adaptation_level(params: DriverParams, demand: Any = 0.0, capacity: Any = None) -> Any:
+def adaptation_level(
+    params: DriverParams, demand: ArrayLike = 0.0, capacity: ArrayLike | None = None
+) -> Any:
     """kappa = capacity (1 - delta)^(1/gamma) - demand: the BAR steady state has v T / s = kappa.
 
-    With demand = 0 and capacity = 1 this is the corrected (1 - delta)^(1/gamma) of Eq. (13).
-    kappa <= 0 means the driver cannot satisfy BAR at any positive speed (standstill)."""
+    Parameters
+    ----------
+    params : DriverParams
+        Driver parameters; ``delta``, ``gamma`` and ``capacity`` are used.
+    demand : array_like, default 0
+        Secondary-task demand (units of nominal task capacity).
+    capacity : array_like, optional
+        Task capacity; ``None`` takes ``params.capacity``.
+
+    Returns
+    -------
+    array_like
+        kappa (dimensionless). With demand 0 and capacity 1 it is the corrected
+        (1 - delta)^(1/gamma) of Eq. (13); kappa <= 0 means no positive speed satisfies BAR.
+    """
     cap = _capacity(params, capacity)
     return cap * (1.0 - params.delta) ** (1.0 / params.gamma) - _demand(demand)
 
@@ -32,85 +54,176 @@ def _idm_speed(s: np.ndarray, p: DriverParams, iters: int = 64) -> np.ndarray:
     return np.where(ok, 0.5 * (lo + hi), 0.0)
 
 
+@accepts_model_first
 def equilibrium_speed(
-    s: Any,
+    s: ArrayLike,
     params: DriverParams,
+    demand: ArrayLike = 0.0,
+    capacity: ArrayLike | None = None,
+    *,
     model: str = "idmts",
-    demand: Any = 0.0,
-    capacity: Any = None,
 ) -> np.ndarray:
-    """Steady-state speed V_e(s) (m/s) at gap ``s`` (m), homogeneous traffic, dv = 0.
+    """Steady-state speed V_e(s).
 
-    IDMTS (corrected Eq. 13): min[v0, (s - s0)/T, kappa s / T], kappa = capacity
-    (1-delta)^(1/gamma) - demand, and 0 where negative. IDM+: the first two terms. IDM: the root
-    of 1 - (v/v0)^4 = ((s0 + vT)/s)^2."""
+    IDMTS (corrected Eq. 13): min[v0, (s - s0)/T, kappa s / T] with kappa from
+    :func:`adaptation_level`, and 0 where negative. IDM+: the first two terms. IDM: the root of
+    1 - (v/v0)^4 = ((s0 + v T)/s)^2.
+
+    Parameters
+    ----------
+    s : array_like
+        Bumper-to-bumper gap (m).
+    params : DriverParams
+        Driver parameters (SI); fields broadcast with ``s``.
+    demand : array_like, default 0
+        Secondary-task demand (units of nominal task capacity).
+    capacity : array_like, optional
+        Task capacity; ``None`` takes ``params.capacity``.
+    model : {"idm", "idm+", "idmts"}, default "idmts"
+        The law.
+
+    Returns
+    -------
+    numpy.ndarray
+        V_e (m/s).
+    """
     s = np.asarray(s, dtype=float)
     m = model_id(model)
-    if m == 0:
+    if m == IDM:
         return _idm_speed(s, params)
     v = np.minimum(params.v0, (s - params.s0) / params.T)
-    if m == 2:
+    if m == IDMTS:
         kappa = adaptation_level(params, demand, capacity)
         with np.errstate(invalid="ignore"):
             v = np.minimum(v, np.where(kappa > 0, kappa * s / params.T, 0.0))
     return np.maximum(v, 0.0)
 
 
+@accepts_model_first
 def equilibrium_gap(
-    v: Any,
+    v: ArrayLike,
     params: DriverParams,
+    demand: ArrayLike = 0.0,
+    capacity: ArrayLike | None = None,
+    *,
     model: str = "idmts",
-    demand: Any = 0.0,
-    capacity: Any = None,
 ) -> np.ndarray:
-    """Steady-state gap s_e(v) (m) at speed ``v`` (m/s): the inverse of :func:`equilibrium_speed`
-    for 0 <= v < v0 (inf at and above v0, and where BAR forbids the speed)."""
+    """Steady-state gap s_e(v): the inverse of :func:`equilibrium_speed` for 0 <= v < v0.
+
+    Parameters
+    ----------
+    v : array_like
+        Speed (m/s).
+    params, demand, capacity, model
+        As in :func:`equilibrium_speed`.
+
+    Returns
+    -------
+    numpy.ndarray
+        s_e (m); inf at and above v0 and where BAR forbids the speed.
+    """
     v = np.asarray(v, dtype=float)
     m = model_id(model)
     with np.errstate(divide="ignore", invalid="ignore"):
-        if m == 0:
+        if m == IDM:
             s = (params.s0 + v * params.T) / np.sqrt(1.0 - (v / params.v0) ** 4)
             return np.where(v < params.v0, s, np.inf)
         s = params.s0 + v * params.T
-        if m == 2:
+        if m == IDMTS:
             kappa = adaptation_level(params, demand, capacity)
             s_bar = np.where(kappa > 0, v * params.T / np.where(kappa > 0, kappa, 1.0), np.inf)
             s = np.maximum(s, np.where(v > 0, s_bar, 0.0))
     return np.where(v < params.v0, s, np.inf)
 
 
+@accepts_model_first
 def equilibrium_flow(
-    rho: Any,
+    rho: ArrayLike,
     params: DriverParams,
-    model: str = "idmts",
-    demand: Any = 0.0,
-    capacity: Any = None,
+    demand: ArrayLike = 0.0,
+    capacity: ArrayLike | None = None,
     vehicle_length: float = 0.0,
+    *,
+    model: str = "idmts",
 ) -> np.ndarray:
-    """Steady-state flow Q_e(rho) = rho V_e(1/rho - length) (veh/s) at density ``rho`` (veh/m).
+    """Steady-state flow Q_e(rho) = rho V_e(1/rho - length).
 
-    ``vehicle_length=0`` is the paper's convention rho = 1/s (Eqs. 15-16), where IDMTS gives
-    min[v0 rho, (1 - rho s0)/T, kappa / T] (corrected: kappa = (1-delta)^(1/gamma) q_max T).
-    Pass a length (m) for density in vehicles per metre of road."""
+    With ``vehicle_length = 0`` density is the paper's rho = 1/s (Eqs. 15-16), where IDMTS gives
+    min[v0 rho, (1 - rho s0)/T, kappa / T] (corrected: (1 - delta)^(1/gamma), not (1 - delta)).
+
+    Parameters
+    ----------
+    rho : array_like
+        Density (veh/m).
+    params, demand, capacity, model
+        As in :func:`equilibrium_speed`.
+    vehicle_length : float, default 0
+        Vehicle length (m): density then counts vehicles per metre of road.
+
+    Returns
+    -------
+    numpy.ndarray
+        Q_e (veh/s).
+    """
     rho = np.asarray(rho, dtype=float)
     with np.errstate(divide="ignore"):
         s = 1.0 / rho - vehicle_length
-    return rho * equilibrium_speed(s, params, model, demand, capacity)
+    return rho * equilibrium_speed(s, params, demand, capacity, model=model)
 
 
-def equilibrium_speed_as_printed(s: Any, params: DriverParams) -> np.ndarray:
-    """Eq. (13) exactly as printed, min[v0, (s-s0)/T, (1-delta) s/T]: right for gamma = 1 only.
-    Kept to show the erratum next to :func:`equilibrium_speed`."""
+def equilibrium_speed_as_printed(s: ArrayLike, params: DriverParams) -> np.ndarray:
+    """Eq. (13) exactly as printed, min[v0, (s - s0)/T, (1 - delta) s / T]; right for gamma = 1.
+
+    Kept to show the erratum next to :func:`equilibrium_speed`.
+
+    Parameters
+    ----------
+    s : array_like
+        Bumper-to-bumper gap (m).
+    params : DriverParams
+        Driver parameters (SI).
+
+    Returns
+    -------
+    numpy.ndarray
+        Speed (m/s).
+    """
     s = np.asarray(s, dtype=float)
     v = np.minimum(np.minimum(params.v0, (s - params.s0) / params.T),
                    (1.0 - params.delta) * s / params.T)
     return np.where(s > params.s0, np.maximum(v, 0.0), 0.0)
 
 
-def capacity_flow(params: DriverParams, model: str = "idmts", demand: Any = 0.0,
-                  capacity: Any = None, vehicle_length: float = 0.0,
-                  rho_max: float | None = None, n: int = 4001) -> np.ndarray:
-    """Maximum of the equilibrium flow over density (veh/s), found on a fine density grid."""
+@accepts_model_first
+def capacity_flow(
+    params: DriverParams,
+    demand: ArrayLike = 0.0,
+    capacity: ArrayLike | None = None,
+    vehicle_length: float = 0.0,
+    rho_max: float | None = None,
+    n: int = 4001,
+    *,
+    model: str = "idmts",
+) -> np.ndarray:
+    """Maximum of the equilibrium flow over density, found on a fine density grid.
+
+    Parameters
+    ----------
+    params, demand, capacity, model
+        As in :func:`equilibrium_speed`.
+    vehicle_length : float, default 0
+        Vehicle length (m), as in :func:`equilibrium_flow`.
+    rho_max : float, optional
+        Largest density searched (veh/m); default 1 / (s0 + vehicle_length).
+    n : int, default 4001
+        Grid points.
+
+    Returns
+    -------
+    numpy.ndarray
+        Capacity flow (veh/s), one value per parameter set.
+    """
     upper = rho_max if rho_max is not None else 1.0 / (np.min(params.s0) + vehicle_length + 1e-9)
     rho = np.linspace(1e-6, upper, n).reshape((n,) + (1,) * len(params.shape))
-    return np.max(equilibrium_flow(rho, params, model, demand, capacity, vehicle_length), axis=0)
+    flow = equilibrium_flow(rho, params, demand, capacity, vehicle_length, model=model)
+    return np.max(flow, axis=0)

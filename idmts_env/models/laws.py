@@ -10,21 +10,33 @@ demand and ``capacity`` the driver's task capacity, both in units of nominal tas
 
 from __future__ import annotations
 
+import functools
 import math
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numba as nb
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .params import DriverParams
 
-MODELS: dict[str, int] = {"idm": 0, "idm+": 1, "idmts": 2}
+IDM, IDM_PLUS, IDMTS = 0, 1, 2
+"""Integer ids of the models in the compiled kernels."""
+
+MODEL_NAMES: tuple[str, ...] = ("idm", "idm+", "idmts")
+"""Canonical model names, indexed by model id."""
+
+MODELS: dict[str, int] = {name: i for i, name in enumerate(MODEL_NAMES)}
 """Model names and the integer ids the compiled kernels use."""
+
+_ALIASES: dict[str, str] = {"idmplus": "idm+", "idm_plus": "idm+", "idm-plus": "idm+"}
 
 FDR, CFR, BAR = 0, 1, 2
 """Regime ids: free driving, car following, behaviour adaptation (argmin of Eq. 10's terms)."""
 
 REGIME_NAMES: tuple[str, ...] = ("FDR", "CFR", "BAR")
+"""Short regime names, indexed by regime id."""
 
 S_MIN = 1e-3
 """Smallest gap (m) the laws evaluate: a gap at or below contact is read as 1 mm, so that a
@@ -34,13 +46,74 @@ _TS_MIN = 1e-300
 
 
 def model_id(model: str | int) -> int:
-    """Integer id of a model name (``"idm"``, ``"idm+"`` or ``"idmts"``)."""
-    if isinstance(model, (int, np.integer)) and int(model) in MODELS.values():
-        return int(model)
-    key = str(model).lower().replace("plus", "+")
+    """Integer id of a model.
+
+    Parameters
+    ----------
+    model : str or int
+        ``"idm"``, ``"idm+"`` or ``"idmts"`` (case-insensitive; ``"IDMplus"`` and
+        ``"idm_plus"`` are read as ``"idm+"``), or an id 0, 1, 2.
+
+    Returns
+    -------
+    int
+        0 IDM, 1 IDM+, 2 IDMTS.
+
+    Raises
+    ------
+    ValueError
+        For any other name or id, naming the accepted ones.
+    """
+    if isinstance(model, (int, np.integer)) and not isinstance(model, bool):
+        if int(model) in MODELS.values():
+            return int(model)
+        raise ValueError(f"unknown model id {model!r}; expected one of {sorted(MODELS.values())}")
+    key = str(model).strip().lower()
+    key = _ALIASES.get(key, key)
     if key not in MODELS:
         raise ValueError(f"unknown model {model!r}; expected one of {list(MODELS)}")
     return MODELS[key]
+
+
+def model_name(model: str | int) -> str:
+    """Canonical name (``"idm"``, ``"idm+"`` or ``"idmts"``) of a model name or id.
+
+    Parameters
+    ----------
+    model : str or int
+        Any form :func:`model_id` accepts.
+
+    Returns
+    -------
+    str
+        The canonical, lower-case name.
+    """
+    return MODEL_NAMES[model_id(model)]
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def accepts_model_first(func: _F) -> _F:
+    """Let ``func(model, *args)`` mean ``func(*args, model=model)``.
+
+    Every function of :mod:`idmts_env.models` that depends on the model takes its name first,
+    as :func:`acceleration` does: ``regime("idm+", s, v, dv, params)``,
+    ``equilibrium_speed("idm+", s, params)``. Where the name is left out the model is IDMTS;
+    ``model=`` as a keyword works everywhere too. A state argument is never a string, so the
+    forms cannot be confused.
+    """
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        if args and isinstance(args[0], str):
+            if "model" in kwargs:
+                raise TypeError(f"{func.__name__}() got the model twice: {args[0]!r} and "
+                                f"model={kwargs['model']!r}")
+            return func(*args[1:], model=args[0], **kwargs)
+        return func(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
+
 
 _LN2 = 0.6931471805599453
 _SQRT2 = 1.4142135623730951
@@ -91,16 +164,22 @@ def _pow_int(x, n):  # pragma: no cover - compiled
 INTEGER_GAMMA_MAX = 15
 """Largest integer gamma served by the exact integer-power path of the kernels."""
 
+IDMTS_INTEGER_GAMMA = 3
+"""Kernel id of IDMTS evaluated with an exact integer power of TS (see :func:`kernel_model_id`)."""
 
-def kernel_model_id(model: str | int, gamma: Any) -> int:
-    """Id the compiled kernels use: IDMTS whose gamma values are all integers in
-    [1, INTEGER_GAMMA_MAX] (categorical gamma) runs the same law with an exact integer power
-    (internal id 3, about twice as fast)."""
+
+def kernel_model_id(model: str | int, gamma: ArrayLike) -> int:
+    """Id the compiled kernels use for ``model`` with these gamma values.
+
+    IDMTS whose gamma values are all integers in [1, ``INTEGER_GAMMA_MAX``] (categorical
+    gamma) runs the same law with an exact integer power, ``IDMTS_INTEGER_GAMMA``, about twice
+    as fast; every other case is :func:`model_id`.
+    """
     mid = model_id(model)
-    if mid == MODELS["idmts"]:
+    if mid == IDMTS:
         g = np.asarray(gamma, dtype=float)
         if g.size and np.all(g == np.round(g)) and np.all((g >= 1) & (g <= INTEGER_GAMMA_MAX)):
-            return 3
+            return IDMTS_INTEGER_GAMMA
     return mid
 
 
@@ -108,13 +187,15 @@ def kernel_model_id(model: str | int, gamma: Any) -> int:
 def law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pragma: no cover
     """Acceleration (m/s2) and regime id of one driver; the single implementation of the laws.
 
-    ``model``: 0 IDM, 1 IDM+, 2 IDMTS, 3 IDMTS with an integer gamma (see
-    :func:`kernel_model_id`).
+    ``model`` is a kernel id: 0 IDM, 1 IDM+, 2 IDMTS, 3 IDMTS with an integer gamma (see
+    :func:`kernel_model_id`). Arguments are scalars in SI units, named as in
+    :class:`DriverParams`; ``s`` (m), ``v`` (m/s), ``dv = v - v_leader`` (m/s), ``demand`` and
+    ``capacity`` in units of nominal task capacity. Returns ``(acceleration (m/s2), regime)``.
 
     IDM (Treiber et al. 2000): a [1 - (v/v0)^4 - (s*/s)^2]; IDM+ (Schakel et al. 2012, Eq. 4):
     a min[1 - (v/v0)^4, 1 - (s*/s)^2]; IDMTS (Eq. 10) adds the behaviour-adaptation term
     1 - TS^gamma / (1 - delta), TS = (v T / s + demand) / capacity. s* = s0 + max(0, v T +
-    v dv / (2 sqrt(a b))) (Eq. 8 with the max of DESIGN.md §3).
+    v dv / (2 sqrt(a b))) (Eq. 8 with the max; see :func:`desired_gap`).
     """
     s = max(s, S_MIN)
     v = max(v, 0.0)
@@ -124,14 +205,14 @@ def law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pr
     z = v * T + v * dv / (2.0 * math.sqrt(a * b))
     q = (s0 + max(z, 0.0)) / s
     follow = 1.0 - q * q
-    if model == 0:
+    if model == IDM:
         return a * (free + follow - 1.0), (CFR if q * q > r2 * r2 else FDR)
     # branch-free selects below, so that compiled loops over drivers vectorise
     reg = CFR if follow < free else FDR
     best = min(free, follow)
-    if model >= 2:
+    if model >= IDMTS:
         ts = max((v * T / s + demand) / capacity, _TS_MIN)
-        power = _pow_int(ts, gamma) if model == 3 else _pow_pos(ts, gamma)
+        power = _pow_int(ts, gamma) if model == IDMTS_INTEGER_GAMMA else _pow_pos(ts, gamma)
         adapt = 1.0 - power / (1.0 - delta)
         reg = BAR if adapt < best else reg
         best = min(best, adapt)
@@ -156,7 +237,7 @@ def _reg_ufunc(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity)
     return law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity)[1]
 
 
-def _capacity(params: DriverParams, capacity: Any) -> Any:
+def _capacity(params: DriverParams, capacity: ArrayLike | None) -> Any:
     if capacity is None:
         return params.capacity
     cap = np.asarray(capacity, dtype=float)
@@ -165,7 +246,10 @@ def _capacity(params: DriverParams, capacity: Any) -> Any:
     return capacity
 
 
-def _demand(demand: Any) -> Any:
+def _demand(demand: ArrayLike) -> Any:
+    if isinstance(demand, str):
+        raise TypeError(f"demand must be a number, got {demand!r}; pass a model name first or "
+                        "as model=...")
     d = np.asarray(demand, dtype=float)
     if np.any(~(d >= 0)) or np.any(~np.isfinite(d)):
         raise ValueError(f"demand must be finite and >= 0, got {demand!r}")
@@ -179,54 +263,144 @@ def _args(model, s, v, dv, p: DriverParams, demand, capacity):
 
 def acceleration(
     model: str,
-    s: Any,
-    v: Any,
-    dv: Any,
+    s: ArrayLike,
+    v: ArrayLike,
+    dv: ArrayLike,
     params: DriverParams,
-    demand: Any = 0.0,
-    capacity: Any = None,
+    demand: ArrayLike = 0.0,
+    capacity: ArrayLike | None = None,
 ) -> np.ndarray:
-    """Acceleration (m/s2) of ``model`` ("idm" | "idm+" | "idmts") at gap ``s`` (m), speed ``v``
-    (m/s) and approach rate ``dv = v - v_leader`` (m/s). All inputs and the parameter fields
-    broadcast. ``capacity=None`` takes ``params.capacity`` (1 by default); demand = 0 with
-    capacity 1 is the paper's Eq. (3). No leader: pass ``s=np.inf`` and ``dv=0``."""
+    """Acceleration of a driver (Eqs. 4, 6 and 10).
+
+    All inputs and the parameter fields broadcast (NumPy rules).
+
+    Parameters
+    ----------
+    model : {"idm", "idm+", "idmts"}
+        The law.
+    s : array_like
+        Bumper-to-bumper gap to the leader (m); ``np.inf`` for no leader.
+    v : array_like
+        Own speed (m/s).
+    dv : array_like
+        Approach rate ``v - v_leader`` (m/s), > 0 when closing in; 0 for no leader.
+    params : DriverParams
+        Driver parameters (SI).
+    demand : array_like, default 0
+        Secondary-task demand (units of nominal task capacity, >= 0).
+    capacity : array_like, optional
+        Task capacity (units of nominal task capacity, > 0); ``None`` takes
+        ``params.capacity`` (1 by default). Demand 0 with capacity 1 is the paper's Eq. (3).
+
+    Returns
+    -------
+    numpy.ndarray
+        Acceleration (m/s2).
+    """
     return _acc_ufunc(*_args(model, s, v, dv, params, demand, capacity))
 
 
+@accepts_model_first
 def regime(
-    s: Any,
-    v: Any,
-    dv: Any,
+    s: ArrayLike,
+    v: ArrayLike,
+    dv: ArrayLike,
     params: DriverParams,
-    demand: Any = 0.0,
-    capacity: Any = None,
+    demand: ArrayLike = 0.0,
+    capacity: ArrayLike | None = None,
+    *,
     model: str = "idmts",
 ) -> np.ndarray:
-    """Active regime (0 FDR, 1 CFR, 2 BAR): the argmin of the terms of Eq. (10). For IDM+ only
-    0/1; for IDM, 1 where the interaction term outweighs the free-road term."""
+    """Active regime: the argmin of the terms of Eq. (10).
+
+    Parameters are those of :func:`acceleration`.
+
+    Returns
+    -------
+    numpy.ndarray of int
+        0 free driving (FDR), 1 car following (CFR), 2 behaviour adaptation (BAR). IDM+ gives
+        only 0 and 1; IDM gives 1 where the interaction term outweighs the free-road term.
+    """
     return _reg_ufunc(*_args(model, s, v, dv, params, demand, capacity))
 
 
 def task_saturation(
-    s: Any, v: Any, params: DriverParams, demand: Any = 0.0, capacity: Any = None
+    s: ArrayLike,
+    v: ArrayLike,
+    params: DriverParams,
+    demand: ArrayLike = 0.0,
+    capacity: ArrayLike | None = None,
 ) -> np.ndarray:
-    """Task saturation TS = (v T / s + demand) / capacity (Eqs. 1-3), dimensionless."""
+    """Task saturation TS = (v T / s + demand) / capacity (Eqs. 1-3).
+
+    Parameters
+    ----------
+    s : array_like
+        Bumper-to-bumper gap (m); gaps below ``S_MIN`` are read as ``S_MIN``.
+    v : array_like
+        Own speed (m/s).
+    params : DriverParams
+        Driver parameters; ``T`` (s) and ``capacity`` are used.
+    demand : array_like, default 0
+        Secondary-task demand (units of nominal task capacity).
+    capacity : array_like, optional
+        Task capacity; ``None`` takes ``params.capacity``.
+
+    Returns
+    -------
+    numpy.ndarray
+        TS (dimensionless).
+    """
     s = np.maximum(np.asarray(s, dtype=float), S_MIN)
     v = np.maximum(np.asarray(v, dtype=float), 0.0)
     return (v * params.T / s + _demand(demand)) / _capacity(params, capacity)
 
 
-def desired_gap(v: Any, dv: Any, params: DriverParams) -> np.ndarray:
-    """Desired gap s* = s0 + max(0, v T + v dv / (2 sqrt(a b))) (m), Eq. (8) with the max."""
+def desired_gap(v: ArrayLike, dv: ArrayLike, params: DriverParams) -> np.ndarray:
+    """Desired gap s* = s0 + max(0, v T + v dv / (2 sqrt(a b))): Eq. (8) with the max.
+
+    The max keeps a leader that pulls away fast from making s* negative (a spurious hard
+    brake); see the model page of the documentation.
+
+    Parameters
+    ----------
+    v : array_like
+        Own speed (m/s).
+    dv : array_like
+        Approach rate ``v - v_leader`` (m/s).
+    params : DriverParams
+        Driver parameters; ``a``, ``b`` (m/s2), ``s0`` (m), ``T`` (s) are used.
+
+    Returns
+    -------
+    numpy.ndarray
+        s* (m).
+    """
     v = np.maximum(np.asarray(v, dtype=float), 0.0)
     z = v * params.T + v * np.asarray(dv, dtype=float) / (2.0 * np.sqrt(params.a * params.b))
     return params.s0 + np.maximum(z, 0.0)
 
 
 def max_admissible_delta(
-    s: Any, v: Any, params: DriverParams, demand: Any = 0.0, capacity: Any = None
+    s: ArrayLike,
+    v: ArrayLike,
+    params: DriverParams,
+    demand: ArrayLike = 0.0,
+    capacity: ArrayLike | None = None,
 ) -> np.ndarray:
-    """Largest delta for which the BAR term stays above -b (corrected Eq. 12):
-    delta < 1 - a TS^gamma / (a + b). Negative where no delta in [0, 1) keeps it so."""
+    """Largest delta for which the BAR term stays above -b: corrected Eq. (12).
+
+    delta < 1 - a TS^gamma / (a + b); the paper prints a (1 - TS^gamma) / (a + b).
+
+    Parameters
+    ----------
+    s, v, params, demand, capacity
+        As in :func:`task_saturation`.
+
+    Returns
+    -------
+    numpy.ndarray
+        The bound (dimensionless); negative where no delta in [0, 1) keeps the term above -b.
+    """
     ts = task_saturation(s, v, params, demand, capacity)
     return 1.0 - params.a * ts**params.gamma / (params.a + params.b)

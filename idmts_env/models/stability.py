@@ -9,28 +9,53 @@ local (Eq. 19): f_v + f_dv < 0; string (Eq. 37): 1/2 + f_dv / f_v - f_s / f_v^2 
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .equilibrium import equilibrium_gap, equilibrium_speed
-from .laws import BAR, CFR, FDR, S_MIN, _capacity, _demand, model_id, regime
+from .laws import (
+    BAR,
+    CFR,
+    FDR,
+    IDM,
+    IDMTS,
+    S_MIN,
+    _capacity,
+    _demand,
+    accepts_model_first,
+    model_id,
+    regime,
+)
 from .params import KMH, DriverParams
 
 
+@accepts_model_first
 def partial_derivatives(
-    model: str,
-    s: Any,
-    v: Any,
-    dv: Any,
+    s: ArrayLike,
+    v: ArrayLike,
+    dv: ArrayLike,
     params: DriverParams,
-    demand: Any = 0.0,
-    capacity: Any = None,
+    demand: ArrayLike = 0.0,
+    capacity: ArrayLike | None = None,
+    *,
+    model: str = "idmts",
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Analytic (f_s, f_v, f_dv) of the acceleration at (s, v, dv), units 1/s2, 1/s, 1/s.
+    """Analytic partial derivatives of the acceleration.
 
-    For IDM+ and IDMTS the derivative of the active term (the regime of :func:`regime`);
-    f_dv is with respect to dv = v - v_leader (see the module docstring)."""
+    For IDM+ and IDMTS the derivative of the active term (the regime of :func:`regime`); f_dv
+    is with respect to dv = v - v_leader (see the module docstring).
+
+    Parameters
+    ----------
+    s, v, dv, params, demand, capacity, model
+        As in :func:`idmts_env.models.acceleration`: gap (m), speed (m/s), approach rate
+        (m/s), parameters, demand and capacity (units of nominal task capacity), law.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (f_s (1/s2), f_v (1/s), f_dv (1/s)).
+    """
     m = model_id(model)
     p = params
     s = np.maximum(np.asarray(s, dtype=float), S_MIN)
@@ -49,7 +74,7 @@ def partial_derivatives(
     # free term a (1 - (v/v0)^4)
     fr_v = -4.0 * p.a * v**3 / p.v0**4
     zero = np.zeros(np.broadcast_shapes(s.shape, v.shape, dv.shape, p.shape))
-    if m == 0:
+    if m == IDM:
         return zero + cf_s, zero + cf_v + fr_v, zero + cf_dv
     # behaviour-adaptation term a (1 - TS^gamma / (1 - delta))
     ts = np.maximum((v * p.T / s + dem) / cap, 1e-300)
@@ -63,68 +88,181 @@ def partial_derivatives(
     return f_s, f_v, f_dv
 
 
-def rational_driving(f_s: Any, f_v: Any, f_dv: Any, tol: float = 0.0) -> np.ndarray:
-    """Wilson & Ward (2011) constraints (Eqs. 21-22), relaxed to allow zeros: f_s >= 0,
-    f_v <= 0 and, with dv = v - v_leader, f_dv <= 0 (the paper's f_{Delta v} >= 0)."""
+def rational_driving(
+    f_s: ArrayLike, f_v: ArrayLike, f_dv: ArrayLike, tol: float = 0.0
+) -> np.ndarray:
+    """Wilson & Ward (2011) rational-driving constraints (Eqs. 21-22), zeros allowed.
+
+    f_s >= 0, f_v <= 0 and, with dv = v - v_leader, f_dv <= 0 (the paper's f_{Delta v} >= 0).
+
+    Parameters
+    ----------
+    f_s, f_v, f_dv : array_like
+        Partial derivatives (1/s2, 1/s, 1/s), e.g. from :func:`partial_derivatives`.
+    tol : float, default 0
+        Slack allowed on each inequality (same units).
+
+    Returns
+    -------
+    numpy.ndarray of bool
+        True where all three hold.
+    """
     return (np.asarray(f_s) >= -tol) & (np.asarray(f_v) <= tol) & (np.asarray(f_dv) <= tol)
 
 
+@accepts_model_first
 def equilibrium_derivatives(
-    model: str, v_e: Any, params: DriverParams, demand: Any = 0.0, capacity: Any = None
+    v_e: ArrayLike,
+    params: DriverParams,
+    demand: ArrayLike = 0.0,
+    capacity: ArrayLike | None = None,
+    *,
+    model: str = "idmts",
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(s_e, f_s, f_v, f_dv) at the steady state of speed ``v_e`` (m/s)."""
-    s_e = equilibrium_gap(v_e, params, model, demand, capacity)
-    f = partial_derivatives(model, s_e, v_e, 0.0, params, demand, capacity)
+    """Equilibrium gap and partial derivatives at the steady state of speed ``v_e``.
+
+    Parameters
+    ----------
+    v_e : array_like
+        Equilibrium speed (m/s).
+    params, demand, capacity, model
+        As in :func:`idmts_env.models.equilibrium_speed`: parameters (SI), demand and capacity
+        (units of nominal task capacity), law.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (s_e (m), f_s (1/s2), f_v (1/s), f_dv (1/s)).
+    """
+    s_e = equilibrium_gap(v_e, params, demand, capacity, model=model)
+    f = partial_derivatives(s_e, v_e, 0.0, params, demand, capacity, model=model)
     return (s_e, *f)
 
 
+@accepts_model_first
 def local_stability_margin(
-    model: str, v_e: Any, params: DriverParams, demand: Any = 0.0, capacity: Any = None
+    v_e: ArrayLike,
+    params: DriverParams,
+    demand: ArrayLike = 0.0,
+    capacity: ArrayLike | None = None,
+    *,
+    model: str = "idmts",
 ) -> np.ndarray:
-    """-(f_v + f_dv) at the steady state of speed ``v_e``: > 0 means locally stable (Eq. 19)."""
-    _, _, f_v, f_dv = equilibrium_derivatives(model, v_e, params, demand, capacity)
+    """Local-stability margin -(f_v + f_dv) at the steady state of speed ``v_e`` (Eq. 19).
+
+    Parameters
+    ----------
+    v_e : array_like
+        Equilibrium speed (m/s).
+    params, demand, capacity, model
+        As in :func:`idmts_env.models.equilibrium_speed`: parameters (SI), demand and capacity
+        (units of nominal task capacity), law.
+
+    Returns
+    -------
+    numpy.ndarray
+        Margin (1/s); > 0 means locally stable.
+    """
+    _, _, f_v, f_dv = equilibrium_derivatives(v_e, params, demand, capacity, model=model)
     return -(f_v + f_dv)
 
 
+@accepts_model_first
 def string_stability_margin(
-    model: str, v_e: Any, params: DriverParams, demand: Any = 0.0, capacity: Any = None
+    v_e: ArrayLike,
+    params: DriverParams,
+    demand: ArrayLike = 0.0,
+    capacity: ArrayLike | None = None,
+    *,
+    model: str = "idmts",
 ) -> np.ndarray:
-    """f_v^2 / 2 + f_v f_dv - f_s at the steady state of speed ``v_e`` (1/s2).
+    """String-stability margin f_v^2 / 2 + f_v f_dv - f_s at the steady state of speed ``v_e``.
 
-    This is Eq. (37) multiplied by f_v^2 (same sign, finite where f_v = 0): > 0 means a small
-    perturbation shrinks along a platoon (string stable), < 0 that it grows. In BAR at
-    equilibrium this is > 0 iff a gamma T / (v kappa) > 2 (corrected Eq. 39)."""
-    _, f_s, f_v, f_dv = equilibrium_derivatives(model, v_e, params, demand, capacity)
+    This is Eq. (37) multiplied by f_v^2 (same sign, finite where f_v = 0). In BAR at
+    equilibrium it is > 0 iff a gamma T / (v kappa) > 2 (corrected Eq. 39).
+
+    Parameters
+    ----------
+    v_e : array_like
+        Equilibrium speed (m/s).
+    params, demand, capacity, model
+        As in :func:`idmts_env.models.equilibrium_speed`: parameters (SI), demand and capacity
+        (units of nominal task capacity), law.
+
+    Returns
+    -------
+    numpy.ndarray
+        Margin (1/s2); > 0 means a small perturbation shrinks along a platoon (string stable),
+        < 0 that it grows.
+    """
+    _, f_s, f_v, f_dv = equilibrium_derivatives(v_e, params, demand, capacity, model=model)
     return 0.5 * f_v**2 + f_v * f_dv - f_s
 
 
+@accepts_model_first
 def equilibrium_regime(
-    model: str, v_e: Any, params: DriverParams, demand: Any = 0.0, capacity: Any = None
+    v_e: ArrayLike,
+    params: DriverParams,
+    demand: ArrayLike = 0.0,
+    capacity: ArrayLike | None = None,
+    *,
+    model: str = "idmts",
 ) -> np.ndarray:
-    """Regime governing the steady state of speed ``v_e``: the term that vanishes there
-    (the larger of the CFR and BAR equilibrium gaps decides; FDR where v_e >= v0)."""
+    """Regime governing the steady state of speed ``v_e``: the term that vanishes there.
+
+    The larger of the CFR and BAR equilibrium gaps decides; FDR where v_e >= v0.
+
+    Parameters
+    ----------
+    v_e : array_like
+        Equilibrium speed (m/s).
+    params, demand, capacity, model
+        As in :func:`idmts_env.models.equilibrium_speed`: parameters (SI), demand and capacity
+        (units of nominal task capacity), law.
+
+    Returns
+    -------
+    numpy.ndarray of int
+        0 FDR, 1 CFR, 2 BAR.
+    """
     v_e = np.asarray(v_e, dtype=float)
     m = model_id(model)
     s_cf = params.s0 + v_e * params.T
-    s_e = equilibrium_gap(v_e, params, model, demand, capacity)
-    reg = np.where(s_e > s_cf * (1 + 1e-12), BAR, CFR) if m == 2 else np.full(s_e.shape, CFR)
+    s_e = equilibrium_gap(v_e, params, demand, capacity, model=model)
+    reg = np.where(s_e > s_cf * (1 + 1e-12), BAR, CFR) if m == IDMTS else np.full(s_e.shape, CFR)
     return np.where(v_e >= params.v0, FDR, reg)
 
 
 # -- grids behind the paper's figures -----------------------------------------------------------
+@accepts_model_first
 def phase_diagram(
     params: DriverParams,
-    speeds: Any = None,
-    gaps: Any = None,
-    demand: Any = 0.0,
-    capacity: Any = None,
+    speeds: ArrayLike | None = None,
+    gaps: ArrayLike | None = None,
+    demand: ArrayLike = 0.0,
+    capacity: ArrayLike | None = None,
+    *,
     model: str = "idmts",
 ) -> dict[str, np.ndarray]:
     """Regime and task saturation over a speed x gap grid at dv = 0 (paper Fig. 3).
 
-    Defaults: 50 speeds 1-25 m/s x 50 gaps 10-100 m (the paper's 2,500 combinations). Returns
-    ``speed`` (n_v,), ``gap`` (n_s,), ``regime`` and ``ts`` of shape (n_v, n_s), and ``share``
-    (fraction of the grid in FDR, CFR, BAR)."""
+    Parameters
+    ----------
+    params : DriverParams
+        One driver (SI).
+    speeds : array_like, optional
+        Speeds (m/s); default 50 values 1-25 m/s.
+    gaps : array_like, optional
+        Gaps (m); default 50 values 10-100 m (the paper's 2,500 combinations).
+    demand, capacity, model
+        As in :func:`idmts_env.models.regime`.
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``speed`` (n_v,), ``gap`` (n_s,), ``regime`` and ``ts`` of shape (n_v, n_s), and
+        ``share`` (fraction of the grid in FDR, CFR, BAR).
+    """
     from .laws import task_saturation
 
     speeds = np.linspace(1.0, 25.0, 50) if speeds is None else np.asarray(speeds, float)
@@ -138,46 +276,87 @@ def phase_diagram(
 
 def fundamental_diagram_grid(
     params: DriverParams,
-    deltas: Any = None,
-    rho: Any = None,
-    demand: Any = 0.0,
+    deltas: ArrayLike | None = None,
+    rho: ArrayLike | None = None,
+    demand: ArrayLike = 0.0,
     vehicle_length: float = 0.0,
 ) -> dict[str, np.ndarray]:
-    """Equilibrium flow (veh/h) and speed (km/h) over density x delta (paper Fig. 2), in the
-    corrected form and as printed (Eqs. 15-16 with (1 - delta) in place of
-    (1 - delta)^(1/gamma)). Density in veh/km; the paper's rho = 1/s when vehicle_length = 0."""
+    """IDMTS equilibrium flow and speed over density x delta (paper Fig. 2).
+
+    Both in the corrected form and as printed (Eqs. 15-16 with (1 - delta) in place of
+    (1 - delta)^(1/gamma)).
+
+    Parameters
+    ----------
+    params : DriverParams
+        One driver (SI); its delta is replaced by ``deltas``.
+    deltas : array_like, optional
+        Risk sensitivities (dimensionless); default 46 values 0-0.9.
+    rho : array_like, optional
+        Densities (veh/km); default 1-500 veh/km. The paper's rho = 1/s when
+        ``vehicle_length = 0``.
+    demand : array_like, default 0
+        Secondary-task demand (units of nominal task capacity).
+    vehicle_length : float, default 0
+        Vehicle length (m).
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``rho`` (veh/km), ``delta``, ``flow`` (veh/h) and ``speed`` (km/h) of shape
+        (n_delta, n_rho), and ``flow_printed``, ``speed_printed`` from the printed equations.
+    """
     from .equilibrium import equilibrium_flow, equilibrium_speed_as_printed
 
     deltas = np.linspace(0.0, 0.9, 46) if deltas is None else np.asarray(deltas, float)
     rho = np.linspace(1.0, 500.0, 500) if rho is None else np.asarray(rho, float)  # veh/km
     p = params.replace(delta=deltas[:, None])
     r = rho[None, :] / 1000.0
-    q = equilibrium_flow(r, p, "idmts", demand, None, vehicle_length) * 3600.0
+    q = equilibrium_flow(r, p, demand, None, vehicle_length, model="idmts") * 3600.0
     with np.errstate(divide="ignore"):
         s = 1.0 / r - vehicle_length
-    v = equilibrium_speed(s, p, "idmts", demand) / KMH
+    v = equilibrium_speed(s, p, demand, model="idmts") / KMH
     v_pr = equilibrium_speed_as_printed(s, p) / KMH
     return {"rho": rho, "delta": deltas, "flow": q, "speed": v,
             "flow_printed": r * v_pr * KMH * 3600.0, "speed_printed": v_pr}
 
 
+@accepts_model_first
 def stability_grid(
     params: DriverParams,
-    x: tuple[str, Any],
-    y: tuple[str, Any],
-    v_e: Any,
+    x: tuple[str, ArrayLike],
+    y: tuple[str, ArrayLike],
+    v_e: ArrayLike,
+    demand: ArrayLike = 0.0,
+    *,
     model: str = "idmts",
-    demand: Any = 0.0,
 ) -> dict[str, np.ndarray]:
     """String-stability margin over a grid of two parameters at equilibrium speed ``v_e``.
 
-    ``x = ("T", values)``, ``y = ("a", values)`` (paper Fig. 4) or ``("gamma", ...)``,
-    ``("delta", ...)`` (Fig. 5). Returns the axes, ``margin`` of shape (n_y, n_x) (> 0 stable),
-    the ``regime`` at equilibrium and ``stable``."""
+    Parameters
+    ----------
+    params : DriverParams
+        One driver (SI); the two gridded fields are replaced.
+    x, y : tuple of (str, array_like)
+        Field name and values (SI), e.g. ``("T", ...)`` and ``("a", ...)`` (paper Fig. 4) or
+        ``("gamma", ...)`` and ``("delta", ...)`` (Fig. 5).
+    v_e : array_like
+        Equilibrium speed (m/s).
+    demand : array_like, default 0
+        Secondary-task demand (units of nominal task capacity).
+    model : {"idm", "idm+", "idmts"}, default "idmts"
+        The law.
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        The two axes, ``margin`` (1/s2) of shape (n_y, n_x) (> 0 stable), the ``regime`` at
+        equilibrium and ``stable``.
+    """
     (xn, xv), (yn, yv) = x, y
     xv = np.asarray(xv, float)
     yv = np.asarray(yv, float)
     p = params.replace(**{xn: xv[None, :], yn: yv[:, None]})
-    margin = string_stability_margin(model, v_e, p, demand)
-    reg = equilibrium_regime(model, v_e, p, demand)
+    margin = string_stability_margin(v_e, p, demand, model=model)
+    reg = equilibrium_regime(v_e, p, demand, model=model)
     return {xn: xv, yn: yv, "margin": margin, "regime": reg, "stable": margin > 0}
