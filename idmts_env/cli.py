@@ -1,4 +1,4 @@
-"""The ``idmts`` command line: calibrate, train, evaluate, figures, simulate.
+"""The ``idmts`` command line: calibrate, data, train, evaluate, figures, simulate.
 
 Each command lives beside the code it drives; a command module provides
 ``configure_<name>(parser)`` and ``run_<name>(args) -> int`` and keeps heavy imports inside
@@ -15,6 +15,8 @@ from collections.abc import Sequence
 COMMANDS: dict[str, tuple[str, str]] = {
     "calibrate": ("idmts_env.calibration.command",
                   "fit IDM / IDM+ / IDMTS to leader-follower trajectories (Whale Optimization)"),
+    "data": ("idmts_env.calibration.data_command",
+             "describe a pair file, or extract pairs from raw NGSIM trajectories"),
     "train": ("idmts_env.rl.command", "train a Stable-Baselines3 agent in an idmts environment"),
     "evaluate": ("idmts_env.rl.command", "evaluate a trained agent against the env's baselines"),
     "figures": ("idmts_env.analysis.command", "reproduce the paper's figures and tables"),
@@ -22,8 +24,14 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+"""Command name -> (module holding ``configure_<name>`` and ``run_<name>``, one-line help)."""
+
+
 def configure_simulate(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--model", default="idmts", choices=["idm", "idm+", "idmts"])
+    """Options of ``idmts simulate``."""
+    from .models.laws import MODEL_NAMES
+
+    parser.add_argument("--model", default="idmts", choices=MODEL_NAMES)
     parser.add_argument("--delta", type=float, default=0.8, help="risk sensitivity [0, 1)")
     parser.add_argument("--gamma", type=float, default=3.0, help="smoothness exponent (> 0)")
     parser.add_argument("--demand", type=float, default=0.0,
@@ -34,7 +42,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     """Follower at 20 m/s behind a leader that slows to 10 m/s; prints a table every 5 s."""
     import numpy as np
 
-    from .models import PAPER_EXAMPLE
+    from .models import PAPER_EXAMPLE, REGIME_NAMES
     from .sim import follow_leader
 
     p = PAPER_EXAMPLE.replace(delta=args.delta, gamma=args.gamma)
@@ -46,21 +54,16 @@ def run_simulate(args: argparse.Namespace) -> int:
     print(f"{'t (s)':>6} {'v (m/s)':>8} {'gap (m)':>8} {'acc':>6} regime")
     for k in range(0, len(t), 50):
         print(f"{t[k]:6.1f} {tr.v[k]:8.2f} {tr.gap[k]:8.2f} {tr.acc[k]:6.2f} "
-              f"{('FDR', 'CFR', 'BAR')[tr.regime[k]]}")
+              f"{REGIME_NAMES[tr.regime[k]]}")
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``idmts`` argument parser with every command of :data:`COMMANDS`."""
     parser = argparse.ArgumentParser(prog="idmts", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as exc:  # a command whose module is not part of this build
-            if exc.name is not None and module.startswith(exc.name):
-                continue
-            raise
-        configure = getattr(mod, f"configure_{name}")
+        configure = getattr(importlib.import_module(module), f"configure_{name}")
         p = sub.add_parser(name, help=help_text, description=help_text)
         configure(p)
         p.set_defaults(_module=module, _name=name)
@@ -68,7 +71,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``idmts`` console script; returns the exit status."""
+    """Entry point of the ``idmts`` console script.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments without the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        Exit status: 0 on success, 2 on bad input.
+    """
     args = build_parser().parse_args(argv)
     run = getattr(importlib.import_module(args._module), f"run_{args._name}")
     return int(run(args) or 0)
