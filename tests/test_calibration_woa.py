@@ -3,7 +3,10 @@
 import numpy as np
 import pytest
 
-from idmts_env.calibration.woa import differential_evolution, minimize, polish, woa
+from idmts_env.calibration.baselines import differential_evolution
+from idmts_env.calibration.polish import pattern_polish, polish
+from idmts_env.calibration.problem import OptimizeResult
+from idmts_env.calibration.woa import minimize, woa
 
 
 def sphere(X):
@@ -174,7 +177,6 @@ def _rotated_quadratics():
 
 
 def test_pattern_polish_lockstep_equals_per_problem_and_reaches_optimum():
-    from idmts_env.calibration.woa import OptimizeResult, pattern_polish
 
     fb, centres, A = _rotated_quadratics()
     bounds = [(-1.0, 1.0)] * 3
@@ -206,7 +208,6 @@ def test_pattern_polish_lockstep_equals_per_problem_and_reaches_optimum():
 
 
 def test_bfgs_finish_beats_compass_alone_in_a_narrow_valley():
-    from idmts_env.calibration.woa import OptimizeResult, pattern_polish
 
     fb, centres, _ = _rotated_quadratics()
     x0 = np.zeros((3, 3))
