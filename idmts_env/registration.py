@@ -11,7 +11,7 @@ import gymnasium as gym
 
 ENV_IDS: dict[str, str] = {
     "idmts/highway-v0": "idmts_env.envs.highway:IDMTSHighwayEnv",
-    "idmts/distraction-v0": "idmts_env.envs.distraction:DistractionEnv",
+    "idmts/distraction-v0": "idmts_env.envs.workload:DistractionEnv",
     "idmts/platoon-v0": "idmts_env.envs.platoon:PlatoonEnv",
 }
 

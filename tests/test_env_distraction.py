@@ -9,7 +9,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import idmts_env  # noqa: F401
-from idmts_env.envs.distraction import (
+from idmts_env.envs.workload import (
     OBS_NAMES,
     TS_INDEX,
     AlwaysDeliver,

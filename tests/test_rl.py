@@ -46,7 +46,7 @@ def _tiny(recipe: Recipe, steps: int = 128) -> Recipe:
 
 def _env_available(env_id: str) -> bool:
     module = {"idmts/highway-v0": "idmts_env.envs.highway",
-              "idmts/distraction-v0": "idmts_env.envs.distraction"}.get(env_id)
+              "idmts/distraction-v0": "idmts_env.envs.workload"}.get(env_id)
     return module is None or importlib.util.find_spec(module) is not None
 
 

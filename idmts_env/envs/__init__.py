@@ -1,7 +1,7 @@
 """Gymnasium environments (ids registered by :mod:`idmts_env.registration`):
 
 - ``idmts/highway-v0`` (:mod:`idmts_env.envs.highway`): drive amid IDMTS traffic;
-- ``idmts/distraction-v0`` (:mod:`idmts_env.envs.distraction`): manage an IDMTS driver's
+- ``idmts/distraction-v0`` (:mod:`idmts_env.envs.workload`): manage an IDMTS driver's
   secondary tasks;
 - ``idmts/platoon-v0`` (:mod:`idmts_env.envs.platoon`): damp waves on a ring of IDMTS drivers.
 

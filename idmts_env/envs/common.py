@@ -1,22 +1,87 @@
-"""Helpers shared by the highway-env based environments: config checks, distraction of traffic,
-safety metrics."""
+"""Helpers shared by the environments: config checks, populations and distraction schedules,
+driver pairing, the shared ``info`` schema, baselines and safety metrics.
+
+Nothing here imports highway-env at module level, so the ring environment stays free of it.
+"""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
-from typing import Any
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..distraction import DistractionSchedule, make_schedule
-from ..models import DriverParams
+from ..models import REGIME_NAMES, DriverParams
 from ..population import DriverPopulation
-from ..vehicles import DriverVehicle, check_population, load_population
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..vehicles import DriverVehicle
+
+SHARE_KEYS: tuple[str, ...] = tuple(f"share_{name.lower()}" for name in REGIME_NAMES)
+"""``info`` keys of the regime shares, in regime-id order (``share_fdr``, ``share_cfr``,
+``share_bar``)."""
+
+INFO_KEYS: dict[str, str] = {
+    "collisions": "vehicles that collided during the agent step (count)",
+    "crashed": "whether the agent's vehicle has collided (bool)",
+    "min_ttc": "minimum time-to-collision over the step's frames and tracked vehicles (s; "
+               "inf when nobody closes in)",
+    "hard_braking": "hard-braking events during the step: a tracked vehicle's acceleration "
+                    "falling below the env's hard-braking threshold (count)",
+    "mean_speed": "mean speed over the step's frames and tracked vehicles (m/s)",
+    "share_fdr": "share of law-driven vehicle-frames in the free-driving regime (dimensionless)",
+    "share_cfr": "share of law-driven vehicle-frames in the car-following regime "
+                 "(dimensionless)",
+    "share_bar": "share of law-driven vehicle-frames in the behaviour-adaptation regime "
+                 "(dimensionless)",
+    "episode_collisions": "collisions since reset (count)",
+    "episode_hard_braking": "hard-braking events since reset (count)",
+}
+"""The ``info`` keys every environment of the package reports after ``reset`` and ``step``,
+with their meaning and unit. The tracked vehicles are the whole traffic in
+``idmts/highway-v0`` and ``idmts/platoon-v0`` and the ego vehicle in ``idmts/distraction-v0``;
+each environment adds its own extras (documented in its module)."""
+
+Policy = Callable[[Any], Any]
+"""A policy: a callable ``obs -> action`` or an object with an SB3-like ``predict(obs)``."""
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """A non-learning baseline policy of an environment.
+
+    Parameters
+    ----------
+    factory : Callable
+        Called with the unwrapped environment (built with ``overrides``); returns the policy.
+    overrides : dict
+        Config entries the baseline needs, merged over the evaluated config.
+    """
+
+    factory: Callable[[Any], Policy]
+    overrides: Mapping[str, Any] = field(default_factory=dict)
 
 
 def check_keys(config: Mapping[str, Any] | None, allowed: Iterable[str], env_name: str) -> None:
-    """Raise ValueError naming every key of ``config`` that ``allowed`` lacks."""
+    """Reject config keys that are not allowed.
+
+    Parameters
+    ----------
+    config : Mapping or None
+        The user's configuration.
+    allowed : Iterable of str
+        The allowed keys.
+    env_name : str
+        The environment's class name, used in messages.
+
+    Raises
+    ------
+    ValueError
+        If ``config`` is not a mapping or has keys that ``allowed`` lacks (all named).
+    """
     if not config:
         return
     if not isinstance(config, Mapping):
@@ -28,11 +93,25 @@ def check_keys(config: Mapping[str, Any] | None, allowed: Iterable[str], env_nam
 
 
 class CheckedConfig:
-    """Mixin for highway-env environments: ``configure`` rejects keys that
-    ``default_config()`` lacks (ValueError naming them), then calls the subclass's
-    ``_validate()`` on the merged config."""
+    """Mixin for highway-env environments that checks every config key.
+
+    ``configure`` rejects keys that ``default_config()`` lacks (``ValueError`` naming them),
+    then calls the subclass's ``_validate()`` on the merged config.
+    """
 
     def configure(self, config: dict | None) -> None:
+        """Merge ``config`` over the current configuration and validate it.
+
+        Parameters
+        ----------
+        config : dict or None
+            Keys to set.
+
+        Raises
+        ------
+        ValueError
+            If a key is unknown or a value is invalid.
+        """
         check_keys(config, self.default_config(), type(self).__name__)
         super().configure(config)
         self._validate()
@@ -43,7 +122,29 @@ class CheckedConfig:
 
 def number(config: Mapping[str, Any], key: str, low: float | None = None,
            high: float | None = None, strict: bool = False) -> float:
-    """config[key] as a finite float in [low, high] (open at ``low`` if strict)."""
+    """Read ``config[key]`` as a finite float in ``[low, high]``.
+
+    Parameters
+    ----------
+    config : Mapping
+        The configuration.
+    key : str
+        The key to read.
+    low, high : float or None
+        Bounds (None: unbounded), in the key's unit.
+    strict : bool
+        Exclude ``low`` itself.
+
+    Returns
+    -------
+    float
+        The value.
+
+    Raises
+    ------
+    ValueError
+        If the value is not a finite number within the bounds (the message names ``key``).
+    """
     raw = config[key]
     try:
         val = float(raw)
@@ -58,20 +159,64 @@ def number(config: Mapping[str, Any], key: str, low: float | None = None,
     return val
 
 
+def integer(config: Mapping[str, Any], key: str, low: int) -> int:
+    """Read ``config[key]`` as an integer ``>= low`` (bool rejected).
+
+    Parameters
+    ----------
+    config : Mapping
+        The configuration.
+    key : str
+        The key to read.
+    low : int
+        Smallest allowed value.
+
+    Returns
+    -------
+    int
+        The value.
+
+    Raises
+    ------
+    ValueError
+        If the value is not an integer ``>= low`` (the message names ``key``).
+    """
+    val = config[key]
+    if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < low:
+        raise ValueError(f"config[{key!r}] must be an integer >= {low}, got {val!r}")
+    return int(val)
+
+
 def check_traffic_config(config: Mapping[str, Any], population: DriverPopulation,
                          integer_keys: Iterable[str]) -> str:
-    """Check the highway-env keys both highway-env based environments share and return the
-    dotted path of the traffic's vehicle class (``other_vehicles_type`` if given, else a class
-    bound to ``population``)."""
+    """Check the highway-env keys that both highway-env based environments share.
+
+    Parameters
+    ----------
+    config : Mapping
+        The merged configuration.
+    population : DriverPopulation
+        The traffic's population.
+    integer_keys : Iterable of str
+        Keys that must be integers (>= 0 for ``vehicles_count``, else >= 1).
+
+    Returns
+    -------
+    str
+        Dotted path of the traffic's vehicle class: ``other_vehicles_type`` if given, else a
+        class bound to ``population``.
+
+    Raises
+    ------
+    ValueError
+        If a key has a bad value (the message names it).
+    """
     from highway_env import utils
 
     from ..vehicles import population_class
 
     for key in integer_keys:
-        low = 0 if key == "vehicles_count" else 1
-        val = config[key]
-        if isinstance(val, bool) or not isinstance(val, int) or val < low:
-            raise ValueError(f"config[{key!r}] must be an integer >= {low}, got {val!r}")
+        integer(config, key, 0 if key == "vehicles_count" else 1)
     if config["simulation_frequency"] < config["policy_frequency"]:
         raise ValueError("config['simulation_frequency'] must be >= policy_frequency")
     number(config, "duration", low=0.0, strict=True)
@@ -87,52 +232,153 @@ def check_traffic_config(config: Mapping[str, Any], population: DriverPopulation
     return f"{cls.__module__}.{cls.__name__}"
 
 
+def resolve_population(value: Any, where: str, model: str | None = None) -> DriverPopulation:
+    """Load a population (name, path, mapping or DriverPopulation); errors name ``where``.
+
+    Parameters
+    ----------
+    value : str, Path, Mapping or DriverPopulation
+        The population.
+    where : str
+        Prefix of error messages, e.g. ``"config['population']"``.
+    model : str or None
+        Model the population must suit (``"idmts"`` requires an IDMTS population).
+
+    Returns
+    -------
+    DriverPopulation
+        The population (cached by name or path).
+
+    Raises
+    ------
+    ValueError
+        If it cannot be loaded or does not suit ``model``.
+    """
+    from ..vehicles import check_population, load_population
+
+    try:
+        pop = load_population(value)
+        if model is not None:
+            check_population(pop, model, where)
+    except (ValueError, FileNotFoundError, KeyError, TypeError) as exc:
+        raise ValueError(f"{where}: {exc}") from None
+    return pop
+
+
 def population_from_config(config: Mapping[str, Any], key: str = "population",
                            model: str | None = None) -> DriverPopulation:
-    """Load config[key] as a population; errors name the key."""
-    try:
-        pop = load_population(config[key])
-        if model is not None:
-            check_population(pop, model, key)
-    except (ValueError, FileNotFoundError) as exc:
-        raise ValueError(f"config[{key!r}]: {exc}") from None
-    return pop
+    """Load ``config[key]`` as a population (see :func:`resolve_population`).
+
+    Parameters
+    ----------
+    config : Mapping
+        The configuration.
+    key : str
+        The key holding the population.
+    model : str or None
+        Model the population must suit.
+
+    Returns
+    -------
+    DriverPopulation
+        The population.
+
+    Raises
+    ------
+    ValueError
+        If it cannot be loaded (the message names ``key``).
+    """
+    return resolve_population(config[key], f"config[{key!r}]", model)
 
 
 def schedule_from_config(config: Mapping[str, Any], key: str = "distraction"
                          ) -> DistractionSchedule:
-    """Build config[key] as a distraction schedule; errors name the key."""
+    """Build ``config[key]`` as a distraction schedule.
+
+    Parameters
+    ----------
+    config : Mapping
+        The configuration.
+    key : str
+        The key holding a :func:`~idmts_env.distraction.make_schedule` config or a schedule.
+
+    Returns
+    -------
+    DistractionSchedule
+        The schedule (its distracted population, if any, is checked to load).
+
+    Raises
+    ------
+    ValueError
+        If the schedule or its distracted population is invalid (the message names ``key``).
+    """
     try:
         sched = make_schedule(config[key])
-        if sched.switches and not isinstance(sched.distracted, DriverParams):
-            load_population(sched.distracted)
     except (ValueError, FileNotFoundError) as exc:
         raise ValueError(f"config[{key!r}]: {exc}") from None
+    if sched.switches and not isinstance(sched.distracted, DriverParams):
+        resolve_population(sched.distracted, f"config[{key!r}]")
     return sched
 
 
-def paired_drivers(normal: DriverPopulation, distracted: DriverPopulation | None, n: int,
+def paired_drivers(normal: DriverPopulation | DriverParams,
+                   distracted: DriverPopulation | DriverParams | None, n: int,
                    rng: np.random.Generator) -> tuple[DriverParams, DriverParams | None]:
-    """Draw ``n`` drivers from ``normal`` and, with the same uniforms, from ``distracted``:
-    with identical parameter lists both draws are quantile-coupled (a driver keeps its rank in
+    """Draw ``n`` drivers from ``normal`` and, with the same uniforms, from ``distracted``.
+
+    With identical parameter lists both draws are quantile-coupled (a driver keeps its rank in
     every parameter when distracted), as one driver calibrated twice in the paper (Tables 3-4).
+    One seed is drawn from ``rng`` whatever the sources.
+
+    Parameters
+    ----------
+    normal : DriverPopulation or DriverParams
+        Source of the normal drivers (DriverParams are returned as they are).
+    distracted : DriverPopulation, DriverParams or None
+        Source of the distracted parameter sets (None: none).
+    n : int
+        Number of drivers.
+    rng : numpy.random.Generator
+        Generator the common seed is drawn from.
+
+    Returns
+    -------
+    tuple
+        The normal drivers and the distracted ones (or None).
     """
     seed = int(rng.integers(0, 2**63 - 1))
-    base = normal.sample(n, np.random.default_rng(seed))
-    if distracted is None:
-        return base, None
-    return base, distracted.sample(n, np.random.default_rng(seed))
+
+    def draw(source: DriverPopulation | DriverParams) -> DriverParams:
+        if isinstance(source, DriverParams):
+            return source
+        return source.sample(n, np.random.default_rng(seed))
+
+    return draw(normal), (None if distracted is None else draw(distracted))
 
 
 class TrafficDistraction:
-    """Applies a schedule to a list of law-driven vehicles (index i of the schedule = vehicle i).
+    """Apply a distraction schedule to law-driven vehicles (schedule index i = vehicle i).
 
-    ``apply(t)`` sets each vehicle's ``demand`` (additive modes) and switches its parameter set
-    (switch modes) for simulation time ``t`` (s).
+    :meth:`apply` sets each vehicle's ``demand`` (additive modes) and switches its parameter
+    set (switch modes).
+
+    Parameters
+    ----------
+    schedule : DistractionSchedule
+        The schedule; reset here for ``len(vehicles)`` drivers.
+    vehicles : list of DriverVehicle
+        The vehicles it drives.
+    rng : numpy.random.Generator
+        Generator of the schedule and of the distracted draws.
+    population : DriverPopulation or None
+        The vehicles' population: when given, normal and distracted drivers are redrawn as
+        quantile-coupled pairs (:func:`paired_drivers`).
     """
 
     def __init__(self, schedule: DistractionSchedule, vehicles: list[DriverVehicle],
                  rng: np.random.Generator, population: DriverPopulation | None = None) -> None:
+        from ..vehicles import load_population
+
         self.schedule = schedule
         self.vehicles = vehicles
         schedule.reset(len(vehicles), rng)
@@ -156,6 +402,13 @@ class TrafficDistraction:
         self.n_distracted = 0
 
     def apply(self, t: float) -> None:
+        """Set the vehicles' demand and parameter sets for a time.
+
+        Parameters
+        ----------
+        t : float
+            Simulation time (s).
+        """
         if not self.vehicles:
             return
         sched = self.schedule
@@ -173,71 +426,131 @@ class TrafficDistraction:
 
 
 class SafetyMetrics:
-    """Per-step and per-episode counts over the simulation frames of one agent step.
+    """Per-step and per-episode statistics over the simulation frames of one agent step.
 
-    Regime shares and task saturation over law-driven vehicles; minimum TTC (s), hard-braking
-    events (frames with an applied acceleration below ``hard_braking`` m/s2, per vehicle) and
-    collisions (vehicles that became crashed) over all vehicles tracked.
+    Regime shares and task saturation over law-driven vehicles; mean speed (m/s), minimum TTC
+    (s), hard-braking events (a vehicle's applied acceleration falling below ``hard_braking``)
+    and collisions (vehicles that became crashed) over all vehicles tracked. :meth:`end`
+    returns the :data:`INFO_KEYS` entries (``crashed`` aside) plus extras.
+
+    Parameters
+    ----------
+    hard_braking : float
+        Acceleration threshold of a hard-braking event (m/s2, negative).
     """
 
     def __init__(self, hard_braking: float) -> None:
+        from ..vehicles import DriverVehicle
+
+        self._driver_cls = DriverVehicle
         self.hard_braking = hard_braking
         self.episode_hard_braking = 0
         self.episode_collisions = 0
         self.episode_min_ttc = math.inf
         self._crashed: set[int] = set()
+        self._braking: set[int] = set()
         self.begin()
 
     def begin(self) -> None:
-        self.regimes = np.zeros(3, dtype=np.int64)
+        """Start an agent step (clear the per-step counts)."""
+        self.regimes = np.zeros(len(REGIME_NAMES), dtype=np.int64)
         self.min_ttc = math.inf
         self.hard = 0
+        self.hard_frames = 0
         self.collisions = 0
         self.ts_sum = 0.0
         self.ts_n = 0
+        self.speed_sum = 0.0
+        self.speed_n = 0
 
     def frame(self, vehicles: Iterable[Any], extra_ttc: float = math.inf) -> None:
-        """Account for one simulation frame (after ``road.step``)."""
+        """Account for one simulation frame (after ``road.step``).
+
+        Parameters
+        ----------
+        vehicles : Iterable
+            The tracked highway-env vehicles.
+        extra_ttc : float
+            A further time-to-collision to include in the minimum (s).
+        """
         min_ttc = extra_ttc
         for v in vehicles:
-            if isinstance(v, DriverVehicle):
+            if isinstance(v, self._driver_cls):
                 if v.regime >= 0:
                     self.regimes[v.regime] += 1
                     self.ts_sum += v.task_saturation
                     self.ts_n += 1
                 if v.ttc < min_ttc:
                     min_ttc = v.ttc
+            self.speed_sum += float(v.speed)
+            self.speed_n += 1
             acc = v.action.get("acceleration", 0.0) if isinstance(v.action, dict) else 0.0
             if acc < self.hard_braking and not v.crashed:
-                self.hard += 1
+                self.hard_frames += 1
+                if id(v) not in self._braking:
+                    self._braking.add(id(v))
+                    self.hard += 1
+            else:
+                self._braking.discard(id(v))
             if v.crashed and id(v) not in self._crashed:
                 self._crashed.add(id(v))
                 self.collisions += 1
         self.min_ttc = min(self.min_ttc, min_ttc)
         self.episode_min_ttc = min(self.episode_min_ttc, min_ttc)
 
-    def end(self) -> dict[str, float]:
-        """Close the agent step: the info entries."""
+    def end(self, vehicles: Iterable[Any] = ()) -> dict[str, float]:
+        """Close the agent step.
+
+        Parameters
+        ----------
+        vehicles : Iterable
+            The tracked vehicles: their current mean speed (m/s) is reported when the step had
+            no frame (after reset).
+
+        Returns
+        -------
+        dict
+            ``share_*``, ``mean_task_saturation``, ``mean_speed`` (m/s), ``min_ttc`` (s),
+            ``hard_braking``, ``hard_braking_frames`` (vehicle-frames below the threshold),
+            ``collisions`` and their ``episode_*`` totals.
+        """
         self.episode_hard_braking += self.hard
         self.episode_collisions += self.collisions
         tot = max(int(self.regimes.sum()), 1)
-        return {
-            "share_fdr": float(self.regimes[0] / tot),
-            "share_cfr": float(self.regimes[1] / tot),
-            "share_bar": float(self.regimes[2] / tot),
+        if self.speed_n:
+            mean_speed = self.speed_sum / self.speed_n
+        else:
+            speeds = [float(v.speed) for v in vehicles]
+            mean_speed = float(np.mean(speeds)) if speeds else 0.0
+        out: dict[str, float] = {key: float(self.regimes[r] / tot)
+                                 for r, key in enumerate(SHARE_KEYS)}
+        out.update({
             "mean_task_saturation": float(self.ts_sum / self.ts_n) if self.ts_n else 0.0,
+            "mean_speed": float(mean_speed),
             "min_ttc": float(self.min_ttc),
             "hard_braking": int(self.hard),
+            "hard_braking_frames": int(self.hard_frames),
             "collisions": int(self.collisions),
             "episode_min_ttc": float(self.episode_min_ttc),
             "episode_hard_braking": int(self.episode_hard_braking),
             "episode_collisions": int(self.episode_collisions),
-        }
+        })
+        return out
 
 
 def ttc_to_front(vehicle: Any) -> float:
-    """TTC (s) of any vehicle to the leader in its lane: bumper gap / closing speed; inf when
-    not closing in or without a leader."""
+    """Time-to-collision of a vehicle to the leader in its lane.
+
+    Parameters
+    ----------
+    vehicle : highway_env.vehicle.kinematics.Vehicle
+        Any highway-env vehicle.
+
+    Returns
+    -------
+    float
+        Bumper gap / closing speed (s); inf when not closing in or without a leader.
+    """
     if vehicle.road is None or vehicle.lane_index is None:
         return math.inf
     front, _ = vehicle.road.neighbour_vehicles(vehicle, vehicle.lane_index)
@@ -248,3 +561,9 @@ def ttc_to_front(vehicle: Any) -> float:
     if dv <= 0.0 or s != s:
         return math.inf
     return max(s, 0.0) / dv
+
+
+__all__ = ["INFO_KEYS", "SHARE_KEYS", "Baseline", "CheckedConfig", "Policy", "SafetyMetrics",
+           "TrafficDistraction", "check_keys", "check_traffic_config", "integer", "number",
+           "paired_drivers", "population_from_config", "resolve_population",
+           "schedule_from_config", "ttc_to_front"]

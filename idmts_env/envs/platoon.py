@@ -52,14 +52,37 @@ from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
-import numba as nb
 import numpy as np
 from gymnasium import spaces
 
-from ..models.equilibrium import equilibrium_speed
-from ..models.laws import law, model_id
-from ..models.params import FIELDS, DriverParams
-from ..sim.chain import chain_step
+from ..models import FIELDS, DriverParams, equilibrium_speed, model_id
+from ..sim.chain import (
+    RING_STAT_NAMES,
+    RS_BAR,
+    RS_CFR,
+    RS_COLLISIONS,
+    RS_CONTACTS,
+    RS_FDR,
+    RS_HARD_BRAKING,
+    RS_HUMAN_STEPS,
+    RS_MIN_GAP,
+    RS_MIN_TTC,
+    RS_STEPS,
+    RS_SUM_SPEED,
+    RS_SUM_STD,
+    advance_ring,
+    observe_ring,
+)
+from .common import (
+    SHARE_KEYS,
+    Baseline,
+    check_keys,
+    integer,
+    number,
+    paired_drivers,
+    resolve_population,
+    schedule_from_config,
+)
 
 OBS_NAMES: tuple[str, ...] = ("speed", "gap", "leader_speed", "follower_gap", "mean_speed",
                               "speed_std", "last_acc", "headway_margin", "closing_rate")
@@ -71,131 +94,6 @@ with IDMTS delta 0.5 and gamma 3. 22 such drivers on 230 m form stop-and-go wave
 
 SAFETY: dict[Any, int] = {None: 0, "none": 0, "human": 1, "gipps": 2}
 """Safety filters of the commanded acceleration (config key ``safety``)."""
-
-_STATS = 14
-(_S_SUMV, _S_SUMSTD, _S_MINGAP, _S_MINTTC, _S_HB, _S_COLL, _S_R0, _S_R1, _S_R2, _S_NSUB,
- _S_EGOACC, _S_NCONTACT, _S_HUMAN_STEPS, _S_SPARE) = range(_STATS)
-
-
-@nb.njit(cache=True, error_model="numpy")
-def _advance(model, x, v, length, ring_length, dem, override, dt, n_sub, P, acc, reg, gap,
-             vs, ctrl, cmd, safe, b_safe, hb_thr, hb_state, coll_state,
-             stats):  # pragma: no cover - compiled
-    """Advance the ring by ``n_sub`` integration steps and accumulate statistics in ``stats``
-    (reset here). Statistics refer to the state at the start of each integration step.
-    Vehicle ``ctrl`` (if >= 0) applies ``cmd`` (m/s2), capped by its own driver law
-    (``safe == 1``) or by the Gipps safe speed for braking ``b_safe`` (``safe == 2``)."""
-    n = x.shape[0]
-    stats[:] = 0.0
-    stats[_S_MINGAP] = np.inf
-    stats[_S_MINTTC] = np.inf
-    for _ in range(n_sub):
-        if ctrl >= 0:
-            u = cmd
-            if safe > 0:
-                j = n - 1 if ctrl == 0 else ctrl - 1
-                rear = x[j] - length[j] + (ring_length if ctrl == 0 else 0.0)
-                s = rear - x[ctrl]
-                if safe == 1:
-                    human, _r = law(model, s, v[ctrl], v[ctrl] - v[j], P[0, ctrl], P[1, ctrl],
-                                    P[2, ctrl], P[3, ctrl], P[4, ctrl], P[5, ctrl],
-                                    P[6, ctrl], dem[ctrl], P[7, ctrl])
-                    u = min(u, human)
-                else:  # Gipps (1981) safe speed with braking b_safe and reaction time dt
-                    arg = (b_safe * dt) ** 2 + v[j] * v[j] + 2.0 * b_safe * (s - P[2, ctrl])
-                    v_safe = -b_safe * dt + math.sqrt(max(arg, 0.0))
-                    u = min(u, (v_safe - v[ctrl]) / dt)
-            override[ctrl] = u
-        sv = 0.0
-        sv2 = 0.0
-        for i in range(n):
-            vs[i] = v[i]
-            sv += v[i]
-            sv2 += v[i] * v[i]
-        m = sv / n
-        var = max(sv2 / n - m * m, 0.0)
-        stats[_S_SUMV] += m
-        stats[_S_SUMSTD] += math.sqrt(var)
-        chain_step(model, x, v, length, ring_length, np.inf, 0.0, dem, override, dt,
-                   P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], acc, reg, gap)
-        # gap/acc/reg (and vs) are those at the start of the step
-        for i in range(n):
-            g = gap[i]
-            if g < stats[_S_MINGAP]:
-                stats[_S_MINGAP] = g
-            j = n - 1 if i == 0 else i - 1
-            closing = vs[i] - vs[j]
-            if closing > 1e-9 and g > 0.0:
-                ttc = g / closing
-                if ttc < stats[_S_MINTTC]:
-                    stats[_S_MINTTC] = ttc
-            if acc[i] <= -hb_thr:
-                if hb_state[i] == 0:
-                    stats[_S_HB] += 1.0
-                    hb_state[i] = 1
-            else:
-                hb_state[i] = 0
-            if g <= 0.0:
-                stats[_S_NCONTACT] += 1.0
-                if coll_state[i] == 0:
-                    stats[_S_COLL] += 1.0
-                    coll_state[i] = 1
-            else:
-                coll_state[i] = 0
-            if i != ctrl:
-                stats[_S_R0 + reg[i]] += 1.0
-                stats[_S_HUMAN_STEPS] += 1.0
-        stats[_S_NSUB] += 1.0
-    if ctrl >= 0:
-        stats[_S_EGOACC] = acc[ctrl]
-
-
-@nb.njit(cache=True, error_model="numpy")
-def _observe(x, v, length, ring_length, k, last_acc, speed_scale, gap_scale, acc_scale,
-             min_gap, t_min, obs):  # pragma: no cover - compiled
-    """Write the observation of vehicle ``k`` into ``obs`` (float32), clipped to [-10, 10]."""
-    n = x.shape[0]
-    lead = n - 1 if k == 0 else k - 1
-    foll = 0 if k == n - 1 else k + 1
-    lead_rear = x[lead] - length[lead] + (ring_length if k == 0 else 0.0)
-    own_rear = x[k] - length[k] + (ring_length if foll == 0 else 0.0)
-    sv = 0.0
-    sv2 = 0.0
-    for i in range(n):
-        sv += v[i]
-        sv2 += v[i] * v[i]
-    m = sv / n
-    std = math.sqrt(max(sv2 / n - m * m, 0.0))
-    gap = lead_rear - x[k]
-    closing = max(v[k] - v[lead], 0.0) / max(gap, 0.01)
-    vals = (v[k] / speed_scale, gap / gap_scale, v[lead] / speed_scale,
-            (own_rear - x[foll]) / gap_scale, m / speed_scale, std / speed_scale,
-            last_acc / acc_scale, (gap - min_gap - v[k] * t_min) / gap_scale, closing)
-    for i in range(9):
-        val = vals[i]
-        if not (val == val):
-            val = 0.0
-        obs[i] = min(max(val, -10.0), 10.0)
-
-
-def _validate_positive(cfg: Mapping[str, Any], key: str, allow_zero: bool = False) -> float:
-    try:
-        val = float(cfg[key])
-    except (TypeError, ValueError):
-        raise ValueError(f"config[{key!r}] must be a number, got {cfg[key]!r}") from None
-    ok = (val >= 0.0 if allow_zero else val > 0.0) and math.isfinite(val)
-    if not ok:
-        rel = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"config[{key!r}] must be finite and {rel}, got {cfg[key]!r}")
-    return val
-
-
-def _validate_int(cfg: Mapping[str, Any], key: str, low: int) -> int:
-    val = cfg[key]
-    if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < low:
-        raise ValueError(f"config[{key!r}] must be an integer >= {low}, got {val!r}")
-    return int(val)
-
 
 class PlatoonEnv(gym.Env):
     """Ring road of IDMTS drivers; the agent drives one vehicle (continuous acceleration).
@@ -276,12 +174,7 @@ class PlatoonEnv(gym.Env):
         super().__init__()
         cfg = self.default_config()
         for source in (config or {}), kwargs:
-            if not isinstance(source, Mapping):
-                raise ValueError(f"config must be a mapping, got {type(source).__name__}")
-            unknown = sorted(set(source) - set(cfg))
-            if unknown:
-                raise ValueError(f"unknown platoon-v0 config key(s) {unknown}; "
-                                 f"known: {sorted(cfg)}")
+            check_keys(source, cfg, type(self).__name__)
             cfg.update(source)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -302,7 +195,7 @@ class PlatoonEnv(gym.Env):
         self._ov = np.full(n, np.nan)
         self._hb = np.zeros(n, np.int64)
         self._coll = np.zeros(n, np.int64)
-        self._stats = np.zeros(_STATS)
+        self._stats = np.zeros(len(RING_STAT_NAMES))
         self._vs = np.zeros(n)
         self._obs = np.zeros(len(OBS_NAMES), np.float32)
         self._P = np.zeros((len(FIELDS), n))
@@ -318,10 +211,9 @@ class PlatoonEnv(gym.Env):
     # -- configuration ------------------------------------------------------------------------
     def _validate(self) -> None:
         cfg = self.config
-        self._fixed_params: DriverParams | None = None
-        self.n = _validate_int(cfg, "n_vehicles", 2)
-        self.ring_length = _validate_positive(cfg, "ring_length")
-        self._veh_len = _validate_positive(cfg, "vehicle_length")
+        self.n = integer(cfg, "n_vehicles", 2)
+        self.ring_length = number(cfg, "ring_length", low=0.0, strict=True)
+        self._veh_len = number(cfg, "vehicle_length", low=0.0, strict=True)
         if self.ring_length <= self.n * self._veh_len:
             raise ValueError(f"config['ring_length']={self.ring_length} m leaves no gap for "
                              f"{self.n} vehicles of {self._veh_len} m")
@@ -329,30 +221,25 @@ class PlatoonEnv(gym.Env):
             self._model = model_id(cfg["model"])
         except ValueError as exc:
             raise ValueError(f"config['model']: {exc}") from None
-        self.dt = _validate_positive(cfg, "dt")
-        self.action_repeat = _validate_int(cfg, "action_repeat", 1)
-        self.duration = _validate_positive(cfg, "duration")
-        self.warmup = _validate_positive(cfg, "warmup", allow_zero=True)
-        self._jitter = _validate_positive(cfg, "initial_jitter", allow_zero=True)
+        self.dt = number(cfg, "dt", low=0.0, strict=True)
+        self.action_repeat = integer(cfg, "action_repeat", 1)
+        self.duration = number(cfg, "duration", low=0.0, strict=True)
+        self.warmup = number(cfg, "warmup", low=0.0)
+        self._jitter = number(cfg, "initial_jitter", low=0.0)
         self.mean_gap = self.ring_length / self.n - self._veh_len
         if self._jitter >= 0.5 * self.mean_gap:
             raise ValueError(f"config['initial_jitter']={self._jitter} m must be below half the "
                              f"mean gap ({0.5 * self.mean_gap:.3g} m)")
         if cfg["initial_speed"] is not None:
-            _validate_positive(cfg, "initial_speed", allow_zero=True)
+            number(cfg, "initial_speed", low=0.0)
         for key in ("max_accel", "max_decel", "hard_braking", "speed_scale", "min_gap",
                     "ttc_threshold"):
-            _validate_positive(cfg, key)
-        _validate_positive(cfg, "min_time_headway", allow_zero=True)
+            number(cfg, key, low=0.0, strict=True)
+        number(cfg, "min_time_headway", low=0.0)
         for key in ("speed_reward", "speed_std_penalty", "accel_penalty", "jerk_penalty",
                     "headway_penalty", "ttc_penalty", "hard_braking_penalty",
                     "collision_penalty", "collision_time_penalty"):
-            try:
-                val = float(cfg[key])
-            except (TypeError, ValueError):
-                raise ValueError(f"config[{key!r}] must be a number, got {cfg[key]!r}") from None
-            if not math.isfinite(val):
-                raise ValueError(f"config[{key!r}] must be finite, got {cfg[key]!r}")
+            number(cfg, key)
         ctrl = cfg["controlled_vehicle"]
         if ctrl is None:
             self.controlled = -1
@@ -362,7 +249,7 @@ class PlatoonEnv(gym.Env):
                 raise ValueError(f"config['controlled_vehicle'] must be None or an index in "
                                  f"[0, {self.n}), got {ctrl!r}")
             self.controlled = int(ctrl)
-        _validate_int(cfg, "screen_size", 16)
+        integer(cfg, "screen_size", 16)
         if cfg["safety"] not in SAFETY:
             raise ValueError(f"config['safety'] must be one of {list(SAFETY)}, got "
                              f"{cfg['safety']!r}")
@@ -377,50 +264,32 @@ class PlatoonEnv(gym.Env):
             raise ValueError(f"config['driver_overrides'] has unknown field(s) {bad}; "
                              f"expected some of {list(FIELDS)}")
         self._overrides = dict(overrides)
-        self._population = self._resolve_population(cfg["population"])
-        self._schedule = self._resolve_schedule(cfg["distraction"])
+        self._population = self._drivers(cfg["population"], "config['population']")
+        self._schedule = (None if cfg["distraction"] is None
+                          else schedule_from_config(cfg, "distraction"))
+        self._distracted = None
+        if self._schedule is not None and self._schedule.switches:
+            self._distracted = self._drivers(self._schedule.distracted,
+                                             "config['distraction']")
+        self._fixed_params: DriverParams | None = None
         if isinstance(self._population, DriverParams):
             self._fixed_params = self._finish_params(self._population)
 
-    def _resolve_population(self, pop: Any) -> Any:
-        if pop is None:
+    def _drivers(self, value: Any, where: str) -> Any:
+        """DriverParams (of one or ``n_vehicles`` drivers) or a population to sample from."""
+        if value is None:
             return DEFAULT_DRIVER
-        if isinstance(pop, DriverParams):
-            if pop.shape not in ((), (self.n,)):
-                raise ValueError(f"config['population'] DriverParams has shape {pop.shape}; "
+        if isinstance(value, DriverParams):
+            if value.shape not in ((), (self.n,)):
+                raise ValueError(f"{where} DriverParams has shape {value.shape}; "
                                  f"expected () or ({self.n},)")
-            return pop
-        if isinstance(pop, Mapping) and set(pop) <= set(FIELDS):
+            return value
+        if isinstance(value, Mapping) and set(value) <= set(FIELDS):
             try:
-                return DEFAULT_DRIVER.replace(**pop)
+                return DEFAULT_DRIVER.replace(**value)
             except ValueError as exc:
-                raise ValueError(f"config['population']: {exc}") from None
-        if hasattr(pop, "sample"):
-            return pop
-        try:
-            from ..population import as_population
-        except ImportError:  # pragma: no cover - population module absent
-            raise ValueError("config['population'] must be DriverParams or a dict of its "
-                             "fields (driver populations are not available)") from None
-        try:
-            return as_population(pop)
-        except (ValueError, FileNotFoundError, KeyError, TypeError) as exc:
-            raise ValueError(f"config['population']: {exc}") from exc
-
-    @staticmethod
-    def _resolve_schedule(dist: Any) -> Any:
-        if dist is None:
-            return None
-        if hasattr(dist, "demand") and hasattr(dist, "reset"):
-            return dist
-        if not isinstance(dist, Mapping):
-            raise ValueError("config['distraction'] must be None, a make_schedule config dict "
-                             f"or a DistractionSchedule, got {type(dist).__name__}")
-        from ..distraction import make_schedule
-        try:
-            return make_schedule(dict(dist))
-        except ValueError as exc:
-            raise ValueError(f"config['distraction']: {exc}") from exc
+                raise ValueError(f"{where}: {exc}") from None
+        return resolve_population(value, where)
 
     def _finish_params(self, p: DriverParams) -> DriverParams:
         if self._overrides:
@@ -438,22 +307,15 @@ class PlatoonEnv(gym.Env):
         n = self.n
         # one seed for the normal and the distracted draw: with the same parameter layout the
         # two draws are quantile-coupled (a driver keeps its rank when distracted)
-        draw_seed = int(rng.integers(0, 2**63 - 1))
-        if self._fixed_params is not None:
-            p = self._fixed_params
-        else:
-            p = self._finish_params(self._population.sample(n, np.random.default_rng(draw_seed)))
+        normal, distracted = paired_drivers(self._population, self._distracted, n, rng)
+        p = self._fixed_params if self._fixed_params is not None else self._finish_params(normal)
         self.params = p
         for k, name in enumerate(FIELDS):
             self._P[k] = getattr(p, name)
         self._P_normal = self._P.copy()
         self._P_distracted = None
-        if self._schedule is not None and getattr(self._schedule, "switches", False):
-            d = self._schedule.distracted
-            pd = d if isinstance(d, DriverParams) else self._resolve_population(d)
-            pd = pd if isinstance(pd, DriverParams) else \
-                pd.sample(n, np.random.default_rng(draw_seed))
-            pd = self._finish_params(pd)
+        if distracted is not None:
+            pd = self._finish_params(distracted)
             self._P_distracted = np.stack([np.asarray(getattr(pd, f), float) for f in FIELDS])
         spacing = self.ring_length / n
         self._x[:] = self.ring_length - spacing * np.arange(n)
@@ -476,7 +338,7 @@ class PlatoonEnv(gym.Env):
         self._last_acc = 0.0
         self._ep = {"collisions": 0, "hard_braking": 0}
         self._stats[:] = 0.0
-        self._stats[_S_MINGAP] = self._stats[_S_MINTTC] = np.inf
+        self._stats[RS_MIN_GAP] = self._stats[RS_MIN_TTC] = np.inf
         if self._schedule is not None:
             self._schedule.reset(n, rng)
         if self._warmup_steps:
@@ -500,14 +362,14 @@ class PlatoonEnv(gym.Env):
                 active = self._schedule.active(self._t)
                 np.copyto(self._P, np.where(active, self._P_distracted, self._P_normal))
         ctrl = self.controlled if control else -1
-        _advance(self._model, self._x, self._v, self._len, self.ring_length, self._dem,
+        advance_ring(self._model, self._x, self._v, self._len, self.ring_length, self._dem,
                  self._ov, self.dt, n_sub, self._P, self._acc, self._reg, self._gap,
                  self._vs, ctrl, cmd, self._safe, self.config["max_decel"],
                  self.config["hard_braking"], self._hb,
                  self._coll, self._stats)
         self._t += n_sub * self.dt
-        self._ep["collisions"] += int(self._stats[_S_COLL])
-        self._ep["hard_braking"] += int(self._stats[_S_HB])
+        self._ep["collisions"] += int(self._stats[RS_COLLISIONS])
+        self._ep["hard_braking"] += int(self._stats[RS_HARD_BRAKING])
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         cfg = self.config
@@ -523,18 +385,18 @@ class PlatoonEnv(gym.Env):
         self._integrate(self.action_repeat, control=True, cmd=acc_cmd)
         self._steps += 1
         st = self._stats
-        nsub = st[_S_NSUB]
-        mean_speed = st[_S_SUMV] / nsub
-        speed_std = st[_S_SUMSTD] / nsub
+        nsub = st[RS_STEPS]
+        mean_speed = st[RS_SUM_SPEED] / nsub
+        speed_std = st[RS_SUM_STD] / nsub
         ego = max(ctrl, 0)
         ego_acc = float(self._acc[ego])
-        terminated = bool(cfg["terminate_on_collision"] and st[_S_NCONTACT] > 0)
+        terminated = bool(cfg["terminate_on_collision"] and st[RS_CONTACTS] > 0)
         truncated = self._steps >= self.max_steps
         lead = self.n - 1 if ego == 0 else ego - 1
         remaining = (self.max_steps - self._steps) * self.dt * self.action_repeat
         terms = self.reward_terms(cfg, mean_speed, speed_std, self._ego_gap(),
                                   float(self._v[ego]), float(self._v[lead]), ego_acc,
-                                  self._last_acc, st[_S_HB], st[_S_COLL],
+                                  self._last_acc, st[RS_HARD_BRAKING], st[RS_COLLISIONS],
                                   remaining if terminated else 0.0)
         self._last_acc = ego_acc
         reward = sum(terms.values())
@@ -581,26 +443,26 @@ class PlatoonEnv(gym.Env):
 
     def _observation(self) -> np.ndarray:
         cfg = self.config
-        _observe(self._x, self._v, self._len, self.ring_length, max(self.controlled, 0),
+        observe_ring(self._x, self._v, self._len, self.ring_length, max(self.controlled, 0),
                  self._last_acc, cfg["speed_scale"], self.mean_gap, cfg["max_accel"],
                  cfg["min_gap"], cfg["min_time_headway"], self._obs)
         return self._obs.copy()
 
     def _info(self) -> dict[str, Any]:
         st = self._stats
-        human = max(st[_S_HUMAN_STEPS], 1.0)
+        human = max(st[RS_HUMAN_STEPS], 1.0)
         v = self._v
         return {
             "t": self._t,
             "mean_speed": float(v.mean()),
             "speed_std": float(v.std()),
-            "share_fdr": float(st[_S_R0] / human),
-            "share_cfr": float(st[_S_R1] / human),
-            "share_bar": float(st[_S_R2] / human),
-            "min_gap": float(st[_S_MINGAP]),
-            "min_ttc": float(st[_S_MINTTC]),
-            "collisions": int(st[_S_COLL]),
-            "hard_braking": int(st[_S_HB]),
+            "share_fdr": float(st[RS_FDR] / human),
+            "share_cfr": float(st[RS_CFR] / human),
+            "share_bar": float(st[RS_BAR] / human),
+            "min_gap": float(st[RS_MIN_GAP]),
+            "min_ttc": float(st[RS_MIN_TTC]),
+            "collisions": int(st[RS_COLLISIONS]),
+            "hard_braking": int(st[RS_HARD_BRAKING]),
             "episode_collisions": self._ep["collisions"],
             "episode_hard_braking": self._ep["hard_braking"],
             "ego_speed": float(v[max(self.controlled, 0)]),

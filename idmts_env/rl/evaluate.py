@@ -163,7 +163,7 @@ def baselines(env_id: str, env_config: Mapping[str, Any] | None = None
         if short.startswith("distraction") and isinstance(space, gym.spaces.Discrete):
             out = {"never deliver": (lambda obs: 0, {})}
             try:
-                from ..envs.distraction import AlwaysDeliver, SaturationThreshold
+                from ..envs.workload import AlwaysDeliver, SaturationThreshold
             except ImportError:  # pragma: no cover - env module absent
                 out["always deliver"] = (lambda obs: space.n - 1, {})
                 return out

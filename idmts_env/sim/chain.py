@@ -8,6 +8,7 @@ vehicle 0 follows the head trajectory. Same law and integrator as everywhere els
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -51,6 +52,181 @@ def chain_step(model, x, v, length, ring_length, head_rear, head_v, dem, overrid
         gap_out[i] = gap
     for i in range(n):
         x[i], v[i] = ballistic(x[i], v[i], acc_out[i], dt)
+
+
+RING_STAT_NAMES: tuple[str, ...] = (
+    "sum_mean_speed", "sum_speed_std", "min_gap", "min_ttc", "hard_braking", "collisions",
+    "steps_fdr", "steps_cfr", "steps_bar", "steps", "ego_acc", "contacts", "human_steps")
+"""Entries of the statistics vector that :func:`advance_ring` fills, in order (index constants
+``RS_*``): sums over the integration steps of the mean speed (m/s) and of the speed spread
+(m/s) across vehicles, minimum gap (m) and time-to-collision (s), hard-braking events and new
+collisions (counts), human vehicle-steps in each regime, integration steps, the controlled
+vehicle's last acceleration (m/s2), vehicle-steps in contact and human vehicle-steps."""
+
+(RS_SUM_SPEED, RS_SUM_STD, RS_MIN_GAP, RS_MIN_TTC, RS_HARD_BRAKING, RS_COLLISIONS, RS_FDR,
+ RS_CFR, RS_BAR, RS_STEPS, RS_EGO_ACC, RS_CONTACTS, RS_HUMAN_STEPS) = range(len(RING_STAT_NAMES))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def advance_ring(model, x, v, length, ring_length, dem, override, dt, n_sub, P, acc, reg, gap,
+                 vs, ctrl, cmd, safe, b_safe, hb_thr, hb_state, coll_state,
+                 stats):  # pragma: no cover - compiled
+    """Advance a ring by ``n_sub`` steps of :func:`chain_step` and accumulate statistics.
+
+    ``stats`` (see :data:`RING_STAT_NAMES`) is reset here; its entries refer to the state at
+    the start of each integration step. Vehicle ``ctrl`` (if >= 0) applies ``cmd``, capped by
+    its own driver law (``safe == 1``) or by the Gipps (1981) safe speed for braking
+    ``b_safe`` (``safe == 2``).
+
+    Parameters
+    ----------
+    model : int
+        Model id (:data:`~idmts_env.models.IDM`, ``IDM_PLUS`` or ``IDMTS``).
+    x, v, length : numpy.ndarray
+        Front positions (m, unwrapped), speeds (m/s) and lengths (m), updated in place.
+    ring_length : float
+        Circumference of the ring (m).
+    dem : numpy.ndarray
+        Task demand of each vehicle (dimensionless).
+    override : numpy.ndarray
+        Work array of accelerations (m/s2; NaN: none), shape (N,).
+    dt : float
+        Integration step (s).
+    n_sub : int
+        Number of integration steps.
+    P : numpy.ndarray
+        Driver parameters, shape (len(FIELDS), N), rows in :data:`FIELDS` order.
+    acc, reg, gap, vs : numpy.ndarray
+        Work arrays: accelerations (m/s2), regimes, gaps (m) and speeds (m/s) at the start of
+        the last step.
+    ctrl : int
+        Index of the controlled vehicle, -1 for none.
+    cmd : float
+        Commanded acceleration of the controlled vehicle (m/s2).
+    safe : int
+        Safety filter: 0 none, 1 the driver's own law, 2 Gipps.
+    b_safe : float
+        Braking of the Gipps filter (m/s2).
+    hb_thr : float
+        Deceleration threshold of a hard-braking event (m/s2, positive).
+    hb_state, coll_state : numpy.ndarray
+        Per-vehicle flags (int): braking hard / in contact at the last step.
+    stats : numpy.ndarray
+        Output statistics, shape (len(RING_STAT_NAMES),).
+    """
+    n = x.shape[0]
+    stats[:] = 0.0
+    stats[RS_MIN_GAP] = np.inf
+    stats[RS_MIN_TTC] = np.inf
+    for _ in range(n_sub):
+        if ctrl >= 0:
+            u = cmd
+            if safe > 0:
+                j = n - 1 if ctrl == 0 else ctrl - 1
+                rear = x[j] - length[j] + (ring_length if ctrl == 0 else 0.0)
+                s = rear - x[ctrl]
+                if safe == 1:
+                    human, _r = law(model, s, v[ctrl], v[ctrl] - v[j], P[0, ctrl], P[1, ctrl],
+                                    P[2, ctrl], P[3, ctrl], P[4, ctrl], P[5, ctrl],
+                                    P[6, ctrl], dem[ctrl], P[7, ctrl])
+                    u = min(u, human)
+                else:  # Gipps (1981) safe speed with braking b_safe and reaction time dt
+                    arg = (b_safe * dt) ** 2 + v[j] * v[j] + 2.0 * b_safe * (s - P[2, ctrl])
+                    v_safe = -b_safe * dt + math.sqrt(max(arg, 0.0))
+                    u = min(u, (v_safe - v[ctrl]) / dt)
+            override[ctrl] = u
+        sv = 0.0
+        sv2 = 0.0
+        for i in range(n):
+            vs[i] = v[i]
+            sv += v[i]
+            sv2 += v[i] * v[i]
+        m = sv / n
+        var = max(sv2 / n - m * m, 0.0)
+        stats[RS_SUM_SPEED] += m
+        stats[RS_SUM_STD] += math.sqrt(var)
+        chain_step(model, x, v, length, ring_length, np.inf, 0.0, dem, override, dt,
+                   P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], acc, reg, gap)
+        # gap/acc/reg (and vs) are those at the start of the step
+        for i in range(n):
+            g = gap[i]
+            if g < stats[RS_MIN_GAP]:
+                stats[RS_MIN_GAP] = g
+            j = n - 1 if i == 0 else i - 1
+            closing = vs[i] - vs[j]
+            if closing > 1e-9 and g > 0.0:
+                ttc = g / closing
+                if ttc < stats[RS_MIN_TTC]:
+                    stats[RS_MIN_TTC] = ttc
+            if acc[i] <= -hb_thr:
+                if hb_state[i] == 0:
+                    stats[RS_HARD_BRAKING] += 1.0
+                    hb_state[i] = 1
+            else:
+                hb_state[i] = 0
+            if g <= 0.0:
+                stats[RS_CONTACTS] += 1.0
+                if coll_state[i] == 0:
+                    stats[RS_COLLISIONS] += 1.0
+                    coll_state[i] = 1
+            else:
+                coll_state[i] = 0
+            if i != ctrl:
+                stats[RS_FDR + reg[i]] += 1.0
+                stats[RS_HUMAN_STEPS] += 1.0
+        stats[RS_STEPS] += 1.0
+    if ctrl >= 0:
+        stats[RS_EGO_ACC] = acc[ctrl]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def observe_ring(x, v, length, ring_length, k, last_acc, speed_scale, gap_scale, acc_scale,
+                 min_gap, t_min, obs):  # pragma: no cover - compiled
+    """Write the ring observation of vehicle ``k`` into ``obs``, clipped to [-10, 10].
+
+    The nine entries are those of :data:`idmts_env.envs.platoon.OBS_NAMES`; NaN becomes 0.
+
+    Parameters
+    ----------
+    x, v, length : numpy.ndarray
+        Front positions (m, unwrapped), speeds (m/s) and lengths (m).
+    ring_length : float
+        Circumference of the ring (m).
+    k : int
+        Index of the observing vehicle.
+    last_acc : float
+        Its last acceleration (m/s2).
+    speed_scale, gap_scale, acc_scale : float
+        Divisors of speeds (m/s), gaps (m) and the acceleration (m/s2).
+    min_gap : float
+        Standstill gap of the headway margin (m).
+    t_min : float
+        Time headway of the headway margin (s).
+    obs : numpy.ndarray
+        Output, shape (9,).
+    """
+    n = x.shape[0]
+    lead = n - 1 if k == 0 else k - 1
+    foll = 0 if k == n - 1 else k + 1
+    lead_rear = x[lead] - length[lead] + (ring_length if k == 0 else 0.0)
+    own_rear = x[k] - length[k] + (ring_length if foll == 0 else 0.0)
+    sv = 0.0
+    sv2 = 0.0
+    for i in range(n):
+        sv += v[i]
+        sv2 += v[i] * v[i]
+    m = sv / n
+    std = math.sqrt(max(sv2 / n - m * m, 0.0))
+    gap = lead_rear - x[k]
+    closing = max(v[k] - v[lead], 0.0) / max(gap, 0.01)
+    vals = (v[k] / speed_scale, gap / gap_scale, v[lead] / speed_scale,
+            (own_rear - x[foll]) / gap_scale, m / speed_scale, std / speed_scale,
+            last_acc / acc_scale, (gap - min_gap - v[k] * t_min) / gap_scale, closing)
+    for i in range(9):
+        val = vals[i]
+        if not (val == val):
+            val = 0.0
+        obs[i] = min(max(val, -10.0), 10.0)
 
 
 @dataclass

@@ -267,7 +267,7 @@ class DistractionEnv(CheckedConfig, HighwayEnv):
         terms = {
             "delivery": cfg["delivery_reward"] * delivered,
             "ttc": -cfg["ttc_penalty"] * float(m["min_ttc"] < self._ttc_threshold),
-            "hard_braking": -cfg["hard_braking_penalty"] * float(m["hard_braking"] > 0),
+            "hard_braking": -cfg["hard_braking_penalty"] * float(m["hard_braking_frames"] > 0),
             "collision": -cfg["collision_penalty"] * float(m["collisions"] > 0),
             "expiry": -cfg["expiry_penalty"] * expired,
         }
