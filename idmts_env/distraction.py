@@ -1,4 +1,4 @@
-"""Distraction schedules: the secondary-task demand of each driver over time (DESIGN.md §6).
+"""Distraction schedules: the secondary-task demand of each driver over time.
 
 A schedule covers ``n_drivers`` drivers (indices 0..n-1; the user of the schedule maps indices
 to vehicles). After :meth:`DistractionSchedule.reset`, :meth:`~DistractionSchedule.demand`
@@ -18,6 +18,12 @@ Two ways a distraction acts (``mode``):
 
 ``make_schedule({"type": "fixed", "intervals": [[20, 60]], "demand": 0.3})`` builds one from a
 config mapping; the types are ``none``, ``fixed``, ``stochastic`` and ``agent``.
+
+With additive demand the BAR steady state is v T / s = capacity (1 - delta)^(1/gamma) - demand
+(:func:`idmts_env.models.adaptation_level`): every driver adapts once TS crosses that level, the
+risk-averse (high delta) earlier and more. With T 1.2 s, s0 2 m, gamma 3 at 20 m/s and demand
+0.3, delta 0.8 goes from a 41 m to an 84 m gap and delta 0.2 from 26 m (CFR) to 38 m; the
+paper's reading of its Fig. 1b ("the risk-taker does not adapt") holds for small demand only.
 """
 
 from __future__ import annotations
@@ -29,21 +35,30 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 MODES = ("additive", "switch", "both")
+"""How a distraction acts: extra task demand, a switch to a distracted parameter set, or both."""
 
 
 @dataclass(frozen=True)
 class Task:
     """A naturalistic secondary task.
 
-    Attributes:
-        name: label.
-        exposure: fraction of drivers who engage in the task at all (0 < exposure <= 1).
-        rate: episodes per hour of driving of an exposed driver (> 0).
-        mean_duration: mean episode duration, s.
-        sd_duration: standard deviation of the episode duration, s (None: equal to the mean).
-        demand: task demand while engaged, units of nominal task capacity.
+    Parameters
+    ----------
+    name : str
+        Label.
+    exposure : float
+        Fraction of drivers who engage in the task at all (dimensionless), 0 < exposure <= 1.
+    rate : float
+        Episodes per hour of driving of an exposed driver (1/h), > 0.
+    mean_duration : float
+        Mean episode duration (s).
+    sd_duration : float, optional
+        Standard deviation of the episode duration (s); default equal to the mean.
+    demand : float, default 0.3
+        Task demand while engaged (units of nominal task capacity).
     """
 
     name: str
@@ -141,13 +156,18 @@ def _select(drivers: Any, n: int, rng: np.random.Generator, where: str) -> np.nd
 
 
 class DistractionSchedule:
-    """Base class. Subclasses implement :meth:`_task_demand` (demand of every driver at t).
+    """Base class of the schedules; subclasses implement ``_task_demand(t)``.
 
-    Args:
-        drivers: who the schedule applies to: "all", a list of indices, or a fraction.
-        mode: "additive" | "switch" | "both" (see the module docstring).
-        distracted: the distracted parameter set used in "switch"/"both" mode: a population
-            name/path/mapping, a DriverPopulation, or a batch DriverParams (one per driver).
+    Parameters
+    ----------
+    drivers : "all", sequence of int or float, default "all"
+        Who the schedule applies to: everybody, these driver indices, or this fraction of
+        drivers (dimensionless, picked at random on reset).
+    mode : {"additive", "switch", "both"}, default "additive"
+        How a distraction acts (see the module docstring).
+    distracted : optional
+        The distracted parameter set of "switch" and "both" modes: a population name, path or
+        mapping, a DriverPopulation, or a batch DriverParams (one per driver).
     """
 
     kind = "base"
@@ -176,7 +196,15 @@ class DistractionSchedule:
         return self.mode in ("switch", "both")
 
     def reset(self, n_drivers: int, rng: np.random.Generator) -> None:
-        """Start a new episode for ``n_drivers`` drivers, drawing any randomness from ``rng``."""
+        """Start a new episode.
+
+        Parameters
+        ----------
+        n_drivers : int
+            Number of drivers covered (indices 0..n-1).
+        rng : numpy.random.Generator
+            Source of every random draw of the episode.
+        """
         if int(n_drivers) != n_drivers or n_drivers < 0:
             raise ValueError(f"n_drivers must be a non-negative integer, got {n_drivers!r}")
         self.n_drivers = int(n_drivers)
@@ -190,18 +218,50 @@ class DistractionSchedule:
         raise NotImplementedError
 
     def task_demand(self, t: float) -> np.ndarray:
-        """Secondary-task demand of each driver at time t (s), whatever the mode, >= 0."""
+        """Secondary-task demand of each driver at time ``t``, whatever the mode.
+
+        Parameters
+        ----------
+        t : float
+            Time (s).
+
+        Returns
+        -------
+        numpy.ndarray
+            Demand (units of nominal task capacity), shape (n_drivers,), >= 0.
+        """
         return np.where(self.mask, self._task_demand(float(t)), 0.0)
 
     def demand(self, t: float) -> np.ndarray:
-        """Demand (n_drivers,) >= 0 to add in task saturation at time t (s); zeros in
-        "switch" mode."""
+        """Demand to add in task saturation at time ``t``; zeros in "switch" mode.
+
+        Parameters
+        ----------
+        t : float
+            Time (s).
+
+        Returns
+        -------
+        numpy.ndarray
+            Demand (units of nominal task capacity), shape (n_drivers,), >= 0.
+        """
         if not self.additive:
             return np.zeros(self.n_drivers)
         return self.task_demand(t)
 
     def active(self, t: float) -> np.ndarray:
-        """Boolean array (n_drivers,): engaged in a secondary task at time t (s)."""
+        """Who is engaged in a secondary task at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time (s).
+
+        Returns
+        -------
+        numpy.ndarray of bool
+            Shape (n_drivers,).
+        """
         return self.task_demand(t) > 0.0
 
     def __repr__(self) -> str:
@@ -221,13 +281,20 @@ class NoDistraction(DistractionSchedule):
 
 
 class FixedIntervals(DistractionSchedule):
-    """A task of constant ``demand`` during fixed time intervals, e.g. a phone call from t2 to
-    t4 (the paper's Fig. 1): ``FixedIntervals([(20.0, 60.0)], demand=0.3)``.
+    """A task of constant demand during fixed time intervals.
 
-    Args:
-        intervals: list of (t_start, t_end) in s, t_start < t_end; the task is on for
-            t_start <= t < t_end. Overlapping intervals add their demand.
-        demand: demand of the task, units of nominal task capacity (>= 0).
+    For example a phone call from t2 to t4 as in the paper's Fig. 1:
+    ``FixedIntervals([(20.0, 60.0)], demand=0.3)``.
+
+    Parameters
+    ----------
+    intervals : sequence of (float, float), default ((20, 60),)
+        (t_start, t_end) pairs (s), t_start < t_end; the task is on for t_start <= t < t_end.
+        Overlapping intervals add their demand.
+    demand : float, default 0.3
+        Demand of the task (units of nominal task capacity), >= 0.
+    drivers, mode, distracted
+        As in :class:`DistractionSchedule`.
     """
 
     kind = "fixed"
@@ -266,9 +333,14 @@ class StochasticEpisodes(DistractionSchedule):
     hour; at t = 0 the process is stationary (on with probability ``time_share``). Tasks are
     independent and their demands add (Eq. 1).
 
-    Args:
-        tasks: Task objects or mappings of Task fields; default :data:`NATURALISTIC_TASKS`.
-        demand_scale: factor on every task's demand.
+    Parameters
+    ----------
+    tasks : sequence of Task or mapping, optional
+        Tasks, or mappings of :class:`Task` fields; default :data:`NATURALISTIC_TASKS`.
+    drivers, mode, distracted
+        As in :class:`DistractionSchedule`.
+    demand_scale : float, default 1
+        Factor on every task's demand (dimensionless).
     """
 
     kind = "stochastic"
@@ -333,7 +405,22 @@ class StochasticEpisodes(DistractionSchedule):
         self._horizon[i][j] = end + float(g.exponential(self.tasks[j].mean_off))
 
     def episodes(self, i: int, j: int, until: float) -> list[tuple[float, float]]:
-        """Episodes (start, end) in s of driver i on task j that start before ``until``."""
+        """Episodes of driver ``i`` on task ``j`` that start before ``until``.
+
+        Parameters
+        ----------
+        i : int
+            Driver index.
+        j : int
+            Task index in :attr:`tasks`.
+        until : float
+            Time (s).
+
+        Returns
+        -------
+        list of (float, float)
+            (start, end) of each episode (s).
+        """
         while self._horizon[i][j] <= until:
             self._push(i, j, self._horizon[i][j])
         pairs = zip(self._starts[i][j], self._ends[i][j], strict=True)
@@ -357,8 +444,15 @@ class StochasticEpisodes(DistractionSchedule):
 
 
 class AgentControlled(DistractionSchedule):
-    """Demand set from outside (e.g. by an RL agent): :meth:`set` changes a driver's demand,
-    which stays until set again."""
+    """Demand set from outside, e.g. by an RL agent.
+
+    :meth:`set` changes a driver's demand, which stays until set again.
+
+    Parameters
+    ----------
+    drivers, mode, distracted
+        As in :class:`DistractionSchedule`.
+    """
 
     kind = "agent"
 
@@ -371,7 +465,15 @@ class AgentControlled(DistractionSchedule):
         self._level = np.zeros(self.n_drivers)
 
     def set(self, i: int, demand: float) -> None:
-        """Set driver ``i``'s demand (>= 0, units of nominal task capacity)."""
+        """Set one driver's demand.
+
+        Parameters
+        ----------
+        i : int
+            Driver index.
+        demand : float
+            Demand (units of nominal task capacity), >= 0.
+        """
         demand = float(demand)
         if not (demand >= 0 and math.isfinite(demand)):
             raise ValueError(f"demand must be finite and >= 0, got {demand!r}")
@@ -379,8 +481,14 @@ class AgentControlled(DistractionSchedule):
             raise ValueError(f"driver index {i} out of range [0, {self.n_drivers})")
         self._level[int(i)] = demand
 
-    def set_all(self, demand: Any) -> None:
-        """Set every driver's demand at once (scalar or array of shape (n_drivers,))."""
+    def set_all(self, demand: ArrayLike) -> None:
+        """Set every driver's demand at once.
+
+        Parameters
+        ----------
+        demand : array_like
+            Demand (units of nominal task capacity), scalar or shape (n_drivers,), >= 0.
+        """
         d = np.broadcast_to(np.asarray(demand, dtype=float), (self.n_drivers,))
         if np.any(~np.isfinite(d)) or np.any(d < 0):
             raise ValueError("demand must be finite and >= 0")
@@ -396,6 +504,7 @@ SCHEDULES: dict[str, type[DistractionSchedule]] = {
     "stochastic": StochasticEpisodes,
     "agent": AgentControlled,
 }
+"""Schedule classes by config ``type``."""
 _KEYS: dict[str, tuple[str, ...]] = {
     "none": (),
     "fixed": ("intervals", "demand", "drivers", "mode", "distracted"),
@@ -406,9 +515,24 @@ _KEYS: dict[str, tuple[str, ...]] = {
 
 def make_schedule(config: Mapping[str, Any] | DistractionSchedule | str | None
                   ) -> DistractionSchedule:
-    """Build a schedule from a config mapping ``{"type": ..., **kwargs}`` (None or "none":
-    no distraction; a type name alone uses its defaults). Unknown types or keys raise
-    ``ValueError`` naming them."""
+    """Build a schedule from a config.
+
+    Parameters
+    ----------
+    config : mapping, DistractionSchedule, str or None
+        ``{"type": ..., **kwargs}`` with a type of :data:`SCHEDULES` and that class's keyword
+        arguments; a type name alone uses its defaults; ``None`` or ``"none"`` means no
+        distraction; a schedule is returned as is.
+
+    Returns
+    -------
+    DistractionSchedule
+
+    Raises
+    ------
+    ValueError
+        Naming an unknown type or key, or a bad value.
+    """
     if config is None:
         return NoDistraction()
     if isinstance(config, DistractionSchedule):
@@ -430,3 +554,7 @@ def make_schedule(config: Mapping[str, Any] | DistractionSchedule | str | None
         return SCHEDULES[kind](**cfg)
     except ValueError as exc:
         raise ValueError(f"distraction: {exc}") from None
+
+
+__all__ = ["MODES", "NATURALISTIC_TASKS", "SCHEDULES", "AgentControlled", "DistractionSchedule",
+           "FixedIntervals", "NoDistraction", "StochasticEpisodes", "Task", "make_schedule"]

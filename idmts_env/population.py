@@ -52,10 +52,11 @@ import numpy as np
 import yaml
 from scipy.special import ndtr, ndtri
 
-from .models import FIELDS, IDM_FIELDS, KMH, TABLE2_BOUNDS, DriverParams
+from .models import FIELDS, IDM_FIELDS, KMH, TABLE2_BOUNDS, DriverParams, model_name
 from .paths import config_path
 
 POPULATION_MODELS = ("idm+", "idmts")
+"""Models a population can drive (IDM drivers have no population)."""
 TOP_KEYS = ("name", "model", "source", "units", "bounds", "parameters", "correlation", "dist",
             "samples", "notes")
 DISTS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
@@ -192,8 +193,19 @@ class _Marginal:
 class DriverPopulation:
     """A distribution of drivers; :meth:`sample` draws a batch of :class:`DriverParams`.
 
-    Attributes: ``name``, ``model`` ("idm+" | "idmts"), ``source`` (text: where the numbers come
-    from), ``bounds`` (SI truncation bounds per field).
+    Build one with :meth:`from_yaml`, :meth:`from_dict` or
+    :func:`load_population`; the constructor is internal.
+
+    Attributes
+    ----------
+    name : str
+        Label.
+    model : {"idm+", "idmts"}
+        The law the parameters are for.
+    source : str
+        Where the numbers come from.
+    bounds : dict of (float, float)
+        Truncation bounds per field (SI).
     """
 
     def __init__(self, name: str, model: str, source: str, marginals: dict[str, _Marginal],
@@ -212,7 +224,24 @@ class DriverPopulation:
     # -- construction -------------------------------------------------------------------------
     @classmethod
     def from_yaml(cls, path_or_name: str | Path) -> DriverPopulation:
-        """Load a population from a YAML path, or a name under ``configs/populations``."""
+        """Load a population from a YAML file.
+
+        Parameters
+        ----------
+        path_or_name : str or Path
+            A path, or a name under ``configs/populations`` (e.g. ``"ngsim_i80"``).
+
+        Returns
+        -------
+        DriverPopulation
+
+        Raises
+        ------
+        ValueError
+            Naming the file and the malformed key.
+        FileNotFoundError
+            For an unknown name, listing the known ones.
+        """
         path = config_path("populations", path_or_name)
         try:
             data = yaml.safe_load(path.read_text())
@@ -228,14 +257,32 @@ class DriverPopulation:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> DriverPopulation:
-        """Build from the mapping of the YAML layout (see the module docstring)."""
+        """Build from a mapping of the YAML layout (see the module docstring).
+
+        Parameters
+        ----------
+        d : mapping
+            The population's keys (``name``, ``model``, ``parameters``, ...).
+
+        Returns
+        -------
+        DriverPopulation
+
+        Raises
+        ------
+        ValueError
+            Naming the malformed or unknown key.
+        """
         if not isinstance(d, Mapping):
             raise ValueError(f"population must be a mapping, got {type(d).__name__}")
         unknown = sorted(set(d) - set(TOP_KEYS))
         if unknown:
             raise ValueError(f"unknown population key(s) {unknown}; allowed {list(TOP_KEYS)}")
         name = str(d.get("name", "population"))
-        model = str(d.get("model", "idmts")).lower().replace("plus", "+")
+        try:
+            model = model_name(d.get("model", "idmts"))
+        except ValueError:
+            model = None
         if model not in POPULATION_MODELS:
             raise ValueError(f"model: {d.get('model')!r} is not one of {list(POPULATION_MODELS)}")
         source = str(d.get("source", ""))
@@ -352,7 +399,20 @@ class DriverPopulation:
         return tuple(f for f in FIELDS if f in self._marginals or f in (self._samples or {}))
 
     def sample(self, n: int, rng: np.random.Generator) -> DriverParams:
-        """Draw ``n`` drivers: a DriverParams with fields of shape (n,), SI units."""
+        """Draw ``n`` drivers.
+
+        Parameters
+        ----------
+        n : int
+            Number of drivers.
+        rng : numpy.random.Generator
+            Source of the draws.
+
+        Returns
+        -------
+        DriverParams
+            Fields of shape (n,), SI.
+        """
         if int(n) != n or n < 0:
             raise ValueError(f"n must be a non-negative integer, got {n!r}")
         n = int(n)
@@ -378,7 +438,18 @@ class DriverPopulation:
             **{f: np.zeros(0) for f in IDM_FIELDS})
 
     def sample_one(self, rng: np.random.Generator) -> DriverParams:
-        """One driver, with scalar fields."""
+        """Draw one driver.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            Source of the draw.
+
+        Returns
+        -------
+        DriverParams
+            Scalar fields, SI.
+        """
         return self.sample(1, rng)[0]
 
     def to_dict(self) -> dict[str, Any]:
@@ -401,7 +472,18 @@ class DriverPopulation:
         return d
 
     def to_yaml(self, path: str | Path) -> Path:
-        """Write the population (SI units) to ``path``; returns the path."""
+        """Write the population (SI units) as YAML.
+
+        Parameters
+        ----------
+        path : str or Path
+            Output file.
+
+        Returns
+        -------
+        Path
+            ``path``.
+        """
         path = Path(path)
         path.write_text(yaml.safe_dump(self.to_dict(), sort_keys=False))
         return path
@@ -411,13 +493,69 @@ class DriverPopulation:
         return f"DriverPopulation(name={self.name!r}, model={self.model!r}, {kind})"
 
 
-def as_population(value: str | Path | Mapping[str, Any] | DriverPopulation) -> DriverPopulation:
-    """A DriverPopulation from a population, a name/path of a YAML file, or a mapping."""
+_CACHE: dict[str, DriverPopulation] = {}
+
+
+def load_population(value: str | Path | Mapping[str, Any] | DriverPopulation) -> DriverPopulation:
+    """A :class:`DriverPopulation` from a population, a YAML name or path, or a mapping.
+
+    Parameters
+    ----------
+    value : str, Path, mapping or DriverPopulation
+        A population (returned as is); a name under ``configs/populations`` or a path of a YAML
+        file (read once, then cached by that name or path); or a mapping of the YAML layout.
+
+    Returns
+    -------
+    DriverPopulation
+
+    Raises
+    ------
+    ValueError
+        For any other type, or a malformed population (the message names the key).
+    FileNotFoundError
+        For an unknown name, listing the known ones.
+    """
     if isinstance(value, DriverPopulation):
         return value
     if isinstance(value, Mapping):
         return DriverPopulation.from_dict(value)
     if isinstance(value, (str, Path)):
-        return DriverPopulation.from_yaml(value)
+        key = str(value)
+        if key not in _CACHE:
+            _CACHE[key] = DriverPopulation.from_yaml(value)
+        return _CACHE[key]
     raise ValueError(f"population must be a name, a path, a mapping or a DriverPopulation; "
                      f"got {type(value).__name__}")
+
+
+as_population = load_population  # former name, kept until every caller uses load_population
+
+
+def check_population(pop: DriverPopulation, model: str, where: str = "population") -> None:
+    """Check that ``pop`` can drive vehicles of ``model``.
+
+    IDMTS vehicles need an IDMTS population (an IDM+ one lacks delta and gamma); IDM+ vehicles
+    take either.
+
+    Parameters
+    ----------
+    pop : DriverPopulation
+        The population.
+    model : str
+        The vehicles' model, ``"idm+"`` or ``"idmts"``.
+    where : str, default "population"
+        Name of the config entry, used in the error message.
+
+    Raises
+    ------
+    ValueError
+        Naming ``where``, the population and both models.
+    """
+    if model_name(model) == "idmts" and pop.model != "idmts":
+        raise ValueError(f"{where}: population {pop.name!r} is for model {pop.model!r}; "
+                         f"IDMTS vehicles need an 'idmts' population")
+
+
+__all__ = ["DISTS", "POPULATION_MODELS", "DriverPopulation", "as_population", "check_population",
+           "load_population"]

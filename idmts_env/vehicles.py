@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -51,33 +50,9 @@ import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
-from .models import S_MIN, DriverParams, law, model_id
-from .population import DriverPopulation, as_population
-
-_POPULATION_CACHE: dict[Any, DriverPopulation] = {}
-
-
-def load_population(value: Any) -> DriverPopulation:
-    """A DriverPopulation from a name/path/mapping/population, cached by name or path."""
-    if isinstance(value, DriverPopulation):
-        return value
-    if isinstance(value, (str, Path)):
-        key = str(value)
-        pop = _POPULATION_CACHE.get(key)
-        if pop is None:
-            pop = _POPULATION_CACHE[key] = as_population(value)
-        return pop
-    if isinstance(value, Mapping):
-        return as_population(value)
-    raise ValueError(f"population must be a name, path, mapping or DriverPopulation, got "
-                     f"{type(value).__name__}")
-
-
-def check_population(pop: DriverPopulation, model: str, where: str = "population") -> None:
-    """IDMTS vehicles need an IDMTS population (an IDM+ one lacks delta and gamma)."""
-    if model == "idmts" and pop.model != "idmts":
-        raise ValueError(f"{where}: population {pop.name!r} is for model {pop.model!r}; "
-                         f"IDMTS vehicles need an 'idmts' population")
+from .models import S_MIN, DriverParams, law, model_id, model_name
+from .models.laws import desired_gap_scalar
+from .population import DriverPopulation, check_population, load_population
 
 
 class DriverVehicle(IDMVehicle):
@@ -155,8 +130,22 @@ class DriverVehicle(IDMVehicle):
 
     def set_driver(self, params: DriverParams, distracted: DriverParams | None = None,
                    preset: bool = True) -> None:
-        """Give this vehicle a driver (scalar DriverParams, SI) and optionally a distracted
-        parameter set; a preset driver survives ``randomize_behavior()``."""
+        """Give this vehicle a driver.
+
+        Parameters
+        ----------
+        params : DriverParams
+            The driver's own parameters (scalar fields, SI).
+        distracted : DriverParams, optional
+            Parameters used while distracted (:meth:`set_distracted`), e.g. paper Table 4.
+        preset : bool, default True
+            Keep this driver through ``randomize_behavior()`` (highway-env calls it on spawn).
+
+        Raises
+        ------
+        ValueError
+            If a parameter set is not a scalar DriverParams.
+        """
         if not isinstance(params, DriverParams) or params.shape != ():
             raise ValueError("driver must be a scalar DriverParams")
         if distracted is not None and (not isinstance(distracted, DriverParams)
@@ -178,7 +167,13 @@ class DriverVehicle(IDMVehicle):
         self.target_speed = float(p.v0)
 
     def set_distracted(self, flag: bool) -> None:
-        """Switch to (True) or back from (False) the distracted parameter set, if any."""
+        """Switch to (``True``) or back from (``False``) the distracted parameter set, if any.
+
+        Parameters
+        ----------
+        flag : bool
+            Whether the driver is distracted now.
+        """
         flag = bool(flag)
         if flag == self.distracted:
             return
@@ -242,21 +237,52 @@ class DriverVehicle(IDMVehicle):
         return acc, reg, s, dv
 
     def acceleration(self, ego_vehicle, front_vehicle=None, rear_vehicle=None) -> float:
-        """Acceleration command (m/s2) of ``ego_vehicle`` behind ``front_vehicle`` (highway-env's
-        signature; also used by MOBIL for neighbours)."""
+        """Acceleration command of ``ego_vehicle`` behind ``front_vehicle``.
+
+        highway-env's signature; MOBIL also calls it to predict neighbours.
+
+        Parameters
+        ----------
+        ego_vehicle : Vehicle
+            The vehicle whose acceleration is wanted (this one, or a neighbour).
+        front_vehicle : Vehicle, optional
+            Its leader; ``None`` for a free road.
+        rear_vehicle : Vehicle, optional
+            Ignored (part of highway-env's signature).
+
+        Returns
+        -------
+        float
+            Acceleration (m/s2), before the clipping of :meth:`act`.
+        """
         if not ego_vehicle or not isinstance(ego_vehicle, Vehicle):
             return 0.0
         return self._law(ego_vehicle, front_vehicle)[0]
 
     def desired_gap(self, ego_vehicle, front_vehicle=None, projected: bool = True) -> float:
-        """Desired centre-to-centre distance (m): s* of Eq. (8) with the max, plus half of both
-        lengths (highway-env compares it with ``lane_distance_to``)."""
+        """Desired centre-to-centre distance: s* of Eq. (8) with the max, plus half of both lengths.
+
+        highway-env compares it with ``lane_distance_to``, a centre-to-centre distance.
+
+        Parameters
+        ----------
+        ego_vehicle : Vehicle
+            The following vehicle.
+        front_vehicle : Vehicle, optional
+            Its leader.
+        projected : bool, default True
+            Ignored (part of highway-env's signature).
+
+        Returns
+        -------
+        float
+            Distance (m).
+        """
         p = ego_vehicle.driver if isinstance(ego_vehicle, DriverVehicle) else self.driver
         v = max(float(ego_vehicle.speed), 0.0)
         dv = v - float(front_vehicle.speed) if front_vehicle is not None else 0.0
-        z = v * p.T + v * dv / (2.0 * math.sqrt(p.a * p.b))
         half = 0.5 * (ego_vehicle.LENGTH + (front_vehicle.LENGTH if front_vehicle else 0.0))
-        return p.s0 + max(z, 0.0) + half
+        return desired_gap_scalar(v, dv, float(p.a), float(p.b), float(p.s0), float(p.T)) + half
 
     def act(self, action: dict | str | None = None) -> None:
         """MOBIL lane change and steering as IDMVehicle; acceleration from the law."""
@@ -285,7 +311,13 @@ class DriverVehicle(IDMVehicle):
         Vehicle.act(self, {"steering": steering, "acceleration": acc})
 
     def step(self, dt: float) -> None:
-        """Advance by ``dt`` (s) with highway-env's integrator, never below zero speed."""
+        """Advance by ``dt`` with highway-env's integrator, never below zero speed.
+
+        Parameters
+        ----------
+        dt : float
+            Time step (s).
+        """
         if not self.crashed and dt > 0:
             floor = -max(float(self.speed), 0.0) / dt
             if self.action["acceleration"] < floor:
@@ -316,14 +348,31 @@ def _ident(text: str) -> str:
 
 
 def population_class(population: Any, model: str | None = None) -> type[DriverVehicle]:
-    """A vehicle class drawing its drivers from ``population`` (name, path, mapping or
-    DriverPopulation); ``model`` defaults to the population's own ("idm+" | "idmts").
+    """A vehicle class drawing its drivers from ``population``.
 
     For a population name of ``configs/populations`` the class is also reachable by dotted
     path ``idmts_env.vehicles.<IDMTSVehicle|IDMPlusVehicle>__<name>``, e.g. as highway-env's
-    ``other_vehicles_type``."""
+    ``other_vehicles_type``.
+
+    Parameters
+    ----------
+    population : str, Path, mapping or DriverPopulation
+        Anything :func:`idmts_env.population.load_population` accepts.
+    model : {"idm+", "idmts"}, optional
+        The vehicles' law; default the population's own.
+
+    Returns
+    -------
+    type
+        A subclass of :class:`IDMPlusVehicle` or :class:`IDMTSVehicle` (one per population).
+
+    Raises
+    ------
+    ValueError
+        For another model, or an IDMTS class on an IDM+ population.
+    """
     pop = load_population(population)
-    model = (model or pop.model).lower().replace("plus", "+")
+    model = model_name(model or pop.model)
     if model not in _BASES:
         raise ValueError(f"model must be 'idm+' or 'idmts', got {model!r}")
     check_population(pop, model)
@@ -394,6 +443,5 @@ def __getattr__(name: str) -> Any:
 __all__ = [
     "DriverVehicle", "IDMPlusVehicle", "IDMTSVehicle", "NGSIMIDMPlusVehicle",
     "NGSIMIDMTSVehicle", "SimulatorDistractedIDMPlusVehicle", "SimulatorDistractedIDMTSVehicle",
-    "SimulatorNormalIDMPlusVehicle", "SimulatorNormalIDMTSVehicle", "check_population",
-    "load_population", "population_class",
+    "SimulatorNormalIDMPlusVehicle", "SimulatorNormalIDMTSVehicle", "population_class",
 ]

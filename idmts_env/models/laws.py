@@ -184,6 +184,13 @@ def kernel_model_id(model: str | int, gamma: ArrayLike) -> int:
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
+def desired_gap_scalar(v, dv, a, b, s0, T):  # pragma: no cover - compiled
+    """s* = s0 + max(0, v T + v dv / (2 sqrt(a b))) (m) of one driver, compiled; see
+    :func:`desired_gap`. ``v`` >= 0 (m/s), ``dv = v - v_leader`` (m/s), SI parameters."""
+    return s0 + max(v * T + v * dv / (2.0 * math.sqrt(a * b)), 0.0)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pragma: no cover
     """Acceleration (m/s2) and regime id of one driver; the single implementation of the laws.
 
@@ -202,8 +209,7 @@ def law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pr
     r = v / v0
     r2 = r * r
     free = 1.0 - r2 * r2
-    z = v * T + v * dv / (2.0 * math.sqrt(a * b))
-    q = (s0 + max(z, 0.0)) / s
+    q = desired_gap_scalar(v, dv, a, b, s0, T) / s
     follow = 1.0 - q * q
     if model == IDM:
         return a * (free + follow - 1.0), (CFR if q * q > r2 * r2 else FDR)
@@ -235,6 +241,11 @@ def _acc_ufunc(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity)
 )
 def _reg_ufunc(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # noqa: E501
     return law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity)[1]
+
+
+@nb.vectorize(["float64(float64, float64, float64, float64, float64, float64)"], cache=True)
+def _gap_ufunc(v, dv, a, b, s0, T):  # pragma: no cover - compiled
+    return desired_gap_scalar(v, dv, a, b, s0, T)
 
 
 def _capacity(params: DriverParams, capacity: ArrayLike | None) -> Any:
@@ -377,8 +388,7 @@ def desired_gap(v: ArrayLike, dv: ArrayLike, params: DriverParams) -> np.ndarray
         s* (m).
     """
     v = np.maximum(np.asarray(v, dtype=float), 0.0)
-    z = v * params.T + v * np.asarray(dv, dtype=float) / (2.0 * np.sqrt(params.a * params.b))
-    return params.s0 + np.maximum(z, 0.0)
+    return _gap_ufunc(v, dv, params.a, params.b, params.s0, params.T)
 
 
 def max_admissible_delta(

@@ -7,6 +7,7 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 KMH = 1.0 / 3.6
 """One km/h in m/s."""
@@ -24,6 +25,7 @@ UNITS: dict[str, str] = {
     "a": "m/s2", "b": "m/s2", "s0": "m", "v0": "m/s", "T": "s",
     "delta": "-", "gamma": "-", "capacity": "TC",
 }
+"""Unit of each field ("-": dimensionless; "TC": units of nominal task capacity)."""
 
 TABLE2_BOUNDS: dict[str, tuple[float, float]] = {
     "a": (0.5, 4.0),
@@ -60,28 +62,37 @@ def _describe(name: str) -> str:
 class DriverParams:
     """Parameters of one driver, or of a batch of drivers when fields are arrays.
 
-    Attributes (SI units):
-        a: maximum acceleration, m/s2 (> 0).
-        b: comfortable deceleration, m/s2 (> 0).
-        s0: minimum (standstill) gap, m (>= 0).
-        v0: desired speed, m/s (> 0). Use :meth:`from_kmh` for km/h.
-        T: desired time headway, s (> 0).
-        delta: risk sensitivity of IDMTS, 0 <= delta < 1 (higher = more risk-averse).
-        gamma: smoothness exponent of the IDMTS adaptation term (> 0).
-        capacity: driver task capacity in units of nominal capacity (> 0; 1 = nominal).
-
     Fields broadcast against each other: ``DriverParams(a=np.ones(5), ...)`` describes five
     drivers. A value outside its domain raises ``ValueError`` naming the field and the range.
+
+    Parameters
+    ----------
+    a : array_like
+        Maximum acceleration (m/s2), > 0.
+    b : array_like
+        Comfortable deceleration (m/s2), > 0.
+    s0 : array_like
+        Minimum (standstill) gap (m), >= 0.
+    v0 : array_like
+        Desired speed (m/s), > 0; :meth:`from_kmh` takes km/h.
+    T : array_like
+        Desired time headway (s), > 0.
+    delta : array_like, default 0
+        Risk sensitivity of IDMTS (dimensionless), 0 <= delta < 1; higher is more risk-averse.
+    gamma : array_like, default 1
+        Smoothness exponent of the IDMTS adaptation term (dimensionless), > 0.
+    capacity : array_like, default 1
+        Task capacity (units of nominal task capacity), > 0.
     """
 
-    a: Any
-    b: Any
-    s0: Any
-    v0: Any
-    T: Any
-    delta: Any = 0.0
-    gamma: Any = 1.0
-    capacity: Any = 1.0
+    a: ArrayLike
+    b: ArrayLike
+    s0: ArrayLike
+    v0: ArrayLike
+    T: ArrayLike
+    delta: ArrayLike = 0.0
+    gamma: ArrayLike = 1.0
+    capacity: ArrayLike = 1.0
 
     def __post_init__(self) -> None:
         for name in FIELDS:
@@ -108,13 +119,40 @@ class DriverParams:
 
     # -- construction -------------------------------------------------------------------------
     @classmethod
-    def from_kmh(cls, *, v0_kmh: Any, **kwargs: Any) -> DriverParams:
-        """Build from a desired speed in km/h (as in the paper's tables)."""
+    def from_kmh(cls, *, v0_kmh: ArrayLike, **kwargs: Any) -> DriverParams:
+        """Build from a desired speed in km/h, as the paper's tables give it.
+
+        Parameters
+        ----------
+        v0_kmh : array_like
+            Desired speed (km/h).
+        **kwargs
+            The other fields (SI).
+
+        Returns
+        -------
+        DriverParams
+        """
         return cls(v0=np.asarray(v0_kmh, dtype=float) * KMH, **kwargs)
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> DriverParams:
-        """Build from a mapping; unknown keys raise ``ValueError`` naming them."""
+        """Build from a mapping of field names to values (SI); ``None`` values take defaults.
+
+        Parameters
+        ----------
+        values : mapping
+            Field -> value.
+
+        Returns
+        -------
+        DriverParams
+
+        Raises
+        ------
+        ValueError
+            Naming unknown or missing fields.
+        """
         unknown = sorted(set(values) - set(FIELDS))
         if unknown:
             raise ValueError(f"unknown DriverParams field(s) {unknown}; expected {list(FIELDS)}")
@@ -125,7 +163,17 @@ class DriverParams:
 
     @classmethod
     def stack(cls, drivers: list[DriverParams]) -> DriverParams:
-        """Stack scalar drivers into a batch of shape (len(drivers),)."""
+        """Stack scalar drivers into a batch of shape (len(drivers),).
+
+        Parameters
+        ----------
+        drivers : list of DriverParams
+            Scalar drivers.
+
+        Returns
+        -------
+        DriverParams
+        """
         if not drivers:
             raise ValueError("DriverParams.stack needs at least one driver")
         return cls(**{n: np.array([float(getattr(d, n)) for d in drivers]) for n in FIELDS})
@@ -147,13 +195,34 @@ class DriverParams:
         return self.shape[0]
 
     def broadcast_to(self, shape: tuple[int, ...]) -> DriverParams:
-        """All fields as float arrays of ``shape`` (read-only views)."""
+        """All fields as float arrays of ``shape`` (read-only views).
+
+        Parameters
+        ----------
+        shape : tuple of int
+            Target shape, broadcast-compatible with :attr:`shape`.
+
+        Returns
+        -------
+        DriverParams
+        """
         return DriverParams(
             **{n: np.broadcast_to(np.asarray(getattr(self, n), float), shape) for n in FIELDS}
         )
 
     def arrays(self, shape: tuple[int, ...] | None = None) -> dict[str, np.ndarray]:
-        """Contiguous float64 copies of the fields broadcast to ``shape`` (default own shape)."""
+        """Contiguous float64 copies of the fields broadcast to ``shape``.
+
+        Parameters
+        ----------
+        shape : tuple of int, optional
+            Target shape; default :attr:`shape`.
+
+        Returns
+        -------
+        dict of numpy.ndarray
+            Field -> array (SI).
+        """
         shape = self.shape if shape is None else shape
         return {
             n: np.ascontiguousarray(np.broadcast_to(np.asarray(getattr(self, n), float), shape))
@@ -165,7 +234,22 @@ class DriverParams:
         return DriverParams(**{n: np.asarray(getattr(b, n))[index] for n in FIELDS})
 
     def replace(self, **changes: Any) -> DriverParams:
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes
+            Field -> new value (SI).
+
+        Returns
+        -------
+        DriverParams
+
+        Raises
+        ------
+        ValueError
+            Naming unknown fields or values out of range.
+        """
         unknown = sorted(set(changes) - set(FIELDS))
         if unknown:
             raise ValueError(f"unknown DriverParams field(s) {unknown}")

@@ -14,6 +14,7 @@ from typing import Any
 
 import numba as nb
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..models.laws import kernel_model_id, law
 from ..models.params import FIELDS, DriverParams
@@ -117,22 +118,56 @@ def batch_gap_sse(
     t: np.ndarray,
     leader_x: np.ndarray,
     leader_v: np.ndarray,
-    leader_length: Any,
+    leader_length: ArrayLike,
     obs_gap: np.ndarray,
-    x0: Any,
-    v0: Any,
-    start: Any = 0,
-    stop: Any = None,
-    demand: Any = 0.0,
+    x0: ArrayLike,
+    v0: ArrayLike,
+    start: ArrayLike = 0,
+    stop: ArrayLike | None = None,
+    demand: ArrayLike = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Sum of squared gap errors of K parameter sets on each of P trajectories.
+    """Sum of squared gap errors of K parameter sets on each of P trajectories (Eqs. 40-43).
 
-    Arrays of time have shape (P, N) (padded; only ``start <= k < stop`` is read). ``params``
-    fields have shape (P, K) or (K,) (the same K candidates on every trajectory). The follower
-    starts at ``start[p]`` from ``x0``, ``v0`` (shape (P,): per trajectory, or (P, K)).
-    Returns ``sse`` (P, K) in m2, the number of samples per trajectory ``n`` (P,)
-    (RMSE = sqrt(sse / n)), and the smallest simulated gap ``min_gap`` (P, K) in m (<= 0:
-    a collision)."""
+    The calibration objective: all candidates and all trajectories in one compiled call.
+
+    Parameters
+    ----------
+    model : {"idm", "idm+", "idmts"}
+        The law.
+    params : DriverParams or dict of numpy.ndarray
+        Fields of shape (P, K), or (K,) for the same K candidates on every trajectory (SI).
+    t : numpy.ndarray
+        Times (s), shape (P, N), padded; only ``start <= k < stop`` is read.
+    leader_x : numpy.ndarray
+        Leader front position (m), shape (P, N).
+    leader_v : numpy.ndarray
+        Leader speed (m/s), shape (P, N).
+    leader_length : array_like
+        Leader length (m), shape (P,).
+    obs_gap : numpy.ndarray
+        Observed bumper-to-bumper gap (m), shape (P, N).
+    x0, v0 : array_like
+        Follower front position (m) and speed (m/s) at ``start``, shape (P,) or (P, K).
+    start, stop : array_like, optional
+        First and one-past-last sample of each trajectory's window, shape (P,); default the
+        whole padded length.
+    demand : array_like, default 0
+        Secondary-task demand (units of nominal task capacity), broadcast to (P, N).
+
+    Returns
+    -------
+    sse : numpy.ndarray
+        Sum of squared gap errors (m2), shape (P, K).
+    n : numpy.ndarray
+        Samples per trajectory, shape (P,): RMSE = sqrt(sse / n).
+    min_gap : numpy.ndarray
+        Smallest simulated gap (m), shape (P, K); <= 0 means a collision.
+
+    Raises
+    ------
+    ValueError
+        Unless 0 <= start < stop <= N for every trajectory.
+    """
     tt, lx, lv, dem, ob = _time_arrays(t, leader_x, leader_v, demand, obs_gap)
     P, N = lx.shape
     pa = params.arrays() if isinstance(params, DriverParams) else params
@@ -159,12 +194,26 @@ def batch_gap_sse(
 
 @dataclass(frozen=True)
 class Trajectory:
-    """Simulated follower; arrays have the batch shape followed by time (padding: NaN, -1).
+    """Simulated followers; arrays have the batch shape followed by time (padding NaN, -1).
 
-    Attributes: ``t`` (s), ``x`` front position (m), ``v`` (m/s), ``gap`` bumper-to-bumper gap
-    to the leader (m), ``acc`` acceleration applied over [t_k, t_k+1] (m/s2), ``regime``
-    (0 FDR, 1 CFR, 2 BAR), ``collided`` (batch shape; gap <= 0 at some step) and
-    ``first_collision`` (index of the first such step, -1 if none).
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Time (s).
+    x : numpy.ndarray
+        Front position (m).
+    v : numpy.ndarray
+        Speed (m/s).
+    gap : numpy.ndarray
+        Bumper-to-bumper gap to the leader (m).
+    acc : numpy.ndarray
+        Acceleration applied over [t_k, t_k+1] (m/s2).
+    regime : numpy.ndarray
+        0 FDR, 1 CFR, 2 BAR (-1 in padding).
+    collided : numpy.ndarray
+        Batch shape: whether the gap reached 0 at some step.
+    first_collision : numpy.ndarray
+        Index of the first step with gap <= 0, -1 if none.
     """
 
     t: np.ndarray
@@ -177,7 +226,18 @@ class Trajectory:
     first_collision: np.ndarray
 
     def rmse(self, obs_gap: np.ndarray) -> np.ndarray:
-        """RMSE (m) of the simulated gap against ``obs_gap`` over the valid samples (Eq. 43)."""
+        """RMSE of the simulated gap against ``obs_gap`` over the valid samples (Eq. 43).
+
+        Parameters
+        ----------
+        obs_gap : numpy.ndarray
+            Observed gap (m), broadcastable to ``gap``.
+
+        Returns
+        -------
+        numpy.ndarray
+            RMSE (m), batch shape.
+        """
         err = self.gap - np.asarray(obs_gap, float)
         return np.sqrt(np.nanmean(err**2, axis=-1))
 
@@ -185,25 +245,55 @@ class Trajectory:
 def follow_leader(
     model: str,
     params: DriverParams,
-    t: Any,
-    leader_x: Any,
-    leader_v: Any,
-    leader_length: Any,
-    x0: Any,
-    v0: Any,
-    demand: Any = 0.0,
-    n_steps: Any = None,
+    t: ArrayLike,
+    leader_x: ArrayLike,
+    leader_v: ArrayLike,
+    leader_length: ArrayLike,
+    x0: ArrayLike,
+    v0: ArrayLike,
+    demand: ArrayLike = 0.0,
+    n_steps: ArrayLike | None = None,
 ) -> Trajectory:
-    """Simulate followers of ``model`` behind observed leaders (one ballistic scheme, v >= 0).
+    """Simulate followers behind observed leaders (the one ballistic scheme, v >= 0).
 
-    ``t``, ``leader_x`` (front position, m), ``leader_v`` (m/s) and ``demand`` have shape
-    (*T, N) with T the trajectory batch (``()`` for one leader); ``leader_length`` (m) has
-    shape T. Trajectories of unequal length are padded to N and ``n_steps`` (shape T) gives
-    each one's valid length; trailing NaN in ``leader_x`` are detected as padding too.
-    ``params`` fields broadcast with T into the batch shape, e.g. fields of shape (K,) with
-    one leader give one row per parameter set, fields of shape (K, 1) with P leaders give
-    (K, P). ``x0`` (front position, m) and ``v0`` (m/s) broadcast to the batch shape. The
-    step size is t[k+1] - t[k] (0.1 s for NGSIM)."""
+    The states at t_k drive the step to t_k+1; the step size is t[k+1] - t[k] (0.1 s for
+    NGSIM). ``params`` fields broadcast with the trajectory batch shape T: fields of shape (K,)
+    with one leader give one row per parameter set, fields of shape (K, 1) with P leaders give
+    (K, P).
+
+    Parameters
+    ----------
+    model : {"idm", "idm+", "idmts"}
+        The law.
+    params : DriverParams
+        Driver parameters (SI).
+    t : array_like
+        Times (s), shape (*T, N); T is ``()`` for one leader.
+    leader_x : array_like
+        Leader front position (m), shape (*T, N); trailing NaN mark padding.
+    leader_v : array_like
+        Leader speed (m/s), shape (*T, N).
+    leader_length : array_like
+        Leader length (m), shape T.
+    x0 : array_like
+        Follower front position at t[0] (m), broadcast to the batch shape.
+    v0 : array_like
+        Follower speed at t[0] (m/s), >= 0, broadcast to the batch shape.
+    demand : array_like, default 0
+        Secondary-task demand over time (units of nominal task capacity), shape (*T, N).
+    n_steps : array_like, optional
+        Valid samples of each padded trajectory, shape T.
+
+    Returns
+    -------
+    Trajectory
+        Arrays of the batch shape followed by N.
+
+    Raises
+    ------
+    ValueError
+        For a trajectory without a valid sample, or a non-finite or negative initial state.
+    """
     lx = np.asarray(leader_x, float)
     tshape = lx.shape[:-1]
     N = lx.shape[-1]

@@ -12,7 +12,24 @@ import numba as nb
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def ballistic(x, v, acc, dt):  # pragma: no cover - compiled
-    """Advance one vehicle by ``dt`` (s) at constant ``acc`` (m/s2); returns (x, v)."""
+    """Advance one vehicle by ``dt`` at constant ``acc``.
+
+    Parameters
+    ----------
+    x : float
+        Position (m).
+    v : float
+        Speed (m/s), >= 0.
+    acc : float
+        Acceleration over the step (m/s2).
+    dt : float
+        Step (s).
+
+    Returns
+    -------
+    tuple of float
+        Position (m) and speed (m/s) after the step.
+    """
     v_new = v + acc * dt
     if v_new < 0.0:
         return x + v * v / (2.0 * max(-acc, 1e-12)), 0.0
