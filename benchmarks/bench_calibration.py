@@ -3,7 +3,7 @@ optimiser quality. Prints its figures; asserts nothing about time.
 
     .venv/bin/python benchmarks/bench_calibration.py [--quick] [--skip scale,mealpy,quality]
 
-1. Paper scale: all paper_filter pairs of ../shared/data/ngsim_i80_pairs.csv.gz (115), IDM+ and
+1. Paper scale: all paper_filter pairs of data/ngsim_i80_pairs.csv.gz (115), IDM+ and
    IDMTS, population 200 x 100 iterations, ``idmts calibrate --workers 2``.
 2. Side by side on 3 pairs: the same calibration written the usual way (mealpy's OriginalWOA,
    one objective call per whale, the follower simulated by a scalar Python time loop) against
@@ -34,7 +34,7 @@ for _k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared" / "data" / "ngsim_i80_pairs.csv.gz"
+FULL_DATA = ROOT / "data" / "ngsim_i80_pairs.csv.gz"
 
 
 def versions() -> str:
@@ -70,7 +70,7 @@ def paper_scale(workers: int) -> None:
           f"iterations, --workers {workers}")
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
-        rc = main(["calibrate", "--data", str(SHARED), "--filter", "paper", "--workers",
+        rc = main(["calibrate", "--data", str(FULL_DATA), "--filter", "paper", "--workers",
                    str(workers), "--out", out, "--no-progress"])
         wall = time.perf_counter() - t0
         import pandas as pd
@@ -78,7 +78,7 @@ def paper_scale(workers: int) -> None:
     n_steps = 0.0
     from idmts_env.calibration.data import load_pairs
     from idmts_env.calibration.pipeline import split_index
-    b = load_pairs(SHARED, paper_filter=True)
+    b = load_pairs(FULL_DATA, paper_filter=True)
     n_steps = float(split_index(b.n).sum()) * 200 * 100 * 2
     print(f"exit status {rc}; wall time {wall:.1f} s for {len(params)} pair-models "
           f"(target <= 120 s, aim 30 s); WOA alone: {n_steps:.2e} follower-steps "
@@ -172,7 +172,7 @@ def mealpy_comparison(quick: bool) -> None:
         split_index,
     )
 
-    b = load_pairs(SHARED if SHARED.exists() else None, paper_filter=SHARED.exists())
+    b = load_pairs(FULL_DATA, paper_filter=True)
     b = b.subset([0, 1, 2])
     kcal = split_index(b.n)
     print("\n## 2. Side by side on 3 pairs (pop 200 x 100 iterations per pair and model)")
@@ -252,8 +252,8 @@ def quality(quick: bool, workers: int) -> None:
     n_pairs = 6 if quick else 20
     ref_iters = 300 if quick else 1000
     seeds = (1, 2) if quick else (1, 2, 3)
-    path = SHARED if SHARED.exists() else None
-    ids = load_pairs(path, paper_filter=path is not None).pair_id[:n_pairs].tolist()
+    path = FULL_DATA
+    ids = load_pairs(path, paper_filter=True).pair_id[:n_pairs].tolist()
     methods = {"woa (paper, plain)": dict(method="woa", islands=1),
                "woa+polish (default)": dict(),
                "woa+polish (default, seed 1)": dict(seed=1),
@@ -289,9 +289,7 @@ def main() -> int:
     a = ap.parse_args()
     skip = set(a.skip.split(","))
     print("# bench_calibration\n" + versions())
-    if not SHARED.exists():
-        print(f"{SHARED} not found: parts 1 and 3 use the bundled sample instead")
-    if "scale" not in skip and SHARED.exists():
+    if "scale" not in skip:
         paper_scale(a.workers)
     if "mealpy" not in skip:
         mealpy_comparison(a.quick)

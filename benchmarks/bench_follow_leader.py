@@ -5,7 +5,7 @@ pairs, the batch a Whale Optimization iteration evaluates during calibration, on
 Prints follower-steps per second for each model and the kernels' two entry points
 (`batch_gap_sse`, the calibration objective; `follow_leader`, full trajectories recorded).
 
-    python benchmarks/bench_follow_leader.py [--data ../shared/data/ngsim_i80_pairs.csv.gz]
+    python benchmarks/bench_follow_leader.py [--data data/ngsim_i80_pairs.csv.gz]
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import pandas as pd  # noqa: E402
 from idmts_env.models import TABLE2_BOUNDS, DriverParams  # noqa: E402
 from idmts_env.sim import batch_gap_sse, follow_leader  # noqa: E402
 
-DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "data" / "ngsim_i80_pairs.csv.gz"
+DEFAULT = Path(__file__).resolve().parents[1] / "data" / "ngsim_i80_pairs.csv.gz"
 
 
 def padded(df: pd.DataFrame, n_pairs: int) -> dict[str, np.ndarray]:
