@@ -8,9 +8,12 @@ import pandas as pd
 import pytest
 import yaml
 
+from idmts_env.calibration.command import DEFAULTS
 from idmts_env.calibration.data import load_pairs
 from idmts_env.calibration.pipeline import RESULT_COLUMNS, CalibrationSettings, calibrate
+from idmts_env.calibration.settings import RUN_DEFAULTS
 from idmts_env.cli import main
+from idmts_env.paths import config_path
 
 TINY = ["--pairs", "0,36,60,64,66", "--pop", "8", "--iters", "3", "--islands", "2",
         "--polish-starts", "2", "--polish-maxfev", "60", "--no-progress",
@@ -139,3 +142,10 @@ def test_run_manifest_records_settings(tmp_path):
     params = pd.read_csv(out / "params.csv")
     g = params[params.model == "idmts"].gamma
     assert g.between(1, 6).all() and not np.allclose(g, np.rint(g))
+
+
+def test_default_config_lists_the_settings_defaults():
+    cfg = yaml.safe_load(config_path("calibration", "default").read_text())
+    cfg = {k.replace("-", "_"): v for k, v in cfg.items()}
+    assert cfg == DEFAULTS
+    assert DEFAULTS == {**RUN_DEFAULTS, **CalibrationSettings().to_dict()}

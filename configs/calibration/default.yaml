@@ -1,5 +1,7 @@
 # Defaults of `idmts calibrate` (flags override them). Paper setting: WOA, population 200,
-# 100 iterations (Kashifi, IDMTS paper, §5.3); bounds of Table 2.
+# 100 iterations (Kashifi, IDMTS paper, §5.3); bounds of Table 2. The defaults are defined in
+# idmts_env/calibration/settings.py (CalibrationSettings, RUN_DEFAULTS); a test checks that
+# this file lists the same values.
 models: idm+,idmts
 pop: 200
 iters: 100

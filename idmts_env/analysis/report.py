@@ -12,12 +12,13 @@ from typing import Any
 
 import numpy as np
 
+from ..calibration.paper import paper_mean_params
 from ..models import KMH
 from . import plots
 from .equilibrium import fig2_data, fig3_data
 from .scenario import adaptation_table, fig1_data
 from .stability import fig4_data, fig5_data
-from .tables import comparison_table, paper_mean_params, read_params, summarize
+from .tables import comparison_table, read_params, summarize
 from .trajectories import fig9_data
 
 FIG5_DRIVER = {k: v for k, v in paper_mean_params("5").items() if k in ("a", "s0", "T")}

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ..calibration.paper import paper_mean_params
 from ..models import (
     KMH,
     DriverParams,
@@ -22,7 +23,6 @@ from ..models import (
     task_saturation,
 )
 from ..sim import follow_leader
-from .tables import paper_mean_params
 
 FIG1_DRIVER = DriverParams(a=1.0, b=1.5, s0=2.0, v0=90.0 * KMH, T=1.2, delta=0.8, gamma=3.0)
 """Fig. 1 driver: the Fig. 3 set (a 1.0, b 1.5, s0 2 m, T 1.2 s, gamma 3) with v0 90 km/h."""

@@ -2,7 +2,7 @@
 the observed leader with calibrated parameters (one row per pair and model of ``params.csv``).
 
 As in calibration, the first 70 % of a pair (calibration part) is simulated from the observed
-state at its first sample and the last 30 % (validation part) from the observed state at the
+state at its first sample and the rest (validation part) from the observed state at the
 split (step 0.1 s, :func:`idmts_env.sim.follow_leader`); the RMSE of the simulated gap (Eq. 43)
 over each part is recomputed and compared with ``params.csv``.
 """
@@ -14,33 +14,59 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..models import DriverParams
+from ..calibration.data import PairBatch
+from ..calibration.pipeline import split_index
+from ..models import IDM_FIELDS, IDMTS, DriverParams, model_id
 from ..sim import follow_leader
-
-CAL_FRACTION = 0.7
+from .tables import COMPARED
 
 
 def params_of(row: pd.Series) -> DriverParams:
-    """DriverParams of one ``params.csv`` row (SI; IDM+ rows get delta 0, gamma 1)."""
-    d = {k: float(row[k]) for k in ("a", "b", "s0", "v0", "T")}
-    if str(row["model"]) == "idmts":
+    """Driver parameters of one ``params.csv`` row.
+
+    Parameters
+    ----------
+    row : pandas.Series
+        A row with the model and its parameters (SI units).
+
+    Returns
+    -------
+    DriverParams
+        IDM and IDM+ rows get delta 0 and gamma 1.
+    """
+    d = {k: float(row[k]) for k in IDM_FIELDS}
+    if model_id(str(row["model"])) == IDMTS:
         d.update(delta=float(row["delta"]), gamma=float(row["gamma"]))
     return DriverParams(**d)
 
 
-def split_index(n: int, cal_fraction: float = CAL_FRACTION) -> int:
-    """First validation sample, round(cal_fraction n) kept within [2, n - 2] (as calibration)."""
-    return int(np.clip(np.rint(n * cal_fraction), 2, n - 2))
+def simulate_pair(batch: PairBatch, i: int, model: str, params: DriverParams
+                  ) -> dict[str, Any]:
+    """Simulate one pair as calibration scores it.
 
+    The calibration part is simulated from the observed state at the first sample, the
+    validation part again from the observed state at its first sample
+    (:func:`idmts_env.calibration.pipeline.split_index`).
 
-def simulate_pair(batch: Any, i: int, model: str, params: DriverParams) -> dict[str, np.ndarray]:
-    """Simulate pair ``i`` of a :class:`~idmts_env.calibration.data.PairBatch` with ``model``
-    as calibration scores it: the calibration part from the observed state at the first sample,
-    the validation part (last 30 %) again from the observed state at its first sample.
+    Parameters
+    ----------
+    batch : PairBatch
+        The pairs.
+    i : int
+        Position of the pair in ``batch``.
+    model : str
+        Model name.
+    params : DriverParams
+        The driver (SI units).
 
-    Returns ``x``, ``v``, ``gap``, ``regime`` (whole pair) and ``rmse_cal``/``rmse_val`` (m)."""
+    Returns
+    -------
+    dict of str to Any
+        ``x`` (m), ``v`` (m/s), ``gap`` (m), ``regime`` over the whole pair, ``rmse_cal`` and
+        ``rmse_val`` (m) and ``collided``.
+    """
     n = int(batch.n[i])
-    k = split_index(n)
+    k = int(split_index(n))
     parts = []
     for lo, hi in ((0, k), (k, n)):
         parts.append(follow_leader(
@@ -57,7 +83,19 @@ def simulate_pair(batch: Any, i: int, model: str, params: DriverParams) -> dict[
 
 
 def rmse_by_pair(df: pd.DataFrame) -> pd.DataFrame:
-    """One row per pair calibrated with both models: rmse_cal/rmse_val of IDM+ and IDMTS."""
+    """Calibration and validation RMSE of IDM+ and IDMTS side by side.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        ``params.csv`` rows.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per pair calibrated with both models: ``rmse_cal_idm+``, ``rmse_cal_idmts``,
+        ``rmse_val_idm+``, ``rmse_val_idmts`` (m).
+    """
     w = df.pivot_table(index="pair_id", columns="model", values=["rmse_cal", "rmse_val"],
                        aggfunc="first")
     w.columns = [f"{a}_{b}" for a, b in w.columns]
@@ -68,8 +106,23 @@ def rmse_by_pair(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def representative_pairs(df: pd.DataFrame, n: int = 2) -> list[tuple[int, str]]:
-    """Pairs to plot, with the reason: the pair where IDMTS improves most on IDM+ (calibration
-    RMSE), then the pair whose IDMTS RMSE is the median, then the next largest improvements."""
+    """Pairs to plot, chosen by rule, with the reason.
+
+    The pair where IDMTS improves most on IDM+ (calibration RMSE), then the pair whose IDMTS
+    RMSE is the median, then the next largest improvements.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        ``params.csv`` rows.
+    n : int
+        Pairs to choose.
+
+    Returns
+    -------
+    list of (int, str)
+        Pair id and reason.
+    """
     w = rmse_by_pair(df)
     if not len(w):
         return []
@@ -87,14 +140,29 @@ def representative_pairs(df: pd.DataFrame, n: int = 2) -> list[tuple[int, str]]:
     return chosen[:n]
 
 
-def fig9_data(df: pd.DataFrame, batch: Any, pairs: list[tuple[int, str]] | None = None,
+def fig9_data(df: pd.DataFrame, batch: PairBatch, pairs: list[tuple[int, str]] | None = None,
               n: int = 2) -> dict[str, Any]:
-    """Observed vs simulated position, gap and speed for representative pairs.
+    """Observed vs simulated position, gap and speed for representative pairs (Figs. 9-10).
 
-    ``df``: params.csv rows; ``batch``: the pairs' trajectories. Returns ``pairs``: a list of
-    dicts with ``pair_id``, ``reason``, ``t``, ``leader_x``, ``follower_x``, ``gap``,
-    ``follower_v``, ``leader_v`` (observed), ``k_cal`` (first validation sample) and per model
-    the simulation of :func:`simulate_pair` plus the ``params`` and the RMSE of params.csv."""
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        ``params.csv`` rows.
+    batch : PairBatch
+        The pairs' trajectories.
+    pairs : list of (int, str) or None
+        Pair ids and reasons to show; None: :func:`representative_pairs`.
+    n : int
+        Pairs to choose when ``pairs`` is None.
+
+    Returns
+    -------
+    dict of str to Any
+        ``pairs``: a list of dicts with ``pair_id``, ``reason``, ``t`` (s), ``leader_x``,
+        ``follower_x``, ``gap`` (m), ``follower_v``, ``leader_v`` (m/s, observed), ``k_cal``
+        (first validation sample) and per model the simulation of :func:`simulate_pair` with
+        its ``params`` and the RMSEs of params.csv; ``rmse``: :func:`rmse_by_pair`.
+    """
     available = set(int(p) for p in batch.pair_id)
     sub = df[df["pair_id"].astype(int).isin(available)]
     pairs = representative_pairs(sub, n) if pairs is None else pairs
@@ -107,8 +175,8 @@ def fig9_data(df: pd.DataFrame, batch: Any, pairs: list[tuple[int, str]] | None 
             "pair_id": pid, "reason": why, "t": batch.t[i, :m], "leader_x": batch.leader_x[i, :m],
             "follower_x": batch.follower_x[i, :m], "gap": batch.gap[i, :m],
             "follower_v": batch.follower_v[i, :m], "leader_v": batch.leader_v[i, :m],
-            "k_cal": split_index(m), "models": {}}
-        for model in ("idm+", "idmts"):
+            "k_cal": int(split_index(m)), "models": {}}
+        for model in COMPARED:
             rows = sub[(sub["pair_id"].astype(int) == pid) & (sub["model"] == model)]
             if not len(rows):
                 continue

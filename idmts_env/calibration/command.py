@@ -4,8 +4,9 @@ Pairs are calibrated in chunks; each finished chunk is written at once (``<out>/
 an interrupted run loses at most the chunks in progress and ``--resume`` continues with the
 pairs still missing. Chunks run in this process, in local worker processes (``--workers N``)
 or on a Dask cluster (``--backend dask --scheduler ADDR``); every pair's random stream comes from
-(seed, pair_id, model), so all three give the same numbers. Output (DESIGN.md §4):
-``params.csv``, ``summary.md``, ``population_<model>.yaml``, each written atomically.
+(seed, pair_id, model), so all three give the same numbers. Output: ``params.csv`` (columns
+:data:`idmts_env.calibration.pipeline.RESULT_COLUMNS`, described in the data README
+``data/README.md``), ``summary.md``, ``population_<model>.yaml``, each written atomically.
 """
 
 from __future__ import annotations
@@ -14,23 +15,55 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-DEFAULTS: dict[str, Any] = {
-    "models": "idm+,idmts", "pop": 200, "iters": 100, "seed": 0, "method": "woa+polish",
-    "gamma": "categorical", "gamma_max": 4.0, "chunk_size": 8, "workers": 1,
-    "out": "idmts-calibration", "filter": "auto", "cal_fraction": 0.7,
-    "polish_method": "pattern", "polish_maxfev": 800, "polish_starts": 8, "islands": 8,
-    "greedy": False, "polish_kicks": 2, "kick_size": 0.3,
-    "polish_finish": 300,
-}
-"""Built-in defaults; ``configs/calibration/default.yaml`` overrides them when present."""
+from ..models import IDM, IDM_PLUS, IDMTS, MODEL_NAMES, model_id, model_name
+from .polish import POLISH_METHODS
+from .settings import GAMMA_MODES, CalibrationSettings, default_options
+from .woa import METHODS
 
-METHOD_CHOICES = ("woa", "woa+polish", "de", "de+polish")
+if TYPE_CHECKING:
+    import numpy as np
+    import pandas as pd
+
+    from .data import PairBatch
+
+Task = tuple[str, "np.ndarray"]
+"""One chunk of work: a model name and the positions of its pairs in the batch."""
+
+DEFAULTS: dict[str, Any] = default_options()
+"""Built-in defaults (:mod:`idmts_env.calibration.settings`); ``configs/calibration/default.yaml``
+repeats them and overrides them when edited."""
+
+FILTERS: tuple[str, ...] = ("auto", "paper", "all")
+"""Pair selections of ``--filter``."""
+
+BACKENDS: tuple[str, ...] = ("local", "dask")
+"""Where chunks run (``--backend``)."""
+
+SINGLE_THREAD_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+"""Set to 1 for the worker processes: the polish calls BLAS on tiny arrays, and multithreaded
+BLAS makes that several times slower."""
+
+MANIFEST_KEYS = ("data", "selection", "pairs", "limit")
+"""Entries of ``run.json`` beside the settings that ``--resume`` compares."""
 
 
-def _config_defaults(name: str = "default") -> dict[str, Any]:
+def config_defaults(name: str = "default") -> dict[str, Any]:
+    """The defaults of ``idmts calibrate``, overridden by a calibration config if present.
+
+    Parameters
+    ----------
+    name : str
+        Config name or path (see :func:`idmts_env.paths.config_path`).
+
+    Returns
+    -------
+    dict of str to Any
+        :data:`DEFAULTS` updated with the config's entries (dashes read as underscores).
+    """
     out = dict(DEFAULTS)
     try:
         import yaml
@@ -46,8 +79,14 @@ def _config_defaults(name: str = "default") -> dict[str, Any]:
 
 
 def configure_calibrate(parser: argparse.ArgumentParser) -> None:
-    """Flags of ``idmts calibrate`` (defaults from configs/calibration/default.yaml)."""
-    d = _config_defaults()
+    """Add the flags of ``idmts calibrate`` to a parser.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser; defaults come from :func:`config_defaults`.
+    """
+    d = config_defaults()
     parser.add_argument("--data", default=None, metavar="CSV",
                         help="pair CSV (gzip or not) or raw NGSIM trajectory file; default: the "
                              "bundled NGSIM I-80 sample")
@@ -57,7 +96,7 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--iters", type=int, default=d["iters"],
                         help="iterations (%(default)s; pop x iters evaluations per pair)")
     parser.add_argument("--seed", type=int, default=d["seed"], help="seed (%(default)s)")
-    parser.add_argument("--method", default=d["method"], choices=METHOD_CHOICES,
+    parser.add_argument("--method", default=d["method"], choices=METHODS,
                         help="optimiser: Whale Optimization, optionally polished by a bounded "
                              "local search, or differential evolution (default %(default)s)")
     parser.add_argument("--islands", type=int, default=d["islands"],
@@ -66,7 +105,7 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--greedy", action=argparse.BooleanOptionalAction, default=d["greedy"],
                         help="per-whale elitist WOA variant")
     parser.add_argument("--polish-method", default=d["polish_method"],
-                        choices=("pattern", "L-BFGS-B", "Nelder-Mead"),
+                        choices=POLISH_METHODS,
                         help="pattern: bounded pattern search of all pairs and starts in "
                              "lockstep (one batched call per iteration); L-BFGS-B, "
                              "Nelder-Mead: scipy, one run per pair and start "
@@ -84,14 +123,14 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
                         help="distinct starting points polished per pair (%(default)s)")
     parser.add_argument("--polish-maxfev", type=int, default=d["polish_maxfev"],
                         help="evaluations per polish start (%(default)s)")
-    parser.add_argument("--gamma", default=d["gamma"], choices=("categorical", "continuous"),
+    parser.add_argument("--gamma", default=d["gamma"], choices=GAMMA_MODES,
                         help="IDMTS gamma in {1..gamma-max} or in [1, gamma-max]")
     parser.add_argument("--gamma-max", type=float, default=d["gamma_max"],
                         help="upper bound of gamma (Table 2: 4)")
     parser.add_argument("--pairs", default=None,
                         help="pair ids to calibrate, e.g. 0,3,10-20")
     parser.add_argument("--limit", type=int, default=None, help="calibrate the first N pairs")
-    parser.add_argument("--filter", default=d["filter"], choices=("auto", "paper", "all"),
+    parser.add_argument("--filter", default=d["filter"], choices=FILTERS,
                         help="'paper': rows with paper_filter true; 'auto': paper if the "
                              "column exists (default %(default)s)")
     parser.add_argument("--min-initial-dv", type=float, default=None,
@@ -101,7 +140,7 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=d["workers"],
                         help="local worker processes (default %(default)s; 0 = in this "
                              "process)")
-    parser.add_argument("--backend", default="local", choices=("local", "dask"))
+    parser.add_argument("--backend", default="local", choices=BACKENDS)
     parser.add_argument("--scheduler", default=None, metavar="ADDR",
                         help="Dask scheduler address (tcp://host:port); without it a local "
                              "Dask cluster of --workers processes is started")
@@ -114,6 +153,7 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
 
 
 def _parse_pairs(text: str | None) -> list[int] | None:
+    """Pair ids of ``--pairs`` (``0,3,10-20``); None when not given."""
     if text is None:
         return None
     out: list[int] = []
@@ -133,30 +173,32 @@ def _parse_pairs(text: str | None) -> list[int] | None:
 
 
 def _models(text: str) -> list[str]:
-    from ..models import model_id
-
-    names = {0: "idm", 1: "idm+", 2: "idmts"}
-    out = []
-    for m in text.split(","):
-        if m.strip():
-            out.append(names[model_id(m.strip())])
+    """Canonical model names of ``--models``, without repeats."""
+    out = [model_name(m.strip()) for m in text.split(",") if m.strip()]
     if not out:
-        raise ValueError("--models: give at least one of idm, idm+, idmts")
+        raise ValueError(f"--models: give at least one of {', '.join(MODEL_NAMES)}")
     return list(dict.fromkeys(out))
 
 
 def _fail(msg: str) -> int:
+    """Print a one-line error and return exit status 2."""
     print(f"idmts calibrate: error: {msg}", file=sys.stderr)
     return 2
 
 
-SINGLE_THREAD_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-"""Set to 1 for the worker processes: the polish calls BLAS on tiny arrays, and multithreaded
-BLAS makes that several times slower."""
-
-
 def run_calibrate(args: argparse.Namespace) -> int:
-    """Run the calibration; exit status 0, or 2 with a one-line message on bad input."""
+    """Run ``idmts calibrate``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed flags (:func:`configure_calibrate`).
+
+    Returns
+    -------
+    int
+        Exit status: 0; 2 with a one-line message on bad input; 130 when interrupted.
+    """
     import os
     import warnings
 
@@ -179,7 +221,35 @@ def run_calibrate(args: argparse.Namespace) -> int:
         return 130
 
 
-def _load(args: argparse.Namespace):
+def _check_args(args: argparse.Namespace) -> None:
+    """Raise ValueError for flags out of range."""
+    if args.pop < 2 or args.iters < 1:
+        raise ValueError("--pop must be >= 2 and --iters >= 1")
+    if args.chunk_size < 1 or args.workers < 0:
+        raise ValueError("--chunk-size must be >= 1 and --workers >= 0")
+    if args.gamma_max < 1:
+        raise ValueError("--gamma-max must be >= 1")
+
+
+def _settings(args: argparse.Namespace) -> CalibrationSettings:
+    """The run's settings from the flags (``cal_fraction`` from the calibration config)."""
+    if args.polish_kicks < 0 or args.kick_size <= 0:
+        raise ValueError("--polish-kicks must be >= 0 and --kick-size > 0")
+    if args.pop % args.islands or args.pop // args.islands < 2:
+        raise ValueError(f"--pop {args.pop} must be a multiple of --islands {args.islands} "
+                         "with >= 2 whales per island")
+    pattern = args.polish_method == "pattern"   # kicks and the finish belong to the pattern polish
+    return CalibrationSettings(
+        pop=args.pop, iters=args.iters, seed=args.seed, method=args.method, gamma=args.gamma,
+        gamma_max=args.gamma_max, cal_fraction=float(config_defaults()["cal_fraction"]),
+        polish_method=args.polish_method, polish_maxfev=args.polish_maxfev,
+        polish_starts=args.polish_starts, islands=args.islands, greedy=bool(args.greedy),
+        polish_kicks=args.polish_kicks if pattern else 0, kick_size=args.kick_size,
+        polish_finish=args.polish_finish if pattern else 0)
+
+
+def _load(args: argparse.Namespace) -> tuple[PairBatch, Path, str]:
+    """The pairs to calibrate, the data file and how the pairs were selected."""
     import pandas as pd
 
     from .data import SAMPLE_PATH, is_ngsim_raw, load_ngsim_pairs, load_pairs
@@ -206,60 +276,22 @@ def _load(args: argparse.Namespace):
     return batch, path, used
 
 
-def _chunks(batch, done: set, models: list[str], size: int) -> list[tuple[str, Any]]:
-    import numpy as np
+def _resume(out: Path, manifest: dict[str, Any], resume: bool) -> list[pd.DataFrame]:
+    """Prepare the output folder; with ``resume``, the rows of the chunks already written.
 
-    tasks = []
-    # heavier models first, so that parallel workers finish together
-    for m in sorted(models, key=lambda m: {"idmts": 0, "idm+": 1, "idm": 2}[m]):
-        todo = np.array([i for i, p in enumerate(batch.pair_id) if (int(p), m) not in done],
-                        dtype=np.int64)
-        for k in range(0, len(todo), size):
-            tasks.append((m, todo[k:k + size]))
-    return tasks
-
-
-def _run(args: argparse.Namespace) -> int:
-    import numpy as np
+    A new run empties ``<out>/chunks`` and writes ``run.json``; resuming checks that
+    ``run.json`` describes the same data and settings (ValueError otherwise).
+    """
     import pandas as pd
-    from tqdm.auto import tqdm
 
-    from .pipeline import RESULT_COLUMNS, CalibrationSettings, calibrate_chunk
     from .report import write_atomic
 
-    if args.pop < 2 or args.iters < 1:
-        raise ValueError("--pop must be >= 2 and --iters >= 1")
-    if args.chunk_size < 1 or args.workers < 0:
-        raise ValueError("--chunk-size must be >= 1 and --workers >= 0")
-    if args.gamma_max < 1:
-        raise ValueError("--gamma-max must be >= 1")
-    models = _models(args.models)
-    settings = CalibrationSettings(
-        pop=args.pop, iters=args.iters, seed=args.seed, method=args.method, gamma=args.gamma,
-        gamma_max=args.gamma_max,
-        cal_fraction=float(_config_defaults()["cal_fraction"]),
-        polish_method=args.polish_method, polish_maxfev=args.polish_maxfev,
-        polish_starts=args.polish_starts, islands=args.islands, greedy=bool(args.greedy),
-        polish_kicks=args.polish_kicks, kick_size=args.kick_size,
-        polish_finish=args.polish_finish)
-    if args.polish_kicks < 0 or args.kick_size <= 0:
-        raise ValueError("--polish-kicks must be >= 0 and --kick-size > 0")
-    if args.polish_method != "pattern":   # kicks and the finish belong to the pattern polish
-        settings = CalibrationSettings(**{**settings.to_dict(), "polish_kicks": 0,
-                                          "polish_finish": 0})
-    if args.pop % args.islands or args.pop // args.islands < 2:
-        raise ValueError(f"--pop {args.pop} must be a multiple of --islands {args.islands} "
-                         "with >= 2 whales per island")
-    batch, path, used = _load(args)
-    out = Path(args.out)
     chunk_dir = out / "chunks"
-    manifest = {"data": str(path.resolve()), "selection": used, "pairs": args.pairs,
-                "limit": args.limit, "settings": settings.to_dict()}
     done_rows: list[pd.DataFrame] = []
-    if args.resume and (out / "run.json").exists():
+    if resume and (out / "run.json").exists():
         old = json.loads((out / "run.json").read_text())
-        diff = [k for k in ("data", "selection", "pairs", "limit") if old.get(k) != manifest[k]]
-        diff += [k for k, v in settings.to_dict().items() if old["settings"].get(k) != v]
+        diff = [k for k in MANIFEST_KEYS if old.get(k) != manifest[k]]
+        diff += [k for k, v in manifest["settings"].items() if old["settings"].get(k) != v]
         if diff:
             raise ValueError(f"--resume: {out} holds a run with other settings ({diff}); use "
                              "the same flags or another --out")
@@ -271,11 +303,106 @@ def _run(args: argparse.Namespace) -> int:
             f.unlink()
         write_atomic(out / "run.json", json.dumps(manifest, indent=1))
     chunk_dir.mkdir(parents=True, exist_ok=True)
+    return done_rows
+
+
+def _done_pairs(done_rows: list[pd.DataFrame], wanted: set[tuple[int, str]]
+                ) -> set[tuple[int, str]]:
+    """The (pair id, model) of the finished rows that this run wants."""
     done = set()
     for d in done_rows:
         done |= {(int(p), str(m)) for p, m in zip(d["pair_id"], d["model"], strict=True)}
+    return done & wanted
+
+
+def _chunks(batch: PairBatch, done: set[tuple[int, str]], models: list[str], size: int
+            ) -> list[Task]:
+    """Chunks of at most ``size`` pairs still to do, heavier models first."""
+    import numpy as np
+
+    tasks = []
+    # heavier models first (IDMTS, IDM+, IDM), so that parallel workers finish together
+    for m in sorted(models, key=model_id, reverse=True):
+        todo = np.array([i for i, p in enumerate(batch.pair_id) if (int(p), m) not in done],
+                        dtype=np.int64)
+        for k in range(0, len(todo), size):
+            tasks.append((m, todo[k:k + size]))
+    return tasks
+
+
+class _ChunkSink:
+    """Writes each finished chunk, collects its rows and updates the progress bar."""
+
+    def __init__(self, batch: PairBatch, chunk_dir: Path, results: list[pd.DataFrame],
+                 bar: Any):
+        self.batch, self.chunk_dir, self.results, self.bar = batch, chunk_dir, results, bar
+        self.best: dict[str, float] = {}
+
+    def __call__(self, model: str, idx: np.ndarray, df: pd.DataFrame) -> None:
+        """Record the rows ``df`` of the chunk of ``model`` with pairs ``idx``."""
+        import numpy as np
+
+        from .report import write_atomic
+
+        name = (f"chunk-{model.replace('+', 'plus')}-{int(self.batch.pair_id[idx[0]])}-"
+                f"{len(idx)}.csv")
+        write_atomic(self.chunk_dir / name, df.to_csv(index=False))
+        self.results.append(df)
+        self.best[model] = min(self.best.get(model, np.inf), float(df["rmse_cal"].min()))
+        self.bar.update(len(idx))
+        self.bar.set_postfix_str(", ".join(f"{m} best {v:.2f} m" for m, v in self.best.items()))
+
+
+def _execute(args: argparse.Namespace, batch: PairBatch, tasks: list[Task],
+             settings: CalibrationSettings, finish: _ChunkSink) -> None:
+    """Run the chunks on the chosen backend, calling ``finish`` as each ends."""
+    from .pipeline import calibrate_chunk
+
+    sdict = settings.to_dict()
+    if args.backend == "dask":
+        _run_dask(args, batch, tasks, sdict, finish)
+    elif args.workers >= 1 and tasks:
+        # worker processes start with single-threaded BLAS (SINGLE_THREAD_ENV)
+        _run_processes(min(args.workers, len(tasks)), batch, tasks, sdict, finish)
+    else:
+        for m, idx in tasks:
+            finish(m, idx, calibrate_chunk(batch.subset(idx), m, sdict))
+
+
+def _collect(results: list[pd.DataFrame], batch: PairBatch, models: list[str],
+             wanted: set[tuple[int, str]]) -> pd.DataFrame:
+    """The rows of ``params.csv``: one per wanted pair and model, by model then pair order."""
+    import pandas as pd
+
+    from .pipeline import RESULT_COLUMNS
+
+    params = pd.concat(results, ignore_index=True) if results else pd.DataFrame(
+        columns=list(RESULT_COLUMNS))
+    params = params.drop_duplicates(["pair_id", "model"], keep="last")
+    order = {int(p): i for i, p in enumerate(batch.pair_id)}
+    params = params[[(int(p), m) in wanted for p, m in zip(params["pair_id"], params["model"],
+                                                            strict=True)]]
+    params = params.assign(_m=params["model"].map({m: i for i, m in enumerate(models)}),
+                           _p=params["pair_id"].map(order)).sort_values(["_m", "_p"])
+    return params[list(RESULT_COLUMNS)].reset_index(drop=True)
+
+
+def _run(args: argparse.Namespace) -> int:
+    """Check, load, resume, schedule, calibrate and write; exit status 0."""
+    from tqdm.auto import tqdm
+
+    from .report import write_atomic
+
+    _check_args(args)
+    models = _models(args.models)
+    settings = _settings(args)
+    batch, path, used = _load(args)
+    out = Path(args.out)
+    manifest = {"data": str(path.resolve()), "selection": used, "pairs": args.pairs,
+                "limit": args.limit, "settings": settings.to_dict()}
+    done_rows = _resume(out, manifest, args.resume)
     wanted = {(int(p), m) for p in batch.pair_id for m in models}
-    done &= wanted
+    done = _done_pairs(done_rows, wanted)
     tasks = _chunks(batch, done, models, args.chunk_size)
     n_total = len(wanted)
     print(f"calibrating {len(batch)} pairs ({used}) of {path.name} with "
@@ -286,47 +413,25 @@ def _run(args: argparse.Namespace) -> int:
     results = list(done_rows)
     bar = tqdm(total=n_total, initial=len(done), unit="pair", disable=args.no_progress,
                dynamic_ncols=True, file=sys.stderr)
-    best: dict[str, float] = {}
-
-    def finish(model: str, idx: np.ndarray, df: pd.DataFrame) -> None:
-        name = f"chunk-{model.replace('+', 'plus')}-{int(batch.pair_id[idx[0]])}-{len(idx)}.csv"
-        write_atomic(chunk_dir / name, df.to_csv(index=False))
-        results.append(df)
-        best[model] = min(best.get(model, np.inf), float(df["rmse_cal"].min()))
-        bar.update(len(idx))
-        bar.set_postfix_str(", ".join(f"{m} best {v:.2f} m" for m, v in best.items()))
-
-    sdict = settings.to_dict()
     try:
-        if args.backend == "dask":
-            _run_dask(args, batch, tasks, sdict, finish)
-        elif args.workers >= 1 and tasks:
-            # worker processes start with single-threaded BLAS (SINGLE_THREAD_ENV)
-            _run_processes(min(args.workers, len(tasks)), batch, tasks, sdict, finish)
-        else:
-            for m, idx in tasks:
-                finish(m, idx, calibrate_chunk(batch.subset(idx), m, sdict))
+        _execute(args, batch, tasks, settings, _ChunkSink(batch, out / "chunks", results, bar))
     finally:
         bar.close()
     wall = time.perf_counter() - t0
-    params = pd.concat(results, ignore_index=True) if results else pd.DataFrame(
-        columns=list(RESULT_COLUMNS))
-    params = params.drop_duplicates(["pair_id", "model"], keep="last")
-    order = {int(p): i for i, p in enumerate(batch.pair_id)}
-    params = params[[(int(p), m) in wanted for p, m in zip(params["pair_id"], params["model"],
-                                                            strict=True)]]
-    params = params.assign(_m=params["model"].map({m: i for i, m in enumerate(models)}),
-                           _p=params["pair_id"].map(order)).sort_values(["_m", "_p"])
-    params = params[list(RESULT_COLUMNS)].reset_index(drop=True)
+    params = _collect(results, batch, models, wanted)
     write_atomic(out / "params.csv", params.to_csv(index=False, float_format="%.6g"))
-    text = _summary(batch, params, models, settings, path, used, wall, out)
+    text = summary_text(batch, params, models, settings, path, used, wall)
+    write_atomic(out / "summary.md", text)
+    write_populations(out, params, models, settings, path, used)
     print(text.split("\n## Notes")[0])
     print(f"wrote {out / 'params.csv'}, {out / 'summary.md'} and "
-          + ", ".join(str(out / f"population_{m}.yaml") for m in models if m != "idm"))
+          + ", ".join(str(out / f"population_{m}.yaml") for m in models if model_id(m) != IDM))
     return 0
 
 
-def _run_processes(workers: int, batch, tasks, sdict, finish) -> None:
+def _run_processes(workers: int, batch: PairBatch, tasks: list[Task], sdict: dict[str, Any],
+                   finish: Callable[[str, np.ndarray, pd.DataFrame], None]) -> None:
+    """Calibrate the chunks in local worker processes, calling ``finish`` as each ends."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -347,7 +452,10 @@ def _run_processes(workers: int, batch, tasks, sdict, finish) -> None:
             raise
 
 
-def _run_dask(args: argparse.Namespace, batch, tasks, sdict, finish) -> None:
+def _run_dask(args: argparse.Namespace, batch: PairBatch, tasks: list[Task],
+              sdict: dict[str, Any], finish: Callable[[str, np.ndarray, pd.DataFrame], None]
+              ) -> None:
+    """Calibrate the chunks on a Dask cluster (``--scheduler``, else a local one)."""
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
@@ -380,14 +488,38 @@ def _run_dask(args: argparse.Namespace, batch, tasks, sdict, finish) -> None:
             cluster.close()
 
 
-def _summary(batch, params, models, settings, path, used, wall, out: Path) -> str:
+def summary_text(batch: PairBatch, params: pd.DataFrame, models: list[str],
+                 settings: CalibrationSettings, path: Path, used: str, wall: float) -> str:
+    """The text of ``summary.md``.
+
+    Parameters
+    ----------
+    batch : PairBatch
+        The calibrated pairs.
+    params : pandas.DataFrame
+        The rows of ``params.csv``.
+    models : list of str
+        Model names, in order.
+    settings : CalibrationSettings
+        The run's settings.
+    path : pathlib.Path
+        The data file.
+    used : str
+        How the pairs were selected.
+    wall : float
+        Wall time of the calibration (s).
+
+    Returns
+    -------
+    str
+        Markdown: the Table 5 layout beside the paper's, IDMTS against IDM+ per pair, the
+        split by driver and notes.
+    """
     from .report import (
+        DRIVER_FRACTION,
         idmts_vs_idmplus,
-        population_dict,
         population_transfer,
         table5_markdown,
-        write_atomic,
-        write_population,
     )
 
     cat = settings.gamma == "categorical"
@@ -408,7 +540,7 @@ def _summary(batch, params, models, settings, path, used, wall, out: Path) -> st
                  f"{m.upper()} {params[params.model == m].rmse_cal.median():.2f} / "
                  f"{params[params.model == m].rmse_val.median():.2f}" for m in models
                  if (params.model == m).any()) + ".", ""]
-    if "idm+" in models and "idmts" in models:
+    if MODEL_NAMES[IDM_PLUS] in models and MODEL_NAMES[IDMTS] in models:
         cmp_ = idmts_vs_idmplus(params)
         worse = cmp_[cmp_["idmts_worse"]]
         lines += ["## IDMTS against IDM+ per pair", "",
@@ -435,9 +567,10 @@ def _summary(batch, params, models, settings, path, used, wall, out: Path) -> st
                         f"{tr['own']:.2f} | {tr['median_set']:.2f} | {tr['random_member']:.2f}"
                         f" | {tr['best_member']:.2f} |")
     if rows:
-        lines += ["Follower vehicles split 70/30 (seeded). Each unseen driver's pair simulated "
-                  "over its whole duration with: its own calibrated parameters; the median "
-                  "parameter set of the calibration drivers; every calibration driver's set "
+        lines += [f"Follower vehicles split {100 * DRIVER_FRACTION:.0f}/"
+                  f"{100 * (1 - DRIVER_FRACTION):.0f} (seeded). Each unseen driver's pair "
+                  "simulated over its whole duration with: its own calibrated parameters; the "
+                  "median parameter set of the calibration drivers; every calibration driver's set "
                   "(mean: a randomly drawn driver of the population); the best of them. Mean "
                   "gap RMSE (m) over the unseen drivers:", "",
                   "| model | drivers cal / val | own | population median | random member | "
@@ -450,14 +583,45 @@ def _summary(batch, params, models, settings, path, used, wall, out: Path) -> st
               "* population_<model>.yaml: the per-pair parameter sets as an empirical driver "
               "population (bootstrap), loadable with idmts_env.population.DriverPopulation.",
               f"* Bounds: Table 2 (v0 36-120 km/h), gamma up to {settings.gamma_max:g}.", ""]
-    text = "\n".join(lines)
-    write_atomic(out / "summary.md", text)
+    return "\n".join(lines)
+
+
+def write_populations(out: Path, params: pd.DataFrame, models: list[str],
+                      settings: CalibrationSettings, path: Path, used: str) -> list[Path]:
+    """Write ``population_<model>.yaml`` for every calibrated IDM+ and IDMTS model.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        Output folder.
+    params : pandas.DataFrame
+        The rows of ``params.csv``.
+    models : list of str
+        Model names; IDM gets no population.
+    settings : CalibrationSettings
+        The run's settings.
+    path : pathlib.Path
+        The data file.
+    used : str
+        How the pairs were selected.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+    """
+    from .report import population_dict, write_population
+
+    written = []
     for m in models:
-        if m != "idm" and (params["model"] == m).any():  # populations hold IDM+ / IDMTS drivers
-            write_population(out / f"population_{m}.yaml", population_dict(
+        if model_id(m) != IDM and (params["model"] == m).any():
+            f = out / f"population_{m}.yaml"
+            write_population(f, population_dict(
                 params, m, name=f"calibrated_{m.replace('+', 'plus')}",
                 source=f"idmts calibrate on {path.name} ({used}, "
                        f"{int((params['model'] == m).sum())} pairs), {settings.method} "
                        f"pop {settings.pop} x {settings.iters}",
-                categorical_gamma=cat, gamma_max=settings.gamma_max))
-    return text
+                categorical_gamma=settings.gamma == "categorical",
+                gamma_max=settings.gamma_max))
+            written.append(f)
+    return written

@@ -6,13 +6,13 @@ data's 0.1 s) and the parameters minimise the RMSE of the simulated against the 
 bumper-to-bumper gap, within the bounds of the paper's Table 2 (spacing as measure of
 performance and RMSE as goodness of fit, as recommended by Punzo et al. 2021).
 
-Calibration and validation in time: ``rmse_cal`` is the RMSE on the first 70 % of each pair's
-samples, where the parameters are fitted; ``rmse_val`` re-starts the simulation from the
-*observed* follower state at the first sample of the last 30 % and reports the RMSE there with
-the calibrated parameters (a fresh start rather than continuing the calibration run, so that
-the validation error measures the fitted behaviour and not an error carried over from the
-calibration segment). The split by follower vehicle (population generalisation) is in
-:mod:`idmts_env.calibration.report`.
+Calibration and validation in time: ``rmse_cal`` is the RMSE on the first ``cal_fraction``
+(70 %) of each pair's samples, where the parameters are fitted; ``rmse_val`` re-starts the
+simulation from the *observed* follower state at the first sample of the rest and reports the
+RMSE there with the calibrated parameters (a fresh start rather than continuing the
+calibration run, so that the validation error measures the fitted behaviour and not an error
+carried over from the calibration segment). The split by follower vehicle (population
+generalisation) is in :mod:`idmts_env.calibration.report`.
 
 Many pairs are calibrated at once: one optimiser per pair, all advanced in lockstep, so that
 each iteration is a single ``batch_gap_sse`` call with parameters of shape (P, K). Each pair's
@@ -22,85 +22,127 @@ are grouped into chunks or spread over processes.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
-from ..models import IDM_FIELDS, IDMTS_FIELDS, TABLE2_BOUNDS, model_id
+from ..models import IDM_FIELDS, IDMTS, IDMTS_FIELDS, TABLE2_BOUNDS, model_id
 from ..sim import batch_gap_sse
 from .data import PairBatch
-from .woa import OptimizeResult, minimize
+from .problem import OptimizeResult
+from .settings import GAMMA_MODES, CalibrationSettings
+from .woa import minimize
 
-MODEL_NAMES = ("idm", "idm+", "idmts")
-PARAM_COLUMNS = ("a", "b", "s0", "v0", "T", "delta", "gamma")
-RESULT_COLUMNS = ("pair_id", "model") + PARAM_COLUMNS + ("rmse_cal", "rmse_val", "n_evals")
-"""Columns of ``params.csv`` (DESIGN.md §4); v0 in m/s, delta/gamma empty for IDM and IDM+."""
+PARAM_COLUMNS: tuple[str, ...] = IDMTS_FIELDS
+"""Parameter columns of ``params.csv``: every model's parameters (IDMTS has them all)."""
 
+RESULT_COLUMNS: tuple[str, ...] = ("pair_id", "model") + PARAM_COLUMNS + (
+    "rmse_cal", "rmse_val", "n_evals")
+"""Columns of ``params.csv``; v0 in m/s, delta and gamma empty for IDM and IDM+, RMSEs in m
+(the layout is described in the data README, ``data/README.md``)."""
 
-def model_fields(model: str) -> tuple[str, ...]:
-    """The calibrated parameters of ``model`` (IDMTS adds delta and gamma)."""
-    return IDMTS_FIELDS if model_id(model) == 2 else IDM_FIELDS
+def model_fields(model: str | int) -> tuple[str, ...]:
+    """The calibrated parameters of a model.
 
+    Parameters
+    ----------
+    model : str or int
+        Model name or id (see :func:`idmts_env.models.model_id`).
 
-@dataclass(frozen=True)
-class CalibrationSettings:
-    """What a calibration run does; stored with the results so ``--resume`` can check it.
-
-    ``method``: "woa" | "woa+polish" | "de" | "de+polish"; ``gamma``: "categorical" (gamma in
-    {1, ..., gamma_max}, as the paper) or "continuous" ([1, gamma_max]); ``cal_fraction``: the
-    share of each pair's samples used for calibration (rest: validation); ``greedy``: the
-    per-whale elitist WOA variant (:func:`idmts_env.calibration.woa.woa`); ``polish_*`` and
-    ``kick_size``: the local search after WOA (:func:`idmts_env.calibration.woa.polish`;
-    "pattern" is the lockstep pattern search with ``polish_kicks`` restart rounds)."""
-
-    pop: int = 200
-    iters: int = 100
-    seed: int = 0
-    method: str = "woa+polish"
-    gamma: str = "categorical"
-    gamma_max: float = 4.0
-    cal_fraction: float = 0.7
-    polish_method: str = "pattern"
-    polish_maxfev: int = 800
-    greedy: bool = False
-    islands: int = 8
-    polish_starts: int = 8
-    polish_kicks: int = 2
-    kick_size: float = 0.3
-    polish_finish: int = 300
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+    Returns
+    -------
+    tuple of str
+        a, b, s0, v0, T; IDMTS adds delta and gamma.
+    """
+    return IDMTS_FIELDS if model_id(model) == IDMTS else IDM_FIELDS
 
 
-def bounds_for(model: str, gamma_max: float = 4.0) -> np.ndarray:
-    """Table 2 bounds (SI) of ``model``'s calibrated parameters, shape (dim, 2); the upper
-    bound of gamma may be raised with ``gamma_max``."""
+def bounds_for(model: str | int, gamma_max: float = CalibrationSettings.gamma_max
+               ) -> np.ndarray:
+    """Bounds of a model's calibrated parameters (paper Table 2, SI units).
+
+    Parameters
+    ----------
+    model : str or int
+        Model name or id.
+    gamma_max : float
+        Upper bound of gamma (dimensionless).
+
+    Returns
+    -------
+    numpy.ndarray
+        (dim, 2) lower and upper bounds in the order of :func:`model_fields`.
+    """
     b = dict(TABLE2_BOUNDS)
     b["gamma"] = (b["gamma"][0], float(gamma_max))
     return np.array([b[f] for f in model_fields(model)], dtype=float)
 
 
-def split_index(n: np.ndarray, cal_fraction: float = 0.7) -> np.ndarray:
-    """First sample of the validation part of each pair: round(cal_fraction * n)."""
+def split_index(n: ArrayLike, cal_fraction: float = CalibrationSettings.cal_fraction
+                ) -> np.ndarray:
+    """First sample of the validation part of each pair.
+
+    Parameters
+    ----------
+    n : array_like of int
+        Samples per pair (dimensionless).
+    cal_fraction : float
+        Share of the samples used for calibration (dimensionless).
+
+    Returns
+    -------
+    numpy.ndarray
+        round(cal_fraction * n), kept within [2, n - 2]; the shape of ``n``.
+    """
     k = np.rint(np.asarray(n) * cal_fraction).astype(np.int64)
     return np.clip(k, 2, np.asarray(n) - 2)
 
 
-def pair_seeds(seed: int, pair_ids: Any, model: str) -> list[np.random.SeedSequence]:
-    """One independent seed per pair, derived from (seed, pair_id, model) only."""
+def pair_seeds(seed: int, pair_ids: ArrayLike, model: str | int
+               ) -> list[np.random.SeedSequence]:
+    """One independent seed per pair, derived from (seed, pair_id, model) only.
+
+    Parameters
+    ----------
+    seed : int
+        Base seed of the run.
+    pair_ids : array_like of int
+        Pair ids.
+    model : str or int
+        Model name or id.
+
+    Returns
+    -------
+    list of numpy.random.SeedSequence
+        One per pair, independent of how pairs are grouped into chunks.
+    """
     return [np.random.SeedSequence(entropy=int(seed), spawn_key=(int(p), model_id(model)))
             for p in pair_ids]
 
 
 class GapObjective:
-    """RMSE (m) of the simulated gap of ``model`` on each pair of ``batch`` between samples
-    ``start`` and ``stop`` (per pair), the follower starting from its observed state at
-    ``start``. Called with ``X`` (B, K, dim) -> (B, K); ``index`` selects pairs."""
+    """RMSE (m) of the simulated gap of a model on each pair of a batch.
 
-    def __init__(self, model: str, batch: PairBatch, start: Any = 0, stop: Any = None):
+    The follower starts from its observed state at ``start``; the RMSE is taken over the
+    samples ``start`` to ``stop`` of each pair. Called with ``X`` (B, K, dim), it returns
+    (B, K); ``index`` selects pairs.
+
+    Parameters
+    ----------
+    model : str
+        Model name.
+    batch : PairBatch
+        The pairs.
+    start : array_like of int
+        First sample per pair (or one for all).
+    stop : array_like of int or None
+        End sample (exclusive) per pair; None: each pair's length.
+    """
+
+    def __init__(self, model: str, batch: PairBatch, start: ArrayLike = 0,
+                 stop: ArrayLike | None = None):
         self.model = model
         self.fields = model_fields(model)
         self.batch = batch
@@ -113,9 +155,25 @@ class GapObjective:
         self.v0 = batch.follower_v[rows, self.start]
 
     def params(self, X: np.ndarray) -> dict[str, np.ndarray]:
+        """The parameter arrays of positions ``X`` (..., dim), by field name."""
         return {f: np.ascontiguousarray(X[..., i]) for i, f in enumerate(self.fields)}
 
-    def sse(self, X: np.ndarray, index: Any = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def sse(self, X: np.ndarray, index: ArrayLike | None = None
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Sum of squared gap errors (m2), samples counted and smallest simulated gap (m).
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            (B, K, dim) parameter sets per pair.
+        index : array_like of int or None
+            The pairs the rows of ``X`` belong to (None: all).
+
+        Returns
+        -------
+        sse, n, min_gap : numpy.ndarray
+            (B, K), (B,) and (B, K).
+        """
         b = self.batch
         ix = slice(None) if index is None else np.asarray(index)
         s0 = self.start[ix]
@@ -125,17 +183,39 @@ class GapObjective:
                              self.x0[ix][:, None], self.v0[ix][:, None], start=s0,
                              stop=self.stop[ix])
 
-    def __call__(self, X: np.ndarray, index: Any = None) -> np.ndarray:
+    def __call__(self, X: np.ndarray, index: ArrayLike | None = None) -> np.ndarray:
+        """RMSE (m) of the gap, (B, K), for parameter sets ``X`` (B, K, dim)."""
         sse, n, _ = self.sse(X, index)
         return np.sqrt(sse / n[:, None])
 
 
 def calibrate(batch: PairBatch, model: str, settings: CalibrationSettings | None = None,
               ) -> tuple[pd.DataFrame, OptimizeResult]:
-    """Calibrate ``model`` on every pair of ``batch`` (lockstep); one row per pair with the
-    columns of :data:`RESULT_COLUMNS`, and the optimiser's batched result."""
+    """Calibrate a model on every pair of a batch, all pairs in lockstep.
+
+    Parameters
+    ----------
+    batch : PairBatch
+        The pairs.
+    model : str
+        Model name.
+    settings : CalibrationSettings or None
+        What to run (None: the defaults).
+
+    Returns
+    -------
+    rows : pandas.DataFrame
+        One row per pair with the columns of :data:`RESULT_COLUMNS`.
+    result : OptimizeResult
+        The optimiser's batched result.
+
+    Raises
+    ------
+    ValueError
+        For a gamma mode not in :data:`GAMMA_MODES`.
+    """
     s = settings or CalibrationSettings()
-    if s.gamma not in ("categorical", "continuous"):
+    if s.gamma not in GAMMA_MODES:
         raise ValueError(f"gamma must be 'categorical' or 'continuous', got {s.gamma!r}")
     fields = model_fields(model)
     P = len(batch)
@@ -165,19 +245,67 @@ def calibrate(batch: PairBatch, model: str, settings: CalibrationSettings | None
 
 
 def calibrate_chunk(batch: PairBatch, model: str, settings: dict[str, Any]) -> pd.DataFrame:
-    """Worker entry point (local processes and Dask): calibrate one chunk of pairs."""
+    """Calibrate one chunk of pairs: the worker entry point (local processes and Dask).
+
+    Parameters
+    ----------
+    batch : PairBatch
+        The chunk's pairs.
+    model : str
+        Model name.
+    settings : dict of str to Any
+        :meth:`CalibrationSettings.to_dict` of the run.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per pair (:data:`RESULT_COLUMNS`).
+    """
     return calibrate(batch, model, CalibrationSettings(**settings))[0]
 
 
 def params_matrix(rows: pd.DataFrame, model: str) -> np.ndarray:
-    """The calibrated parameters of ``rows`` as an array (n, dim) in ``model``'s field order."""
+    """The calibrated parameters of ``params.csv`` rows as an array.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Rows of one model.
+    model : str
+        Model name.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n, dim) in the order of :func:`model_fields` (SI units).
+    """
     return rows[list(model_fields(model))].to_numpy(float)
 
 
-def simulate_rmse(model: str, batch: PairBatch, X: np.ndarray, start: Any = 0,
-                  stop: Any = None) -> tuple[np.ndarray, np.ndarray]:
-    """RMSE (P, K) and smallest simulated gap (P, K) of K parameter sets ``X`` (K, dim) or
-    per pair (P, K, dim), every pair simulated from its observed state at ``start``."""
+def simulate_rmse(model: str, batch: PairBatch, X: ArrayLike, start: ArrayLike = 0,
+                  stop: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Gap RMSE of parameter sets on every pair, simulated from the observed state at ``start``.
+
+    Parameters
+    ----------
+    model : str
+        Model name.
+    batch : PairBatch
+        P pairs.
+    X : array_like
+        K parameter sets, (K, dim) for all pairs or (P, K, dim) per pair (SI units).
+    start : array_like of int
+        First sample per pair (or one for all).
+    stop : array_like of int or None
+        End sample (exclusive) per pair; None: each pair's length.
+
+    Returns
+    -------
+    rmse : numpy.ndarray
+        (P, K) gap RMSE (m).
+    min_gap : numpy.ndarray
+        (P, K) smallest simulated gap (m).
+    """
     obj = GapObjective(model, batch, start, stop)
     X = np.asarray(X, float)
     if X.ndim == 2:

@@ -17,31 +17,31 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from ..models import KMH
+from ..models import KMH, TABLE2_BOUNDS
 from .data import PairBatch
+from .paper import PAPER_TABLE5, Stats
 from .pipeline import model_fields, params_matrix, simulate_rmse
 
-PAPER_TABLE5: dict[str, dict[str, tuple[float, float, float, float]]] = {
-    "idm+": {"a": (2.16, 1.23, 0.73, 4.00), "b": (2.92, 1.39, 0.50, 4.50),
-             "s0": (2.23, 1.57, 0.5, 4.30), "v0": (96.76, 25.17, 54.16, 113.99),
-             "T": (2.06, 0.54, 0.50, 2.50), "rmse_cal": (4.72, 1.90, 1.08, 12.15),
-             "rmse_val": (5.32, 1.80, 2.45, 12.09)},
-    "idmts": {"a": (2.31, 1.15, 0.72, 4.00), "b": (2.52, 1.24, 0.50, 4.50),
-              "s0": (2.26, 1.28, 0.50, 5.23), "v0": (99.46, 23.39, 54.87, 115.54),
-              "T": (1.65, 0.58, 0.51, 2.50), "delta": (0.60, 0.29, 0.0, 0.9),
-              "gamma": (3.00, 1.06, 1.00, 4.00), "rmse_cal": (3.98, 2.08, 0.64, 12.23),
-              "rmse_val": (4.81, 1.72, 1.71, 11.45)},
-}
-"""The paper's Table 5 (NGSIM I-80, 396 lane-2 pairs): mean, std, min, max; v0 in km/h; the
-gamma 'mean' is its mode (categorical)."""
+DRIVER_FRACTION = 0.7
+"""Share of the follower vehicles in the calibration part of the split by driver."""
 
-LABELS = {"a": "a (m/s2)", "b": "b (m/s2)", "s0": "s0 (m)", "v0": "v0 (km/h)", "T": "T (s)",
-          "delta": "delta", "gamma": "gamma", "rmse_cal": "RMSE calibration (m)",
-          "rmse_val": "RMSE validation (m)"}
+LABELS: dict[str, str] = {
+    "a": "a (m/s2)", "b": "b (m/s2)", "s0": "s0 (m)", "v0": "v0 (km/h)", "T": "T (s)",
+    "delta": "delta", "gamma": "gamma", "rmse_cal": "RMSE calibration (m)",
+    "rmse_val": "RMSE validation (m)"}
+"""Row labels of the Table 5 layout in ``summary.md``."""
 
 
 def write_atomic(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file and ``os.replace`` (never half-written)."""
+    """Write a text file atomically, via a temporary file and ``os.replace``.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file; its folder is created if needed.
+    text : str
+        The content.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -55,21 +55,37 @@ def write_atomic(path: str | Path, text: str) -> None:
         raise
 
 
-def _stats(x: np.ndarray) -> tuple[float, float, float, float]:
+def _stats(x: np.ndarray) -> Stats:
+    """mean, std (ddof 1; 0 for one value), min, max."""
     x = np.asarray(x, float)
     return (float(np.mean(x)), float(np.std(x, ddof=1)) if len(x) > 1 else 0.0,
             float(np.min(x)), float(np.max(x)))
 
 
 def _mode(x: np.ndarray) -> float:
+    """Most frequent value of ``x`` rounded to integers."""
     vals, counts = np.unique(np.rint(x), return_counts=True)
     return float(vals[np.argmax(counts)])
 
 
 def table5(params: pd.DataFrame, model: str, categorical_gamma: bool = True
-           ) -> dict[str, tuple[float, float, float, float]]:
-    """Per-parameter and RMSE statistics of one model's rows (v0 in km/h; gamma's mean is its
-    mode when categorical)."""
+           ) -> dict[str, Stats]:
+    """Statistics of one model's calibrated parameters and RMSEs, in the Table 5 layout.
+
+    Parameters
+    ----------
+    params : pandas.DataFrame
+        ``params.csv`` rows.
+    model : str
+        Model name.
+    categorical_gamma : bool
+        Whether gamma's 'mean' is its mode.
+
+    Returns
+    -------
+    dict of str to tuple of float
+        mean, std, min, max per parameter and RMSE (v0 in km/h, RMSE in m).
+    """
     rows = params[params["model"] == model]
     out = {}
     for f in model_fields(model) + ("rmse_cal", "rmse_val"):
@@ -85,7 +101,24 @@ def table5(params: pd.DataFrame, model: str, categorical_gamma: bool = True
 
 def table5_markdown(params: pd.DataFrame, models: list[str], categorical_gamma: bool = True,
                     paper: bool = True) -> str:
-    """The Table 5 layout as markdown: per model, ours (mean std min max) and the paper's."""
+    """The Table 5 layout as markdown: per model, ours (mean std min max) and the paper's.
+
+    Parameters
+    ----------
+    params : pandas.DataFrame
+        ``params.csv`` rows.
+    models : list of str
+        Models to show, in order.
+    categorical_gamma : bool
+        Whether gamma's 'mean' is its mode.
+    paper : bool
+        Whether to add the paper's values (:data:`idmts_env.calibration.paper.PAPER_TABLE5`).
+
+    Returns
+    -------
+    str
+        One markdown table per model with rows.
+    """
     lines = []
     for m in models:
         rows = params[params["model"] == m]
@@ -113,7 +146,21 @@ def table5_markdown(params: pd.DataFrame, models: list[str], categorical_gamma: 
 
 
 def idmts_vs_idmplus(params: pd.DataFrame, tol: float = 1e-3) -> pd.DataFrame:
-    """Per pair: IDM+ and IDMTS calibration RMSE and their difference (IDMTS - IDM+)."""
+    """IDM+ and IDMTS calibration RMSE per pair and their difference.
+
+    Parameters
+    ----------
+    params : pandas.DataFrame
+        ``params.csv`` rows.
+    tol : float
+        Difference above which IDMTS counts as worse (m).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by pair id: ``idm+``, ``idmts`` (m), ``diff`` = IDMTS - IDM+ (m) and
+        ``idmts_worse``.
+    """
     a = params[params["model"] == "idm+"].set_index("pair_id")["rmse_cal"]
     b = params[params["model"] == "idmts"].set_index("pair_id")["rmse_cal"]
     both = pd.DataFrame({"idm+": a, "idmts": b}).dropna()
@@ -122,10 +169,24 @@ def idmts_vs_idmplus(params: pd.DataFrame, tol: float = 1e-3) -> pd.DataFrame:
     return both
 
 
-def driver_split(batch: PairBatch, seed: int = 0, fraction: float = 0.7
+def driver_split(batch: PairBatch, seed: int = 0, fraction: float = DRIVER_FRACTION
                  ) -> tuple[np.ndarray, np.ndarray]:
-    """Boolean masks (calibration, validation) over the pairs of ``batch``, splitting the
-    follower vehicles (not rows or pairs) ``fraction`` / rest with ``seed``."""
+    """Split the follower vehicles (not rows or pairs) into calibration and validation drivers.
+
+    Parameters
+    ----------
+    batch : PairBatch
+        The pairs.
+    seed : int
+        Seed of the split.
+    fraction : float
+        Share of the drivers in the calibration part (dimensionless).
+
+    Returns
+    -------
+    cal, val : numpy.ndarray
+        Boolean masks over the pairs of ``batch``.
+    """
     keys = batch.driver_keys()
     drivers = np.array(sorted(set(keys)))
     rng = np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(70,)))
@@ -137,13 +198,33 @@ def driver_split(batch: PairBatch, seed: int = 0, fraction: float = 0.7
 
 
 def population_transfer(batch: PairBatch, params: pd.DataFrame, model: str, seed: int = 0,
-                        fraction: float = 0.7) -> dict[str, Any] | None:
+                        fraction: float = DRIVER_FRACTION) -> dict[str, Any] | None:
     """How the parameter sets of the calibration drivers reproduce the unseen drivers.
 
     Every validation pair is simulated over its whole duration with (i) its own calibrated
-    parameters (fitted on its first 70 %, the reference), (ii) the median parameter set of the
-    calibration drivers, (iii) each calibration driver's set (mean over the population: a
-    randomly drawn driver) and (iv) the best of them for that pair. Returns mean RMSEs (m)."""
+    parameters (fitted on its calibration part, the reference), (ii) the median parameter set
+    of the calibration drivers, (iii) each calibration driver's set (mean over the population:
+    a randomly drawn driver) and (iv) the best of them for that pair.
+
+    Parameters
+    ----------
+    batch : PairBatch
+        The pairs.
+    params : pandas.DataFrame
+        ``params.csv`` rows.
+    model : str
+        Model name.
+    seed : int
+        Seed of the split by driver.
+    fraction : float
+        Share of the drivers in the calibration part (dimensionless).
+
+    Returns
+    -------
+    dict of str to Any or None
+        ``n_cal_drivers``, ``n_val_drivers`` and the mean gap RMSEs (m) ``own``,
+        ``median_set``, ``random_member``, ``best_member``; None with too few pairs.
+    """
     rows = params[params["model"] == model].set_index("pair_id")
     ok = np.isin(batch.pair_id, rows.index.to_numpy())
     if ok.sum() < 4:
@@ -169,10 +250,31 @@ def population_transfer(batch: PairBatch, params: pd.DataFrame, model: str, seed
 
 
 def population_dict(params: pd.DataFrame, model: str, name: str, source: str,
-                    categorical_gamma: bool = True, gamma_max: float = 4.0) -> dict[str, Any]:
-    """A DriverPopulation mapping (SI units, layout of :mod:`idmts_env.population`):
-    ``dist: empirical`` with the per-driver ``samples`` it bootstraps, summary statistics of
-    each parameter (and the pair ids) in ``notes``."""
+                    categorical_gamma: bool = True,
+                    gamma_max: float = TABLE2_BOUNDS["gamma"][1]) -> dict[str, Any]:
+    """A driver population mapping (layout of :mod:`idmts_env.population`, SI units).
+
+    Parameters
+    ----------
+    params : pandas.DataFrame
+        ``params.csv`` rows.
+    model : str
+        Model name.
+    name : str
+        The population's name.
+    source : str
+        Where it comes from.
+    categorical_gamma : bool
+        Whether to count the gamma values in the notes.
+    gamma_max : float
+        Upper bound of gamma (dimensionless); above 4 it is written as a bound.
+
+    Returns
+    -------
+    dict of str to Any
+        ``dist: empirical`` with the per-driver ``samples`` it bootstraps; summary statistics
+        of each parameter and the pair ids in ``notes``.
+    """
     rows = params[params["model"] == model]
     fields = model_fields(model)
     X = params_matrix(rows, model)
@@ -190,7 +292,7 @@ def population_dict(params: pd.DataFrame, model: str, name: str, source: str,
     notes.append("pair ids: " + ", ".join(str(int(p)) for p in rows["pair_id"]))
     out: dict[str, Any] = {"name": name, "model": model, "source": source,
                            "notes": "\n".join(notes)}
-    if "gamma" in fields and gamma_max > 4.0:
+    if "gamma" in fields and gamma_max > TABLE2_BOUNDS["gamma"][1]:
         out["bounds"] = {"gamma": [1.0, float(gamma_max)]}
     out["dist"] = "empirical"
     out["samples"] = [{f: float(v) for f, v in zip(fields, x, strict=True)} for x in X]
@@ -198,5 +300,13 @@ def population_dict(params: pd.DataFrame, model: str, name: str, source: str,
 
 
 def write_population(path: str | Path, pop: dict[str, Any]) -> None:
-    """Write a population mapping as YAML, atomically."""
+    """Write a population mapping as YAML, atomically.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The YAML file.
+    pop : dict of str to Any
+        A mapping from :func:`population_dict`.
+    """
     write_atomic(path, yaml.safe_dump(pop, sort_keys=False, default_flow_style=None, width=100))

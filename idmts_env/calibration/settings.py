@@ -1,0 +1,102 @@
+"""Settings of a calibration run and their defaults, defined once.
+
+:class:`CalibrationSettings` holds what a run computes (its defaults are those of
+``idmts calibrate``); :data:`RUN_DEFAULTS` the defaults of how the command runs and where it
+writes. ``configs/calibration/default.yaml`` lists both (a test checks that it agrees).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+GAMMA_MODES: tuple[str, ...] = ("categorical", "continuous")
+"""How IDMTS's gamma is searched: in {1, ..., gamma_max} (the paper) or in [1, gamma_max]."""
+
+
+@dataclass(frozen=True)
+class CalibrationSettings:
+    """What a calibration run does: the one definition of the calibration defaults.
+
+    ``idmts calibrate`` takes its defaults from here (``configs/calibration/default.yaml``
+    repeats them, checked by a test); the settings are stored with the results so that
+    ``--resume`` can check them.
+
+    Attributes
+    ----------
+    pop : int
+        WOA population per pair (dimensionless; the paper: 200).
+    iters : int
+        WOA iterations (dimensionless; the paper: 100).
+    seed : int
+        Base seed; each pair's stream derives from (seed, pair_id, model).
+    method : str
+        One of :data:`idmts_env.calibration.woa.METHODS`.
+    gamma : str
+        One of :data:`GAMMA_MODES`.
+    gamma_max : float
+        Upper bound of gamma (dimensionless; Table 2: 4).
+    cal_fraction : float
+        Share of each pair's samples used for calibration, the rest validates
+        (dimensionless).
+    polish_method : str
+        One of :data:`idmts_env.calibration.polish.POLISH_METHODS`.
+    polish_maxfev : int
+        Objective evaluations per polish start (dimensionless).
+    greedy : bool
+        Per-whale elitist WOA variant (:func:`idmts_env.calibration.woa.woa`).
+    islands : int
+        WOA pods searching independently (dimensionless; 1: the original algorithm).
+    polish_starts : int
+        Distinct starting points polished per pair (dimensionless).
+    polish_kicks : int
+        Pattern polish: restart rounds around each pair's best (dimensionless).
+    kick_size : float
+        Pattern polish: scale of the restart draws, share of each bound's width
+        (dimensionless).
+    polish_finish : int
+        Pattern polish: evaluations of the final lockstep BFGS (dimensionless; 0: none).
+    """
+
+    pop: int = 200
+    iters: int = 100
+    seed: int = 0
+    method: str = "woa+polish"
+    gamma: str = "categorical"
+    gamma_max: float = 4.0
+    cal_fraction: float = 0.7
+    polish_method: str = "pattern"
+    polish_maxfev: int = 800
+    greedy: bool = False
+    islands: int = 8
+    polish_starts: int = 8
+    polish_kicks: int = 2
+    kick_size: float = 0.3
+    polish_finish: int = 300
+
+    def to_dict(self) -> dict[str, Any]:
+        """The settings as a plain mapping (stored in ``run.json``, sent to workers).
+
+        Returns
+        -------
+        dict of str to Any
+            Field name to value.
+        """
+        return asdict(self)
+
+
+RUN_DEFAULTS: dict[str, Any] = {"models": "idm+,idmts", "chunk_size": 8, "workers": 1,
+                                "filter": "auto", "out": "idmts-calibration"}
+"""Defaults of ``idmts calibrate`` beyond the settings: models, pairs per chunk, worker
+processes, pair selection and output folder."""
+
+
+def default_options() -> dict[str, Any]:
+    """Every default of ``idmts calibrate``: the settings' and :data:`RUN_DEFAULTS`.
+
+    Returns
+    -------
+    dict of str to Any
+        Option name (underscores) to default value.
+    """
+    return {**RUN_DEFAULTS, **CalibrationSettings().to_dict()}
