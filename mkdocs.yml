@@ -93,3 +93,9 @@ nav:
       - idmts_env.calibration: reference/calibration.md
       - idmts_env.rl: reference/rl.md
       - idmts_env.analysis: reference/analysis.md
+
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
