@@ -8,6 +8,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import idmts_env  # noqa: F401
+from idmts_env.models import BAR
 from idmts_env.vehicles import DriverVehicle
 
 warnings.filterwarnings("ignore", category=DeprecationWarning)
@@ -116,7 +117,7 @@ def _phone_call(delta, seed=0):
         env.step(4)
         gaps.append([v.gap for v in traffic])
         speeds.append([v.speed for v in traffic])
-        bar.append([v.regime == 2 for v in traffic])
+        bar.append([v.regime == BAR for v in traffic])
     return np.array(gaps), np.array(speeds), np.array(bar)
 
 

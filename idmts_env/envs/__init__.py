@@ -1,9 +1,41 @@
-"""Gymnasium environments (ids registered by :mod:`idmts_env.registration`):
+"""Gymnasium environments (ids registered by :mod:`idmts_env.registration`).
 
 - ``idmts/highway-v0`` (:mod:`idmts_env.envs.highway`): drive amid IDMTS traffic;
 - ``idmts/distraction-v0`` (:mod:`idmts_env.envs.workload`): manage an IDMTS driver's
   secondary tasks;
 - ``idmts/platoon-v0`` (:mod:`idmts_env.envs.platoon`): damp waves on a ring of IDMTS drivers.
 
-Modules are imported on use, so that importing one environment does not import the others.
+The names below are imported on first use, so that importing one environment does not import
+the others (the ring does not need highway-env). Every environment reports the ``info`` keys of
+:data:`INFO_KEYS` and lists its non-learning baselines in a ``baselines()`` class method.
 """
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .common import INFO_KEYS, SHARE_KEYS, Baseline, ConstantPolicy
+    from .highway import IDMTSHighwayEnv, keep_lane
+    from .platoon import DEFAULT_DRIVER, PlatoonEnv
+    from .workload import AlwaysDeliver, DistractionEnv, SaturationThreshold
+
+_HOME: dict[str, str] = {
+    "INFO_KEYS": "common", "SHARE_KEYS": "common", "Baseline": "common",
+    "ConstantPolicy": "common", "IDMTSHighwayEnv": "highway", "keep_lane": "highway",
+    "DEFAULT_DRIVER": "platoon", "PlatoonEnv": "platoon", "AlwaysDeliver": "workload",
+    "DistractionEnv": "workload", "SaturationThreshold": "workload",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """Import a public name from its module on first use."""
+    if name in _HOME:
+        return getattr(importlib.import_module(f".{_HOME[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+__all__ = ["DEFAULT_DRIVER", "INFO_KEYS", "SHARE_KEYS", "AlwaysDeliver", "Baseline",
+           "ConstantPolicy", "DistractionEnv", "IDMTSHighwayEnv", "PlatoonEnv",
+           "SaturationThreshold", "keep_lane"]

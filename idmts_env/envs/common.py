@@ -65,6 +65,34 @@ class Baseline:
     overrides: Mapping[str, Any] = field(default_factory=dict)
 
 
+class ConstantPolicy:
+    """A policy that always returns the same action.
+
+    Parameters
+    ----------
+    action : Any
+        The action returned for every observation.
+    """
+
+    def __init__(self, action: Any) -> None:
+        self.action = action
+
+    def __call__(self, obs: Any) -> Any:
+        """Return :attr:`action` whatever ``obs`` is.
+
+        Parameters
+        ----------
+        obs : Any
+            The observation (ignored).
+
+        Returns
+        -------
+        Any
+            The constant action.
+        """
+        return self.action
+
+
 def check_keys(config: Mapping[str, Any] | None, allowed: Iterable[str], env_name: str) -> None:
     """Reject config keys that are not allowed.
 
@@ -563,7 +591,7 @@ def ttc_to_front(vehicle: Any) -> float:
     return max(s, 0.0) / dv
 
 
-__all__ = ["INFO_KEYS", "SHARE_KEYS", "Baseline", "CheckedConfig", "Policy", "SafetyMetrics",
-           "TrafficDistraction", "check_keys", "check_traffic_config", "integer", "number",
-           "paired_drivers", "population_from_config", "resolve_population",
-           "schedule_from_config", "ttc_to_front"]
+__all__ = ["INFO_KEYS", "SHARE_KEYS", "Baseline", "CheckedConfig", "ConstantPolicy", "Policy",
+           "SafetyMetrics", "TrafficDistraction", "check_keys", "check_traffic_config",
+           "integer", "number", "paired_drivers", "population_from_config",
+           "resolve_population", "schedule_from_config", "ttc_to_front"]

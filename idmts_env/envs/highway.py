@@ -21,15 +21,20 @@ Unknown config keys raise ``ValueError`` naming them.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+from gymnasium import spaces
 from highway_env import utils
 from highway_env.envs.highway_env import HighwayEnv
 
 from ..distraction import NoDistraction
 from ..vehicles import DriverVehicle
 from .common import (
+    Baseline,
     CheckedConfig,
+    ConstantPolicy,
     SafetyMetrics,
     TrafficDistraction,
     check_traffic_config,
@@ -40,12 +45,53 @@ from .common import (
 )
 
 
+def keep_lane(env: HighwayEnv) -> ConstantPolicy:
+    """The keep-lane baseline: always the IDLE meta-action.
+
+    Parameters
+    ----------
+    env : HighwayEnv
+        The unwrapped environment (its action type gives the IDLE index).
+
+    Returns
+    -------
+    ConstantPolicy
+        IDLE when the action type has it; else action 1 of a discrete space (0 if it has one
+        action) or a zero continuous action.
+    """
+    idx = getattr(getattr(env, "action_type", None), "actions_indexes", None)
+    if isinstance(idx, Mapping) and "IDLE" in idx:
+        return ConstantPolicy(idx["IDLE"])
+    space = env.action_space
+    if isinstance(space, spaces.Discrete):
+        return ConstantPolicy(1 if space.n > 1 else 0)
+    return ConstantPolicy(np.zeros(space.shape, space.dtype))
+
+
 class IDMTSHighwayEnv(CheckedConfig, HighwayEnv):
     """Multi-lane highway; the traffic are IDMTS drivers from a population, optionally
     distracted."""
 
     @classmethod
+    def baselines(cls) -> dict[str, Baseline]:
+        """The non-learning baselines: keep lane at the current speed (IDLE).
+
+        Returns
+        -------
+        dict
+            Baseline name -> :class:`~idmts_env.envs.common.Baseline`.
+        """
+        return {"keep lane (IDLE)": Baseline(keep_lane)}
+
+    @classmethod
     def default_config(cls) -> dict:
+        """The default configuration: highway-v0's, with this module's keys and defaults.
+
+        Returns
+        -------
+        dict
+            A fresh dict.
+        """
         config = super().default_config()
         utils.update_config(config, {
             "population": "ngsim_i80",
@@ -91,7 +137,7 @@ class IDMTSHighwayEnv(CheckedConfig, HighwayEnv):
             population=self._population if bound else None)
         self._distraction.apply(0.0)
         self._metrics = SafetyMetrics(self._hard_braking)
-        self._step_info = self._metrics.end()
+        self._step_info = self._metrics.end(self.road.vehicles)
 
     @property
     def distraction(self) -> TrafficDistraction:

@@ -55,11 +55,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..models import FIELDS, DriverParams, equilibrium_speed, model_id
+from ..models import FIELDS, IDMTS, DriverParams, equilibrium_speed, model_id, model_name
 from ..sim.chain import (
     RING_STAT_NAMES,
-    RS_BAR,
-    RS_CFR,
     RS_COLLISIONS,
     RS_CONTACTS,
     RS_FDR,
@@ -76,6 +74,7 @@ from ..sim.chain import (
 from .common import (
     SHARE_KEYS,
     Baseline,
+    ConstantPolicy,
     check_keys,
     integer,
     number,
@@ -94,6 +93,12 @@ with IDMTS delta 0.5 and gamma 3. 22 such drivers on 230 m form stop-and-go wave
 
 SAFETY: dict[Any, int] = {None: 0, "none": 0, "human": 1, "gipps": 2}
 """Safety filters of the commanded acceleration (config key ``safety``)."""
+
+def _zero_action(env: gym.Env) -> ConstantPolicy:
+    """A policy commanding zero acceleration (ignored on an all-human ring)."""
+    space = env.action_space
+    return ConstantPolicy(np.zeros(space.shape, space.dtype))
+
 
 class PlatoonEnv(gym.Env):
     """Ring road of IDMTS drivers; the agent drives one vehicle (continuous acceleration).
@@ -131,13 +136,30 @@ class PlatoonEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     @classmethod
+    def baselines(cls) -> dict[str, Baseline]:
+        """The non-learning baselines: the all-human ring (no controlled vehicle).
+
+        Returns
+        -------
+        dict
+            Baseline name -> :class:`~idmts_env.envs.common.Baseline`.
+        """
+        return {"all-human ring": Baseline(_zero_action, {"controlled_vehicle": None})}
+
+    @classmethod
     def default_config(cls) -> dict[str, Any]:
-        """The default configuration (a fresh dict)."""
+        """The default configuration.
+
+        Returns
+        -------
+        dict
+            A fresh dict of every key and its default (see the class docstring).
+        """
         return {
             "n_vehicles": 22,
             "ring_length": 230.0,
             "vehicle_length": 5.0,
-            "model": "idmts",
+            "model": model_name(IDMTS),
             "population": None,
             "driver_overrides": None,
             "distraction": None,
@@ -205,6 +227,7 @@ class PlatoonEnv(gym.Env):
         self._steps = 0
         self._last_acc = 0.0
         self._ep = {"collisions": 0, "hard_braking": 0}
+        self._crashed = False
         self._background: np.ndarray | None = None
         self.params: DriverParams | None = None
 
@@ -352,6 +375,7 @@ class PlatoonEnv(gym.Env):
                     left -= k
             self._ep = {"collisions": 0, "hard_braking": 0}
         ego = max(self.controlled, 0)
+        self._crashed = bool(self._coll[ego])
         self._last_acc = float(self._acc[ego])
         return self._observation(), self._info()
 
@@ -370,6 +394,7 @@ class PlatoonEnv(gym.Env):
         self._t += n_sub * self.dt
         self._ep["collisions"] += int(self._stats[RS_COLLISIONS])
         self._ep["hard_braking"] += int(self._stats[RS_HARD_BRAKING])
+        self._crashed = self._crashed or bool(self._coll[max(self.controlled, 0)])
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         cfg = self.config
@@ -456,12 +481,11 @@ class PlatoonEnv(gym.Env):
             "t": self._t,
             "mean_speed": float(v.mean()),
             "speed_std": float(v.std()),
-            "share_fdr": float(st[RS_FDR] / human),
-            "share_cfr": float(st[RS_CFR] / human),
-            "share_bar": float(st[RS_BAR] / human),
+            **{key: float(st[RS_FDR + r] / human) for r, key in enumerate(SHARE_KEYS)},
             "min_gap": float(st[RS_MIN_GAP]),
             "min_ttc": float(st[RS_MIN_TTC]),
             "collisions": int(st[RS_COLLISIONS]),
+            "crashed": self._crashed,
             "hard_braking": int(st[RS_HARD_BRAKING]),
             "episode_collisions": self._ep["collisions"],
             "episode_hard_braking": self._ep["hard_braking"],

@@ -37,11 +37,13 @@ from highway_env import utils
 from highway_env.envs.highway_env import HighwayEnv
 from highway_env.vehicle.kinematics import Vehicle
 
-from ..distraction import Task
-from ..models import FIELDS, DriverParams
+from ..distraction import MODES, Task
+from ..models import FIELDS, IDMTS, DriverParams, model_name
 from ..vehicles import IDMTSVehicle
 from .common import (
+    Baseline,
     CheckedConfig,
+    ConstantPolicy,
     SafetyMetrics,
     check_traffic_config,
     number,
@@ -64,14 +66,34 @@ DEFAULT_TASKS = (
 """Task kinds (demand in units of nominal task capacity, durations in s, share of arrivals).
 Durations are shortened from naturalistic phone calls (mean 92.7 s) to fit 60 s episodes."""
 _TASK_KEYS = ("name", "demand", "mean_duration", "sd_duration", "share")
-_MODES = ("additive", "switch", "both")
 
 
 class DistractionEnv(CheckedConfig, HighwayEnv):
     """Decide when to deliver secondary tasks to an IDMTS driver in highway traffic."""
 
     @classmethod
+    def baselines(cls) -> dict[str, Baseline]:
+        """The non-learning baselines: never deliver, always deliver, and deliver while the
+        task saturation is at most 0.8 (:class:`SaturationThreshold`).
+
+        Returns
+        -------
+        dict
+            Baseline name -> :class:`~idmts_env.envs.common.Baseline`.
+        """
+        return {"never deliver": Baseline(lambda env: ConstantPolicy(0)),
+                "always deliver": Baseline(lambda env: AlwaysDeliver()),
+                "TS threshold 0.8": Baseline(lambda env: SaturationThreshold(0.8))}
+
+    @classmethod
     def default_config(cls) -> dict:
+        """The default configuration: highway-v0's, with this module's keys and defaults.
+
+        Returns
+        -------
+        dict
+            A fresh dict.
+        """
         config = super().default_config()
         utils.update_config(config, {
             "population": "ngsim_i80",        # traffic drivers
@@ -103,11 +125,12 @@ class DistractionEnv(CheckedConfig, HighwayEnv):
     def _validate(self) -> None:
         cfg = self.config
         self._population = population_from_config(cfg, "population")
-        self._ego_population = population_from_config(cfg, "ego_population", model="idmts")
-        if cfg["mode"] not in _MODES:
-            raise ValueError(f"config['mode'] must be one of {list(_MODES)}, got {cfg['mode']!r}")
+        self._ego_population = population_from_config(cfg, "ego_population",
+                                                      model=model_name(IDMTS))
+        if cfg["mode"] not in MODES:
+            raise ValueError(f"config['mode'] must be one of {list(MODES)}, got {cfg['mode']!r}")
         self._distracted_population = (
-            population_from_config(cfg, "distracted_population", model="idmts")
+            population_from_config(cfg, "distracted_population", model=model_name(IDMTS))
             if cfg["mode"] != "additive" else None)
         ego = cfg["ego_driver"]
         if ego is not None:
@@ -199,7 +222,7 @@ class DistractionEnv(CheckedConfig, HighwayEnv):
         self._sim_time = 0.0
         self._apply_tasks()
         self._last = {"delivered": 0, "expired": 0, "arrived": 0, "reward_terms": {}}
-        self._last.update(self._metrics.end())
+        self._last.update(self._metrics.end([ego]))
 
     # -- tasks --------------------------------------------------------------------------------
     def _draw_task(self, t: float) -> None:

@@ -18,7 +18,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from .recipes import ALGOS
+
 EXIT_CONFIG = 2
+"""Exit status of configuration errors."""
 
 
 def _json_mapping(text: str) -> dict[str, Any]:
@@ -36,7 +39,7 @@ def configure_train(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", help="recipe name (configs/agents/<name>.yaml) or YAML path")
     parser.add_argument("--env", help="env id (idmts/platoon-v0, idmts/highway-v0, idmts/"
                                       "distraction-v0) or platoon | highway | distraction")
-    parser.add_argument("--algo", choices=["ppo", "sac", "dqn"], help="algorithm")
+    parser.add_argument("--algo", choices=ALGOS, help="algorithm")
     parser.add_argument("--timesteps", type=int, help="budget: total env steps (overrides the "
                                                       "recipe's total_timesteps)")
     parser.add_argument("--n-envs", type=int, help="parallel environments")
@@ -137,7 +140,7 @@ def configure_evaluate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--model", required=True,
                         help="model .zip, or a training directory (uses its model.zip)")
     parser.add_argument("--env", help="env id (default: the one in the run's recipe.yaml)")
-    parser.add_argument("--algo", choices=["ppo", "sac", "dqn"],
+    parser.add_argument("--algo", choices=ALGOS,
                         help="algorithm (default: detected from the model file)")
     parser.add_argument("--episodes", type=int, default=5, help="episodes per policy")
     parser.add_argument("--seed", type=int, default=1000, help="seed of the first episode")
@@ -170,10 +173,10 @@ def detect_algo(model_path: Path) -> str:
     except (OSError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
         raise ValueError(f"--model {model_path}: not a Stable-Baselines3 model ({exc})") from None
     module = str(data.get("policy_class", {}).get("__module__", ""))
-    for algo in ("sac", "dqn"):
+    for algo in ALGOS:
         if f"stable_baselines3.{algo}." in module:
             return algo
-    if "stable_baselines3.common.policies" in module or "stable_baselines3.ppo." in module:
+    if "stable_baselines3.common.policies" in module:
         return "ppo"
     raise ValueError(f"--model {model_path}: cannot tell the algorithm from {module!r}; "
                      "pass --algo")

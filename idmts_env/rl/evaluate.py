@@ -2,23 +2,18 @@
 
 Per episode: return, collisions, minimum time-to-collision (s), hard-braking events, mean speed
 (m/s) and the share of time the IDMTS drivers spend in each regime (FDR/CFR/BAR), read from the
-``info`` dicts the environments return (keys ``collisions`` or ``crashed``, ``min_ttc``,
-``hard_braking``, ``mean_speed`` or ``speed``, ``share_fdr``/``share_cfr``/``share_bar``; other
-numeric per-step keys listed in :data:`EXTRA_SUM_KEYS` are summed; an env that reports one
-driver's ``regime`` instead of shares gets the share of steps in each regime).
+shared ``info`` keys of :data:`idmts_env.envs.common.INFO_KEYS`; the numeric per-step keys of
+:data:`EXTRA_SUM_KEYS` are summed and those of :data:`EXTRA_MEAN_KEYS` averaged when an env
+reports them.
 
-Baselines: an environment may offer its own through a ``baseline_policies()`` method of the
-unwrapped env returning ``{name: policy}`` (a policy is a callable ``obs -> action`` or has
-``predict(obs)``), optionally with config overrides as ``{name: (policy, overrides)}``. Otherwise:
-platoon-v0 the all-human ring (``controlled_vehicle: None``); highway-v0 keep lane at the
-current speed (IDLE, so the ego's speed and lane are those of its start); distraction-v0
-never deliver, always deliver, and deliver while task saturation <= 0.8.
+Baselines come from the environment class's ``baselines()`` hook (name ->
+:class:`~idmts_env.envs.common.Baseline`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,7 +21,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-Policy = Callable[[Any], Any]
+from ..envs.common import SHARE_KEYS, Policy
 
 EXTRA_SUM_KEYS: tuple[str, ...] = ("delivered", "expired")
 """Per-step counters summed over the episode when an env reports them."""
@@ -37,7 +32,29 @@ EXTRA_MEAN_KEYS: tuple[str, ...] = ("speed_std", "mean_task_saturation", "ego_ga
 
 @dataclass
 class EpisodeStats:
-    """Statistics of one episode (see the module docstring)."""
+    """Statistics of one episode (see the module docstring).
+
+    Parameters
+    ----------
+    ret : float
+        Undiscounted return.
+    length : int
+        Agent steps.
+    collisions : float
+        Collisions (count).
+    min_ttc : float
+        Minimum time-to-collision (s).
+    hard_braking : float
+        Hard-braking events (count).
+    mean_speed : float
+        Mean of the per-step mean speeds (m/s).
+    shares : tuple of float
+        Mean regime shares FDR, CFR, BAR (dimensionless).
+    extra : dict
+        Totals of :data:`EXTRA_SUM_KEYS` and means of :data:`EXTRA_MEAN_KEYS`.
+    trace : list of dict
+        Numeric ``info`` entries of every step, when recorded.
+    """
 
     ret: float = 0.0
     length: int = 0
@@ -51,9 +68,7 @@ class EpisodeStats:
 
 
 def _num(x: Any) -> float | None:
-    if isinstance(x, (bool, np.bool_)):
-        return float(x)
-    if isinstance(x, (int, float, np.integer, np.floating)):
+    if isinstance(x, (bool, np.bool_, int, float, np.integer, np.floating)):
         return float(x)
     return None
 
@@ -61,12 +76,32 @@ def _num(x: Any) -> float | None:
 def run_episode(env: gym.Env, policy: Policy, seed: int, record_trace: bool = False,
                 frames: list[np.ndarray] | None = None, max_steps: int = 100_000
                 ) -> EpisodeStats:
-    """Roll out ``policy`` for one episode from ``env.reset(seed=seed)``."""
+    """Roll out a policy for one episode.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        The environment.
+    policy : Callable
+        ``obs -> action``.
+    seed : int
+        Seed of ``env.reset``.
+    record_trace : bool
+        Keep the numeric ``info`` entries of every step in :attr:`EpisodeStats.trace`.
+    frames : list or None
+        Append ``env.render()`` of every step to it.
+    max_steps : int
+        Cap on the episode length (agent steps).
+
+    Returns
+    -------
+    EpisodeStats
+        The episode's statistics.
+    """
     obs, info = env.reset(seed=seed)
     st = EpisodeStats()
     speeds: list[float] = []
-    shares: list[tuple[float, float, float]] = []
-    crashed = False
+    shares: list[tuple[float, ...]] = []
     sums = dict.fromkeys(EXTRA_SUM_KEYS + EXTRA_MEAN_KEYS, 0.0)
     seen: set[str] = set()
     if frames is not None:
@@ -79,22 +114,17 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, record_trace: bool = Fa
         c = _num(info.get("collisions"))
         if c is not None:
             st.collisions += c
-        elif info.get("crashed"):
-            crashed = True
         ttc = _num(info.get("min_ttc"))
         if ttc is not None and ttc < st.min_ttc:
             st.min_ttc = ttc
         hb = _num(info.get("hard_braking"))
         if hb is not None:
             st.hard_braking += hb
-        sp = _num(info.get("mean_speed", info.get("speed")))
+        sp = _num(info.get("mean_speed"))
         if sp is not None:
             speeds.append(sp)
-        if "share_bar" in info:
-            shares.append((float(info.get("share_fdr", math.nan)),
-                           float(info.get("share_cfr", math.nan)), float(info["share_bar"])))
-        elif isinstance(info.get("regime"), (int, np.integer)) and 0 <= info["regime"] <= 2:
-            shares.append(tuple(float(info["regime"] == r) for r in range(3)))  # one driver
+        if all(key in info for key in SHARE_KEYS):
+            shares.append(tuple(float(info[key]) for key in SHARE_KEYS))
         for key in EXTRA_SUM_KEYS + EXTRA_MEAN_KEYS:
             val = _num(info.get(key))
             if val is not None:
@@ -111,8 +141,6 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, record_trace: bool = Fa
             frames.append(env.render())
         if term or trunc:
             break
-    if crashed:
-        st.collisions += 1.0
     if speeds:
         st.mean_speed = float(np.mean(speeds))
     if shares:
@@ -122,13 +150,43 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, record_trace: bool = Fa
 
 
 def model_policy(model: Any, deterministic: bool = True) -> Policy:
-    """A policy callable from an SB3 model."""
+    """A policy callable from an SB3 model.
+
+    Parameters
+    ----------
+    model : stable_baselines3.common.base_class.BaseAlgorithm
+        The trained model.
+    deterministic : bool
+        Take the mode of the action distribution.
+
+    Returns
+    -------
+    Callable
+        ``obs -> action``.
+    """
     def act(obs: Any) -> Any:
         return model.predict(obs, deterministic=deterministic)[0]
     return act
 
 
-def _as_policy(p: Any) -> Policy:
+def as_policy(p: Any) -> Policy:
+    """A callable ``obs -> action`` from a callable or an object with ``predict(obs)``.
+
+    Parameters
+    ----------
+    p : Any
+        The policy.
+
+    Returns
+    -------
+    Callable
+        ``obs -> action``.
+
+    Raises
+    ------
+    TypeError
+        If ``p`` is neither callable nor has ``predict``.
+    """
     if hasattr(p, "predict"):
         def act(obs: Any) -> Any:
             out = p.predict(obs)
@@ -141,49 +199,40 @@ def _as_policy(p: Any) -> Policy:
 
 def baselines(env_id: str, env_config: Mapping[str, Any] | None = None
               ) -> dict[str, tuple[Policy, dict[str, Any]]]:
-    """The non-learning baselines of an environment: ``{name: (policy, config overrides)}``."""
+    """The non-learning baselines of an environment, from its class's ``baselines()`` hook.
+
+    Parameters
+    ----------
+    env_id : str
+        A registered env id.
+    env_config : Mapping or None
+        The evaluated configuration.
+
+    Returns
+    -------
+    dict
+        ``{name: (policy, config overrides)}``; empty when the env has no hook.
+    """
     env = make_eval_env(env_id, env_config)
     try:
-        offered = getattr(env.unwrapped, "baseline_policies", None)
-        if callable(offered):
-            out = {}
-            for name, spec in dict(offered()).items():
-                pol, over = spec if isinstance(spec, tuple) else (spec, {})
-                out[name] = (_as_policy(pol), dict(over))
-            if out:
-                return out
-        space = env.action_space
-        short = env_id.split("/")[-1]
-        if short.startswith("platoon"):
-            zero = np.zeros(space.shape, space.dtype)
-            return {"all-human ring": (lambda obs: zero, {"controlled_vehicle": None})}
-        if short.startswith("highway"):
-            idle = _highway_idle(env)
-            return {"keep lane (IDLE)": (lambda obs: idle, {})}
-        if short.startswith("distraction") and isinstance(space, gym.spaces.Discrete):
-            out = {"never deliver": (lambda obs: 0, {})}
-            try:
-                from ..envs.workload import AlwaysDeliver, SaturationThreshold
-            except ImportError:  # pragma: no cover - env module absent
-                out["always deliver"] = (lambda obs: space.n - 1, {})
-                return out
-            out["always deliver"] = (_as_policy(AlwaysDeliver()), {})
-            out["TS threshold 0.8"] = (_as_policy(SaturationThreshold(0.8)), {})
-            return out
-        return {}
+        hook = getattr(type(env.unwrapped), "baselines", None)
+        if not callable(hook):
+            return {}
+        out: dict[str, tuple[Policy, dict[str, Any]]] = {}
+        for name, base in hook().items():
+            over = dict(base.overrides)
+            if over:
+                probe = make_eval_env(env_id, {**(env_config or {}), **over})
+                try:
+                    policy = base.factory(probe.unwrapped)
+                finally:
+                    probe.close()
+            else:
+                policy = base.factory(env.unwrapped)
+            out[name] = (as_policy(policy), over)
+        return out
     finally:
         env.close()
-
-
-def _highway_idle(env: gym.Env) -> Any:
-    at = getattr(env.unwrapped, "action_type", None)
-    idx = getattr(at, "actions_indexes", None)
-    if isinstance(idx, Mapping) and "IDLE" in idx:
-        return idx["IDLE"]
-    space = env.action_space
-    if isinstance(space, gym.spaces.Discrete):
-        return 1 if space.n > 1 else 0
-    return np.zeros(space.shape, space.dtype)
 
 
 def make_eval_env(env_id: str, env_config: Mapping[str, Any] | None = None,
@@ -349,6 +398,7 @@ def plot_trace(trace: list[dict[str, float]], path: str | Path, title: str = "")
     return path
 
 
-__all__ = ["EXTRA_MEAN_KEYS", "EXTRA_SUM_KEYS", "EpisodeStats", "baselines", "evaluate",
+__all__ = ["EXTRA_MEAN_KEYS", "EXTRA_SUM_KEYS", "EpisodeStats", "as_policy", "baselines",
+           "evaluate",
            "format_table", "make_eval_env", "model_policy", "plot_trace", "run_episode",
            "save_video", "summarise"]

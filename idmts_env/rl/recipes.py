@@ -65,7 +65,7 @@ def algo_class(algo: str) -> type:
     key = str(algo).lower()
     if key not in ALGOS:
         raise ValueError(f"algo: unknown algorithm {algo!r}; expected one of {list(ALGOS)}")
-    return {"ppo": sb3.PPO, "sac": sb3.SAC, "dqn": sb3.DQN}[key]
+    return getattr(sb3, key.upper())
 
 
 def resolve_env_id(env: str) -> str:

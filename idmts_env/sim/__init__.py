@@ -5,10 +5,13 @@ simulator; nothing here imports highway-env.
 """
 
 from .chain import (
+           RING_STAT_NAMES,
            Chain,
            ChainRun,
            ChainState,
+           advance_ring,
            chain_step,
+           observe_ring,
            simulate_platoon,
            simulate_ring,
            uniform_ring,
@@ -16,5 +19,6 @@ from .chain import (
 from .follow import Trajectory, batch_gap_sse, follow_leader
 from .integrator import ballistic
 
-__all__ = ["Chain", "ChainRun", "ChainState", "Trajectory", "ballistic", "batch_gap_sse",
-           "chain_step", "follow_leader", "simulate_platoon", "simulate_ring", "uniform_ring"]
+__all__ = ["RING_STAT_NAMES", "Chain", "ChainRun", "ChainState", "Trajectory", "advance_ring",
+           "ballistic", "batch_gap_sse", "chain_step", "follow_leader", "observe_ring",
+           "simulate_platoon", "simulate_ring", "uniform_ring"]

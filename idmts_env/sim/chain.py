@@ -16,7 +16,7 @@ import numba as nb
 import numpy as np
 
 from ..models.laws import law, model_id
-from ..models.params import FIELDS, DriverParams
+from ..models.params import DriverParams
 from .follow import FASTMATH
 from .integrator import ballistic
 
@@ -95,7 +95,7 @@ def advance_ring(model, x, v, length, ring_length, dem, override, dt, n_sub, P, 
     n_sub : int
         Number of integration steps.
     P : numpy.ndarray
-        Driver parameters, shape (len(FIELDS), N), rows in :data:`FIELDS` order.
+        Driver parameters, shape (len(FIELDS), N), rows in :data:`~idmts_env.models.FIELDS` order.
     acc, reg, gap, vs : numpy.ndarray
         Work arrays: accelerations (m/s2), regimes, gaps (m) and speeds (m/s) at the start of
         the last step.
@@ -356,5 +356,5 @@ def uniform_ring(n: int, ring_length: float, speed: float = 0.0, length: float =
     return x, np.full(n, float(speed))
 
 
-__all__ = ["FIELDS", "Chain", "ChainRun", "ChainState", "chain_step", "simulate_platoon",
-           "simulate_ring", "uniform_ring"]
+__all__ = ["RING_STAT_NAMES", "Chain", "ChainRun", "ChainState", "advance_ring", "chain_step",
+           "observe_ring", "simulate_platoon", "simulate_ring", "uniform_ring"]
