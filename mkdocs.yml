@@ -63,7 +63,7 @@ plugins:
             show_submodules: false
             show_if_no_docstring: true
             members_order: source
-            filters: ["!^_"]
+            filters: public
             heading_level: 2
             merge_init_into_class: true
             separate_signature: true
