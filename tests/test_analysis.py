@@ -30,7 +30,7 @@ from idmts_env.analysis import (
 )
 from idmts_env.models import BAR, KMH, DriverParams, equilibrium_regime, string_stability_margin
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
+NGSIM_PAIRS = Path(__file__).parents[1] / "data" / "ngsim_i80_pairs.csv.gz"
 BASE = DriverParams(a=1.0, b=1.5, s0=2.0, v0=120 * KMH, T=1.2, delta=0.8, gamma=3.0)
 
 
@@ -151,11 +151,11 @@ def test_fig4_fig5_simulation_dots_agree_away_from_boundary() -> None:
 
 
 # -- Fig. 1 -------------------------------------------------------------------------------------
-def test_fig1_equilibria_match_design_example_and_simulation() -> None:
+def test_fig1_equilibria_match_worked_example_and_simulation() -> None:
     times = {"t1": 10.0, "t2": 50.0, "t4": 350.0, "end": 360.0}
     d = fig1_data(times=times)
     e8, e2 = d["runs"][0.8]["equilibrium"], d["runs"][0.2]["equilibrium"]
-    # DESIGN.md §6: T 1.2 s, s0 2 m, gamma 3, 20 m/s, demand 0.3
+    # the README's Conventions section: T 1.2 s, s0 2 m, gamma 3, 20 m/s, demand 0.3
     assert e8["gap_no_demand"] == pytest.approx(41, abs=0.5)
     assert e8["gap_demand"] == pytest.approx(84, abs=0.5)
     assert e2["gap_no_demand"] == pytest.approx(26, abs=0.5)
@@ -291,11 +291,10 @@ def test_idmts_figures_quick_writes_every_figure(tmp_path: Path) -> None:
     assert main(["figures", "--out", str(out), "--calibration", str(tmp_path / "x")]) == 2
 
 
-@pytest.mark.skipif(not SHARED.exists(), reason="../shared/data not available")
-def test_shared_data_pairs_load_for_figures() -> None:
+def test_full_ngsim_pairs_load_for_figures() -> None:
     from idmts_env.calibration.data import load_pairs
 
-    batch = load_pairs(SHARED / "ngsim_i80_pairs.csv.gz", limit=2)
+    batch = load_pairs(NGSIM_PAIRS, limit=2)
     df = _synthetic_params([int(p) for p in batch.pair_id])
     d = fig9_data(df, batch)
     assert all(np.isfinite(pr["models"]["idmts"]["rmse_cal"]) for pr in d["pairs"])

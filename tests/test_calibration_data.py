@@ -16,7 +16,7 @@ from idmts_env.calibration.data import (
     load_pairs,
 )
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
+NGSIM_PAIRS = Path(__file__).parents[1] / "data" / "ngsim_i80_pairs.csv.gz"
 
 
 def _pair_frame(n=50, pid=0, dt=0.1, gap0=10.0):
@@ -51,11 +51,10 @@ def test_bundled_sample_is_small_and_consistent():
     assert len(set(b.driver_keys())) == len(b)
 
 
-@pytest.mark.skipif(not SHARED.exists(), reason="shared NGSIM data not available")
 def test_real_file_paper_filter_selects_115_pairs():
-    b = load_pairs(SHARED / "ngsim_i80_pairs.csv.gz", paper_filter=True)
+    b = load_pairs(NGSIM_PAIRS, paper_filter=True)
     assert len(b) == 115
-    assert load_pairs(SHARED / "ngsim_i80_pairs.csv.gz", limit=3).pair_id.tolist() == [0, 1, 2]
+    assert load_pairs(NGSIM_PAIRS, limit=3).pair_id.tolist() == [0, 1, 2]
 
 
 def test_gap_from_positions_without_spacing_and_gzip(tmp_path):

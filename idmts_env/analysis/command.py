@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..calibration.settings import CalibrationSettings
+
 
 def configure_figures(parser: argparse.ArgumentParser) -> None:
     """Flags of ``idmts figures``."""
@@ -19,9 +21,9 @@ def configure_figures(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--table", action="append", default=[], metavar="LABEL=DIR",
                         help="another calibration in the Tables 3-5 layout; LABEL normal / "
                              "distracted compares with the paper's Table 3 / 4 (repeatable)")
-    parser.add_argument("--calib-pop", type=int, default=200,
+    parser.add_argument("--calib-pop", type=int, default=CalibrationSettings.pop,
                         help="population when calibrating here (%(default)s)")
-    parser.add_argument("--calib-iters", type=int, default=100,
+    parser.add_argument("--calib-iters", type=int, default=CalibrationSettings.iters,
                         help="iterations when calibrating here (%(default)s)")
     parser.add_argument("--quick", action="store_true",
                         help="coarse grids and a tiny calibration budget (a smoke test)")

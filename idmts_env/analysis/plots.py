@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ..models import REGIME_NAMES
+from ..models import BAR, IDM_PLUS, MODEL_NAMES, REGIME_NAMES, model_name
 from .style import DPI, MODEL_COLORS, OKABE_ITO, REGIME_COLORS, pyplot, regime_cmap
 
 
@@ -238,7 +238,7 @@ def plot_fig5(data: dict[str, Any], path: str | Path) -> Path:
     fig, axes = plt.subplots(1, len(data["panels"]), figsize=(6 * len(data["panels"]), 6),
                              squeeze=False)
     for k, (ax, pn) in enumerate(zip(axes.flat, data["panels"], strict=False)):
-        is_bar = (pn["grid"]["regime"] == 2).astype(float) - 0.5
+        is_bar = (pn["grid"]["regime"] == BAR).astype(float) - 0.5
         _stability_panel(ax, "gamma", "delta", pn["grid"], pn.get("sim"), [
             (pn["printed"], OKABE_ITO["vermillion"], "--", "printed Eq. (39)"),
             (is_bar, OKABE_ITO["blue"], ":", "BAR governs the equilibrium above"),
@@ -268,16 +268,17 @@ def plot_fig9(data: dict[str, Any], path: str | Path) -> Path:
         col[2].plot(t, pr["follower_v"], color=MODEL_COLORS["observed"], lw=1.6,
                     label="observed follower")
         for model, sim in pr["models"].items():
-            name = "IDM+" if model == "idm+" else "IDMTS"
+            name = model_name(model).upper()
             lab = f"{name} (RMSE {sim['rmse_cal']:.2f} / {sim['rmse_val']:.2f} m)"
-            ls = "--" if model == "idm+" else "-"
+            plus = model_name(model) == MODEL_NAMES[IDM_PLUS]
+            ls = "--" if plus else "-"
             col[0].plot(t, sim["x"] - x0, ls=ls, color=MODEL_COLORS[model], label=name)
             col[2].plot(t, sim["v"], ls=ls, color=MODEL_COLORS[model], label=name)
-            if model == "idm+":
+            if plus:
                 col[1].plot(t, sim["gap"], ls=ls, color=MODEL_COLORS[model], label=lab)
             else:
                 col[1].plot(t, sim["gap"], color=MODEL_COLORS[model], lw=0.6, alpha=0.6)
-                for r in range(3):
+                for r in range(len(REGIME_NAMES)):
                     mask = sim["regime"] == r
                     if mask.any():
                         col[1].scatter(t[mask], sim["gap"][mask], s=4, color=REGIME_COLORS[r],

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..calibration.paper import paper_mean_params
-from ..models import KMH
+from ..models import BAR, CFR, FDR, IDM_PLUS, IDMTS, KMH, MODEL_NAMES, model_name
 from . import plots
 from .equilibrium import fig2_data, fig3_data
 from .scenario import adaptation_table, fig1_data
@@ -51,7 +51,7 @@ def read_fig1(d: dict[str, Any], tab: dict[str, Any]) -> str:
     pre = (d["t"] >= tm["t1"] + 20) & (d["t"] < tm["t2"])
 
     def share(run: dict[str, Any], mask: np.ndarray) -> float:
-        return float(np.mean(run["regime"][mask] == 2))
+        return float(np.mean(run["regime"][mask] == BAR))
 
     e8, e2 = r8["equilibrium"], r2["equilibrium"]
     q = d["demand_value"]
@@ -133,7 +133,7 @@ def read_fig3(d: dict[str, Any]) -> str:
     p3 = [ph for ph in d["panels"] if ph["gamma"] == 3.0]
     hi = {ph["delta"]: ph["share"][2] for ph in p3}
     fdr = p3[0]
-    fdr_v = fdr["speed"][np.any(fdr["regime"] == 0, axis=1)]
+    fdr_v = fdr["speed"][np.any(fdr["regime"] == FDR, axis=1)]
     return (
         tab + "\n\n"
         f"50 x 50 grid, speed 1-25 m/s x gap 10-100 m at dv = 0, a 1.0, b 1.5, s0 2.0 m, v0 "
@@ -199,7 +199,7 @@ def read_fig5(d: dict[str, Any], drv: dict[str, float]) -> str:
     parts = []
     for pn in d["panels"]:
         g = pn["grid"]
-        bar = g["regime"] == 2
+        bar = g["regime"] == BAR
         st = g["stable"]
         hi_g = bar & (g["gamma"][None, :] > 1.5)
         ag = pn.get("agreement")
@@ -236,12 +236,12 @@ def read_fig9(d: dict[str, Any], source: str) -> str:
     for pr in d["pairs"]:
         ms = pr["models"]
         txt = f"pair {pr['pair_id']} ({pr['reason']}): " + ", ".join(
-            f"{'IDM+' if m == 'idm+' else 'IDMTS'} {s['rmse_cal']:.2f} / {s['rmse_val']:.2f} m"
+            f"{model_name(m).upper()} {s['rmse_cal']:.2f} / {s['rmse_val']:.2f} m"
             for m, s in ms.items())
-        if "idmts" in ms:
-            reg = ms["idmts"]["regime"]
-            txt += (f" (IDMTS in BAR {_pct(np.mean(reg == 2))}, CFR "
-                    f"{_pct(np.mean(reg == 1))}, FDR {_pct(np.mean(reg == 0))} of the time)")
+        if MODEL_NAMES[IDMTS] in ms:
+            reg = ms[MODEL_NAMES[IDMTS]]["regime"]
+            txt += (f" (IDMTS in BAR {_pct(np.mean(reg == BAR))}, CFR "
+                    f"{_pct(np.mean(reg == CFR))}, FDR {_pct(np.mean(reg == FDR))} of the time)")
         parts.append(txt)
     dev = max((abs(s["rmse_cal"] - s["rmse_cal_file"]) for pr in d["pairs"]
                for s in pr["models"].values()), default=float("nan"))
@@ -275,10 +275,10 @@ def read_table(ours: dict[str, Any], table: str | None) -> str:
     if not ours:
         return "No rows."
     txt = []
-    for m in ("idm+", "idmts"):
+    for m in (MODEL_NAMES[IDM_PLUS], MODEL_NAMES[IDMTS]):
         if m in ours and "rmse_cal" in ours[m]:
             o = ours[m]
-            txt.append(f"{'IDM+' if m == 'idm+' else 'IDMTS'}: RMSE {o['rmse_cal'][0]:.2f} m "
+            txt.append(f"{model_name(m).upper()}: RMSE {o['rmse_cal'][0]:.2f} m "
                        f"calibration, {o.get('rmse_val', (np.nan,))[0]:.2f} m validation")
     s = "; ".join(txt) + "."
     if table == "5":

@@ -3,8 +3,8 @@ risk-taking driver, simulated with :func:`idmts_env.sim.follow_leader`.
 
 Timeline (defaults): 0-t1 the ego drives alone at its desired speed (the leader is 10 km
 ahead: free driving); at t1 a vehicle merges in 35 m ahead at 24 m/s and settles to 20 m/s
-(decelerating 0.5 m/s2); a phone call from t2 to t4 adds ``demand`` to the task demand (DESIGN.md
-§6, additive); after t4 the driver recovers. The alternative ("switch") replaces the driver's
+(decelerating 0.5 m/s2); a phone call from t2 to t4 adds ``demand`` to the task demand
+(additive, Eq. 1); after t4 the driver recovers. The alternative ("switch") replaces the driver's
 a, b, s0, v0 and T during the call by the same parameters scaled by the ratio of the paper's
 Table 4 (distracted) to Table 3 (normal) IDMTS means, with no extra demand.
 """

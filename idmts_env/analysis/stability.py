@@ -29,10 +29,10 @@ from ..models import (
     DriverParams,
     equilibrium_gap,
     equilibrium_regime,
+    model_id,
     stability_grid,
     string_stability_margin,
 )
-from ..models.laws import model_id
 from ..sim import chain_step
 
 SIGMAS: tuple[float, ...] = (5.0, 15.0, 40.0)
@@ -145,7 +145,7 @@ IDM+/IDMTS car following has no equilibrium at v_e = v0 itself)."""
 
 def printed_eq39(params: DriverParams, v_e: Any) -> np.ndarray:
     """Left side minus right side of the printed Eq. (39), a g v^(2g-3) T^g / (1 - delta) - 2
-    (> 0: 'stable' as printed; dimensionally inconsistent, see DESIGN.md §5)."""
+    (> 0: 'stable' as printed; dimensionally inconsistent, see the README's Corrections section)."""
     p = params
     return p.a * p.gamma * np.asarray(v_e, float) ** (2 * p.gamma - 3) * p.T ** p.gamma / (
         1.0 - p.delta) - 2.0

@@ -1,1 +1,101 @@
-"""Calibration of IDM / IDM+ / IDMTS on leader-follower trajectories (paper §5-§6)."""
+"""Calibration of IDM / IDM+ / IDMTS on leader-follower trajectories (paper §5-§6).
+
+Pairs are loaded into a :class:`PairBatch` (:mod:`.data`), calibrated per pair on the gap RMSE
+with the Whale Optimization Algorithm and a local polish (:mod:`.pipeline`, :mod:`.woa`,
+:mod:`.polish`; differential evolution as a baseline in :mod:`.baselines`) and summarised
+beside the paper's Table 5 (:mod:`.report`, :mod:`.paper`). The names below are imported on
+first use, so that ``idmts`` starts without compiling the simulation kernels; the optimiser
+functions ``woa`` and ``polish`` share their modules' names and are imported from
+:mod:`.woa` and :mod:`.polish`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .baselines import differential_evolution
+    from .data import (
+        SAMPLE_PATH,
+        DataError,
+        PairBatch,
+        extract_ngsim_pairs,
+        is_ngsim_raw,
+        load_any,
+        load_ngsim_pairs,
+        load_pairs,
+        numeric_columns,
+        read_ngsim,
+    )
+    from .paper import PAPER_TABLE5, PAPER_TABLES, paper_mean_params
+    from .pipeline import (
+        PARAM_COLUMNS,
+        RESULT_COLUMNS,
+        GapObjective,
+        bounds_for,
+        calibrate,
+        calibrate_chunk,
+        model_fields,
+        pair_seeds,
+        params_matrix,
+        simulate_rmse,
+        split_index,
+    )
+    from .polish import POLISH_METHODS, pattern_polish
+    from .problem import OptimizeResult, child_seeds
+    from .report import (
+        driver_split,
+        idmts_vs_idmplus,
+        population_dict,
+        population_transfer,
+        table5,
+        table5_markdown,
+        write_atomic,
+        write_population,
+    )
+    from .settings import GAMMA_MODES, RUN_DEFAULTS, CalibrationSettings
+    from .woa import METHODS, minimize
+
+_HOMES: dict[str, tuple[str, ...]] = {
+    "baselines": ("differential_evolution",),
+    "data": ("SAMPLE_PATH", "DataError", "PairBatch", "extract_ngsim_pairs", "is_ngsim_raw",
+             "load_any", "load_ngsim_pairs", "load_pairs", "numeric_columns", "read_ngsim"),
+    "paper": ("PAPER_TABLE5", "PAPER_TABLES", "paper_mean_params"),
+    "pipeline": ("PARAM_COLUMNS", "RESULT_COLUMNS", "GapObjective", "bounds_for", "calibrate",
+                 "calibrate_chunk", "model_fields", "pair_seeds", "params_matrix",
+                 "simulate_rmse", "split_index"),
+    "polish": ("POLISH_METHODS", "pattern_polish"),
+    "problem": ("OptimizeResult", "child_seeds"),
+    "report": ("driver_split", "idmts_vs_idmplus", "population_dict", "population_transfer",
+               "table5", "table5_markdown", "write_atomic", "write_population"),
+    "settings": ("GAMMA_MODES", "RUN_DEFAULTS", "CalibrationSettings"),
+    "woa": ("METHODS", "minimize"),
+}
+_MODULE_OF = {name: mod for mod, names in _HOMES.items() for name in names}
+
+__all__ = [
+    "CalibrationSettings", "DataError", "GAMMA_MODES", "GapObjective", "METHODS",
+    "OptimizeResult", "PAPER_TABLE5", "PAPER_TABLES", "PARAM_COLUMNS", "POLISH_METHODS",
+    "PairBatch", "RESULT_COLUMNS", "RUN_DEFAULTS", "SAMPLE_PATH", "bounds_for", "calibrate",
+    "calibrate_chunk", "child_seeds", "differential_evolution", "driver_split",
+    "extract_ngsim_pairs", "idmts_vs_idmplus", "is_ngsim_raw", "load_any", "load_ngsim_pairs",
+    "load_pairs", "minimize", "model_fields", "numeric_columns", "pair_seeds",
+    "paper_mean_params", "params_matrix", "pattern_polish", "population_dict",
+    "population_transfer", "read_ngsim", "simulate_rmse", "split_index", "table5",
+    "table5_markdown", "write_atomic", "write_population",
+]
+
+
+def __getattr__(name: str) -> Any:
+    """Import a public name from its module on first use."""
+    mod = _MODULE_OF.get(name)
+    if mod is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{mod}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -19,7 +19,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ..models import IDM, IDM_PLUS, IDMTS, MODEL_NAMES, model_id, model_name
 from .polish import POLISH_METHODS
 from .settings import GAMMA_MODES, CalibrationSettings, default_options
 from .woa import METHODS
@@ -174,6 +173,8 @@ def _parse_pairs(text: str | None) -> list[int] | None:
 
 def _models(text: str) -> list[str]:
     """Canonical model names of ``--models``, without repeats."""
+    from ..models import MODEL_NAMES, model_name
+
     out = [model_name(m.strip()) for m in text.split(",") if m.strip()]
     if not out:
         raise ValueError(f"--models: give at least one of {', '.join(MODEL_NAMES)}")
@@ -320,6 +321,8 @@ def _chunks(batch: PairBatch, done: set[tuple[int, str]], models: list[str], siz
     """Chunks of at most ``size`` pairs still to do, heavier models first."""
     import numpy as np
 
+    from ..models import model_id
+
     tasks = []
     # heavier models first (IDMTS, IDM+, IDM), so that parallel workers finish together
     for m in sorted(models, key=model_id, reverse=True):
@@ -391,6 +394,7 @@ def _run(args: argparse.Namespace) -> int:
     """Check, load, resume, schedule, calibrate and write; exit status 0."""
     from tqdm.auto import tqdm
 
+    from ..models import IDM, model_id
     from .report import write_atomic
 
     _check_args(args)
@@ -515,6 +519,7 @@ def summary_text(batch: PairBatch, params: pd.DataFrame, models: list[str],
         Markdown: the Table 5 layout beside the paper's, IDMTS against IDM+ per pair, the
         split by driver and notes.
     """
+    from ..models import IDM_PLUS, IDMTS, MODEL_NAMES
     from .report import (
         DRIVER_FRACTION,
         idmts_vs_idmplus,
@@ -610,6 +615,7 @@ def write_populations(out: Path, params: pd.DataFrame, models: list[str],
     list of pathlib.Path
         The files written.
     """
+    from ..models import IDM, model_id
     from .report import population_dict, write_population
 
     written = []

@@ -2,7 +2,8 @@
 
 Two inputs are read:
 
-* the tidy pair CSV of DESIGN.md §4 (gzip or not; one row per pair and time step; SI units):
+* the tidy pair CSV described in the data README, ``data/README.md`` (gzip or not; one row
+  per pair and time step; SI units):
   ``pair_id, t, leader_x, leader_v, leader_length, follower_x, follower_v`` required;
   ``spacing`` (the observed bumper-to-bumper gap) used when present, else
   ``leader_x - follower_x - leader_length``; ``period, leader_id, follower_id, lane,
