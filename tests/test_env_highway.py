@@ -138,7 +138,8 @@ def test_phone_call_risk_averse_adapts_more_and_both_recover():
     averse, taker = _summary(0.8), _summary(0.2)
     open_averse = averse["gap_call"] - averse["gap_before"]
     open_taker = taker["gap_call"] - taker["gap_before"]
-    # both adapt under additive demand (DESIGN.md §6), the risk-averse clearly more
+    # both adapt under additive demand (see the README's distraction section), the
+    # risk-averse clearly more
     assert open_taker > 0.2 * taker["gap_before"]
     assert open_averse > 2.0 * open_taker
     assert averse["v_before"] - averse["v_min_call"] > taker["v_before"] - taker["v_min_call"]

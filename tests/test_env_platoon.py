@@ -150,7 +150,7 @@ def test_phone_call_risk_averse_adapts_more_and_both_recover():
     gap = averse["gap"]
     for rec, delta in ((averse, 0.8), (taker, 0.2)):
         p = DriverParams(a=1.0, b=1.5, s0=2.0, v0=30.0, T=1.2, delta=delta, gamma=3.0)
-        # closed forms (DESIGN.md §6): BAR steady state v T / s = (1-delta)^(1/gamma) - demand
+        # closed form of the BAR steady state: v T / s = (1 - delta)^(1/gamma) - demand
         kappa0 = (1 - delta) ** (1 / 3)
         v_eq0 = min(30.0, (gap - 2.0) / 1.2, kappa0 * gap / 1.2)
         v_eq1 = min(30.0, (gap - 2.0) / 1.2, (kappa0 - 0.3) * gap / 1.2)

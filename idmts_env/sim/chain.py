@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numba as nb
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..models.laws import law, model_id
 from ..models.params import DriverParams
@@ -24,12 +24,30 @@ from .integrator import ballistic
 @nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def chain_step(model, x, v, length, ring_length, head_rear, head_v, dem, override, dt,
                A, B, S0, V0, TT, DL, GM, CAP, acc_out, reg_out, gap_out):  # pragma: no cover
-    """Advance every vehicle of the chain by ``dt`` in place (x, v updated).
+    """Advance every vehicle of a chain by one ballistic step, in place.
 
-    ``ring_length > 0``: ring road; else the chain is a platoon whose vehicle 0 follows a head
-    with rear position ``head_rear`` and speed ``head_v``. ``override[i]`` (m/s2), when not NaN,
-    replaces vehicle i's acceleration (an automated or agent-driven vehicle). The gaps and
-    accelerations at the start of the step are written to ``gap_out`` and ``acc_out``."""
+    Parameters
+    ----------
+    model : int
+        Model id (:data:`~idmts_env.models.IDM`, ``IDM_PLUS`` or ``IDMTS``).
+    x, v, length : numpy.ndarray
+        Front positions (m, unwrapped), speeds (m/s, both updated) and lengths (m).
+    ring_length : float
+        Circumference of the ring (m); 0 for a platoon behind a head vehicle.
+    head_rear, head_v : float
+        Rear position (m) and speed (m/s) of the platoon's head vehicle.
+    dem : numpy.ndarray
+        Task demand of each vehicle (dimensionless).
+    override : numpy.ndarray
+        Acceleration replacing vehicle i's law when not NaN (m/s2): an automated vehicle.
+    dt : float
+        Time step (s).
+    A, B, S0, V0, TT, DL, GM, CAP : numpy.ndarray
+        Driver parameters a (m/s2), b (m/s2), s0 (m), v0 (m/s), T (s), delta, gamma and
+        capacity (dimensionless).
+    acc_out, reg_out, gap_out : numpy.ndarray
+        Output accelerations (m/s2), regimes and gaps (m) at the start of the step.
+    """
     n = x.shape[0]
     for i in range(n):
         if i == 0:
@@ -231,8 +249,23 @@ def observe_ring(x, v, length, ring_length, k, last_acc, speed_scale, gap_scale,
 
 @dataclass
 class ChainState:
-    """Mutable state of a chain: front positions ``x`` (m, unwrapped), speeds ``v`` (m/s),
-    vehicle ``length`` (m), and the ``gap`` (m), ``acc`` (m/s2) and ``regime`` of the last step."""
+    """Mutable state of a chain.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Front positions (m, unwrapped).
+    v : numpy.ndarray
+        Speeds (m/s).
+    length : numpy.ndarray
+        Vehicle lengths (m).
+    gap : numpy.ndarray
+        Gaps at the start of the last step (m).
+    acc : numpy.ndarray
+        Accelerations of the last step (m/s2).
+    regime : numpy.ndarray
+        Regime ids of the last step (:data:`~idmts_env.models.REGIME_NAMES` order).
+    """
 
     x: np.ndarray
     v: np.ndarray
@@ -243,13 +276,34 @@ class ChainState:
 
 
 class Chain:
-    """N vehicles of one model on a ring road (``ring_length`` m) or behind a head vehicle.
+    """N vehicles of one model on a ring road or behind a head vehicle.
 
-    ``params`` fields broadcast to (N,). Use :meth:`step` for interactive use (environments)
-    and :func:`simulate_ring` / :func:`simulate_platoon` for whole runs."""
+    Use :meth:`step` for interactive use (environments) and :func:`simulate_ring` /
+    :func:`simulate_platoon` for whole runs.
 
-    def __init__(self, model: str, params: DriverParams, x: Any, v: Any,
-                 length: Any = 5.0, ring_length: float = 0.0) -> None:
+    Parameters
+    ----------
+    model : str
+        Model name (:data:`~idmts_env.models.MODEL_NAMES`).
+    params : DriverParams
+        Drivers; fields broadcast to (N,).
+    x : ArrayLike
+        Front positions, strictly decreasing (m).
+    v : ArrayLike
+        Speeds (m/s).
+    length : ArrayLike
+        Vehicle lengths (m).
+    ring_length : float
+        Circumference of the ring (m); 0 for a platoon.
+
+    Raises
+    ------
+    ValueError
+        If positions or speeds are not finite, speeds negative, or vehicles out of order.
+    """
+
+    def __init__(self, model: str, params: DriverParams, x: ArrayLike, v: ArrayLike,
+                 length: ArrayLike = 5.0, ring_length: float = 0.0) -> None:
         x = np.array(x, dtype=float)
         n = x.shape[0]
         self.model = model_id(model)
@@ -266,13 +320,38 @@ class Chain:
         self._nan = np.full(n, np.nan)
 
     def set_params(self, params: DriverParams) -> None:
-        """Replace the drivers' parameters (fields broadcast to (N,))."""
+        """Replace the drivers' parameters.
+
+        Parameters
+        ----------
+        params : DriverParams
+            The drivers; fields broadcast to (N,).
+        """
         self.params = params
         self._cols = params.arrays((self.n,))
 
-    def step(self, dt: float, demand: Any = 0.0, override: Any = None,
+    def step(self, dt: float, demand: ArrayLike = 0.0, override: ArrayLike | None = None,
              head_rear: float = np.inf, head_v: float = 0.0) -> ChainState:
-        """Advance by ``dt`` (s); ``demand`` per vehicle, ``override`` accelerations (NaN: none)."""
+        """Advance the chain by one step.
+
+        Parameters
+        ----------
+        dt : float
+            Time step (s).
+        demand : ArrayLike
+            Task demand per vehicle (dimensionless).
+        override : ArrayLike or None
+            Accelerations replacing the law (m/s2; NaN or None: none).
+        head_rear : float
+            Rear position of the platoon's head vehicle (m).
+        head_v : float
+            Speed of the head vehicle (m/s).
+
+        Returns
+        -------
+        ChainState
+            The updated state (gaps, accelerations and regimes of the step).
+        """
         c = self._cols
         s = self.state
         dem = np.ascontiguousarray(np.broadcast_to(np.asarray(demand, float), (self.n,)))
@@ -286,8 +365,23 @@ class Chain:
 
 @dataclass(frozen=True)
 class ChainRun:
-    """Recorded chain run: arrays of shape (n_steps + 1, N) (``gap``, ``acc``, ``regime`` of the
-    last row are those at the final state)."""
+    """Recorded chain run; arrays of shape (n_steps + 1, N).
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Times (s), shape (n_steps + 1,).
+    x : numpy.ndarray
+        Front positions (m).
+    v : numpy.ndarray
+        Speeds (m/s).
+    gap : numpy.ndarray
+        Gaps (m); the last row is that of the final state, as for ``acc`` and ``regime``.
+    acc : numpy.ndarray
+        Accelerations (m/s2).
+    regime : numpy.ndarray
+        Regime ids.
+    """
 
     t: np.ndarray
     x: np.ndarray
@@ -319,22 +413,74 @@ def _run(chain: Chain, dt: float, n_steps: int, demand, head) -> ChainRun:
     return ChainRun(t=np.arange(n_steps + 1) * dt, x=X, v=V, gap=G, acc=A, regime=R)
 
 
-def simulate_ring(model: str, params: DriverParams, ring_length: float, x0: Any, v0: Any,
-                  dt: float = 0.1, n_steps: int = 1000, length: Any = 5.0,
-                  demand: Any = 0.0) -> ChainRun:
-    """Simulate N vehicles on a ring road of ``ring_length`` (m) for ``n_steps`` of ``dt`` (s).
+def simulate_ring(model: str, params: DriverParams, ring_length: float, x0: ArrayLike,
+                  v0: ArrayLike, dt: float = 0.1, n_steps: int = 1000, length: ArrayLike = 5.0,
+                  demand: ArrayLike = 0.0) -> ChainRun:
+    """Simulate N vehicles on a ring road.
 
-    ``x0`` front positions, strictly decreasing within one lap; ``demand`` of shape (N,) or
-    (n_steps + 1, N)."""
+    Parameters
+    ----------
+    model : str
+        Model name.
+    params : DriverParams
+        Drivers; fields broadcast to (N,).
+    ring_length : float
+        Circumference (m).
+    x0 : ArrayLike
+        Front positions, strictly decreasing within one lap (m).
+    v0 : ArrayLike
+        Speeds (m/s).
+    dt : float
+        Time step (s).
+    n_steps : int
+        Number of steps.
+    length : ArrayLike
+        Vehicle lengths (m).
+    demand : ArrayLike
+        Task demand (dimensionless), shape (N,) or (n_steps + 1, N).
+
+    Returns
+    -------
+    ChainRun
+        The recorded run.
+    """
     chain = Chain(model, params, x0, v0, length, ring_length)
     return _run(chain, dt, n_steps, demand, lambda k: (np.inf, 0.0))
 
 
-def simulate_platoon(model: str, params: DriverParams, head_x: Any, head_v: Any,
-                     head_length: float, x0: Any, v0: Any, dt: float = 0.1,
-                     length: Any = 5.0, demand: Any = 0.0) -> ChainRun:
-    """Simulate N followers behind a head vehicle whose front position ``head_x`` and speed
-    ``head_v`` are given at every step (shape (n_steps + 1,))."""
+def simulate_platoon(model: str, params: DriverParams, head_x: ArrayLike, head_v: ArrayLike,
+                     head_length: float, x0: ArrayLike, v0: ArrayLike, dt: float = 0.1,
+                     length: ArrayLike = 5.0, demand: ArrayLike = 0.0) -> ChainRun:
+    """Simulate N followers behind a prescribed head vehicle.
+
+    Parameters
+    ----------
+    model : str
+        Model name.
+    params : DriverParams
+        Drivers; fields broadcast to (N,).
+    head_x : ArrayLike
+        Front position of the head at every step (m), shape (n_steps + 1,).
+    head_v : ArrayLike
+        Speed of the head at every step (m/s).
+    head_length : float
+        Length of the head vehicle (m).
+    x0 : ArrayLike
+        Front positions of the followers, strictly decreasing (m).
+    v0 : ArrayLike
+        Speeds (m/s).
+    dt : float
+        Time step (s).
+    length : ArrayLike
+        Vehicle lengths (m).
+    demand : ArrayLike
+        Task demand (dimensionless), shape (N,) or (n_steps + 1, N).
+
+    Returns
+    -------
+    ChainRun
+        The recorded run.
+    """
     hx = np.asarray(head_x, float)
     hv = np.asarray(head_v, float)
     chain = Chain(model, params, x0, v0, length, 0.0)
@@ -345,8 +491,33 @@ def simulate_platoon(model: str, params: DriverParams, head_x: Any, head_v: Any,
 def uniform_ring(n: int, ring_length: float, speed: float = 0.0, length: float = 5.0,
                  jitter: float = 0.0, rng: np.random.Generator | None = None
                  ) -> tuple[np.ndarray, np.ndarray]:
-    """Evenly spaced start positions (front to back) and speeds on a ring; optional position
-    ``jitter`` (m, uniform) as the small perturbation of ring experiments."""
+    """Evenly spaced start positions (front to back) and speeds on a ring.
+
+    Parameters
+    ----------
+    n : int
+        Number of vehicles.
+    ring_length : float
+        Circumference (m).
+    speed : float
+        Common speed (m/s).
+    length : float
+        Vehicle length (m; unused by the spacing, kept for symmetry with the simulators).
+    jitter : float
+        Half-width of uniform position noise (m), the small perturbation of ring experiments.
+    rng : numpy.random.Generator or None
+        Generator of the jitter (None: seed 0).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        Positions (m) and speeds (m/s).
+
+    Raises
+    ------
+    ValueError
+        If the jitter reorders the vehicles.
+    """
     x = ring_length - ring_length * np.arange(n) / n
     if jitter:
         rng = rng or np.random.default_rng(0)
