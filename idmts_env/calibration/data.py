@@ -21,12 +21,14 @@ plus each pair's length, the layout :func:`idmts_env.sim.batch_gap_sse` reads.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
 from ..paths import DATA_DIR
 
@@ -66,11 +68,28 @@ class DataError(ValueError):
 class PairBatch:
     """P leader-follower pairs as padded arrays (SI units).
 
-    Attributes: ``pair_id`` (P,) int; ``t`` (s), ``leader_x``, ``follower_x`` (front positions,
-    m), ``leader_v``, ``follower_v`` (m/s), ``gap`` (observed bumper-to-bumper gap, m), all of
-    shape (P, N) padded with NaN after ``n[p]`` samples; ``leader_length`` (P,) m; ``n`` (P,)
-    samples per pair; ``meta`` one row per pair (``pair_id`` and whatever of ``period,
-    leader_id, follower_id, lane, paper_filter`` the input had); ``source`` the file name.
+    Attributes
+    ----------
+    pair_id : numpy.ndarray
+        (P,) int pair ids.
+    t : numpy.ndarray
+        (P, N) time (s); this and the other (P, N) arrays are padded with NaN after ``n[p]``
+        samples.
+    leader_x, leader_v : numpy.ndarray
+        (P, N) leader front position (m) and speed (m/s).
+    follower_x, follower_v : numpy.ndarray
+        (P, N) follower front position (m) and speed (m/s).
+    gap : numpy.ndarray
+        (P, N) observed bumper-to-bumper gap (m).
+    leader_length : numpy.ndarray
+        (P,) leader length (m).
+    n : numpy.ndarray
+        (P,) samples per pair.
+    meta : pandas.DataFrame
+        One row per pair: ``pair_id`` and whatever of ``period, leader_id, follower_id, lane,
+        paper_filter`` the input had.
+    source : str
+        The file name.
     """
 
     pair_id: np.ndarray
@@ -86,6 +105,7 @@ class PairBatch:
     source: str = ""
 
     def __len__(self) -> int:
+        """Number of pairs."""
         return int(self.pair_id.shape[0])
 
     @property
@@ -94,8 +114,19 @@ class PairBatch:
         idx = np.arange(len(self))
         return self.t[idx, self.n - 1] - self.t[idx, 0]
 
-    def subset(self, index: Any) -> PairBatch:
-        """The pairs at ``index`` (positions or a boolean mask), padding trimmed."""
+    def subset(self, index: ArrayLike | slice) -> PairBatch:
+        """The pairs at some positions, padding trimmed.
+
+        Parameters
+        ----------
+        index : array_like of int or bool, or slice
+            Positions or a boolean mask over the pairs.
+
+        Returns
+        -------
+        PairBatch
+            The selected pairs.
+        """
         idx = np.arange(len(self))[index]
         idx = np.atleast_1d(idx)
         n = self.n[idx]
@@ -107,8 +138,24 @@ class PairBatch:
             leader_length=self.leader_length[idx], n=n,
             meta=self.meta.iloc[idx].reset_index(drop=True), source=self.source)
 
-    def select(self, pair_ids: Any) -> PairBatch:
-        """The pairs with the given ids, in that order (DataError names an unknown id)."""
+    def select(self, pair_ids: Sequence[int]) -> PairBatch:
+        """The pairs with the given ids, in that order.
+
+        Parameters
+        ----------
+        pair_ids : sequence of int
+            Pair ids.
+
+        Returns
+        -------
+        PairBatch
+            The selected pairs.
+
+        Raises
+        ------
+        DataError
+            Naming the ids that are not in the batch.
+        """
         pos = {int(p): i for i, p in enumerate(self.pair_id)}
         missing = [int(p) for p in pair_ids if int(p) not in pos]
         if missing:
@@ -116,15 +163,22 @@ class PairBatch:
         return self.subset([pos[int(p)] for p in pair_ids])
 
     def driver_keys(self) -> np.ndarray:
-        """One key per pair identifying the follower vehicle (``period:follower_id`` when
-        known; NGSIM ids are unique within a period only), else the pair id."""
+        """One key per pair identifying the follower vehicle.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``period:follower_id`` when known (NGSIM ids are unique within a period only),
+            else the pair id, as strings.
+        """
         if "follower_id" in self.meta:
             per = self.meta["period"].astype(str) if "period" in self.meta else ""
             return (per + ":" + self.meta["follower_id"].astype(str)).to_numpy()
         return np.array([str(p) for p in self.pair_id])
 
 
-def _where(path: Any) -> str:
+def _where(path: object) -> str:
+    """The name of an input for messages."""
     return str(path) if path is not None else "<data>"
 
 
@@ -133,11 +187,30 @@ def _line(df: pd.DataFrame, i: int) -> int:
     return int(df.index[i]) + 2
 
 
-def numeric_columns(df: pd.DataFrame, columns: Any, where: Any, error: type = None,
-                    context: Any = None) -> None:
-    """Convert ``columns`` of ``df`` to numbers in place; the first missing or non-numeric
-    value raises ``error`` (default DataError) naming ``where``, the column and the file line.
-    ``context(i)`` may add text about row ``i`` (e.g. its pair)."""
+def numeric_columns(df: pd.DataFrame, columns: Sequence[str], where: object,
+                    error: type[Exception] | None = None,
+                    context: Callable[[int], str] | None = None) -> None:
+    """Convert columns of a frame read from a file to numbers, in place.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        Rows as read (row ``i`` is line ``i + 2`` of the file).
+    columns : sequence of str
+        Columns to convert.
+    where : object
+        The file, named in messages.
+    error : type or None
+        Exception raised (None: :class:`DataError`).
+    context : callable or None
+        ``context(i)`` adds text about row ``i`` (e.g. its pair) to the message.
+
+    Raises
+    ------
+    DataError
+        (or ``error``) at the first missing or non-numeric value, naming the file, the column
+        and the line.
+    """
     error = DataError if error is None else error
     for c in columns:
         vals = pd.to_numeric(df[c], errors="coerce")
@@ -151,6 +224,7 @@ def numeric_columns(df: pd.DataFrame, columns: Any, where: Any, error: type = No
 
 
 def _read_csv(path: Path) -> pd.DataFrame:
+    """Read a CSV, any failure as DataError naming the file."""
     if not path.exists():
         raise DataError(f"{path}: no such file")
     try:
@@ -164,17 +238,39 @@ def load_pairs(
     path: str | Path | None = None,
     *,
     paper_filter: bool = False,
-    pairs: Any = None,
+    pairs: Sequence[int] | None = None,
     limit: int | None = None,
     frame: pd.DataFrame | None = None,
     expect_units: str = "m",
 ) -> PairBatch:
-    """Load leader-follower pairs from a tidy pair CSV (default: the bundled sample).
+    """Load leader-follower pairs from a tidy pair CSV.
 
-    ``paper_filter=True`` keeps the rows whose ``paper_filter`` column is true (DataError if
-    the column is absent); ``pairs`` keeps those pair ids, ``limit`` the first ``limit`` pairs.
-    ``frame`` passes an already loaded DataFrame instead of a file. Positions are expected in
-    metres; a file that looks like feet raises a warning with the evidence."""
+    Parameters
+    ----------
+    path : str, pathlib.Path or None
+        The CSV (gzip or not); None: the bundled sample :data:`SAMPLE_PATH`.
+    paper_filter : bool
+        Keep only the rows whose ``paper_filter`` column is true.
+    pairs : sequence of int or None
+        Keep these pair ids.
+    limit : int or None
+        Keep the first ``limit`` pairs.
+    frame : pandas.DataFrame or None
+        An already loaded frame instead of a file.
+    expect_units : str
+        ``"m"``: warn (with the evidence) when the values look like feet.
+
+    Returns
+    -------
+    PairBatch
+        The pairs, in file order.
+
+    Raises
+    ------
+    DataError
+        For a missing file or column, a bad value, an unknown pair id or no rows left; the
+        message names the file, the column or pair and the line.
+    """
     where = _where(path if frame is None else (path or "<DataFrame>"))
     if frame is None:
         path = SAMPLE_PATH if path is None else Path(path)
@@ -222,6 +318,7 @@ def load_pairs(
 
 
 def _to_batch(df: pd.DataFrame, groups: list[pd.DataFrame], where: str) -> PairBatch:
+    """Check every pair's rows and pad them into a batch."""
     P = len(groups)
     n = np.array([len(g) for g in groups], dtype=np.int64)
     N = int(n.max())
@@ -304,8 +401,24 @@ def _check_units(batch: PairBatch, where: str) -> None:
 
 # ---------------------------------------------------------------------------------- NGSIM raw
 def read_ngsim(path: str | Path) -> pd.DataFrame:
-    """Read a raw NGSIM trajectory file: CSV with a header, or the header-less whitespace
-    separated ``trajectories-*.txt`` layout. Returns the columns of :data:`NGSIM_COLUMNS`."""
+    """Read a raw NGSIM trajectory file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A CSV with a header, or the header-less whitespace separated ``trajectories-*.txt``
+        layout (feet, ft/s).
+
+    Returns
+    -------
+    pandas.DataFrame
+        At least the columns of :data:`NGSIM_COLUMNS`, numeric.
+
+    Raises
+    ------
+    DataError
+        For a missing, unreadable or incomplete file.
+    """
     path = Path(path)
     if not path.exists():
         raise DataError(f"{path}: no such file")
@@ -343,11 +456,34 @@ def extract_ngsim_pairs(
     """Extract leader-follower pairs from raw NGSIM trajectories (paper §5.1 filters).
 
     A pair is a maximal run of consecutive frames in which the follower keeps the same
-    ``Preceding`` vehicle and both stay in the same lane. Kept: runs of at least
-    ``min_duration`` s; with ``cars_only`` both vehicles of ``v_Class`` 2 (passenger car);
-    with ``min_initial_dv`` (m/s) only pairs whose initial |v_follower - v_leader| is at least
-    that (the paper used 5 m/s after Ossen & Hoogendoorn 2011). Feet are converted to metres.
-    Returns a tidy frame with the columns of the pair CSV (``spacing`` = gap)."""
+    ``Preceding`` vehicle and both stay in the same lane. Feet are converted to metres.
+
+    Parameters
+    ----------
+    path : str, pathlib.Path or pandas.DataFrame
+        A raw NGSIM file (:func:`read_ngsim`) or its rows.
+    min_duration : float
+        Shortest pair kept (s).
+    cars_only : bool
+        Keep only pairs of two passenger cars (``v_Class`` 2).
+    min_initial_dv : float or None
+        Smallest initial |v_follower - v_leader| kept (m/s; the paper used 5 m/s after Ossen
+        & Hoogendoorn 2011); None: no such filter.
+    dt : float
+        Frame period (s).
+    period : str or None
+        Written to the ``period`` column.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A tidy frame with the columns of the pair CSV (``spacing`` = gap, m).
+
+    Raises
+    ------
+    DataError
+        For an unreadable file or a vehicle appearing twice in a frame.
+    """
     if isinstance(path, pd.DataFrame):
         raw, where = path, "<DataFrame>"
     else:
@@ -407,7 +543,25 @@ def extract_ngsim_pairs(
 
 
 def load_ngsim_pairs(path: str | Path, **filters: Any) -> PairBatch:
-    """Pairs extracted from a raw NGSIM file (:func:`extract_ngsim_pairs`) as a batch."""
+    """Pairs extracted from a raw NGSIM file, as a batch.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The raw NGSIM file.
+    **filters : Any
+        Keyword arguments of :func:`extract_ngsim_pairs`.
+
+    Returns
+    -------
+    PairBatch
+        The extracted pairs.
+
+    Raises
+    ------
+    DataError
+        When no pair passes the filters.
+    """
     df = extract_ngsim_pairs(path, **filters)
     if len(df) == 0:
         raise DataError(f"{path}: no leader-follower pair passes the filters {filters or ''}")
@@ -415,7 +569,18 @@ def load_ngsim_pairs(path: str | Path, **filters: Any) -> PairBatch:
 
 
 def is_ngsim_raw(path: str | Path) -> bool:
-    """Whether a file looks like raw NGSIM trajectories rather than a pair CSV."""
+    """Whether a file looks like raw NGSIM trajectories rather than a pair CSV.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+
+    Returns
+    -------
+    bool
+        True for a header naming ``Vehicle_ID`` or a numeric header-less NGSIM layout.
+    """
     try:
         head = pd.read_csv(path, nrows=2, header=None, sep=None, engine="python")
     except Exception:  # unreadable: let load_pairs report it
@@ -427,7 +592,21 @@ def is_ngsim_raw(path: str | Path) -> bool:
 
 
 def load_any(path: str | Path | None = None, **kwargs: Any) -> PairBatch:
-    """Load a pair CSV or extract pairs from a raw NGSIM file, whichever ``path`` is."""
+    """Load a pair CSV or extract pairs from a raw NGSIM file, whichever ``path`` is.
+
+    Parameters
+    ----------
+    path : str, pathlib.Path or None
+        The file; None: the bundled sample.
+    **kwargs : Any
+        Options of :func:`load_pairs` or :func:`extract_ngsim_pairs` (``pairs`` and
+        ``limit`` apply to both).
+
+    Returns
+    -------
+    PairBatch
+        The pairs.
+    """
     if path is not None and Path(path).exists() and is_ngsim_raw(path):
         ngsim_keys = {"min_duration", "cars_only", "min_initial_dv", "dt", "period"}
         batch = load_ngsim_pairs(path, **{k: v for k, v in kwargs.items() if k in ngsim_keys})
