@@ -237,7 +237,22 @@ def baselines(env_id: str, env_config: Mapping[str, Any] | None = None
 
 def make_eval_env(env_id: str, env_config: Mapping[str, Any] | None = None,
                   render_mode: str | None = None) -> gym.Env:
-    """``gym.make(env_id, config=env_config)`` (no config argument when empty)."""
+    """Build an environment for evaluation.
+
+    Parameters
+    ----------
+    env_id : str
+        A registered env id.
+    env_config : Mapping or None
+        Passed as ``config=`` (omitted when empty).
+    render_mode : str or None
+        Gymnasium render mode.
+
+    Returns
+    -------
+    gymnasium.Env
+        ``gym.make(env_id, config=env_config)``.
+    """
     import idmts_env  # noqa: F401  (registers the ids)
 
     kwargs: dict[str, Any] = {}
@@ -251,8 +266,30 @@ def make_eval_env(env_id: str, env_config: Mapping[str, Any] | None = None,
 def evaluate(policy: Policy, env_id: str, env_config: Mapping[str, Any] | None, episodes: int,
              seed: int = 0, record_trace: bool = False,
              frames: list[np.ndarray] | None = None) -> list[EpisodeStats]:
-    """Run ``episodes`` episodes with seeds ``seed, seed + 1, ...``; the first episode is
-    traced / rendered into ``frames`` when asked."""
+    """Evaluate a policy over several seeded episodes.
+
+    Parameters
+    ----------
+    policy : Callable
+        ``obs -> action``.
+    env_id : str
+        A registered env id.
+    env_config : Mapping or None
+        The env config.
+    episodes : int
+        Number of episodes, with seeds ``seed, seed + 1, ...``.
+    seed : int
+        Seed of the first episode.
+    record_trace : bool
+        Record the first episode's ``info`` trace.
+    frames : list or None
+        Render the first episode into it.
+
+    Returns
+    -------
+    list of EpisodeStats
+        One entry per episode.
+    """
     env = make_eval_env(env_id, env_config, "rgb_array" if frames is not None else None)
     try:
         return [run_episode(env, policy, seed + k, record_trace and k == 0,
@@ -262,7 +299,18 @@ def evaluate(policy: Policy, env_id: str, env_config: Mapping[str, Any] | None, 
 
 
 def summarise(stats: list[EpisodeStats]) -> dict[str, float]:
-    """Means over episodes (minimum TTC: the minimum over episodes)."""
+    """Summarise episodes.
+
+    Parameters
+    ----------
+    stats : list of EpisodeStats
+        The episodes.
+
+    Returns
+    -------
+    dict
+        Means over episodes (the minimum TTC (s) is the minimum over episodes).
+    """
     arr = lambda f: np.array([f(s) for s in stats], float)  # noqa: E731
     shares = np.array([s.shares for s in stats], float)
     out = {
@@ -285,7 +333,18 @@ def summarise(stats: list[EpisodeStats]) -> dict[str, float]:
 
 
 def format_table(rows: Mapping[str, Mapping[str, float]]) -> str:
-    """A Markdown table, one row per policy."""
+    """A Markdown table of summaries.
+
+    Parameters
+    ----------
+    rows : Mapping
+        Policy name -> :func:`summarise` output.
+
+    Returns
+    -------
+    str
+        The table, one row per policy.
+    """
     extra = sorted({k for r in rows.values() for k in r} - set(_COLUMNS)
                    - {"episodes", "return_std"})
     cols = list(_COLUMNS) + extra
@@ -318,8 +377,30 @@ _EXTRA_LABELS = {"delivered": "tasks delivered / ep", "expired": "tasks expired 
 
 
 def save_video(frames: list[np.ndarray], path: str | Path, fps: int = 10) -> Path:
-    """Write frames with imageio when installed (any format it knows); else an animated GIF
-    through Pillow (``.gif``), else a PNG contact sheet of up to 16 frames via matplotlib."""
+    """Save rendered frames as a video, GIF or contact sheet.
+
+    Uses imageio when installed (any format it knows); else an animated GIF through Pillow
+    (``.gif``), else a PNG contact sheet of up to 16 frames via matplotlib.
+
+    Parameters
+    ----------
+    frames : list of numpy.ndarray
+        RGB frames (None entries are skipped).
+    path : str or Path
+        Output file.
+    fps : int
+        Frames per second.
+
+    Returns
+    -------
+    Path
+        The written file (a ``.png`` when the contact sheet replaces another format).
+
+    Raises
+    ------
+    ValueError
+        If there is no frame.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     frames = [np.asarray(f) for f in frames if f is not None]
@@ -363,7 +444,27 @@ def save_video(frames: list[np.ndarray], path: str | Path, fps: int = 10) -> Pat
 
 
 def plot_trace(trace: list[dict[str, float]], path: str | Path, title: str = "") -> Path:
-    """Time series of one episode (reward, speeds, regime shares, safety) as an image."""
+    """Plot one episode's time series (reward, speeds, regime shares, safety).
+
+    Parameters
+    ----------
+    trace : list of dict
+        :attr:`EpisodeStats.trace`.
+    path : str or Path
+        Output image.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    Path
+        The written image.
+
+    Raises
+    ------
+    ValueError
+        If the trace is empty.
+    """
     import matplotlib
 
     matplotlib.use("Agg")

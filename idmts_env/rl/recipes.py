@@ -59,7 +59,23 @@ ENV_ALIASES: dict[str, str] = {
 
 
 def algo_class(algo: str) -> type:
-    """The Stable-Baselines3 class of ``algo`` ("ppo" | "sac" | "dqn")."""
+    """The Stable-Baselines3 class of an algorithm.
+
+    Parameters
+    ----------
+    algo : str
+        One of :data:`ALGOS` (case-insensitive).
+
+    Returns
+    -------
+    type
+        The algorithm class.
+
+    Raises
+    ------
+    ValueError
+        If ``algo`` is unknown.
+    """
     import stable_baselines3 as sb3
 
     key = str(algo).lower()
@@ -69,8 +85,18 @@ def algo_class(algo: str) -> type:
 
 
 def resolve_env_id(env: str) -> str:
-    """A registered env id from an id or a shorthand (``platoon``, ``highway``,
-    ``distraction``)."""
+    """A registered env id from an id or a shorthand.
+
+    Parameters
+    ----------
+    env : str
+        An env id or a key of :data:`ENV_ALIASES` (``platoon``, ``highway``, ``distraction``).
+
+    Returns
+    -------
+    str
+        The env id.
+    """
     return ENV_ALIASES.get(str(env), str(env))
 
 
@@ -97,7 +123,25 @@ class Recipe:
     # -- construction -------------------------------------------------------------------------
     @classmethod
     def from_dict(cls, d: Mapping[str, Any], where: str = "recipe") -> Recipe:
-        """Build and validate from a mapping; ``where`` names the source in errors."""
+        """Build and validate a recipe from a mapping.
+
+        Parameters
+        ----------
+        d : Mapping
+            The recipe's keys (see the module docstring).
+        where : str
+            Name of the source, used in error messages.
+
+        Returns
+        -------
+        Recipe
+            The validated recipe.
+
+        Raises
+        ------
+        ValueError
+            If a key is unknown, missing or invalid (the message names it).
+        """
         if not isinstance(d, Mapping):
             raise ValueError(f"{where}: expected a mapping, got {type(d).__name__}")
         unknown = sorted(set(d) - set(_TOP_KEYS))
@@ -133,18 +177,53 @@ class Recipe:
 
     @classmethod
     def from_yaml(cls, path_or_name: str | Path) -> Recipe:
-        """Load ``configs/agents/<name>.yaml`` or a YAML path."""
+        """Load a recipe from YAML.
+
+        Parameters
+        ----------
+        path_or_name : str or Path
+            A name under ``configs/agents`` (without ``.yaml``) or a YAML path.
+
+        Returns
+        -------
+        Recipe
+            The validated recipe.
+
+        Raises
+        ------
+        FileNotFoundError
+            If no such recipe exists.
+        ValueError
+            If the recipe is invalid.
+        """
         path = config_path("agents", path_or_name)
         with open(path) as fh:
             data = yaml.safe_load(fh)
         return cls.from_dict(data or {}, where=str(path))
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain data (YAML-serialisable)."""
+        """The recipe as plain data.
+
+        Returns
+        -------
+        dict
+            A YAML-serialisable deep copy.
+        """
         return copy.deepcopy(asdict(self))
 
     def to_yaml(self, path: str | Path) -> Path:
-        """Write the recipe as YAML."""
+        """Write the recipe as YAML.
+
+        Parameters
+        ----------
+        path : str or Path
+            Output file (parent folders are created).
+
+        Returns
+        -------
+        Path
+            The written file.
+        """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         with open(path, "w") as fh:
@@ -153,7 +232,18 @@ class Recipe:
 
     # -- validation ---------------------------------------------------------------------------
     def validate(self, where: str = "recipe") -> None:
-        """Check every field; raise ``ValueError`` naming the offending key."""
+        """Check every field.
+
+        Parameters
+        ----------
+        where : str
+            Name of the source, used in error messages.
+
+        Raises
+        ------
+        ValueError
+            If a field is invalid (the message names the key).
+        """
         cls = algo_class(self.algo)
         for key, low in (("n_envs", 1), ("total_timesteps", 1), ("torch_threads", 1)):
             val = getattr(self, key)
@@ -187,8 +277,14 @@ class Recipe:
             raise ValueError(f"{where}: 'env_config' must be a mapping")
 
     def algo_kwargs(self) -> dict[str, Any]:
-        """Constructor keyword arguments for the algorithm (activation names resolved, lists
-        of train_freq turned into tuples)."""
+        """Constructor keyword arguments for the algorithm.
+
+        Returns
+        -------
+        dict
+            The hyperparameters with activation names resolved to ``torch.nn`` classes and a
+            list ``train_freq`` turned into a tuple.
+        """
         import torch.nn as nn
 
         kw = copy.deepcopy(self.hyperparams)
@@ -204,7 +300,24 @@ class Recipe:
         return kw
 
     def with_overrides(self, **changes: Any) -> Recipe:
-        """A validated copy with some top-level fields changed (None values are ignored)."""
+        """A validated copy with some top-level fields changed.
+
+        Parameters
+        ----------
+        **changes : Any
+            New field values (None: unchanged); mappings are merged into ``hyperparams``,
+            ``env_config``, ``eval`` and ``checkpoint``.
+
+        Returns
+        -------
+        Recipe
+            The new recipe.
+
+        Raises
+        ------
+        ValueError
+            If a key is unknown or a value invalid.
+        """
         d = self.to_dict()
         for key, val in changes.items():
             if val is None:
@@ -219,8 +332,21 @@ class Recipe:
 
 
 def default_recipe(env: str, algo: str) -> Recipe:
-    """The recipe ``configs/agents/<algo>_<env short name>.yaml`` if it exists, else a bare
-    recipe with the library defaults of the algorithm."""
+    """The stock recipe of an environment and algorithm.
+
+    Parameters
+    ----------
+    env : str
+        Env id or shorthand.
+    algo : str
+        One of :data:`ALGOS`.
+
+    Returns
+    -------
+    Recipe
+        ``configs/agents/<algo>_<env short name>.yaml`` if it exists, else a bare recipe with
+        the algorithm's library defaults.
+    """
     env_id = resolve_env_id(env)
     short = env_id.split("/")[-1].rsplit("-v", 1)[0]
     try:
