@@ -50,10 +50,33 @@ class TrafficStatsCallback(BaseCallback):
 def make_callbacks(out: Path, n_envs: int, checkpoint_freq: int, eval_env: Any | None,
                    eval_freq: int, eval_episodes: int, deterministic: bool,
                    off_policy: bool) -> CallbackList:
-    """Checkpoints every ``checkpoint_freq`` env steps (over all envs) in ``out/checkpoints``
-    (with the replay buffer for off-policy algorithms), evaluation every ``eval_freq`` env
-    steps keeping ``out/best/best_model.zip`` and ``out/eval/evaluations.npz``, traffic
-    statistics in TensorBoard. A frequency of 0 disables that callback."""
+    """The callbacks of a training run.
+
+    Parameters
+    ----------
+    out : Path
+        Output directory.
+    n_envs : int
+        Parallel environments (frequencies are divided by it).
+    checkpoint_freq : int
+        Env steps over all envs between checkpoints in ``out/checkpoints`` (0: none).
+    eval_env : VecEnv or None
+        Evaluation environment.
+    eval_freq : int
+        Env steps between evaluations keeping ``out/best/best_model.zip`` and
+        ``out/eval/evaluations.npz`` (0: none).
+    eval_episodes : int
+        Episodes per evaluation.
+    deterministic : bool
+        Deterministic actions during evaluation.
+    off_policy : bool
+        Save the replay buffer with checkpoints.
+
+    Returns
+    -------
+    CallbackList
+        Traffic statistics for TensorBoard, checkpoints and evaluation.
+    """
     callbacks: list[BaseCallback] = [TrafficStatsCallback()]
     if checkpoint_freq > 0:
         callbacks.append(CheckpointCallback(
@@ -69,8 +92,18 @@ def make_callbacks(out: Path, n_envs: int, checkpoint_freq: int, eval_env: Any |
 
 
 def latest_checkpoint(out: Path) -> tuple[Path, Path | None, int] | None:
-    """The newest checkpoint in ``out/checkpoints``: (model zip, replay buffer or None,
-    timesteps); None when there is none."""
+    """The newest checkpoint of a run.
+
+    Parameters
+    ----------
+    out : Path
+        Output directory (checkpoints in ``out/checkpoints``).
+
+    Returns
+    -------
+    tuple or None
+        (model zip, replay buffer or None, timesteps); None when there is none.
+    """
     ckpt = Path(out) / "checkpoints"
     best: tuple[int, Path] | None = None
     for p in ckpt.glob(f"{CHECKPOINT_PREFIX}_*_steps.zip"):

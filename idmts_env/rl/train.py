@@ -35,8 +35,19 @@ class TrainResult:
 
 
 def gym_id(env_id: str) -> str:
-    """The id with a module prefix, so that fresh worker processes register the package's
-    environments before ``gym.make``."""
+    """The env id with a module prefix for ``gym.make`` in fresh worker processes.
+
+    Parameters
+    ----------
+    env_id : str
+        An env id.
+
+    Returns
+    -------
+    str
+        ``idmts_env:<env_id>`` for the package's ids (so that workers register them first),
+        else ``env_id``.
+    """
     if ":" in env_id or not env_id.startswith("idmts/"):
         return env_id
     return f"idmts_env:{env_id}"
@@ -44,8 +55,25 @@ def gym_id(env_id: str) -> str:
 
 def make_env(recipe: Recipe, n_envs: int | None = None, seed: int | None = None,
              vec_env: str | None = None) -> Any:
-    """The vectorised training environment of a recipe (Monitor-wrapped): SubprocVecEnv when
-    more than one env runs in parallel (``vec_env: auto``), DummyVecEnv otherwise."""
+    """The vectorised, Monitor-wrapped training environment of a recipe.
+
+    Parameters
+    ----------
+    recipe : Recipe
+        The recipe.
+    n_envs : int or None
+        Parallel environments (None: the recipe's).
+    seed : int or None
+        Seed (None: the recipe's).
+    vec_env : str or None
+        ``auto`` (SubprocVecEnv when more than one env runs), ``subproc`` or ``dummy``
+        (None: the recipe's).
+
+    Returns
+    -------
+    stable_baselines3.common.vec_env.VecEnv
+        The vectorised environment.
+    """
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -66,9 +94,34 @@ def progress_bar_available() -> bool:
 
 def train(recipe: Recipe, out: str | Path, resume: bool = False, progress_bar: bool = True,
           verbose: int = 0, log: Callable[[str], None] = print) -> TrainResult:
-    """Train ``recipe`` into ``out`` (see the module docstring). With ``resume``, continue from
-    the newest checkpoint in ``out`` (model and, for sac/dqn, replay buffer) up to
-    ``recipe.total_timesteps`` without resetting the timestep counter."""
+    """Train a recipe into an output directory (layout in the module docstring).
+
+    Parameters
+    ----------
+    recipe : Recipe
+        The recipe.
+    out : str or Path
+        Output directory.
+    resume : bool
+        Continue from the newest checkpoint in ``out`` (model and, for off-policy algorithms,
+        replay buffer) up to ``recipe.total_timesteps`` without resetting the counter.
+    progress_bar : bool
+        Show SB3's progress bar when tqdm and rich are installed.
+    verbose : int
+        SB3 verbosity.
+    log : Callable
+        Receives progress messages.
+
+    Returns
+    -------
+    TrainResult
+        Where the model went, its timesteps and the wall time (s).
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``resume`` finds no checkpoint.
+    """
     import torch
 
     torch.set_num_threads(recipe.torch_threads)
