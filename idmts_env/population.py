@@ -529,9 +529,6 @@ def load_population(value: str | Path | Mapping[str, Any] | DriverPopulation) ->
                      f"got {type(value).__name__}")
 
 
-as_population = load_population  # former name, kept until every caller uses load_population
-
-
 def check_population(pop: DriverPopulation, model: str, where: str = "population") -> None:
     """Check that ``pop`` can drive vehicles of ``model``.
 
@@ -557,5 +554,5 @@ def check_population(pop: DriverPopulation, model: str, where: str = "population
                          f"IDMTS vehicles need an 'idmts' population")
 
 
-__all__ = ["DISTS", "POPULATION_MODELS", "DriverPopulation", "as_population", "check_population",
+__all__ = ["DISTS", "POPULATION_MODELS", "DriverPopulation", "check_population",
            "load_population"]

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..distraction import DistractionSchedule, make_schedule
 from ..models import REGIME_NAMES, DriverParams
-from ..population import DriverPopulation
+from ..population import DriverPopulation, check_population, load_population
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..vehicles import DriverVehicle
@@ -282,8 +282,6 @@ def resolve_population(value: Any, where: str, model: str | None = None) -> Driv
     ValueError
         If it cannot be loaded or does not suit ``model``.
     """
-    from ..vehicles import check_population, load_population
-
     try:
         pop = load_population(value)
         if model is not None:

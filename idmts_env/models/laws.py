@@ -21,8 +21,12 @@ from numpy.typing import ArrayLike
 
 from .params import DriverParams
 
-IDM, IDM_PLUS, IDMTS = 0, 1, 2
-"""Integer ids of the models in the compiled kernels."""
+IDM = 0
+"""Kernel id of IDM (Treiber et al. 2000)."""
+IDM_PLUS = 1
+"""Kernel id of IDM+ (Schakel et al. 2012)."""
+IDMTS = 2
+"""Kernel id of IDMTS (the paper's Eq. 10)."""
 
 MODEL_NAMES: tuple[str, ...] = ("idm", "idm+", "idmts")
 """Canonical model names, indexed by model id."""
@@ -32,8 +36,12 @@ MODELS: dict[str, int] = {name: i for i, name in enumerate(MODEL_NAMES)}
 
 _ALIASES: dict[str, str] = {"idmplus": "idm+", "idm_plus": "idm+", "idm-plus": "idm+"}
 
-FDR, CFR, BAR = 0, 1, 2
-"""Regime ids: free driving, car following, behaviour adaptation (argmin of Eq. 10's terms)."""
+FDR = 0
+"""Regime id of free driving (the term 1 - (v/v0)^4 is the smallest)."""
+CFR = 1
+"""Regime id of car following (the term 1 - (s*/s)^2 is the smallest)."""
+BAR = 2
+"""Regime id of behaviour adaptation (the term 1 - TS^gamma / (1 - delta) is the smallest)."""
 
 REGIME_NAMES: tuple[str, ...] = ("FDR", "CFR", "BAR")
 """Short regime names, indexed by regime id."""
