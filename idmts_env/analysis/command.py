@@ -10,7 +10,13 @@ from ..calibration.settings import CalibrationSettings
 
 
 def configure_figures(parser: argparse.ArgumentParser) -> None:
-    """Flags of ``idmts figures``."""
+    """Add the flags of ``idmts figures`` to a parser.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser.
+    """
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
     parser.add_argument("--calibration", default=None, metavar="DIR",
                         help="folder with params.csv from `idmts calibrate` (Table 5, Figs. "
@@ -30,6 +36,7 @@ def configure_figures(parser: argparse.ArgumentParser) -> None:
 
 
 def _command_line(args: argparse.Namespace) -> str:
+    """The command line that reproduces ``args``."""
     parts = ["idmts figures", "--out", str(args.out)]
     for flag, value in (("--calibration", args.calibration), ("--data", args.data)):
         if value:
@@ -44,7 +51,18 @@ def _command_line(args: argparse.Namespace) -> str:
 
 
 def run_figures(args: argparse.Namespace) -> int:
-    """Build the report; exit status 0, or 2 with a one-line message on bad input."""
+    """Run ``idmts figures``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed flags (:func:`configure_figures`).
+
+    Returns
+    -------
+    int
+        Exit status: 0, or 2 with a one-line message on bad input.
+    """
     tables = {}
     for item in args.table:
         if "=" not in item:

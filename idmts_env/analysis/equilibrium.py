@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..models import KMH, PAPER_EXAMPLE, DriverParams, fundamental_diagram_grid, phase_diagram
 
@@ -14,16 +15,40 @@ FIG2_GAMMA = 3.0
 
 
 def base_params(gamma: float = FIG2_GAMMA) -> DriverParams:
-    """The paper's Fig. 3 driver (a 1.0, b 1.5, s0 2.0 m, v0 120 km/h, T 1.2 s) with ``gamma``."""
+    """The paper's Fig. 3 driver (a 1.0, b 1.5, s0 2.0 m, v0 120 km/h, T 1.2 s).
+
+    Parameters
+    ----------
+    gamma : float
+        Smoothness exponent (dimensionless).
+
+    Returns
+    -------
+    DriverParams
+        The driver with that gamma.
+    """
     return PAPER_EXAMPLE.replace(gamma=gamma)
 
 
 def capacity_closed_form(params: DriverParams, demand: float = 0.0) -> np.ndarray:
-    """Capacity (veh/h) of IDMTS with rho = 1/s: min[v0 / (v0 T + s0), kappa / T].
+    """Capacity of IDMTS with rho = 1/s (corrected Eq. 16): min[v0 / (v0 T + s0), kappa / T].
 
     v0 rho and (1 - rho s0)/T cross at rho = 1/(v0 T + s0) (IDM+'s capacity); the BAR branch
     kappa / T with kappa = (1 - delta)^(1/gamma) - demand is flat in rho, so it caps the
-    flow where it is lower."""
+    flow where it is lower.
+
+    Parameters
+    ----------
+    params : DriverParams
+        The driver (SI units; fields may be arrays).
+    demand : float
+        Secondary-task demand (dimensionless, units of task capacity).
+
+    Returns
+    -------
+    numpy.ndarray
+        Capacity (veh/h).
+    """
     p = params
     kappa = np.maximum((1.0 - np.asarray(p.delta)) ** (1.0 / np.asarray(p.gamma)) - demand, 0.0)
     q_idm = p.v0 / (p.v0 * p.T + p.s0)
@@ -31,18 +56,46 @@ def capacity_closed_form(params: DriverParams, demand: float = 0.0) -> np.ndarra
 
 
 def capacity_printed(params: DriverParams) -> np.ndarray:
-    """Capacity (veh/h) of the printed Eq. (16): min[v0 / (v0 T + s0), (1 - delta) / T]."""
+    """Capacity of the printed Eq. (16): min[v0 / (v0 T + s0), (1 - delta) / T].
+
+    Parameters
+    ----------
+    params : DriverParams
+        The driver (SI units; fields may be arrays).
+
+    Returns
+    -------
+    numpy.ndarray
+        Capacity (veh/h).
+    """
     p = params
     return np.minimum(p.v0 / (p.v0 * p.T + p.s0), (1.0 - np.asarray(p.delta)) / p.T) * 3600.0
 
 
-def fig2_data(gamma: float = FIG2_GAMMA, deltas: Any = None, rho: Any = None,
-              params: DriverParams | None = None) -> dict[str, Any]:
-    """Equilibrium flow (veh/h) and speed (km/h) over density (veh/km, rho = 1/s) x delta.
+def fig2_data(gamma: float = FIG2_GAMMA, deltas: ArrayLike | None = None,
+              rho: ArrayLike | None = None, params: DriverParams | None = None
+              ) -> dict[str, Any]:
+    """Equilibrium flow and speed over density x delta (paper Fig. 2, Eqs. 13-16).
 
-    Returns the grid of :func:`idmts_env.models.fundamental_diagram_grid` (corrected and printed
-    surfaces) plus per-delta capacities: ``q_max`` (max of the corrected surface), ``q_max_cf``
-    (closed form), ``q_max_printed``, and ``gamma``."""
+    Parameters
+    ----------
+    gamma : float
+        Smoothness exponent (dimensionless).
+    deltas : array_like or None
+        Risk sensitivities (dimensionless); None: 46 values in [0, 0.9].
+    rho : array_like or None
+        Densities (veh/km, rho = 1/s); None: 600 values up to the jam density.
+    params : DriverParams or None
+        The driver; None: :func:`base_params`.
+
+    Returns
+    -------
+    dict of str to Any
+        The grid of :func:`idmts_env.models.fundamental_diagram_grid` (flow in veh/h, speed
+        in km/h, corrected and printed surfaces) plus per-delta capacities (veh/h):
+        ``q_max`` (max of the corrected surface), ``q_max_cf`` (closed form),
+        ``q_max_printed``; and ``gamma``, ``params``.
+    """
     p = base_params(gamma) if params is None else params.replace(gamma=gamma)
     deltas = np.linspace(0.0, 0.9, 46) if deltas is None else np.asarray(deltas, float)
     rho = np.linspace(1.0, 1000.0 / p.s0, 600) if rho is None else np.asarray(rho, float)
@@ -57,11 +110,23 @@ def fig2_data(gamma: float = FIG2_GAMMA, deltas: Any = None, rho: Any = None,
 
 
 def phase_boundaries(params: DriverParams, speeds: np.ndarray) -> dict[str, np.ndarray]:
-    """Closed-form regime boundaries at dv = 0 as gap curves s(v) (m) over ``speeds`` (m/s).
+    """Closed-form regime boundaries at dv = 0 as gap curves s(v), where two terms of Eq. (10)
+    are equal.
 
-    ``fdr_cfr``: free and car-following terms equal, (s0 + vT)/s = (v/v0)^2;
-    ``cfr_bar``: (vT/s)^gamma/(1-delta) = ((s0 + vT)/s)^2 (solved by bisection in s);
-    ``fdr_bar``: (vT/s)^gamma/(1-delta) = (v/v0)^4, s = vT ((1-delta)(v/v0)^4)^(-1/gamma)."""
+    Parameters
+    ----------
+    params : DriverParams
+        The driver (SI units).
+    speeds : numpy.ndarray
+        Speeds (m/s).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``speed`` (m/s) and gaps (m): ``fdr_cfr`` where (s0 + vT)/s = (v/v0)^2; ``cfr_bar``
+        where (vT/s)^gamma/(1-delta) = ((s0 + vT)/s)^2 (bisection, NaN where none);
+        ``fdr_bar`` where (vT/s)^gamma/(1-delta) = (v/v0)^4.
+    """
     p = params
     v = np.asarray(speeds, float)
     fdr_cfr = (p.s0 + v * p.T) / (v / p.v0) ** 2
@@ -86,11 +151,26 @@ def phase_boundaries(params: DriverParams, speeds: np.ndarray) -> dict[str, np.n
 
 def fig3_data(deltas: tuple[float, ...] = (0.8, 0.2), gammas: tuple[float, ...] = (3.0, 1.0),
               n: int = 50, params: DriverParams | None = None) -> dict[str, Any]:
-    """Regime phase diagrams (paper Fig. 3): 50 x 50 speeds 1-25 m/s x gaps 10-100 m, dv = 0.
+    """Regime phase diagrams (paper Fig. 3): speeds 1-25 m/s x gaps 10-100 m at dv = 0.
 
-    Returns ``panels``: a list of dicts (``delta``, ``gamma``, the grid of
-    :func:`idmts_env.models.phase_diagram` with ``regime`` (n_v, n_s), ``ts``, ``share`` of
-    FDR/CFR/BAR, and ``boundaries`` from :func:`phase_boundaries`)."""
+    Parameters
+    ----------
+    deltas : tuple of float
+        Risk sensitivities (dimensionless).
+    gammas : tuple of float
+        Smoothness exponents (dimensionless).
+    n : int
+        Grid points per axis.
+    params : DriverParams or None
+        The driver; None: :func:`base_params`.
+
+    Returns
+    -------
+    dict of str to Any
+        ``panels``: per gamma and delta the grid of :func:`idmts_env.models.phase_diagram`
+        (``regime`` (n, n), ``ts``, ``share`` of FDR/CFR/BAR) with ``delta``, ``gamma``,
+        ``params`` and ``boundaries`` (:func:`phase_boundaries`); ``v0_kmh`` (km/h).
+    """
     base = base_params() if params is None else params
     speeds = np.linspace(1.0, 25.0, n)
     gaps = np.linspace(10.0, 100.0, n)

@@ -13,6 +13,7 @@ from .style import DPI, MODEL_COLORS, OKABE_ITO, REGIME_COLORS, pyplot, regime_c
 
 
 def _save(fig: Any, path: str | Path) -> Path:
+    """Save a figure as PNG, close it and return the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=DPI, bbox_inches="tight")
@@ -21,6 +22,7 @@ def _save(fig: Any, path: str | Path) -> Path:
 
 
 def _regime_handles() -> list[Any]:
+    """Legend patches of the regime colours."""
     from matplotlib.patches import Patch
 
     return [Patch(color=c, label=n) for c, n in zip(REGIME_COLORS, REGIME_NAMES, strict=False)]
@@ -37,6 +39,20 @@ def _regime_strip(ax: Any, t: np.ndarray, reg: np.ndarray, y0: float, h: float) 
 
 # -- Fig. 1 -------------------------------------------------------------------------------------
 def plot_fig1(data: dict[str, Any], path: str | Path) -> Path:
+    """Fig. 1: speed, gap, task saturation and regime of the distraction scenario.
+
+    Parameters
+    ----------
+    data : dict of str to Any
+        What :func:`idmts_env.analysis.fig1_data` returns.
+    path : str or pathlib.Path
+        The PNG to write.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     plt = pyplot()
     deltas = list(data["runs"])
     fig, axes = plt.subplots(4, len(deltas), figsize=(5.2 * len(deltas), 9.0), sharex=True,
@@ -93,6 +109,20 @@ def plot_fig1(data: dict[str, Any], path: str | Path) -> Path:
 
 # -- Fig. 2 -------------------------------------------------------------------------------------
 def plot_fig2(data: dict[str, Any], path: str | Path) -> Path:
+    """Fig. 2: equilibrium flow and speed surfaces, capacity and cuts.
+
+    Parameters
+    ----------
+    data : dict of str to Any
+        What :func:`idmts_env.analysis.fig2_data` returns.
+    path : str or pathlib.Path
+        The PNG to write.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     plt = pyplot()
     fig = plt.figure(figsize=(14, 8))
     rho, dl = data["rho"], data["delta"]
@@ -146,6 +176,20 @@ def plot_fig2(data: dict[str, Any], path: str | Path) -> Path:
 
 # -- Fig. 3 -------------------------------------------------------------------------------------
 def plot_fig3(data: dict[str, Any], path: str | Path) -> Path:
+    """Fig. 3: regime phase diagrams with TS contours and closed-form boundaries.
+
+    Parameters
+    ----------
+    data : dict of str to Any
+        What :func:`idmts_env.analysis.fig3_data` returns.
+    path : str or pathlib.Path
+        The PNG to write.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     plt = pyplot()
     panels = data["panels"]
     ncol = 2
@@ -180,6 +224,7 @@ def plot_fig3(data: dict[str, Any], path: str | Path) -> Path:
 # -- Figs. 4-5 ----------------------------------------------------------------------------------
 def _stability_panel(ax: Any, xn: str, yn: str, grid: dict[str, Any], sim: dict[str, Any] | None,
                      extra: list[tuple[np.ndarray, str, str, str]]) -> None:
+    """Stable region, Eq. (37) boundary, extra curves and platoon simulation dots."""
     from matplotlib.colors import ListedColormap
     from matplotlib.lines import Line2D
 
@@ -219,6 +264,20 @@ def _stability_panel(ax: Any, xn: str, yn: str, grid: dict[str, Any], sim: dict[
 
 
 def plot_fig4(data: dict[str, Any], path: str | Path) -> Path:
+    """Fig. 4: CFR string stability over T x a with the platoon simulation.
+
+    Parameters
+    ----------
+    data : dict of str to Any
+        What :func:`idmts_env.analysis.fig4_data` returns.
+    path : str or pathlib.Path
+        The PNG to write.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     plt = pyplot()
     fig, axes = plt.subplots(1, len(data["panels"]), figsize=(6 * len(data["panels"]), 6),
                              squeeze=False)
@@ -234,6 +293,20 @@ def plot_fig4(data: dict[str, Any], path: str | Path) -> Path:
 
 
 def plot_fig5(data: dict[str, Any], path: str | Path) -> Path:
+    """Fig. 5: BAR string stability over gamma x delta with the platoon simulation.
+
+    Parameters
+    ----------
+    data : dict of str to Any
+        What :func:`idmts_env.analysis.fig5_data` returns.
+    path : str or pathlib.Path
+        The PNG to write.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     plt = pyplot()
     fig, axes = plt.subplots(1, len(data["panels"]), figsize=(6 * len(data["panels"]), 6),
                              squeeze=False)
@@ -252,6 +325,20 @@ def plot_fig5(data: dict[str, Any], path: str | Path) -> Path:
 
 # -- Figs. 9-10 ---------------------------------------------------------------------------------
 def plot_fig9(data: dict[str, Any], path: str | Path) -> Path:
+    """Figs. 9-10: observed vs simulated position, gap and speed of pairs.
+
+    Parameters
+    ----------
+    data : dict of str to Any
+        What :func:`idmts_env.analysis.fig9_data` returns.
+    path : str or pathlib.Path
+        The PNG to write.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     plt = pyplot()
     pairs = data["pairs"]
     fig, axes = plt.subplots(3, max(1, len(pairs)), figsize=(6 * max(1, len(pairs)), 9),
@@ -304,6 +391,20 @@ def plot_fig9(data: dict[str, Any], path: str | Path) -> Path:
 
 
 def plot_rmse(data: dict[str, Any], path: str | Path) -> Path:
+    """IDMTS against IDM+ gap RMSE per pair, calibration and validation.
+
+    Parameters
+    ----------
+    data : dict of str to Any
+        What :func:`idmts_env.analysis.fig9_data` returns.
+    path : str or pathlib.Path
+        The PNG to write.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     plt = pyplot()
     w = data["rmse"]
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.6))

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ..calibration.data import PairBatch
 from ..calibration.paper import paper_mean_params
 from ..models import BAR, CFR, FDR, IDM_PLUS, IDMTS, KMH, MODEL_NAMES, model_name
 from . import plots
@@ -26,9 +27,11 @@ FIG5_DRIVER["b"] = paper_mean_params("5")["b"]
 """Fig. 5 driver: a, b, s0, T of the paper's Table 5 IDMTS means (a typical NGSIM driver)."""
 
 TABLE_FOR_LABEL = {"ngsim": "5", "normal": "3", "distracted": "4"}
+"""The paper table a ``--table`` label is compared with."""
 
 
 def _versions() -> str:
+    """Versions of Python and the numerical libraries, and the platform."""
     import matplotlib
     import numba
     import pandas
@@ -40,11 +43,26 @@ def _versions() -> str:
 
 
 def _pct(x: float) -> str:
+    """A share as a whole percentage."""
     return f"{100 * x:.0f} %"
 
 
 # -- readings -----------------------------------------------------------------------------------
 def read_fig1(d: dict[str, Any], tab: dict[str, Any]) -> str:
+    """Reading of Fig. 1 computed from its data.
+
+    Parameters
+    ----------
+    d : dict of str to Any
+        :func:`idmts_env.analysis.fig1_data`.
+    tab : dict of str to Any
+        :func:`idmts_env.analysis.adaptation_table`.
+
+    Returns
+    -------
+    str
+        Markdown text.
+    """
     r8, r2 = d["runs"][0.8], d["runs"][0.2]
     tm = d["times"]
     call = (d["t"] >= tm["t2"]) & (d["t"] < tm["t4"])
@@ -89,6 +107,18 @@ def read_fig1(d: dict[str, Any], tab: dict[str, Any]) -> str:
 
 
 def adaptation_md(tab: dict[str, Any]) -> str:
+    """The closed-form adaptation table as markdown.
+
+    Parameters
+    ----------
+    tab : dict of str to Any
+        :func:`idmts_env.analysis.adaptation_table`.
+
+    Returns
+    -------
+    str
+        Markdown text.
+    """
     head = "| δ | " + " | ".join(f"demand {q:g}" for q in tab["demands"]) + " |"
     lines = [head, "|---|" + "---|" * len(tab["demands"])]
     for d, row in zip(tab["deltas"], tab["gap"], strict=False):
@@ -99,6 +129,18 @@ def adaptation_md(tab: dict[str, Any]) -> str:
 
 
 def read_fig2(d: dict[str, Any]) -> str:
+    """Reading of Fig. 2 computed from its data.
+
+    Parameters
+    ----------
+    d : dict of str to Any
+        :func:`idmts_env.analysis.fig2_data`.
+
+    Returns
+    -------
+    str
+        Markdown text.
+    """
     dl = d["delta"]
     picks = [int(np.argmin(np.abs(dl - x))) for x in (0.0, 0.5, 0.9)]
     err = float(np.max(np.abs(d["q_max"] - d["q_max_cf"]) / d["q_max_cf"]))
@@ -124,6 +166,18 @@ def read_fig2(d: dict[str, Any]) -> str:
 
 
 def read_fig3(d: dict[str, Any]) -> str:
+    """Regime shares of Fig. 3 as a table and their reading.
+
+    Parameters
+    ----------
+    d : dict of str to Any
+        :func:`idmts_env.analysis.fig3_data`.
+
+    Returns
+    -------
+    str
+        Markdown text.
+    """
     rows = []
     for ph in d["panels"]:
         sh = ph["share"]
@@ -151,6 +205,18 @@ def read_fig3(d: dict[str, Any]) -> str:
 
 
 def read_fig4(d: dict[str, Any]) -> str:
+    """Reading of Fig. 4 computed from its data.
+
+    Parameters
+    ----------
+    d : dict of str to Any
+        :func:`idmts_env.analysis.fig4_data`.
+
+    Returns
+    -------
+    str
+        Markdown text.
+    """
     parts = []
     for pn in d["panels"]:
         g = pn["grid"]
@@ -183,6 +249,7 @@ def read_fig4(d: dict[str, Any]) -> str:
 
 
 def _speed_effect(d: dict[str, Any]) -> str:
+    """Stable shares below and above a = b in the two Fig. 4 panels."""
     if len(d["panels"]) != 2:
         return ""
     lo, hi = d["panels"]
@@ -196,6 +263,20 @@ def _speed_effect(d: dict[str, Any]) -> str:
 
 
 def read_fig5(d: dict[str, Any], drv: dict[str, float]) -> str:
+    """Reading of Fig. 5 computed from its data.
+
+    Parameters
+    ----------
+    d : dict of str to Any
+        :func:`idmts_env.analysis.fig5_data`.
+    drv : dict of str to float
+        The driver's a, b (m/s2), s0 (m) and T (s).
+
+    Returns
+    -------
+    str
+        Markdown text.
+    """
     parts = []
     for pn in d["panels"]:
         g = pn["grid"]
@@ -231,6 +312,20 @@ def read_fig5(d: dict[str, Any], drv: dict[str, float]) -> str:
 
 
 def read_fig9(d: dict[str, Any], source: str) -> str:
+    """Reading of Figs. 9-10 computed from their data.
+
+    Parameters
+    ----------
+    d : dict of str to Any
+        :func:`idmts_env.analysis.fig9_data`.
+    source : str
+        Where the calibration comes from.
+
+    Returns
+    -------
+    str
+        Markdown text.
+    """
     w = d["rmse"]
     parts = []
     for pr in d["pairs"]:
@@ -272,6 +367,20 @@ def read_fig9(d: dict[str, Any], source: str) -> str:
 
 
 def read_table(ours: dict[str, Any], table: str | None) -> str:
+    """Reading of a calibrated-parameter table.
+
+    Parameters
+    ----------
+    ours : dict of str to Any
+        :func:`idmts_env.analysis.summarize` of a calibration.
+    table : str or None
+        The paper table it is compared with (``"5"`` adds the paper's RMSEs).
+
+    Returns
+    -------
+    str
+        Markdown text.
+    """
     if not ours:
         return "No rows."
     txt = []
@@ -292,6 +401,7 @@ def read_table(ours: dict[str, Any], table: str | None) -> str:
 
 # -- the report ---------------------------------------------------------------------------------
 def _calibrate(out: Path, data: str | None, pop: int, iters: int, log: Callable) -> Path:
+    """Run ``idmts calibrate`` into ``out/calibration``; returns that folder."""
     from ..cli import main
 
     cal = out / "calibration"
@@ -305,7 +415,9 @@ def _calibrate(out: Path, data: str | None, pop: int, iters: int, log: Callable)
     return cal
 
 
-def _pairs_for(cal: Path, data: str | None) -> Any:
+def _pairs_for(cal: Path, data: str | None) -> PairBatch:
+    """The pairs of a calibration: ``data``, else the file in its ``run.json``, else the
+    bundled sample."""
     from ..calibration.data import load_pairs
 
     if data is None:
@@ -321,13 +433,41 @@ def build_report(out: str | Path, calibration: str | Path | None = None,
                  data: str | Path | None = None, tables: dict[str, str] | None = None,
                  quick: bool = False, calib_pop: int = 200, calib_iters: int = 100,
                  log: Callable[[str], Any] = print, command: str | None = None) -> Path:
-    """Write every figure (PNG) and ``report.md`` into ``out``; returns the report path.
+    """Write every figure (PNG) and ``report.md`` into a folder.
 
-    ``calibration``: a folder with ``params.csv`` from ``idmts calibrate`` (Table 5 and Figs.
-    9-10); without it the bundled sample (or ``data``) is calibrated with ``calib_pop`` x
-    ``calib_iters``. ``tables``: more calibrations {label: folder}; labels ``normal`` and
-    ``distracted`` are compared with the paper's Tables 3 and 4. ``quick``: coarser grids.
-    ``command``: the command line to print in the report's header."""
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        Output folder.
+    calibration : str, pathlib.Path or None
+        A folder with ``params.csv`` from ``idmts calibrate`` (Table 5 and Figs. 9-10); None:
+        the bundled sample (or ``data``) is calibrated here.
+    data : str, pathlib.Path or None
+        The pairs of Figs. 9-10 (default: the calibration's data, else the bundled sample).
+    tables : dict of str to str or None
+        More calibrations {label: folder}; labels ``normal`` and ``distracted`` are compared
+        with the paper's Tables 3 and 4.
+    quick : bool
+        Coarser grids and a tiny calibration budget.
+    calib_pop : int
+        Population when calibrating here (dimensionless).
+    calib_iters : int
+        Iterations when calibrating here (dimensionless).
+    log : callable
+        Receives progress messages.
+    command : str or None
+        The command line printed in the report's header.
+
+    Returns
+    -------
+    pathlib.Path
+        The path of ``report.md``.
+
+    Raises
+    ------
+    ValueError
+        When the calibration's pair ids are not in the data.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()

@@ -32,7 +32,13 @@ TIMES = {"t1": 10.0, "t2": 50.0, "t4": 100.0, "end": 160.0}
 
 
 def distracted_ratios() -> dict[str, float]:
-    """Table 4 / Table 3 ratio of the IDMTS mean a, b, s0, v0, T (distracted over normal)."""
+    """Ratio of the paper's Table 4 to Table 3 IDMTS means (distracted over normal driving).
+
+    Returns
+    -------
+    dict of str to float
+        Ratio (dimensionless) for a, b, s0, v0 and T.
+    """
     n, d = paper_mean_params("3"), paper_mean_params("4")
     return {k: d[k] / n[k] for k in ("a", "b", "s0", "v0", "T")}
 
@@ -40,9 +46,32 @@ def distracted_ratios() -> dict[str, float]:
 def leader_trajectory(t: np.ndarray, t1: float, x_merge: float, v_merge: float = 24.0,
                       v_final: float = 20.0, decel: float = 0.5, far: float = 1e4,
                       v_free: float = 25.0) -> tuple[np.ndarray, np.ndarray]:
-    """Leader front position (m) and speed (m/s): far ahead (``far`` m ahead of the ego's
-    free-driving position) before ``t1``, then a merged vehicle whose front is at ``x_merge`` at
-    t1, speed ``v_merge`` falling at ``decel`` to ``v_final``."""
+    """Leader of the Fig. 1 scenario: far ahead before ``t1``, then a merged vehicle slowing down.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Times (s).
+    t1 : float
+        Merge time (s).
+    x_merge : float
+        Front position of the merged vehicle at ``t1`` (m).
+    v_merge : float
+        Its speed at ``t1`` (m/s).
+    v_final : float
+        Speed it settles to (m/s).
+    decel : float
+        Its deceleration (m/s2).
+    far : float
+        Distance ahead of the ego's free-driving position before ``t1`` (m).
+    v_free : float
+        Speed before ``t1`` (m/s).
+
+    Returns
+    -------
+    x, v : numpy.ndarray
+        Front position (m) and speed (m/s) at ``t``.
+    """
     tau = np.maximum(t - t1, 0.0)
     t_dec = (v_merge - v_final) / decel
     v = np.where(tau < t_dec, v_merge - decel * tau, v_final)
@@ -62,7 +91,7 @@ def _switch_run(p: DriverParams, pd_: DriverParams, t, lx, lv, ll, k2, k4):
                             x0, v0)
         parts.append(seg)
         x0, v0 = float(seg.x[-1]), float(seg.v[-1])
-    def cat(name):
+    def cat(name: str) -> np.ndarray:
         return np.concatenate([getattr(parts[0], name)[:-1], getattr(parts[1], name)[:-1],
                                getattr(parts[2], name)])
     return {k: cat(k) for k in ("x", "v", "gap", "acc", "regime")}
@@ -72,13 +101,33 @@ def fig1_data(deltas: tuple[float, ...] = (0.8, 0.2), demand: float = 0.3,
               driver: DriverParams = FIG1_DRIVER, dt: float = 0.1, merge_gap: float = 35.0,
               leader_length: float = 5.0, times: dict[str, float] | None = None
               ) -> dict[str, Any]:
-    """Simulate the Fig. 1 scenario for each delta, with additive ``demand`` during the call
-    and, as the alternative, the distracted parameter switch.
+    """Simulate the Fig. 1 scenario: additive demand during the call, or the distracted switch.
 
-    Returns ``t`` (s), ``demand`` (the profile), ``times``, and per delta in ``runs``: ``additive``
-    and ``switch`` dicts with ``v`` (m/s), ``gap`` (m), ``acc``, ``regime``, ``ts`` (task
-    saturation incl. demand) and ``equilibrium``: closed-form BAR/CFR equilibrium gaps (m) at
-    the leader's final speed with no demand and with ``demand``."""
+    Parameters
+    ----------
+    deltas : tuple of float
+        Risk sensitivities (dimensionless).
+    demand : float
+        Secondary-task demand during the call (dimensionless, units of task capacity).
+    driver : DriverParams
+        The driver (SI units).
+    dt : float
+        Time step (s).
+    merge_gap : float
+        Gap to the merging leader at the merge (m).
+    leader_length : float
+        Leader length (m).
+    times : dict of str to float or None
+        Overrides of :data:`TIMES` (s).
+
+    Returns
+    -------
+    dict of str to Any
+        ``t`` (s), ``demand`` (the profile), ``times``, ``leader_v`` (m/s), ``ratios``,
+        ``driver``, ``v_final`` (m/s) and per delta in ``runs``: ``additive`` and ``switch``
+        with ``v`` (m/s), ``gap`` (m), ``acc`` (m/s2), ``regime``, ``ts`` (task saturation
+        incl. demand) and ``equilibrium``: closed-form gaps (m) at the leader's final speed.
+    """
     tm = dict(TIMES, **(times or {}))
     t = np.arange(0.0, tm["end"] + 1e-9, dt)
     # the ego starts at v0 with no leader in range: x = v0 t exactly until t1
@@ -113,9 +162,28 @@ def fig1_data(deltas: tuple[float, ...] = (0.8, 0.2), demand: float = 0.3,
 def adaptation_table(deltas: tuple[float, ...] = (0.8, 0.2), demands: tuple[float, ...] = (
         0.0, 0.05, 0.1, 0.3), v: float = 20.0, driver: DriverParams = FIG1_DRIVER
         ) -> dict[str, Any]:
-    """Closed-form equilibrium gap (m) at speed ``v`` for each delta and demand (corrected
-    Eq. 13 with additive demand: BAR's v T / s = (1 - delta)^(1/gamma) - demand), and the
-    smallest demand that makes BAR govern: kappa - d < v T / (s0 + v T)."""
+    """Closed-form equilibrium gaps for each delta and demand, and the onset of BAR.
+
+    Corrected Eq. 13 with additive demand: BAR's v T / s = (1 - delta)^(1/gamma) - demand; BAR
+    governs once kappa - demand < v T / (s0 + v T).
+
+    Parameters
+    ----------
+    deltas : tuple of float
+        Risk sensitivities (dimensionless).
+    demands : tuple of float
+        Secondary-task demands (dimensionless).
+    v : float
+        Equilibrium speed (m/s).
+    driver : DriverParams
+        The driver (SI units).
+
+    Returns
+    -------
+    dict of str to Any
+        ``gap`` (len(deltas), len(demands)) (m), ``cfr_gap`` (m), ``bar_onset_demand`` per
+        delta (dimensionless) and the inputs.
+    """
     gaps = np.array([[float(equilibrium_gap(v, driver.replace(delta=d), demand=q))
                       for q in demands] for d in deltas])
     kappa = np.array([(1 - d) ** (1 / driver.gamma) for d in deltas])

@@ -23,6 +23,7 @@ from typing import Any
 
 import numba as nb
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..models import (
     KMH,
@@ -80,23 +81,73 @@ def _platoon_kernel(model, v_e, s_e, n_steps, dt, amp, sigma, t_peak, length,
 
 def head_trajectory(v_e: float, amplitude: float, sigma: float, n_steps: int,
                     dt: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
-    """Front position (m, 0 at t = 0) and speed (m/s) of the head vehicle of the platoon test
-    (speed dip centred at 4 sigma), as arrays of n_steps + 1 samples."""
+    """Head vehicle of the platoon test: a Gaussian speed dip centred at 4 sigma.
+
+    Parameters
+    ----------
+    v_e : float
+        Equilibrium speed (m/s).
+    amplitude : float
+        Depth of the dip (m/s).
+    sigma : float
+        Width of the dip (s).
+    n_steps : int
+        Time steps.
+    dt : float
+        Time step (s).
+
+    Returns
+    -------
+    x, v : numpy.ndarray
+        Front position (m, 0 at t = 0) and speed (m/s), n_steps + 1 samples.
+    """
     t = np.arange(n_steps + 1) * dt
     hv = v_e - amplitude * np.exp(-0.5 * ((t - 4.0 * sigma) / sigma) ** 2)
     hx = np.concatenate([[0.0], np.cumsum(0.5 * (hv[1:] + hv[:-1]) * dt)])
     return hx, hv
 
 
-def platoon_response(model: str, params: DriverParams, v_e: Any, sigma: Any = 15.0,
+def platoon_response(model: str, params: DriverParams, v_e: ArrayLike, sigma: ArrayLike = 15.0,
                      amplitude: float = 0.2, n_followers: int = 20, dt: float = 0.1,
                      length: float = 5.0, max_time: float = 3000.0) -> dict[str, np.ndarray]:
-    """Simulate K platoon tests at once (``params`` fields and ``v_e`` broadcast to (K,)).
+    """Simulate platoon tests at once, one per broadcast entry of ``params``, ``v_e``, ``sigma``.
 
-    Returns ``head_l2`` (K,), ``l2`` and ``peak`` (K, n_followers) of the speed deviation
-    (m s^0.5 and m/s), ``s_e`` the equilibrium gap (m), ``duration`` (s) and ``ratio`` =
-    l2[:, -1] / head_l2 (NaN where the test would exceed ``max_time``). The run lasts
-    8 sigma + 2 n_followers s_e / v_e + 30 s, long enough for the dip to pass the platoon."""
+    A run lasts 8 sigma + 2 n_followers s_e / v_e + 30 s, long enough for the dip to pass
+    the platoon.
+
+    Parameters
+    ----------
+    model : str
+        Model name.
+    params : DriverParams
+        The drivers (SI units; fields may be arrays).
+    v_e : array_like
+        Equilibrium speed (m/s).
+    sigma : array_like
+        Width of the head's speed dip (s).
+    amplitude : float
+        Depth of the dip (m/s).
+    n_followers : int
+        Followers behind the head.
+    dt : float
+        Time step (s).
+    length : float
+        Vehicle length (m).
+    max_time : float
+        Longest run simulated (s); longer tests give NaN.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``head_l2``, ``l2`` and ``peak`` (..., n_followers) of the speed deviation (m s^0.5
+        and m/s), ``s_e`` the equilibrium gap (m), ``duration`` (s) and ``ratio`` =
+        l2[..., -1] / head_l2 (dimensionless; NaN beyond ``max_time``).
+
+    Raises
+    ------
+    ValueError
+        For an equilibrium speed <= 0.
+    """
     shape = np.broadcast_shapes(params.shape, np.shape(v_e), np.shape(sigma))
     K = int(np.prod(shape, dtype=int))
     ve = np.ascontiguousarray(np.broadcast_to(np.asarray(v_e, float), shape).reshape(K))
@@ -126,11 +177,29 @@ def platoon_response(model: str, params: DriverParams, v_e: Any, sigma: Any = 15
             "ratio": ratio.reshape(shape)}
 
 
-def platoon_growth(model: str, params: DriverParams, v_e: Any,
+def platoon_growth(model: str, params: DriverParams, v_e: ArrayLike,
                    sigmas: tuple[float, ...] = SIGMAS, **kwargs: Any) -> np.ndarray:
-    """Largest energy ratio ||v_last - v_e|| / ||v_head - v_e|| over the dip widths ``sigmas``
-    (> 1: the perturbation grows along the platoon, string unstable in simulation; NaN: too
-    slow to simulate within ``max_time``). Shape: broadcast of ``params`` and ``v_e``."""
+    """Largest energy ratio ||v_last - v_e|| / ||v_head - v_e|| over several dip widths.
+
+    Parameters
+    ----------
+    model : str
+        Model name.
+    params : DriverParams
+        The drivers (SI units; fields may be arrays).
+    v_e : array_like
+        Equilibrium speed (m/s).
+    sigmas : tuple of float
+        Dip widths tried (s).
+    **kwargs : Any
+        Options of :func:`platoon_response`.
+
+    Returns
+    -------
+    numpy.ndarray
+        The ratio (dimensionless; > 1: string unstable in simulation; NaN: too slow to
+        simulate), shape of ``params`` broadcast with ``v_e``.
+    """
     shape = np.broadcast_shapes(params.shape, np.shape(v_e))
     sg = np.asarray(sigmas, float).reshape((-1,) + (1,) * len(shape))
     r = platoon_response(model, params.broadcast_to(shape), v_e, sg, **kwargs)["ratio"]
@@ -143,18 +212,46 @@ FIG_V_RATIO = 0.8
 IDM+/IDMTS car following has no equilibrium at v_e = v0 itself)."""
 
 
-def printed_eq39(params: DriverParams, v_e: Any) -> np.ndarray:
-    """Left side minus right side of the printed Eq. (39), a g v^(2g-3) T^g / (1 - delta) - 2
-    (> 0: 'stable' as printed; dimensionally inconsistent, see the README's Corrections section)."""
+def printed_eq39(params: DriverParams, v_e: ArrayLike) -> np.ndarray:
+    """Left side minus right side of the printed Eq. (39), a g v^(2g-3) T^g / (1 - delta) - 2.
+
+    The printed form is dimensionally inconsistent (see the README's Corrections section).
+
+    Parameters
+    ----------
+    params : DriverParams
+        The drivers (SI units).
+    v_e : array_like
+        Equilibrium speed (m/s).
+
+    Returns
+    -------
+    numpy.ndarray
+        > 0: 'stable' as printed.
+    """
     p = params
     return p.a * p.gamma * np.asarray(v_e, float) ** (2 * p.gamma - 3) * p.T ** p.gamma / (
         1.0 - p.delta) - 2.0
 
 
-def bar_criterion(params: DriverParams, v_e: Any) -> np.ndarray:
-    """Corrected Eq. (39) at the BAR equilibrium, a gamma T / (v kappa) - 2, kappa =
-    (1 - delta)^(1/gamma) (> 0 string stable): the margin of Eq. (37) with BAR derivatives
-    f_s = a gamma / s_e, f_v = -a gamma / v_e, f_dv = 0, rescaled."""
+def bar_criterion(params: DriverParams, v_e: ArrayLike) -> np.ndarray:
+    """Corrected Eq. (39) at the BAR equilibrium: a gamma T / (v kappa) - 2.
+
+    kappa = (1 - delta)^(1/gamma); the margin of Eq. (37) with the BAR derivatives
+    f_s = a gamma / s_e, f_v = -a gamma / v_e, f_dv = 0, rescaled.
+
+    Parameters
+    ----------
+    params : DriverParams
+        The drivers (SI units).
+    v_e : array_like
+        Equilibrium speed (m/s).
+
+    Returns
+    -------
+    numpy.ndarray
+        > 0: string stable (dimensionless).
+    """
     p = params
     kappa = (1.0 - p.delta) ** (1.0 / p.gamma)
     return p.a * p.gamma * p.T / (np.asarray(v_e, float) * kappa) - 2.0
@@ -162,6 +259,7 @@ def bar_criterion(params: DriverParams, v_e: Any) -> np.ndarray:
 
 def _sim_grid(model: str, p: DriverParams, v_e: float, n_sim: int, xname: str, xs: np.ndarray,
               yname: str, ys: np.ndarray, **kwargs: Any) -> dict[str, np.ndarray]:
+    """Platoon growth, Eq. (37) margin and regime on a coarse grid inside the axes."""
     xv = np.linspace(xs[0], xs[-1], n_sim + 2)[1:-1]
     yv = np.linspace(ys[0], ys[-1], n_sim + 2)[1:-1]
     ps = p.replace(**{xname: xv[None, :], yname: yv[:, None]})
@@ -172,6 +270,7 @@ def _sim_grid(model: str, p: DriverParams, v_e: float, n_sim: int, xname: str, x
 
 
 def _agreement(sim: dict[str, np.ndarray], rel: np.ndarray) -> dict[str, Any]:
+    """Counts of platoon points where simulation and Eq. (37) agree."""
     g, m = sim["growth"], sim["margin"]
     done = np.isfinite(g)
     unstable_sim = g > 1.0
@@ -184,11 +283,33 @@ def _agreement(sim: dict[str, np.ndarray], rel: np.ndarray) -> dict[str, Any]:
 
 def fig4_data(v0_kmh: tuple[float, ...] = (50.0, 120.0), n: int = 50, n_sim: int = 12,
               simulate: bool = True, b: float = 1.5, s0: float = 2.0) -> dict[str, Any]:
-    """CFR string stability over T (0.1-4 s) x a (0.1-4 m/s2) (paper Fig. 4), model IDM+ (= IDMTS
-    with delta = 0, whose equilibrium is CFR), b 1.5 m/s2, s0 2 m, vehicle length 5 m, at
-    v_e = 0.8 v0. Returns ``panels`` with the analytic grid (``margin`` of Eq. 37 (n, n),
-    ``eq38`` the printed Eq. (38) left side) and, when ``simulate``, the coarse platoon grid
-    ``sim`` (``growth`` > 1 unstable) and ``agreement`` counts."""
+    """CFR string stability over T (0.1-4 s) x a (0.1-4 m/s2) (paper Fig. 4).
+
+    Model IDM+ (IDMTS with delta = 0, whose equilibrium is CFR), vehicle length 5 m, at
+    v_e = 0.8 v0.
+
+    Parameters
+    ----------
+    v0_kmh : tuple of float
+        Desired speeds of the panels (km/h).
+    n : int
+        Grid points per axis.
+    n_sim : int
+        Platoon simulations per axis.
+    simulate : bool
+        Whether to run the platoon simulations.
+    b : float
+        Comfortable deceleration (m/s2).
+    s0 : float
+        Jam distance (m).
+
+    Returns
+    -------
+    dict of str to Any
+        ``panels`` with the analytic ``grid`` (``margin`` of Eq. 37 (n, n), ``eq38`` the
+        printed Eq. 38 left side) and, with ``simulate``, the platoon grid ``sim`` (``growth``
+        > 1 unstable) and ``agreement`` counts; ``v_ratio``.
+    """
     T = np.linspace(0.1, 4.0, n)
     a = np.linspace(0.1, 4.0, n)
     panels = []
@@ -211,6 +332,7 @@ def fig4_data(v0_kmh: tuple[float, ...] = (50.0, 120.0), n: int = 50, n_sim: int
 
 def _fv(sim: dict[str, np.ndarray], model: str, p: DriverParams, v_e: float, xn: str,
         yn: str) -> tuple[np.ndarray, np.ndarray]:
+    """Equilibrium derivatives f_s and f_v on the simulation grid."""
     from ..models import equilibrium_derivatives
 
     ps = p.replace(**{xn: sim[xn][None, :], yn: sim[yn][:, None]})
@@ -221,11 +343,36 @@ def _fv(sim: dict[str, np.ndarray], model: str, p: DriverParams, v_e: float, xn:
 def fig5_data(v_kmh: tuple[float, ...] = (50.0, 120.0), n: int = 50, n_sim: int = 12,
               simulate: bool = True, a: float = 1.0, b: float = 1.5, s0: float = 2.0,
               T: float = 1.2, max_time: float = 3000.0) -> dict[str, Any]:
-    """BAR string stability over gamma (0.1-4) x delta (0-0.9) (paper Fig. 5) at equilibrium
-    speeds ``v_kmh`` with v0 = v_e / 0.8, a 1.0, b 1.5, s0 2 m, T 1.2 s (the Fig. 3 driver).
-    Returns per panel the analytic ``grid`` (margin at the equilibrium's own regime;
-    ``regime`` shows where BAR governs), ``bar`` (corrected Eq. 39 everywhere), ``printed``
-    (printed Eq. 39) and, when ``simulate``, the platoon grid ``sim`` with ``agreement``."""
+    """BAR string stability over gamma (0.1-4) x delta (0-0.9) (paper Fig. 5), v0 = v_e / 0.8.
+
+    Parameters
+    ----------
+    v_kmh : tuple of float
+        Equilibrium speeds of the panels (km/h).
+    n : int
+        Grid points per axis.
+    n_sim : int
+        Platoon simulations per axis.
+    simulate : bool
+        Whether to run the platoon simulations.
+    a : float
+        Maximum acceleration (m/s2).
+    b : float
+        Comfortable deceleration (m/s2).
+    s0 : float
+        Jam distance (m).
+    T : float
+        Desired time headway (s).
+    max_time : float
+        Longest platoon run simulated (s).
+
+    Returns
+    -------
+    dict of str to Any
+        Per panel the analytic ``grid`` (margin at the equilibrium's own regime; ``regime``
+        shows where BAR governs), ``bar`` (corrected Eq. 39), ``printed`` (printed Eq. 39)
+        and, with ``simulate``, the platoon grid ``sim`` with ``agreement``; ``v_ratio``.
+    """
     gam = np.linspace(0.1, 4.0, n)
     dl = np.linspace(0.0, 0.9, n)
     panels = []

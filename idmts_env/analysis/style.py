@@ -21,10 +21,17 @@ MODEL_COLORS: dict[str, str] = {"observed": OKABE_ITO["black"], "leader": OKABE_
 """Colours of the observed follower, the leader and the two simulated models."""
 
 DPI = 100
+"""Resolution of the saved figures (dots per inch)."""
 
 
 def pyplot() -> Any:
-    """matplotlib.pyplot on the Agg backend with the project's rc settings."""
+    """matplotlib.pyplot on the Agg backend with the project's rc settings.
+
+    Returns
+    -------
+    module
+        ``matplotlib.pyplot``.
+    """
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -40,7 +47,13 @@ def pyplot() -> Any:
 
 
 def regime_cmap() -> Any:
-    """A discrete colormap FDR/CFR/BAR for images of regime ids 0/1/2."""
+    """A discrete colormap FDR/CFR/BAR for images of regime ids.
+
+    Returns
+    -------
+    matplotlib.colors.ListedColormap
+        One colour per regime id (:data:`REGIME_COLORS`).
+    """
     from matplotlib.colors import ListedColormap
 
     return ListedColormap(list(REGIME_COLORS))
