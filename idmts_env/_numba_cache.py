@@ -1,7 +1,7 @@
 """Keep numba's on-disk cache consistent with the law's source.
 
 numba invalidates a cached kernel only when the kernel's own file changes, but the kernels of
-:mod:`idmts_env.sim`, :mod:`idmts_env.envs` and :mod:`idmts_env.analysis` inline the law and the
+``idmts_env.sim``, ``idmts_env.envs`` and ``idmts_env.analysis`` inline the law and the
 integrator from other files. This module fingerprints those sources and drops the package's
 cached kernels when the fingerprint changes (an upgrade or an edit), before any is loaded.
 """

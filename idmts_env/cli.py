@@ -59,7 +59,7 @@ def run_simulate(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The ``idmts`` argument parser with every command of :data:`COMMANDS`."""
+    """The ``idmts`` argument parser with every command of ``COMMANDS``."""
     parser = argparse.ArgumentParser(prog="idmts", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():

@@ -1,10 +1,10 @@
 """Distraction schedules: the secondary-task demand of each driver over time.
 
 A schedule covers ``n_drivers`` drivers (indices 0..n-1; the user of the schedule maps indices
-to vehicles). After :meth:`DistractionSchedule.reset`, :meth:`~DistractionSchedule.demand`
+to vehicles). After ``DistractionSchedule.reset``, ``demand``
 gives the demand at time ``t`` (s) to add to each driver's task demand (units of nominal task
 capacity, Table 1 / Eq. 1 of the paper: the total demand is the sum over tasks) and
-:meth:`~DistractionSchedule.active` says who is engaged in a secondary task.
+``active`` says who is engaged in a secondary task.
 
 Two ways a distraction acts (``mode``):
 
@@ -12,15 +12,15 @@ Two ways a distraction acts (``mode``):
 - ``"switch"``: no extra demand; while a driver is distracted, the driver uses a *distracted*
   parameter set (``distracted``: a population name/path/mapping such as
   ``simulator_distracted_idmts`` (the paper's Table 4), or per-driver DriverParams), mirroring
-  the paper's separately calibrated normal and distracted drivers. :meth:`demand` then
-  returns zeros and :meth:`active` drives the switch.
+  the paper's separately calibrated normal and distracted drivers. ``demand`` then
+  returns zeros and ``active`` drives the switch.
 - ``"both"``: the two together.
 
 ``make_schedule({"type": "fixed", "intervals": [[20, 60]], "demand": 0.3})`` builds one from a
 config mapping; the types are ``none``, ``fixed``, ``stochastic`` and ``agent``.
 
 With additive demand the BAR steady state is v T / s = capacity (1 - delta)^(1/gamma) - demand
-(:func:`idmts_env.models.adaptation_level`): every driver adapts once TS crosses that level, the
+(``idmts_env.models.adaptation_level``): every driver adapts once TS crosses that level, the
 risk-averse (high delta) earlier and more. With T 1.2 s, s0 2 m, gamma 3 at 20 m/s and demand
 0.3, delta 0.8 goes from a 41 m to an 84 m gap and delta 0.2 from 26 m (CFR) to 38 m; the
 paper's reading of its Fig. 1b ("the risk-taker does not adapt") holds for small demand only.
@@ -103,7 +103,7 @@ class Task:
 
 
 _BASELINE_HOURS = 207.14
-"""Hours of naturalistic driving behind the statistics of :data:`NATURALISTIC_TASKS`."""
+"""Hours of naturalistic driving behind the statistics of ``NATURALISTIC_TASKS``."""
 
 
 def _rate(occurrences: int, exposure: float) -> float:
@@ -294,7 +294,7 @@ class FixedIntervals(DistractionSchedule):
     demand : float, default 0.3
         Demand of the task (units of nominal task capacity), >= 0.
     drivers, mode, distracted
-        As in :class:`DistractionSchedule`.
+        As in ``DistractionSchedule``.
     """
 
     kind = "fixed"
@@ -329,16 +329,16 @@ class StochasticEpisodes(DistractionSchedule):
 
     Each driver is exposed to each task with probability ``exposure`` (drawn at reset); an
     exposed driver alternates episodes (lognormal durations with the task's mean and sd) and
-    exponential gaps (mean :attr:`Task.mean_off`), so that episodes start ``rate`` times per
+    exponential gaps (mean ``Task.mean_off``), so that episodes start ``rate`` times per
     hour; at t = 0 the process is stationary (on with probability ``time_share``). Tasks are
     independent and their demands add (Eq. 1).
 
     Parameters
     ----------
     tasks : sequence of Task or mapping, optional
-        Tasks, or mappings of :class:`Task` fields; default :data:`NATURALISTIC_TASKS`.
+        Tasks, or mappings of ``Task`` fields; default ``NATURALISTIC_TASKS``.
     drivers, mode, distracted
-        As in :class:`DistractionSchedule`.
+        As in ``DistractionSchedule``.
     demand_scale : float, default 1
         Factor on every task's demand (dimensionless).
     """
@@ -412,7 +412,7 @@ class StochasticEpisodes(DistractionSchedule):
         i : int
             Driver index.
         j : int
-            Task index in :attr:`tasks`.
+            Task index in ``tasks``.
         until : float
             Time (s).
 
@@ -446,12 +446,12 @@ class StochasticEpisodes(DistractionSchedule):
 class AgentControlled(DistractionSchedule):
     """Demand set from outside, e.g. by an RL agent.
 
-    :meth:`set` changes a driver's demand, which stays until set again.
+    ``set`` changes a driver's demand, which stays until set again.
 
     Parameters
     ----------
     drivers, mode, distracted
-        As in :class:`DistractionSchedule`.
+        As in ``DistractionSchedule``.
     """
 
     kind = "agent"
@@ -520,7 +520,7 @@ def make_schedule(config: Mapping[str, Any] | DistractionSchedule | str | None
     Parameters
     ----------
     config : mapping, DistractionSchedule, str or None
-        ``{"type": ..., **kwargs}`` with a type of :data:`SCHEDULES` and that class's keyword
+        ``{"type": ..., **kwargs}`` with a type of ``SCHEDULES`` and that class's keyword
         arguments; a type name alone uses its defaults; ``None`` or ``"none"`` means no
         distraction; a schedule is returned as is.
 

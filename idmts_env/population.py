@@ -1,6 +1,6 @@
 """Driver populations: per-driver parameter distributions read from YAML.
 
-A population file describes how to draw one :class:`~idmts_env.models.DriverParams` per driver::
+A population file describes how to draw one ``DriverParams`` per driver::
 
     name: ngsim_i80
     model: idmts                      # "idm+" | "idmts"
@@ -191,10 +191,10 @@ class _Marginal:
 
 
 class DriverPopulation:
-    """A distribution of drivers; :meth:`sample` draws a batch of :class:`DriverParams`.
+    """A distribution of drivers; ``sample`` draws a batch of ``DriverParams``.
 
-    Build one with :meth:`from_yaml`, :meth:`from_dict` or
-    :func:`load_population`; the constructor is internal.
+    Build one with ``from_yaml``, ``from_dict`` or
+    ``load_population``; the constructor is internal.
 
     Attributes
     ----------
@@ -497,7 +497,7 @@ _CACHE: dict[str, DriverPopulation] = {}
 
 
 def load_population(value: str | Path | Mapping[str, Any] | DriverPopulation) -> DriverPopulation:
-    """A :class:`DriverPopulation` from a population, a YAML name or path, or a mapping.
+    """A ``DriverPopulation`` from a population, a YAML name or path, or a mapping.
 
     Parameters
     ----------

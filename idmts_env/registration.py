@@ -17,7 +17,7 @@ ENV_IDS: dict[str, str] = {
 
 
 def register_envs() -> None:
-    """Register every id of :data:`ENV_IDS` that is not registered yet."""
+    """Register every id of ``ENV_IDS`` that is not registered yet."""
     for env_id, entry_point in ENV_IDS.items():
         if env_id not in gym.registry:
             gym.register(id=env_id, entry_point=entry_point)

@@ -1,8 +1,8 @@
-"""highway-env vehicle behaviours driven by the IDM+ and IDMTS laws of :mod:`idmts_env.models`.
+"""highway-env vehicle behaviours driven by the IDM+ and IDMTS laws of ``idmts_env.models``.
 
 ``IDMPlusVehicle`` and ``IDMTSVehicle`` subclass highway-env's ``IDMVehicle``: lane changes stay
 MOBIL's, the longitudinal acceleration is the package's compiled scalar law
-(:func:`idmts_env.models.law`) on the bumper-to-bumper gap. They drop into any stock highway-env
+(``idmts_env.models.law``) on the bumper-to-bumper gap. They drop into any stock highway-env
 environment::
 
     gym.make("highway-v0", config={"other_vehicles_type": "idmts_env.vehicles.IDMTSVehicle"})
@@ -13,7 +13,7 @@ Differences from ``IDMVehicle`` (all deliberate):
   class's population (``POPULATION``, a name under ``configs/populations``, a path, a mapping
   or a DriverPopulation; an instance may set ``vehicle.population``). ``randomize_behavior()``
   draws a new driver from that population unless the driver was preset
-  (``driver=...`` or :meth:`DriverVehicle.set_driver`).
+  (``driver=...`` or ``DriverVehicle.set_driver``).
 - The desired speed is the driver's v0 from the population, not the spawn speed highway-env
   writes into ``target_speed``; ``target_speed`` is overwritten with v0 so that highway-env
   code that reads it (rewards, rendering) sees the driver's desired speed. As in
@@ -26,14 +26,14 @@ Differences from ``IDMVehicle`` (all deliberate):
 - The command is clipped to [-MAX_BRAKING, ACC_MAX] (9 and 6 m/s2); IDMVehicle clips at +-6.
 
 After every ``act()`` a vehicle exposes ``regime`` (0 FDR, 1 CFR, 2 BAR; the binding one when a
-lane change makes the target lane's leader binding), ``task_saturation`` (TS = (v T / s +
-demand) / capacity), ``gap`` (m, bumper to bumper, to the leader in its lane; inf without one),
-``ttc`` (s, gap / closing speed; inf when not closing in) and ``commanded_acceleration``.
-``demand`` (secondary-task demand, units of nominal task capacity) is set from outside, e.g. by
-a distraction schedule; :meth:`DriverVehicle.set_distracted` switches to a distracted
-parameter set.
+lane change makes the target lane's leader binding), ``task_saturation`` (TS of
+``idmts_env.models.task_saturation``), ``gap`` (m, bumper to bumper, to the leader in its lane; inf
+without one), ``ttc`` (s, gap / closing speed; inf when not closing in) and
+``commanded_acceleration``. ``demand`` (secondary-task demand, units of nominal task capacity) is
+set from outside, e.g. by a distraction schedule; ``DriverVehicle.set_distracted`` switches to a
+distracted parameter set.
 
-Bound classes: :func:`population_class` returns a subclass bound to a population;
+Bound classes: ``population_class`` returns a subclass bound to a population;
 dotted paths ``idmts_env.vehicles.NGSIMIDMTSVehicle`` etc. name the shipped ones, and
 ``idmts_env.vehicles.IDMTSVehicle__<population name>`` resolves any population name of
 ``configs/populations``, also in a fresh process.
@@ -51,12 +51,12 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
 from .models import S_MIN, DriverParams, law, model_id, model_name
-from .models.laws import desired_gap_scalar
+from .models.laws import desired_gap_scalar, task_saturation_scalar
 from .population import DriverPopulation, check_population, load_population
 
 
 class DriverVehicle(IDMVehicle):
-    """Base of the law-driven vehicles (use :class:`IDMPlusVehicle` or :class:`IDMTSVehicle`)."""
+    """Base of the law-driven vehicles (use ``IDMPlusVehicle`` or ``IDMTSVehicle``)."""
 
     MODEL = "idm+"
     POPULATION: Any = "ngsim_i80_idmplus"
@@ -137,7 +137,7 @@ class DriverVehicle(IDMVehicle):
         params : DriverParams
             The driver's own parameters (scalar fields, SI).
         distracted : DriverParams, optional
-            Parameters used while distracted (:meth:`set_distracted`), e.g. paper Table 4.
+            Parameters used while distracted (``set_distracted``), e.g. paper Table 4.
         preset : bool, default True
             Keep this driver through ``randomize_behavior()`` (highway-env calls it on spawn).
 
@@ -253,7 +253,7 @@ class DriverVehicle(IDMVehicle):
         Returns
         -------
         float
-            Acceleration (m/s2), before the clipping of :meth:`act`.
+            Acceleration (m/s2), before the clipping of ``act``.
         """
         if not ego_vehicle or not isinstance(ego_vehicle, Vehicle):
             return 0.0
@@ -306,7 +306,7 @@ class DriverVehicle(IDMVehicle):
         self.regime = int(reg)
         self.gap = s
         self.ttc = s / dv if (front is not None and dv > 0.0) else math.inf
-        self.task_saturation = (v * T / max(s, S_MIN) + self.demand) / cap
+        self.task_saturation = task_saturation_scalar(max(s, S_MIN), v, T, self.demand, cap)
         self.commanded_acceleration = acc
         Vehicle.act(self, {"steering": steering, "acceleration": acc})
 
@@ -357,14 +357,14 @@ def population_class(population: Any, model: str | None = None) -> type[DriverVe
     Parameters
     ----------
     population : str, Path, mapping or DriverPopulation
-        Anything :func:`idmts_env.population.load_population` accepts.
+        Anything ``idmts_env.population.load_population`` accepts.
     model : {"idm+", "idmts"}, optional
         The vehicles' law; default the population's own.
 
     Returns
     -------
     type
-        A subclass of :class:`IDMPlusVehicle` or :class:`IDMTSVehicle` (one per population).
+        A subclass of ``IDMPlusVehicle`` or ``IDMTSVehicle`` (one per population).
 
     Raises
     ------

@@ -1,8 +1,8 @@
 """Analysis: the data behind the paper's figures and tables, their plots and the report.
 
 Every figure has a ``figN_data`` function returning the plotted arrays (tests check those
-numbers) and a ``plot_figN`` function in :mod:`idmts_env.analysis.plots`;
-:func:`build_report` writes all of them with a reading each (``idmts figures``).
+numbers) and a ``plot_figN`` function in ``idmts_env.analysis.plots``;
+``build_report`` writes all of them with a reading each (``idmts figures``).
 """
 
 from __future__ import annotations
@@ -44,9 +44,9 @@ def build_report(*args: Any, **kwargs: Any) -> Path:
     Parameters
     ----------
     *args : Any
-        Positional arguments of :func:`idmts_env.analysis.report.build_report`.
+        Positional arguments of ``idmts_env.analysis.report.build_report``.
     **kwargs : Any
-        Keyword arguments of :func:`idmts_env.analysis.report.build_report`.
+        Keyword arguments of ``idmts_env.analysis.report.build_report``.
 
     Returns
     -------

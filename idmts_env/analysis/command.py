@@ -56,7 +56,7 @@ def run_figures(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed flags (:func:`configure_figures`).
+        Parsed flags (``configure_figures``).
 
     Returns
     -------

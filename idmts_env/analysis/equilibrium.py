@@ -86,12 +86,12 @@ def fig2_data(gamma: float = FIG2_GAMMA, deltas: ArrayLike | None = None,
     rho : array_like or None
         Densities (veh/km, rho = 1/s); None: 600 values up to the jam density.
     params : DriverParams or None
-        The driver; None: :func:`base_params`.
+        The driver; None: ``base_params``.
 
     Returns
     -------
     dict of str to Any
-        The grid of :func:`idmts_env.models.fundamental_diagram_grid` (flow in veh/h, speed
+        The grid of ``idmts_env.models.fundamental_diagram_grid`` (flow in veh/h, speed
         in km/h, corrected and printed surfaces) plus per-delta capacities (veh/h):
         ``q_max`` (max of the corrected surface), ``q_max_cf`` (closed form),
         ``q_max_printed``; and ``gamma``, ``params``.
@@ -162,14 +162,14 @@ def fig3_data(deltas: tuple[float, ...] = (0.8, 0.2), gammas: tuple[float, ...] 
     n : int
         Grid points per axis.
     params : DriverParams or None
-        The driver; None: :func:`base_params`.
+        The driver; None: ``base_params``.
 
     Returns
     -------
     dict of str to Any
-        ``panels``: per gamma and delta the grid of :func:`idmts_env.models.phase_diagram`
+        ``panels``: per gamma and delta the grid of ``idmts_env.models.phase_diagram``
         (``regime`` (n, n), ``ts``, ``share`` of FDR/CFR/BAR) with ``delta``, ``gamma``,
-        ``params`` and ``boundaries`` (:func:`phase_boundaries`); ``v0_kmh`` (km/h).
+        ``params`` and ``boundaries`` (``phase_boundaries``); ``v0_kmh`` (km/h).
     """
     base = base_params() if params is None else params
     speeds = np.linspace(1.0, 25.0, n)

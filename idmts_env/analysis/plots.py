@@ -1,4 +1,4 @@
-"""Figures from the data functions of :mod:`idmts_env.analysis` (matplotlib, Agg backend).
+"""Figures from the data functions of ``idmts_env.analysis`` (matplotlib, Agg backend).
 Every ``plot_*`` takes the dict its ``*_data`` function returns and a PNG path."""
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ def plot_fig1(data: dict[str, Any], path: str | Path) -> Path:
     Parameters
     ----------
     data : dict of str to Any
-        What :func:`idmts_env.analysis.fig1_data` returns.
+        What ``idmts_env.analysis.fig1_data`` returns.
     path : str or pathlib.Path
         The PNG to write.
 
@@ -114,7 +114,7 @@ def plot_fig2(data: dict[str, Any], path: str | Path) -> Path:
     Parameters
     ----------
     data : dict of str to Any
-        What :func:`idmts_env.analysis.fig2_data` returns.
+        What ``idmts_env.analysis.fig2_data`` returns.
     path : str or pathlib.Path
         The PNG to write.
 
@@ -181,7 +181,7 @@ def plot_fig3(data: dict[str, Any], path: str | Path) -> Path:
     Parameters
     ----------
     data : dict of str to Any
-        What :func:`idmts_env.analysis.fig3_data` returns.
+        What ``idmts_env.analysis.fig3_data`` returns.
     path : str or pathlib.Path
         The PNG to write.
 
@@ -269,7 +269,7 @@ def plot_fig4(data: dict[str, Any], path: str | Path) -> Path:
     Parameters
     ----------
     data : dict of str to Any
-        What :func:`idmts_env.analysis.fig4_data` returns.
+        What ``idmts_env.analysis.fig4_data`` returns.
     path : str or pathlib.Path
         The PNG to write.
 
@@ -298,7 +298,7 @@ def plot_fig5(data: dict[str, Any], path: str | Path) -> Path:
     Parameters
     ----------
     data : dict of str to Any
-        What :func:`idmts_env.analysis.fig5_data` returns.
+        What ``idmts_env.analysis.fig5_data`` returns.
     path : str or pathlib.Path
         The PNG to write.
 
@@ -330,7 +330,7 @@ def plot_fig9(data: dict[str, Any], path: str | Path) -> Path:
     Parameters
     ----------
     data : dict of str to Any
-        What :func:`idmts_env.analysis.fig9_data` returns.
+        What ``idmts_env.analysis.fig9_data`` returns.
     path : str or pathlib.Path
         The PNG to write.
 
@@ -396,7 +396,7 @@ def plot_rmse(data: dict[str, Any], path: str | Path) -> Path:
     Parameters
     ----------
     data : dict of str to Any
-        What :func:`idmts_env.analysis.fig9_data` returns.
+        What ``idmts_env.analysis.fig9_data`` returns.
     path : str or pathlib.Path
         The PNG to write.
 

@@ -54,9 +54,9 @@ def read_fig1(d: dict[str, Any], tab: dict[str, Any]) -> str:
     Parameters
     ----------
     d : dict of str to Any
-        :func:`idmts_env.analysis.fig1_data`.
+        ``idmts_env.analysis.fig1_data``.
     tab : dict of str to Any
-        :func:`idmts_env.analysis.adaptation_table`.
+        ``idmts_env.analysis.adaptation_table``.
 
     Returns
     -------
@@ -112,7 +112,7 @@ def adaptation_md(tab: dict[str, Any]) -> str:
     Parameters
     ----------
     tab : dict of str to Any
-        :func:`idmts_env.analysis.adaptation_table`.
+        ``idmts_env.analysis.adaptation_table``.
 
     Returns
     -------
@@ -134,7 +134,7 @@ def read_fig2(d: dict[str, Any]) -> str:
     Parameters
     ----------
     d : dict of str to Any
-        :func:`idmts_env.analysis.fig2_data`.
+        ``idmts_env.analysis.fig2_data``.
 
     Returns
     -------
@@ -171,7 +171,7 @@ def read_fig3(d: dict[str, Any]) -> str:
     Parameters
     ----------
     d : dict of str to Any
-        :func:`idmts_env.analysis.fig3_data`.
+        ``idmts_env.analysis.fig3_data``.
 
     Returns
     -------
@@ -210,7 +210,7 @@ def read_fig4(d: dict[str, Any]) -> str:
     Parameters
     ----------
     d : dict of str to Any
-        :func:`idmts_env.analysis.fig4_data`.
+        ``idmts_env.analysis.fig4_data``.
 
     Returns
     -------
@@ -268,7 +268,7 @@ def read_fig5(d: dict[str, Any], drv: dict[str, float]) -> str:
     Parameters
     ----------
     d : dict of str to Any
-        :func:`idmts_env.analysis.fig5_data`.
+        ``idmts_env.analysis.fig5_data``.
     drv : dict of str to float
         The driver's a, b (m/s2), s0 (m) and T (s).
 
@@ -317,7 +317,7 @@ def read_fig9(d: dict[str, Any], source: str) -> str:
     Parameters
     ----------
     d : dict of str to Any
-        :func:`idmts_env.analysis.fig9_data`.
+        ``idmts_env.analysis.fig9_data``.
     source : str
         Where the calibration comes from.
 
@@ -372,7 +372,7 @@ def read_table(ours: dict[str, Any], table: str | None) -> str:
     Parameters
     ----------
     ours : dict of str to Any
-        :func:`idmts_env.analysis.summarize` of a calibration.
+        ``idmts_env.analysis.summarize`` of a calibration.
     table : str or None
         The paper table it is compared with (``"5"`` adds the paper's RMSEs).
 

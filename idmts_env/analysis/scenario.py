@@ -1,5 +1,5 @@
 """Data of the paper's Fig. 1: a merging leader and a phone call, for a risk-averse and a
-risk-taking driver, simulated with :func:`idmts_env.sim.follow_leader`.
+risk-taking driver, simulated with ``idmts_env.sim.follow_leader``.
 
 Timeline (defaults): 0-t1 the ego drives alone at its desired speed (the leader is 10 km
 ahead: free driving); at t1 a vehicle merges in 35 m ahead at 24 m/s and settles to 20 m/s
@@ -118,7 +118,7 @@ def fig1_data(deltas: tuple[float, ...] = (0.8, 0.2), demand: float = 0.3,
     leader_length : float
         Leader length (m).
     times : dict of str to float or None
-        Overrides of :data:`TIMES` (s).
+        Overrides of ``TIMES`` (s).
 
     Returns
     -------

@@ -6,13 +6,13 @@ drivers start at the equilibrium gap. The L2 norm of the speed deviation,
 ||v_i - v_e||_2, is computed for the head and every follower. For a linear chain the
 follower-to-follower transfer function G satisfies ||v_N|| <= ||v_head|| for every input iff
 |G(i w)| <= 1 at every frequency, which is the string-stability criterion of Eq. (37)
-(:func:`idmts_env.models.string_stability_margin`). When the chain is unstable only
+(``idmts_env.models.string_stability_margin``). When the chain is unstable only
 frequencies below w_c = sqrt(-2 margin) grow, so the test uses several dip widths and calls the
 platoon unstable when the perturbation energy grows from the head to the last follower for any
 of them.
 
-Every step uses :func:`idmts_env.sim.chain_step` (the kernel behind
-:func:`idmts_env.sim.simulate_platoon`): K independent platoons are advanced in one compiled
+Every step uses ``idmts_env.sim.chain_step`` (the kernel behind
+``idmts_env.sim.simulate_platoon``): K independent platoons are advanced in one compiled
 loop. Step 0.1 s, ballistic update.
 """
 
@@ -37,7 +37,7 @@ from ..models import (
 from ..sim import chain_step
 
 SIGMAS: tuple[float, ...] = (5.0, 15.0, 40.0)
-"""Widths (s) of the head's Gaussian speed dip tried by :func:`platoon_growth`."""
+"""Widths (s) of the head's Gaussian speed dip tried by ``platoon_growth``."""
 
 
 @nb.njit(cache=True)
@@ -192,7 +192,7 @@ def platoon_growth(model: str, params: DriverParams, v_e: ArrayLike,
     sigmas : tuple of float
         Dip widths tried (s).
     **kwargs : Any
-        Options of :func:`platoon_response`.
+        Options of ``platoon_response``.
 
     Returns
     -------

@@ -52,7 +52,7 @@ def regime_cmap() -> Any:
     Returns
     -------
     matplotlib.colors.ListedColormap
-        One colour per regime id (:data:`REGIME_COLORS`).
+        One colour per regime id (``REGIME_COLORS``).
     """
     from matplotlib.colors import ListedColormap
 

@@ -1,7 +1,7 @@
 """The paper's Tables 3-5 (calibrated parameters: mean, std, min, max per model) and the same
 layout computed from a calibration's ``params.csv`` (columns described in ``data/README.md``).
 
-The paper's values are defined once, in :mod:`idmts_env.calibration.paper`.
+The paper's values are defined once, in ``idmts_env.calibration.paper``.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ def read_params(path: str | Path) -> pd.DataFrame:
     ------
     ValueError
         If the file is missing, lacks a column of
-        :data:`idmts_env.calibration.pipeline.RESULT_COLUMNS` or has a missing or non-numeric
+        ``idmts_env.calibration.pipeline.RESULT_COLUMNS`` or has a missing or non-numeric
         parameter; the message names the file, the column and the line.
     """
     path = Path(path)
@@ -84,14 +84,14 @@ def summarize(df: pd.DataFrame, models: tuple[str, ...] = COMPARED
     Parameters
     ----------
     df : pandas.DataFrame
-        ``params.csv`` rows (:func:`read_params`).
+        ``params.csv`` rows (``read_params``).
     models : tuple of str
         Models to summarise.
 
     Returns
     -------
     dict of str to dict
-        Per model, per row of :data:`ROWS`: mean, std, min, max (v0 in km/h, RMSE in m);
+        Per model, per row of ``ROWS``: mean, std, min, max (v0 in km/h, RMSE in m);
         gamma's 'mean' is its mode when all fitted gammas are integers (the paper's
         categorical gamma); ``n`` the number of pairs.
     """
@@ -133,7 +133,7 @@ def comparison_table(ours: dict[str, dict[str, tuple[float, ...]]], table: str |
     Parameters
     ----------
     ours : dict of str to dict
-        :func:`summarize` of a calibration.
+        ``summarize`` of a calibration.
     table : str or None
         ``"3"``, ``"4"`` or ``"5"`` adds that paper table's mean and std; None: ours only.
     models : tuple of str
@@ -142,7 +142,7 @@ def comparison_table(ours: dict[str, dict[str, tuple[float, ...]]], table: str |
     Returns
     -------
     str
-        The markdown table (one row per entry of :data:`ROWS`, then the pair counts).
+        The markdown table (one row per entry of ``ROWS``, then the pair counts).
     """
     paper = PAPER_TABLES.get(table or "", {})
     head = ["parameter"]

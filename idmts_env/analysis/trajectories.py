@@ -3,7 +3,7 @@ the observed leader with calibrated parameters (one row per pair and model of ``
 
 As in calibration, the first 70 % of a pair (calibration part) is simulated from the observed
 state at its first sample and the rest (validation part) from the observed state at the
-split (step 0.1 s, :func:`idmts_env.sim.follow_leader`); the RMSE of the simulated gap (Eq. 43)
+split (step 0.1 s, ``idmts_env.sim.follow_leader``); the RMSE of the simulated gap (Eq. 43)
 over each part is recomputed and compared with ``params.csv``.
 """
 
@@ -46,7 +46,7 @@ def simulate_pair(batch: PairBatch, i: int, model: str, params: DriverParams
 
     The calibration part is simulated from the observed state at the first sample, the
     validation part again from the observed state at its first sample
-    (:func:`idmts_env.calibration.pipeline.split_index`).
+    (``idmts_env.calibration.pipeline.split_index``).
 
     Parameters
     ----------
@@ -151,7 +151,7 @@ def fig9_data(df: pd.DataFrame, batch: PairBatch, pairs: list[tuple[int, str]] |
     batch : PairBatch
         The pairs' trajectories.
     pairs : list of (int, str) or None
-        Pair ids and reasons to show; None: :func:`representative_pairs`.
+        Pair ids and reasons to show; None: ``representative_pairs``.
     n : int
         Pairs to choose when ``pairs`` is None.
 
@@ -160,8 +160,8 @@ def fig9_data(df: pd.DataFrame, batch: PairBatch, pairs: list[tuple[int, str]] |
     dict of str to Any
         ``pairs``: a list of dicts with ``pair_id``, ``reason``, ``t`` (s), ``leader_x``,
         ``follower_x``, ``gap`` (m), ``follower_v``, ``leader_v`` (m/s, observed), ``k_cal``
-        (first validation sample) and per model the simulation of :func:`simulate_pair` with
-        its ``params`` and the RMSEs of params.csv; ``rmse``: :func:`rmse_by_pair`.
+        (first validation sample) and per model the simulation of ``simulate_pair`` with
+        its ``params`` and the RMSEs of params.csv; ``rmse``: ``rmse_by_pair``.
     """
     available = set(int(p) for p in batch.pair_id)
     sub = df[df["pair_id"].astype(int).isin(available)]

@@ -1,12 +1,14 @@
 """Calibration of IDM / IDM+ / IDMTS on leader-follower trajectories (paper §5-§6).
 
-Pairs are loaded into a :class:`PairBatch` (:mod:`.data`), calibrated per pair on the gap RMSE
-with the Whale Optimization Algorithm and a local polish (:mod:`.pipeline`, :mod:`.woa`,
-:mod:`.polish`; differential evolution as a baseline in :mod:`.baselines`) and summarised
-beside the paper's Table 5 (:mod:`.report`, :mod:`.paper`). The names below are imported on
-first use, so that ``idmts`` starts without compiling the simulation kernels; the optimiser
+Pairs are loaded into a ``PairBatch`` (``idmts_env.calibration.data``), calibrated per pair on the
+gap RMSE with the Whale Optimization Algorithm and a local polish
+(``idmts_env.calibration.pipeline``, ``idmts_env.calibration.woa``,
+``idmts_env.calibration.polish``; differential evolution as a baseline in
+``idmts_env.calibration.baselines``) and summarised beside the paper's Table 5
+(``idmts_env.calibration.report``, ``idmts_env.calibration.paper``). The names below are imported
+on first use, so that ``idmts`` starts without compiling the simulation kernels; the optimiser
 functions ``woa`` and ``polish`` share their modules' names and are imported from
-:mod:`.woa` and :mod:`.polish`.
+``idmts_env.calibration.woa`` and ``idmts_env.calibration.polish``.
 """
 
 from __future__ import annotations

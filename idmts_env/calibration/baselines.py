@@ -1,6 +1,6 @@
-"""Baseline optimisers behind the interface of :func:`idmts_env.calibration.woa.woa`.
+"""Baseline optimisers behind the interface of ``idmts_env.calibration.woa.woa``.
 
-:func:`differential_evolution` wraps scipy's differential evolution (one run per problem of a
+``differential_evolution`` wraps scipy's differential evolution (one run per problem of a
 batch) for comparisons with the Whale Optimization Algorithm.
 """
 
@@ -28,14 +28,14 @@ def differential_evolution(
 ) -> OptimizeResult:
     """Minimise ``f`` with scipy's differential evolution, one run per problem.
 
-    :func:`scipy.optimize.differential_evolution` runs with ``vectorized=True`` (about
+    ``scipy.optimize.differential_evolution`` runs with ``vectorized=True`` (about
     ``n_pop * n_iter`` evaluations; scipy's ``popsize`` is ``n_pop / dim``); integer dimensions
     use scipy's ``integrality``.
 
     Parameters
     ----------
     f : callable
-        Vectorised objective (see :mod:`idmts_env.calibration.problem`).
+        Vectorised objective (see ``idmts_env.calibration.problem``).
     bounds : array_like
         (dim, 2) or (B, dim, 2) lower and upper bounds.
     n_pop : int

@@ -5,7 +5,7 @@ an interrupted run loses at most the chunks in progress and ``--resume`` continu
 pairs still missing. Chunks run in this process, in local worker processes (``--workers N``)
 or on a Dask cluster (``--backend dask --scheduler ADDR``); every pair's random stream comes from
 (seed, pair_id, model), so all three give the same numbers. Output: ``params.csv`` (columns
-:data:`idmts_env.calibration.pipeline.RESULT_COLUMNS`, described in the data README
+``idmts_env.calibration.pipeline.RESULT_COLUMNS``, described in the data README
 ``data/README.md``), ``summary.md``, ``population_<model>.yaml``, each written atomically.
 """
 
@@ -33,7 +33,7 @@ Task = tuple[str, "np.ndarray"]
 """One chunk of work: a model name and the positions of its pairs in the batch."""
 
 DEFAULTS: dict[str, Any] = default_options()
-"""Built-in defaults (:mod:`idmts_env.calibration.settings`); ``configs/calibration/default.yaml``
+"""Built-in defaults (``idmts_env.calibration.settings``); ``configs/calibration/default.yaml``
 repeats them and overrides them when edited."""
 
 FILTERS: tuple[str, ...] = ("auto", "paper", "all")
@@ -56,12 +56,12 @@ def config_defaults(name: str = "default") -> dict[str, Any]:
     Parameters
     ----------
     name : str
-        Config name or path (see :func:`idmts_env.paths.config_path`).
+        Config name or path (see ``idmts_env.paths.config_path``).
 
     Returns
     -------
     dict of str to Any
-        :data:`DEFAULTS` updated with the config's entries (dashes read as underscores).
+        ``DEFAULTS`` updated with the config's entries (dashes read as underscores).
     """
     out = dict(DEFAULTS)
     try:
@@ -83,7 +83,7 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
     Parameters
     ----------
     parser : argparse.ArgumentParser
-        The subcommand's parser; defaults come from :func:`config_defaults`.
+        The subcommand's parser; defaults come from ``config_defaults``.
     """
     d = config_defaults()
     parser.add_argument("--data", default=None, metavar="CSV",
@@ -193,7 +193,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed flags (:func:`configure_calibrate`).
+        Parsed flags (``configure_calibrate``).
 
     Returns
     -------

@@ -13,9 +13,9 @@ Two inputs are read:
   the paper's §5.1 (passenger cars, same lane and same leader throughout, >= 60 s, optional
   minimum initial speed difference).
 
-Bad input raises :class:`DataError` (a ``ValueError``) naming the file, the column or pair and
-the line of the file. Pairs become a :class:`PairBatch`: arrays of shape (P, N) padded with NaN
-plus each pair's length, the layout :func:`idmts_env.sim.batch_gap_sse` reads.
+Bad input raises ``DataError`` (a ``ValueError``) naming the file, the column or pair and
+the line of the file. Pairs become a ``PairBatch``: arrays of shape (P, N) padded with NaN
+plus each pair's length, the layout ``idmts_env.sim.batch_gap_sse`` reads.
 """
 
 from __future__ import annotations
@@ -201,7 +201,7 @@ def numeric_columns(df: pd.DataFrame, columns: Sequence[str], where: object,
     where : object
         The file, named in messages.
     error : type or None
-        Exception raised (None: :class:`DataError`).
+        Exception raised (None: ``DataError``).
     context : callable or None
         ``context(i)`` adds text about row ``i`` (e.g. its pair) to the message.
 
@@ -248,7 +248,7 @@ def load_pairs(
     Parameters
     ----------
     path : str, pathlib.Path or None
-        The CSV (gzip or not); None: the bundled sample :data:`SAMPLE_PATH`.
+        The CSV (gzip or not); None: the bundled sample ``SAMPLE_PATH``.
     paper_filter : bool
         Keep only the rows whose ``paper_filter`` column is true.
     pairs : sequence of int or None
@@ -412,7 +412,7 @@ def read_ngsim(path: str | Path) -> pd.DataFrame:
     Returns
     -------
     pandas.DataFrame
-        At least the columns of :data:`NGSIM_COLUMNS`, numeric.
+        At least the columns of ``NGSIM_COLUMNS``, numeric.
 
     Raises
     ------
@@ -461,7 +461,7 @@ def extract_ngsim_pairs(
     Parameters
     ----------
     path : str, pathlib.Path or pandas.DataFrame
-        A raw NGSIM file (:func:`read_ngsim`) or its rows.
+        A raw NGSIM file (``read_ngsim``) or its rows.
     min_duration : float
         Shortest pair kept (s).
     cars_only : bool
@@ -550,7 +550,7 @@ def load_ngsim_pairs(path: str | Path, **filters: Any) -> PairBatch:
     path : str or pathlib.Path
         The raw NGSIM file.
     **filters : Any
-        Keyword arguments of :func:`extract_ngsim_pairs`.
+        Keyword arguments of ``extract_ngsim_pairs``.
 
     Returns
     -------
@@ -599,7 +599,7 @@ def load_any(path: str | Path | None = None, **kwargs: Any) -> PairBatch:
     path : str, pathlib.Path or None
         The file; None: the bundled sample.
     **kwargs : Any
-        Options of :func:`load_pairs` or :func:`extract_ngsim_pairs` (``pairs`` and
+        Options of ``load_pairs`` or ``extract_ngsim_pairs`` (``pairs`` and
         ``limit`` apply to both).
 
     Returns

@@ -3,7 +3,7 @@
 ``idmts data info FILE`` prints what a leader-follower pair file holds (pairs, vehicles,
 durations, speeds, gaps, periods, lanes and filter flags); ``idmts data extract --raw NGSIM.csv
 --out pairs.csv.gz`` applies the pair filters of the paper's section 5.1 to a raw NGSIM
-trajectory file (see :func:`idmts_env.calibration.extract_ngsim_pairs`) and writes a pair file
+trajectory file (see ``idmts_env.calibration.extract_ngsim_pairs``) and writes a pair file
 that ``idmts calibrate --data`` reads.
 """
 
@@ -76,7 +76,7 @@ def describe_pairs(batch: Any) -> dict[str, Any]:
     Parameters
     ----------
     batch : PairBatch
-        Pairs as loaded by :func:`idmts_env.calibration.load_pairs`.
+        Pairs as loaded by ``idmts_env.calibration.load_pairs``.
 
     Returns
     -------

@@ -61,7 +61,7 @@ def paper_mean_params(table: str, model: str = "idmts") -> dict[str, float]:
     table : str
         ``"3"``, ``"4"`` or ``"5"``.
     model : str
-        ``"idm+"`` or ``"idmts"`` (any form :func:`idmts_env.models.model_name` accepts).
+        ``"idm+"`` or ``"idmts"`` (any form ``idmts_env.models.model_name`` accepts).
 
     Returns
     -------

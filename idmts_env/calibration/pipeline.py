@@ -1,7 +1,7 @@
 """Per-pair calibration of IDM / IDM+ / IDMTS on the gap RMSE (paper §5.2, Eq. 43).
 
 For every leader-follower pair and model the follower is simulated behind the observed leader
-from the observed initial state (:func:`idmts_env.sim.batch_gap_sse`, ballistic steps of the
+from the observed initial state (``idmts_env.sim.batch_gap_sse``, ballistic steps of the
 data's 0.1 s) and the parameters minimise the RMSE of the simulated against the observed
 bumper-to-bumper gap, within the bounds of the paper's Table 2 (spacing as measure of
 performance and RMSE as goodness of fit, as recommended by Punzo et al. 2021).
@@ -12,7 +12,7 @@ simulation from the *observed* follower state at the first sample of the rest an
 RMSE there with the calibrated parameters (a fresh start rather than continuing the
 calibration run, so that the validation error measures the fitted behaviour and not an error
 carried over from the calibration segment). The split by follower vehicle (population
-generalisation) is in :mod:`idmts_env.calibration.report`.
+generalisation) is in ``idmts_env.calibration.report``.
 
 Many pairs are calibrated at once: one optimiser per pair, all advanced in lockstep, so that
 each iteration is a single ``batch_gap_sse`` call with parameters of shape (P, K). Each pair's
@@ -49,7 +49,7 @@ def model_fields(model: str | int) -> tuple[str, ...]:
     Parameters
     ----------
     model : str or int
-        Model name or id (see :func:`idmts_env.models.model_id`).
+        Model name or id (see ``idmts_env.models.model_id``).
 
     Returns
     -------
@@ -73,7 +73,7 @@ def bounds_for(model: str | int, gamma_max: float = CalibrationSettings.gamma_ma
     Returns
     -------
     numpy.ndarray
-        (dim, 2) lower and upper bounds in the order of :func:`model_fields`.
+        (dim, 2) lower and upper bounds in the order of ``model_fields``.
     """
     b = dict(TABLE2_BOUNDS)
     b["gamma"] = (b["gamma"][0], float(gamma_max))
@@ -205,14 +205,14 @@ def calibrate(batch: PairBatch, model: str, settings: CalibrationSettings | None
     Returns
     -------
     rows : pandas.DataFrame
-        One row per pair with the columns of :data:`RESULT_COLUMNS`.
+        One row per pair with the columns of ``RESULT_COLUMNS``.
     result : OptimizeResult
         The optimiser's batched result.
 
     Raises
     ------
     ValueError
-        For a gamma mode not in :data:`GAMMA_MODES`.
+        For a gamma mode not in ``GAMMA_MODES``.
     """
     s = settings or CalibrationSettings()
     if s.gamma not in GAMMA_MODES:
@@ -254,12 +254,12 @@ def calibrate_chunk(batch: PairBatch, model: str, settings: dict[str, Any]) -> p
     model : str
         Model name.
     settings : dict of str to Any
-        :meth:`CalibrationSettings.to_dict` of the run.
+        ``CalibrationSettings.to_dict`` of the run.
 
     Returns
     -------
     pandas.DataFrame
-        One row per pair (:data:`RESULT_COLUMNS`).
+        One row per pair (``RESULT_COLUMNS``).
     """
     return calibrate(batch, model, CalibrationSettings(**settings))[0]
 
@@ -277,7 +277,7 @@ def params_matrix(rows: pd.DataFrame, model: str) -> np.ndarray:
     Returns
     -------
     numpy.ndarray
-        (n, dim) in the order of :func:`model_fields` (SI units).
+        (n, dim) in the order of ``model_fields`` (SI units).
     """
     return rows[list(model_fields(model))].to_numpy(float)
 

@@ -1,9 +1,9 @@
 """Local polish of optimiser results: a lockstep pattern search and scipy's local methods.
 
-:func:`pattern_polish` (the default) refines several starting points of every problem of a
+``pattern_polish`` (the default) refines several starting points of every problem of a
 batch in lockstep, one objective call per iteration, optionally followed by a lockstep
-projected BFGS; :func:`polish` dispatches to it or to a per-problem
-:func:`scipy.optimize.minimize` (``"L-BFGS-B"``, ``"Nelder-Mead"``). Both search in coordinates
+projected BFGS; ``polish`` dispatches to it or to a per-problem
+``scipy.optimize.minimize`` (``"L-BFGS-B"``, ``"Nelder-Mead"``). Both search in coordinates
 scaled to [0, 1] by the bounds and keep integer dimensions on integers.
 """
 
@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 from .problem import Evaluator, OptimizeResult, SeedLike, make_rngs, parse_bounds
 
 POLISH_METHODS: tuple[str, ...] = ("pattern", "L-BFGS-B", "Nelder-Mead")
-"""Local searches :func:`polish` offers."""
+"""Local searches ``polish`` offers."""
 
 
 def polish(
@@ -38,7 +38,7 @@ def polish(
 ) -> OptimizeResult:
     """Refine each problem's best solution locally, from several starting points.
 
-    ``"pattern"`` is :func:`pattern_polish`. Otherwise :func:`scipy.optimize.minimize` runs in
+    ``"pattern"`` is ``pattern_polish``. Otherwise ``scipy.optimize.minimize`` runs in
     the bounds, per problem and start, with integer dimensions held at their value:
     ``"L-BFGS-B"`` gets the objective and a forward-difference gradient (step ``rel_step``
     times the bound width) from one vectorised call of dim + 1 points; ``"Nelder-Mead"`` uses
@@ -50,7 +50,7 @@ def polish(
     Parameters
     ----------
     f : callable
-        Vectorised objective (see :mod:`idmts_env.calibration.problem`).
+        Vectorised objective (see ``idmts_env.calibration.problem``).
     result : OptimizeResult
         The result to refine.
     bounds : array_like
@@ -60,7 +60,7 @@ def polish(
     batch : int or None
         Number of problems (None: one unbatched problem).
     method : str
-        One of :data:`POLISH_METHODS`.
+        One of ``POLISH_METHODS``.
     maxfev : int
         Objective evaluations per start (dimensionless).
     rel_step : float
@@ -68,7 +68,7 @@ def polish(
     n_starts : int
         Distinct starting points per problem (dimensionless).
     kicks : int
-        ``"pattern"`` only: restart rounds (see :func:`pattern_polish`).
+        ``"pattern"`` only: restart rounds (see ``pattern_polish``).
     kick_size : float
         ``"pattern"`` only: scale of the restart draws, share of each bound's width
         (dimensionless).
@@ -194,7 +194,7 @@ def pattern_polish(
 ) -> OptimizeResult:
     """Bounded pattern search from several starting points of every problem, all in lockstep.
 
-    Every start (chosen as in :func:`polish`, plus ``extra_starts``) is refined by a compass
+    Every start (chosen as in ``polish``, plus ``extra_starts``) is refined by a compass
     search with a pattern move, in coordinates scaled to [0, 1] by the bounds: each iteration
     probes ``x +- h e_i`` for every continuous dimension, ``x +- 1`` for every integer
     dimension (clipped to the bounds) and, after a successful move ``d``, the point ``x + d``;
@@ -214,7 +214,7 @@ def pattern_polish(
     Parameters
     ----------
     f : callable
-        Vectorised objective (see :mod:`idmts_env.calibration.problem`).
+        Vectorised objective (see ``idmts_env.calibration.problem``).
     result : OptimizeResult
         The result to refine.
     bounds : array_like

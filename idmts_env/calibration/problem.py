@@ -1,6 +1,6 @@
 """What every optimiser shares: the result type, seeding, bounds and the counting evaluator.
 
-Every optimiser of :mod:`idmts_env.calibration` minimises a *vectorised* objective: the whole
+Every optimiser of ``idmts_env.calibration`` minimises a *vectorised* objective: the whole
 population is evaluated in one call. Two calling conventions:
 
 * one problem: ``f(X)`` with ``X`` of shape (K, dim) returns (K,);
@@ -45,7 +45,7 @@ class OptimizeResult:
         What ran: ``"woa"``, ``"de"``, ``"woa+polish"``, ...
     starts_x : numpy.ndarray or None
         (B, S, dim): further good points (best of each island, best at each value of a single
-        integer dimension), the starting points of :func:`idmts_env.calibration.polish.polish`.
+        integer dimension), the starting points of ``idmts_env.calibration.polish.polish``.
     starts_fun : numpy.ndarray or None
         (B, S): objective values of ``starts_x``.
     """

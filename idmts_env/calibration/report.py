@@ -112,7 +112,7 @@ def table5_markdown(params: pd.DataFrame, models: list[str], categorical_gamma: 
     categorical_gamma : bool
         Whether gamma's 'mean' is its mode.
     paper : bool
-        Whether to add the paper's values (:data:`idmts_env.calibration.paper.PAPER_TABLE5`).
+        Whether to add the paper's values (``idmts_env.calibration.paper.PAPER_TABLE5``).
 
     Returns
     -------
@@ -252,7 +252,7 @@ def population_transfer(batch: PairBatch, params: pd.DataFrame, model: str, seed
 def population_dict(params: pd.DataFrame, model: str, name: str, source: str,
                     categorical_gamma: bool = True,
                     gamma_max: float = TABLE2_BOUNDS["gamma"][1]) -> dict[str, Any]:
-    """A driver population mapping (layout of :mod:`idmts_env.population`, SI units).
+    """A driver population mapping (layout of ``idmts_env.population``, SI units).
 
     Parameters
     ----------
@@ -307,6 +307,6 @@ def write_population(path: str | Path, pop: dict[str, Any]) -> None:
     path : str or pathlib.Path
         The YAML file.
     pop : dict of str to Any
-        A mapping from :func:`population_dict`.
+        A mapping from ``population_dict``.
     """
     write_atomic(path, yaml.safe_dump(pop, sort_keys=False, default_flow_style=None, width=100))

@@ -1,7 +1,7 @@
 """Settings of a calibration run and their defaults, defined once.
 
-:class:`CalibrationSettings` holds what a run computes (its defaults are those of
-``idmts calibrate``); :data:`RUN_DEFAULTS` the defaults of how the command runs and where it
+``CalibrationSettings`` holds what a run computes (its defaults are those of
+``idmts calibrate``); ``RUN_DEFAULTS`` the defaults of how the command runs and where it
 writes. ``configs/calibration/default.yaml`` lists both (a test checks that it agrees).
 """
 
@@ -31,20 +31,20 @@ class CalibrationSettings:
     seed : int
         Base seed; each pair's stream derives from (seed, pair_id, model).
     method : str
-        One of :data:`idmts_env.calibration.woa.METHODS`.
+        One of ``idmts_env.calibration.woa.METHODS``.
     gamma : str
-        One of :data:`GAMMA_MODES`.
+        One of ``GAMMA_MODES``.
     gamma_max : float
         Upper bound of gamma (dimensionless; Table 2: 4).
     cal_fraction : float
         Share of each pair's samples used for calibration, the rest validates
         (dimensionless).
     polish_method : str
-        One of :data:`idmts_env.calibration.polish.POLISH_METHODS`.
+        One of ``idmts_env.calibration.polish.POLISH_METHODS``.
     polish_maxfev : int
         Objective evaluations per polish start (dimensionless).
     greedy : bool
-        Per-whale elitist WOA variant (:func:`idmts_env.calibration.woa.woa`).
+        Per-whale elitist WOA variant (``idmts_env.calibration.woa.woa``).
     islands : int
         WOA pods searching independently (dimensionless; 1: the original algorithm).
     polish_starts : int
@@ -92,7 +92,7 @@ processes, pair selection and output folder."""
 
 
 def default_options() -> dict[str, Any]:
-    """Every default of ``idmts calibrate``: the settings' and :data:`RUN_DEFAULTS`.
+    """Every default of ``idmts calibrate``: the settings' and ``RUN_DEFAULTS``.
 
     Returns
     -------

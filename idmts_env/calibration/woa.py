@@ -1,11 +1,11 @@
-"""Whale Optimization Algorithm (Mirjalili & Lewis 2016), batched, and :func:`minimize`.
+"""Whale Optimization Algorithm (Mirjalili & Lewis 2016), batched, and ``minimize``.
 
-:func:`woa` advances a batch of independent problems in lockstep: calibration fits P
-leader-follower pairs at once, one :func:`idmts_env.sim.batch_gap_sse` call per iteration (the
-calling conventions are those of :mod:`idmts_env.calibration.problem`). Integer dimensions are
-searched as continuous positions in [lo - 0.5, hi + 0.5] and evaluated rounded. :func:`minimize`
-runs WOA or the differential-evolution baseline (:mod:`idmts_env.calibration.baselines`),
-optionally followed by the local polish of :mod:`idmts_env.calibration.polish`.
+``woa`` advances a batch of independent problems in lockstep: calibration fits P
+leader-follower pairs at once, one ``idmts_env.sim.batch_gap_sse`` call per iteration (the
+calling conventions are those of ``idmts_env.calibration.problem``). Integer dimensions are
+searched as continuous positions in [lo - 0.5, hi + 0.5] and evaluated rounded. ``minimize``
+runs WOA or the differential-evolution baseline (``idmts_env.calibration.baselines``),
+optionally followed by the local polish of ``idmts_env.calibration.polish``.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from .polish import polish
 from .problem import Evaluator, OptimizeResult, SeedLike, child_seeds, make_rngs, parse_bounds
 
 METHODS: tuple[str, ...] = ("woa", "woa+polish", "de", "de+polish")
-"""Optimisers :func:`minimize` offers."""
+"""Optimisers ``minimize`` offers."""
 
 
 def woa(
@@ -51,12 +51,12 @@ def woa(
     whale where it was when its move made it worse (per-whale elitism); ``islands=I`` splits
     the population into I pods of ``n_pop // I`` whales that each follow their own X* and pick
     random whales among themselves (independent searches in the same vectorised call; every
-    pod's best is a starting point of :func:`idmts_env.calibration.polish.polish`).
+    pod's best is a starting point of ``idmts_env.calibration.polish.polish``).
 
     Parameters
     ----------
     f : callable
-        Vectorised objective (see :mod:`idmts_env.calibration.problem`).
+        Vectorised objective (see ``idmts_env.calibration.problem``).
     bounds : array_like
         (dim, 2) or (B, dim, 2) lower and upper bounds.
     n_pop : int
@@ -207,21 +207,21 @@ def minimize(
     greedy: bool = False,
     islands: int = 1,
 ) -> OptimizeResult:
-    """Minimise ``f`` with one of :data:`METHODS`.
+    """Minimise ``f`` with one of ``METHODS``.
 
-    ``"woa"`` is :func:`woa`, ``"de"`` the baseline
-    :func:`idmts_env.calibration.baselines.differential_evolution`; ``"+polish"`` adds
-    :func:`idmts_env.calibration.polish.polish` (by default the lockstep pattern search), whose
+    ``"woa"`` is ``woa``, ``"de"`` the baseline
+    ``idmts_env.calibration.baselines.differential_evolution``; ``"+polish"`` adds
+    ``idmts_env.calibration.polish.polish`` (by default the lockstep pattern search), whose
     random stream is a child of ``seed``.
 
     Parameters
     ----------
     f : callable
-        Vectorised objective (see :mod:`idmts_env.calibration.problem`).
+        Vectorised objective (see ``idmts_env.calibration.problem``).
     bounds : array_like
         (dim, 2) or (B, dim, 2) lower and upper bounds.
     method : str
-        One of :data:`METHODS`.
+        One of ``METHODS``.
     n_pop : int
         Population size (dimensionless).
     n_iter : int
@@ -233,7 +233,7 @@ def minimize(
     batch : int or None
         Number of problems (None: ``f`` is one unbatched problem).
     polish_method : str
-        Local search of the polish (see :data:`idmts_env.calibration.polish.POLISH_METHODS`).
+        Local search of the polish (see ``idmts_env.calibration.polish.POLISH_METHODS``).
     polish_maxfev : int
         Evaluations per polish start (dimensionless).
     polish_starts : int
@@ -246,9 +246,9 @@ def minimize(
     polish_finish : int
         Pattern polish: evaluations of the final lockstep BFGS per start (dimensionless).
     greedy : bool
-        Passed to :func:`woa`.
+        Passed to ``woa``.
     islands : int
-        Passed to :func:`woa` (dimensionless).
+        Passed to ``woa`` (dimensionless).
 
     Returns
     -------

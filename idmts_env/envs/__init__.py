@@ -1,13 +1,13 @@
-"""Gymnasium environments (ids registered by :mod:`idmts_env.registration`).
+"""Gymnasium environments (ids registered by ``idmts_env.registration``).
 
-- ``idmts/highway-v0`` (:mod:`idmts_env.envs.highway`): drive amid IDMTS traffic;
-- ``idmts/distraction-v0`` (:mod:`idmts_env.envs.workload`): manage an IDMTS driver's
+- ``idmts/highway-v0`` (``idmts_env.envs.highway``): drive amid IDMTS traffic;
+- ``idmts/distraction-v0`` (``idmts_env.envs.workload``): manage an IDMTS driver's
   secondary tasks;
-- ``idmts/platoon-v0`` (:mod:`idmts_env.envs.platoon`): damp waves on a ring of IDMTS drivers.
+- ``idmts/platoon-v0`` (``idmts_env.envs.platoon``): damp waves on a ring of IDMTS drivers.
 
 The names below are imported on first use, so that importing one environment does not import
 the others (the ring does not need highway-env). Every environment reports the ``info`` keys of
-:data:`INFO_KEYS` and lists its non-learning baselines in a ``baselines()`` class method.
+``INFO_KEYS`` and lists its non-learning baselines in a ``baselines()`` class method.
 """
 
 from __future__ import annotations

@@ -78,7 +78,7 @@ class ConstantPolicy:
         self.action = action
 
     def __call__(self, obs: Any) -> Any:
-        """Return :attr:`action` whatever ``obs`` is.
+        """Return ``action`` whatever ``obs`` is.
 
         Parameters
         ----------
@@ -293,7 +293,7 @@ def resolve_population(value: Any, where: str, model: str | None = None) -> Driv
 
 def population_from_config(config: Mapping[str, Any], key: str = "population",
                            model: str | None = None) -> DriverPopulation:
-    """Load ``config[key]`` as a population (see :func:`resolve_population`).
+    """Load ``config[key]`` as a population (see ``resolve_population``).
 
     Parameters
     ----------
@@ -326,7 +326,7 @@ def schedule_from_config(config: Mapping[str, Any], key: str = "distraction"
     config : Mapping
         The configuration.
     key : str
-        The key holding a :func:`~idmts_env.distraction.make_schedule` config or a schedule.
+        The key holding a ``make_schedule`` config or a schedule.
 
     Returns
     -------
@@ -385,7 +385,7 @@ def paired_drivers(normal: DriverPopulation | DriverParams,
 class TrafficDistraction:
     """Apply a distraction schedule to law-driven vehicles (schedule index i = vehicle i).
 
-    :meth:`apply` sets each vehicle's ``demand`` (additive modes) and switches its parameter
+    ``apply`` sets each vehicle's ``demand`` (additive modes) and switches its parameter
     set (switch modes).
 
     Parameters
@@ -398,7 +398,7 @@ class TrafficDistraction:
         Generator of the schedule and of the distracted draws.
     population : DriverPopulation or None
         The vehicles' population: when given, normal and distracted drivers are redrawn as
-        quantile-coupled pairs (:func:`paired_drivers`).
+        quantile-coupled pairs (``paired_drivers``).
     """
 
     def __init__(self, schedule: DistractionSchedule, vehicles: list[DriverVehicle],
@@ -456,8 +456,8 @@ class SafetyMetrics:
 
     Regime shares and task saturation over law-driven vehicles; mean speed (m/s), minimum TTC
     (s), hard-braking events (a vehicle's applied acceleration falling below ``hard_braking``)
-    and collisions (vehicles that became crashed) over all vehicles tracked. :meth:`end`
-    returns the :data:`INFO_KEYS` entries (``crashed`` aside) plus extras.
+    and collisions (vehicles that became crashed) over all vehicles tracked. ``end``
+    returns the ``INFO_KEYS`` entries (``crashed`` aside) plus extras.
 
     Parameters
     ----------

@@ -2,10 +2,10 @@
 
 The agent drives the ego vehicle exactly as in ``highway-v0`` (any highway-env action and
 observation type; default DiscreteMetaAction and Kinematics; highway-env's reward). The other
-vehicles are :class:`~idmts_env.vehicles.IDMTSVehicle` drivers (IDM+ drivers for an ``idm+``
+vehicles are ``IDMTSVehicle`` drivers (IDM+ drivers for an ``idm+``
 population) drawn from ``config["population"]`` (a name under ``configs/populations``, a path
 or a mapping of the population layout), with the distraction schedule ``config["distraction"]``
-(see :func:`idmts_env.distraction.make_schedule`; schedule index i = the i-th traffic vehicle
+(see ``idmts_env.distraction.make_schedule``; schedule index i = the i-th traffic vehicle
 in spawn order) applied at every simulation frame.
 
 ``info`` adds, over the simulation frames of the step: ``share_fdr``, ``share_cfr``,
@@ -79,7 +79,7 @@ class IDMTSHighwayEnv(CheckedConfig, HighwayEnv):
         Returns
         -------
         dict
-            Baseline name -> :class:`~idmts_env.envs.common.Baseline`.
+            Baseline name -> ``Baseline``.
         """
         return {"keep lane (IDLE)": Baseline(keep_lane)}
 

@@ -1,7 +1,7 @@
 """``idmts/platoon-v0``: a single-lane ring road (Sugiyama et al. 2008) of IDMTS drivers in which
 an agent drives one vehicle to damp stop-and-go waves.
 
-The ring is simulated with the vectorised chain integrator of :mod:`idmts_env.sim` (the same law
+The ring is simulated with the vectorised chain integrator of ``idmts_env.sim`` (the same law
 and ballistic update as everywhere in the package), not with highway-env objects. The agent's
 action replaces the controlled vehicle's acceleration; every other vehicle follows its own
 IDMTS parameters, task demand (distraction schedule) and its leader.
@@ -13,14 +13,14 @@ An episode runs ``warmup`` seconds of all-human driving (so that waves can form)
 ``duration`` seconds under control; it is truncated at the end and terminated on a collision
 (``terminate_on_collision``).
 
-Observation (float32, clipped to [-10, 10], always finite), see :data:`OBS_NAMES`: own speed,
+Observation (float32, clipped to [-10, 10], always finite), see ``OBS_NAMES``: own speed,
 gap to the leader, leader speed, gap of the follower, mean and standard deviation of all
 speeds, own last acceleration, own headway margin ``gap - (min_gap + speed * min_time_headway)``
 and own closing rate ``max(speed - leader_speed, 0) / gap`` (1/s, the inverse time-to-collision).
 Speeds are divided by ``speed_scale`` (m/s), gaps and the headway margin by the mean gap
 ``ring_length / n_vehicles - vehicle_length``, the acceleration by ``max_accel``.
 
-Reward per agent step (:meth:`PlatoonEnv.reward_terms`; every weight is a config key)::
+Reward per agent step (``PlatoonEnv.reward_terms``; every weight is a config key)::
 
     speed_reward * mean_speed / speed_scale                  throughput
   - speed_std_penalty * speed_std / speed_scale              wave size
@@ -104,11 +104,11 @@ class PlatoonEnv(gym.Env):
     """Ring road of IDMTS drivers; the agent drives one vehicle (continuous acceleration).
 
     Configuration: ``gym.make("idmts/platoon-v0", config={...})`` or keyword arguments (both
-    merge over :meth:`default_config`; an unknown key raises ``ValueError`` naming it).
+    merge over ``default_config``; an unknown key raises ``ValueError`` naming it).
 
     Keys: ``n_vehicles`` (22), ``ring_length`` (m, 230), ``vehicle_length`` (m, 5), ``model``
-    ("idmts" | "idm+" | "idm"), ``population`` (None = :data:`DEFAULT_DRIVER`; a
-    :class:`~idmts_env.models.DriverParams` of one driver or of ``n_vehicles`` drivers; a dict of
+    ("idmts" | "idm+" | "idm"), ``population`` (None = ``DEFAULT_DRIVER``; a
+    ``DriverParams`` of one driver or of ``n_vehicles`` drivers; a dict of
     DriverParams fields overriding the default driver; a population name, YAML path, dict with
     ``parameters`` or ``DriverPopulation``, sampled per episode), ``driver_overrides`` (dict of
     fields set on every driver after sampling, e.g. ``{"delta": 0.8}``), ``distraction`` (None,
@@ -142,7 +142,7 @@ class PlatoonEnv(gym.Env):
         Returns
         -------
         dict
-            Baseline name -> :class:`~idmts_env.envs.common.Baseline`.
+            Baseline name -> ``Baseline``.
         """
         return {"all-human ring": Baseline(_zero_action, {"controlled_vehicle": None})}
 

@@ -1,6 +1,6 @@
 """``idmts/distraction-v0``: an in-vehicle workload manager for an IDMTS driver.
 
-The ego vehicle is an :class:`~idmts_env.vehicles.IDMTSVehicle` (its own IDMTS longitudinal law
+The ego vehicle is an ``IDMTSVehicle`` (its own IDMTS longitudinal law
 and MOBIL lane changes) in highway-env traffic on a multi-lane highway. Secondary tasks (phone
 calls, messages) arrive at random (Poisson, ``task_rate`` per s) and wait in a queue of at most
 ``max_pending`` tasks; a task not delivered within ``max_wait`` s expires. At every agent step
@@ -15,13 +15,13 @@ Reward per agent step: ``delivery_reward * delivered - ttc_penalty * [min TTC < 
 - hard_braking_penalty * [a hard-braking frame (applied acceleration < hard_braking m/s2)]
 - collision_penalty * [ego crashed] - expiry_penalty * expired``.
 
-Observation (float32, 10 values, clipped to [-10, 10], always finite), see :data:`OBS_NAMES`:
+Observation (float32, 10 values, clipped to [-10, 10], always finite), see ``OBS_NAMES``:
 speed / 30 m/s, gap / 100 m (at most 2; 2 without a leader), approach rate / 10 m/s, task
 saturation TS (at most 5), 1 / TTC in 1/s (at most 5; 0 when not closing in), current
 secondary-task demand, queue fill (pending / max_pending), demand of the oldest pending task,
 its waiting time / max_wait, remaining time of the current task / 60 s (at most 2).
 
-Baselines: :class:`AlwaysDeliver` and :class:`SaturationThreshold` (deliver only while TS is
+Baselines: ``AlwaysDeliver`` and ``SaturationThreshold`` (deliver only while TS is
 below a threshold), with an SB3-like ``predict(obs)``.
 """
 
@@ -74,12 +74,12 @@ class DistractionEnv(CheckedConfig, HighwayEnv):
     @classmethod
     def baselines(cls) -> dict[str, Baseline]:
         """The non-learning baselines: never deliver, always deliver, and deliver while the
-        task saturation is at most 0.8 (:class:`SaturationThreshold`).
+        task saturation is at most 0.8 (``SaturationThreshold``).
 
         Returns
         -------
         dict
-            Baseline name -> :class:`~idmts_env.envs.common.Baseline`.
+            Baseline name -> ``Baseline``.
         """
         return {"never deliver": Baseline(lambda env: ConstantPolicy(0)),
                 "always deliver": Baseline(lambda env: AlwaysDeliver()),

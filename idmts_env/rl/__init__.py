@@ -1,10 +1,10 @@
 """Stable-Baselines3 layer: training recipes (YAML), callbacks, evaluation against the
 environments' baselines, and the ``idmts train`` / ``idmts evaluate`` commands.
 
-The names below are imported from :mod:`.recipes`, :mod:`.train`, :mod:`.evaluate` and
-:mod:`.callbacks` on first use, so that importing the package stays fast for the command line.
-The functions ``train`` and ``evaluate`` share their submodules' names: import them from
-:mod:`idmts_env.rl.train` and :mod:`idmts_env.rl.evaluate`.
+The names below are imported from ``idmts_env.rl.recipes``, ``idmts_env.rl.train``,
+``idmts_env.rl.evaluate`` and ``idmts_env.rl.callbacks`` on first use, so that importing the
+package stays fast for the command line. The functions ``train`` and ``evaluate`` share their
+submodules' names: import them from ``idmts_env.rl.train`` and ``idmts_env.rl.evaluate``.
 """
 
 from __future__ import annotations

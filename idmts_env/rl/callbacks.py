@@ -22,7 +22,7 @@ CHECKPOINT_PREFIX = "rl_model"
 
 
 class TrafficStatsCallback(BaseCallback):
-    """Average the numeric ``info`` entries of :data:`TRAFFIC_KEYS` over the steps since the
+    """Average the numeric ``info`` entries of ``TRAFFIC_KEYS`` over the steps since the
     last log and record them as ``traffic/<key>`` (finite values only)."""
 
     def __init__(self, keys: tuple[str, ...] = TRAFFIC_KEYS, verbose: int = 0) -> None:

@@ -2,12 +2,12 @@
 
 Per episode: return, collisions, minimum time-to-collision (s), hard-braking events, mean speed
 (m/s) and the share of time the IDMTS drivers spend in each regime (FDR/CFR/BAR), read from the
-shared ``info`` keys of :data:`idmts_env.envs.common.INFO_KEYS`; the numeric per-step keys of
-:data:`EXTRA_SUM_KEYS` are summed and those of :data:`EXTRA_MEAN_KEYS` averaged when an env
+shared ``info`` keys of ``idmts_env.envs.common.INFO_KEYS``; the numeric per-step keys of
+``EXTRA_SUM_KEYS`` are summed and those of ``EXTRA_MEAN_KEYS`` averaged when an env
 reports them.
 
 Baselines come from the environment class's ``baselines()`` hook (name ->
-:class:`~idmts_env.envs.common.Baseline`).
+``Baseline``).
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ class EpisodeStats:
     shares : tuple of float
         Mean regime shares FDR, CFR, BAR (dimensionless).
     extra : dict
-        Totals of :data:`EXTRA_SUM_KEYS` and means of :data:`EXTRA_MEAN_KEYS`.
+        Totals of ``EXTRA_SUM_KEYS`` and means of ``EXTRA_MEAN_KEYS``.
     trace : list of dict
         Numeric ``info`` entries of every step, when recorded.
     """
@@ -87,7 +87,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, record_trace: bool = Fa
     seed : int
         Seed of ``env.reset``.
     record_trace : bool
-        Keep the numeric ``info`` entries of every step in :attr:`EpisodeStats.trace`.
+        Keep the numeric ``info`` entries of every step in ``EpisodeStats.trace``.
     frames : list or None
         Append ``env.render()`` of every step to it.
     max_steps : int
@@ -338,7 +338,7 @@ def format_table(rows: Mapping[str, Mapping[str, float]]) -> str:
     Parameters
     ----------
     rows : Mapping
-        Policy name -> :func:`summarise` output.
+        Policy name -> ``summarise`` output.
 
     Returns
     -------
@@ -449,7 +449,7 @@ def plot_trace(trace: list[dict[str, float]], path: str | Path, title: str = "")
     Parameters
     ----------
     trace : list of dict
-        :attr:`EpisodeStats.trace`.
+        ``EpisodeStats.trace``.
     path : str or Path
         Output image.
     title : str

@@ -64,7 +64,7 @@ def algo_class(algo: str) -> type:
     Parameters
     ----------
     algo : str
-        One of :data:`ALGOS` (case-insensitive).
+        One of ``ALGOS`` (case-insensitive).
 
     Returns
     -------
@@ -90,7 +90,7 @@ def resolve_env_id(env: str) -> str:
     Parameters
     ----------
     env : str
-        An env id or a key of :data:`ENV_ALIASES` (``platoon``, ``highway``, ``distraction``).
+        An env id or a key of ``ENV_ALIASES`` (``platoon``, ``highway``, ``distraction``).
 
     Returns
     -------
@@ -339,7 +339,7 @@ def default_recipe(env: str, algo: str) -> Recipe:
     env : str
         Env id or shorthand.
     algo : str
-        One of :data:`ALGOS`.
+        One of ``ALGOS``.
 
     Returns
     -------

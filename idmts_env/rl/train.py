@@ -1,4 +1,4 @@
-"""Train a Stable-Baselines3 agent from a :class:`~idmts_env.rl.recipes.Recipe`.
+"""Train a Stable-Baselines3 agent from a ``Recipe``.
 
 Output directory layout::
 
