@@ -8,11 +8,11 @@ or a mapping of the population layout), with the distraction schedule ``config["
 (see ``idmts_env.distraction.make_schedule``; schedule index i = the i-th traffic vehicle
 in spawn order) applied at every simulation frame.
 
-``info`` adds, over the simulation frames of the step: ``share_fdr``, ``share_cfr``,
-``share_bar`` (regime shares of the traffic), ``mean_task_saturation``, ``min_ttc`` (s, over
-traffic and ego; inf when nobody closes in), ``hard_braking`` (vehicle-frames with an applied
-acceleration below ``config["hard_braking"]`` m/s2), ``collisions`` (vehicles that crashed),
-their ``episode_*`` totals, and ``distracted`` (drivers on a secondary task now).
+``info`` (after ``reset`` and ``step``) holds highway-env's keys and the keys of
+``envs.common.INFO_KEYS``, over the simulation frames of the step and all vehicles (``min_ttc``
+includes the ego; the hard-braking threshold is ``config["hard_braking"]``, m/s2), plus
+``mean_task_saturation`` (dimensionless), ``hard_braking_frames`` (vehicle-frames below the
+threshold), ``episode_min_ttc`` (s) and ``distracted`` (drivers on a secondary task now, count).
 
 Defaults differ from ``highway-v0`` to keep it fast: 3 lanes, 20 vehicles, 10 Hz simulation.
 Unknown config keys raise ``ValueError`` naming them.
@@ -69,8 +69,25 @@ def keep_lane(env: HighwayEnv) -> ConstantPolicy:
 
 
 class IDMTSHighwayEnv(CheckedConfig, HighwayEnv):
-    """Multi-lane highway; the traffic are IDMTS drivers from a population, optionally
-    distracted."""
+    """Multi-lane highway whose traffic are IDMTS drivers from a population, optionally distracted.
+
+    Configuration: ``gym.make("idmts/highway-v0", config={...})``, merged over
+    ``default_config``: highway-v0's keys plus ``population``, ``distraction`` (a
+    ``make_schedule`` config, a ``DistractionSchedule`` or None) and ``hard_braking`` (m/s2,
+    negative); ``other_vehicles_type`` None binds the IDMTS (or IDM+) class to ``population``.
+
+    Parameters
+    ----------
+    config : dict or None
+        Configuration keys overriding the defaults.
+    render_mode : {"human", "rgb_array"} or None
+        highway-env's render mode.
+
+    Raises
+    ------
+    ValueError
+        For an unknown key or an invalid value, naming it.
+    """
 
     @classmethod
     def baselines(cls) -> dict[str, Baseline]:

@@ -1,7 +1,7 @@
-"""``idmts/platoon-v0``: a single-lane ring road (Sugiyama et al. 2008) of IDMTS drivers in which
-an agent drives one vehicle to damp stop-and-go waves.
+"""``idmts/platoon-v0``: a ring road of IDMTS drivers on which an agent damps stop-and-go waves.
 
-The ring is simulated with the vectorised chain integrator of ``idmts_env.sim`` (the same law
+A single-lane ring (Sugiyama et al. 2008); the agent drives one of its vehicles. The ring is
+simulated with the vectorised chain integrator of ``idmts_env.sim`` (the same law
 and ballistic update as everywhere in the package), not with highway-env objects. The agent's
 action replaces the controlled vehicle's acceleration; every other vehicle follows its own
 IDMTS parameters, task demand (distraction schedule) and its leader.
@@ -20,8 +20,9 @@ and own closing rate ``max(speed - leader_speed, 0) / gap`` (1/s, the inverse ti
 Speeds are divided by ``speed_scale`` (m/s), gaps and the headway margin by the mean gap
 ``ring_length / n_vehicles - vehicle_length``, the acceleration by ``max_accel``.
 
-Reward per agent step (``PlatoonEnv.reward_terms``; every weight is a config key)::
+Reward per agent step (``PlatoonEnv.reward_terms``; every weight is a config key):
 
+```text
     speed_reward * mean_speed / speed_scale                  throughput
   - speed_std_penalty * speed_std / speed_scale              wave size
   - accel_penalty * (ego_acc / max_decel)**2                 smoothness
@@ -31,6 +32,7 @@ Reward per agent step (``PlatoonEnv.reward_terms``; every weight is a config key
   - hard_braking_penalty * hard_braking_events
   - collision_penalty * new_collisions
   - collision_time_penalty * remaining_s                     once, when a collision ends it
+```
 
 mean_speed and speed_std (the spread of speeds across all vehicles) are averaged over the
 integration steps of the agent step; gap, v, v_leader and ego_acc are those of the controlled
@@ -103,34 +105,58 @@ def _zero_action(env: gym.Env) -> ConstantPolicy:
 class PlatoonEnv(gym.Env):
     """Ring road of IDMTS drivers; the agent drives one vehicle (continuous acceleration).
 
-    Configuration: ``gym.make("idmts/platoon-v0", config={...})`` or keyword arguments (both
-    merge over ``default_config``; an unknown key raises ``ValueError`` naming it).
-
-    Keys: ``n_vehicles`` (22), ``ring_length`` (m, 230), ``vehicle_length`` (m, 5), ``model``
-    ("idmts" | "idm+" | "idm"), ``population`` (None = ``DEFAULT_DRIVER``; a
-    ``DriverParams`` of one driver or of ``n_vehicles`` drivers; a dict of
+    Configuration: ``gym.make("idmts/platoon-v0", config={...})`` or keyword arguments (both merge
+    over ``default_config``). Keys: ``n_vehicles`` (22), ``ring_length`` (m, 230),
+    ``vehicle_length`` (m, 5), ``model`` ("idmts" | "idm+" | "idm"), ``population`` (None =
+    ``DEFAULT_DRIVER``; a ``DriverParams`` of one driver or of ``n_vehicles`` drivers; a dict of
     DriverParams fields overriding the default driver; a population name, YAML path, dict with
     ``parameters`` or ``DriverPopulation``, sampled per episode), ``driver_overrides`` (dict of
-    fields set on every driver after sampling, e.g. ``{"delta": 0.8}``), ``distraction`` (None,
-    a ``make_schedule`` config dict or a ``DistractionSchedule``; additive demand, and in
+    fields set on every driver after sampling, e.g. ``{"delta": 0.8}``), ``distraction`` (None, a
+    ``make_schedule`` config dict or a ``DistractionSchedule``; additive demand, and in
     "switch"/"both" mode distracted drivers take the schedule's distracted parameter set),
-    ``controlled_vehicle`` (index or None for an all-human ring whose actions are ignored),
-    ``dt`` (s, 0.1),
-    ``action_repeat`` (5), ``duration`` (s under control, 300), ``warmup`` (s, 60),
-    ``initial_jitter`` (m, uniform position noise, 1), ``initial_speed`` (m/s; None =
-    equilibrium speed of each driver at the mean gap), ``max_accel`` / ``max_decel`` (m/s2,
-    action range, 1.5 / 3), ``hard_braking`` (m/s2 deceleration threshold of a hard-braking
-    event, 3), ``speed_scale`` (m/s, 10), reward weights (module docstring) ``speed_reward`` (1),
-    ``speed_std_penalty`` (1), ``accel_penalty`` (0.05), ``jerk_penalty`` (0.1),
-    ``headway_penalty`` (1), ``min_time_headway`` (s, 1), ``min_gap`` (m, 2), ``ttc_penalty`` (1),
-    ``ttc_threshold`` (s, 3), ``hard_braking_penalty`` (0.1), ``collision_penalty`` (10),
-    ``collision_time_penalty`` (per s of control time left, 2), ``terminate_on_collision``
-    (True), ``safety`` (None; "human": the commanded acceleration is
-    capped by what the controlled vehicle's own driver law would do, so the agent can be more
-    cautious than its driver but never more aggressive; "gipps": capped so that the speed stays
-    below Gipps' (1981) safe speed -b dt + sqrt((b dt)^2 + v_l^2 + 2 b (s - s0)) with
-    b = ``max_decel``, i.e. the vehicle can always stop behind a leader braking at b; the cap
-    may brake harder than ``max_decel``), ``screen_size`` (px, 400).
+    ``controlled_vehicle`` (index or None for an all-human ring whose actions are ignored), ``dt``
+    (s, 0.1), ``action_repeat`` (5), ``duration`` (s under control, 300), ``warmup`` (s, 60),
+    ``initial_jitter`` (m, uniform position noise, 1), ``initial_speed`` (m/s; None = equilibrium
+    speed of each driver at the mean gap), ``max_accel`` / ``max_decel`` (m/s2, action range, 1.5 /
+    3), ``hard_braking`` (m/s2 deceleration threshold of a hard-braking event, 3), ``speed_scale``
+    (m/s, 10), reward weights (module docstring) ``speed_reward`` (1), ``speed_std_penalty`` (1),
+    ``accel_penalty`` (0.05), ``jerk_penalty`` (0.1), ``headway_penalty`` (1), ``min_time_headway``
+    (s, 1), ``min_gap`` (m, 2), ``ttc_penalty`` (1), ``ttc_threshold`` (s, 3),
+    ``hard_braking_penalty`` (0.1), ``collision_penalty`` (10), ``collision_time_penalty`` (per s
+    of control time left, 2), ``terminate_on_collision`` (True), ``safety`` (None; "human": the
+    commanded acceleration is capped by what the controlled vehicle's own driver law would do, so
+    the agent can be more cautious than its driver but never more aggressive; "gipps": capped so
+    that the speed stays below Gipps' (1981) safe speed -b dt + sqrt((b dt)^2 + v_l^2 + 2 b (s -
+    s0)) with b = ``max_decel``, i.e. the vehicle can always stop behind a leader braking at b; the
+    cap may brake harder than ``max_decel``), ``screen_size`` (px, 400).
+
+    Parameters
+    ----------
+    config : Mapping or None
+        Configuration keys (above) overriding the defaults.
+    render_mode : {"rgb_array"} or None
+        ``"rgb_array"`` to make ``render`` return images.
+    **kwargs : Any
+        More configuration keys, applied after ``config``.
+
+    Attributes
+    ----------
+    config : dict
+        The merged configuration.
+    params : DriverParams or None
+        The drivers of the current episode, shape (``n_vehicles``,) (SI); None before
+        ``reset``.
+    controlled : int
+        Index of the controlled vehicle; -1 on an all-human ring.
+    mean_gap : float
+        Mean bumper-to-bumper gap, ``ring_length / n_vehicles - vehicle_length`` (m).
+    max_steps : int
+        Agent steps per episode (``duration / (dt * action_repeat)``).
+
+    Raises
+    ------
+    ValueError
+        For an unknown key or an invalid value, naming it.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -325,6 +351,24 @@ class PlatoonEnv(gym.Env):
     # -- gymnasium API ------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode: draw the drivers, place them on the ring and run the warm-up.
+
+        Parameters
+        ----------
+        seed : int or None
+            Seed of the episode's generator (drivers, initial positions, distraction).
+        options : dict or None
+            Ignored.
+
+        Returns
+        -------
+        observation : numpy.ndarray
+            Float32, shape (9,), the components ``OBS_NAMES`` (module docstring).
+        info : dict
+            The keys of ``envs.common.INFO_KEYS`` plus ``t`` (s since reset), ``speed_std``
+            (m/s), ``min_gap`` (m), ``ego_speed`` (m/s), ``ego_gap`` (m) and ``ego_acc``
+            (m/s2).
+        """
         super().reset(seed=seed)
         rng = self.np_random
         n = self.n
@@ -397,6 +441,29 @@ class PlatoonEnv(gym.Env):
         self._crashed = self._crashed or bool(self._coll[max(self.controlled, 0)])
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Command the controlled vehicle for ``action_repeat`` integration steps.
+
+        Parameters
+        ----------
+        action : numpy.ndarray
+            Shape (1,), in [-1, 1] (dimensionless): the acceleration as a fraction of
+            ``max_accel`` (positive) or of ``max_decel`` (negative); a non-finite value reads
+            as 0. Ignored on an all-human ring.
+
+        Returns
+        -------
+        observation : numpy.ndarray
+            As from ``reset``.
+        reward : float
+            The sum of ``reward_terms``.
+        terminated : bool
+            Whether vehicles touched during the step (with ``terminate_on_collision``).
+        truncated : bool
+            Whether ``duration`` seconds of control have passed.
+        info : dict
+            As from ``reset``, over the step's integration steps, plus ``ego_ttc`` (s) and
+            ``reward_terms`` (dict of str to float).
+        """
         cfg = self.config
         ctrl = self.controlled
         if ctrl >= 0:
@@ -437,10 +504,40 @@ class PlatoonEnv(gym.Env):
                      v: float, v_leader: float, ego_acc: float, last_acc: float,
                      hard_braking: float, collisions: float, remaining_s: float
                      ) -> dict[str, float]:
-        """The signed reward terms of one agent step (see the module docstring; they sum to the
-        reward). Speeds in m/s, ``gap`` (m) and ``ego_acc``/``last_acc`` (m/s2) of the
-        controlled vehicle, ``remaining_s`` the control time (s) lost to a terminating
-        collision (0 otherwise)."""
+        """The signed reward terms of one agent step; they sum to the reward (module docstring).
+
+        Parameters
+        ----------
+        cfg : Mapping
+            The configuration (reward weights, ``speed_scale``, ``max_accel``, ``max_decel``,
+            ``min_gap``, ``min_time_headway``, ``ttc_threshold``).
+        mean_speed : float
+            Mean speed of all vehicles, averaged over the step's integration steps (m/s).
+        speed_std : float
+            Standard deviation of the speeds across vehicles, averaged likewise (m/s).
+        gap : float
+            Gap of the controlled vehicle to its leader at the end of the step (m).
+        v : float
+            Speed of the controlled vehicle (m/s).
+        v_leader : float
+            Speed of its leader (m/s).
+        ego_acc : float
+            Acceleration of the controlled vehicle at the end of the step (m/s2).
+        last_acc : float
+            Its acceleration at the end of the previous agent step (m/s2).
+        hard_braking : float
+            Hard-braking events during the step (count).
+        collisions : float
+            New collisions during the step (count).
+        remaining_s : float
+            Control time lost to a terminating collision (s); 0 otherwise.
+
+        Returns
+        -------
+        dict of str to float
+            The terms ``speed``, ``speed_std``, ``accel``, ``jerk``, ``headway``, ``ttc``,
+            ``hard_braking`` and ``collision``, each weighted and signed.
+        """
         scale = cfg["speed_scale"]
         jerk = (ego_acc - last_acc) / (cfg["max_accel"] + cfg["max_decel"])
         s_safe = cfg["min_gap"] + max(v, 0.0) * cfg["min_time_headway"]
@@ -534,8 +631,17 @@ class PlatoonEnv(gym.Env):
 
     # -- rendering ----------------------------------------------------------------------------
     def render(self) -> np.ndarray | None:
-        """An RGB image (H, W, 3 uint8) of the ring: vehicles coloured from red (stopped) to
-        green (``speed_scale`` or faster); the controlled vehicle is blue."""
+        """An image of the ring.
+
+        Vehicles are coloured from red (stopped) to green (``speed_scale`` or faster); the
+        controlled vehicle is blue.
+
+        Returns
+        -------
+        numpy.ndarray or None
+            RGB, shape (``screen_size``, ``screen_size``, 3), uint8; None unless
+            ``render_mode`` is ``"rgb_array"``.
+        """
         if self.render_mode != "rgb_array":
             return None
         size = int(self.config["screen_size"])

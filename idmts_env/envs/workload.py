@@ -11,9 +11,15 @@ lognormal with the task's mean and sd): its demand adds to the driver's task dem
 parameter set (``mode: switch``; ``distracted_population``, quantile-coupled to the driver's
 own draw).
 
-Reward per agent step: ``delivery_reward * delivered - ttc_penalty * [min TTC < ttc_threshold]
-- hard_braking_penalty * [a hard-braking frame (applied acceleration < hard_braking m/s2)]
-- collision_penalty * [ego crashed] - expiry_penalty * expired``.
+Reward per agent step (``[c]`` is 1 where ``c`` holds during the step, else 0):
+
+```text
+    delivery_reward * delivered
+  - ttc_penalty * [min TTC < ttc_threshold]
+  - hard_braking_penalty * [a frame with applied acceleration < hard_braking]
+  - collision_penalty * [ego crashed]
+  - expiry_penalty * expired
+```
 
 Observation (float32, 10 values, clipped to [-10, 10], always finite), see ``OBS_NAMES``:
 speed / 30 m/s, gap / 100 m (at most 2; 2 without a leader), approach rate / 10 m/s, task
@@ -21,8 +27,8 @@ saturation TS (at most 5), 1 / TTC in 1/s (at most 5; 0 when not closing in), cu
 secondary-task demand, queue fill (pending / max_pending), demand of the oldest pending task,
 its waiting time / max_wait, remaining time of the current task / 60 s (at most 2).
 
-Baselines: ``AlwaysDeliver`` and ``SaturationThreshold`` (deliver only while TS is
-below a threshold), with an SB3-like ``predict(obs)``.
+Baselines: ``AlwaysDeliver`` and ``SaturationThreshold`` (deliver only while TS is at most a
+threshold), with an SB3-like ``predict(obs)``.
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ from gymnasium import spaces
 from highway_env import utils
 from highway_env.envs.highway_env import HighwayEnv
 from highway_env.vehicle.kinematics import Vehicle
+from numpy.typing import ArrayLike
 
 from ..distraction import MODES, Task
 from ..models import FIELDS, IDMTS, DriverParams, model_name
@@ -69,7 +76,28 @@ _TASK_KEYS = ("name", "demand", "mean_duration", "sd_duration", "share")
 
 
 class DistractionEnv(CheckedConfig, HighwayEnv):
-    """Decide when to deliver secondary tasks to an IDMTS driver in highway traffic."""
+    """Decide when to deliver secondary tasks to an IDMTS driver in highway traffic.
+
+    Configuration: ``gym.make("idmts/distraction-v0", config={...})``, merged over
+    ``default_config``: highway-v0's keys plus ``population`` (traffic drivers),
+    ``ego_population``, ``ego_driver`` (DriverParams fields overriding the ego's draw),
+    ``tasks`` (like ``DEFAULT_TASKS``), ``task_rate`` (1/s), ``max_pending``, ``max_wait`` (s),
+    ``mode`` ("additive" | "switch" | "both"), ``distracted_population``, the reward weights
+    (module docstring), ``ttc_threshold`` (s), ``hard_braking`` (m/s2, negative) and
+    ``terminate_on_collision``.
+
+    Parameters
+    ----------
+    config : dict or None
+        Configuration keys overriding the defaults.
+    render_mode : {"human", "rgb_array"} or None
+        highway-env's render mode.
+
+    Raises
+    ------
+    ValueError
+        For an unknown key or an invalid value, naming it.
+    """
 
     @classmethod
     def baselines(cls) -> dict[str, Baseline]:
@@ -188,6 +216,7 @@ class DistractionEnv(CheckedConfig, HighwayEnv):
 
     # -- spaces -------------------------------------------------------------------------------
     def define_spaces(self) -> None:
+        """Set the observation space (``Box`` over ``OBS_NAMES``) and ``Discrete(2)`` actions."""
         self.observation_type = _Observer(self)
         self.action_type = None
         self.observation_space = spaces.Box(-10.0, 10.0, shape=(len(OBS_NAMES),),
@@ -242,11 +271,43 @@ class DistractionEnv(CheckedConfig, HighwayEnv):
 
     @property
     def current_demand(self) -> float:
-        """Secondary-task demand of the tasks the driver is busy with now."""
+        """Secondary-task demand of the tasks the driver is busy with now (units of nominal
+        task capacity)."""
         return float(sum(self._tasks[k].demand for _, k in self._active))
 
     # -- stepping -----------------------------------------------------------------------------
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """Deliver the oldest pending task or hold, then simulate one policy period.
+
+        Parameters
+        ----------
+        action : int or numpy.ndarray
+            1 to deliver the oldest pending task (nothing happens when none waits), 0 to hold.
+
+        Returns
+        -------
+        observation : numpy.ndarray
+            Float32, shape (10,), the components ``OBS_NAMES`` (module docstring).
+        reward : float
+            The sum of the reward terms.
+        terminated : bool
+            Whether the ego crashed (with ``terminate_on_collision``).
+        truncated : bool
+            Whether ``duration`` seconds have passed.
+        info : dict
+            The keys of ``envs.common.INFO_KEYS`` for the ego vehicle, plus ``delivered``,
+            ``expired``, ``arrived`` (tasks, count), ``reward_terms`` (dict of str to float),
+            ``speed`` (m/s), ``action``, ``regime``, ``task_saturation`` (dimensionless),
+            ``demand`` (units of nominal task capacity), ``pending`` (count) and
+            ``episode_delivered``, ``episode_expired``, ``episode_arrived``.
+
+        Raises
+        ------
+        RuntimeError
+            Before ``reset``.
+        ValueError
+            For an action other than 0 or 1.
+        """
         if self.road is None or self.vehicle is None:
             raise RuntimeError("call reset() before step()")
         a = int(np.asarray(action).reshape(-1)[0]) if np.ndim(action) else int(action)
@@ -364,24 +425,75 @@ class _Observer:
 class AlwaysDeliver:
     """Baseline: deliver every pending task at once."""
 
-    def predict(self, obs: Any, state: Any = None, episode_start: Any = None,
+    def predict(self, obs: ArrayLike, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        """Always 1 (deliver).
+
+        Parameters
+        ----------
+        obs : ArrayLike
+            One observation, shape (10,), or a batch, shape (n, 10) (``OBS_NAMES``).
+        state : Any
+            Returned unchanged (SB3 API).
+        episode_start : Any
+            Ignored (SB3 API).
+        deterministic : bool
+            Ignored: the policy is deterministic.
+
+        Returns
+        -------
+        action : numpy.ndarray or numpy.int64
+            1, shape ``obs.shape[:-1]`` (a scalar for one observation).
+        state : Any
+            ``state``.
+        """
         obs = np.asarray(obs)
         shape = obs.shape[:-1]
         return np.ones(shape, dtype=np.int64) if shape else np.int64(1), state
 
 
 class SaturationThreshold:
-    """Baseline: deliver a pending task only while the driver's task saturation is below
-    ``threshold`` (never while TS exceeds it)."""
+    """Baseline: deliver a pending task only while the driver's task saturation is at most
+    ``threshold``.
+
+    Parameters
+    ----------
+    threshold : float
+        Largest task saturation at which a task is delivered (dimensionless, > 0).
+
+    Raises
+    ------
+    ValueError
+        If ``threshold`` is not finite and positive.
+    """
 
     def __init__(self, threshold: float = 0.8) -> None:
         if not (threshold > 0 and math.isfinite(threshold)):
             raise ValueError(f"threshold must be finite and > 0, got {threshold!r}")
         self.threshold = float(threshold)
 
-    def predict(self, obs: Any, state: Any = None, episode_start: Any = None,
+    def predict(self, obs: ArrayLike, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        """1 (deliver) where a task is pending and the task saturation is at most ``threshold``.
+
+        Parameters
+        ----------
+        obs : ArrayLike
+            One observation, shape (10,), or a batch, shape (n, 10) (``OBS_NAMES``).
+        state : Any
+            Returned unchanged (SB3 API).
+        episode_start : Any
+            Ignored (SB3 API).
+        deterministic : bool
+            Ignored: the policy is deterministic.
+
+        Returns
+        -------
+        action : numpy.ndarray or numpy.int64
+            1 or 0, shape ``obs.shape[:-1]`` (a scalar for one observation).
+        state : Any
+            ``state``.
+        """
         obs = np.asarray(obs, dtype=float)
         act = ((obs[..., TS_INDEX] <= self.threshold) & (obs[..., QUEUE_INDEX] > 0))
         act = act.astype(np.int64)
