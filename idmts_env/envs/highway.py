@@ -71,17 +71,11 @@ def keep_lane(env: HighwayEnv) -> ConstantPolicy:
 class IDMTSHighwayEnv(CheckedConfig, HighwayEnv):
     """Multi-lane highway whose traffic are IDMTS drivers from a population, optionally distracted.
 
-    Configuration: ``gym.make("idmts/highway-v0", config={...})``, merged over
+    Constructed as highway-env's environments (``config``, a dict or None, and ``render_mode``),
+    e.g. ``gym.make("idmts/highway-v0", config={...})``; ``config`` is merged over
     ``default_config``: highway-v0's keys plus ``population``, ``distraction`` (a
     ``make_schedule`` config, a ``DistractionSchedule`` or None) and ``hard_braking`` (m/s2,
     negative); ``other_vehicles_type`` None binds the IDMTS (or IDM+) class to ``population``.
-
-    Parameters
-    ----------
-    config : dict or None
-        Configuration keys overriding the defaults.
-    render_mode : {"human", "rgb_array"} or None
-        highway-env's render mode.
 
     Raises
     ------

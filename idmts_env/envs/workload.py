@@ -78,20 +78,14 @@ _TASK_KEYS = ("name", "demand", "mean_duration", "sd_duration", "share")
 class DistractionEnv(CheckedConfig, HighwayEnv):
     """Decide when to deliver secondary tasks to an IDMTS driver in highway traffic.
 
-    Configuration: ``gym.make("idmts/distraction-v0", config={...})``, merged over
+    Constructed as highway-env's environments (``config``, a dict or None, and ``render_mode``),
+    e.g. ``gym.make("idmts/distraction-v0", config={...})``; ``config`` is merged over
     ``default_config``: highway-v0's keys plus ``population`` (traffic drivers),
     ``ego_population``, ``ego_driver`` (DriverParams fields overriding the ego's draw),
     ``tasks`` (like ``DEFAULT_TASKS``), ``task_rate`` (1/s), ``max_pending``, ``max_wait`` (s),
     ``mode`` ("additive" | "switch" | "both"), ``distracted_population``, the reward weights
     (module docstring), ``ttc_threshold`` (s), ``hard_braking`` (m/s2, negative) and
     ``terminate_on_collision``.
-
-    Parameters
-    ----------
-    config : dict or None
-        Configuration keys overriding the defaults.
-    render_mode : {"human", "rgb_array"} or None
-        highway-env's render mode.
 
     Raises
     ------
