@@ -28,7 +28,13 @@ COMMANDS: dict[str, tuple[str, str]] = {
 
 
 def configure_simulate(parser: argparse.ArgumentParser) -> None:
-    """Options of ``idmts simulate``."""
+    """Add the options of ``idmts simulate``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser.
+    """
     from .models.laws import MODEL_NAMES
 
     parser.add_argument("--model", default="idmts", choices=MODEL_NAMES)
@@ -39,7 +45,20 @@ def configure_simulate(parser: argparse.ArgumentParser) -> None:
 
 
 def run_simulate(args: argparse.Namespace) -> int:
-    """Follower at 20 m/s behind a leader that slows to 10 m/s; prints a table every 5 s."""
+    """Run ``idmts simulate``: a follower behind a leader that slows from 20 to 10 m/s.
+
+    Prints the follower's speed, gap, acceleration and regime every 5 s of the 60 s run.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``configure_simulate``.
+
+    Returns
+    -------
+    int
+        0.
+    """
     import numpy as np
 
     from .models import PAPER_EXAMPLE, REGIME_NAMES
@@ -59,7 +78,13 @@ def run_simulate(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The ``idmts`` argument parser with every command of ``COMMANDS``."""
+    """The ``idmts`` argument parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        A parser with a sub-command for every entry of ``COMMANDS``.
+    """
     parser = argparse.ArgumentParser(prog="idmts", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():

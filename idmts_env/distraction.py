@@ -172,8 +172,8 @@ class DistractionSchedule:
 
     kind = "base"
 
-    def __init__(self, drivers: Any = "all", mode: str = "additive", distracted: Any = None
-                 ) -> None:
+    def __init__(self, drivers: str | ArrayLike = "all", mode: str = "additive",
+                 distracted: Any = None) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {list(MODES)}, got {mode!r}")
         if mode != "additive" and distracted is None:
@@ -300,7 +300,7 @@ class FixedIntervals(DistractionSchedule):
     kind = "fixed"
 
     def __init__(self, intervals: Sequence[Sequence[float]] = ((20.0, 60.0),),
-                 demand: float = 0.3, drivers: Any = "all", mode: str = "additive",
+                 demand: float = 0.3, drivers: str | ArrayLike = "all", mode: str = "additive",
                  distracted: Any = None) -> None:
         super().__init__(drivers, mode, distracted)
         ivs = []
@@ -346,7 +346,7 @@ class StochasticEpisodes(DistractionSchedule):
     kind = "stochastic"
 
     def __init__(self, tasks: Sequence[Task | Mapping[str, Any]] | None = None,
-                 drivers: Any = "all", mode: str = "additive", distracted: Any = None,
+                 drivers: str | ArrayLike = "all", mode: str = "additive", distracted: Any = None,
                  demand_scale: float = 1.0) -> None:
         super().__init__(drivers, mode, distracted)
         out = []
@@ -456,8 +456,8 @@ class AgentControlled(DistractionSchedule):
 
     kind = "agent"
 
-    def __init__(self, drivers: Any = "all", mode: str = "additive", distracted: Any = None
-                 ) -> None:
+    def __init__(self, drivers: str | ArrayLike = "all", mode: str = "additive",
+                 distracted: Any = None) -> None:
         super().__init__(drivers, mode, distracted)
         self._level = np.zeros(0)
 

@@ -12,9 +12,26 @@ _CONFIG_DIRS = (PACKAGE_DIR.parent / "configs", PACKAGE_DIR / "configs")
 
 
 def config_path(kind: str, name: str | Path) -> Path:
-    """Resolve a YAML config: an existing path as given, else ``configs/<kind>/<name>.yaml``
-    of the project checkout (or of the installed package). Raises ``FileNotFoundError``
-    listing the configs that exist."""
+    """Resolve a YAML config by path or by name.
+
+    Parameters
+    ----------
+    kind : str
+        The config folder, e.g. ``"populations"`` or ``"agents"``.
+    name : str or pathlib.Path
+        An existing ``.yaml``/``.yml`` path, or a config name (with or without suffix).
+
+    Returns
+    -------
+    pathlib.Path
+        The path as given if it exists, else ``configs/<kind>/<name>.yaml`` (or ``.yml``) of
+        the project checkout, else of the installed package.
+
+    Raises
+    ------
+    FileNotFoundError
+        If there is no such config, listing the configs of ``kind`` that exist.
+    """
     p = Path(name)
     if p.suffix in (".yaml", ".yml") and p.exists():
         return p

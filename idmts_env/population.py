@@ -453,7 +453,15 @@ class DriverPopulation:
         return self.sample(1, rng)[0]
 
     def to_dict(self) -> dict[str, Any]:
-        """The population as a YAML-ready mapping (SI units)."""
+        """The population as a YAML-ready mapping.
+
+        Returns
+        -------
+        dict of str to Any
+            ``name``, ``model``, ``source`` and, where set, ``notes``, ``bounds`` (those that
+            differ from the defaults), ``parameters``, ``correlation`` and the empirical
+            samples, all in SI units; ``DriverPopulation.from_dict`` reads it back.
+        """
         d: dict[str, Any] = {"name": self.name, "model": self.model, "source": self.source}
         if self.notes:
             d["notes"] = self.notes

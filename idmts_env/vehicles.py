@@ -89,7 +89,18 @@ class DriverVehicle(IDMVehicle):
     # -- drivers ------------------------------------------------------------------------------
     @classmethod
     def get_population(cls) -> DriverPopulation:
-        """The class's population (loaded once)."""
+        """The class's population (loaded once).
+
+        Returns
+        -------
+        DriverPopulation
+            ``POPULATION`` loaded and checked against the class's ``MODEL``.
+
+        Raises
+        ------
+        ValueError
+            If the population does not fit the class's model.
+        """
         pop = load_population(cls.POPULATION)
         check_population(pop, cls.MODEL, f"{cls.__name__}.POPULATION")
         return pop
@@ -193,7 +204,19 @@ class DriverVehicle(IDMVehicle):
 
     @classmethod
     def create_from(cls, vehicle) -> DriverVehicle:
-        """Copy of ``vehicle``'s dynamic state; its driver and demand too if it has them."""
+        """A vehicle of this class with another vehicle's dynamic state.
+
+        Parameters
+        ----------
+        vehicle : highway_env.vehicle.kinematics.Vehicle
+            The vehicle to copy; a ``DriverVehicle`` hands on its driver, distraction state,
+            demand and population too.
+
+        Returns
+        -------
+        DriverVehicle
+            The copy.
+        """
         v = super().create_from(vehicle)
         if isinstance(vehicle, DriverVehicle):
             if vehicle._normal is not None:
@@ -285,7 +308,17 @@ class DriverVehicle(IDMVehicle):
         return desired_gap_scalar(v, dv, float(p.a), float(p.b), float(p.s0), float(p.T)) + half
 
     def act(self, action: dict | str | None = None) -> None:
-        """MOBIL lane change and steering as IDMVehicle; acceleration from the law."""
+        """Choose this frame's lane, steering and acceleration.
+
+        Lane change (MOBIL) and steering as ``IDMVehicle``; the acceleration from the driver's
+        law, clipped to [-MAX_BRAKING, ACC_MAX] (m/s2). Updates ``regime``, ``gap``, ``ttc``,
+        ``task_saturation`` and ``commanded_acceleration``; a crashed vehicle does nothing.
+
+        Parameters
+        ----------
+        action : dict or str or None
+            Ignored: the driver decides.
+        """
         if self.crashed:
             return
         self.follow_road()

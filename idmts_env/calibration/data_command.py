@@ -23,7 +23,13 @@ PAPER_MIN_DURATION = 60.0
 
 
 def configure_data(parser: argparse.ArgumentParser) -> None:
-    """Add the ``info`` and ``extract`` sub-commands to ``parser``."""
+    """Add the ``info`` and ``extract`` sub-commands of ``idmts data``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The ``data`` command's parser.
+    """
     sub = parser.add_subparsers(dest="data_command", required=True, metavar="ACTION")
     info = sub.add_parser("info", help="describe a pair file (or a raw NGSIM file)",
                           description="Pairs, vehicles, durations, speeds, gaps and filters of a "
@@ -186,7 +192,18 @@ def _extract(args: argparse.Namespace) -> int:
 
 
 def run_data(args: argparse.Namespace) -> int:
-    """Run ``idmts data info`` or ``idmts data extract``; bad input exits 2 with one line."""
+    """Run ``idmts data info`` or ``idmts data extract``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``configure_data``.
+
+    Returns
+    -------
+    int
+        0, or 2 after bad input (one line on stderr).
+    """
     from .data import DataError
 
     try:

@@ -155,7 +155,18 @@ class GapObjective:
         self.v0 = batch.follower_v[rows, self.start]
 
     def params(self, X: np.ndarray) -> dict[str, np.ndarray]:
-        """The parameter arrays of positions ``X`` (..., dim), by field name."""
+        """The parameter arrays of optimiser positions, by field name.
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            (..., dim) positions, one column per entry of ``fields`` (SI).
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            Field name -> contiguous (...) array.
+        """
         return {f: np.ascontiguousarray(X[..., i]) for i, f in enumerate(self.fields)}
 
     def sse(self, X: np.ndarray, index: ArrayLike | None = None
@@ -184,7 +195,20 @@ class GapObjective:
                              stop=self.stop[ix])
 
     def __call__(self, X: np.ndarray, index: ArrayLike | None = None) -> np.ndarray:
-        """RMSE (m) of the gap, (B, K), for parameter sets ``X`` (B, K, dim)."""
+        """Gap RMSE of parameter sets per pair.
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            (B, K, dim) parameter sets per pair.
+        index : array_like of int or None
+            The pairs the rows of ``X`` belong to (None: all).
+
+        Returns
+        -------
+        numpy.ndarray
+            (B, K) root-mean-square gap errors (m).
+        """
         sse, n, _ = self.sse(X, index)
         return np.sqrt(sse / n[:, None])
 

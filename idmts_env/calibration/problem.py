@@ -229,7 +229,20 @@ class Evaluator:
         return X
 
     def __call__(self, X: np.ndarray, index: np.ndarray | None = None) -> np.ndarray:
-        """Objective values (B, K) of the decoded ``X``, non-finite values as +inf."""
+        """Objective values of the decoded positions; counts the evaluations.
+
+        Parameters
+        ----------
+        X : numpy.ndarray
+            (B, K, dim) positions, or (len(index), K, dim).
+        index : numpy.ndarray or None
+            The problems the rows of ``X`` belong to (None: all).
+
+        Returns
+        -------
+        numpy.ndarray
+            (B, K) objective values, non-finite ones as +inf.
+        """
         Xd = self.decode(X, index)
         if self.batched:
             out = self.f(Xd) if index is None else self.f(Xd, index=index)

@@ -36,6 +36,13 @@ def _json_mapping(text: str) -> dict[str, Any]:
 
 # -- train ------------------------------------------------------------------------------------
 def configure_train(parser: argparse.ArgumentParser) -> None:
+    """Add the options of ``idmts train``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser.
+    """
     parser.add_argument("--config", help="recipe name (configs/agents/<name>.yaml) or YAML path")
     parser.add_argument("--env", help="env id (idmts/platoon-v0, idmts/highway-v0, idmts/"
                                       "distraction-v0) or platoon | highway | distraction")
@@ -94,7 +101,19 @@ def _rl_missing(command: str) -> bool:
 
 
 def run_train(args: argparse.Namespace) -> int:
-    """Train from a recipe; prints where the model went."""
+    """Run ``idmts train``: train from a recipe and print where the model went.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``configure_train``.
+
+    Returns
+    -------
+    int
+        0, or ``EXIT_CONFIG`` after a configuration error (one line on stderr) or when
+        Stable-Baselines3 is not installed.
+    """
     if _rl_missing("train"):
         return EXIT_CONFIG
     try:
@@ -137,6 +156,13 @@ def _check_env_config(env_id: str, env_config: dict[str, Any]) -> None:
 
 # -- evaluate ---------------------------------------------------------------------------------
 def configure_evaluate(parser: argparse.ArgumentParser) -> None:
+    """Add the options of ``idmts evaluate``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser.
+    """
     parser.add_argument("--model", required=True,
                         help="model .zip, or a training directory (uses its model.zip)")
     parser.add_argument("--env", help="env id (default: the one in the run's recipe.yaml)")
@@ -156,7 +182,19 @@ def configure_evaluate(parser: argparse.ArgumentParser) -> None:
 
 
 def find_recipe(model_path: Path) -> Path | None:
-    """The recipe.yaml of the run a model file belongs to (its folder or the one above)."""
+    """The ``recipe.yaml`` of the run a model file belongs to.
+
+    Parameters
+    ----------
+    model_path : pathlib.Path
+        The model file.
+
+    Returns
+    -------
+    pathlib.Path or None
+        ``recipe.yaml`` in the model's folder or in one of the two folders above it (the first
+        found); None if there is none.
+    """
     for d in (model_path.parent, model_path.parent.parent, model_path.parent.parent.parent):
         if (d / "recipe.yaml").exists():
             return d / "recipe.yaml"
@@ -164,7 +202,23 @@ def find_recipe(model_path: Path) -> Path | None:
 
 
 def detect_algo(model_path: Path) -> str:
-    """The algorithm of a saved SB3 model, from the policy class recorded in the zip."""
+    """The algorithm of a saved SB3 model, from the policy class recorded in the zip.
+
+    Parameters
+    ----------
+    model_path : pathlib.Path
+        The model ``.zip``.
+
+    Returns
+    -------
+    str
+        One of ``ALGOS``.
+
+    Raises
+    ------
+    ValueError
+        If the file is not a Stable-Baselines3 model or its algorithm cannot be told.
+    """
     import zipfile
 
     try:
@@ -183,7 +237,22 @@ def detect_algo(model_path: Path) -> str:
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
-    """Evaluate a model and the env's baselines on the same seeds; print a table."""
+    """Run ``idmts evaluate``: evaluate a model and the env's baselines on the same seeds.
+
+    Prints a table of the episode statistics; optionally writes it as Markdown and saves a
+    video and a plot of the agent's first episode.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``configure_evaluate``.
+
+    Returns
+    -------
+    int
+        0, or ``EXIT_CONFIG`` after a configuration error (one line on stderr) or when
+        Stable-Baselines3 is not installed.
+    """
     if _rl_missing("evaluate"):
         return EXIT_CONFIG
     from .recipes import Recipe, algo_class, resolve_env_id

@@ -88,7 +88,13 @@ def make_env(recipe: Recipe, n_envs: int | None = None, seed: int | None = None,
 
 
 def progress_bar_available() -> bool:
-    """SB3's progress bar needs tqdm and rich."""
+    """Whether SB3's progress bar can be shown.
+
+    Returns
+    -------
+    bool
+        True when tqdm and rich are both installed (SB3's progress bar needs them).
+    """
     return all(importlib.util.find_spec(m) is not None for m in ("tqdm", "rich"))
 
 
