@@ -18,7 +18,9 @@ _STAMP = _ROOT / "__pycache__" / "numba_sources.sha1"
 
 def refresh() -> None:
     """Delete stale ``*.nbi`` / ``*.nbc`` files of the package when the inlined sources changed.
-    Silently does nothing where the package directory is read-only."""
+
+    Silently does nothing where the package directory is read-only.
+    """
     h = hashlib.sha1()
     for rel in _SOURCES:
         try:

@@ -90,9 +90,11 @@ class Task:
 
     @property
     def mean_off(self) -> float:
-        """Mean time between episodes of an exposed driver (s): one cycle (on + off) lasts
-        3600 / rate on average, so mean_off = 3600 / rate - mean_duration (at least 10 % of
-        a cycle, should a task's statistics leave no room)."""
+        """Mean time between episodes of an exposed driver (s).
+
+        One cycle (on + off) lasts 3600 / rate on average, so mean_off = 3600 / rate -
+        mean_duration (at least 10 % of a cycle, should a task's statistics leave no room).
+        """
         cycle = 3600.0 / self.rate
         return max(cycle - self.mean_duration, 0.1 * cycle)
 

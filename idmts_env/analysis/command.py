@@ -1,5 +1,7 @@
-"""``idmts figures``: reproduce the paper's Figs. 1-5, 9-10 and Tables 3-5 into a folder with
-PNGs and ``report.md``."""
+"""``idmts figures``: reproduce the paper's figures and tables.
+
+Figs. 1-5, 9-10 and Tables 3-5 go into a folder with PNGs and ``report.md``.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,7 @@
-"""Data of the paper's Figs. 2 and 3: equilibrium surfaces (corrected Eqs. 13-16 next to the
-printed ones) and regime phase diagrams."""
+"""Data of the paper's Figs. 2 and 3: equilibrium surfaces and regime phase diagrams.
+
+The equilibrium surfaces use the corrected Eqs. 13-16, next to the printed ones.
+"""
 
 from __future__ import annotations
 
@@ -110,8 +112,9 @@ def fig2_data(gamma: float = FIG2_GAMMA, deltas: ArrayLike | None = None,
 
 
 def phase_boundaries(params: DriverParams, speeds: np.ndarray) -> dict[str, np.ndarray]:
-    """Closed-form regime boundaries at dv = 0 as gap curves s(v), where two terms of Eq. (10)
-    are equal.
+    """Closed-form regime boundaries at dv = 0 as gap curves s(v).
+
+    A boundary is where two terms of Eq. (10) are equal.
 
     Parameters
     ----------

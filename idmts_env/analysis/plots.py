@@ -1,5 +1,7 @@
 """Figures from the data functions of ``idmts_env.analysis`` (matplotlib, Agg backend).
-Every ``plot_*`` takes the dict its ``*_data`` function returns and a PNG path."""
+
+Every ``plot_*`` takes the dict its ``*_data`` function returns and a PNG path.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,7 @@
-"""``report.md`` with every reproduced figure and table, each with a reading computed from the
-data the figure shows (numbers in the text come from the same arrays as the pixels)."""
+"""``report.md`` with every reproduced figure and table, each with a reading of its data.
+
+The numbers in the text come from the same arrays as the pixels.
+"""
 
 from __future__ import annotations
 

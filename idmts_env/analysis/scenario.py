@@ -1,5 +1,6 @@
-"""Data of the paper's Fig. 1: a merging leader and a phone call, for a risk-averse and a
-risk-taking driver, simulated with ``idmts_env.sim.follow_leader``.
+"""Data of the paper's Fig. 1: a merging leader and a phone call.
+
+A risk-averse and a risk-taking driver, simulated with ``idmts_env.sim.follow_leader``.
 
 Timeline (defaults): 0-t1 the ego drives alone at its desired speed (the leader is 10 km
 ahead: free driving); at t1 a vehicle merges in 35 m ahead at 24 m/s and settles to 20 m/s

@@ -1,5 +1,8 @@
-"""Plot style shared by every figure: Okabe-Ito colour-blind-safe palette, one colour per regime
-and per model, matplotlib on the non-interactive Agg backend."""
+"""Plot style shared by every figure.
+
+Okabe-Ito colour-blind-safe palette, one colour per regime and per model, matplotlib on the
+non-interactive Agg backend.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,7 @@
-"""The paper's Tables 3-5 (calibrated parameters: mean, std, min, max per model) and the same
-layout computed from a calibration's ``params.csv`` (columns described in ``data/README.md``).
+"""The paper's Tables 3-5 and the same layout computed from a calibration.
+
+The tables hold the calibrated parameters (mean, std, min, max per model); ours are computed from a
+calibration's ``params.csv`` (columns described in ``data/README.md``).
 
 The paper's values are defined once, in ``idmts_env.calibration.paper``.
 """

@@ -1,5 +1,7 @@
-"""Data of the paper's Figs. 9-10: observed follower next to IDM+ and IDMTS simulated behind
-the observed leader with calibrated parameters (one row per pair and model of ``params.csv``).
+"""Data of the paper's Figs. 9-10: observed and simulated followers behind observed leaders.
+
+The observed follower next to IDM+ and IDMTS simulated behind the observed leader with calibrated
+parameters (one row per pair and model of ``params.csv``).
 
 As in calibration, the first 70 % of a pair (calibration part) is simulated from the observed
 state at its first sample and the rest (validation part) from the observed state at the

@@ -1,5 +1,7 @@
-"""Helpers shared by the environments: config checks, populations and distraction schedules,
-driver pairing, the shared ``info`` schema, baselines and safety metrics.
+"""Helpers shared by the environments.
+
+Config checks, populations and distraction schedules, driver pairing, the shared ``info`` schema,
+baselines and safety metrics.
 
 Nothing here imports highway-env at module level, so the ring environment stays free of it.
 """

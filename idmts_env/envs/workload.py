@@ -95,8 +95,9 @@ class DistractionEnv(CheckedConfig, HighwayEnv):
 
     @classmethod
     def baselines(cls) -> dict[str, Baseline]:
-        """The non-learning baselines: never deliver, always deliver, and deliver while the
-        task saturation is at most 0.8 (``SaturationThreshold``).
+        """The non-learning baselines: never deliver, always deliver, deliver at low saturation.
+
+        The last delivers while the task saturation is at most 0.8 (``SaturationThreshold``).
 
         Returns
         -------
@@ -265,8 +266,7 @@ class DistractionEnv(CheckedConfig, HighwayEnv):
 
     @property
     def current_demand(self) -> float:
-        """Secondary-task demand of the tasks the driver is busy with now (units of nominal
-        task capacity)."""
+        """Demand of the tasks the driver is busy with now (units of nominal task capacity)."""
         return float(sum(self._tasks[k].demand for _, k in self._active))
 
     # -- stepping -----------------------------------------------------------------------------
@@ -447,8 +447,7 @@ class AlwaysDeliver:
 
 
 class SaturationThreshold:
-    """Baseline: deliver a pending task only while the driver's task saturation is at most
-    ``threshold``.
+    """Baseline: deliver a pending task only while the task saturation is at most ``threshold``.
 
     Parameters
     ----------

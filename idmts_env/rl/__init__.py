@@ -1,5 +1,7 @@
-"""Stable-Baselines3 layer: training recipes (YAML), callbacks, evaluation against the
-environments' baselines, and the ``idmts train`` / ``idmts evaluate`` commands.
+"""Stable-Baselines3 layer: recipes, callbacks, evaluation and the ``train``/``evaluate`` commands.
+
+Training recipes (YAML), callbacks, evaluation against the environments' baselines, and the
+``idmts train`` / ``idmts evaluate`` commands.
 
 The names below are imported from ``idmts_env.rl.recipes``, ``idmts_env.rl.train``,
 ``idmts_env.rl.evaluate`` and ``idmts_env.rl.callbacks`` on first use, so that importing the

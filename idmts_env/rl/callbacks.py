@@ -1,5 +1,8 @@
-"""Callbacks of the training recipes: periodic checkpoints, evaluation keeping the best model,
-and TensorBoard logging of the traffic statistics the environments report in ``info``."""
+"""Callbacks of the training recipes.
+
+Periodic checkpoints, evaluation keeping the best model, and TensorBoard logging of the traffic
+statistics the environments report in ``info``.
+"""
 
 from __future__ import annotations
 
@@ -22,8 +25,10 @@ CHECKPOINT_PREFIX = "rl_model"
 
 
 class TrafficStatsCallback(BaseCallback):
-    """Average the numeric ``info`` entries of ``TRAFFIC_KEYS`` over the steps since the
-    last log and record them as ``traffic/<key>`` (finite values only)."""
+    """Log the mean of the ``info`` entries of ``TRAFFIC_KEYS`` as ``traffic/<key>``.
+
+    The numeric entries are averaged over the steps since the last log (finite values only).
+    """
 
     def __init__(self, keys: tuple[str, ...] = TRAFFIC_KEYS, verbose: int = 0) -> None:
         super().__init__(verbose)

@@ -1,5 +1,6 @@
-"""Training recipes: one YAML file per agent (algorithm, hyperparameters, environment, budget,
-evaluation), in the spirit of rl-baselines3-zoo.
+"""Training recipes: one YAML file per agent, in the spirit of rl-baselines3-zoo.
+
+A recipe names the algorithm, hyperparameters, environment, budget and evaluation.
 
 Layout of ``configs/agents/<name>.yaml``::
 
