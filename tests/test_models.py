@@ -5,6 +5,7 @@ import math
 import numba as nb
 import numpy as np
 import pytest
+from conftest import reference_law as _reference
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -29,20 +30,6 @@ from idmts_env.models import (
     task_saturation,
 )
 from idmts_env.models.laws import _pow_int, _pow_pos
-
-
-def _reference(model, s, v, dv, p, demand=0.0, cap=1.0):
-    """Plain-Python transcription of Eqs. (4), (6)-(10) with the s* max of DESIGN.md §3."""
-    s_star = p.s0 + max(0.0, v * p.T + v * dv / (2 * math.sqrt(p.a * p.b)))
-    free = 1 - (v / p.v0) ** 4
-    follow = 1 - (s_star / s) ** 2
-    adapt = 1 - ((v * p.T / s + demand) / cap) ** p.gamma / (1 - p.delta)
-    if model == "idm":
-        return p.a * (1 - (v / p.v0) ** 4 - (s_star / s) ** 2)
-    if model == "idm+":
-        return p.a * min(free, follow)
-    return p.a * min(free, follow, adapt)
-
 
 params_st = st.builds(
     DriverParams,
@@ -98,8 +85,64 @@ def test_idmts_equals_idm_plus_where_bar_not_minimum(p, x, demand, cap):
     if reg != BAR:
         assert a_ts == a_plus
     else:
-        ts = (v * p.T / s + demand) / cap
-        assert a_ts == pytest.approx(p.a * (1 - ts**p.gamma / (1 - p.delta)), rel=1e-9, abs=1e-9)
+        ref = _reference("idmts", s, v, dv, p, demand, cap)
+        assert a_ts == pytest.approx(ref, rel=1e-9, abs=1e-9)
+    # demand alone never asks for more braking than b (nor more than the undistracted law)
+    a_calm = float(acceleration("idmts", s, v, dv, p, 0.0, cap))
+    assert a_ts >= min(a_calm, -p.b) - 1e-9
+
+
+# -- demand on a free road ----------------------------------------------------------------------
+def _table2_drivers(n, seed):
+    rng = np.random.default_rng(seed)
+    lo = {k: v[0] for k, v in TABLE2_BOUNDS.items()}
+    hi = {k: v[1] for k, v in TABLE2_BOUNDS.items()}
+    draw = {k: rng.uniform(lo[k], hi[k], n) for k in ("a", "b", "s0", "v0", "T", "delta")}
+    draw["gamma"] = rng.choice([1.0, 2.0, 3.0, 4.0, 1.5, 2.5], n)
+    return DriverParams(**draw), rng.uniform(0.0, 1.0, n)
+
+
+def test_demand_on_an_empty_road_slows_gently_and_never_stops():
+    from idmts_env.models import FREE_ROAD_SLOWDOWN, free_road_speed
+    from idmts_env.sim import follow_leader
+
+    p, demand = _table2_drivers(2000, seed=3)
+    t = np.arange(0.0, 120.0 + 1e-9, 0.1)
+    v_start = 0.9 * p.v0
+    # a leader 5 km ahead driving at the follower's desired speed: an empty road
+    lx = 5000.0 + np.multiply.outer(p.v0, t)
+    lv = np.broadcast_to(p.v0[:, None], lx.shape)
+    tr = follow_leader("idmts", p, t, lx, lv, 5.0, 0.0, v_start,
+                       demand=np.broadcast_to(demand[:, None], lx.shape))
+    calm = follow_leader("idmts", p, t, lx, lv, 5.0, 0.0, v_start)
+    assert np.all(tr.v > 0.5 * v_start[:, None])  # nobody stops (the defect: 501 of 2000 did)
+    assert np.all(tr.acc >= -p.b[:, None] - 1e-9)  # nobody brakes harder than b
+    # without demand they reach v0; with it a lower, positive speed, at most 10 % lower
+    assert np.allclose(calm.v[:, -1], p.v0, rtol=2e-3)
+    v_free = free_road_speed(p, demand)
+    assert np.allclose(tr.v[:, -1], v_free, rtol=2e-3)
+    assert np.all(v_free >= (1 - FREE_ROAD_SLOWDOWN) * p.v0 - 1e-9)
+    assert np.all(v_free[demand > 0.01] < p.v0[demand > 0.01])
+    # closed form: (1 - psi)^(1/4) with psi = min(b/a, psi_1 demand)
+    psi = np.minimum(p.b / p.a, (1 - (1 - FREE_ROAD_SLOWDOWN) ** 4) * demand)
+    assert np.allclose(v_free, p.v0 * (1 - psi) ** 0.25)
+
+
+@settings(max_examples=300, deadline=None)
+@given(p=params_st, demand=st.floats(0.0, 1.0), cap=st.floats(0.5, 2.0))
+def test_no_admissible_driver_is_stopped_by_demand(p, demand, cap):
+    kappa = float(adaptation_level(p, demand, cap))
+    k0 = cap * (1 - p.delta) ** (1 / p.gamma)
+    assert kappa > 0  # a positive speed satisfies BAR at every gap
+    # the paper's additive form while the headway stays within H, weighted beyond
+    from idmts_env.models import FOLLOWING_HEADWAY as H
+
+    assert kappa == pytest.approx(max(k0 - demand, k0 * p.T / (p.T + demand * H)))
+    if k0 - demand >= p.T / H:
+        assert kappa == pytest.approx(k0 - demand)
+    s = 80.0
+    v = float(equilibrium_speed(s, p, demand, cap))
+    assert v > 0
 
 
 def _numeric(model, s, v, dv, p, h=1e-6):
@@ -124,6 +167,31 @@ def test_partial_derivatives_match_finite_differences(p, x, model):
     numeric = _numeric(model, s, v, dv, p)
     for an, nu in zip(analytic, numeric, strict=True):
         assert float(an) == pytest.approx(nu, rel=1e-4, abs=1e-6 * max(1.0, abs(nu)))
+
+
+@settings(max_examples=400, deadline=None)
+@given(p=params_st, x=state_st, demand=st.floats(0.01, 1.0))
+def test_partial_derivatives_with_demand_match_finite_differences(p, x, demand):
+    s, v, dv = x
+    assume(v > 0.05)
+    h = 1e-4
+    f = lambda *z: float(acceleration("idmts", *z, p, demand))  # noqa: E731
+    # away from kinks: the piece of the law (regime and value of the 4 terms' argmin) must be
+    # smooth around the point, so compare one-sided and central differences
+    pieces = {int(regime(s + a, v + b, dv + c, p, demand))
+              for a in (-h, h) for b in (-h, h) for c in (-h, h)}
+    assume(len(pieces) == 1)
+    assume(abs(v * p.T + v * dv / (2 * math.sqrt(p.a * p.b))) > 1e-3)
+    assume(abs(5.0 * v / s - 1.0) > 1e-3)
+    analytic = partial_derivatives("idmts", s, v, dv, p, demand)
+    for k, an in enumerate(analytic):
+        e = np.zeros(3)
+        e[k] = 1e-6
+        z = np.array([s, v, dv])
+        central = (f(*(z + e)) - f(*(z - e))) / 2e-6
+        right, left = (f(*(z + e)) - f(*z)) / 1e-6, (f(*z) - f(*(z - e))) / 1e-6
+        assume(abs(right - left) < 1e-3 * max(1.0, abs(central)))  # no kink inside
+        assert float(an) == pytest.approx(central, rel=1e-4, abs=1e-6 * max(1.0, abs(central)))
 
 
 @settings(max_examples=300, deadline=None)
@@ -170,8 +238,11 @@ def test_admissible_delta_bound_keeps_bar_term_above_minus_b(p, s, v):
 @given(p=params_st, s=st.floats(2.0, 300.0), model=st.sampled_from(["idm", "idm+", "idmts"]),
        demand=st.floats(0.0, 0.5))
 def test_equilibrium_speed_is_a_root_of_the_law(p, s, model, demand):
+    from idmts_env.models import free_road_speed
+
     v = float(equilibrium_speed(s, p, demand, model=model))
-    assume(0.01 < v < p.v0 - 1e-6)
+    v_free = float(free_road_speed(p, demand)) if model == "idmts" else p.v0
+    assume(0.01 < v < v_free - 1e-6)  # at the free-road speed any larger gap is a steady state
     acc = float(acceleration(model, s, v, 0.0, p, demand))
     assert acc == pytest.approx(0.0, abs=1e-6)
     # and the law accelerates below it, brakes above it
@@ -188,7 +259,7 @@ def test_equilibrium_closed_forms_and_errata():
     assert float(equilibrium_speed(50.0, p)) == pytest.approx(kappa * 50.0 / 1.2)
     # the printed (1 - delta) s / T would be far lower: the erratum matters for gamma != 1
     assert 0.2 * 50 / 1.2 < 0.6 * float(equilibrium_speed(50.0, p))
-    # DESIGN.md §6 example: T 1.2, s0 2, gamma 3, 20 m/s, demand 0.3
+    # the README's example: T 1.2, s0 2, gamma 3, 20 m/s, demand 0.3 (headways within H)
     assert float(equilibrium_gap(20.0, p)) == pytest.approx(41.0, abs=0.1)
     assert float(equilibrium_gap(20.0, p, demand=0.3)) == pytest.approx(84.3, abs=0.1)
     q = p.replace(delta=0.2)

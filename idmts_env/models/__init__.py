@@ -10,11 +10,14 @@ from .equilibrium import (
     equilibrium_gap,
     equilibrium_speed,
     equilibrium_speed_as_printed,
+    free_road_speed,
 )
 from .laws import (
     BAR,
     CFR,
     FDR,
+    FOLLOWING_HEADWAY,
+    FREE_ROAD_SLOWDOWN,
     IDM,
     IDM_PLUS,
     IDMTS,
@@ -55,12 +58,13 @@ from .stability import (
 )
 
 __all__ = [
-    "BAR", "CFR", "FDR", "FIELDS", "IDM", "IDMTS", "IDMTS_FIELDS", "IDM_FIELDS", "IDM_PLUS",
-    "KMH", "MODELS", "MODEL_NAMES", "accepts_model_first", "model_name",
-    "PAPER_EXAMPLE", "REGIME_NAMES", "S_MIN", "TABLE2_BOUNDS", "UNITS", "DriverParams",
-    "acceleration", "adaptation_level", "capacity_flow", "desired_gap", "equilibrium_derivatives",
-    "equilibrium_flow", "equilibrium_gap", "equilibrium_regime", "equilibrium_speed",
-    "equilibrium_speed_as_printed", "fundamental_diagram_grid", "law", "local_stability_margin",
-    "max_admissible_delta", "model_id", "partial_derivatives", "phase_diagram",
-    "rational_driving", "regime", "stability_grid", "string_stability_margin", "task_saturation",
+    "BAR", "CFR", "DriverParams", "FDR", "FIELDS", "FOLLOWING_HEADWAY", "FREE_ROAD_SLOWDOWN",
+    "IDM", "IDMTS", "IDMTS_FIELDS", "IDM_FIELDS", "IDM_PLUS", "KMH", "MODELS", "MODEL_NAMES",
+    "PAPER_EXAMPLE", "REGIME_NAMES", "S_MIN", "TABLE2_BOUNDS", "UNITS", "acceleration",
+    "accepts_model_first", "adaptation_level", "capacity_flow", "desired_gap",
+    "equilibrium_derivatives", "equilibrium_flow", "equilibrium_gap", "equilibrium_regime",
+    "equilibrium_speed", "equilibrium_speed_as_printed", "free_road_speed",
+    "fundamental_diagram_grid", "law", "local_stability_margin", "max_admissible_delta",
+    "model_id", "model_name", "partial_derivatives", "phase_diagram", "rational_driving",
+    "regime", "stability_grid", "string_stability_margin", "task_saturation",
 ]

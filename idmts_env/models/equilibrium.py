@@ -2,7 +2,7 @@
 
 Homogeneous traffic, every vehicle at the same speed and gap, ``dv = 0``. The paper prints the
 BAR branch with ``(1 - delta)``; the exact steady state of ``1 - TS^gamma / (1 - delta) = 0`` has
-``(1 - delta)^(1/gamma)`` (the two agree for gamma = 1 only). :func:`equilibrium_speed_as_printed`
+``(1 - delta)^(1/gamma)`` (the two agree for gamma = 1 only). ``equilibrium_speed_as_printed``
 keeps the printed form to show the difference.
 """
 
@@ -13,19 +13,34 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .laws import IDM, IDMTS, _capacity, _demand, accepts_model_first, model_id
+from .laws import (
+    _FREE_ROAD_TERM,
+    FOLLOWING_HEADWAY,
+    IDM,
+    IDMTS,
+    _capacity,
+    _demand,
+    accepts_model_first,
+    model_id,
+)
 from .params import DriverParams
 
 
 def adaptation_level(
     params: DriverParams, demand: ArrayLike = 0.0, capacity: ArrayLike | None = None
 ) -> Any:
-    """kappa = capacity (1 - delta)^(1/gamma) - demand: the BAR steady state has v T / s = kappa.
+    """kappa, the value of v T / s at which the BAR term of a steady state vanishes.
+
+    With K = capacity (1 - delta)^(1/gamma) and H = ``FOLLOWING_HEADWAY``, the steady state of
+    1 - TS^gamma / (1 - delta) = 0 with TS = (v T / s + demand min(1, H v / s)) / capacity is
+    kappa = max(K - demand, K T / (T + demand H)): the paper's additive form K - demand while
+    the headway stays within H, and a headway-weighted one beyond. kappa > 0 for every
+    admissible driver, so demand alone never brings traffic to a standstill.
 
     Parameters
     ----------
     params : DriverParams
-        Driver parameters; ``delta``, ``gamma`` and ``capacity`` are used.
+        Driver parameters; ``T`` (s), ``delta``, ``gamma`` and ``capacity`` are used.
     demand : array_like, default 0
         Secondary-task demand (units of nominal task capacity).
     capacity : array_like, optional
@@ -34,11 +49,40 @@ def adaptation_level(
     Returns
     -------
     array_like
-        kappa (dimensionless). With demand 0 and capacity 1 it is the corrected
-        (1 - delta)^(1/gamma) of Eq. (13); kappa <= 0 means no positive speed satisfies BAR.
+        kappa (dimensionless); with demand 0 the corrected (1 - delta)^(1/gamma) of Eq. (13)
+        times the capacity.
     """
     cap = _capacity(params, capacity)
-    return cap * (1.0 - params.delta) ** (1.0 / params.gamma) - _demand(demand)
+    d = _demand(demand)
+    k = cap * (1.0 - params.delta) ** (1.0 / params.gamma)
+    return np.maximum(k - d, k * params.T / (params.T + np.multiply(d, FOLLOWING_HEADWAY)))
+
+
+def free_road_speed(
+    params: DriverParams, demand: ArrayLike = 0.0, capacity: ArrayLike | None = None
+) -> Any:
+    """Speed an IDMTS driver settles at on an empty road: v0 (1 - psi)^(1/4).
+
+    psi = min(b / a, psi_1 demand / capacity) with (1 - psi_1)^(1/4) = 1 -
+    ``FREE_ROAD_SLOWDOWN`` (see ``idmts_env.models.law``); v0 without demand.
+
+    Parameters
+    ----------
+    params : DriverParams
+        Driver parameters (SI).
+    demand : array_like, default 0
+        Secondary-task demand (units of nominal task capacity).
+    capacity : array_like, optional
+        Task capacity; ``None`` takes ``params.capacity``.
+
+    Returns
+    -------
+    array_like
+        Speed (m/s).
+    """
+    cap = _capacity(params, capacity)
+    psi = np.minimum(params.b / params.a, _FREE_ROAD_TERM * np.divide(_demand(demand), cap))
+    return params.v0 * (1.0 - psi) ** 0.25
 
 
 def _idm_speed(s: np.ndarray, p: DriverParams, iters: int = 64) -> np.ndarray:
@@ -65,9 +109,10 @@ def equilibrium_speed(
 ) -> np.ndarray:
     """Steady-state speed V_e(s).
 
-    IDMTS (corrected Eq. 13): min[v0, (s - s0)/T, kappa s / T] with kappa from
-    :func:`adaptation_level`, and 0 where negative. IDM+: the first two terms. IDM: the root of
-    1 - (v/v0)^4 = ((s0 + v T)/s)^2.
+    IDMTS (corrected Eq. 13): min[v_free, (s - s0)/T, kappa s / T] with kappa from
+    ``adaptation_level`` and v_free from ``free_road_speed`` (v0 without demand), and
+    0 where negative. IDM+: min[v0, (s - s0)/T]. IDM: the root of 1 - (v/v0)^4 =
+    ((s0 + v T)/s)^2. Demand acts on IDMTS only.
 
     Parameters
     ----------
@@ -91,11 +136,11 @@ def equilibrium_speed(
     m = model_id(model)
     if m == IDM:
         return _idm_speed(s, params)
-    v = np.minimum(params.v0, (s - params.s0) / params.T)
     if m == IDMTS:
-        kappa = adaptation_level(params, demand, capacity)
-        with np.errstate(invalid="ignore"):
-            v = np.minimum(v, np.where(kappa > 0, kappa * s / params.T, 0.0))
+        v = np.minimum(free_road_speed(params, demand, capacity), (s - params.s0) / params.T)
+        v = np.minimum(v, adaptation_level(params, demand, capacity) * s / params.T)
+    else:
+        v = np.minimum(params.v0, (s - params.s0) / params.T)
     return np.maximum(v, 0.0)
 
 
@@ -108,19 +153,20 @@ def equilibrium_gap(
     *,
     model: str = "idmts",
 ) -> np.ndarray:
-    """Steady-state gap s_e(v): the inverse of :func:`equilibrium_speed` for 0 <= v < v0.
+    """Steady-state gap s_e(v): the inverse of ``equilibrium_speed`` below the free speed.
 
     Parameters
     ----------
     v : array_like
         Speed (m/s).
     params, demand, capacity, model
-        As in :func:`equilibrium_speed`.
+        As in ``equilibrium_speed``.
 
     Returns
     -------
     numpy.ndarray
-        s_e (m); inf at and above v0 and where BAR forbids the speed.
+        s_e (m); inf at and above the free-road speed (v0, or ``free_road_speed`` for
+        IDMTS).
     """
     v = np.asarray(v, dtype=float)
     m = model_id(model)
@@ -129,11 +175,11 @@ def equilibrium_gap(
             s = (params.s0 + v * params.T) / np.sqrt(1.0 - (v / params.v0) ** 4)
             return np.where(v < params.v0, s, np.inf)
         s = params.s0 + v * params.T
+        v_free = params.v0
         if m == IDMTS:
-            kappa = adaptation_level(params, demand, capacity)
-            s_bar = np.where(kappa > 0, v * params.T / np.where(kappa > 0, kappa, 1.0), np.inf)
-            s = np.maximum(s, np.where(v > 0, s_bar, 0.0))
-    return np.where(v < params.v0, s, np.inf)
+            s = np.maximum(s, v * params.T / adaptation_level(params, demand, capacity))
+            v_free = free_road_speed(params, demand, capacity)
+    return np.where(v < v_free, s, np.inf)
 
 
 @accepts_model_first
@@ -156,7 +202,7 @@ def equilibrium_flow(
     rho : array_like
         Density (veh/m).
     params, demand, capacity, model
-        As in :func:`equilibrium_speed`.
+        As in ``equilibrium_speed``.
     vehicle_length : float, default 0
         Vehicle length (m): density then counts vehicles per metre of road.
 
@@ -174,7 +220,7 @@ def equilibrium_flow(
 def equilibrium_speed_as_printed(s: ArrayLike, params: DriverParams) -> np.ndarray:
     """Eq. (13) exactly as printed, min[v0, (s - s0)/T, (1 - delta) s / T]; right for gamma = 1.
 
-    Kept to show the erratum next to :func:`equilibrium_speed`.
+    Kept to show the erratum next to ``equilibrium_speed``.
 
     Parameters
     ----------
@@ -210,9 +256,9 @@ def capacity_flow(
     Parameters
     ----------
     params, demand, capacity, model
-        As in :func:`equilibrium_speed`.
+        As in ``equilibrium_speed``.
     vehicle_length : float, default 0
-        Vehicle length (m), as in :func:`equilibrium_flow`.
+        Vehicle length (m), as in ``equilibrium_flow``.
     rho_max : float, optional
         Largest density searched (veh/m); default 1 / (s0 + vehicle_length).
     n : int, default 4001

@@ -1,7 +1,7 @@
 """Acceleration laws of IDM, IDM+ and IDMTS: one scalar implementation, compiled once.
 
-Every caller (the NumPy API below, the batch simulators in :mod:`idmts_env.sim`, the highway-env
-vehicles) evaluates the same compiled function :func:`law`, so the law exists exactly once.
+Every caller (the NumPy API below, the batch simulators in ``idmts_env.sim``, the highway-env
+vehicles) evaluates the same compiled function ``law``, so the law exists exactly once.
 
 Conventions (SI): ``s`` bumper-to-bumper gap to the leader (m), ``v`` own speed (m/s), ``dv`` =
 v - v_leader, the approach rate (m/s, > 0 when closing in). ``demand`` is the secondary-task
@@ -89,7 +89,7 @@ def model_name(model: str | int) -> str:
     Parameters
     ----------
     model : str or int
-        Any form :func:`model_id` accepts.
+        Any form ``model_id`` accepts.
 
     Returns
     -------
@@ -104,8 +104,8 @@ _F = TypeVar("_F", bound=Callable[..., Any])
 def accepts_model_first(func: _F) -> _F:
     """Let ``func(model, *args)`` mean ``func(*args, model=model)``.
 
-    Every function of :mod:`idmts_env.models` that depends on the model takes its name first,
-    as :func:`acceleration` does: ``regime("idm+", s, v, dv, params)``,
+    Every function of ``idmts_env.models`` that depends on the model takes its name first,
+    as ``acceleration`` does: ``regime("idm+", s, v, dv, params)``,
     ``equilibrium_speed("idm+", s, params)``. Where the name is left out the model is IDMTS;
     ``model=`` as a keyword works everywhere too. A state argument is never a string, so the
     forms cannot be confused.
@@ -173,7 +173,7 @@ INTEGER_GAMMA_MAX = 15
 """Largest integer gamma served by the exact integer-power path of the kernels."""
 
 IDMTS_INTEGER_GAMMA = 3
-"""Kernel id of IDMTS evaluated with an exact integer power of TS (see :func:`kernel_model_id`)."""
+"""Kernel id of IDMTS evaluated with an exact integer power of TS (see ``kernel_model_id``)."""
 
 
 def kernel_model_id(model: str | int, gamma: ArrayLike) -> int:
@@ -181,7 +181,7 @@ def kernel_model_id(model: str | int, gamma: ArrayLike) -> int:
 
     IDMTS whose gamma values are all integers in [1, ``INTEGER_GAMMA_MAX``] (categorical
     gamma) runs the same law with an exact integer power, ``IDMTS_INTEGER_GAMMA``, about twice
-    as fast; every other case is :func:`model_id`.
+    as fast; every other case is ``model_id``.
     """
     mid = model_id(model)
     if mid == IDMTS:
@@ -194,8 +194,33 @@ def kernel_model_id(model: str | int, gamma: ArrayLike) -> int:
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def desired_gap_scalar(v, dv, a, b, s0, T):  # pragma: no cover - compiled
     """s* = s0 + max(0, v T + v dv / (2 sqrt(a b))) (m) of one driver, compiled; see
-    :func:`desired_gap`. ``v`` >= 0 (m/s), ``dv = v - v_leader`` (m/s), SI parameters."""
+    ``desired_gap``. ``v`` >= 0 (m/s), ``dv = v - v_leader`` (m/s), SI parameters."""
     return s0 + max(v * T + v * dv / (2.0 * math.sqrt(a * b)), 0.0)
+
+
+FOLLOWING_HEADWAY = 5.0
+"""H (s): time headway s / v within which a secondary task competes fully with car following.
+
+Beyond it the task's demand enters task saturation with the weight H v / s, so that it fades
+as the leader gets far and vanishes on an empty road (see ``task_saturation_scalar``)."""
+
+FREE_ROAD_SLOWDOWN = 0.1
+"""Fraction by which a driver whose secondary-task demand equals their task capacity lowers the
+free-road speed (dimensionless); proportionally less for less demand, and never by a
+deceleration above b. Drivers reduce speed by a few km/h to about 10 % when phoning (Caird et
+al. 2008; Choudhary & Velaga 2017); 10 % at full demand is the upper end of that range."""
+
+_FREE_ROAD_TERM = 1.0 - (1.0 - FREE_ROAD_SLOWDOWN) ** 4
+"""Free-term reduction psi at demand = capacity: (1 - psi)^(1/4) = 1 - FREE_ROAD_SLOWDOWN."""
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def task_saturation_scalar(s, v, T, demand, capacity):  # pragma: no cover - compiled
+    """TS = (v T / s + demand min(1, H v / s)) / capacity of one driver, compiled.
+
+    ``s`` > 0 (m), ``v`` >= 0 (m/s), ``T`` (s), ``demand`` and ``capacity`` in units of nominal
+    task capacity; H is ``FOLLOWING_HEADWAY``. With demand 0 this is the paper's Eq. (3)."""
+    return (v * T / s + demand * min(1.0, FOLLOWING_HEADWAY * v / s)) / capacity
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
@@ -203,14 +228,21 @@ def law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pr
     """Acceleration (m/s2) and regime id of one driver; the single implementation of the laws.
 
     ``model`` is a kernel id: 0 IDM, 1 IDM+, 2 IDMTS, 3 IDMTS with an integer gamma (see
-    :func:`kernel_model_id`). Arguments are scalars in SI units, named as in
-    :class:`DriverParams`; ``s`` (m), ``v`` (m/s), ``dv = v - v_leader`` (m/s), ``demand`` and
+    ``kernel_model_id``). Arguments are scalars in SI units, named as in
+    ``DriverParams``; ``s`` (m), ``v`` (m/s), ``dv = v - v_leader`` (m/s), ``demand`` and
     ``capacity`` in units of nominal task capacity. Returns ``(acceleration (m/s2), regime)``.
 
     IDM (Treiber et al. 2000): a [1 - (v/v0)^4 - (s*/s)^2]; IDM+ (Schakel et al. 2012, Eq. 4):
     a min[1 - (v/v0)^4, 1 - (s*/s)^2]; IDMTS (Eq. 10) adds the behaviour-adaptation term
-    1 - TS^gamma / (1 - delta), TS = (v T / s + demand) / capacity. s* = s0 + max(0, v T +
-    v dv / (2 sqrt(a b))) (Eq. 8 with the max; see :func:`desired_gap`).
+    1 - TS^gamma / (1 - delta) with TS from ``task_saturation_scalar``. s* = s0 + max(0,
+    v T + v dv / (2 sqrt(a b))) (Eq. 8 with the max; see ``desired_gap``).
+
+    A secondary task (demand > 0) acts on an IDMTS driver in three ways, none of which exists
+    at demand 0, where the law is Eq. (10) exactly: its demand enters TS weighted by
+    min(1, H v / s); the BAR term then never asks for a deceleration above b (the paper's
+    Eq. 12 concern, here for every delta); and the driver lowers the free-road speed, a
+    behaviour-adaptation term max(1 - (v/v0)^4 - psi, min(1 - (v/v0)^4, -b / a)) with
+    psi = min(b / a, psi_1 demand / capacity), psi_1 from ``FREE_ROAD_SLOWDOWN``.
     """
     s = max(s, S_MIN)
     v = max(v, 0.0)
@@ -225,9 +257,13 @@ def law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pr
     reg = CFR if follow < free else FDR
     best = min(free, follow)
     if model >= IDMTS:
-        ts = max((v * T / s + demand) / capacity, _TS_MIN)
+        ts = max(task_saturation_scalar(s, v, T, demand, capacity), _TS_MIN)
         power = _pow_int(ts, gamma) if model == IDMTS_INTEGER_GAMMA else _pow_pos(ts, gamma)
-        adapt = 1.0 - power / (1.0 - delta)
+        distracted = demand > 0.0
+        floor = -b / a if distracted else -math.inf
+        adapt = max(1.0 - power / (1.0 - delta), floor)
+        slow = max(free - min(b / a, _FREE_ROAD_TERM * demand / capacity), min(free, -b / a))
+        adapt = min(adapt, slow) if distracted else adapt
         reg = BAR if adapt < best else reg
         best = min(best, adapt)
     return a * best, reg
@@ -254,6 +290,11 @@ def _reg_ufunc(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity)
 @nb.vectorize(["float64(float64, float64, float64, float64, float64, float64)"], cache=True)
 def _gap_ufunc(v, dv, a, b, s0, T):  # pragma: no cover - compiled
     return desired_gap_scalar(v, dv, a, b, s0, T)
+
+
+@nb.vectorize(["float64(float64, float64, float64, float64, float64)"], cache=True)
+def _ts_ufunc(s, v, T, demand, capacity):  # pragma: no cover - compiled
+    return task_saturation_scalar(s, v, T, demand, capacity)
 
 
 def _capacity(params: DriverParams, capacity: ArrayLike | None) -> Any:
@@ -332,7 +373,7 @@ def regime(
 ) -> np.ndarray:
     """Active regime: the argmin of the terms of Eq. (10).
 
-    Parameters are those of :func:`acceleration`.
+    Parameters are those of ``acceleration``.
 
     Returns
     -------
@@ -350,7 +391,11 @@ def task_saturation(
     demand: ArrayLike = 0.0,
     capacity: ArrayLike | None = None,
 ) -> np.ndarray:
-    """Task saturation TS = (v T / s + demand) / capacity (Eqs. 1-3).
+    """Task saturation TS = (v T / s + demand min(1, H v / s)) / capacity (Eqs. 1-3).
+
+    H is ``FOLLOWING_HEADWAY``: a secondary task's demand counts fully while the time headway
+    s / v is at most H and fades as H v / s beyond, so that it vanishes on an empty road. With
+    demand 0 (or a headway within H) this is the paper's additive TS (Table 1, Eq. 1).
 
     Parameters
     ----------
@@ -372,7 +417,7 @@ def task_saturation(
     """
     s = np.maximum(np.asarray(s, dtype=float), S_MIN)
     v = np.maximum(np.asarray(v, dtype=float), 0.0)
-    return (v * params.T / s + _demand(demand)) / _capacity(params, capacity)
+    return _ts_ufunc(s, v, params.T, _demand(demand), _capacity(params, capacity))
 
 
 def desired_gap(v: ArrayLike, dv: ArrayLike, params: DriverParams) -> np.ndarray:
@@ -413,7 +458,7 @@ def max_admissible_delta(
     Parameters
     ----------
     s, v, params, demand, capacity
-        As in :func:`task_saturation`.
+        As in ``task_saturation``.
 
     Returns
     -------

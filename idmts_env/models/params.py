@@ -74,7 +74,7 @@ class DriverParams:
     s0 : array_like
         Minimum (standstill) gap (m), >= 0.
     v0 : array_like
-        Desired speed (m/s), > 0; :meth:`from_kmh` takes km/h.
+        Desired speed (m/s), > 0; ``from_kmh`` takes km/h.
     T : array_like
         Desired time headway (s), > 0.
     delta : array_like, default 0
@@ -200,7 +200,7 @@ class DriverParams:
         Parameters
         ----------
         shape : tuple of int
-            Target shape, broadcast-compatible with :attr:`shape`.
+            Target shape, broadcast-compatible with ``shape``.
 
         Returns
         -------
@@ -216,7 +216,7 @@ class DriverParams:
         Parameters
         ----------
         shape : tuple of int, optional
-            Target shape; default :attr:`shape`.
+            Target shape; default ``shape``.
 
         Returns
         -------

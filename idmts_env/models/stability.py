@@ -12,11 +12,13 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .equilibrium import equilibrium_gap, equilibrium_speed
+from .equilibrium import equilibrium_gap, equilibrium_speed, free_road_speed
 from .laws import (
+    _FREE_ROAD_TERM,
     BAR,
     CFR,
     FDR,
+    FOLLOWING_HEADWAY,
     IDM,
     IDMTS,
     S_MIN,
@@ -25,6 +27,7 @@ from .laws import (
     accepts_model_first,
     model_id,
     regime,
+    task_saturation,
 )
 from .params import KMH, DriverParams
 
@@ -42,13 +45,13 @@ def partial_derivatives(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Analytic partial derivatives of the acceleration.
 
-    For IDM+ and IDMTS the derivative of the active term (the regime of :func:`regime`); f_dv
+    For IDM+ and IDMTS the derivative of the active term (the regime of ``regime``); f_dv
     is with respect to dv = v - v_leader (see the module docstring).
 
     Parameters
     ----------
     s, v, dv, params, demand, capacity, model
-        As in :func:`idmts_env.models.acceleration`: gap (m), speed (m/s), approach rate
+        As in ``idmts_env.models.acceleration``: gap (m), speed (m/s), approach rate
         (m/s), parameters, demand and capacity (units of nominal task capacity), law.
 
     Returns
@@ -76,11 +79,28 @@ def partial_derivatives(
     zero = np.zeros(np.broadcast_shapes(s.shape, v.shape, dv.shape, p.shape))
     if m == IDM:
         return zero + cf_s, zero + cf_v + fr_v, zero + cf_dv
-    # behaviour-adaptation term a (1 - TS^gamma / (1 - delta))
-    ts = np.maximum((v * p.T / s + dem) / cap, 1e-300)
+    # behaviour-adaptation term a (1 - TS^gamma / (1 - delta)); TS = v T_w / (cap s) with
+    # T_w = T + demand H where the demand is headway-weighted (H v / s < 1), else T + demand s / v
+    weighted = FOLLOWING_HEADWAY * v / s < 1.0
+    t_w = p.T + np.where(weighted, dem * FOLLOWING_HEADWAY, 0.0)
+    ts = np.maximum(task_saturation(s, v, p, demand, capacity), 1e-300)
     k = p.a * p.gamma * ts ** (p.gamma - 1.0) / (1.0 - p.delta)
-    ba_s = k * v * p.T / (cap * s**2)
-    ba_v = -k * p.T / (cap * s)
+    ba_s = k * v * t_w / (cap * s**2)
+    ba_v = -k * t_w / (cap * s)
+    # with demand (see idmts_env.models.law) the BAR term is max(TS term, -b/a) and competes
+    # with the lowered free-road term max(free - psi, min(free, -b/a)): pick the active piece
+    distracted = np.asarray(dem) > 0
+    floor = -p.b / p.a
+    ts_term = 1.0 - ts**p.gamma / (1.0 - p.delta)
+    free = 1.0 - (v / p.v0) ** 4
+    psi = np.minimum(p.b / p.a, _FREE_ROAD_TERM * dem / cap)
+    slow_free = free - psi >= np.minimum(free, floor)  # slope of the free term, else flat
+    slow = np.maximum(free - psi, np.minimum(free, floor))
+    slow_v = np.where(slow_free | (free < floor), fr_v, 0.0)
+    use_slow = distracted & (slow < np.maximum(ts_term, floor))
+    flat = distracted & ~use_slow & (ts_term < floor)
+    ba_s = np.where(use_slow | flat, 0.0, ba_s)
+    ba_v = np.where(use_slow, slow_v, np.where(flat, 0.0, ba_v))
     reg = regime(s, v, dv, p, demand, capacity, model=model)
     f_s = np.select([reg == FDR, reg == CFR, reg == BAR], [zero, zero + cf_s, zero + ba_s])
     f_v = np.select([reg == FDR, reg == CFR, reg == BAR], [zero + fr_v, zero + cf_v, zero + ba_v])
@@ -98,7 +118,7 @@ def rational_driving(
     Parameters
     ----------
     f_s, f_v, f_dv : array_like
-        Partial derivatives (1/s2, 1/s, 1/s), e.g. from :func:`partial_derivatives`.
+        Partial derivatives (1/s2, 1/s, 1/s), e.g. from ``partial_derivatives``.
     tol : float, default 0
         Slack allowed on each inequality (same units).
 
@@ -126,7 +146,7 @@ def equilibrium_derivatives(
     v_e : array_like
         Equilibrium speed (m/s).
     params, demand, capacity, model
-        As in :func:`idmts_env.models.equilibrium_speed`: parameters (SI), demand and capacity
+        As in ``idmts_env.models.equilibrium_speed``: parameters (SI), demand and capacity
         (units of nominal task capacity), law.
 
     Returns
@@ -155,7 +175,7 @@ def local_stability_margin(
     v_e : array_like
         Equilibrium speed (m/s).
     params, demand, capacity, model
-        As in :func:`idmts_env.models.equilibrium_speed`: parameters (SI), demand and capacity
+        As in ``idmts_env.models.equilibrium_speed``: parameters (SI), demand and capacity
         (units of nominal task capacity), law.
 
     Returns
@@ -186,7 +206,7 @@ def string_stability_margin(
     v_e : array_like
         Equilibrium speed (m/s).
     params, demand, capacity, model
-        As in :func:`idmts_env.models.equilibrium_speed`: parameters (SI), demand and capacity
+        As in ``idmts_env.models.equilibrium_speed``: parameters (SI), demand and capacity
         (units of nominal task capacity), law.
 
     Returns
@@ -217,7 +237,7 @@ def equilibrium_regime(
     v_e : array_like
         Equilibrium speed (m/s).
     params, demand, capacity, model
-        As in :func:`idmts_env.models.equilibrium_speed`: parameters (SI), demand and capacity
+        As in ``idmts_env.models.equilibrium_speed``: parameters (SI), demand and capacity
         (units of nominal task capacity), law.
 
     Returns
@@ -229,8 +249,12 @@ def equilibrium_regime(
     m = model_id(model)
     s_cf = params.s0 + v_e * params.T
     s_e = equilibrium_gap(v_e, params, demand, capacity, model=model)
-    reg = np.where(s_e > s_cf * (1 + 1e-12), BAR, CFR) if m == IDMTS else np.full(s_e.shape, CFR)
-    return np.where(v_e >= params.v0, FDR, reg)
+    if m != IDMTS:
+        return np.where(v_e >= params.v0, FDR, np.full(s_e.shape, CFR))
+    reg = np.where(s_e > s_cf * (1 + 1e-12), BAR, CFR)
+    # at the free-road speed: FDR without demand, BAR (the lowered free-road term) with it
+    v_free = free_road_speed(params, demand, capacity)
+    return np.where(v_e >= v_free, np.where(v_free < params.v0, BAR, FDR), reg)
 
 
 # -- grids behind the paper's figures -----------------------------------------------------------
@@ -255,7 +279,7 @@ def phase_diagram(
     gaps : array_like, optional
         Gaps (m); default 50 values 10-100 m (the paper's 2,500 combinations).
     demand, capacity, model
-        As in :func:`idmts_env.models.regime`.
+        As in ``idmts_env.models.regime``.
 
     Returns
     -------

@@ -1,6 +1,6 @@
 """Vectorised simulators: followers behind observed leaders, ring roads and platoons.
 
-One integrator (:func:`ballistic`) and one law (:func:`idmts_env.models.law`) serve every
+One integrator (``ballistic``) and one law (``idmts_env.models.law``) serve every
 simulator; nothing here imports highway-env.
 """
 

@@ -29,7 +29,7 @@ def chain_step(model, x, v, length, ring_length, head_rear, head_v, dem, overrid
     Parameters
     ----------
     model : int
-        Model id (:data:`~idmts_env.models.IDM`, ``IDM_PLUS`` or ``IDMTS``).
+        Model id (``IDM``, ``IDM_PLUS`` or ``IDMTS``).
     x, v, length : numpy.ndarray
         Front positions (m, unwrapped), speeds (m/s, both updated) and lengths (m).
     ring_length : float
@@ -75,7 +75,7 @@ def chain_step(model, x, v, length, ring_length, head_rear, head_v, dem, overrid
 RING_STAT_NAMES: tuple[str, ...] = (
     "sum_mean_speed", "sum_speed_std", "min_gap", "min_ttc", "hard_braking", "collisions",
     "steps_fdr", "steps_cfr", "steps_bar", "steps", "ego_acc", "contacts", "human_steps")
-"""Entries of the statistics vector that :func:`advance_ring` fills, in order (index constants
+"""Entries of the statistics vector that ``advance_ring`` fills, in order (index constants
 ``RS_*``): sums over the integration steps of the mean speed (m/s) and of the speed spread
 (m/s) across vehicles, minimum gap (m) and time-to-collision (s), hard-braking events and new
 collisions (counts), human vehicle-steps in each regime, integration steps, the controlled
@@ -89,9 +89,9 @@ vehicle's last acceleration (m/s2), vehicle-steps in contact and human vehicle-s
 def advance_ring(model, x, v, length, ring_length, dem, override, dt, n_sub, P, acc, reg, gap,
                  vs, ctrl, cmd, safe, b_safe, hb_thr, hb_state, coll_state,
                  stats):  # pragma: no cover - compiled
-    """Advance a ring by ``n_sub`` steps of :func:`chain_step` and accumulate statistics.
+    """Advance a ring by ``n_sub`` steps of ``chain_step`` and accumulate statistics.
 
-    ``stats`` (see :data:`RING_STAT_NAMES`) is reset here; its entries refer to the state at
+    ``stats`` (see ``RING_STAT_NAMES``) is reset here; its entries refer to the state at
     the start of each integration step. Vehicle ``ctrl`` (if >= 0) applies ``cmd``, capped by
     its own driver law (``safe == 1``) or by the Gipps (1981) safe speed for braking
     ``b_safe`` (``safe == 2``).
@@ -99,7 +99,7 @@ def advance_ring(model, x, v, length, ring_length, dem, override, dt, n_sub, P, 
     Parameters
     ----------
     model : int
-        Model id (:data:`~idmts_env.models.IDM`, ``IDM_PLUS`` or ``IDMTS``).
+        Model id (``IDM``, ``IDM_PLUS`` or ``IDMTS``).
     x, v, length : numpy.ndarray
         Front positions (m, unwrapped), speeds (m/s) and lengths (m), updated in place.
     ring_length : float
@@ -113,7 +113,7 @@ def advance_ring(model, x, v, length, ring_length, dem, override, dt, n_sub, P, 
     n_sub : int
         Number of integration steps.
     P : numpy.ndarray
-        Driver parameters, shape (len(FIELDS), N), rows in :data:`~idmts_env.models.FIELDS` order.
+        Driver parameters, shape (len(FIELDS), N), rows in ``FIELDS`` order.
     acc, reg, gap, vs : numpy.ndarray
         Work arrays: accelerations (m/s2), regimes, gaps (m) and speeds (m/s) at the start of
         the last step.
@@ -202,7 +202,7 @@ def observe_ring(x, v, length, ring_length, k, last_acc, speed_scale, gap_scale,
                  min_gap, t_min, obs):  # pragma: no cover - compiled
     """Write the ring observation of vehicle ``k`` into ``obs``, clipped to [-10, 10].
 
-    The nine entries are those of :data:`idmts_env.envs.platoon.OBS_NAMES`; NaN becomes 0.
+    The nine entries are those of ``idmts_env.envs.platoon.OBS_NAMES``; NaN becomes 0.
 
     Parameters
     ----------
@@ -264,7 +264,7 @@ class ChainState:
     acc : numpy.ndarray
         Accelerations of the last step (m/s2).
     regime : numpy.ndarray
-        Regime ids of the last step (:data:`~idmts_env.models.REGIME_NAMES` order).
+        Regime ids of the last step (``REGIME_NAMES`` order).
     """
 
     x: np.ndarray
@@ -278,13 +278,13 @@ class ChainState:
 class Chain:
     """N vehicles of one model on a ring road or behind a head vehicle.
 
-    Use :meth:`step` for interactive use (environments) and :func:`simulate_ring` /
-    :func:`simulate_platoon` for whole runs.
+    Use ``step`` for interactive use (environments) and ``simulate_ring`` /
+    ``simulate_platoon`` for whole runs.
 
     Parameters
     ----------
     model : str
-        Model name (:data:`~idmts_env.models.MODEL_NAMES`).
+        Model name (``MODEL_NAMES``).
     params : DriverParams
         Drivers; fields broadcast to (N,).
     x : ArrayLike

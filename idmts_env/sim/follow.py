@@ -2,9 +2,9 @@
 
 The compiled kernel runs the time loop outside and the candidates inside: for each time step,
 for each trajectory (leader), for each parameter set (contiguous). Calibration evaluates a whole
-optimiser population over many leader-follower pairs in one call of :func:`batch_gap_sse`;
-:func:`follow_leader` records full trajectories. Both use :func:`idmts_env.models.law` and
-:func:`idmts_env.sim.integrator.ballistic`.
+optimiser population over many leader-follower pairs in one call of ``batch_gap_sse``;
+``follow_leader`` records full trajectories. Both use ``idmts_env.models.law`` and
+``idmts_env.sim.integrator.ballistic``.
 """
 
 from __future__ import annotations
