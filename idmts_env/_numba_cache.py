@@ -12,7 +12,8 @@ import hashlib
 from pathlib import Path
 
 _ROOT = Path(__file__).resolve().parent
-_SOURCES = ("models/laws.py", "sim/integrator.py", "sim/follow.py", "sim/chain.py")
+_SOURCES = ("models/laws.py", "sim/integrator.py", "sim/perception.py", "sim/follow.py",
+            "sim/chain.py")
 _STAMP = _ROOT / "__pycache__" / "numba_sources.sha1"
 
 

@@ -297,14 +297,17 @@ class FixedIntervals(DistractionSchedule):
         Demand of the task (units of nominal task capacity), >= 0.
     drivers, mode, distracted
         As in ``DistractionSchedule``.
+    task : str, default "phone_call"
+        Kind of the task (what impairs the driver; see ``idmts_env.impairment``).
     """
 
     kind = "fixed"
 
     def __init__(self, intervals: Sequence[Sequence[float]] = ((20.0, 60.0),),
                  demand: float = 0.3, drivers: str | ArrayLike = "all", mode: str = "additive",
-                 distracted: Any = None) -> None:
+                 distracted: Any = None, task: str = "phone_call") -> None:
         super().__init__(drivers, mode, distracted)
+        self.task_names = (str(task),)
         ivs = []
         for k, iv in enumerate(intervals):
             try:
@@ -372,6 +375,7 @@ class StochasticEpisodes(DistractionSchedule):
         if not (scale >= 0 and math.isfinite(scale)):
             raise ValueError(f"demand_scale must be finite and >= 0, got {demand_scale!r}")
         self.tasks = tuple(out)
+        self.task_names = tuple(task.name for task in self.tasks)
         self.demand_scale = scale
         self._streams: list[list[np.random.Generator]] = []
         self._starts: list[list[list[float]]] = []
@@ -428,21 +432,37 @@ class StochasticEpisodes(DistractionSchedule):
         pairs = zip(self._starts[i][j], self._ends[i][j], strict=True)
         return [(a, b) for a, b in pairs if a < until]
 
-    def _task_demand(self, t: float) -> np.ndarray:
-        out = np.zeros(self.n_drivers)
+    def _engaged(self, t: float) -> np.ndarray:
+        """(n_drivers, n_tasks) bool: who is in an episode of which task at ``t`` (s)."""
+        on = np.zeros((self.n_drivers, len(self.tasks)), dtype=bool)
         for i in range(self.n_drivers):
             if not self.mask[i]:
                 continue
-            total = 0.0
-            for j, task in enumerate(self.tasks):
+            for j in range(len(self.tasks)):
                 while self._horizon[i][j] <= t:
                     self._push(i, j, self._horizon[i][j])
-                starts = self._starts[i][j]
-                k = bisect.bisect_right(starts, t) - 1
-                if k >= 0 and t < self._ends[i][j][k]:
-                    total += task.demand
-            out[i] = total * self.demand_scale
-        return out
+                k = bisect.bisect_right(self._starts[i][j], t) - 1
+                on[i, j] = k >= 0 and t < self._ends[i][j][k]
+        return on
+
+    def _task_demand(self, t: float) -> np.ndarray:
+        levels = np.array([task.demand for task in self.tasks])
+        return (self._engaged(t) @ levels) * self.demand_scale
+
+    def active_tasks(self, t: float) -> np.ndarray:
+        """Who does which task at ``t``; columns follow ``task_names`` (see the base class).
+
+        Parameters
+        ----------
+        t : float
+            Time (s).
+
+        Returns
+        -------
+        numpy.ndarray of bool
+            Shape (n_drivers, n_tasks).
+        """
+        return self._engaged(float(t)) & self.mask[:, None]
 
 
 class AgentControlled(DistractionSchedule):
@@ -509,7 +529,7 @@ SCHEDULES: dict[str, type[DistractionSchedule]] = {
 """Schedule classes by config ``type``."""
 _KEYS: dict[str, tuple[str, ...]] = {
     "none": (),
-    "fixed": ("intervals", "demand", "drivers", "mode", "distracted"),
+    "fixed": ("intervals", "demand", "drivers", "mode", "distracted", "task"),
     "stochastic": ("tasks", "drivers", "mode", "distracted", "demand_scale"),
     "agent": ("drivers", "mode", "distracted"),
 }

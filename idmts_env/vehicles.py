@@ -31,7 +31,9 @@ lane change makes the target lane's leader binding), ``task_saturation`` (TS of
 without one), ``ttc`` (s, gap / closing speed; inf when not closing in) and
 ``commanded_acceleration``. ``demand`` (secondary-task demand, units of nominal task capacity) is
 set from outside, e.g. by a distraction schedule; ``DriverVehicle.set_distracted`` switches to a
-distracted parameter set.
+distracted parameter set. After ``DriverVehicle.enable_impairment`` the law acts on what the
+driver perceives while ``impairment`` (an ``idmts_env.impairment.Impairment``, set for the task
+being done) is not None: delayed, noisy, frozen during glances away (``glancing``).
 
 Bound classes: ``population_class`` returns a subclass bound to a population;
 dotted paths ``idmts_env.vehicles.NGSIMIDMTSVehicle`` etc. name the shipped ones, and
@@ -50,9 +52,11 @@ import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
+from .impairment import Impairment, PerceptionPlan
 from .models import S_MIN, DriverParams, law, model_id, model_name
 from .models.laws import desired_gap_scalar, task_saturation_scalar
 from .population import DriverPopulation, check_population, load_population
+from .sim.perception import new_state, perceive_one
 
 
 class DriverVehicle(IDMVehicle):
@@ -83,6 +87,12 @@ class DriverVehicle(IDMVehicle):
         self.gap = math.inf
         self.ttc = math.inf
         self.commanded_acceleration = 0.0
+        self.impairment: Impairment | None = None
+        self.glancing = False
+        self._plan: PerceptionPlan | None = None
+        self._perception: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._k = 0
+        self._dt = 1.0 / 15.0  # highway-env's default simulation frequency until step() runs
         if driver is not None:
             self.set_driver(driver)
 
@@ -228,8 +238,10 @@ class DriverVehicle(IDMVehicle):
         return v
 
     # -- longitudinal law ---------------------------------------------------------------------
-    def _law(self, ego, front) -> tuple[float, int, float, float]:
-        """(acceleration m/s2, regime, gap m, approach rate m/s) of ``ego`` behind ``front``."""
+    def _law(self, ego, front, perceived: bool = False) -> tuple[float, int, float, float]:
+        """(acceleration m/s2, regime, gap m, approach rate m/s) of ``ego`` behind ``front``;
+        with ``perceived`` the law acts on what this impaired driver perceives (true gap and
+        approach rate returned)."""
         if isinstance(ego, DriverVehicle):
             if ego._values is None:
                 ego.driver  # noqa: B018
@@ -256,8 +268,44 @@ class DriverVehicle(IDMVehicle):
                 s = S_MIN
         else:
             s, dv = math.inf, 0.0
-        acc, reg = law(mid, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, cap)
+        if perceived:
+            ps, pv, pdv = self._perceive(s, v, dv)
+            acc, reg = law(mid, ps, pv, pdv, a, b, s0, v0, T, delta, gamma, demand, cap)
+        else:
+            acc, reg = law(mid, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, cap)
         return acc, reg, s, dv
+
+    # -- impairment ---------------------------------------------------------------------------
+    def enable_impairment(self, rng: np.random.Generator) -> None:
+        """Start recording what this driver sees, so that ``impairment`` can act.
+
+        From now on the vehicle keeps a short history of its stimulus (gap, own speed,
+        approach rate to the leader in its lane); whenever ``impairment`` is set (by a
+        distraction controller, each frame, for the task the driver is doing) the law acts on
+        the perceived stimulus of ``idmts_env.impairment`` instead of the true one. Lane
+        changes (MOBIL) and the target lane's leader keep the true stimulus.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            Source of this driver's glance durations and perception errors.
+        """
+        self._plan = PerceptionPlan(1, rng)
+        self._perception = None
+        self._k = 0
+
+    def _perceive(self, s: float, v: float, dv: float) -> tuple[float, float, float]:
+        if self._plan is None:
+            return s, v, dv
+        if self._perception is None:
+            self._perception = new_state(1, self._dt)
+        lag, glancing, xi, rho, gap_cv, rate_sd = self._plan.step([self.impairment], self._dt)
+        hist, frozen, noise = self._perception
+        out = perceive_one(0, self._k, s, v, dv, lag[0], bool(glancing[0]), xi[0, 0], xi[0, 1],
+                           rho[0], gap_cv[0], rate_sd[0], hist, frozen, noise)
+        self._k += 1
+        self.glancing = bool(glancing[0])
+        return out
 
     def acceleration(self, ego_vehicle, front_vehicle=None, rear_vehicle=None) -> float:
         """Acceleration command of ``ego_vehicle`` behind ``front_vehicle``.
@@ -327,7 +375,7 @@ class DriverVehicle(IDMVehicle):
         steering = float(self.steering_control(self.target_lane_index))
         steering = min(max(steering, -self.MAX_STEERING_ANGLE), self.MAX_STEERING_ANGLE)
         front, _ = self.road.neighbour_vehicles(self, self.lane_index)
-        acc, reg, s, dv = self._law(self, front)
+        acc, reg, s, dv = self._law(self, front, perceived=self._plan is not None)
         if self.lane_index != self.target_lane_index:
             front2, _ = self.road.neighbour_vehicles(self, self.target_lane_index)
             acc2, reg2, _, _ = self._law(self, front2)
@@ -351,6 +399,8 @@ class DriverVehicle(IDMVehicle):
         dt : float
             Time step (s).
         """
+        if dt > 0 and self._perception is None:
+            self._dt = float(dt)
         if not self.crashed and dt > 0:
             floor = -max(float(self.speed), 0.0) / dt
             if self.action["acceleration"] < floor:

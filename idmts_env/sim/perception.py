@@ -1,0 +1,127 @@
+"""What an impaired driver perceives: the one compiled implementation of the impairments.
+
+``perceive`` records the true stimulus (gap, own speed, approach rate) of driver ``i`` at step
+``k`` in a ring buffer and returns the perceived one: delayed by ``lag`` steps (linear
+interpolation between steps, the Human Driver Model's delayed stimuli), with the HDM's
+Ornstein-Uhlenbeck estimation errors, and frozen at the last stimulus seen while the driver
+glances away. ``idmts_env.impairment`` documents the model and its defaults and draws the
+per-step inputs (``PerceptionPlan``); ``follow_leader``, the chain and ring kernels and the
+highway-env vehicles all call this function.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+MAX_REACTION_DELAY = 5.0
+"""Largest reaction delay accepted (s); bounds the stimulus history a driver keeps."""
+
+
+def history_length(dt: float) -> int:
+    """Ring-buffer length that holds ``MAX_REACTION_DELAY`` of stimuli at step ``dt``.
+
+    Parameters
+    ----------
+    dt : float
+        Simulation step (s).
+
+    Returns
+    -------
+    int
+        Number of stored steps.
+    """
+    return int(math.ceil(MAX_REACTION_DELAY / dt)) + 3
+
+
+def new_state(n: int, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Empty perception state of ``n`` drivers.
+
+    Parameters
+    ----------
+    n : int
+        Number of drivers.
+    dt : float
+        Simulation step (s).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``hist`` (n, M, 3) stimulus history, ``frozen`` (n, 3) last perceived stimulus and
+        ``noise`` (n, 2) error processes.
+    """
+    return np.zeros((n, history_length(dt), 3)), np.zeros((n, 3)), np.zeros((n, 2))
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def perceive(i, k, s, v, dv, lag, glancing, xi_s, xi_r, rho, gap_cv, rate_sd, hist, frozen,
+             noise):  # pragma: no cover - compiled
+    """Perceived (gap, speed, approach rate) of driver ``i`` at step ``k``.
+
+    Parameters
+    ----------
+    i, k : int
+        Driver index and step number (k counts from 0 for every driver of the state).
+    s, v, dv : float
+        True gap (m), own speed (m/s) and approach rate v - v_leader (m/s) now.
+    lag : float
+        Reaction delay in steps (>= 0; at most the steps recorded so far are used).
+    glancing : bool
+        Whether the driver looks away now (the last perceived stimulus is kept).
+    xi_s, xi_r : float
+        Standard normal draws driving the gap and rate errors this step.
+    rho : float
+        One-step autocorrelation exp(-dt / tau) of the errors.
+    gap_cv : float
+        V_s, log-gap error scale (dimensionless); 0 for none.
+    rate_sd : float
+        sigma_r, error scale of dv / s (1/s); 0 for none.
+    hist, frozen, noise : numpy.ndarray
+        Perception state (see ``new_state``), updated in place.
+
+    Returns
+    -------
+    tuple of float
+        Perceived gap (m), speed (m/s) and approach rate (m/s); the true ones when ``lag`` is
+        0, the driver is not glancing and both error scales are 0.
+    """
+    m_len = hist.shape[1]
+    slot = k % m_len
+    hist[i, slot, 0] = s
+    hist[i, slot, 1] = v
+    hist[i, slot, 2] = dv
+    lag = min(max(lag, 0.0), float(min(k, m_len - 2)))
+    j = int(math.floor(lag))
+    beta = lag - j
+    a0 = (k - j) % m_len
+    ps = hist[i, a0, 0]
+    pv = hist[i, a0, 1]
+    pdv = hist[i, a0, 2]
+    if beta > 0.0:
+        a1 = (k - j - 1) % m_len
+        ps = (1.0 - beta) * ps + beta * hist[i, a1, 0]
+        pv = (1.0 - beta) * pv + beta * hist[i, a1, 1]
+        pdv = (1.0 - beta) * pdv + beta * hist[i, a1, 2]
+    c = math.sqrt(max(1.0 - rho * rho, 0.0))
+    noise[i, 0] = rho * noise[i, 0] + c * xi_s
+    noise[i, 1] = rho * noise[i, 1] + c * xi_r
+    if gap_cv > 0.0:
+        ps = ps * math.exp(gap_cv * noise[i, 0])
+    if rate_sd > 0.0 and math.isfinite(ps):
+        pdv = pdv + ps * rate_sd * noise[i, 1]
+    if glancing:
+        return frozen[i, 0], frozen[i, 1], frozen[i, 2]
+    frozen[i, 0] = ps
+    frozen[i, 1] = pv
+    frozen[i, 2] = pdv
+    return ps, pv, pdv
+
+
+@nb.njit(cache=True)
+def perceive_one(i, k, s, v, dv, lag, glancing, xi_s, xi_r, rho, gap_cv, rate_sd, hist, frozen,
+                 noise):  # pragma: no cover - compiled
+    """``perceive`` callable from Python (one driver, one step); same arguments and result."""
+    return perceive(i, k, s, v, dv, lag, glancing, xi_s, xi_r, rho, gap_cv, rate_sd, hist,
+                    frozen, noise)
