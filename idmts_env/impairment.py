@@ -401,7 +401,7 @@ class PerceptionPlan:
         self.off_road = np.zeros(self.n, bool)
         self.left = np.zeros(self.n)
 
-    def step(self, impairments: Sequence[Impairment | None], dt: float
+    def step(self, impairments: Sequence[Impairment | None], dt: float | np.ndarray
              ) -> tuple[np.ndarray, ...]:
         """Inputs of one step of length ``dt``.
 
@@ -409,8 +409,8 @@ class PerceptionPlan:
         ----------
         impairments : sequence of Impairment or None
             Each driver's impairment now (None: no task, or one that does not impair).
-        dt : float
-            Step (s), > 0.
+        dt : float or numpy.ndarray
+            Step (s), > 0; one per driver or one for all.
 
         Returns
         -------
@@ -420,6 +420,7 @@ class PerceptionPlan:
             (dimensionless) and ``rate_sd`` (1/s), each of length n.
         """
         n = self.n
+        dts = np.broadcast_to(np.asarray(dt, float), (n,))
         lag = np.zeros(n)
         rho = np.ones(n)
         gap_cv = np.zeros(n)
@@ -430,9 +431,10 @@ class PerceptionPlan:
                 self.off_road[i] = False
                 self.left[i] = 0.0
                 continue
-            lag[i] = imp.reaction_delay / dt
+            h = float(dts[i])
+            lag[i] = imp.reaction_delay / h if h > 0 else 0.0
             if imp.noise is not None:
-                rho[i] = math.exp(-dt / imp.noise.correlation_time)
+                rho[i] = math.exp(-h / imp.noise.correlation_time)
                 gap_cv[i] = imp.noise.gap_cv
                 rate_sd[i] = imp.noise.rate_sd
             if imp.glances is None:
@@ -442,7 +444,7 @@ class PerceptionPlan:
             if self.left[i] <= 0.0:  # a task starts with a glance away, then alternates
                 self.off_road[i] = not self.off_road[i]
                 self.left[i] += float(imp.glances.draw(bool(self.off_road[i]), self.rng))
-            self.left[i] -= dt
+            self.left[i] -= h
         return lag, self.off_road.copy(), xi, rho, gap_cv, rate_sd
 
 

@@ -9,8 +9,9 @@ optimiser population over many leader-follower pairs in one call of ``batch_gap_
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numba as nb
 import numpy as np
@@ -19,6 +20,10 @@ from numpy.typing import ArrayLike
 from ..models.laws import kernel_model_id, law
 from ..models.params import FIELDS, DriverParams
 from .integrator import ballistic
+from .perception import new_state, perceive
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..impairment import Impairment
 
 FASTMATH = {"contract", "arcp", "nsz", "afn", "reassoc"}  # no nnan/ninf: inf gaps are legal
 
@@ -83,6 +88,53 @@ def _follow_kernel(model, t, lx, lv, ll, dem, obs, k0, k1, x0, v0,
             else:
                 _follow_step(3, p, k, dt, rear, lv[p, k], dem[p, k], obs[p, k], x, v, A, B, S0,
                              V0, TT, DL, GM, CAP, record, X, V, G, ACC, REG, sse, min_gap)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _follow_impaired_kernel(model, t, lx, lv, ll, dem, n, x0, v0, A, B, S0, V0, TT, DL, GM, CAP,
+                            lag, glance, xi, rho, gcv, rsd, hist, frozen, noise,
+                            X, V, G, ACC, REG):  # pragma: no cover - compiled
+    """Followers acting on perceived stimuli (``perceive``); layout of ``_follow_kernel``
+    with records (P, N, K) and the perception inputs (P, N) shared by a trajectory's drivers."""
+    P, K = A.shape
+    for p in range(P):
+        for j in range(K):
+            i = p * K + j
+            x = x0[p, j]
+            v = v0[p, j]
+            for k in range(n[p]):
+                gap = lx[p, k] - ll[p] - x
+                ps, pv, pdv = perceive(i, k, gap, v, v - lv[p, k], lag[p, k], glance[p, k],
+                                       xi[p, k, 0], xi[p, k, 1], rho[p, k], gcv[p, k],
+                                       rsd[p, k], hist, frozen, noise)
+                acc, reg = law(model, ps, pv, pdv, A[p, j], B[p, j], S0[p, j], V0[p, j],
+                               TT[p, j], DL[p, j], GM[p, j], dem[p, k], CAP[p, j])
+                X[p, k, j] = x
+                V[p, k, j] = v
+                G[p, k, j] = gap
+                ACC[p, k, j] = acc
+                REG[p, k, j] = reg
+                if k + 1 < n[p]:
+                    x, v = ballistic(x, v, acc, t[p, k + 1] - t[p, k])
+
+
+def _perception_inputs(impairment: Impairment, active: np.ndarray, t: np.ndarray, n: np.ndarray,
+                       rng: np.random.Generator) -> tuple[np.ndarray, ...]:
+    """Per-step inputs of ``perceive`` for P trajectories: (P, N) arrays (xi (P, N, 2))."""
+    from ..impairment import PerceptionPlan  # the configuration layer sits above sim
+
+    P, N = active.shape
+    plan = PerceptionPlan(P, rng)
+    out = [np.zeros((P, N)), np.zeros((P, N), bool), np.zeros((P, N, 2)), np.ones((P, N)),
+           np.zeros((P, N)), np.zeros((P, N))]
+    # the history is spaced by the steps before each sample: backward differences
+    dt = np.diff(t, axis=1, prepend=2 * t[:, :1] - t[:, 1:2]) if N > 1 else np.ones((P, 1))
+    dt = np.where(np.isfinite(dt) & (dt > 0), dt, 1.0)
+    for k in range(int(n.max())):
+        step = plan.step([impairment if active[p, k] else None for p in range(P)], dt[:, k])
+        for arr, val in zip(out, step, strict=True):
+            arr[:, k] = val
+    return tuple(out)
 
 
 def _call_kernel(*args: Any) -> None:
@@ -253,6 +305,9 @@ def follow_leader(
     v0: ArrayLike,
     demand: ArrayLike = 0.0,
     n_steps: ArrayLike | None = None,
+    impairment: Impairment | Mapping[str, Any] | str | None = None,
+    impaired: ArrayLike | None = None,
+    seed: int | np.random.Generator | None = 0,
 ) -> Trajectory:
     """Simulate followers behind observed leaders (the one ballistic scheme, v >= 0).
 
@@ -283,6 +338,15 @@ def follow_leader(
         Secondary-task demand over time (units of nominal task capacity), shape (*T, N).
     n_steps : array_like, optional
         Valid samples of each padded trajectory, shape T.
+    impairment : Impairment, mapping or str, optional
+        How the secondary task impairs the drivers while it lasts (``idmts_env.impairment``;
+        a mapping or task kind as ``make_impairment`` reads it). None (default): the drivers
+        perceive the true stimulus.
+    impaired : array_like of bool, optional
+        When the impairment acts, shape (*T, N); default wherever ``demand`` > 0.
+    seed : int or numpy.random.Generator, optional
+        Source of the glance durations and perception errors, drawn per trajectory and shared
+        by its parameter sets (common random numbers).
 
     Returns
     -------
@@ -327,11 +391,28 @@ def follow_leader(
     sse = np.zeros((P, K))
     mg = np.full((P, K), np.inf)
     ll = np.ascontiguousarray(np.broadcast_to(np.asarray(leader_length, float), tshape).reshape(P))
-    _call_kernel(kernel_model_id(model, cols["gamma"]), tt, lxc, np.nan_to_num(lvc), ll, dem, ob,
-                   np.zeros(P, np.int64), n.astype(np.int64), np.ascontiguousarray(x0b),
-                   np.ascontiguousarray(v0b), cols["a"], cols["b"], cols["s0"], cols["v0"],
-                   cols["T"], cols["delta"], cols["gamma"], cols["capacity"],
-                   True, X, V, G, ACC, REG, sse, mg)
+    from ..impairment import make_impairment  # the configuration layer sits above sim
+
+    imp = make_impairment(impairment, "impairment")
+    if imp is not None and imp.impairs:
+        on = dem > 0 if impaired is None else np.broadcast_to(
+            np.asarray(impaired, bool), tshape + (N,)).reshape(P, N)
+        rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        steps = _perception_inputs(imp, on, tt, n, rng)
+        hist, frozen, noise = new_state(P * K, float(np.nanmin(np.diff(tt, axis=1)))
+                                        if N > 1 else 0.1)
+        args = (kernel_model_id(model, cols["gamma"]), tt, lxc, np.nan_to_num(lvc), ll, dem,
+                n.astype(np.int64), np.ascontiguousarray(x0b), np.ascontiguousarray(v0b),
+                *(cols[f] for f in FIELDS), *steps, hist, frozen, noise, X, V, G, ACC, REG)
+        _follow_impaired_kernel(*(np.require(a, requirements=("C", "W"))
+                                  if isinstance(a, np.ndarray) else a for a in args))
+    else:
+            _call_kernel(kernel_model_id(model, cols["gamma"]), tt, lxc, np.nan_to_num(lvc), ll,
+                     dem, ob,
+                     np.zeros(P, np.int64), n.astype(np.int64), np.ascontiguousarray(x0b),
+                     np.ascontiguousarray(v0b), cols["a"], cols["b"], cols["s0"], cols["v0"],
+                     cols["T"], cols["delta"], cols["gamma"], cols["capacity"],
+                     True, X, V, G, ACC, REG, sse, mg)
     inv = np.empty_like(order)
     inv[order] = np.arange(B)
 

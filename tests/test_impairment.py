@@ -1,0 +1,175 @@
+"""Impairment (delayed stimuli, glances away, perception noise) against independent derivations."""
+
+import math
+
+import numpy as np
+import pytest
+from conftest import random_leader, reference_law
+
+from idmts_env.impairment import (
+    TASK_IMPAIRMENTS,
+    GlanceModel,
+    Impairment,
+    PerceptionNoise,
+    PerceptionPlan,
+    impairment_from_config,
+    make_impairment,
+)
+from idmts_env.models import DriverParams, acceleration
+from idmts_env.sim import follow_leader
+from idmts_env.sim.perception import new_state, perceive_one
+
+P = DriverParams(a=1.5, b=2.0, s0=2.0, v0=30.0, T=1.2, delta=0.6, gamma=2.5)
+DT = 0.1
+
+
+def _run(impairment=None, demand=0.3, n=500, leader_seed=0, **kw):
+    t, lx, lv = random_leader(n=n, dt=DT, seed=leader_seed)
+    tr = follow_leader("idmts", P, t, lx, lv, 5.0, lx[0] - 5.0 - 25.0, lv[0], demand=demand,
+                       impairment=impairment, **kw)
+    return t, lx, lv, tr
+
+
+@pytest.mark.parametrize("steps", [1, 3, 7])
+def test_delay_of_k_steps_is_the_law_fed_states_k_steps_earlier(steps):
+    t, lx, lv, tr = _run(Impairment(reaction_delay=steps * DT))
+    dv = tr.v - lv
+    earlier = acceleration("idmts", tr.gap[:-steps], tr.v[:-steps], dv[:-steps], P, 0.3)
+    np.testing.assert_allclose(tr.acc[steps:], earlier, rtol=0, atol=1e-12)
+    # and the delay matters: the undelayed follower drives differently
+    assert np.max(np.abs(_run()[3].gap - tr.gap)) > 0.05
+
+
+def test_fractional_delay_interpolates_between_steps():
+    t, lx, lv, tr = _run(Impairment(reaction_delay=2.5 * DT))
+    dv = tr.v - lv
+    mid = [0.5 * (z[1:-2] + z[:-3]) for z in (tr.gap, tr.v, dv)]  # stimuli 2.5 steps back
+    expect = [reference_law("idmts", s, v, d, P, 0.3) for s, v, d in zip(*mid, strict=True)]
+    np.testing.assert_allclose(tr.acc[3:], expect, rtol=1e-9, atol=1e-9)
+
+
+def test_delayed_follower_matches_an_independent_simulation():
+    # plain Python: HDM delayed stimuli (1.7 steps) with linear interpolation, ballistic update
+    delay = 0.17
+    t, lx, lv, tr = _run(Impairment(reaction_delay=delay), n=300)
+    x, v = lx[0] - 5.0 - 25.0, lv[0]
+    hist = []
+    xs = []
+    for k in range(len(t)):
+        gap = lx[k] - 5.0 - x
+        hist.append((gap, v, v - lv[k]))
+        xs.append(x)
+        lag = min(delay / DT, k)
+        j, beta = int(math.floor(lag)), lag - math.floor(lag)
+        stim = [(1 - beta) * a + (beta * b if beta > 0 else 0.0)
+                for a, b in zip(hist[k - j], hist[max(k - j - 1, 0)], strict=True)]
+        acc = reference_law("idmts", *stim, P, 0.3)
+        if k + 1 < len(t):
+            if v + acc * DT < 0:
+                x, v = x - v * v / (2 * acc), 0.0
+            else:
+                x, v = x + v * DT + 0.5 * acc * DT * DT, v + acc * DT
+    np.testing.assert_allclose(tr.x, xs, rtol=0, atol=1e-8)
+
+
+def test_impairment_is_off_by_default_and_only_during_the_task():
+    base = _run()[3]
+    for off in (None, Impairment(), {"reaction_delay": 0.0}):
+        assert np.array_equal(_run(off)[3].gap, base.gap)
+    demand = np.where(np.arange(500) >= 200, 0.3, 0.0)
+    calm = _run(demand=demand)[3]
+    tr = _run(Impairment(reaction_delay=0.5, glances=GlanceModel()), demand=demand)[3]
+    # the task starts at step 200 (the impaired kernel may round differently at 1e-15)
+    np.testing.assert_allclose(tr.gap[:201], calm.gap[:201], rtol=0, atol=1e-9)
+    assert not np.allclose(tr.gap[200:], calm.gap[200:])
+
+
+def test_glances_hold_the_last_state_seen():
+    glances = GlanceModel(off_mean=1.5, off_sd=0.5, on_mean=1.0, on_sd=0.5)
+    t, lx, lv, tr = _run(Impairment(glances=glances), n=2000)
+    # replay the glance schedule: the same draws as the simulation (seed 0, one trajectory)
+    plan = PerceptionPlan(1, np.random.default_rng(0))
+    looking_away = np.array([plan.step([Impairment(glances=glances)], DT)[1][0]
+                             for _ in range(2000)])
+    assert 0.4 < looking_away.mean() < 0.8  # long-run share off road: 1.5 / 2.5 = 0.6
+    starts = np.flatnonzero(np.diff(looking_away.astype(int)) == 1) + 1
+    assert len(starts) > 20
+    for k0 in starts:
+        k1 = k0
+        while k1 < 1999 and looking_away[k1]:
+            k1 += 1
+        # during a glance the law acts on the stimulus seen just before: a constant command
+        np.testing.assert_allclose(tr.acc[k0:k1], tr.acc[k0 - 1], rtol=0, atol=1e-12)
+    durations = np.diff(np.flatnonzero(np.diff(np.r_[0, looking_away.astype(int), 0]) != 0))
+    assert np.mean(durations[::2]) * DT == pytest.approx(1.5, rel=0.15)
+
+
+def test_perception_noise_is_an_ornstein_uhlenbeck_error_of_the_hdm():
+    noise = PerceptionNoise(gap_cv=0.1, rate_sd=0.01, correlation_time=2.0)
+    imp = Impairment(noise=noise)
+    n = 40000
+    plan = PerceptionPlan(1, np.random.default_rng(3))
+    hist, frozen, state = new_state(1, DT)
+    log_ratio, rate_err = np.empty(n), np.empty(n)
+    for k in range(n):
+        lag, glancing, xi, rho, cv, rs = plan.step([imp], DT)
+        s, _, dv = perceive_one(0, k, 50.0, 20.0, 1.0, lag[0], glancing[0], xi[0, 0], xi[0, 1],
+                                rho[0], cv[0], rs[0], hist, frozen, state)
+        log_ratio[k], rate_err[k] = math.log(s / 50.0), dv - 1.0
+    w = log_ratio / 0.1
+    assert np.std(w) == pytest.approx(1.0, abs=0.1)  # unit-variance process
+    lag_k = int(round(0.5 / DT))
+    corr = np.corrcoef(w[:-lag_k], w[lag_k:])[0, 1]
+    assert corr == pytest.approx(math.exp(-0.5 / 2.0), abs=0.06)  # exp(-lag / tau)
+    # the rate error is s sigma_r w_r with its own, independent process
+    assert np.std(rate_err / (np.exp(log_ratio) * 50.0 * 0.01)) == pytest.approx(1.0, abs=0.1)
+    assert abs(np.corrcoef(w, rate_err)[0, 1]) < 0.1
+
+
+def test_impaired_runs_are_deterministic_per_seed():
+    imp = Impairment(reaction_delay=0.3, glances=GlanceModel(), noise=PerceptionNoise())
+    a, b, c = (_run(imp, seed=s)[3] for s in (1, 1, 2))
+    assert np.array_equal(a.gap, b.gap)
+    assert not np.array_equal(a.gap, c.gap)
+
+
+def test_glances_away_cost_safety_behind_a_braking_leader():
+    # a leader at 20 m/s brakes at 4 m/s2 to a stop after 10 s; the follower looks away from
+    # 9.5 s (off-road glances of about 2 s): it reacts late and must brake harder
+    t = np.arange(0.0, 30.0, DT)
+    lv = np.where(t < 10, 20.0, np.maximum(0.0, 20.0 - 4.0 * (t - 10)))
+    lx = 35.0 + np.concatenate([[0.0], np.cumsum(0.5 * (lv[1:] + lv[:-1]) * DT)])
+    kw = dict(demand=0.3, seed=5)
+    calm = follow_leader("idmts", P, t, lx, lv, 5.0, 0.0, 20.0, **kw)
+    away = follow_leader("idmts", P, t, lx, lv, 5.0, 0.0, 20.0, **kw,
+                         impairment=Impairment(glances=GlanceModel(2.0, 0.5, 0.5, 0.2)),
+                         impaired=(t >= 9.5) & (t < 14.0))
+    assert away.acc.min() < calm.acc.min() - 0.5
+
+
+def test_config_reading_names_what_is_wrong():
+    assert make_impairment("message") == TASK_IMPAIRMENTS["message"]
+    imp = make_impairment({"reaction_delay": 0.4, "glances": "default", "noise": {"gap_cv": 0.2}})
+    assert imp.reaction_delay == 0.4 and imp.glances == GlanceModel()
+    assert imp.noise == PerceptionNoise(gap_cv=0.2)
+    per_task = impairment_from_config({"phone_call": {"reaction_delay": 0.3}, "other": None})
+    assert per_task.of("phone_call").reaction_delay == 0.3 and per_task.of("radio") is None
+    assert impairment_from_config("default").of("message").glances is not None
+    for bad, match in [({"reaction": 0.3}, r"unknown key\(s\) \['reaction'\]"),
+                       ({"reaction_delay": -1}, "reaction_delay must be finite and >= 0"),
+                       ({"reaction_delay": 9.0}, "at most 5.0"),
+                       ({"glances": {"off": 1}}, r"impairment.glances: unknown key"),
+                       ({"noise": {"correlation_time": 0}}, "correlation_time must be"),
+                       ("texting", "unknown task kind 'texting'")]:
+        with pytest.raises(ValueError, match=match):
+            make_impairment(bad)
+    with pytest.raises(ValueError, match="mixes impairment keys"):
+        impairment_from_config({"reaction_delay": 0.3, "phone_call": None})
+
+
+def test_several_tasks_combine_per_driver():
+    cfg = impairment_from_config("default")
+    imps = cfg.of_active(("phone_call", "message"), np.array([[1, 0], [0, 1], [1, 1], [0, 0]]))
+    assert imps[0].glances is None and imps[1].glances is not None
+    assert imps[2].glances is not None and imps[2].reaction_delay == 0.25
+    assert imps[3] is None
