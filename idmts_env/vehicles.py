@@ -92,7 +92,7 @@ class DriverVehicle(IDMVehicle):
         self._plan: PerceptionPlan | None = None
         self._perception: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._k = 0
-        self._dt = 1.0 / 15.0  # highway-env's default simulation frequency until step() runs
+        self._dt = 1.0 / 15.0  # highway-env's default frame; replaced by the first step's dt
         if driver is not None:
             self.set_driver(driver)
 
@@ -295,10 +295,8 @@ class DriverVehicle(IDMVehicle):
         self._k = 0
 
     def _perceive(self, s: float, v: float, dv: float) -> tuple[float, float, float]:
-        if self._plan is None:
+        if self._plan is None or self._perception is None:  # the state starts at the first step
             return s, v, dv
-        if self._perception is None:
-            self._perception = new_state(1, self._dt)
         lag, glancing, xi, rho, gap_cv, rate_sd = self._plan.step([self.impairment], self._dt)
         hist, frozen, noise = self._perception
         out = perceive_one(0, self._k, s, v, dv, lag[0], bool(glancing[0]), xi[0, 0], xi[0, 1],
@@ -399,8 +397,10 @@ class DriverVehicle(IDMVehicle):
         dt : float
             Time step (s).
         """
-        if dt > 0 and self._perception is None:
+        if dt > 0:
             self._dt = float(dt)
+            if self._plan is not None and self._perception is None:
+                self._perception = new_state(1, self._dt)
         if not self.crashed and dt > 0:
             floor = -max(float(self.speed), 0.0) / dt
             if self.action["acceleration"] < floor:

@@ -173,3 +173,33 @@ def test_several_tasks_combine_per_driver():
     assert imps[0].glances is None and imps[1].glances is not None
     assert imps[2].glances is not None and imps[2].reaction_delay == 0.25
     assert imps[3] is None
+
+
+def test_an_impaired_vehicle_acts_on_the_stimulus_of_k_frames_ago():
+    from highway_env.road.road import Road, RoadNetwork
+    from highway_env.vehicle.kinematics import Vehicle
+
+    from idmts_env.vehicles import IDMTSVehicle
+
+    road = Road(network=RoadNetwork.straight_road_network(1, speed_limit=40),
+                np_random=np.random.default_rng(0))
+    lane = road.network.get_lane(("0", "1", 0))
+    follower = IDMTSVehicle(road, lane.position(100.0, 0), 0.0, 18.0, driver=P,
+                            enable_lane_change=False, demand=0.3)
+    leader = Vehicle(road, lane.position(150.0, 0), 0.0, 20.0)
+    road.vehicles += [follower, leader]
+    follower.enable_impairment(np.random.default_rng(1))
+    follower.impairment = Impairment(reaction_delay=4 * DT)
+    stimulus, command = [], []
+    for k in range(150):
+        leader.action = {"steering": 0.0, "acceleration": -1.5 if 40 <= k < 70 else 0.0}
+        road.act()
+        leader.action = {"steering": 0.0, "acceleration": -1.5 if 40 <= k < 70 else 0.0}
+        stimulus.append((follower.gap, follower.speed, follower.speed - leader.speed))
+        command.append(follower.commanded_acceleration)
+        road.step(DT)
+    stim = np.array(stimulus)
+    # the history starts at the first step (frame 1): from frame 5 on the delay is 4 frames
+    earlier = [reference_law("idmts", *stim[k - 4], P, 0.3) for k in range(5, 150)]
+    np.testing.assert_allclose(command[5:], np.clip(earlier, -9.0, 6.0), rtol=1e-9, atol=1e-9)
+    assert follower.impairment is not None and not follower.glancing

@@ -1,4 +1,4 @@
-"""The public names users rely on (DESIGN.md §4) and the `idmts` command line."""
+"""The public names users rely on (README, docs reference) and the `idmts` command line."""
 
 import inspect
 import subprocess

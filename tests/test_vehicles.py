@@ -48,7 +48,7 @@ P = dict(a=1.0, b=1.5, s0=2.0, v0=30.0, T=1.2, gamma=3.0)
 
 
 @pytest.mark.parametrize("delta,demand,expected", [
-    # closed forms at v = 20 m/s (DESIGN.md §6): BAR s = vT / ((1-delta)^(1/gamma) - demand);
+    # closed forms at v = 20 m/s (README, distraction): BAR s = vT / ((1-delta)^(1/gamma) - demand);
     # CFR (IDM+) s = s0 + vT where the BAR term stays positive
     (0.8, 0.0, 24.0 / 0.2 ** (1 / 3)),
     (0.8, 0.3, 24.0 / (0.2 ** (1 / 3) - 0.3)),
