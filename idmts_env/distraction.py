@@ -251,6 +251,24 @@ class DistractionSchedule:
             return np.zeros(self.n_drivers)
         return self.task_demand(t)
 
+    task_names: tuple[str, ...] = ("task",)
+    """Kinds of the schedule's tasks, one per column of ``active_tasks``."""
+
+    def active_tasks(self, t: float) -> np.ndarray:
+        """Who does which task at time ``t`` (the impairments depend on the task kind).
+
+        Parameters
+        ----------
+        t : float
+            Time (s).
+
+        Returns
+        -------
+        numpy.ndarray of bool
+            Shape (n_drivers, len(task_names)).
+        """
+        return self.active(t)[:, None]
+
     def active(self, t: float) -> np.ndarray:
         """Who is engaged in a secondary task at time ``t``.
 

@@ -203,3 +203,60 @@ def test_an_impaired_vehicle_acts_on_the_stimulus_of_k_frames_ago():
     earlier = [reference_law("idmts", *stim[k - 4], P, 0.3) for k in range(5, 150)]
     np.testing.assert_allclose(command[5:], np.clip(earlier, -9.0, 6.0), rtol=1e-9, atol=1e-9)
     assert follower.impairment is not None and not follower.glancing
+
+
+def test_chain_and_follow_leader_share_one_impaired_driver():
+    from idmts_env.sim import Chain
+
+    imp = Impairment(reaction_delay=0.23, glances=GlanceModel(), noise=PerceptionNoise())
+    t, lx, lv = random_leader(n=400, dt=DT, seed=4)
+    x0 = lx[0] - 5.0 - 20.0
+    tr = follow_leader("idmts", P, t, lx, lv, 5.0, x0, lv[0], demand=0.3, impairment=imp,
+                       seed=9)
+    chain = Chain("idmts", P, [x0], [lv[0]], 5.0, impairment=imp, seed=9)
+    xs = []
+    for k in range(len(t)):
+        xs.append(chain.state.x[0])
+        chain.step(DT if k + 1 < len(t) else 0.0, 0.3, head_rear=lx[k] - 5.0, head_v=lv[k])
+    np.testing.assert_allclose(xs, tr.x, rtol=0, atol=1e-9)
+
+
+def _ring(impairment, start=60.0, seed=0, steps=60):
+    import gymnasium as gym
+
+    import idmts_env  # noqa: F401 - registers the ids
+
+    env = gym.make("idmts/platoon-v0", config={
+        "n_vehicles": 12, "ring_length": 200.0, "warmup": 0.0, "duration": 60.0,
+        "distraction": {"type": "fixed", "intervals": [[start, 1e9]], "demand": 0.3,
+                        "task": "message"}, "impairment": impairment})
+    obs, info = env.reset(seed=seed)
+    out, impaired = [obs], []
+    for _ in range(steps):
+        obs, _, term, trunc, info = env.step(np.zeros(1, np.float32))
+        out.append(obs)
+        impaired.append(info["impaired"])
+    return np.array(out), np.array(impaired)
+
+
+def test_ring_environment_with_impaired_drivers():
+    import gymnasium as gym
+    from gymnasium.utils.env_checker import check_env
+
+    calm, _ = _ring(None, start=20.0)
+    # configured, but no task in the episode: the same ring, bit for bit
+    assert np.array_equal(_ring(None, start=1e8)[0], _ring("default", start=1e8)[0])
+    hit, impaired = _ring("default", start=20.0)
+    assert impaired[:35].max() == 0 and impaired[45:].min() == 12  # every driver has the task
+    assert not np.allclose(hit, calm)
+    again, _ = _ring("default", start=20.0)
+    assert np.array_equal(hit, again)
+    env = gym.make("idmts/platoon-v0", config={
+        "distraction": {"type": "fixed", "intervals": [[1.0, 50.0]], "demand": 0.3},
+        "impairment": {"reaction_delay": 0.3, "noise": "default"}})
+    check_env(env.unwrapped, skip_render_check=True)
+    with pytest.raises(ValueError, match="needs a config\\['distraction'\\]"):
+        gym.make("idmts/platoon-v0", config={"impairment": "default"})
+    with pytest.raises(ValueError, match=r"config\['impairment'\]: unknown key"):
+        gym.make("idmts/platoon-v0", config={"distraction": "none",
+                                             "impairment": {"delay": 0.3}})

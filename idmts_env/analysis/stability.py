@@ -52,6 +52,11 @@ def _platoon_kernel(model, v_e, s_e, n_steps, dt, amp, sigma, t_peak, length,
     acc = np.empty(N)
     gap = np.empty(N)
     reg = np.empty(N, np.int64)
+    # unimpaired drivers: the perception arguments of chain_step are not read
+    lag, gcv, rsd, rho = np.zeros(N), np.zeros(N), np.zeros(N), np.ones(N)
+    glance = np.zeros(N, np.bool_)
+    xi, frozen, noise, hist = np.zeros((N, 2)), np.zeros((N, 3)), np.zeros((N, 2)), np.zeros(
+        (N, 1, 3))
     for k in range(K):
         for i in range(N):
             x[i] = -length - s_e[k] - i * (s_e[k] + length)
@@ -70,7 +75,8 @@ def _platoon_kernel(model, v_e, s_e, n_steps, dt, amp, sigma, t_peak, length,
             if step == n_steps[k]:
                 break
             chain_step(model, x, v, lens, 0.0, hx - length, hv, dem, ov, dt,
-                       A[k], B[k], S0[k], V0[k], TT[k], DL[k], GM[k], CAP[k], acc, reg, gap)
+                       A[k], B[k], S0[k], V0[k], TT[k], DL[k], GM[k], CAP[k], acc, reg, gap,
+                       -1, lag, glance, xi, rho, gcv, rsd, hist, frozen, noise)
             u1 = (t + dt - t_peak[k]) / sigma[k]
             hv1 = v_e[k] - amp * math.exp(-0.5 * u1 * u1)
             hx += 0.5 * (hv + hv1) * dt

@@ -57,6 +57,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from ..impairment import PerceptionPlan, impairment_from_config
 from ..models import FIELDS, IDMTS, DriverParams, equilibrium_speed, model_id, model_name
 from ..sim.chain import (
     RING_STAT_NAMES,
@@ -71,8 +72,10 @@ from ..sim.chain import (
     RS_SUM_SPEED,
     RS_SUM_STD,
     advance_ring,
+    no_perception,
     observe_ring,
 )
+from ..sim.perception import new_state
 from .common import (
     SHARE_KEYS,
     Baseline,
@@ -114,7 +117,10 @@ class PlatoonEnv(gym.Env):
     fields set on every driver after sampling, e.g. ``{"delta": 0.8}``), ``distraction`` (None, a
     ``make_schedule`` config dict or a ``DistractionSchedule``; additive demand, and in
     "switch"/"both" mode distracted drivers take the schedule's distracted parameter set),
-    ``controlled_vehicle`` (index or None for an all-human ring whose actions are ignored), ``dt``
+    ``impairment`` (None; ``"default"`` or a config that
+    ``idmts_env.impairment.impairment_from_config`` reads: how the schedule's tasks impair the
+    drivers while they last), ``controlled_vehicle`` (index or None for an all-human ring whose
+    actions are ignored), ``dt``
     (s, 0.1), ``action_repeat`` (5), ``duration`` (s under control, 300), ``warmup`` (s, 60),
     ``initial_jitter`` (m, uniform position noise, 1), ``initial_speed`` (m/s; None = equilibrium
     speed of each driver at the mean gap), ``max_accel`` / ``max_decel`` (m/s2, action range, 1.5 /
@@ -189,6 +195,7 @@ class PlatoonEnv(gym.Env):
             "population": None,
             "driver_overrides": None,
             "distraction": None,
+            "impairment": None,
             "controlled_vehicle": 0,
             "dt": 0.1,
             "action_repeat": 5,
@@ -316,6 +323,10 @@ class PlatoonEnv(gym.Env):
         self._population = self._drivers(cfg["population"], "config['population']")
         self._schedule = (None if cfg["distraction"] is None
                           else schedule_from_config(cfg, "distraction"))
+        self._impairment = impairment_from_config(cfg["impairment"], "config['impairment']")
+        if self._impairment is not None and self._schedule is None:
+            raise ValueError("config['impairment'] acts while a task lasts: it needs a "
+                             "config['distraction'] schedule")
         self._distracted = None
         if self._schedule is not None and self._schedule.switches:
             self._distracted = self._drivers(self._schedule.distracted,
@@ -403,6 +414,14 @@ class PlatoonEnv(gym.Env):
         self._t = 0.0
         self._steps = 0
         self._last_acc = 0.0
+        self._perception = no_perception(n, self.action_repeat)
+        self._plan = None
+        self._k = -1
+        if self._impairment is not None:  # its own stream: the unimpaired draws stay the same
+            self._plan = PerceptionPlan(n, rng.spawn(1)[0])
+            self._perception = (*self._perception[:6], *new_state(n, self.dt))
+            self._k = 0
+        self.n_impaired = 0
         self._ep = {"collisions": 0, "hard_braking": 0}
         self._stats[:] = 0.0
         self._stats[RS_MIN_GAP] = self._stats[RS_MIN_TTC] = np.inf
@@ -430,11 +449,21 @@ class PlatoonEnv(gym.Env):
                 active = self._schedule.active(self._t)
                 np.copyto(self._P, np.where(active, self._P_distracted, self._P_normal))
         ctrl = self.controlled if control else -1
+        perception = self._perception
+        if self._plan is not None:
+            imps = self._impairment.of_active(self._schedule.task_names,
+                                              self._schedule.active_tasks(self._t))
+            self.n_impaired = sum(imp is not None for imp in imps)
+            steps = [self._plan.step(imps, self.dt) for _ in range(n_sub)]
+            perception = (*(np.stack([st[j] for st in steps]) for j in range(6)),
+                          *self._perception[6:])
         advance_ring(self._model, self._x, self._v, self._len, self.ring_length, self._dem,
-                 self._ov, self.dt, n_sub, self._P, self._acc, self._reg, self._gap,
-                 self._vs, ctrl, cmd, self._safe, self.config["max_decel"],
-                 self.config["hard_braking"], self._hb,
-                 self._coll, self._stats)
+                     self._ov, self.dt, n_sub, self._P, self._acc, self._reg, self._gap,
+                     self._vs, ctrl, cmd, self._safe, self.config["max_decel"],
+                     self.config["hard_braking"], self._hb, self._coll, self._stats,
+                     self._k, *perception)
+        if self._k >= 0:
+            self._k += n_sub
         self._t += n_sub * self.dt
         self._ep["collisions"] += int(self._stats[RS_COLLISIONS])
         self._ep["hard_braking"] += int(self._stats[RS_HARD_BRAKING])
@@ -587,6 +616,7 @@ class PlatoonEnv(gym.Env):
             "episode_collisions": self._ep["collisions"],
             "episode_hard_braking": self._ep["hard_braking"],
             "ego_speed": float(v[max(self.controlled, 0)]),
+            "impaired": int(self.n_impaired),
             "ego_gap": self._ego_gap(),
             "ego_acc": float(self._acc[max(self.controlled, 0)]),
         }

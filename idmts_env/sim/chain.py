@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numba as nb
 import numpy as np
@@ -19,11 +20,37 @@ from ..models.laws import law, model_id
 from ..models.params import DriverParams
 from .follow import FASTMATH
 from .integrator import ballistic
+from .perception import new_state, perceive
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..impairment import Impairment
+
+
+def no_perception(n: int, n_sub: int = 1) -> tuple[np.ndarray, ...]:
+    """Perception arguments of ``chain_step`` / ``advance_ring`` for unimpaired vehicles.
+
+    Parameters
+    ----------
+    n : int
+        Number of vehicles.
+    n_sub : int, default 1
+        Leading dimension of the per-step inputs (``advance_ring``'s sub-steps).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        lag, glance, xi, rho, gcv, rsd (shape (n_sub, n), xi (n_sub, n, 2)) and empty
+        hist, frozen, noise; with a step number < 0 none is read.
+    """
+    z = np.zeros((n_sub, n))
+    return (z, np.zeros((n_sub, n), np.bool_), np.zeros((n_sub, n, 2)), z + 1.0, z, z,
+            np.zeros((n, 1, 3)), np.zeros((n, 3)), np.zeros((n, 2)))
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def chain_step(model, x, v, length, ring_length, head_rear, head_v, dem, override, dt,
-               A, B, S0, V0, TT, DL, GM, CAP, acc_out, reg_out, gap_out):  # pragma: no cover
+               A, B, S0, V0, TT, DL, GM, CAP, acc_out, reg_out, gap_out,
+               k, lag, glance, xi, rho, gcv, rsd, hist, frozen, noise):  # pragma: no cover
     """Advance every vehicle of a chain by one ballistic step, in place.
 
     Parameters
@@ -47,6 +74,13 @@ def chain_step(model, x, v, length, ring_length, head_rear, head_v, dem, overrid
         capacity (dimensionless).
     acc_out, reg_out, gap_out : numpy.ndarray
         Output accelerations (m/s2), regimes and gaps (m) at the start of the step.
+    k : int
+        Step number of the perception state; < 0: no impairment (the other perception
+        arguments are then not read, see ``NO_PERCEPTION``).
+    lag, glance, xi, rho, gcv, rsd : numpy.ndarray
+        Per-vehicle inputs of ``idmts_env.sim.perception.perceive`` for this step.
+    hist, frozen, noise : numpy.ndarray
+        Perception state of the vehicles (``new_state``), updated in place.
     """
     n = x.shape[0]
     for i in range(n):
@@ -61,8 +95,14 @@ def chain_step(model, x, v, length, ring_length, head_rear, head_v, dem, overrid
             rear = x[i - 1] - length[i - 1]
             vl = v[i - 1]
         gap = rear - x[i]
-        acc, reg = law(model, gap, v[i], v[i] - vl, A[i], B[i], S0[i], V0[i], TT[i], DL[i],
-                       GM[i], dem[i], CAP[i])
+        if k >= 0:
+            ps, pv, pdv = perceive(i, k, gap, v[i], v[i] - vl, lag[i], glance[i], xi[i, 0],
+                                   xi[i, 1], rho[i], gcv[i], rsd[i], hist, frozen, noise)
+            acc, reg = law(model, ps, pv, pdv, A[i], B[i], S0[i], V0[i], TT[i], DL[i], GM[i],
+                           dem[i], CAP[i])
+        else:
+            acc, reg = law(model, gap, v[i], v[i] - vl, A[i], B[i], S0[i], V0[i], TT[i], DL[i],
+                           GM[i], dem[i], CAP[i])
         if not np.isnan(override[i]):
             acc = override[i]
         acc_out[i] = acc
@@ -88,7 +128,8 @@ vehicle's last acceleration (m/s2), vehicle-steps in contact and human vehicle-s
 @nb.njit(cache=True, error_model="numpy")
 def advance_ring(model, x, v, length, ring_length, dem, override, dt, n_sub, P, acc, reg, gap,
                  vs, ctrl, cmd, safe, b_safe, hb_thr, hb_state, coll_state,
-                 stats):  # pragma: no cover - compiled
+                 stats, k0, lag, glance, xi, rho, gcv, rsd, hist, frozen,
+                 noise):  # pragma: no cover - compiled
     """Advance a ring by ``n_sub`` steps of ``chain_step`` and accumulate statistics.
 
     ``stats`` (see ``RING_STAT_NAMES``) is reset here; its entries refer to the state at
@@ -131,12 +172,18 @@ def advance_ring(model, x, v, length, ring_length, dem, override, dt, n_sub, P, 
         Per-vehicle flags (int): braking hard / in contact at the last step.
     stats : numpy.ndarray
         Output statistics, shape (len(RING_STAT_NAMES),).
+    k0 : int
+        Perception step number at the first sub-step; < 0: no impairment.
+    lag, glance, xi, rho, gcv, rsd : numpy.ndarray
+        Perception inputs of each sub-step, shape (n_sub, N) (xi (n_sub, N, 2)).
+    hist, frozen, noise : numpy.ndarray
+        Perception state of the vehicles, updated in place.
     """
     n = x.shape[0]
     stats[:] = 0.0
     stats[RS_MIN_GAP] = np.inf
     stats[RS_MIN_TTC] = np.inf
-    for _ in range(n_sub):
+    for sub in range(n_sub):
         if ctrl >= 0:
             u = cmd
             if safe > 0:
@@ -163,8 +210,16 @@ def advance_ring(model, x, v, length, ring_length, dem, override, dt, n_sub, P, 
         var = max(sv2 / n - m * m, 0.0)
         stats[RS_SUM_SPEED] += m
         stats[RS_SUM_STD] += math.sqrt(var)
-        chain_step(model, x, v, length, ring_length, np.inf, 0.0, dem, override, dt,
-                   P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], acc, reg, gap)
+        if k0 >= 0:
+            chain_step(model, x, v, length, ring_length, np.inf, 0.0, dem, override, dt,
+                       P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], acc, reg, gap,
+                       k0 + sub, lag[sub], glance[sub], xi[sub], rho[sub], gcv[sub], rsd[sub],
+                       hist, frozen, noise)
+        else:
+            chain_step(model, x, v, length, ring_length, np.inf, 0.0, dem, override, dt,
+                       P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], acc, reg, gap,
+                       -1, lag[0], glance[0], xi[0], rho[0], gcv[0], rsd[0], hist, frozen,
+                       noise)
         # gap/acc/reg (and vs) are those at the start of the step
         for i in range(n):
             g = gap[i]
@@ -303,7 +358,9 @@ class Chain:
     """
 
     def __init__(self, model: str, params: DriverParams, x: ArrayLike, v: ArrayLike,
-                 length: ArrayLike = 5.0, ring_length: float = 0.0) -> None:
+                 length: ArrayLike = 5.0, ring_length: float = 0.0,
+                 impairment: Impairment | None = None,
+                 seed: int | np.random.Generator | None = 0) -> None:
         x = np.array(x, dtype=float)
         n = x.shape[0]
         self.model = model_id(model)
@@ -318,6 +375,15 @@ class Chain:
         self.state = ChainState(x=x, v=vv, length=np.array(np.broadcast_to(length, (n,)), float),
                                 gap=np.zeros(n), acc=np.zeros(n), regime=np.zeros(n, np.int64))
         self._nan = np.full(n, np.nan)
+        self._none = tuple(a[0] for a in no_perception(n)[:6]) + no_perception(n)[6:]
+        self.impairment = impairment if impairment is not None and impairment.impairs else None
+        self._k = 0
+        self._perception: tuple[np.ndarray, ...] | None = None
+        if self.impairment is not None:
+            from ..impairment import PerceptionPlan  # the configuration layer sits above sim
+
+            rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+            self._plan = PerceptionPlan(n, rng)
 
     def set_params(self, params: DriverParams) -> None:
         """Replace the drivers' parameters.
@@ -331,7 +397,8 @@ class Chain:
         self._cols = params.arrays((self.n,))
 
     def step(self, dt: float, demand: ArrayLike = 0.0, override: ArrayLike | None = None,
-             head_rear: float = np.inf, head_v: float = 0.0) -> ChainState:
+             head_rear: float = np.inf, head_v: float = 0.0,
+             impaired: ArrayLike | None = None) -> ChainState:
         """Advance the chain by one step.
 
         Parameters
@@ -346,6 +413,9 @@ class Chain:
             Rear position of the platoon's head vehicle (m).
         head_v : float
             Speed of the head vehicle (m/s).
+        impaired : ArrayLike of bool, optional
+            Which drivers the chain's ``impairment`` acts on now; default those with
+            demand > 0.
 
         Returns
         -------
@@ -357,9 +427,20 @@ class Chain:
         dem = np.ascontiguousarray(np.broadcast_to(np.asarray(demand, float), (self.n,)))
         ov = self._nan if override is None else np.ascontiguousarray(
             np.broadcast_to(np.asarray(override, float), (self.n,)))
+        k, perception = -1, self._none
+        if self.impairment is not None:
+            if self._perception is None:
+                self._perception = new_state(self.n, dt if dt > 0 else 0.1)
+            on = dem > 0 if impaired is None else np.broadcast_to(
+                np.asarray(impaired, bool), (self.n,))
+            inputs = self._plan.step([self.impairment if a else None for a in on],
+                                     dt if dt > 0 else 0.1)
+            perception = (*inputs, *self._perception)
+            k = self._k
+            self._k += 1
         chain_step(self.model, s.x, s.v, s.length, self.ring_length, float(head_rear),
                    float(head_v), dem, ov, float(dt), c["a"], c["b"], c["s0"], c["v0"], c["T"],
-                   c["delta"], c["gamma"], c["capacity"], s.acc, s.regime, s.gap)
+                   c["delta"], c["gamma"], c["capacity"], s.acc, s.regime, s.gap, k, *perception)
         return s
 
 
