@@ -366,6 +366,11 @@ def impairment_from_config(value: Any, where: str = "impairment") -> TaskImpairm
                          f"mapping of task kinds, got {value!r}")
     if set(value) <= set(_KEYS):
         return TaskImpairments({}, make_impairment(value, where))
+    scalars = sorted(k for k, v in value.items()
+                     if not (v is None or isinstance(v, (Mapping, str, bool, Impairment))))
+    if scalars:
+        raise ValueError(f"{where}: unknown key(s) {scalars}; impairment keys are {list(_KEYS)},"
+                         " or map task kinds to impairments")
     by_task = {}
     other = None
     for task, spec in value.items():
