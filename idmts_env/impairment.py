@@ -366,8 +366,8 @@ def impairment_from_config(value: Any, where: str = "impairment") -> TaskImpairm
                          f"mapping of task kinds, got {value!r}")
     if set(value) <= set(_KEYS):
         return TaskImpairments({}, make_impairment(value, where))
-    scalars = sorted(k for k, v in value.items()
-                     if not (v is None or isinstance(v, (Mapping, str, bool, Impairment))))
+    scalars = sorted(k for k, v in value.items() if k not in _KEYS and not (
+        v is None or isinstance(v, (Mapping, str, bool, Impairment))))
     if scalars:
         raise ValueError(f"{where}: unknown key(s) {scalars}; impairment keys are {list(_KEYS)},"
                          " or map task kinds to impairments")
