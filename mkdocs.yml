@@ -89,6 +89,7 @@ nav:
       - idmts_env.vehicles: reference/vehicles.md
       - idmts_env.population: reference/population.md
       - idmts_env.distraction: reference/distraction.md
+      - idmts_env.impairment: reference/impairment.md
       - idmts_env.envs: reference/envs.md
       - idmts_env.calibration: reference/calibration.md
       - idmts_env.rl: reference/rl.md
