@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..distraction import DistractionSchedule, make_schedule
+from ..impairment import TaskImpairments
 from ..models import REGIME_NAMES, DriverParams
 from ..population import DriverPopulation, check_population, load_population
 
@@ -401,15 +402,21 @@ class TrafficDistraction:
     population : DriverPopulation or None
         The vehicles' population: when given, normal and distracted drivers are redrawn as
         quantile-coupled pairs (``paired_drivers``).
+    impairment : TaskImpairments or None
+        How each task kind impairs the drivers (``idmts_env.impairment``); None: no
+        impairment. Each vehicle then gets its own generator, spawned from ``rng``.
     """
 
     def __init__(self, schedule: DistractionSchedule, vehicles: list[DriverVehicle],
-                 rng: np.random.Generator, population: DriverPopulation | None = None) -> None:
-        from ..vehicles import load_population
-
+                 rng: np.random.Generator, population: DriverPopulation | None = None,
+                 impairment: TaskImpairments | None = None) -> None:
         self.schedule = schedule
         self.vehicles = vehicles
+        self.impairment = impairment
         schedule.reset(len(vehicles), rng)
+        if impairment is not None:
+            for v, child in zip(vehicles, rng.spawn(len(vehicles)), strict=True):
+                v.enable_impairment(child)
         if schedule.switches and vehicles:
             dist = schedule.distracted
             if isinstance(dist, DriverParams):
@@ -428,6 +435,8 @@ class TrafficDistraction:
                 for i, v in enumerate(vehicles):
                     v.set_driver(normal[i], dparams[i])
         self.n_distracted = 0
+        self.n_impaired = 0
+        self.n_glancing = 0
 
     def apply(self, t: float) -> None:
         """Set the vehicles' demand and parameter sets for a time.
@@ -451,6 +460,66 @@ class TrafficDistraction:
             else:
                 n += demand[i] > 0
         self.n_distracted = int(n)
+        if self.impairment is not None:
+            names, active = active_task_kinds(sched, t)
+            imps = self.impairment.of_active(names, active)
+            for v, imp in zip(self.vehicles, imps, strict=True):
+                v.impairment = imp
+            self.n_impaired = sum(imp is not None for imp in imps)
+            self.n_glancing = sum(bool(v.glancing) for v in self.vehicles)
+
+    def replace(self, i: int, vehicle: DriverVehicle, rng: np.random.Generator) -> None:
+        """Give schedule index ``i`` to another vehicle (one spawned after reset).
+
+        The vehicle gets its own impairment generator (spawned from ``rng``) when impairment
+        is on, and in switch modes a distracted parameter set drawn from the schedule's.
+
+        Parameters
+        ----------
+        i : int
+            Schedule index, ``0 <= i < len(vehicles)``.
+        vehicle : DriverVehicle
+            The vehicle taking it.
+        rng : numpy.random.Generator
+            Generator of the draws.
+        """
+        self.vehicles[i] = vehicle
+        if self.impairment is not None:
+            vehicle.enable_impairment(rng.spawn(1)[0])
+        if self.schedule.switches:
+            dist = self.schedule.distracted
+            if isinstance(dist, DriverParams):
+                dparams = dist[i % len(dist)] if dist.shape else dist
+            else:
+                dparams = load_population(dist).sample(1, rng)[0]
+            vehicle.set_driver(vehicle.normal_driver, dparams)
+
+
+def active_task_kinds(schedule: DistractionSchedule, t: float
+                      ) -> tuple[tuple[str, ...], np.ndarray]:
+    """The task kinds of a schedule and who does which at a time.
+
+    Parameters
+    ----------
+    schedule : DistractionSchedule
+        A reset schedule.
+    t : float
+        Time (s).
+
+    Returns
+    -------
+    names : tuple of str
+        Task kinds (``schedule.task_names``; ``("other",)`` for a schedule without kinds).
+    active : numpy.ndarray of bool
+        Shape (n_drivers, len(names)). A schedule without ``active_tasks`` gives its
+        ``active(t)`` for each kind.
+    """
+    names = tuple(getattr(schedule, "task_names", ("other",)))
+    per_kind = getattr(schedule, "active_tasks", None)
+    if per_kind is not None:
+        return names, np.asarray(per_kind(t), bool).reshape(schedule.n_drivers, len(names))
+    active = np.asarray(schedule.active(t), bool).reshape(-1, 1)
+    return names, np.repeat(active, len(names), axis=1)
 
 
 class SafetyMetrics:
@@ -592,6 +661,6 @@ def ttc_to_front(vehicle: Any) -> float:
 
 
 __all__ = ["INFO_KEYS", "SHARE_KEYS", "Baseline", "CheckedConfig", "ConstantPolicy", "Policy",
-           "SafetyMetrics", "TrafficDistraction", "check_keys", "check_traffic_config",
-           "integer", "number", "paired_drivers", "population_from_config",
+           "SafetyMetrics", "TrafficDistraction", "active_task_kinds", "check_keys",
+           "check_traffic_config", "integer", "number", "paired_drivers", "population_from_config",
            "resolve_population", "schedule_from_config", "ttc_to_front"]
