@@ -1,18 +1,22 @@
 """``idmts/highway-v0``: highway-env's multi-lane highway with IDMTS traffic.
 
-The agent drives the ego vehicle exactly as in ``highway-v0`` (any highway-env action and
-observation type; default DiscreteMetaAction and Kinematics; highway-env's reward). The other
-vehicles are ``IDMTSVehicle`` drivers (IDM+ drivers for an ``idm+``
-population) drawn from ``config["population"]`` (a name under ``configs/populations``, a path
-or a mapping of the population layout), with the distraction schedule ``config["distraction"]``
-(see ``idmts_env.distraction.make_schedule``; schedule index i = the i-th traffic vehicle
-in spawn order) applied at every simulation frame.
+A thin composition: highway-env's ``HighwayEnv`` (``highway-v0``) wrapped in
+``idmts_env.wrappers.IDMTSTraffic``. The agent drives the ego vehicle exactly as in
+``highway-v0`` (any highway-env action and observation type; default DiscreteMetaAction and
+Kinematics; highway-env's reward). The other vehicles are ``IDMTSVehicle`` drivers (IDM+
+drivers for an ``idm+`` population) drawn from ``config["population"]`` (a name under
+``configs/populations``, a path or a mapping of the population layout), with the distraction
+schedule ``config["distraction"]`` (see ``idmts_env.distraction.make_schedule``; schedule
+index i = the i-th traffic vehicle in spawn order) and the task impairment
+``config["impairment"]`` (see ``idmts_env.impairment.impairment_from_config``) applied at every
+simulation frame.
 
 ``info`` (after ``reset`` and ``step``) holds highway-env's keys and the keys of
 ``envs.common.INFO_KEYS``, over the simulation frames of the step and all vehicles (``min_ttc``
 includes the ego; the hard-braking threshold is ``config["hard_braking"]``, m/s2), plus
 ``mean_task_saturation`` (dimensionless), ``hard_braking_frames`` (vehicle-frames below the
-threshold), ``episode_min_ttc`` (s) and ``distracted`` (drivers on a secondary task now, count).
+threshold), ``episode_min_ttc`` (s), ``distracted``, ``impaired`` and ``glancing`` (traffic
+drivers on a secondary task, with impaired perception, glancing away now; counts).
 
 Defaults differ from ``highway-v0`` to keep it fast: 3 lanes, 20 vehicles, 10 Hz simulation.
 Unknown config keys raise ``ValueError`` naming them.
@@ -20,37 +24,34 @@ Unknown config keys raise ``ValueError`` naming them.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
+import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from highway_env import utils
 from highway_env.envs.highway_env import HighwayEnv
 
-from ..distraction import NoDistraction
-from ..vehicles import DriverVehicle
+from ..impairment import impairment_from_config
 from .common import (
     Baseline,
-    CheckedConfig,
     ConstantPolicy,
-    SafetyMetrics,
     TrafficDistraction,
+    check_keys,
     check_traffic_config,
     number,
     population_from_config,
     schedule_from_config,
-    ttc_to_front,
 )
 
 
-def keep_lane(env: HighwayEnv) -> ConstantPolicy:
+def keep_lane(env: Any) -> ConstantPolicy:
     """The keep-lane baseline: always the IDLE meta-action.
 
     Parameters
     ----------
-    env : HighwayEnv
+    env : IDMTSHighwayEnv or highway_env.envs.common.abstract.AbstractEnv
         The unwrapped environment (its action type gives the IDLE index).
 
     Returns
@@ -68,14 +69,115 @@ def keep_lane(env: HighwayEnv) -> ConstantPolicy:
     return ConstantPolicy(np.zeros(space.shape, space.dtype))
 
 
-class IDMTSHighwayEnv(CheckedConfig, HighwayEnv):
+class ComposedHighwayEnv(gym.Env):
+    """Base of the environments composed of wrappers over highway-env's ``HighwayEnv``.
+
+    Checks the config (unknown keys rejected by name), builds ``HighwayEnv`` from the
+    highway-env keys and ``_compose`` wraps it. The environment is its own ``unwrapped``;
+    ``reset``, ``step``, ``render`` and ``close`` go to the wrapper chain, and attributes it
+    lacks (``road``, ``vehicle``, ``controlled_vehicles``, ``action_type``, ``time``, ...) are
+    read from the inner ``HighwayEnv``.
+
+    Parameters
+    ----------
+    config : dict or None
+        Keys merged over ``default_config()``.
+    render_mode : str or None
+        highway-env's render modes.
+
+    Raises
+    ------
+    ValueError
+        For an unknown key or an invalid value, naming it.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = dict(HighwayEnv.metadata)
+
+    def __init__(self, config: dict | None = None, render_mode: str | None = None) -> None:
+        check_keys(config, self.default_config(), type(self).__name__)
+        self.config = self.default_config()
+        if config:
+            self.config.update(config)
+        self.render_mode = render_mode
+        self._validate()
+        inner = {key: self.config[key] for key in HighwayEnv.default_config()}
+        inner["other_vehicles_type"] = self._traffic_path
+        self.highway = HighwayEnv(config=inner, render_mode=render_mode)
+        self.wrapped = self._compose(self.highway)
+        self.observation_space = self.wrapped.observation_space
+        self.action_space = self.wrapped.action_space
+
+    @classmethod
+    def default_config(cls) -> dict:  # pragma: no cover - overridden
+        """The default configuration (a fresh dict)."""
+        return HighwayEnv.default_config()
+
+    def _validate(self) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def _compose(self, env: gym.Env) -> gym.Env:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("__") or name in ("highway", "wrapped"):
+            raise AttributeError(name)
+        return getattr(self.highway, name)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[Any, dict[str, Any]]:
+        """Reset the scene.
+
+        Parameters
+        ----------
+        seed : int or None
+            Seed of the scene's generator (traffic, drivers, schedules, tasks).
+        options : dict or None
+            Passed to highway-env.
+
+        Returns
+        -------
+        observation : Any
+            The observation.
+        info : dict
+            The info (module docstring).
+        """
+        super().reset(seed=seed)
+        return self.wrapped.reset(seed=seed, options=options)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """Simulate one policy period.
+
+        Parameters
+        ----------
+        action : Any
+            An element of ``action_space``.
+
+        Returns
+        -------
+        tuple
+            ``(observation, reward, terminated, truncated, info)``.
+        """
+        return self.wrapped.step(action)
+
+    def render(self) -> Any:
+        """Render with highway-env's viewer (``render_mode``)."""
+        return self.wrapped.render()
+
+    def close(self) -> None:
+        """Close the viewer."""
+        self.wrapped.close()
+
+
+class IDMTSHighwayEnv(ComposedHighwayEnv):
     """Multi-lane highway whose traffic are IDMTS drivers from a population, optionally distracted.
 
-    Constructed as highway-env's environments (``config``, a dict or None, and ``render_mode``),
-    e.g. ``gym.make("idmts/highway-v0", config={...})``; ``config`` is merged over
+    ``IDMTSTraffic`` over highway-env's ``HighwayEnv``. Constructed as highway-env's
+    environments (``config``, a dict or None, and ``render_mode``), e.g.
+    ``gym.make("idmts/highway-v0", config={...})``; ``config`` is merged over
     ``default_config``: highway-v0's keys plus ``population``, ``distraction`` (a
-    ``make_schedule`` config, a ``DistractionSchedule`` or None) and ``hard_braking`` (m/s2,
-    negative); ``other_vehicles_type`` None binds the IDMTS (or IDM+) class to ``population``.
+    ``make_schedule`` config, a ``DistractionSchedule`` or None), ``impairment`` (an
+    ``impairment_from_config`` value, None: off) and ``hard_braking`` (m/s2, negative);
+    ``other_vehicles_type`` None binds the IDMTS (or IDM+) class to ``population``.
 
     Raises
     ------
@@ -103,10 +205,11 @@ class IDMTSHighwayEnv(CheckedConfig, HighwayEnv):
         dict
             A fresh dict.
         """
-        config = super().default_config()
+        config = HighwayEnv.default_config()
         utils.update_config(config, {
             "population": "ngsim_i80",
             "distraction": None,
+            "impairment": None,
             "hard_braking": -3.0,  # m/s2
             "other_vehicles_type": None,  # None: IDMTS/IDM+ class bound to "population"
             "lanes_count": 3,
@@ -120,63 +223,21 @@ class IDMTSHighwayEnv(CheckedConfig, HighwayEnv):
         cfg = self.config
         self._population = population_from_config(cfg)
         self._schedule = schedule_from_config(cfg)
+        self._impairment = impairment_from_config(cfg["impairment"], "config['impairment']")
         self._hard_braking = number(cfg, "hard_braking", high=0.0)
         self._traffic_path = check_traffic_config(
             cfg, self._population, ("vehicles_count", "lanes_count", "controlled_vehicles",
                                     "simulation_frequency", "policy_frequency"))
 
-    # -- scene --------------------------------------------------------------------------------
-    def _create_vehicles(self) -> None:
-        original = self.config["other_vehicles_type"]
-        self.config["other_vehicles_type"] = self._traffic_path
-        try:
-            super()._create_vehicles()
-        finally:
-            self.config["other_vehicles_type"] = original
-        self._start_traffic()
+    def _compose(self, env: gym.Env) -> gym.Env:
+        from ..wrappers import IDMTSTraffic
 
-    def _traffic(self) -> list[DriverVehicle]:
-        controlled = {id(v) for v in self.controlled_vehicles}
-        return [v for v in self.road.vehicles
-                if isinstance(v, DriverVehicle) and id(v) not in controlled]
-
-    def _start_traffic(self) -> None:
-        traffic = self._traffic()
-        bound = self.config["other_vehicles_type"] is None
-        self._distraction = TrafficDistraction(
-            self._schedule if traffic else NoDistraction(), traffic, self.np_random,
-            population=self._population if bound else None)
-        self._distraction.apply(0.0)
-        self._metrics = SafetyMetrics(self._hard_braking)
-        self._step_info = self._metrics.end(self.road.vehicles)
+        cfg = self.config
+        return IDMTSTraffic(env, population=cfg["population"], distraction=self._schedule,
+                            impairment=self._impairment, hard_braking=self._hard_braking,
+                            other_vehicles_type=cfg["other_vehicles_type"])
 
     @property
     def distraction(self) -> TrafficDistraction:
         """The schedule applied to the traffic and the vehicles it drives."""
-        return self._distraction
-
-    # -- dynamics -----------------------------------------------------------------------------
-    def _simulate(self, action: Any = None) -> None:
-        freq = self.config["simulation_frequency"]
-        frames = int(freq // self.config["policy_frequency"])
-        self._metrics.begin()
-        for frame in range(frames):
-            if action is not None and not self.config["manual_control"] \
-                    and self.steps % frames == 0:
-                self.action_type.act(action)
-            self._distraction.apply(self.steps / freq)
-            self.road.act()
-            self.road.step(1 / freq)
-            self.steps += 1
-            ego_ttc = ttc_to_front(self.vehicle) if self.vehicle is not None else math.inf
-            self._metrics.frame(self.road.vehicles, ego_ttc)
-            if frame < frames - 1:
-                self._automatic_rendering()
-        self.enable_auto_render = False
-        self._step_info = self._metrics.end()
-
-    def _info(self, obs: Any, action: Any = None) -> dict:
-        info = super()._info(obs, action)
-        info.update(self._step_info)
-        info["distracted"] = self._distraction.n_distracted
-        return info
+        return self.wrapped.distraction
