@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import write_ngsim_raw
 
 from idmts_env.calibration.data import (
     FT,
@@ -107,42 +108,9 @@ def test_feet_warning_with_evidence(tmp_path):
         load_pairs(_write(tmp_path, d))
 
 
-def _ngsim_raw(tmp_path, header=True):
-    """Vehicle 1 leads 2 for 70 s then 2 changes lane; 3 (a truck) follows 1 later; 4 follows 2
-    for 30 s only. Feet and ft/s, 10 Hz."""
-    rows = []
-    frames = np.arange(1, 1001)
-    def add(vid, fr, y, v, lane, prec, cls=2, length=15.0):
-        for f, yy, vv, ln, pr in zip(fr, y, v, lane, prec, strict=True):
-            rows.append(dict(Vehicle_ID=vid, Frame_ID=f, Local_Y=yy, v_Vel=vv, v_Length=length,
-                             v_Class=cls, Lane_ID=ln, Preceding=pr))
-    v1 = np.full(1000, 30.0)
-    y1 = 200.0 + 3.0 * np.arange(1000)
-    add(1, frames, y1, v1, [2] * 1000, [0] * 1000)
-    lane2 = np.where(frames <= 700, 2, 3)
-    add(2, frames, y1 - 60.0, np.full(1000, 30.0) + np.where(frames == 1, 20.0, 0.0), lane2,
-        np.where(frames <= 700, 1, 0))
-    add(3, frames[100:], y1[100:] - 200.0, v1[100:], [2] * 900, [1] * 900, cls=3, length=40.0)
-    add(4, frames[:300], y1[:300] - 150.0, v1[:300], [2] * 300, [2] * 300)
-    df = pd.DataFrame(rows)
-    p = tmp_path / ("raw.csv" if header else "raw.txt")
-    if header:
-        df.to_csv(p, index=False)
-    else:
-        full = pd.DataFrame({"Vehicle_ID": df.Vehicle_ID, "Frame_ID": df.Frame_ID,
-                             "Total_Frames": 1000, "Global_Time": 0, "Local_X": 10.0,
-                             "Local_Y": df.Local_Y, "Global_X": 0, "Global_Y": 0,
-                             "v_Length": df.v_Length, "v_Width": 6.0, "v_Class": df.v_Class,
-                             "v_Vel": df.v_Vel, "v_Acc": 0.0, "Lane_ID": df.Lane_ID,
-                             "Preceding": df.Preceding, "Following": 0, "Space_Headway": 0,
-                             "Time_Headway": 0})
-        full.to_csv(p, sep=" ", header=False, index=False)
-    return p
-
-
 @pytest.mark.parametrize("header", [True, False])
 def test_ngsim_raw_extraction_filters(tmp_path, header):
-    p = _ngsim_raw(tmp_path, header)
+    p = write_ngsim_raw(tmp_path, header)
     pairs = extract_ngsim_pairs(p)
     # only 1 -> 2 survives: 3 is a truck, 4 follows for 30 s only, 2's lane change ends the pair
     assert pairs.pair_id.nunique() == 1

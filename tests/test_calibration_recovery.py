@@ -10,6 +10,7 @@ identifiable here (the follower never gets near its desired speed) and is not ch
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import oscillating_leader
 
 from idmts_env.calibration.data import load_pairs
 from idmts_env.calibration.pipeline import (
@@ -27,21 +28,11 @@ TRUTH = {
 }
 
 
-def leader(seed, duration=90.0, dt=0.1):
-    rng = np.random.default_rng(seed)
-    t = np.arange(0.0, duration + 1e-9, dt)
-    v = 11 + 7 * np.sin(2 * np.pi * t / 40 + rng.uniform(0, 6)) \
-        + 2 * np.sin(2 * np.pi * t / 13 + rng.uniform(0, 6))
-    v = np.clip(v, 0.0, None)
-    x = 40.0 + np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt)])
-    return t, x, v
-
-
 def synthetic(model, p, seeds=(1, 2), noise=0.0):
     rows, regimes = [], []
     rng = np.random.default_rng(99)
     for i, s in enumerate(seeds):
-        t, lx, lv = leader(s)
+        t, lx, lv = oscillating_leader(s)
         tr = follow_leader(model, p, t, lx, lv, 4.5, lx[0] - 4.5 - 12.0, lv[0])
         assert not tr.collided
         regimes.append(tr.regime)

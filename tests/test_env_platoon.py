@@ -6,6 +6,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import phone_call
 from gymnasium.utils.env_checker import check_env
 
 import idmts_env  # noqa: F401  (registers the ids)
@@ -125,8 +126,7 @@ def _phone_call(delta: float) -> dict[str, float]:
         "n_vehicles": 10, "ring_length": 400.0, "controlled_vehicle": None, "warmup": 0.0,
         "duration": 300.0, "initial_jitter": 0.0,
         "population": {"delta": delta, "T": 1.2, "v0": 30.0, "gamma": 3.0},
-        "distraction": {"type": "fixed", "intervals": [[t2, t4]], "demand": 0.3,
-                        "drivers": "all"}})
+        "distraction": phone_call(t2, t4, demand=0.3)})
     env.reset(seed=0)
     rec = {}
     while True:
@@ -279,7 +279,7 @@ def test_reward_terms_closed_form_on_a_constructed_state():
 ])
 def test_extreme_valid_params_keep_observations_finite(params):
     env = PlatoonEnv(population=params, warmup=5.0, initial_speed=0.0, duration=20.0,
-                     distraction={"type": "fixed", "intervals": [[0, 10]], "demand": 5.0})
+                     distraction=phone_call(0, 10, demand=5.0))
     env.reset(seed=2)
     rng = np.random.default_rng(0)
     for _ in range(40):

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import random_leader, reference_law
+from conftest import phone_call, random_leader, reference_law
 
 from idmts_env.impairment import (
     TASK_IMPAIRMENTS,
@@ -252,7 +252,7 @@ def test_ring_environment_with_impaired_drivers():
     again, _ = _ring("default", start=20.0)
     assert np.array_equal(hit, again)
     env = gym.make("idmts/platoon-v0", config={
-        "distraction": {"type": "fixed", "intervals": [[1.0, 50.0]], "demand": 0.3},
+        "distraction": phone_call(1.0, 50.0),
         "impairment": {"reaction_delay": 0.3, "noise": "default"}})
     check_env(env.unwrapped, skip_render_check=True)
     with pytest.raises(ValueError, match="needs a config\\['distraction'\\]"):

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import random_leader
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -18,19 +19,6 @@ from idmts_env.sim import (
 )
 
 P = DriverParams(a=1.5, b=2.0, s0=2.0, v0=30.0, T=1.2, delta=0.6, gamma=2.5)
-
-
-def _leader(n=400, dt=0.1, seed=0):
-    rng = np.random.default_rng(seed)
-    t = np.arange(n) * dt
-    acc = np.repeat(rng.uniform(-2.5, 1.5, n // 40 + 1), 40)[:n]
-    v = np.empty(n)
-    x = np.empty(n)
-    x[0], v[0] = 40.0, 12.0
-    for k in range(n - 1):
-        v[k + 1] = max(0.0, v[k] + acc[k] * dt)
-        x[k + 1] = x[k] + 0.5 * (v[k] + v[k + 1]) * dt
-    return t, x, v
 
 
 def _reference(model, p, t, lx, lv, ll, x0, v0, demand=0.0):
@@ -59,7 +47,7 @@ def test_ballistic_exact_stop():
 
 @pytest.mark.parametrize("model", ["idm", "idm+", "idmts"])
 def test_follow_leader_matches_reference(model):
-    t, lx, lv = _leader()
+    t, lx, lv = random_leader()
     tr = follow_leader(model, P, t, lx, lv, 4.5, 0.0, 10.0)
     xs, gaps = _reference(model, P, t, lx, lv, 4.5, 0.0, 10.0)
     np.testing.assert_allclose(tr.x, xs, rtol=0, atol=1e-8)
@@ -69,8 +57,8 @@ def test_follow_leader_matches_reference(model):
 
 
 def test_batch_over_params_and_unequal_trajectories():
-    t, lx, lv = _leader(400, seed=1)
-    t2, lx2, lv2 = _leader(250, seed=2)
+    t, lx, lv = random_leader(400, seed=1)
+    t2, lx2, lv2 = random_leader(250, seed=2)
     pk = P.replace(delta=np.array([0.1, 0.5, 0.85]), T=np.array([0.8, 1.2, 1.6]))
     # (K,) parameter sets on one leader: one row each
     tr = follow_leader("idmts", pk, t, lx, lv, 4.5, 0.0, 10.0)
@@ -94,7 +82,7 @@ def test_batch_over_params_and_unequal_trajectories():
 
 
 def test_batch_gap_sse_equals_rmse_of_recorded_runs():
-    t, lx, lv = _leader(300, seed=3)
+    t, lx, lv = random_leader(300, seed=3)
     obs = lx - 4.5 - (lx[0] - 4.5 - 25.0) - np.cumsum(np.r_[0, np.diff(lx)]) * 0.97
     rng = np.random.default_rng(0)
     K = 7
@@ -116,7 +104,7 @@ def test_batch_gap_sse_equals_rmse_of_recorded_runs():
 
 
 def test_batch_gap_sse_reads_1d_start_state_per_trajectory_even_when_p_equals_k():
-    legs = [_leader(200, seed=s) for s in (5, 6)]
+    legs = [random_leader(200, seed=s) for s in (5, 6)]
     t = np.stack([g[0] for g in legs])
     lx = np.stack([g[1] for g in legs])
     lv = np.stack([g[2] for g in legs])
@@ -155,7 +143,7 @@ def test_collision_is_reported_not_hidden():
 def test_no_nan_or_inf_for_any_valid_parameters(a, b, s0, v0, T, delta, gamma, cap, demand,
                                                 seed, v_init, gap0, model):
     p = DriverParams(a=a, b=b, s0=s0, v0=v0, T=T, delta=delta, gamma=gamma, capacity=cap)
-    t, lx, lv = _leader(200, seed=seed)
+    t, lx, lv = random_leader(200, seed=seed)
     tr = follow_leader(model, p, t, lx, lv, 4.5, lx[0] - 4.5 - gap0, v_init, demand=demand)
     for arr in (tr.x, tr.v, tr.gap, tr.acc):
         assert np.all(np.isfinite(arr))
@@ -177,7 +165,7 @@ def test_ring_at_equilibrium_stays_there_and_matches_law():
 
 
 def test_platoon_follower_equals_follow_leader():
-    t, lx, lv = _leader(300, seed=4)
+    t, lx, lv = random_leader(300, seed=4)
     x0 = np.array([lx[0] - 4.5 - 20.0, lx[0] - 4.5 - 45.0])
     run = simulate_platoon("idmts", P, lx, lv, 4.5, x0, [10.0, 10.0], dt=0.1, length=5.0)
     tr = follow_leader("idmts", P, t, lx, lv, 4.5, x0[0], 10.0)
@@ -188,7 +176,7 @@ def test_platoon_follower_equals_follow_leader():
 
 
 def test_integer_gamma_kernel_path_equals_general_power():
-    t, lx, lv = _leader(300, seed=7)
+    t, lx, lv = random_leader(300, seed=7)
     obs = lx - 4.5 - 20.0
     gam = np.array([1.0, 2.0, 3.0, 4.0])
     base = {f: np.full(4, getattr(P, f)) for f in ("a", "b", "s0", "v0", "T")}
