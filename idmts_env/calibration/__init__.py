@@ -30,6 +30,7 @@ if TYPE_CHECKING:
         numeric_columns,
         read_ngsim,
     )
+    from .data_command import describe_pairs
     from .paper import PAPER_TABLE5, PAPER_TABLES, paper_mean_params
     from .pipeline import (
         PARAM_COLUMNS,
@@ -63,6 +64,7 @@ _HOMES: dict[str, tuple[str, ...]] = {
     "baselines": ("differential_evolution",),
     "data": ("SAMPLE_PATH", "DataError", "PairBatch", "extract_ngsim_pairs", "is_ngsim_raw",
              "load_any", "load_ngsim_pairs", "load_pairs", "numeric_columns", "read_ngsim"),
+    "data_command": ("describe_pairs",),
     "paper": ("PAPER_TABLE5", "PAPER_TABLES", "paper_mean_params"),
     "pipeline": ("PARAM_COLUMNS", "RESULT_COLUMNS", "GapObjective", "bounds_for", "calibrate",
                  "calibrate_chunk", "model_fields", "pair_seeds", "params_matrix",
@@ -80,7 +82,7 @@ __all__ = [
     "CalibrationSettings", "DataError", "GAMMA_MODES", "GapObjective", "METHODS",
     "OptimizeResult", "PAPER_TABLE5", "PAPER_TABLES", "PARAM_COLUMNS", "POLISH_METHODS",
     "PairBatch", "RESULT_COLUMNS", "RUN_DEFAULTS", "SAMPLE_PATH", "bounds_for", "calibrate",
-    "calibrate_chunk", "child_seeds", "differential_evolution", "driver_split",
+    "calibrate_chunk", "child_seeds", "describe_pairs", "differential_evolution", "driver_split",
     "extract_ngsim_pairs", "idmts_vs_idmplus", "is_ngsim_raw", "load_any", "load_ngsim_pairs",
     "load_pairs", "minimize", "model_fields", "numeric_columns", "pair_seeds",
     "paper_mean_params", "params_matrix", "pattern_polish", "population_dict",
