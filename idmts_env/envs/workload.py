@@ -1,6 +1,8 @@
 """``idmts/distraction-v0``: an in-vehicle workload manager for an IDMTS driver.
 
-The ego vehicle is an ``IDMTSVehicle`` (its own IDMTS longitudinal law
+A thin composition: ``idmts_env.wrappers.WorkloadControl`` (the ego alone, observation
+replaced) over ``idmts_env.wrappers.IDMTSTraffic`` (metrics over the ego) over highway-env's
+``HighwayEnv``. The ego vehicle is an ``IDMTSVehicle`` (its own IDMTS longitudinal law
 and MOBIL lane changes) in highway-env traffic on a multi-lane highway. Secondary tasks (phone
 calls, messages) arrive at random (Poisson, ``task_rate`` per s) and wait in a queue of at most
 ``max_pending`` tasks; a task not delivered within ``max_wait`` s expires. At every agent step
@@ -9,7 +11,8 @@ now (1) or hold (0). A delivered task occupies the driver for its duration (draw
 lognormal with the task's mean and sd): its demand adds to the driver's task demand
 (``mode: additive``, Table 1 / Eq. 1 of the paper) and/or the driver switches to a distracted
 parameter set (``mode: switch``; ``distracted_population``, quantile-coupled to the driver's
-own draw).
+own draw); with ``impairment`` the task's kind (phone call, message) also impairs the
+driver's perception.
 
 Reward per agent step (``[c]`` is 1 where ``c`` holds during the step, else 0):
 
@@ -37,55 +40,43 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from highway_env import utils
 from highway_env.envs.highway_env import HighwayEnv
-from highway_env.vehicle.kinematics import Vehicle
 from numpy.typing import ArrayLike
 
-from ..distraction import MODES, Task
+from ..distraction import MODES
+from ..impairment import impairment_from_config
 from ..models import FIELDS, IDMTS, DriverParams, model_name
-from ..vehicles import IDMTSVehicle
+from ..wrappers import DEFAULT_TASKS, WORKLOAD_OBS_NAMES, parse_tasks
 from .common import (
     Baseline,
-    CheckedConfig,
     ConstantPolicy,
-    SafetyMetrics,
     check_traffic_config,
     number,
-    paired_drivers,
     population_from_config,
 )
+from .highway import ComposedHighwayEnv
 
-OBS_NAMES: tuple[str, ...] = ("speed", "gap", "approach_rate", "task_saturation", "inv_ttc",
-                              "demand", "queue_fill", "pending_demand", "pending_wait",
-                              "task_remaining")
-"""Components of the observation, in order."""
+OBS_NAMES: tuple[str, ...] = WORKLOAD_OBS_NAMES
+"""Components of the observation, in order (``idmts_env.wrappers.WORKLOAD_OBS_NAMES``)."""
 TS_INDEX = OBS_NAMES.index("task_saturation")
 QUEUE_INDEX = OBS_NAMES.index("queue_fill")
 
-DEFAULT_TASKS = (
-    {"name": "phone_call", "demand": 0.3, "mean_duration": 20.0, "sd_duration": 10.0,
-     "share": 0.5},
-    {"name": "message", "demand": 0.5, "mean_duration": 5.0, "sd_duration": 2.0, "share": 0.5},
-)
-"""Task kinds (demand in units of nominal task capacity, durations in s, share of arrivals).
-Durations are shortened from naturalistic phone calls (mean 92.7 s) to fit 60 s episodes."""
-_TASK_KEYS = ("name", "demand", "mean_duration", "sd_duration", "share")
 
-
-class DistractionEnv(CheckedConfig, HighwayEnv):
+class DistractionEnv(ComposedHighwayEnv):
     """Decide when to deliver secondary tasks to an IDMTS driver in highway traffic.
 
-    Constructed as highway-env's environments (``config``, a dict or None, and ``render_mode``),
+    ``WorkloadControl`` over ``IDMTSTraffic`` over highway-env's ``HighwayEnv``. Constructed as
+    highway-env's environments (``config``, a dict or None, and ``render_mode``),
     e.g. ``gym.make("idmts/distraction-v0", config={...})``; ``config`` is merged over
     ``default_config``: highway-v0's keys plus ``population`` (traffic drivers),
     ``ego_population``, ``ego_driver`` (DriverParams fields overriding the ego's draw),
     ``tasks`` (like ``DEFAULT_TASKS``), ``task_rate`` (1/s), ``max_pending``, ``max_wait`` (s),
-    ``mode`` ("additive" | "switch" | "both"), ``distracted_population``, the reward weights
-    (module docstring), ``ttc_threshold`` (s), ``hard_braking`` (m/s2, negative) and
-    ``terminate_on_collision``.
+    ``mode`` ("additive" | "switch" | "both"), ``distracted_population``, ``impairment``, the
+    reward weights (module docstring), ``ttc_threshold`` (s), ``hard_braking`` (m/s2,
+    negative) and ``terminate_on_collision``.
 
     Raises
     ------
@@ -117,7 +108,7 @@ class DistractionEnv(CheckedConfig, HighwayEnv):
         dict
             A fresh dict.
         """
-        config = super().default_config()
+        config = HighwayEnv.default_config()
         utils.update_config(config, {
             "population": "ngsim_i80",        # traffic drivers
             "other_vehicles_type": None,      # None: IDMTS class bound to "population"
@@ -129,6 +120,7 @@ class DistractionEnv(CheckedConfig, HighwayEnv):
             "max_wait": 30.0,                 # s
             "mode": "additive",               # additive | switch | both
             "distracted_population": "simulator_distracted_idmts",
+            "impairment": None,               # impairment_from_config value; None: off
             "delivery_reward": 1.0,
             "ttc_threshold": 2.0,             # s
             "ttc_penalty": 1.0,
@@ -165,34 +157,8 @@ class DistractionEnv(CheckedConfig, HighwayEnv):
             probe = DriverParams(**{**self._ego_population.sample(1, np.random.default_rng(0))[0]
                                     .to_dict(), **ego})
             del probe
-        tasks = cfg["tasks"]
-        if not isinstance(tasks, (list, tuple)) or not tasks:
-            raise ValueError("config['tasks'] must be a non-empty list of task mappings")
-        self._tasks: list[Task] = []
-        shares = []
-        for k, t in enumerate(tasks):
-            if not isinstance(t, Mapping):
-                raise ValueError(f"config['tasks'][{k}] must be a mapping")
-            bad = sorted(set(t) - set(_TASK_KEYS))
-            if bad:
-                raise ValueError(f"config['tasks'][{k}]: unknown key(s) {bad}; allowed "
-                                 f"{list(_TASK_KEYS)}")
-            missing = [key for key in ("demand", "mean_duration") if key not in t]
-            if missing:
-                raise ValueError(f"config['tasks'][{k}]: missing {missing}")
-            share = number(t, "share", low=0.0) if "share" in t else 1.0
-            try:
-                self._tasks.append(Task(name=str(t.get("name", f"task{k}")), exposure=1.0,
-                                        rate=1.0, mean_duration=float(t["mean_duration"]),
-                                        sd_duration=t.get("sd_duration"),
-                                        demand=float(t["demand"])))
-            except (TypeError, ValueError) as exc:
-                raise ValueError(f"config['tasks'][{k}]: {exc}") from None
-            shares.append(share)
-        total = sum(shares)
-        if not total > 0:
-            raise ValueError("config['tasks']: shares must not all be zero")
-        self._shares = np.array(shares) / total
+        self._tasks, self._shares = parse_tasks(cfg["tasks"], "config['tasks']")
+        self._impairment = impairment_from_config(cfg["impairment"], "config['impairment']")
         self._rate = number(cfg, "task_rate", low=0.0)
         mp = cfg["max_pending"]
         if isinstance(mp, bool) or not isinstance(mp, int) or mp < 1:
@@ -209,67 +175,29 @@ class DistractionEnv(CheckedConfig, HighwayEnv):
             cfg, self._population, ("vehicles_count", "lanes_count", "simulation_frequency",
                                     "policy_frequency"))
 
-    # -- spaces -------------------------------------------------------------------------------
-    def define_spaces(self) -> None:
-        """Set the observation space (``Box`` over ``OBS_NAMES``) and ``Discrete(2)`` actions."""
-        self.observation_type = _Observer(self)
-        self.action_type = None
-        self.observation_space = spaces.Box(-10.0, 10.0, shape=(len(OBS_NAMES),),
-                                            dtype=np.float32)
-        self.action_space = spaces.Discrete(2)
+    def _compose(self, env: gym.Env) -> gym.Env:
+        from ..wrappers import IDMTSTraffic, WorkloadControl
 
-    # -- scene --------------------------------------------------------------------------------
-    def _create_vehicles(self) -> None:
         cfg = self.config
-        road = self.road
-        rng = self.np_random
-        base = Vehicle.create_random(road, speed=25.0, lane_id=cfg["initial_lane_id"],
-                                     spacing=cfg["ego_spacing"])
-        normal, distracted = paired_drivers(self._ego_population, self._distracted_population,
-                                            1, rng)
-        normal = normal[0]
-        if cfg["ego_driver"]:
-            normal = normal.replace(**cfg["ego_driver"])
-        ego = IDMTSVehicle(road, base.position, base.heading, base.speed)
-        ego.set_driver(normal, distracted[0] if distracted is not None else None)
-        self.controlled_vehicles = [ego]
-        road.vehicles.append(ego)
-        traffic_cls = utils.class_from_path(self._traffic_path)
-        for _ in range(cfg["vehicles_count"]):
-            v = traffic_cls.create_random(road, spacing=1 / cfg["vehicles_density"])
-            v.randomize_behavior()
-            road.vehicles.append(v)
-        self._pending: list[tuple[float, int, float]] = []  # (arrival time, task, duration)
-        self._active: list[tuple[float, int]] = []  # (end time, task)
-        self._metrics = SafetyMetrics(self._hard_braking)
-        self._ep = {"delivered": 0, "expired": 0, "arrived": 0}
-        self._sim_time = 0.0
-        self._apply_tasks()
-        self._last = {"delivered": 0, "expired": 0, "arrived": 0, "reward_terms": {}}
-        self._last.update(self._metrics.end([ego]))
-
-    # -- tasks --------------------------------------------------------------------------------
-    def _draw_task(self, t: float) -> None:
-        k = int(self.np_random.choice(len(self._tasks), p=self._shares))
-        mu, sigma = self._tasks[k].lognormal
-        self._pending.append((t, k, float(self.np_random.lognormal(mu, sigma))))
-
-    def _apply_tasks(self) -> None:
-        ego = self.vehicle
-        t = self._sim_time
-        self._active = [(end, k) for end, k in self._active if end > t]
-        demand = sum(self._tasks[k].demand for _, k in self._active)
-        mode = self.config["mode"]
-        ego.demand = float(demand) if mode != "switch" else 0.0
-        if mode != "additive":
-            ego.set_distracted(bool(self._active))
+        traffic = IDMTSTraffic(env, population=cfg["population"], hard_braking=self._hard_braking,
+                               other_vehicles_type=cfg["other_vehicles_type"], metrics="ego")
+        return WorkloadControl(
+            traffic, drivers="ego", tasks=cfg["tasks"], task_rate=self._rate,
+            max_pending=cfg["max_pending"], max_wait=self._max_wait, mode=cfg["mode"],
+            distracted_population=self._distracted_population,
+            ego_population=self._ego_population, ego_driver=cfg["ego_driver"],
+            impairment=self._impairment, delivery_reward=cfg["delivery_reward"],
+            ttc_threshold=self._ttc_threshold, ttc_penalty=cfg["ttc_penalty"],
+            hard_braking=self._hard_braking, hard_braking_penalty=cfg["hard_braking_penalty"],
+            collision_penalty=cfg["collision_penalty"], expiry_penalty=cfg["expiry_penalty"],
+            env_reward=0.0, terminate_on_collision=bool(cfg["terminate_on_collision"]),
+            observation="replace")
 
     @property
     def current_demand(self) -> float:
         """Demand of the tasks the driver is busy with now (units of nominal task capacity)."""
-        return float(sum(self._tasks[k].demand for _, k in self._active))
+        return self.wrapped.current_demand(0)
 
-    # -- stepping -----------------------------------------------------------------------------
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
         """Deliver the oldest pending task or hold, then simulate one policy period.
 
@@ -293,7 +221,8 @@ class DistractionEnv(CheckedConfig, HighwayEnv):
             ``expired``, ``arrived`` (tasks, count), ``reward_terms`` (dict of str to float),
             ``speed`` (m/s), ``action``, ``regime``, ``task_saturation`` (dimensionless),
             ``demand`` (units of nominal task capacity), ``pending`` (count) and
-            ``episode_delivered``, ``episode_expired``, ``episode_arrived``.
+            ``episode_delivered``, ``episode_expired``, ``episode_arrived``; the traffic
+            counts ``distracted``, ``impaired`` and ``glancing`` of ``IDMTSTraffic``.
 
         Raises
         ------
@@ -302,118 +231,14 @@ class DistractionEnv(CheckedConfig, HighwayEnv):
         ValueError
             For an action other than 0 or 1.
         """
-        if self.road is None or self.vehicle is None:
+        if self.highway.road is None or self.highway.vehicle is None:
             raise RuntimeError("call reset() before step()")
         a = int(np.asarray(action).reshape(-1)[0]) if np.ndim(action) else int(action)
         if a not in (0, 1):
             raise ValueError(f"action must be 0 (hold) or 1 (deliver), got {action!r}")
-        cfg = self.config
-        freq = cfg["simulation_frequency"]
-        frames = int(freq // cfg["policy_frequency"])
-        dt = 1.0 / freq
-        self.time += 1 / cfg["policy_frequency"]
-        delivered = expired = arrived = 0
-        if a == 1 and self._pending:
-            _, k, dur = self._pending.pop(0)
-            self._active.append((self._sim_time + dur, k))
-            delivered = 1
-        self._metrics.begin()
-        ego = self.vehicle
-        for frame in range(frames):
-            self._apply_tasks()
-            self.road.act()
-            self.road.step(dt)
-            self.steps += 1
-            self._sim_time = self.steps * dt
-            self._metrics.frame([ego])
-            t = self._sim_time
-            n_before = len(self._pending)
-            self._pending = [p for p in self._pending if t - p[0] < self._max_wait]
-            expired += n_before - len(self._pending)
-            if self._rate > 0 and self.np_random.random() < 1.0 - math.exp(-self._rate * dt):
-                arrived += 1
-                if len(self._pending) < cfg["max_pending"]:
-                    self._draw_task(t)
-                else:
-                    expired += 1
-            if frame < frames - 1:
-                self._automatic_rendering()
-        self._apply_tasks()
-        self.enable_auto_render = False
-        m = self._metrics.end()
-        crashed = bool(ego.crashed)
-        terms = {
-            "delivery": cfg["delivery_reward"] * delivered,
-            "ttc": -cfg["ttc_penalty"] * float(m["min_ttc"] < self._ttc_threshold),
-            "hard_braking": -cfg["hard_braking_penalty"] * float(m["hard_braking_frames"] > 0),
-            "collision": -cfg["collision_penalty"] * float(m["collisions"] > 0),
-            "expiry": -cfg["expiry_penalty"] * expired,
-        }
-        reward = float(sum(terms.values()))
-        self._ep["delivered"] += delivered
-        self._ep["expired"] += expired
-        self._ep["arrived"] += arrived
-        self._last = {"delivered": delivered, "expired": expired, "arrived": arrived,
-                      "reward_terms": terms, **m}
-        obs = self._observe()
-        terminated = crashed and bool(cfg["terminate_on_collision"])
-        truncated = self.time >= cfg["duration"]
-        info = self._info(obs, a)
-        if self.render_mode == "human":
-            self.render()
+        obs, reward, terminated, truncated, info = self.wrapped.step(a)
+        info["action"] = a
         return obs, reward, terminated, truncated, info
-
-    def _observe(self) -> np.ndarray:
-        ego = self.vehicle
-        t = self._sim_time
-        gap = ego.gap if math.isfinite(ego.gap) else 200.0
-        dv = 0.0
-        if math.isfinite(ego.ttc) and ego.ttc > 0:
-            dv = ego.gap / ego.ttc
-        inv_ttc = 0.0 if not math.isfinite(ego.ttc) else (5.0 if ego.ttc <= 0.2 else 1 / ego.ttc)
-        oldest = self._pending[0] if self._pending else None
-        remaining = max((end - t for end, _ in self._active), default=0.0)
-        obs = np.array([
-            ego.speed / 30.0,
-            min(gap / 100.0, 2.0),
-            dv / 10.0,
-            min(ego.task_saturation, 5.0),
-            inv_ttc,
-            self.current_demand,
-            len(self._pending) / self.config["max_pending"],
-            self._tasks[oldest[1]].demand if oldest else 0.0,
-            (t - oldest[0]) / self._max_wait if oldest else 0.0,
-            min(remaining / 60.0, 2.0),
-        ], dtype=np.float64)
-        obs = np.nan_to_num(obs, nan=0.0, posinf=10.0, neginf=-10.0)
-        return np.clip(obs, -10.0, 10.0).astype(np.float32)
-
-    def _info(self, obs: Any, action: Any = None) -> dict:
-        if not hasattr(self, "_last"):
-            return {}
-        ego = self.vehicle
-        info = dict(self._last)
-        info.update({
-            "speed": float(ego.speed), "crashed": bool(ego.crashed), "action": action,
-            "regime": int(ego.regime), "task_saturation": float(ego.task_saturation),
-            "demand": self.current_demand, "pending": len(self._pending),
-            "episode_delivered": self._ep["delivered"], "episode_expired": self._ep["expired"],
-            "episode_arrived": self._ep["arrived"],
-        })
-        return info
-
-
-class _Observer:
-    """Minimal observation type (what highway-env's reset and viewer call)."""
-
-    def __init__(self, env: DistractionEnv) -> None:
-        self.env = env
-
-    def space(self) -> spaces.Space:
-        return self.env.observation_space
-
-    def observe(self) -> np.ndarray:
-        return self.env._observe()
 
 
 class AlwaysDeliver:
