@@ -3,6 +3,10 @@
 Gymnasium 1.x does not load plugin entry points, so ids are registered when ``idmts_env`` is
 imported; ``gym.make("idmts_env:idmts/highway-v0")`` imports the package first and therefore
 works in fresh ``SubprocVecEnv`` workers too.
+
+``idmts/highway-v0`` and ``idmts/distraction-v0`` are compositions of the wrappers of
+``idmts_env.wrappers`` over highway-env's ``HighwayEnv``; for other highway-env scenes wrap
+them directly (``idmts_env.wrappers.make_wrapped("merge-v0", ...)``).
 """
 
 from __future__ import annotations

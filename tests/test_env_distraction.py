@@ -146,3 +146,19 @@ def test_subproc_vec_env():
         assert obs.shape == (2, len(OBS_NAMES)) and np.isfinite(obs).all()
     finally:
         venv.close()
+
+
+def test_is_workload_control_and_impairment_by_task_kind():
+    from idmts_env.wrappers import IDMTSTraffic, WorkloadControl
+    env = gym.make("idmts/distraction-v0", config={
+        **FAST, "task_rate": 5.0, "impairment": "default",
+        "tasks": [{"name": "message", "demand": 0.5, "mean_duration": 100.0,
+                   "sd_duration": 1.0}]})
+    wrapped = env.unwrapped.wrapped
+    assert isinstance(wrapped, WorkloadControl) and isinstance(wrapped.env, IDMTSTraffic)
+    env.reset(seed=0)
+    ego = env.unwrapped.vehicle
+    env.step(0)
+    assert ego.impairment is None
+    env.step(1)
+    assert ego.impairment is not None

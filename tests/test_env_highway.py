@@ -186,3 +186,18 @@ def test_subproc_vec_env():
         assert obs.shape[0] == 2 and np.isfinite(obs).all()
     finally:
         venv.close()
+
+
+def test_is_idmts_traffic_over_highway_v0_and_impairment_key():
+    from highway_env.envs.highway_env import HighwayEnv
+
+    from idmts_env.wrappers import IDMTSTraffic
+    env = gym.make("idmts/highway-v0", config={
+        **FAST, "distraction": {"type": "fixed", "intervals": [[1, 3]]}, "impairment": "default"})
+    assert isinstance(env.unwrapped.wrapped, IDMTSTraffic)
+    assert type(env.unwrapped.highway) is HighwayEnv
+    _, info = env.reset(seed=0)
+    impaired = [info["impaired"]] + [env.step(1)[4]["impaired"] for _ in range(4)]
+    assert impaired == [0, 0, 6, 6, 0]
+    with pytest.raises(ValueError, match="impairment"):
+        gym.make("idmts/highway-v0", config={"impairment": {"delay": -1}})

@@ -12,6 +12,7 @@ max_pending: 3
 max_wait: 30.0                        # s before a pending task expires
 mode: additive                        # additive | switch | both
 distracted_population: simulator_distracted_idmts   # used by switch / both
+impairment: null                      # null = off; "default" = per task kind (phone_call, message)
 delivery_reward: 1.0
 ttc_threshold: 2.0                    # s
 ttc_penalty: 1.0

@@ -7,6 +7,7 @@ other_vehicles_type: null    # null = IDMTS (or IDM+) class bound to "population
 distraction: null            # make_schedule config, e.g. {type: fixed, intervals: [[20, 60]], demand: 0.3}
                              # or {type: stochastic} (naturalistic tasks), {type: fixed, ..., mode: switch,
                              # distracted: simulator_distracted_idmts} (parameter switching)
+impairment: null             # null = off; "default" = per task kind (idmts_env.impairment), or a mapping
 hard_braking: -3.0           # m/s2, applied acceleration below this counts as a hard-braking event
 lanes_count: 3
 vehicles_count: 20

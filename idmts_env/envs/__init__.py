@@ -1,8 +1,9 @@
 """Gymnasium environments (ids registered by ``idmts_env.registration``).
 
-- ``idmts/highway-v0`` (``idmts_env.envs.highway``): drive amid IDMTS traffic;
+- ``idmts/highway-v0`` (``idmts_env.envs.highway``): drive amid IDMTS traffic
+  (``idmts_env.wrappers.IDMTSTraffic`` over highway-env's ``highway-v0``);
 - ``idmts/distraction-v0`` (``idmts_env.envs.workload``): manage an IDMTS driver's
-  secondary tasks;
+  secondary tasks (``idmts_env.wrappers.WorkloadControl`` over the same);
 - ``idmts/platoon-v0`` (``idmts_env.envs.platoon``): damp waves on a ring of IDMTS drivers.
 
 The names below are imported on first use, so that importing one environment does not import
@@ -17,13 +18,14 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # pragma: no cover
     from .common import INFO_KEYS, SHARE_KEYS, Baseline, ConstantPolicy
-    from .highway import IDMTSHighwayEnv, keep_lane
+    from .highway import ComposedHighwayEnv, IDMTSHighwayEnv, keep_lane
     from .platoon import DEFAULT_DRIVER, PlatoonEnv
     from .workload import AlwaysDeliver, DistractionEnv, SaturationThreshold
 
 _HOME: dict[str, str] = {
     "INFO_KEYS": "common", "SHARE_KEYS": "common", "Baseline": "common",
-    "ConstantPolicy": "common", "IDMTSHighwayEnv": "highway", "keep_lane": "highway",
+    "ConstantPolicy": "common", "ComposedHighwayEnv": "highway", "IDMTSHighwayEnv": "highway",
+    "keep_lane": "highway",
     "DEFAULT_DRIVER": "platoon", "PlatoonEnv": "platoon", "AlwaysDeliver": "workload",
     "DistractionEnv": "workload", "SaturationThreshold": "workload",
 }
@@ -37,5 +39,5 @@ def __getattr__(name: str) -> Any:
 
 
 __all__ = ["DEFAULT_DRIVER", "INFO_KEYS", "SHARE_KEYS", "AlwaysDeliver", "Baseline",
-           "ConstantPolicy", "DistractionEnv", "IDMTSHighwayEnv", "PlatoonEnv",
-           "SaturationThreshold", "keep_lane"]
+           "ComposedHighwayEnv", "ConstantPolicy", "DistractionEnv", "IDMTSHighwayEnv",
+           "PlatoonEnv", "SaturationThreshold", "keep_lane"]
