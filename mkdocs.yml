@@ -78,6 +78,7 @@ nav:
       - Vehicles in highway-env: guide/vehicles.md
       - Distraction: guide/distraction.md
       - Environments: guide/environments.md
+      - Wrappers for any scene: guide/wrappers.md
       - Calibration: guide/calibration.md
       - Reinforcement learning: guide/rl.md
       - Reproducing the paper: guide/analysis.md
@@ -91,6 +92,7 @@ nav:
       - idmts_env.distraction: reference/distraction.md
       - idmts_env.impairment: reference/impairment.md
       - idmts_env.envs: reference/envs.md
+      - idmts_env.wrappers: reference/wrappers.md
       - idmts_env.calibration: reference/calibration.md
       - idmts_env.rl: reference/rl.md
       - idmts_env.analysis: reference/analysis.md
