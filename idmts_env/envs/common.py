@@ -461,8 +461,7 @@ class TrafficDistraction:
                 n += demand[i] > 0
         self.n_distracted = int(n)
         if self.impairment is not None:
-            names, active = active_task_kinds(sched, t)
-            imps = self.impairment.of_active(names, active)
+            imps = self.impairment.of_active(sched.task_names, sched.active_tasks(t))
             for v, imp in zip(self.vehicles, imps, strict=True):
                 v.impairment = imp
             self.n_impaired = sum(imp is not None for imp in imps)
@@ -493,33 +492,6 @@ class TrafficDistraction:
             else:
                 dparams = load_population(dist).sample(1, rng)[0]
             vehicle.set_driver(vehicle.normal_driver, dparams)
-
-
-def active_task_kinds(schedule: DistractionSchedule, t: float
-                      ) -> tuple[tuple[str, ...], np.ndarray]:
-    """The task kinds of a schedule and who does which at a time.
-
-    Parameters
-    ----------
-    schedule : DistractionSchedule
-        A reset schedule.
-    t : float
-        Time (s).
-
-    Returns
-    -------
-    names : tuple of str
-        Task kinds (``schedule.task_names``; ``("other",)`` for a schedule without kinds).
-    active : numpy.ndarray of bool
-        Shape (n_drivers, len(names)). A schedule without ``active_tasks`` gives its
-        ``active(t)`` for each kind.
-    """
-    names = tuple(getattr(schedule, "task_names", ("other",)))
-    per_kind = getattr(schedule, "active_tasks", None)
-    if per_kind is not None:
-        return names, np.asarray(per_kind(t), bool).reshape(schedule.n_drivers, len(names))
-    active = np.asarray(schedule.active(t), bool).reshape(-1, 1)
-    return names, np.repeat(active, len(names), axis=1)
 
 
 class SafetyMetrics:
@@ -661,6 +633,6 @@ def ttc_to_front(vehicle: Any) -> float:
 
 
 __all__ = ["INFO_KEYS", "SHARE_KEYS", "Baseline", "CheckedConfig", "ConstantPolicy", "Policy",
-           "SafetyMetrics", "TrafficDistraction", "active_task_kinds", "check_keys",
+           "SafetyMetrics", "TrafficDistraction", "check_keys",
            "check_traffic_config", "integer", "number", "paired_drivers", "population_from_config",
            "resolve_population", "schedule_from_config", "ttc_to_front"]
