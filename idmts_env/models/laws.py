@@ -220,7 +220,8 @@ def task_saturation_scalar(s, v, T, demand, capacity):  # pragma: no cover - com
 
     ``s`` > 0 (m), ``v`` >= 0 (m/s), ``T`` (s), ``demand`` and ``capacity`` in units of nominal
     task capacity; H is ``FOLLOWING_HEADWAY``. With demand 0 this is the paper's Eq. (3)."""
-    return (v * T / s + demand * min(1.0, FOLLOWING_HEADWAY * v / s)) / capacity
+    vs = v / s
+    return (vs * T + demand * min(1.0, FOLLOWING_HEADWAY * vs)) / capacity
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
@@ -259,11 +260,12 @@ def law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pr
     if model >= IDMTS:
         ts = max(task_saturation_scalar(s, v, T, demand, capacity), _TS_MIN)
         power = _pow_int(ts, gamma) if model == IDMTS_INTEGER_GAMMA else _pow_pos(ts, gamma)
-        distracted = demand > 0.0
-        floor = -b / a if distracted else -math.inf
-        adapt = max(1.0 - power / (1.0 - delta), floor)
-        slow = max(free - min(b / a, _FREE_ROAD_TERM * demand / capacity), min(free, -b / a))
-        adapt = min(adapt, slow) if distracted else adapt
+        adapt = 1.0 - power / (1.0 - delta)
+        if demand > 0.0:  # loop-invariant in the kernels' candidate loops: unswitched there
+            ba = b / a
+            adapt = max(adapt, -ba)
+            slow = max(free - min(ba, _FREE_ROAD_TERM * demand / capacity), min(free, -ba))
+            adapt = min(adapt, slow)
         reg = BAR if adapt < best else reg
         best = min(best, adapt)
     return a * best, reg
