@@ -1,0 +1,1584 @@
+"""``idmts/workload-v0``: a fast in-vehicle workload manager behind real NGSIM I-80 leaders.
+
+A single lane. Vehicle 0 is a recorded NGSIM I-80 leader, replayed from the pairs data
+(``data/ngsim_i80_pairs.csv.gz``, loaded by ``idmts_env.calibration.load_pairs``); vehicle 1
+is the *managed* IDMTS driver, starting where the recorded follower was; vehicles 2 ..
+``n_followers + 1`` are IDMTS drivers behind it, starting at their equilibrium gaps at the
+managed driver's speed. Every driver's parameters come from ``population`` (NGSIM I-80, the
+paper's Table 5, by default). Each episode samples a pair of the ``split`` and a start time
+uniformly among those that leave ``duration`` seconds of record (shorter pairs give shorter
+episodes). Pairs are split into train and test sets *by follower vehicle*
+(``PairBatch.driver_keys``): a shuffle by ``split_seed`` puts ``test_fraction`` of the
+vehicles in the test set, so no recorded driver's trajectories appear in both.
+
+Secondary tasks arrive, queue and expire as in ``idmts/distraction-v0``: arrivals are Poisson
+(``task_rate`` per s, one draw per 0.1 s integration step), a task kind is drawn by ``share``
+with a lognormal duration (``mean_duration``, ``sd_duration``), at most ``max_pending`` wait
+(an arrival at a full queue is lost and counted as expired) and a task not delivered within
+``max_wait`` s expires. Each agent step (``action_repeat`` = 5 integration steps = 0.5 s) the
+agent delivers the oldest pending task (1) or holds (0) (``Discrete(2)``). A delivered task is
+active for its duration: its demand adds to the managed driver's task demand (compensation,
+through ``idmts_env.models.laws.law``) and its kind's impairment (``impairment``, read by
+``idmts_env.impairment.impairment_from_config``; ``"default"``:
+``idmts_env.impairment.TASK_IMPAIRMENTS``) acts through
+``idmts_env.sim.perception.perceive``: the reaction delay, glances away with lognormal
+durations (a task starts with a glance away; off- and on-road glances then alternate) and the
+HDM perception noise. Concurrent tasks combine as ``Impairment.combine``: the longest delay,
+the glances of the first kind (in ``tasks`` order) that has them, the larger noise. Up to
+``MAX_ACTIVE`` tasks can be active at once (a delivery beyond that is a no-op). The followers
+are never distracted.
+
+Everything that moves is compiled: one numba call advances the platoon of every environment
+of a batch by one agent step (``law``, ``ballistic``, ``perceive``), draws the arrivals,
+durations, glances and noise from a per-environment splitmix64 generator whose state is an
+array entry (so each environment is deterministic per seed and independent of numba's global
+random state), accounts for the safety measures, computes the reward and the observation,
+and, in the vector environment, resets the environments that ended on the previous step.
+Drivers are drawn per episode from a pool of ``driver_pool`` parameter sets sampled once from
+the population with ``driver_pool_seed`` (``population.sample(n, rng)``), which keeps resets
+compiled; the pool is part of the environment's definition, like the pairs data.
+
+Reward per agent step (surrogate safety measures over the managed driver and its followers,
+evaluated after every integration step of length dt = 0.1 s):
+
+```text
+    delivery_reward * delivered
+  - tet_penalty * TET          sum over vehicles and steps of dt [0 <= TTC <= ttc_threshold] (s)
+  - tit_penalty * TIT          sum of dt (ttc_threshold - TTC) over the same (s^2)
+  - drac_penalty * DRAC_exp    sum of dt [DRAC > drac_threshold] (s)
+  - hard_braking_penalty * hard-braking onsets (a driver's acceleration falls below
+                               hard_braking)
+  - collision_penalty * collisions (vehicles whose gap reaches 0)
+  - expiry_penalty * expired
+```
+
+TTC = s / dv while closing in (dv = v - v_leader > 0; s the bumper-to-bumper gap, 0 at
+contact), TET and TIT as Minderhoud & Bovy (2001), DRAC = dv^2 / (2 s) (Almqvist et al.
+1991; the threshold 3.35 m/s2 of Archer 2005).
+
+How the defaults were chosen. NGSIM I-80 in these periods is congested and slow (leader speeds
+0-18 m/s, mean 6 m/s), so TTCs are long even for an impaired driver: behind real leaders,
+delivering every task with the default impairments leaves few TTCs below 2 s. The
+TTC threshold is therefore 4 s (Minderhoud & Bovy used 1.5-4 s; congested motorway studies
+use up to 4 s), at which delivering during a leader's braking costs exposure that delivering
+in calm traffic does not. Pairs are those of the paper's filter (passenger-car leaders, at
+least 60 s), episodes last 60 s. The task kinds are those of ``idmts/distraction-v0`` (a phone
+call, demand 0.3, 20 s, cognitive: +0.25 s reaction time; a message, demand 0.5, 5 s,
+visual-manual: glances away of 1.2 s mean); ``task_rate`` 0.2 per s keeps a task pending most
+of the time, so the decision is when, not whether, to deliver. ``NGSIMWorkloadEnv.probe`` (see
+the tests and ``benchmarks/bench_workload.py``) prints the figures behind these choices.
+
+Observation (float32, ``OBS_NAMES``, clipped to [-10, 10], finite in every state): own speed /
+30 m/s, gap / 100 m (at most 2), approach rate / 10 m/s, task saturation (at most 5), inverse
+TTC (1/s, at most 5, 0 when not closing in), the leader's recorded acceleration / 3 m/s2, the
+leader's speed / 30 m/s, current demand, queue fill, the oldest pending task's demand and
+waiting time / max_wait, the active tasks' remaining time / 60 s (at most 2), whether the
+driver glances away now, the largest inverse TTC among the followers, the first follower's
+gap / 100 m and the share of the episode left.
+
+Baselines (``NGSIMWorkloadEnv.baselines``): never deliver, always deliver, a task-saturation
+threshold (deliver while TS <= 0.8), a calm-traffic rule (hold while the leader decelerates
+harder than 0.5 m/s2 or any TTC in the platoon is below 8 s) and a foresight oracle
+(``ForesightOracle``). The oracle is a parallel rollout (Bertsekas' rollout algorithm with
+several base heuristics): at every decision with a task pending it copies the environment's
+full state (the recorded leader's future, the generator state and hence the future arrivals,
+durations and glances), simulates both actions followed by each of the four simple rules
+until the episode ends (or for ``horizon`` agent steps) with the compiled kernel, and takes
+the action of the best simulated return. The system is deterministic given the copied state,
+so with the full horizon its return is at least that of every one of the rules on every
+episode (the rollout's sequential-improvement property); it is an upper-bound-style
+reference, not a realisable policy.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numba as nb
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import ArrayLike
+
+from ..distraction import Task
+from ..impairment import impairment_from_config
+from ..models import FIELDS, DriverParams
+from ..models.laws import S_MIN, kernel_model_id, law, task_saturation_scalar
+from ..paths import PACKAGE_DIR
+from ..sim.integrator import ballistic
+from ..sim.perception import history_length, perceive
+from .common import Baseline, ConstantPolicy, check_keys, integer, number, resolve_population
+
+ENV_ID = "idmts/workload-v0"
+"""The Gymnasium id ``register`` registers."""
+
+DT = 0.1
+"""Integration step (s): the sampling step of the NGSIM pairs, which the leader replays."""
+
+DATA_PATH = PACKAGE_DIR.parent / "data" / "ngsim_i80_pairs.csv.gz"
+"""The 228 NGSIM I-80 pairs of the project checkout (``data: null`` uses them; the bundled
+24-pair sample where they are absent)."""
+
+MAX_FOLLOWERS = 8
+"""Largest ``n_followers``."""
+MAX_PENDING = 16
+"""Largest ``max_pending``."""
+MAX_ACTIVE = 8
+"""Most tasks active at once; a delivery beyond is a no-op."""
+
+OBS_NAMES: tuple[str, ...] = (
+    "speed", "gap", "approach_rate", "task_saturation", "inv_ttc", "leader_accel",
+    "leader_speed", "demand", "queue_fill", "pending_demand", "pending_wait", "task_remaining",
+    "glancing", "platoon_inv_ttc", "follower_gap", "time_left")
+"""Components of the observation, in order (module docstring)."""
+_O_TS, _O_INV_TTC, _O_LACC, _O_QUEUE, _O_PLATOON = 3, 4, 5, 8, 13
+
+STEP_KEYS: dict[str, str] = {
+    "delivered": "tasks delivered this step (count)",
+    "expired": "tasks expired or lost at a full queue this step (count)",
+    "arrived": "tasks that arrived this step (count)",
+    "tet": "time exposed TTC: vehicle-seconds with 0 <= TTC <= ttc_threshold (s)",
+    "tit": "time integrated TTC: sum of dt (ttc_threshold - TTC) over those (s^2)",
+    "drac_max": "largest DRAC = dv^2 / (2 s) in the platoon (m/s2)",
+    "drac_exposure": "vehicle-seconds with DRAC > drac_threshold (s)",
+    "hard_braking": "hard-braking onsets in the platoon (count)",
+    "collisions": "vehicles that collided (count)",
+    "min_ttc": "minimum TTC in the platoon (s; inf when nobody closes in)",
+    "min_ttc_managed": "minimum TTC of the managed driver (s; inf when not closing in)",
+    "mean_speed": "mean speed of the platoon (managed driver and followers) (m/s)",
+    "task_saturation": "mean task saturation of the managed driver (dimensionless)",
+    "demand": "mean secondary-task demand of the managed driver (nominal task capacity)",
+    "glancing": "share of the step the managed driver looked away (dimensionless)",
+    "impaired": "share of the step the managed driver was impaired (dimensionless)",
+    "share_fdr": "share of driver-steps in free driving (dimensionless)",
+    "share_cfr": "share of driver-steps in car following (dimensionless)",
+    "share_bar": "share of driver-steps in behaviour adaptation (dimensionless)",
+}
+"""Per-step ``info`` keys, with meaning and unit."""
+STEP_NAMES: tuple[str, ...] = tuple(STEP_KEYS)
+(S_DELIV, S_EXP, S_ARR, S_TET, S_TIT, S_DRAC_MAX, S_DRAC_EXP, S_HB, S_COLL, S_MIN_TTC,
+ S_MIN_TTC_M, S_SPEED, S_TS, S_DEMAND, S_GLANCE, S_IMPAIRED, S_FDR, S_CFR, S_BAR) = range(19)
+N_STEP = len(STEP_NAMES)
+
+TERM_NAMES: tuple[str, ...] = ("delivery", "tet", "tit", "drac", "hard_braking", "collision",
+                               "expiry")
+"""Reward terms (``info["reward_terms"]``), in order; the reward is their sum."""
+N_TERMS = len(TERM_NAMES)
+
+EPISODE_NAMES: tuple[str, ...] = (
+    "episode_delivered", "episode_expired", "episode_arrived", "episode_tet", "episode_tit",
+    "episode_drac_exposure", "episode_drac_max", "episode_hard_braking", "episode_collisions",
+    "episode_min_ttc", "episode_return")
+"""Episode totals in ``info`` (units as the step keys; ``episode_min_ttc`` a minimum,
+``episode_drac_max`` a maximum)."""
+N_EP = len(EPISODE_NAMES)
+
+# -- layout of the per-environment state -------------------------------------------------------
+_V = MAX_FOLLOWERS + 2
+_NFLD = len(FIELDS)
+OX, OV, OA, OL = 0, _V, 2 * _V, 3 * _V                  # positions, speeds, accelerations, lengths
+OP = 4 * _V                                             # params: OP + field * _V + vehicle
+OPT = OP + _NFLD * _V                                   # pending arrival times (s)
+OPD = OPT + MAX_PENDING                                 # pending durations (s)
+OAE = OPD + MAX_PENDING                                 # active tasks' end times (s)
+OGL = OAE + MAX_ACTIVE                                  # glance time left (s)
+OEP = OGL + 1                                           # episode totals (EPISODE_NAMES)
+NF = OEP + N_EP
+IPAIR, ISTART, IK, ISTEP, IEND, INP, INA, IOFF, IDONE = range(9)
+IPK = 9                                                 # pending kinds
+IAK = IPK + MAX_PENDING                                 # active kinds
+IHB = IAK + MAX_ACTIVE                                  # braking-hard flags
+ICR = IHB + _V                                          # crashed flags
+NI = ICR + _V
+_A_F = FIELDS.index("a")
+_B_F, _S0_F, _V0_F, _T_F = (FIELDS.index(f) for f in ("b", "s0", "v0", "T"))
+_DL_F, _G_F, _C_F = (FIELDS.index(f) for f in ("delta", "gamma", "capacity"))
+
+# task table columns
+(TK_DEMAND, TK_MU, TK_SIG, TK_CUM, TK_DELAY, TK_GLANCE, TK_OFF_MU, TK_OFF_SIG, TK_ON_MU,
+ TK_ON_SIG, TK_NOISE, TK_GAPCV, TK_RATESD, TK_TAU) = range(14)
+N_TK = 14
+# float config
+(CF_RATE, CF_MAX_WAIT, CF_TTC, CF_DRAC, CF_HB, CF_W_DELIV, CF_W_TET, CF_W_TIT, CF_W_DRAC,
+ CF_W_HB, CF_W_COLL, CF_W_EXP, CF_LEN, CF_DURATION) = range(14)
+N_CF = 14
+# int config
+CI_V, CI_Q, CI_SUB, CI_MAXSTEPS, CI_MODEL, CI_TERM, CI_NPOOL = range(7)
+N_CI = 7
+# policies (compiled heuristics; the oracle's base policies)
+P_NEVER, P_ALWAYS, P_TS, P_CALM = range(4)
+PF_TS, PF_CALM_DECEL, PF_CALM_TTC = range(3)
+
+DEFAULT_TASKS: tuple[dict[str, Any], ...] = (
+    {"name": "phone_call", "demand": 0.3, "mean_duration": 20.0, "sd_duration": 10.0,
+     "share": 0.5},
+    {"name": "message", "demand": 0.5, "mean_duration": 5.0, "sd_duration": 2.0, "share": 0.5},
+)
+"""Task kinds (those of ``idmts/distraction-v0``): demand in units of nominal task capacity,
+durations in s, share of arrivals; the name selects the kind's impairment."""
+_TASK_KEYS = ("name", "demand", "mean_duration", "sd_duration", "share")
+
+# -- generator -----------------------------------------------------------------------------
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_TWO_PI = 2.0 * math.pi
+
+
+@nb.njit(cache=True, inline="always")
+def _next_u64(rng, e):  # pragma: no cover - compiled
+    """splitmix64 (Steele, Lea & Flood 2014): advance ``rng[e]`` and return 64 random bits."""
+    z = rng[e] + _GOLDEN
+    rng[e] = z
+    z = (z ^ (z >> np.uint64(30))) * _MIX1
+    z = (z ^ (z >> np.uint64(27))) * _MIX2
+    return z ^ (z >> np.uint64(31))
+
+
+@nb.njit(cache=True, inline="always")
+def _uniform(rng, e):  # pragma: no cover - compiled
+    """Uniform draw in [0, 1) from the top 53 bits."""
+    return np.float64(_next_u64(rng, e) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@nb.njit(cache=True, inline="always")
+def _normal(rng, e):  # pragma: no cover - compiled
+    """Standard normal draw (Box-Muller, one of the pair)."""
+    u1 = 1.0 - _uniform(rng, e)
+    u2 = _uniform(rng, e)
+    return math.sqrt(-2.0 * math.log(u1)) * math.cos(_TWO_PI * u2)
+
+
+@nb.njit(cache=True, inline="always")
+def _randint(rng, e, n):  # pragma: no cover - compiled
+    """Uniform integer in [0, n)."""
+    return min(np.int64(_uniform(rng, e) * n), n - 1)
+
+
+def seed_state(seed: int) -> np.uint64:
+    """Generator state of an environment seeded with ``seed``.
+
+    Parameters
+    ----------
+    seed : int
+        Any non-negative integer.
+
+    Returns
+    -------
+    numpy.uint64
+        The splitmix64 state (from ``numpy.random.SeedSequence``).
+    """
+    return np.random.SeedSequence(int(seed)).generate_state(1, np.uint64)[0]
+
+
+# -- kernel --------------------------------------------------------------------------------
+@nb.njit(cache=True, inline="always")
+def _eq_gap(F, e, j, v):  # pragma: no cover - compiled
+    """IDMTS equilibrium gap at speed v without demand: max(s0 + v T, v T / kappa) (m)."""
+    s0 = F[e, OP + _S0_F * _V + j]
+    T = F[e, OP + _T_F * _V + j]
+    dl = F[e, OP + _DL_F * _V + j]
+    g = F[e, OP + _G_F * _V + j]
+    kappa = max((1.0 - dl) ** (1.0 / g), 1e-6)
+    return max(s0 + v * T, v * T / kappa)
+
+
+@nb.njit(cache=True)
+def _prune(e, t, F, I):  # pragma: no cover - compiled
+    """Drop the active tasks that ended by time t (s)."""
+    n = I[e, INA]
+    m = 0
+    for a in range(n):
+        if F[e, OAE + a] > t:
+            F[e, OAE + m] = F[e, OAE + a]
+            I[e, IAK + m] = I[e, IAK + a]
+            m += 1
+    I[e, INA] = m
+
+
+@nb.njit(cache=True)
+def _observe(e, F, I, obs, LA, NP, TK, CF, CI):  # pragma: no cover - compiled
+    """Write the observation of environment e (``OBS_NAMES``) into ``obs[e]``."""
+    nv = CI[CI_V]
+    s = F[e, OX] - F[e, OL] - F[e, OX + 1]
+    v = F[e, OV + 1]
+    dv = v - F[e, OV]
+    pair = I[e, IPAIR]
+    r = min(I[e, ISTART] + I[e, IK], NP[pair] - 1)
+    t = I[e, IK] * 0.1
+    demand = 0.0
+    remaining = 0.0
+    for a in range(I[e, INA]):
+        demand += TK[I[e, IAK + a], TK_DEMAND]
+        remaining = max(remaining, F[e, OAE + a] - t)
+    sp = max(s, S_MIN)
+    ts = task_saturation_scalar(sp, v, F[e, OP + _T_F * _V + 1], demand,
+                                F[e, OP + _C_F * _V + 1])
+    inv = max(dv, 0.0) / sp
+    pinv = 0.0
+    for j in range(2, nv):
+        sj = max(F[e, OX + j - 1] - F[e, OL + j - 1] - F[e, OX + j], S_MIN)
+        pinv = max(pinv, max(F[e, OV + j] - F[e, OV + j - 1], 0.0) / sj)
+    fgap = 2.0
+    if nv > 2:
+        fgap = min((F[e, OX + 1] - F[e, OL + 1] - F[e, OX + 2]) / 100.0, 2.0)
+    npend = I[e, INP]
+    q = CI[CI_Q]
+    vals = (v / 30.0, min(s / 100.0, 2.0), dv / 10.0, min(ts, 5.0), min(inv, 5.0),
+            LA[pair, r] / 3.0, F[e, OV] / 30.0, demand, npend / q,
+            TK[I[e, IPK], TK_DEMAND] if npend > 0 else 0.0,
+            (t - F[e, OPT]) / CF[CF_MAX_WAIT] if npend > 0 else 0.0,
+            min(remaining / 60.0, 2.0), float(I[e, IOFF]), min(pinv, 5.0), fgap,
+            1.0 - I[e, ISTEP] / max(I[e, IEND], 1))
+    k = 0
+    for x in vals:
+        if not math.isfinite(x):
+            x = 0.0 if x != x else (10.0 if x > 0 else -10.0)
+        obs[e, k] = min(max(x, -10.0), 10.0)
+        k += 1
+
+
+@nb.njit(cache=True)
+def _reset_env(e, F, I, R, FZ, NZ, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
+               CI):  # pragma: no cover - compiled
+    """Start a new episode of environment e from its generator state ``R[e]``."""
+    nv = CI[CI_V]
+    sub = CI[CI_SUB]
+    pair = SPLIT[_randint(R, e, SPLIT.shape[0])]
+    avail = NP[pair] - 1
+    span = CI[CI_MAXSTEPS] * sub
+    start = _randint(R, e, max(avail - span, 0) + 1)
+    F[e, :] = 0.0
+    I[e, :] = 0
+    I[e, IPAIR] = pair
+    I[e, ISTART] = start
+    I[e, IEND] = max(min(span, avail - start) // sub, 1)
+    npool = CI[CI_NPOOL]
+    for j in range(1, nv):
+        idx = _randint(R, e, npool)
+        for f in range(_NFLD):
+            F[e, OP + f * _V + j] = POOL[f, idx]
+    F[e, OX] = LX[pair, start]
+    F[e, OV] = LV[pair, start]
+    F[e, OL] = LLEN[pair]
+    F[e, OX + 1] = FX[pair, start]
+    F[e, OV + 1] = FV[pair, start]
+    for j in range(1, nv):
+        F[e, OL + j] = CF[CF_LEN]
+    for j in range(2, nv):
+        v = F[e, OV + 1]
+        F[e, OV + j] = v
+        F[e, OX + j] = F[e, OX + j - 1] - F[e, OL + j - 1] - _eq_gap(F, e, j, v)
+    F[e, OEP + 9] = math.inf  # episode_min_ttc
+    for c in range(3):
+        FZ[e, c] = 0.0
+    NZ[e, 0] = 0.0
+    NZ[e, 1] = 0.0
+    _observe(e, F, I, obs, LA, NP, TK, CF, CI)
+
+
+@nb.njit(cache=True, inline="always")
+def _surrogate(s, dv, thr, drac_thr, dt):  # pragma: no cover - compiled
+    """Surrogate safety measures of one vehicle at one instant, over a step of ``dt`` (s).
+
+    ``s`` gap (m; <= 0 is contact), ``dv`` approach rate (m/s), ``thr`` TTC threshold (s),
+    ``drac_thr`` DRAC threshold (m/s2). Returns TTC = max(s, 0) / dv (s; inf unless closing
+    in), the TET and TIT increments dt [0 <= TTC <= thr] (s) and dt (thr - TTC) [same] (s^2),
+    DRAC = dv^2 / (2 max(s, 0)) (m/s2, 0 unless closing in; at contact evaluated at 1 mm)
+    and the DRAC-exposure increment dt [DRAC > drac_thr] (s)."""
+    if dv <= 0.0:
+        return math.inf, 0.0, 0.0, 0.0, 0.0
+    sp = max(s, 0.0)
+    ttc = sp / dv
+    in_tet = ttc <= thr
+    drac = dv * dv / (2.0 * max(sp, S_MIN))
+    return (ttc, dt if in_tet else 0.0, dt * (thr - ttc) if in_tet else 0.0, drac,
+            dt if drac > drac_thr else 0.0)
+
+
+@nb.njit(cache=True)
+def surrogate_measures(s, dv, thr, drac_thr, dt):  # pragma: no cover - compiled
+    """Totals of ``_surrogate`` over a sampled trajectory of one vehicle.
+
+    Parameters
+    ----------
+    s, dv : numpy.ndarray
+        Gap (m) and approach rate (m/s) at each sample.
+    thr, drac_thr, dt : float
+        TTC threshold (s), DRAC threshold (m/s2), sampling step (s).
+
+    Returns
+    -------
+    tuple of float
+        Minimum TTC (s), TET (s), TIT (s^2), maximum DRAC (m/s2), DRAC exposure (s).
+    """
+    mn = math.inf
+    tet = 0.0
+    tit = 0.0
+    dmax = 0.0
+    dexp = 0.0
+    for i in range(s.shape[0]):
+        ttc, a, b, d, x = _surrogate(s[i], dv[i], thr, drac_thr, dt)
+        mn = min(mn, ttc)
+        tet += a
+        tit += b
+        dmax = max(dmax, d)
+        dexp += x
+    return mn, tet, tit, dmax, dexp
+
+
+@nb.njit(cache=True)
+def _agent_step(e, action, F, I, R, H, FZ, NZ, obs, stats, terms, rew, LX, LV, LA, NP, TK, CF,
+                CI):  # pragma: no cover - compiled
+    """Advance environment e by one agent step (deliver if ``action`` == 1, else hold)."""
+    nv = CI[CI_V]
+    sub = CI[CI_SUB]
+    q = CI[CI_Q]
+    model = CI[CI_MODEL]
+    ntk = TK.shape[0]
+    pair = I[e, IPAIR]
+    last = NP[pair] - 1
+    thr = CF[CF_TTC]
+    drac_thr = CF[CF_DRAC]
+    hb = CF[CF_HB]
+    rate = CF[CF_RATE]
+    p_arr = 1.0 - math.exp(-rate * DT)
+    for c in range(N_STEP):
+        stats[e, c] = 0.0
+    stats[e, S_MIN_TTC] = math.inf
+    stats[e, S_MIN_TTC_M] = math.inf
+    t0 = I[e, IK] * DT
+    delivered = 0
+    if action == 1 and I[e, INP] > 0:
+        _prune(e, t0, F, I)
+        if I[e, INA] < MAX_ACTIVE:
+            na = I[e, INA]
+            F[e, OAE + na] = t0 + F[e, OPD]
+            I[e, IAK + na] = I[e, IPK]
+            I[e, INA] = na + 1
+            n = I[e, INP]
+            for p in range(1, n):
+                F[e, OPT + p - 1] = F[e, OPT + p]
+                F[e, OPD + p - 1] = F[e, OPD + p]
+                I[e, IPK + p - 1] = I[e, IPK + p]
+            I[e, INP] = n - 1
+            delivered = 1
+    expired = 0
+    arrived = 0
+    tet = 0.0
+    tit = 0.0
+    drac_exp = 0.0
+    drac_max = 0.0
+    n_hb = 0
+    n_coll = 0
+    min_ttc = math.inf
+    min_ttc_m = math.inf
+    speed_sum = 0.0
+    ts_sum = 0.0
+    dem_sum = 0.0
+    n_glance = 0
+    n_imp = 0
+    reg_n0 = 0
+    reg_n1 = 0
+    reg_n2 = 0
+    for _ in range(sub):
+        k = I[e, IK]
+        t = k * DT
+        _prune(e, t, F, I)
+        # demand and combined impairment of the active tasks
+        demand = 0.0
+        delay = 0.0
+        gl = -1
+        noisy = False
+        gcv = 0.0
+        rsd = 0.0
+        tau = math.inf
+        for a in range(I[e, INA]):
+            kd = I[e, IAK + a]
+            demand += TK[kd, TK_DEMAND]
+            delay = max(delay, TK[kd, TK_DELAY])
+            if TK[kd, TK_GLANCE] > 0.0 and (gl < 0 or kd < gl):
+                gl = kd
+            if TK[kd, TK_NOISE] > 0.0:
+                noisy = True
+                gcv = max(gcv, TK[kd, TK_GAPCV])
+                rsd = max(rsd, TK[kd, TK_RATESD])
+                tau = min(tau, TK[kd, TK_TAU])
+        xi_s = 0.0
+        xi_r = 0.0
+        rho = 1.0
+        if noisy:
+            xi_s = _normal(R, e)
+            xi_r = _normal(R, e)
+            rho = math.exp(-DT / tau)
+        if gl >= 0:
+            if F[e, OGL] <= 0.0:
+                off = 1 - I[e, IOFF]
+                I[e, IOFF] = off
+                if off == 1:
+                    dur = math.exp(TK[gl, TK_OFF_MU] + TK[gl, TK_OFF_SIG] * _normal(R, e))
+                else:
+                    dur = math.exp(TK[gl, TK_ON_MU] + TK[gl, TK_ON_SIG] * _normal(R, e))
+                F[e, OGL] += dur
+            F[e, OGL] -= DT
+        else:
+            I[e, IOFF] = 0
+            F[e, OGL] = 0.0
+        glancing = I[e, IOFF] == 1
+        n_glance += glancing
+        n_imp += delay > 0.0 or gl >= 0 or noisy
+        dem_sum += demand
+        # accelerations
+        for j in range(1, nv):
+            s = F[e, OX + j - 1] - F[e, OL + j - 1] - F[e, OX + j]
+            v = F[e, OV + j]
+            dv = v - F[e, OV + j - 1]
+            pa = F[e, OP + _A_F * _V + j]
+            pb = F[e, OP + _B_F * _V + j]
+            ps0 = F[e, OP + _S0_F * _V + j]
+            pv0 = F[e, OP + _V0_F * _V + j]
+            pT = F[e, OP + _T_F * _V + j]
+            pdl = F[e, OP + _DL_F * _V + j]
+            pg = F[e, OP + _G_F * _V + j]
+            pc = F[e, OP + _C_F * _V + j]
+            if j == 1:
+                ps, pv, pdv = perceive(e, k, s, v, dv, delay / DT, glancing, xi_s, xi_r, rho,
+                                       gcv, rsd, H, FZ, NZ)
+                acc, reg = law(model, ps, pv, pdv, pa, pb, ps0, pv0, pT, pdl, pg, demand, pc)
+                ts_sum += task_saturation_scalar(max(s, S_MIN), v, pT, demand, pc)
+            else:
+                acc, reg = law(model, s, v, dv, pa, pb, ps0, pv0, pT, pdl, pg, 0.0, pc)
+            F[e, OA + j] = acc
+            if reg == 0:
+                reg_n0 += 1
+            elif reg == 1:
+                reg_n1 += 1
+            else:
+                reg_n2 += 1
+            if acc < hb and I[e, ICR + j] == 0:
+                if I[e, IHB + j] == 0:
+                    n_hb += 1
+                    I[e, IHB + j] = 1
+            else:
+                I[e, IHB + j] = 0
+        # integrate: the leader from the record, the drivers ballistically
+        for j in range(1, nv):
+            x_new, v_new = ballistic(F[e, OX + j], F[e, OV + j], F[e, OA + j], DT)
+            F[e, OX + j] = x_new
+            F[e, OV + j] = v_new
+        k += 1
+        I[e, IK] = k
+        r = min(I[e, ISTART] + k, last)
+        F[e, OA] = (LV[pair, r] - F[e, OV]) / DT
+        F[e, OX] = LX[pair, r]
+        F[e, OV] = LV[pair, r]
+        # surrogate safety measures on the new state
+        for j in range(1, nv):
+            s = F[e, OX + j - 1] - F[e, OL + j - 1] - F[e, OX + j]
+            v = F[e, OV + j]
+            dv = v - F[e, OV + j - 1]
+            speed_sum += v
+            if s <= 0.0 and I[e, ICR + j] == 0:
+                I[e, ICR + j] = 1
+                n_coll += 1
+            ttc, d_tet, d_tit, drac, d_drac = _surrogate(s, dv, thr, drac_thr, DT)
+            min_ttc = min(min_ttc, ttc)
+            if j == 1:
+                min_ttc_m = min(min_ttc_m, ttc)
+            tet += d_tet
+            tit += d_tit
+            drac_max = max(drac_max, drac)
+            drac_exp += d_drac
+        # queue: expiry, then arrivals
+        t = k * DT
+        n = I[e, INP]
+        m = 0
+        for p in range(n):
+            if t - F[e, OPT + p] < CF[CF_MAX_WAIT]:
+                F[e, OPT + m] = F[e, OPT + p]
+                F[e, OPD + m] = F[e, OPD + p]
+                I[e, IPK + m] = I[e, IPK + p]
+                m += 1
+        expired += n - m
+        I[e, INP] = m
+        if rate > 0.0 and _uniform(R, e) < p_arr:
+            arrived += 1
+            if m < q:
+                u = _uniform(R, e)
+                kd = ntk - 1
+                for c in range(ntk):
+                    if u < TK[c, TK_CUM]:
+                        kd = c
+                        break
+                F[e, OPT + m] = t
+                F[e, OPD + m] = math.exp(TK[kd, TK_MU] + TK[kd, TK_SIG] * _normal(R, e))
+                I[e, IPK + m] = kd
+                I[e, INP] = m + 1
+            else:
+                expired += 1
+    _prune(e, I[e, IK] * DT, F, I)
+    nd = max((nv - 1) * sub, 1)
+    stats[e, S_DELIV] = delivered
+    stats[e, S_EXP] = expired
+    stats[e, S_ARR] = arrived
+    stats[e, S_TET] = tet
+    stats[e, S_TIT] = tit
+    stats[e, S_DRAC_MAX] = drac_max
+    stats[e, S_DRAC_EXP] = drac_exp
+    stats[e, S_HB] = n_hb
+    stats[e, S_COLL] = n_coll
+    stats[e, S_MIN_TTC] = min_ttc
+    stats[e, S_MIN_TTC_M] = min_ttc_m
+    stats[e, S_SPEED] = speed_sum / nd
+    stats[e, S_TS] = ts_sum / sub
+    stats[e, S_DEMAND] = dem_sum / sub
+    stats[e, S_GLANCE] = n_glance / sub
+    stats[e, S_IMPAIRED] = n_imp / sub
+    stats[e, S_FDR] = reg_n0 / nd
+    stats[e, S_CFR] = reg_n1 / nd
+    stats[e, S_BAR] = reg_n2 / nd
+    terms[e, 0] = CF[CF_W_DELIV] * delivered
+    terms[e, 1] = -CF[CF_W_TET] * tet
+    terms[e, 2] = -CF[CF_W_TIT] * tit
+    terms[e, 3] = -CF[CF_W_DRAC] * drac_exp
+    terms[e, 4] = -CF[CF_W_HB] * n_hb
+    terms[e, 5] = -CF[CF_W_COLL] * n_coll
+    terms[e, 6] = -CF[CF_W_EXP] * expired
+    total = 0.0
+    for c in range(N_TERMS):
+        total += terms[e, c]
+    rew[e] = total
+    F[e, OEP + 0] += delivered
+    F[e, OEP + 1] += expired
+    F[e, OEP + 2] += arrived
+    F[e, OEP + 3] += tet
+    F[e, OEP + 4] += tit
+    F[e, OEP + 5] += drac_exp
+    F[e, OEP + 6] = max(F[e, OEP + 6], drac_max)
+    F[e, OEP + 7] += n_hb
+    F[e, OEP + 8] += n_coll
+    F[e, OEP + 9] = min(F[e, OEP + 9], min_ttc)
+    F[e, OEP + 10] += total
+    I[e, ISTEP] += 1
+    term = CI[CI_TERM] == 1 and F[e, OEP + 8] > 0
+    trunc = I[e, ISTEP] >= I[e, IEND]
+    I[e, IDONE] = 1 if term else (2 if trunc else 0)
+    _observe(e, F, I, obs, LA, NP, TK, CF, CI)
+
+
+@nb.njit(cache=True, inline="always")
+def _policy(pid, obs, e, PF):  # pragma: no cover - compiled
+    """Action of compiled heuristic ``pid`` (P_NEVER, P_ALWAYS, P_TS, P_CALM) on ``obs[e]``."""
+    if pid == P_NEVER or obs[e, _O_QUEUE] <= 0.0:
+        return 0
+    if pid == P_ALWAYS:
+        return 1
+    if pid == P_TS:
+        return 1 if obs[e, _O_TS] <= PF[PF_TS] else 0
+    calm = (obs[e, _O_LACC] * 3.0 >= -PF[PF_CALM_DECEL]
+            and max(obs[e, _O_INV_TTC], obs[e, _O_PLATOON]) * PF[PF_CALM_TTC] < 1.0)
+    return 1 if calm else 0
+
+
+@nb.njit(cache=True)
+def policy_actions(pid, obs, PF):  # pragma: no cover - compiled
+    """Actions of compiled heuristic ``pid`` on a batch of observations, shape (n, OBS)."""
+    out = np.zeros(obs.shape[0], np.int64)
+    for e in range(obs.shape[0]):
+        out[e] = _policy(pid, obs, e, PF)
+    return out
+
+
+@nb.njit(cache=True)
+def _step_batch(actions, autoreset, F, I, R, H, FZ, NZ, obs, stats, terms, rew, term, trunc,
+                reset_mask, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
+                CI):  # pragma: no cover - compiled
+    """One agent step of every environment; with ``autoreset`` those that ended are reset."""
+    for e in range(actions.shape[0]):
+        if autoreset and I[e, IDONE] != 0:
+            _reset_env(e, F, I, R, FZ, NZ, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK,
+                       CF, CI)
+            for c in range(N_STEP):
+                stats[e, c] = 0.0
+            stats[e, S_MIN_TTC] = math.inf
+            stats[e, S_MIN_TTC_M] = math.inf
+            for c in range(N_TERMS):
+                terms[e, c] = 0.0
+            rew[e] = 0.0
+            term[e] = False
+            trunc[e] = False
+            reset_mask[e] = True
+            continue
+        reset_mask[e] = False
+        _agent_step(e, actions[e], F, I, R, H, FZ, NZ, obs, stats, terms, rew, LX, LV, LA, NP,
+                    TK, CF, CI)
+        term[e] = I[e, IDONE] == 1
+        trunc[e] = I[e, IDONE] == 2
+
+
+@nb.njit(cache=True)
+def _reset_batch(mask, F, I, R, FZ, NZ, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
+                 CI):  # pragma: no cover - compiled
+    """Reset the environments where ``mask`` is true."""
+    for e in range(mask.shape[0]):
+        if mask[e]:
+            _reset_env(e, F, I, R, FZ, NZ, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK,
+                       CF, CI)
+
+
+@nb.njit(cache=True)
+def _copy_env(e, d, F, I, R, H, FZ, NZ, F2, I2, R2, H2, FZ2, NZ2):  # pragma: no cover
+    """Copy the full state of environment e of one batch into slot d of another."""
+    F2[d, :] = F[e, :]
+    I2[d, :] = I[e, :]
+    R2[d] = R[e]
+    H2[d, :, :] = H[e, :, :]
+    FZ2[d, :] = FZ[e, :]
+    NZ2[d, :] = NZ[e, :]
+
+
+@nb.njit(cache=True)
+def oracle_action(e, horizon, heuristics, PF, F, I, R, H, FZ, NZ, F2, I2, R2, H2, FZ2, NZ2,
+                  obs2, stats2, terms2, rew2, LX, LV, LA, NP, TK, CF,
+                  CI):  # pragma: no cover - compiled
+    """The foresight oracle's action for environment e (module docstring).
+
+    For each first action (hold, deliver) and each base heuristic, a copy of the state is
+    simulated until the episode ends or for ``horizon`` agent steps (``horizon`` <= 0: to the
+    end); returns the first action of the best simulated return (hold on ties) and 0 when no
+    task is pending (both actions are then the same)."""
+    if I[e, INP] == 0:
+        return 0
+    best = -math.inf
+    best_a = 0
+    for a in range(2):
+        for hh in range(heuristics.shape[0]):
+            _copy_env(e, 0, F, I, R, H, FZ, NZ, F2, I2, R2, H2, FZ2, NZ2)
+            ret = 0.0
+            act = a
+            n = 0
+            while True:
+                _agent_step(0, act, F2, I2, R2, H2, FZ2, NZ2, obs2, stats2, terms2, rew2, LX,
+                            LV, LA, NP, TK, CF, CI)
+                ret += rew2[0]
+                n += 1
+                if I2[0, IDONE] != 0 or (horizon > 0 and n >= horizon):
+                    break
+                act = _policy(heuristics[hh], obs2, 0, PF)
+            if ret > best:
+                best = ret
+                best_a = a
+    return best_a
+
+
+# -- data and configuration ------------------------------------------------------------------
+@functools.lru_cache(maxsize=4)
+def _load_data(path: str, paper_filter: bool) -> dict[str, Any]:
+    from ..calibration import load_pairs
+
+    b = load_pairs(path, paper_filter=paper_filter)
+    n = b.n.astype(np.int64)
+    cols = max(int(n.max()), 2)
+
+    def filled(a: np.ndarray) -> np.ndarray:
+        out = np.array(a[:, :cols], dtype=float)
+        for p in range(out.shape[0]):
+            out[p, n[p]:] = out[p, n[p] - 1]
+        return np.ascontiguousarray(out)
+
+    lv = filled(b.leader_v)
+    la = np.zeros_like(lv)
+    la[:, 1:] = np.diff(lv, axis=1) / DT
+    la[:, 0] = la[:, 1]
+    for p in range(la.shape[0]):
+        la[p, n[p]:] = 0.0
+    return {"LX": filled(b.leader_x), "LV": lv, "LA": la, "FX": filled(b.follower_x),
+            "FV": filled(b.follower_v), "LLEN": np.asarray(b.leader_length, float),
+            "NP": n, "keys": b.driver_keys(), "pair_id": np.asarray(b.pair_id, np.int64)}
+
+
+def split_pairs(keys: Sequence[str], split: str, seed: int = 0,
+                test_fraction: float = 0.3) -> np.ndarray:
+    """Indices of the pairs of a split, the pairs split by follower vehicle.
+
+    Parameters
+    ----------
+    keys : sequence of str
+        One follower key per pair (``PairBatch.driver_keys``).
+    split : {"train", "test", "all"}
+        Which pairs.
+    seed : int, default 0
+        Seed of the shuffle of the distinct keys.
+    test_fraction : float, default 0.3
+        Share of the distinct follower vehicles in the test set (dimensionless).
+
+    Returns
+    -------
+    numpy.ndarray
+        Sorted pair indices (int64).
+    """
+    keys = np.asarray(keys).astype(str)
+    idx = np.arange(len(keys), dtype=np.int64)
+    if split == "all":
+        return idx
+    uniq = np.unique(keys)
+    perm = np.random.default_rng(int(seed)).permutation(len(uniq))
+    n_test = int(round(test_fraction * len(uniq)))
+    n_test = min(max(n_test, 1), len(uniq) - 1) if len(uniq) > 1 else 0
+    test_keys = set(uniq[perm[:n_test]].tolist())
+    in_test = np.array([k in test_keys for k in keys], bool)
+    return idx[in_test] if split == "test" else idx[~in_test]
+
+
+def default_config() -> dict[str, Any]:
+    """The default configuration of ``idmts/workload-v0`` (``configs/envs/workload_ngsim.yaml``).
+
+    Returns
+    -------
+    dict
+        A fresh dict of every key and its default.
+    """
+    return {
+        "data": None,
+        "paper_filter": True,
+        "split": "train",
+        "split_seed": 0,
+        "test_fraction": 0.3,
+        "duration": 60.0,
+        "action_repeat": 5,
+        "n_followers": 3,
+        "vehicle_length": 5.0,
+        "population": "ngsim_i80",
+        "driver": None,
+        "driver_pool": 4096,
+        "driver_pool_seed": 0,
+        "tasks": [dict(t) for t in DEFAULT_TASKS],
+        "task_rate": 0.2,
+        "max_pending": 3,
+        "max_wait": 30.0,
+        "impairment": "default",
+        "delivery_reward": 1.0,
+        "ttc_threshold": 4.0,
+        "tet_penalty": 1.0,
+        "tit_penalty": 1.0,
+        "drac_threshold": 3.35,
+        "drac_penalty": 1.0,
+        "hard_braking": -3.0,
+        "hard_braking_penalty": 1.0,
+        "collision_penalty": 50.0,
+        "expiry_penalty": 0.0,
+        "terminate_on_collision": True,
+        "ts_threshold": 0.8,
+        "calm_decel": 0.5,
+        "calm_ttc": 8.0,
+        "oracle_horizon": 0,
+    }
+
+
+class _Setup:
+    """The validated configuration, compiled-kernel tables and data of an environment."""
+
+    def __init__(self, config: Mapping[str, Any] | None, kwargs: Mapping[str, Any],
+                 owner: str) -> None:
+        cfg = default_config()
+        for source in (config or {}), kwargs:
+            check_keys(source, cfg, owner)
+            cfg.update(source)
+        self.config = cfg
+        path = cfg["data"]
+        if path is None:
+            from ..calibration.data import SAMPLE_PATH
+
+            path = DATA_PATH if DATA_PATH.exists() else SAMPLE_PATH
+        if not Path(path).exists():
+            raise ValueError(f"config['data']: no such file {str(path)!r}")
+        if not isinstance(cfg["paper_filter"], bool):
+            raise ValueError(f"config['paper_filter'] must be a bool, got "
+                             f"{cfg['paper_filter']!r}")
+        self.data = _load_data(str(path), cfg["paper_filter"])
+        if cfg["split"] not in ("train", "test", "all"):
+            raise ValueError(f"config['split'] must be 'train', 'test' or 'all', got "
+                             f"{cfg['split']!r}")
+        integer(cfg, "split_seed", 0)
+        frac = number(cfg, "test_fraction", low=0.0, strict=True)
+        if frac >= 1.0:
+            raise ValueError(f"config['test_fraction'] must be < 1, got {frac!r}")
+        self.split = split_pairs(self.data["keys"], cfg["split"], cfg["split_seed"], frac)
+        if not len(self.split):
+            raise ValueError("the split has no pairs")
+        duration = number(cfg, "duration", low=0.0, strict=True)
+        sub = integer(cfg, "action_repeat", 1)
+        nf = integer(cfg, "n_followers", 0)
+        if nf > MAX_FOLLOWERS:
+            raise ValueError(f"config['n_followers'] must be at most {MAX_FOLLOWERS}, got {nf}")
+        length = number(cfg, "vehicle_length", low=0.0, strict=True)
+        pop = resolve_population(cfg["population"], "config['population']", model="idmts")
+        npool = integer(cfg, "driver_pool", 1)
+        integer(cfg, "driver_pool_seed", 0)
+        params = pop.sample(npool, np.random.default_rng(cfg["driver_pool_seed"]))
+        drv = cfg["driver"]
+        if drv is not None:
+            if not isinstance(drv, Mapping) or set(drv) - set(FIELDS):
+                bad = sorted(set(drv) - set(FIELDS)) if isinstance(drv, Mapping) else drv
+                raise ValueError(f"config['driver'] must be a mapping of DriverParams fields; "
+                                 f"unknown {bad!r}")
+            try:
+                params = params.replace(**drv)
+            except ValueError as exc:
+                raise ValueError(f"config['driver']: {exc}") from None
+        self.params: DriverParams = params
+        self.pool = np.ascontiguousarray(
+            np.stack([np.broadcast_to(np.asarray(getattr(params, f), float), (npool,))
+                      for f in FIELDS]))
+        model = kernel_model_id("idmts", self.pool[FIELDS.index("gamma")])
+        self.tasks, self.tk = self._tasks(cfg)
+        rate = number(cfg, "task_rate", low=0.0)
+        mp = integer(cfg, "max_pending", 1)
+        if mp > MAX_PENDING:
+            raise ValueError(f"config['max_pending'] must be at most {MAX_PENDING}, got {mp}")
+        max_wait = number(cfg, "max_wait", low=0.0, strict=True)
+        for key in ("delivery_reward", "tet_penalty", "tit_penalty", "drac_penalty",
+                    "hard_braking_penalty", "collision_penalty", "expiry_penalty"):
+            number(cfg, key, low=0.0)
+        ttc = number(cfg, "ttc_threshold", low=0.0, strict=True)
+        drac = number(cfg, "drac_threshold", low=0.0, strict=True)
+        hb = number(cfg, "hard_braking", high=0.0)
+        if not isinstance(cfg["terminate_on_collision"], bool):
+            raise ValueError("config['terminate_on_collision'] must be a bool")
+        self.pf = np.array([number(cfg, "ts_threshold", low=0.0, strict=True),
+                            number(cfg, "calm_decel", low=0.0),
+                            number(cfg, "calm_ttc", low=0.0)])
+        integer(cfg, "oracle_horizon", 0)
+        self.max_steps = max(1, int(round(duration / (DT * sub))))
+        self.cf = np.zeros(N_CF)
+        self.cf[[CF_RATE, CF_MAX_WAIT, CF_TTC, CF_DRAC, CF_HB, CF_LEN, CF_DURATION]] = (
+            rate, max_wait, ttc, drac, hb, length, duration)
+        self.cf[[CF_W_DELIV, CF_W_TET, CF_W_TIT, CF_W_DRAC, CF_W_HB, CF_W_COLL, CF_W_EXP]] = [
+            float(cfg[k]) for k in ("delivery_reward", "tet_penalty", "tit_penalty",
+                                    "drac_penalty", "hard_braking_penalty",
+                                    "collision_penalty", "expiry_penalty")]
+        self.ci = np.zeros(N_CI, np.int64)
+        self.ci[[CI_V, CI_Q, CI_SUB, CI_MAXSTEPS, CI_MODEL, CI_TERM, CI_NPOOL]] = (
+            nf + 2, mp, sub, self.max_steps, model, int(cfg["terminate_on_collision"]), npool)
+        d = self.data
+        self.tables = (d["LX"], d["LV"], d["LA"], d["FX"], d["FV"], d["LLEN"], d["NP"],
+                       self.split, self.pool, self.tk, self.cf, self.ci)
+
+    @staticmethod
+    def _tasks(cfg: Mapping[str, Any]) -> tuple[list[Task], np.ndarray]:
+        tasks = cfg["tasks"]
+        if not isinstance(tasks, (list, tuple)) or not tasks:
+            raise ValueError("config['tasks'] must be a non-empty list of task mappings")
+        out: list[Task] = []
+        shares = []
+        for k, t in enumerate(tasks):
+            if not isinstance(t, Mapping):
+                raise ValueError(f"config['tasks'][{k}] must be a mapping")
+            bad = sorted(set(t) - set(_TASK_KEYS))
+            if bad:
+                raise ValueError(f"config['tasks'][{k}]: unknown key(s) {bad}; allowed "
+                                 f"{list(_TASK_KEYS)}")
+            missing = [key for key in ("demand", "mean_duration") if key not in t]
+            if missing:
+                raise ValueError(f"config['tasks'][{k}]: missing {missing}")
+            try:
+                out.append(Task(name=str(t.get("name", f"task{k}")), exposure=1.0, rate=1.0,
+                                mean_duration=float(t["mean_duration"]),
+                                sd_duration=t.get("sd_duration"), demand=float(t["demand"])))
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"config['tasks'][{k}]: {exc}") from None
+            shares.append(number(t, "share", low=0.0) if "share" in t else 1.0)
+        total = sum(shares)
+        if not total > 0:
+            raise ValueError("config['tasks']: shares must not all be zero")
+        imps = impairment_from_config(cfg["impairment"], "config['impairment']")
+        tk = np.zeros((len(out), N_TK))
+        tk[:, TK_TAU] = math.inf
+        cum = np.cumsum(shares) / total
+        for k, task in enumerate(out):
+            tk[k, TK_DEMAND] = task.demand
+            tk[k, TK_MU], tk[k, TK_SIG] = task.lognormal
+            tk[k, TK_CUM] = cum[k]
+            imp = imps.of(task.name) if imps is not None else None
+            if imp is None:
+                continue
+            tk[k, TK_DELAY] = imp.reaction_delay
+            if imp.glances is not None:
+                g = imp.glances
+                tk[k, TK_GLANCE] = 1.0
+                for (mean, sd), cols in (((g.off_mean, g.off_sd), (TK_OFF_MU, TK_OFF_SIG)),
+                                         ((g.on_mean, g.on_sd), (TK_ON_MU, TK_ON_SIG))):
+                    s2 = math.log1p((sd / mean) ** 2)
+                    tk[k, cols[0]] = math.log(mean) - s2 / 2.0
+                    tk[k, cols[1]] = math.sqrt(s2)
+            if imp.noise is not None:
+                tk[k, TK_NOISE] = 1.0
+                tk[k, TK_GAPCV] = imp.noise.gap_cv
+                tk[k, TK_RATESD] = imp.noise.rate_sd
+                tk[k, TK_TAU] = imp.noise.correlation_time
+        tk[-1, TK_CUM] = 1.0
+        return out, tk
+
+
+class _Batch:
+    """State arrays of ``n`` environments and the compiled calls on them."""
+
+    def __init__(self, setup: _Setup, n: int) -> None:
+        self.setup = setup
+        self.n = n
+        self.F = np.zeros((n, NF))
+        self.I = np.zeros((n, NI), np.int64)
+        self.R = np.zeros(n, np.uint64)
+        self.H = np.zeros((n, history_length(DT), 3))
+        self.FZ = np.zeros((n, 3))
+        self.NZ = np.zeros((n, 2))
+        self.obs = np.zeros((n, len(OBS_NAMES)), np.float32)
+        self.stats = np.zeros((n, N_STEP))
+        self.terms = np.zeros((n, N_TERMS))
+        self.rew = np.zeros(n)
+        self.term = np.zeros(n, np.bool_)
+        self.trunc = np.zeros(n, np.bool_)
+        self.reset_mask = np.zeros(n, np.bool_)
+        self.stats[:, S_MIN_TTC:S_MIN_TTC_M + 1] = math.inf
+
+    def reset(self, mask: np.ndarray) -> None:
+        s = self.setup.tables
+        _reset_batch(mask, self.F, self.I, self.R, self.FZ, self.NZ, self.obs, *s)
+        self.stats[mask] = 0.0
+        self.stats[mask, S_MIN_TTC:S_MIN_TTC_M + 1] = math.inf
+        self.terms[mask] = 0.0
+
+    def step(self, actions: np.ndarray, autoreset: bool) -> None:
+        (lx, lv, la, fx, fv, llen, npair, split, pool, tk, cf, ci) = self.setup.tables
+        _step_batch(actions, autoreset, self.F, self.I, self.R, self.H, self.FZ, self.NZ,
+                    self.obs, self.stats, self.terms, self.rew, self.term, self.trunc,
+                    self.reset_mask, lx, lv, la, fx, fv, llen, npair, split, pool, tk, cf, ci)
+
+    def info(self, e: int) -> dict[str, Any]:
+        """The ``info`` dict of environment e (module docstring)."""
+        st = self.stats[e]
+        out: dict[str, Any] = {k: float(st[c]) for c, k in enumerate(STEP_NAMES)}
+        for key in ("delivered", "expired", "arrived", "hard_braking", "collisions"):
+            out[key] = int(out[key])
+        ep = self.F[e, OEP:OEP + N_EP]
+        out.update({k: float(ep[c]) for c, k in enumerate(EPISODE_NAMES)})
+        for key in ("episode_delivered", "episode_expired", "episode_arrived",
+                    "episode_hard_braking", "episode_collisions"):
+            out[key] = int(out[key])
+        out["reward_terms"] = {k: float(self.terms[e, c]) for c, k in enumerate(TERM_NAMES)}
+        i = self.I[e]
+        out.update({"crashed": bool(i[ICR + 1]), "pending": int(i[INP]),
+                    "active_tasks": int(i[INA]), "speed": float(self.F[e, OV + 1]),
+                    "pair_id": int(self.setup.data["pair_id"][i[IPAIR]]),
+                    "start_time": float(i[ISTART] * DT), "time": float(i[IK] * DT)})
+        return out
+
+
+def _check_action(action: Any) -> int:
+    a = np.asarray(action)
+    if a.size != 1:
+        raise ValueError(f"action must be 0 (hold) or 1 (deliver), got {action!r}")
+    val = a.reshape(-1)[0]
+    if val not in (0, 1):
+        raise ValueError(f"action must be 0 (hold) or 1 (deliver), got {action!r}")
+    return int(val)
+
+
+class NGSIMWorkloadEnv(gym.Env):
+    """Deliver or hold secondary tasks of an IDMTS driver behind a real NGSIM I-80 leader.
+
+    Configuration: ``gym.make("idmts/workload-v0", config={...})`` or keyword arguments,
+    merged over ``default_config()`` (``configs/envs/workload_ngsim.yaml``): ``data`` (pairs
+    CSV; None: the checkout's 228 pairs), ``paper_filter`` (True: the paper's filter),
+    ``split`` ("train" | "test" | "all"), ``split_seed`` (0), ``test_fraction`` (0.3 of the
+    follower vehicles), ``duration`` (s, 60), ``action_repeat`` (integration steps of 0.1 s
+    per agent step, 5), ``n_followers`` (3), ``vehicle_length`` (m, 5; the leader's is
+    recorded), ``population`` ("ngsim_i80"), ``driver`` (DriverParams fields set on every
+    driver), ``driver_pool`` (4096), ``driver_pool_seed`` (0), ``tasks``
+    (``DEFAULT_TASKS``), ``task_rate`` (1/s, 0.2), ``max_pending`` (3), ``max_wait`` (s, 30),
+    ``impairment`` ("default"), reward weights and thresholds (module docstring:
+    ``delivery_reward`` 1, ``ttc_threshold`` 4 s, ``tet_penalty`` 1 per s, ``tit_penalty``
+    1 per s^2, ``drac_threshold`` 3.35 m/s2, ``drac_penalty`` 1 per s, ``hard_braking``
+    -3 m/s2, ``hard_braking_penalty`` 1, ``collision_penalty`` 50, ``expiry_penalty`` 0),
+    ``terminate_on_collision`` (True), and the baselines' ``ts_threshold`` (0.8),
+    ``calm_decel`` (m/s2, 0.5), ``calm_ttc`` (s, 8) and ``oracle_horizon`` (agent steps; 0:
+    to the episode's end).
+
+    Parameters
+    ----------
+    config : Mapping or None
+        Configuration keys overriding the defaults.
+    render_mode : None
+        No rendering.
+    **kwargs : Any
+        More configuration keys, applied after ``config``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown key or an invalid value, naming it.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}
+
+    def __init__(self, config: Mapping[str, Any] | None = None, render_mode: str | None = None,
+                 **kwargs: Any) -> None:
+        super().__init__()
+        if render_mode is not None:
+            raise ValueError(f"render_mode must be None, got {render_mode!r}")
+        self.render_mode = None
+        self.setup = _Setup(config, kwargs, type(self).__name__)
+        self.config = self.setup.config
+        self.observation_space = spaces.Box(-10.0, 10.0, (len(OBS_NAMES),), np.float32)
+        self.action_space = spaces.Discrete(2)
+        self._b = _Batch(self.setup, 1)
+        self._act = np.zeros(1, np.int64)
+        self._seeded = False
+
+    default_config = staticmethod(default_config)
+
+    @classmethod
+    def baselines(cls) -> dict[str, Baseline]:
+        """The non-learning baselines and the foresight oracle.
+
+        Returns
+        -------
+        dict
+            Baseline name -> ``Baseline``: "never deliver", "always deliver", "TS threshold"
+            (``ts_threshold``), "calm traffic" (``calm_decel``, ``calm_ttc``) and "oracle"
+            (``ForesightOracle``; it reads the environment's state, not the observation).
+        """
+        return {"never deliver": Baseline(lambda env: ConstantPolicy(0)),
+                "always deliver": Baseline(lambda env: ConstantPolicy(1)),
+                "TS threshold": Baseline(lambda env: HeuristicPolicy(P_TS, env)),
+                "calm traffic": Baseline(lambda env: HeuristicPolicy(P_CALM, env)),
+                "oracle": Baseline(lambda env: ForesightOracle(env))}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode: draw a pair of the split, a start time and the drivers.
+
+        Parameters
+        ----------
+        seed : int or None
+            Seed of the episode's generator; None continues the current stream (a fresh
+            environment draws one from ``np_random``).
+        options : dict or None
+            Unused.
+
+        Returns
+        -------
+        observation : numpy.ndarray
+            Float32, shape (16,), ``OBS_NAMES``.
+        info : dict
+            As after ``step`` (zero step counts).
+        """
+        super().reset(seed=seed)
+        if seed is not None:
+            self._b.R[0] = seed_state(seed)
+        elif not self._seeded:
+            self._b.R[0] = seed_state(int(self.np_random.integers(0, 2**63 - 1)))
+        self._seeded = True
+        self._b.reset(np.ones(1, np.bool_))
+        return self._b.obs[0].copy(), self._b.info(0)
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Deliver the oldest pending task (1) or hold (0), then simulate one agent step.
+
+        Parameters
+        ----------
+        action : int or numpy.ndarray
+            0 or 1.
+
+        Returns
+        -------
+        observation : numpy.ndarray
+            Float32, shape (16,), ``OBS_NAMES``.
+        reward : float
+            The sum of ``info["reward_terms"]``.
+        terminated : bool
+            A collision in the platoon (with ``terminate_on_collision``).
+        truncated : bool
+            The episode's time (``duration``, or the pair's record) is over.
+        info : dict
+            ``STEP_KEYS``, ``EPISODE_NAMES``, ``reward_terms`` (``TERM_NAMES`` -> float),
+            ``crashed`` (the managed driver collided), ``pending``, ``active_tasks`` (counts),
+            ``speed`` (managed driver, m/s), ``pair_id``, ``start_time`` (s into the record)
+            and ``time`` (s since reset).
+
+        Raises
+        ------
+        RuntimeError
+            Before ``reset``.
+        ValueError
+            For an action other than 0 or 1.
+        """
+        if not self._seeded:
+            raise RuntimeError("call reset() before step()")
+        self._act[0] = _check_action(action)
+        b = self._b
+        b.step(self._act, False)
+        return (b.obs[0].copy(), float(b.rew[0]), bool(b.term[0]), bool(b.trunc[0]),
+                b.info(0))
+
+    # -- state access (the oracle, tests) ------------------------------------------------------
+    @property
+    def batch(self) -> _Batch:
+        """The state arrays of this environment (a batch of one)."""
+        return self._b
+
+    @property
+    def positions(self) -> np.ndarray:
+        """Front positions of the leader, the managed driver and the followers (m)."""
+        return self._b.F[0, OX:OX + self.setup.ci[CI_V]].copy()
+
+    @property
+    def speeds(self) -> np.ndarray:
+        """Speeds of the leader, the managed driver and the followers (m/s)."""
+        return self._b.F[0, OV:OV + self.setup.ci[CI_V]].copy()
+
+    @property
+    def demand(self) -> float:
+        """Demand of the managed driver's active tasks (units of nominal task capacity)."""
+        i = self._b.I[0]
+        return float(sum(self.setup.tk[i[IAK + a], TK_DEMAND] for a in range(i[INA])))
+
+    @staticmethod
+    def probe(config: Mapping[str, Any] | None = None, episodes: int = 20, seed: int = 0
+              ) -> dict[str, dict[str, float]]:
+        """Mean episode figures of the simple baselines (how the defaults were chosen).
+
+        Parameters
+        ----------
+        config : Mapping or None
+            Configuration.
+        episodes : int, default 20
+            Episodes per baseline (seeds ``seed`` .. ``seed + episodes - 1``).
+        seed : int, default 0
+            First seed.
+
+        Returns
+        -------
+        dict
+            Baseline name -> mean ``episode_return``, ``episode_tet``, ``episode_tit``,
+            ``episode_min_ttc`` (median), ``episode_delivered``.
+        """
+        out = {}
+        env = NGSIMWorkloadEnv(config)
+        for name, base in NGSIMWorkloadEnv.baselines().items():
+            if name == "oracle":
+                continue
+            pol = base.factory(env)
+            rows = [run_episode(env, pol, seed + k) for k in range(episodes)]
+            out[name] = {k: float(np.mean([r[k] for r in rows])) for k in (
+                "episode_return", "episode_tet", "episode_tit", "episode_delivered")}
+            out[name]["episode_min_ttc"] = float(np.median([r["episode_min_ttc"]
+                                                            for r in rows]))
+        return out
+
+
+def _act_of(policy: Any, obs: np.ndarray) -> Any:
+    if hasattr(policy, "predict"):
+        return policy.predict(obs)[0]
+    return policy(obs)
+
+
+def run_episode(env: NGSIMWorkloadEnv, policy: Any, seed: int) -> dict[str, Any]:
+    """Run one episode of ``policy`` (a callable or an object with ``predict``).
+
+    Parameters
+    ----------
+    env : NGSIMWorkloadEnv
+        The environment (unwrapped).
+    policy : Any
+        ``obs -> action`` or SB3-like ``predict``.
+    seed : int
+        Reset seed.
+
+    Returns
+    -------
+    dict
+        The last step's ``info`` (its ``episode_*`` totals), with ``steps``.
+    """
+    obs, info = env.reset(seed=seed)
+    steps = 0
+    while True:
+        obs, _, term, trunc, info = env.step(_act_of(policy, obs))
+        steps += 1
+        if term or trunc:
+            return {**info, "steps": steps}
+
+
+class HeuristicPolicy:
+    """A compiled simple rule: task-saturation threshold or calm traffic (module docstring).
+
+    Parameters
+    ----------
+    pid : int
+        ``P_NEVER``, ``P_ALWAYS``, ``P_TS`` or ``P_CALM``.
+    env : NGSIMWorkloadEnv or None
+        Supplies ``ts_threshold``, ``calm_decel`` and ``calm_ttc``; None: the defaults.
+    """
+
+    def __init__(self, pid: int, env: Any = None) -> None:
+        self.pid = int(pid)
+        cfg = getattr(getattr(env, "unwrapped", env), "config", None) or default_config()
+        self.params = np.array([float(cfg["ts_threshold"]), float(cfg["calm_decel"]),
+                                float(cfg["calm_ttc"])])
+
+    def predict(self, obs: ArrayLike, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[Any, Any]:
+        """The rule's action: 1 deliver, 0 hold (0 whenever no task is pending).
+
+        Parameters
+        ----------
+        obs : ArrayLike
+            One observation (16,) or a batch (n, 16) (``OBS_NAMES``).
+        state, episode_start, deterministic : Any
+            SB3 API; ``state`` is returned unchanged.
+
+        Returns
+        -------
+        action : numpy.ndarray or numpy.int64
+            Shape ``obs.shape[:-1]``.
+        state : Any
+        """
+        o = np.asarray(obs, np.float32)
+        acts = policy_actions(self.pid, np.ascontiguousarray(o.reshape(-1, o.shape[-1])),
+                              self.params)
+        return (acts.reshape(o.shape[:-1]) if o.ndim > 1 else np.int64(acts[0])), state
+
+
+class ForesightOracle:
+    """The foresight oracle: parallel rollout over copies of the environment's state.
+
+    At each call it returns ``oracle_action`` for the environment's current state (module
+    docstring); the observation passed is ignored, so call it with the observation of the
+    state the environment is in, as an evaluation loop does.
+
+    Parameters
+    ----------
+    env : NGSIMWorkloadEnv
+        The environment it acts in (its state is read, never changed).
+    horizon : int or None
+        Agent steps simulated per branch; None: ``oracle_horizon`` (0: to the episode's end).
+    """
+
+    def __init__(self, env: Any, horizon: int | None = None) -> None:
+        self.env = env.unwrapped
+        self.horizon = int(self.env.config["oracle_horizon"] if horizon is None else horizon)
+        self.heuristics = np.array([P_NEVER, P_ALWAYS, P_TS, P_CALM], np.int64)
+        self.params = HeuristicPolicy(P_TS, self.env).params
+        self._scratch = _Batch(self.env.setup, 1)
+
+    def action(self, e: int = 0, batch: _Batch | None = None) -> int:
+        """Oracle action of environment e of a batch (default: the env's own).
+
+        Parameters
+        ----------
+        e : int
+            Environment index in ``batch``.
+        batch : _Batch or None
+            The state arrays; None: the environment's.
+
+        Returns
+        -------
+        int
+            0 hold or 1 deliver.
+        """
+        b = self.env.batch if batch is None else batch
+        s = self._scratch
+        lx, lv, la, _, _, _, npair, _, _, tk, cf, ci = self.env.setup.tables
+        return int(oracle_action(e, self.horizon, self.heuristics, self.params, b.F, b.I, b.R,
+                                 b.H, b.FZ, b.NZ, s.F, s.I, s.R, s.H, s.FZ, s.NZ, s.obs,
+                                 s.stats, s.terms, s.rew, lx, lv, la, npair, tk, cf, ci))
+
+    def predict(self, obs: ArrayLike, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[Any, Any]:
+        """The oracle's action for the environment's current state (SB3 API).
+
+        Parameters
+        ----------
+        obs : ArrayLike
+            Ignored (the state is read from the environment).
+        state, episode_start, deterministic : Any
+            SB3 API; ``state`` is returned unchanged.
+
+        Returns
+        -------
+        action : numpy.int64
+        state : Any
+        """
+        return np.int64(self.action()), state
+
+
+class NGSIMWorkloadVectorEnv(VectorEnv):
+    """``num_envs`` copies of ``idmts/workload-v0`` advanced in one compiled call per step.
+
+    Autoreset is Gymnasium's next-step mode (``AutoresetMode.NEXT_STEP``): the step after an
+    environment terminates or truncates ignores its action and resets it, returning the reset
+    observation, reward 0 and terminated = truncated = False (``info["_reset"]`` marks it).
+    Environment i reset with seed s + i (``reset(seed=s)``) follows exactly the single
+    environment reset with seed s + i, episode after episode.
+
+    Parameters
+    ----------
+    num_envs : int
+        Number of environments.
+    config : Mapping or None
+        Configuration (as ``NGSIMWorkloadEnv``).
+    **kwargs : Any
+        More configuration keys; ``max_episode_steps`` and ``render_mode`` (None) are
+        accepted for ``gym.make_vec``.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, config: Mapping[str, Any] | None = None,
+                 **kwargs: Any) -> None:
+        kwargs = dict(kwargs)
+        kwargs.pop("max_episode_steps", None)
+        if kwargs.pop("render_mode", None) is not None:
+            raise ValueError("render_mode must be None")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) \
+                or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        self.setup = _Setup(config, kwargs, "NGSIMWorkloadEnv")
+        self.config = self.setup.config
+        self.num_envs = int(num_envs)
+        self.single_observation_space = spaces.Box(-10.0, 10.0, (len(OBS_NAMES),), np.float32)
+        self.single_action_space = spaces.Discrete(2)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.render_mode = None
+        self._b = _Batch(self.setup, self.num_envs)
+        self._actions = np.zeros(self.num_envs, np.int64)
+        self._seeded = False
+        self._all = np.ones(self.num_envs, np.bool_)
+
+    @property
+    def batch(self) -> _Batch:
+        """The state arrays of the environments."""
+        return self._b
+
+    def reset(self, *, seed: int | Sequence[int | None] | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset every environment.
+
+        Parameters
+        ----------
+        seed : int, sequence or None
+            An int s seeds environment i with s + i; a sequence gives one seed (or None)
+            per environment; None continues each environment's stream.
+        options : dict or None
+            Unused.
+
+        Returns
+        -------
+        observations : numpy.ndarray
+            Float32, shape (num_envs, 16).
+        infos : dict
+            Vector infos (``_infos``).
+        """
+        if seed is not None:
+            self._np_random, _ = gym.utils.seeding.np_random(
+                seed if isinstance(seed, (int, np.integer)) else None)
+        seeds: list[int | None]
+        if seed is None:
+            seeds = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"expected {self.num_envs} seeds, got {len(seeds)}")
+        fresh = np.random.SeedSequence()
+        for i, s in enumerate(seeds):
+            if s is not None:
+                self._b.R[i] = seed_state(s)
+            elif not self._seeded:
+                self._b.R[i] = fresh.spawn(1)[0].generate_state(1, np.uint64)[0]
+        self._seeded = True
+        self._b.reset(self._all)
+        self._b.I[:, IDONE] = 0
+        return self._b.obs.copy(), self._infos(False)
+
+    def step(self, actions: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                 np.ndarray, dict[str, Any]]:
+        """One agent step of every environment (next-step autoreset).
+
+        Parameters
+        ----------
+        actions : ArrayLike
+            Shape (num_envs,), 0 hold or 1 deliver.
+
+        Returns
+        -------
+        observations : numpy.ndarray
+            Float32, shape (num_envs, 16).
+        rewards : numpy.ndarray
+            Float64, shape (num_envs,).
+        terminations, truncations : numpy.ndarray
+            Bool, shape (num_envs,).
+        infos : dict
+            Arrays of ``STEP_KEYS``, ``EPISODE_NAMES``, ``reward_terms`` (a dict of arrays)
+            and ``_reset`` (environments reset this step), each with its ``_key`` mask.
+
+        Raises
+        ------
+        RuntimeError
+            Before ``reset``.
+        ValueError
+            For actions of the wrong shape or values other than 0 and 1.
+        """
+        if not self._seeded:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(actions)
+        if a.shape != (self.num_envs,):
+            raise ValueError(f"actions must have shape ({self.num_envs},), got {a.shape}")
+        np.copyto(self._actions, a, casting="unsafe")
+        if np.any((self._actions != 0) & (self._actions != 1)):
+            raise ValueError("actions must be 0 (hold) or 1 (deliver)")
+        b = self._b
+        b.step(self._actions, True)
+        return (b.obs.copy(), b.rew.copy(), b.term.copy(), b.trunc.copy(), self._infos(True))
+
+    def _infos(self, stepped: bool) -> dict[str, Any]:
+        b = self._b
+        mask = self._all
+        st = b.stats.copy()
+        ep = b.F[:, OEP:OEP + N_EP].copy()
+        out: dict[str, Any] = {}
+        for c, k in enumerate(STEP_NAMES):
+            out[k] = st[:, c]
+            out["_" + k] = mask
+        for c, k in enumerate(EPISODE_NAMES):
+            out[k] = ep[:, c]
+            out["_" + k] = mask
+        terms = b.terms.copy()
+        out["reward_terms"] = {k: terms[:, c] for c, k in enumerate(TERM_NAMES)}
+        out["reward_terms"].update({"_" + k: mask for k in TERM_NAMES})
+        out["_reward_terms"] = mask
+        out["_reset"] = b.reset_mask.copy() if stepped else mask.copy()
+        out["pair_id"] = self.setup.data["pair_id"][b.I[:, IPAIR]]
+        out["_pair_id"] = mask
+        return out
+
+
+def register() -> None:
+    """Register ``idmts/workload-v0`` (single and vector entry points) unless registered."""
+    if ENV_ID not in gym.registry:
+        gym.register(id=ENV_ID, entry_point=f"{__name__}:NGSIMWorkloadEnv",
+                     vector_entry_point=f"{__name__}:NGSIMWorkloadVectorEnv")
+
+
+__all__ = ["DEFAULT_TASKS", "ENV_ID", "EPISODE_NAMES", "OBS_NAMES", "STEP_KEYS", "TERM_NAMES",
+           "ForesightOracle", "HeuristicPolicy", "NGSIMWorkloadEnv", "NGSIMWorkloadVectorEnv",
+           "default_config", "oracle_action", "policy_actions", "register", "run_episode",
+           "seed_state", "split_pairs", "surrogate_measures"]
