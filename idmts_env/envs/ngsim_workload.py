@@ -93,6 +93,7 @@ reference, not a realisable policy.
 from __future__ import annotations
 
 import functools
+import inspect
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -111,6 +112,7 @@ from ..impairment import impairment_from_config
 from ..models import FIELDS, DriverParams
 from ..models.laws import S_MIN, kernel_model_id, law, task_saturation_scalar
 from ..paths import PACKAGE_DIR
+from ..sim import perception as _perception
 from ..sim.integrator import ballistic
 from ..sim.perception import history_length, perceive
 from .common import Baseline, ConstantPolicy, check_keys, integer, number, resolve_population
@@ -206,8 +208,8 @@ _DL_F, _G_F, _C_F = (FIELDS.index(f) for f in ("delta", "gamma", "capacity"))
 N_TK = 14
 # float config
 (CF_RATE, CF_MAX_WAIT, CF_TTC, CF_DRAC, CF_HB, CF_W_DELIV, CF_W_TET, CF_W_TIT, CF_W_DRAC,
- CF_W_HB, CF_W_COLL, CF_W_EXP, CF_LEN, CF_DURATION) = range(14)
-N_CF = 14
+ CF_W_HB, CF_W_COLL, CF_W_EXP, CF_LEN, CF_DURATION, CF_P_ARRIVE) = range(15)
+N_CF = 15
 # int config
 CI_V, CI_Q, CI_SUB, CI_MAXSTEPS, CI_MODEL, CI_TERM, CI_NPOOL = range(7)
 N_CI = 7
@@ -231,7 +233,7 @@ _MIX2 = np.uint64(0x94D049BB133111EB)
 _TWO_PI = 2.0 * math.pi
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _next_u64(rng, e):  # pragma: no cover - compiled
     """splitmix64 (Steele, Lea & Flood 2014): advance ``rng[e]`` and return 64 random bits."""
     z = rng[e] + _GOLDEN
@@ -241,13 +243,13 @@ def _next_u64(rng, e):  # pragma: no cover - compiled
     return z ^ (z >> np.uint64(31))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _uniform(rng, e):  # pragma: no cover - compiled
     """Uniform draw in [0, 1) from the top 53 bits."""
-    return np.float64(_next_u64(rng, e) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+    return np.float64(np.int64(_next_u64(rng, e) >> np.uint64(11))) * (1.0 / 9007199254740992.0)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _normal(rng, e):  # pragma: no cover - compiled
     """Standard normal draw (Box-Muller, one of the pair)."""
     u1 = 1.0 - _uniform(rng, e)
@@ -255,10 +257,34 @@ def _normal(rng, e):  # pragma: no cover - compiled
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(_TWO_PI * u2)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _randint(rng, e, n):  # pragma: no cover - compiled
     """Uniform integer in [0, n)."""
     return min(np.int64(_uniform(rng, e) * n), n - 1)
+
+
+_PIN_API = "pin" in inspect.signature(_perception.perceive.py_func).parameters
+"""Whether ``perceive`` takes its per-step inputs as arrays (``pin``, ``glancing``, ``xi``)."""
+
+if _PIN_API:
+    @nb.njit(cache=True, inline="always", error_model="numpy")
+    def _perceive(e, k, s, v, dv, lag, glancing, xs, xr, rho, gcv, rsd, H, FZ, NZ, MEM, PIN,
+                  GLA, XI):  # pragma: no cover - compiled
+        """``perceive`` of environment e's managed driver (array-input form)."""
+        PIN[e, 0] = lag
+        PIN[e, 1] = rho
+        PIN[e, 2] = gcv
+        PIN[e, 3] = rsd
+        GLA[e] = glancing
+        XI[e, 0] = xs
+        XI[e, 1] = xr
+        return perceive(e, k, s, v, dv, PIN, GLA, XI, H, MEM)
+else:  # pragma: no cover - the scalar-input form
+    @nb.njit(cache=True, inline="always", error_model="numpy")
+    def _perceive(e, k, s, v, dv, lag, glancing, xs, xr, rho, gcv, rsd, H, FZ, NZ, MEM, PIN,
+                  GLA, XI):  # pragma: no cover - compiled
+        """``perceive`` of environment e's managed driver (scalar-input form)."""
+        return perceive(e, k, s, v, dv, lag, glancing, xs, xr, rho, gcv, rsd, H, FZ, NZ)
 
 
 def seed_state(seed: int) -> np.uint64:
@@ -278,7 +304,7 @@ def seed_state(seed: int) -> np.uint64:
 
 
 # -- kernel --------------------------------------------------------------------------------
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _eq_gap(F, e, j, v):  # pragma: no cover - compiled
     """IDMTS equilibrium gap at speed v without demand: max(s0 + v T, v T / kappa) (m)."""
     s0 = F[e, OP + _S0_F * _V + j]
@@ -289,7 +315,7 @@ def _eq_gap(F, e, j, v):  # pragma: no cover - compiled
     return max(s0 + v * T, v * T / kappa)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _prune(e, t, F, I):  # pragma: no cover - compiled
     """Drop the active tasks that ended by time t (s)."""
     n = I[e, INA]
@@ -302,7 +328,7 @@ def _prune(e, t, F, I):  # pragma: no cover - compiled
     I[e, INA] = m
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _observe(e, F, I, obs, LA, NP, TK, CF, CI):  # pragma: no cover - compiled
     """Write the observation of environment e (``OBS_NAMES``) into ``obs[e]``."""
     nv = CI[CI_V]
@@ -344,8 +370,8 @@ def _observe(e, F, I, obs, LA, NP, TK, CF, CI):  # pragma: no cover - compiled
         k += 1
 
 
-@nb.njit(cache=True)
-def _reset_env(e, F, I, R, FZ, NZ, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
+@nb.njit(cache=True, error_model="numpy")
+def _reset_env(e, F, I, R, FZ, NZ, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
                CI):  # pragma: no cover - compiled
     """Start a new episode of environment e from its generator state ``R[e]``."""
     nv = CI[CI_V]
@@ -380,10 +406,12 @@ def _reset_env(e, F, I, R, FZ, NZ, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POO
         FZ[e, c] = 0.0
     NZ[e, 0] = 0.0
     NZ[e, 1] = 0.0
+    for c in range(MEM.shape[1]):
+        MEM[e, c] = 0.0
     _observe(e, F, I, obs, LA, NP, TK, CF, CI)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _surrogate(s, dv, thr, drac_thr, dt):  # pragma: no cover - compiled
     """Surrogate safety measures of one vehicle at one instant, over a step of ``dt`` (s).
 
@@ -402,7 +430,7 @@ def _surrogate(s, dv, thr, drac_thr, dt):  # pragma: no cover - compiled
             dt if drac > drac_thr else 0.0)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def surrogate_measures(s, dv, thr, drac_thr, dt):  # pragma: no cover - compiled
     """Totals of ``_surrogate`` over a sampled trajectory of one vehicle.
 
@@ -433,9 +461,9 @@ def surrogate_measures(s, dv, thr, drac_thr, dt):  # pragma: no cover - compiled
     return mn, tet, tit, dmax, dexp
 
 
-@nb.njit(cache=True)
-def _agent_step(e, action, F, I, R, H, FZ, NZ, obs, stats, terms, rew, LX, LV, LA, NP, TK, CF,
-                CI):  # pragma: no cover - compiled
+@nb.njit(cache=True, error_model="numpy")
+def _agent_step(e, action, F, I, R, H, FZ, NZ, MEM, PIN, GLA, XI, obs, stats, terms, rew, LX,
+                LV, LA, NP, TK, CF, CI):  # pragma: no cover - compiled
     """Advance environment e by one agent step (deliver if ``action`` == 1, else hold)."""
     nv = CI[CI_V]
     sub = CI[CI_SUB]
@@ -448,7 +476,7 @@ def _agent_step(e, action, F, I, R, H, FZ, NZ, obs, stats, terms, rew, LX, LV, L
     drac_thr = CF[CF_DRAC]
     hb = CF[CF_HB]
     rate = CF[CF_RATE]
-    p_arr = 1.0 - math.exp(-rate * DT)
+    p_arr = CF[CF_P_ARRIVE]
     for c in range(N_STEP):
         stats[e, c] = 0.0
     stats[e, S_MIN_TTC] = math.inf
@@ -548,8 +576,8 @@ def _agent_step(e, action, F, I, R, H, FZ, NZ, obs, stats, terms, rew, LX, LV, L
             pg = F[e, OP + _G_F * _V + j]
             pc = F[e, OP + _C_F * _V + j]
             if j == 1:
-                ps, pv, pdv = perceive(e, k, s, v, dv, delay / DT, glancing, xi_s, xi_r, rho,
-                                       gcv, rsd, H, FZ, NZ)
+                ps, pv, pdv = _perceive(e, k, s, v, dv, delay * (1.0 / DT), glancing, xi_s,
+                                        xi_r, rho, gcv, rsd, H, FZ, NZ, MEM, PIN, GLA, XI)
                 acc, reg = law(model, ps, pv, pdv, pa, pb, ps0, pv0, pT, pdl, pg, demand, pc)
                 ts_sum += task_saturation_scalar(max(s, S_MIN), v, pT, demand, pc)
             else:
@@ -575,7 +603,7 @@ def _agent_step(e, action, F, I, R, H, FZ, NZ, obs, stats, terms, rew, LX, LV, L
         k += 1
         I[e, IK] = k
         r = min(I[e, ISTART] + k, last)
-        F[e, OA] = (LV[pair, r] - F[e, OV]) / DT
+        F[e, OA] = (LV[pair, r] - F[e, OV]) * (1.0 / DT)
         F[e, OX] = LX[pair, r]
         F[e, OV] = LV[pair, r]
         # surrogate safety measures on the new state
@@ -672,7 +700,7 @@ def _agent_step(e, action, F, I, R, H, FZ, NZ, obs, stats, terms, rew, LX, LV, L
     _observe(e, F, I, obs, LA, NP, TK, CF, CI)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _policy(pid, obs, e, PF):  # pragma: no cover - compiled
     """Action of compiled heuristic ``pid`` (P_NEVER, P_ALWAYS, P_TS, P_CALM) on ``obs[e]``."""
     if pid == P_NEVER or obs[e, _O_QUEUE] <= 0.0:
@@ -686,7 +714,7 @@ def _policy(pid, obs, e, PF):  # pragma: no cover - compiled
     return 1 if calm else 0
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def policy_actions(pid, obs, PF):  # pragma: no cover - compiled
     """Actions of compiled heuristic ``pid`` on a batch of observations, shape (n, OBS)."""
     out = np.zeros(obs.shape[0], np.int64)
@@ -695,15 +723,15 @@ def policy_actions(pid, obs, PF):  # pragma: no cover - compiled
     return out
 
 
-@nb.njit(cache=True)
-def _step_batch(actions, autoreset, F, I, R, H, FZ, NZ, obs, stats, terms, rew, term, trunc,
-                reset_mask, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
-                CI):  # pragma: no cover - compiled
+@nb.njit(cache=True, error_model="numpy")
+def _step_batch(actions, autoreset, F, I, R, H, FZ, NZ, MEM, PIN, GLA, XI, obs, stats, terms,
+                rew, term, trunc, reset_mask, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK,
+                CF, CI):  # pragma: no cover - compiled
     """One agent step of every environment; with ``autoreset`` those that ended are reset."""
     for e in range(actions.shape[0]):
         if autoreset and I[e, IDONE] != 0:
-            _reset_env(e, F, I, R, FZ, NZ, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK,
-                       CF, CI)
+            _reset_env(e, F, I, R, FZ, NZ, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL,
+                       TK, CF, CI)
             for c in range(N_STEP):
                 stats[e, c] = 0.0
             stats[e, S_MIN_TTC] = math.inf
@@ -716,24 +744,25 @@ def _step_batch(actions, autoreset, F, I, R, H, FZ, NZ, obs, stats, terms, rew, 
             reset_mask[e] = True
             continue
         reset_mask[e] = False
-        _agent_step(e, actions[e], F, I, R, H, FZ, NZ, obs, stats, terms, rew, LX, LV, LA, NP,
-                    TK, CF, CI)
+        _agent_step(e, actions[e], F, I, R, H, FZ, NZ, MEM, PIN, GLA, XI, obs, stats, terms, rew,
+                    LX, LV, LA, NP, TK, CF, CI)
         term[e] = I[e, IDONE] == 1
         trunc[e] = I[e, IDONE] == 2
 
 
-@nb.njit(cache=True)
-def _reset_batch(mask, F, I, R, FZ, NZ, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
+@nb.njit(cache=True, error_model="numpy")
+def _reset_batch(mask, F, I, R, FZ, NZ, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
                  CI):  # pragma: no cover - compiled
     """Reset the environments where ``mask`` is true."""
     for e in range(mask.shape[0]):
         if mask[e]:
-            _reset_env(e, F, I, R, FZ, NZ, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK,
-                       CF, CI)
+            _reset_env(e, F, I, R, FZ, NZ, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL,
+                       TK, CF, CI)
 
 
-@nb.njit(cache=True)
-def _copy_env(e, d, F, I, R, H, FZ, NZ, F2, I2, R2, H2, FZ2, NZ2):  # pragma: no cover
+@nb.njit(cache=True, error_model="numpy")
+def _copy_env(e, d, F, I, R, H, FZ, NZ, MEM, F2, I2, R2, H2, FZ2, NZ2,
+              MEM2):  # pragma: no cover - compiled
     """Copy the full state of environment e of one batch into slot d of another."""
     F2[d, :] = F[e, :]
     I2[d, :] = I[e, :]
@@ -741,12 +770,13 @@ def _copy_env(e, d, F, I, R, H, FZ, NZ, F2, I2, R2, H2, FZ2, NZ2):  # pragma: no
     H2[d, :, :] = H[e, :, :]
     FZ2[d, :] = FZ[e, :]
     NZ2[d, :] = NZ[e, :]
+    MEM2[d, :] = MEM[e, :]
 
 
-@nb.njit(cache=True)
-def oracle_action(e, horizon, heuristics, PF, F, I, R, H, FZ, NZ, F2, I2, R2, H2, FZ2, NZ2,
-                  obs2, stats2, terms2, rew2, LX, LV, LA, NP, TK, CF,
-                  CI):  # pragma: no cover - compiled
+@nb.njit(cache=True, error_model="numpy")
+def oracle_action(e, horizon, heuristics, PF, F, I, R, H, FZ, NZ, MEM, F2, I2, R2, H2, FZ2,
+                  NZ2, MEM2, PIN2, GLA2, XI2, obs2, stats2, terms2, rew2, LX, LV, LA, NP, TK,
+                  CF, CI):  # pragma: no cover - compiled
     """The foresight oracle's action for environment e (module docstring).
 
     For each first action (hold, deliver) and each base heuristic, a copy of the state is
@@ -759,13 +789,13 @@ def oracle_action(e, horizon, heuristics, PF, F, I, R, H, FZ, NZ, F2, I2, R2, H2
     best_a = 0
     for a in range(2):
         for hh in range(heuristics.shape[0]):
-            _copy_env(e, 0, F, I, R, H, FZ, NZ, F2, I2, R2, H2, FZ2, NZ2)
+            _copy_env(e, 0, F, I, R, H, FZ, NZ, MEM, F2, I2, R2, H2, FZ2, NZ2, MEM2)
             ret = 0.0
             act = a
             n = 0
             while True:
-                _agent_step(0, act, F2, I2, R2, H2, FZ2, NZ2, obs2, stats2, terms2, rew2, LX,
-                            LV, LA, NP, TK, CF, CI)
+                _agent_step(0, act, F2, I2, R2, H2, FZ2, NZ2, MEM2, PIN2, GLA2, XI2, obs2,
+                            stats2, terms2, rew2, LX, LV, LA, NP, TK, CF, CI)
                 ret += rew2[0]
                 n += 1
                 if I2[0, IDONE] != 0 or (horizon > 0 and n >= horizon):
@@ -957,8 +987,9 @@ class _Setup:
         integer(cfg, "oracle_horizon", 0)
         self.max_steps = max(1, int(round(duration / (DT * sub))))
         self.cf = np.zeros(N_CF)
-        self.cf[[CF_RATE, CF_MAX_WAIT, CF_TTC, CF_DRAC, CF_HB, CF_LEN, CF_DURATION]] = (
-            rate, max_wait, ttc, drac, hb, length, duration)
+        self.cf[[CF_RATE, CF_MAX_WAIT, CF_TTC, CF_DRAC, CF_HB, CF_LEN, CF_DURATION,
+                 CF_P_ARRIVE]] = (rate, max_wait, ttc, drac, hb, length, duration,
+                                  -math.expm1(-rate * DT))
         self.cf[[CF_W_DELIV, CF_W_TET, CF_W_TIT, CF_W_DRAC, CF_W_HB, CF_W_COLL, CF_W_EXP]] = [
             float(cfg[k]) for k in ("delivery_reward", "tet_penalty", "tit_penalty",
                                     "drac_penalty", "hard_braking_penalty",
@@ -1038,6 +1069,10 @@ class _Batch:
         self.H = np.zeros((n, history_length(DT), 3))
         self.FZ = np.zeros((n, 3))
         self.NZ = np.zeros((n, 2))
+        self.MEM = np.zeros((n, 5))
+        self.PIN = np.zeros((n, 4))
+        self.GLA = np.zeros(n, np.bool_)
+        self.XI = np.zeros((n, 2))
         self.obs = np.zeros((n, len(OBS_NAMES)), np.float32)
         self.stats = np.zeros((n, N_STEP))
         self.terms = np.zeros((n, N_TERMS))
@@ -1049,7 +1084,7 @@ class _Batch:
 
     def reset(self, mask: np.ndarray) -> None:
         s = self.setup.tables
-        _reset_batch(mask, self.F, self.I, self.R, self.FZ, self.NZ, self.obs, *s)
+        _reset_batch(mask, self.F, self.I, self.R, self.FZ, self.NZ, self.MEM, self.obs, *s)
         self.stats[mask] = 0.0
         self.stats[mask, S_MIN_TTC:S_MIN_TTC_M + 1] = math.inf
         self.terms[mask] = 0.0
@@ -1057,8 +1092,9 @@ class _Batch:
     def step(self, actions: np.ndarray, autoreset: bool) -> None:
         (lx, lv, la, fx, fv, llen, npair, split, pool, tk, cf, ci) = self.setup.tables
         _step_batch(actions, autoreset, self.F, self.I, self.R, self.H, self.FZ, self.NZ,
-                    self.obs, self.stats, self.terms, self.rew, self.term, self.trunc,
-                    self.reset_mask, lx, lv, la, fx, fv, llen, npair, split, pool, tk, cf, ci)
+                    self.MEM, self.PIN, self.GLA, self.XI, self.obs, self.stats, self.terms,
+                    self.rew, self.term, self.trunc, self.reset_mask, lx, lv, la, fx, fv, llen,
+                    npair, split, pool, tk, cf, ci)
 
     def info(self, e: int) -> dict[str, Any]:
         """The ``info`` dict of environment e (module docstring)."""
@@ -1396,8 +1432,9 @@ class ForesightOracle:
         s = self._scratch
         lx, lv, la, _, _, _, npair, _, _, tk, cf, ci = self.env.setup.tables
         return int(oracle_action(e, self.horizon, self.heuristics, self.params, b.F, b.I, b.R,
-                                 b.H, b.FZ, b.NZ, s.F, s.I, s.R, s.H, s.FZ, s.NZ, s.obs,
-                                 s.stats, s.terms, s.rew, lx, lv, la, npair, tk, cf, ci))
+                                 b.H, b.FZ, b.NZ, b.MEM, s.F, s.I, s.R, s.H, s.FZ, s.NZ,
+                                 s.MEM, s.PIN, s.GLA, s.XI, s.obs, s.stats, s.terms, s.rew, lx,
+                                 lv, la, npair, tk, cf, ci))
 
     def predict(self, obs: ArrayLike, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[Any, Any]:

@@ -1,0 +1,72 @@
+"""Throughput of ``idmts/workload-v0``: a single env and the native vector env, side by side.
+
+Run ``python benchmarks/bench_workload.py`` (``--steps``, ``--num-envs``, ``--vector-steps``);
+the first run compiles the kernels (cached afterwards). Actions are random (0/1); episodes
+reset as they end (``reset()`` for the single env, next-step autoreset in the vector env).
+One core: numba kernels run single-threaded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import gymnasium as gym
+import numba
+import numpy as np
+
+from idmts_env.envs import ngsim_workload as nw
+
+
+def bench_single(steps: int) -> float:
+    """Env steps per second of one ``NGSIMWorkloadEnv`` driven from Python."""
+    env = gym.make(nw.ENV_ID).unwrapped
+    acts = np.random.default_rng(0).integers(0, 2, steps)
+    env.reset(seed=0)
+    for a in acts[:200]:  # warm-up (compilation, caches)
+        if any(env.step(int(a))[2:4]):
+            env.reset()
+    env.reset(seed=0)
+    t = time.perf_counter()
+    for a in acts:
+        _, _, term, trunc, _ = env.step(int(a))
+        if term or trunc:
+            env.reset()
+    return steps / (time.perf_counter() - t)
+
+
+def bench_vector(num_envs: int, steps: int) -> float:
+    """Env steps per second of the vector env (``num_envs`` envs, one compiled call a step)."""
+    venv = gym.make_vec(nw.ENV_ID, num_envs=num_envs, vectorization_mode="vector_entry_point")
+    acts = np.random.default_rng(0).integers(0, 2, (steps, num_envs))
+    venv.reset(seed=0)
+    for a in acts[:20]:
+        venv.step(a)
+    t = time.perf_counter()
+    for a in acts:
+        venv.step(a)
+    rate = steps * num_envs / (time.perf_counter() - t)
+    venv.close()
+    return rate
+
+
+def main() -> None:
+    """Print the figures with the library versions."""
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--steps", type=int, default=20000, help="single-env steps")
+    ap.add_argument("--num-envs", type=int, default=1024)
+    ap.add_argument("--vector-steps", type=int, default=500, help="vector steps")
+    args = ap.parse_args()
+    nw.register()
+    print(f"python {platform.python_version()}, numpy {np.__version__}, numba "
+          f"{numba.__version__}, gymnasium {gym.__version__}, {platform.machine()}")
+    single = bench_single(args.steps)
+    vector = bench_vector(args.num_envs, args.vector_steps)
+    print(f"{'single env':<28s} {single:>14,.0f} env steps/s  (target >= 20,000)")
+    print(f"{f'vector env x {args.num_envs}':<28s} {vector:>14,.0f} env steps/s  "
+          f"(target >= 1,000,000)")
+
+
+if __name__ == "__main__":
+    main()
