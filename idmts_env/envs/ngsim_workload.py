@@ -57,16 +57,19 @@ contact), TET and TIT as Minderhoud & Bovy (2001), DRAC = dv^2 / (2 s) (Almqvist
 1991; the threshold 3.35 m/s2 of Archer 2005).
 
 How the defaults were chosen. NGSIM I-80 in these periods is congested and slow (leader speeds
-0-18 m/s, mean 6 m/s), so TTCs are long even for an impaired driver: behind real leaders,
-delivering every task with the default impairments leaves few TTCs below 2 s. The
-TTC threshold is therefore 4 s (Minderhoud & Bovy used 1.5-4 s; congested motorway studies
-use up to 4 s), at which delivering during a leader's braking costs exposure that delivering
-in calm traffic does not. Pairs are those of the paper's filter (passenger-car leaders, at
-least 60 s), episodes last 60 s. The task kinds are those of ``idmts/distraction-v0`` (a phone
+0-18 m/s, mean 6 m/s), so TTCs are long even for an impaired driver. We probed the simple rules
+on 20 seeds of the train split (``NGSIMWorkloadEnv.probe``): with every task delivered the
+median episode's minimum TTC in the platoon is 2.6 s (3.9 s delivering none), with no
+collision. A 2 s TTC* would hardly ever be reached, so the TTC threshold is 4 s (Minderhoud &
+Bovy used 1.5-4 s; congested-motorway studies use up to 4 s): at 4 s delivering everything
+costs 4.1 vehicle-s of TET per minute against 1.6 s for delivering nothing, and the oracle
+delivers as many tasks as "always deliver" at the TET of "never deliver", so *when* a task is
+delivered matters. Pairs are those of the paper's filter (passenger-car leaders, at least
+60 s), episodes last 60 s. The task kinds are those of ``idmts/distraction-v0`` (a phone
 call, demand 0.3, 20 s, cognitive: +0.25 s reaction time; a message, demand 0.5, 5 s,
-visual-manual: glances away of 1.2 s mean); ``task_rate`` 0.2 per s keeps a task pending most
-of the time, so the decision is when, not whether, to deliver. ``NGSIMWorkloadEnv.probe`` (see
-the tests and ``benchmarks/bench_workload.py``) prints the figures behind these choices.
+visual-manual: glances away of 1.2 s mean); ``task_rate`` 0.2 per s keeps a task pending
+most of the time, so the decision is when, not whether, to deliver; a collision (50) costs
+more than a whole episode of deliveries (about 13).
 
 Observation (float32, ``OBS_NAMES``, clipped to [-10, 10], finite in every state): own speed /
 30 m/s, gap / 100 m (at most 2), approach rate / 10 m/s, task saturation (at most 5), inverse
