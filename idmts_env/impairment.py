@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from .sim.perception import MAX_REACTION_DELAY
+from .sim.perception import GAP_CV, LAG, MAX_REACTION_DELAY, RATE_SD, RHO
 
 DEFAULT_REACTION_DELAY = 0.25
 """Added reaction time while a phone task lasts (s): Caird et al. (2008), all phone tasks."""
@@ -407,7 +407,7 @@ class PerceptionPlan:
         self.left = np.zeros(self.n)
 
     def step(self, impairments: Sequence[Impairment | None], dt: float | np.ndarray
-             ) -> tuple[np.ndarray, ...]:
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Inputs of one step of length ``dt``.
 
         Parameters
@@ -419,17 +419,19 @@ class PerceptionPlan:
 
         Returns
         -------
-        tuple of numpy.ndarray
-            ``lag`` (delay in steps), ``glancing`` (bool), ``xi`` (standard normal draws,
-            shape (n, 2)), ``rho`` (one-step autocorrelation of the noise), ``gap_cv``
-            (dimensionless) and ``rate_sd`` (1/s), each of length n.
+        pin : numpy.ndarray
+            Shape (n, 4), columns ``LAG`` (delay in steps), ``RHO`` (one-step
+            autocorrelation of the errors), ``GAP_CV`` (dimensionless) and ``RATE_SD`` (1/s)
+            of ``idmts_env.sim.perception``.
+        glancing : numpy.ndarray of bool
+            Shape (n,): looking away now.
+        xi : numpy.ndarray
+            Standard normal draws of the two error processes, shape (n, 2).
         """
         n = self.n
         dts = np.broadcast_to(np.asarray(dt, float), (n,))
-        lag = np.zeros(n)
-        rho = np.ones(n)
-        gap_cv = np.zeros(n)
-        rate_sd = np.zeros(n)
+        pin = np.zeros((n, 4))
+        pin[:, RHO] = 1.0
         xi = self.rng.standard_normal((n, 2))
         for i, imp in enumerate(impairments):
             if imp is None:
@@ -437,11 +439,11 @@ class PerceptionPlan:
                 self.left[i] = 0.0
                 continue
             h = float(dts[i])
-            lag[i] = imp.reaction_delay / h if h > 0 else 0.0
+            pin[i, LAG] = imp.reaction_delay / h if h > 0 else 0.0
             if imp.noise is not None:
-                rho[i] = math.exp(-h / imp.noise.correlation_time)
-                gap_cv[i] = imp.noise.gap_cv
-                rate_sd[i] = imp.noise.rate_sd
+                pin[i, RHO] = math.exp(-h / imp.noise.correlation_time)
+                pin[i, GAP_CV] = imp.noise.gap_cv
+                pin[i, RATE_SD] = imp.noise.rate_sd
             if imp.glances is None:
                 self.off_road[i] = False
                 self.left[i] = 0.0
@@ -450,7 +452,7 @@ class PerceptionPlan:
                 self.off_road[i] = not self.off_road[i]
                 self.left[i] += float(imp.glances.draw(bool(self.off_road[i]), self.rng))
             self.left[i] -= h
-        return lag, self.off_road.copy(), xi, rho, gap_cv, rate_sd
+        return pin, self.off_road.copy(), xi
 
 
 def scaled(impairment: Impairment, factor: float) -> Impairment:

@@ -90,7 +90,7 @@ class DriverVehicle(IDMVehicle):
         self.impairment: Impairment | None = None
         self.glancing = False
         self._plan: PerceptionPlan | None = None
-        self._perception: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._perception: tuple[np.ndarray, np.ndarray] | None = None
         self._k = 0
         self._dt = 1.0 / 15.0  # highway-env's default frame; replaced by the first step's dt
         if driver is not None:
@@ -297,10 +297,9 @@ class DriverVehicle(IDMVehicle):
     def _perceive(self, s: float, v: float, dv: float) -> tuple[float, float, float]:
         if self._plan is None or self._perception is None:  # the state starts at the first step
             return s, v, dv
-        lag, glancing, xi, rho, gap_cv, rate_sd = self._plan.step([self.impairment], self._dt)
-        hist, frozen, noise = self._perception
-        out = perceive_one(0, self._k, s, v, dv, lag[0], bool(glancing[0]), xi[0, 0], xi[0, 1],
-                           rho[0], gap_cv[0], rate_sd[0], hist, frozen, noise)
+        pin, glancing, xi = self._plan.step([self.impairment], self._dt)
+        hist, mem = self._perception
+        out = perceive_one(0, self._k, s, v, dv, pin, glancing, xi, hist, mem)
         self._k += 1
         self.glancing = bool(glancing[0])
         return out

@@ -109,12 +109,11 @@ def test_perception_noise_is_an_ornstein_uhlenbeck_error_of_the_hdm():
     imp = Impairment(noise=noise)
     n = 40000
     plan = PerceptionPlan(1, np.random.default_rng(3))
-    hist, frozen, state = new_state(1, DT)
+    hist, mem = new_state(1, DT)
     log_ratio, rate_err = np.empty(n), np.empty(n)
     for k in range(n):
-        lag, glancing, xi, rho, cv, rs = plan.step([imp], DT)
-        s, _, dv = perceive_one(0, k, 50.0, 20.0, 1.0, lag[0], glancing[0], xi[0, 0], xi[0, 1],
-                                rho[0], cv[0], rs[0], hist, frozen, state)
+        pin, glancing, xi = plan.step([imp], DT)
+        s, _, dv = perceive_one(0, k, 50.0, 20.0, 1.0, pin, glancing, xi, hist, mem)
         log_ratio[k], rate_err[k] = math.log(s / 50.0), dv - 1.0
     w = log_ratio / 0.1
     assert np.std(w) == pytest.approx(1.0, abs=0.1)  # unit-variance process

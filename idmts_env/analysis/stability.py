@@ -52,12 +52,10 @@ def _platoon_kernel(model, v_e, s_e, n_steps, dt, amp, sigma, t_peak, length,
     acc = np.empty(N)
     gap = np.empty(N)
     reg = np.empty(N, np.int64)
-    # unimpaired drivers: the perception arguments of chain_step are not read
-    lag, gcv, rsd, rho = np.zeros(N), np.zeros(N), np.zeros(N), np.ones(N)
-    glance = np.zeros(N, np.bool_)
-    xi, frozen, noise, hist = np.zeros((N, 2)), np.zeros((N, 3)), np.zeros((N, 2)), np.zeros(
-        (N, 1, 3))
+    P = np.empty((8, N))
     for k in range(K):
+        for i, row in enumerate((A, B, S0, V0, TT, DL, GM, CAP)):
+            P[i] = row[k]
         for i in range(N):
             x[i] = -length - s_e[k] - i * (s_e[k] + length)
             v[i] = v_e[k]
@@ -74,9 +72,7 @@ def _platoon_kernel(model, v_e, s_e, n_steps, dt, amp, sigma, t_peak, length,
                 peak[k, i] = max(peak[k, i], abs(d))
             if step == n_steps[k]:
                 break
-            chain_step(model, x, v, lens, 0.0, hx - length, hv, dem, ov, dt,
-                       A[k], B[k], S0[k], V0[k], TT[k], DL[k], GM[k], CAP[k], acc, reg, gap,
-                       -1, lag, glance, xi, rho, gcv, rsd, hist, frozen, noise)
+            chain_step(model, x, v, lens, 0.0, hx - length, hv, dem, ov, dt, P, acc, reg, gap)
             u1 = (t + dt - t_peak[k]) / sigma[k]
             hv1 = v_e[k] - amp * math.exp(-0.5 * u1 * u1)
             hx += 0.5 * (hv + hv1) * dt

@@ -72,7 +72,7 @@ from ..sim.chain import (
     RS_SUM_SPEED,
     RS_SUM_STD,
     advance_ring,
-    no_perception,
+    advance_ring_perceived,
     observe_ring,
 )
 from ..sim.perception import new_state
@@ -414,13 +414,11 @@ class PlatoonEnv(gym.Env):
         self._t = 0.0
         self._steps = 0
         self._last_acc = 0.0
-        self._perception = no_perception(n, self.action_repeat)
         self._plan = None
-        self._k = -1
+        self._k = 0
         if self._impairment is not None:  # its own stream: the unimpaired draws stay the same
             self._plan = PerceptionPlan(n, rng.spawn(1)[0])
-            self._perception = (*self._perception[:6], *new_state(n, self.dt))
-            self._k = 0
+            self._perception = new_state(n, self.dt)
         self.n_impaired = 0
         self._ep = {"collisions": 0, "hard_braking": 0}
         self._stats[:] = 0.0
@@ -449,20 +447,19 @@ class PlatoonEnv(gym.Env):
                 active = self._schedule.active(self._t)
                 np.copyto(self._P, np.where(active, self._P_distracted, self._P_normal))
         ctrl = self.controlled if control else -1
-        perception = self._perception
-        if self._plan is not None:
+        args = (self._model, self._x, self._v, self._len, self.ring_length, self._dem,
+                self._ov, self.dt, n_sub, self._P, self._acc, self._reg, self._gap,
+                self._vs, ctrl, cmd, self._safe, self.config["max_decel"],
+                self.config["hard_braking"], self._hb, self._coll, self._stats)
+        if self._plan is None:
+            advance_ring(*args)
+        else:
             imps = self._impairment.of_active(self._schedule.task_names,
                                               self._schedule.active_tasks(self._t))
             self.n_impaired = sum(imp is not None for imp in imps)
             steps = [self._plan.step(imps, self.dt) for _ in range(n_sub)]
-            perception = (*(np.stack([st[j] for st in steps]) for j in range(6)),
-                          *self._perception[6:])
-        advance_ring(self._model, self._x, self._v, self._len, self.ring_length, self._dem,
-                     self._ov, self.dt, n_sub, self._P, self._acc, self._reg, self._gap,
-                     self._vs, ctrl, cmd, self._safe, self.config["max_decel"],
-                     self.config["hard_braking"], self._hb, self._coll, self._stats,
-                     self._k, *perception)
-        if self._k >= 0:
+            inputs = (np.stack([st[j] for st in steps]) for j in range(3))
+            advance_ring_perceived(*args, self._k, *inputs, *self._perception)
             self._k += n_sub
         self._t += n_sub * self.dt
         self._ep["collisions"] += int(self._stats[RS_COLLISIONS])

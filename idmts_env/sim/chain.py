@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..models.laws import law, model_id
-from ..models.params import DriverParams
+from ..models.params import FIELDS, DriverParams
 from .follow import FASTMATH
 from .integrator import ballistic
 from .perception import new_state, perceive
@@ -26,62 +26,12 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..impairment import Impairment
 
 
-def no_perception(n: int, n_sub: int = 1) -> tuple[np.ndarray, ...]:
-    """Perception arguments of ``chain_step`` / ``advance_ring`` for unimpaired vehicles.
-
-    Parameters
-    ----------
-    n : int
-        Number of vehicles.
-    n_sub : int, default 1
-        Leading dimension of the per-step inputs (``advance_ring``'s sub-steps).
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        lag, glance, xi, rho, gcv, rsd (shape (n_sub, n), xi (n_sub, n, 2)) and empty
-        hist, frozen, noise; with a step number < 0 none is read.
-    """
-    z = np.zeros((n_sub, n))
-    return (z, np.zeros((n_sub, n), np.bool_), np.zeros((n_sub, n, 2)), z + 1.0, z, z,
-            np.zeros((n, 1, 3)), np.zeros((n, 3)), np.zeros((n, 2)))
-
-
-@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def chain_step(model, x, v, length, ring_length, head_rear, head_v, dem, override, dt,
-               A, B, S0, V0, TT, DL, GM, CAP, acc_out, reg_out, gap_out,
-               k, lag, glance, xi, rho, gcv, rsd, hist, frozen, noise):  # pragma: no cover
-    """Advance every vehicle of a chain by one ballistic step, in place.
-
-    Parameters
-    ----------
-    model : int
-        Model id (``IDM``, ``IDM_PLUS`` or ``IDMTS``).
-    x, v, length : numpy.ndarray
-        Front positions (m, unwrapped), speeds (m/s, both updated) and lengths (m).
-    ring_length : float
-        Circumference of the ring (m); 0 for a platoon behind a head vehicle.
-    head_rear, head_v : float
-        Rear position (m) and speed (m/s) of the platoon's head vehicle.
-    dem : numpy.ndarray
-        Task demand of each vehicle (dimensionless).
-    override : numpy.ndarray
-        Acceleration replacing vehicle i's law when not NaN (m/s2): an automated vehicle.
-    dt : float
-        Time step (s).
-    A, B, S0, V0, TT, DL, GM, CAP : numpy.ndarray
-        Driver parameters a (m/s2), b (m/s2), s0 (m), v0 (m/s), T (s), delta, gamma and
-        capacity (dimensionless).
-    acc_out, reg_out, gap_out : numpy.ndarray
-        Output accelerations (m/s2), regimes and gaps (m) at the start of the step.
-    k : int
-        Step number of the perception state; < 0: no impairment (the other perception
-        arguments are then not read, see ``NO_PERCEPTION``).
-    lag, glance, xi, rho, gcv, rsd : numpy.ndarray
-        Per-vehicle inputs of ``idmts_env.sim.perception.perceive`` for this step.
-    hist, frozen, noise : numpy.ndarray
-        Perception state of the vehicles (``new_state``), updated in place.
-    """
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _chain_core(perceived, model, x, v, length, ring_length, head_rear, head_v, dem, override,
+                dt, P, acc_out, reg_out, gap_out, k, pin, glance, xi, hist,
+                mem):  # pragma: no cover - compiled
+    """One step of ``chain_step`` (``perceived`` False, a constant of each call site) or of
+    ``chain_step_perceived`` (True); see those two for the arguments."""
     n = x.shape[0]
     for i in range(n):
         if i == 0:
@@ -95,14 +45,11 @@ def chain_step(model, x, v, length, ring_length, head_rear, head_v, dem, overrid
             rear = x[i - 1] - length[i - 1]
             vl = v[i - 1]
         gap = rear - x[i]
-        if k >= 0:
-            ps, pv, pdv = perceive(i, k, gap, v[i], v[i] - vl, lag[i], glance[i], xi[i, 0],
-                                   xi[i, 1], rho[i], gcv[i], rsd[i], hist, frozen, noise)
-            acc, reg = law(model, ps, pv, pdv, A[i], B[i], S0[i], V0[i], TT[i], DL[i], GM[i],
-                           dem[i], CAP[i])
-        else:
-            acc, reg = law(model, gap, v[i], v[i] - vl, A[i], B[i], S0[i], V0[i], TT[i], DL[i],
-                           GM[i], dem[i], CAP[i])
+        s, vi, dvi = gap, v[i], v[i] - vl
+        if perceived:
+            s, vi, dvi = perceive(i, k, gap, v[i], v[i] - vl, pin, glance, xi, hist, mem)
+        acc, reg = law(model, s, vi, dvi, P[0, i], P[1, i], P[2, i], P[3, i], P[4, i], P[5, i],
+                       P[6, i], dem[i], P[7, i])
         if not np.isnan(override[i]):
             acc = override[i]
         acc_out[i] = acc
@@ -110,6 +57,63 @@ def chain_step(model, x, v, length, ring_length, head_rear, head_v, dem, overrid
         gap_out[i] = gap
     for i in range(n):
         x[i], v[i] = ballistic(x[i], v[i], acc_out[i], dt)
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def chain_step(model, x, v, length, ring_length, head_rear, head_v, dem, override, dt, P,
+               acc_out, reg_out, gap_out):  # pragma: no cover - compiled
+    """Advance every vehicle of a chain by one ballistic step, in place.
+
+    Parameters
+    ----------
+    model : int
+        Model id (``IDM``, ``IDM_PLUS`` or ``IDMTS``).
+    x, v, length : numpy.ndarray
+        Front positions (m, unwrapped), speeds (m/s, both updated) and lengths (m).
+    ring_length : float
+        Circumference of the ring (m); 0 for a platoon behind a head vehicle.
+    head_rear, head_v : float
+        Rear position (m) and speed (m/s) of the platoon's head vehicle.
+    dem : numpy.ndarray
+        Task demand of each vehicle (units of nominal task capacity).
+    override : numpy.ndarray
+        Acceleration replacing vehicle i's law when not NaN (m/s2): an automated vehicle.
+    dt : float
+        Time step (s).
+    P : numpy.ndarray
+        Driver parameters, shape (len(FIELDS), N), rows in ``FIELDS`` order: a (m/s2), b
+        (m/s2), s0 (m), v0 (m/s), T (s), delta, gamma and capacity (dimensionless).
+    acc_out, reg_out, gap_out : numpy.ndarray
+        Output accelerations (m/s2), regimes and gaps (m) at the start of the step.
+    """
+    none = np.empty((0, 0))
+    _chain_core(False, model, x, v, length, ring_length, head_rear, head_v, dem, override, dt,
+                P, acc_out, reg_out, gap_out, 0, none, np.empty(0, np.bool_), none,
+                np.empty((0, 0, 3)), none)
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def chain_step_perceived(model, x, v, length, ring_length, head_rear, head_v, dem, override, dt,
+                         P, acc_out, reg_out, gap_out, k, pin, glance, xi, hist,
+                         mem):  # pragma: no cover - compiled
+    """``chain_step`` with impaired drivers: the law acts on what each one perceives.
+
+    Parameters
+    ----------
+    model, x, v, length, ring_length, head_rear, head_v, dem, override, dt, P
+        As in ``chain_step``.
+    acc_out, reg_out, gap_out
+        As in ``chain_step``.
+    k : int
+        Step number of the perception state (0 at its first step).
+    pin, glance, xi : numpy.ndarray
+        This step's inputs of ``idmts_env.sim.perception.perceive`` (shapes (N, 4), (N,),
+        (N, 2); ``idmts_env.impairment.PerceptionPlan.step``).
+    hist, mem : numpy.ndarray
+        Perception state of the vehicles (``new_state``), updated in place.
+    """
+    _chain_core(True, model, x, v, length, ring_length, head_rear, head_v, dem, override, dt,
+                P, acc_out, reg_out, gap_out, k, pin, glance, xi, hist, mem)
 
 
 RING_STAT_NAMES: tuple[str, ...] = (
@@ -126,10 +130,83 @@ vehicle's last acceleration (m/s2), vehicle-steps in contact and human vehicle-s
 
 
 @nb.njit(cache=True, error_model="numpy")
+def _advance_core(perceived, model, x, v, length, ring_length, dem, override, dt, n_sub, P, acc,
+                  reg, gap, vs, ctrl, cmd, safe, b_safe, hb_thr, hb_state, coll_state, stats,
+                  k0, pin, glance, xi, hist, mem):  # pragma: no cover - compiled
+    n = x.shape[0]
+    stats[:] = 0.0
+    stats[RS_MIN_GAP] = np.inf
+    stats[RS_MIN_TTC] = np.inf
+    for sub in range(n_sub):
+        if ctrl >= 0:
+            u = cmd
+            if safe > 0:
+                j = n - 1 if ctrl == 0 else ctrl - 1
+                rear = x[j] - length[j] + (ring_length if ctrl == 0 else 0.0)
+                s = rear - x[ctrl]
+                if safe == 1:
+                    human, _r = law(model, s, v[ctrl], v[ctrl] - v[j], P[0, ctrl], P[1, ctrl],
+                                    P[2, ctrl], P[3, ctrl], P[4, ctrl], P[5, ctrl],
+                                    P[6, ctrl], dem[ctrl], P[7, ctrl])
+                    u = min(u, human)
+                else:  # Gipps (1981) safe speed with braking b_safe and reaction time dt
+                    arg = (b_safe * dt) ** 2 + v[j] * v[j] + 2.0 * b_safe * (s - P[2, ctrl])
+                    v_safe = -b_safe * dt + math.sqrt(max(arg, 0.0))
+                    u = min(u, (v_safe - v[ctrl]) / dt)
+            override[ctrl] = u
+        sv = 0.0
+        sv2 = 0.0
+        for i in range(n):
+            vs[i] = v[i]
+            sv += v[i]
+            sv2 += v[i] * v[i]
+        m = sv / n
+        var = max(sv2 / n - m * m, 0.0)
+        stats[RS_SUM_SPEED] += m
+        stats[RS_SUM_STD] += math.sqrt(var)
+        if perceived:
+            chain_step_perceived(model, x, v, length, ring_length, np.inf, 0.0, dem, override,
+                                 dt, P, acc, reg, gap, k0 + sub, pin[sub], glance[sub], xi[sub],
+                                 hist, mem)
+        else:
+            chain_step(model, x, v, length, ring_length, np.inf, 0.0, dem, override, dt, P, acc,
+                       reg, gap)
+        # gap/acc/reg (and vs) are those at the start of the step
+        for i in range(n):
+            g = gap[i]
+            if g < stats[RS_MIN_GAP]:
+                stats[RS_MIN_GAP] = g
+            j = n - 1 if i == 0 else i - 1
+            closing = vs[i] - vs[j]
+            if closing > 1e-9 and g > 0.0:
+                ttc = g / closing
+                if ttc < stats[RS_MIN_TTC]:
+                    stats[RS_MIN_TTC] = ttc
+            if acc[i] <= -hb_thr:
+                if hb_state[i] == 0:
+                    stats[RS_HARD_BRAKING] += 1.0
+                    hb_state[i] = 1
+            else:
+                hb_state[i] = 0
+            if g <= 0.0:
+                stats[RS_CONTACTS] += 1.0
+                if coll_state[i] == 0:
+                    stats[RS_COLLISIONS] += 1.0
+                    coll_state[i] = 1
+            else:
+                coll_state[i] = 0
+            if i != ctrl:
+                stats[RS_FDR + reg[i]] += 1.0
+                stats[RS_HUMAN_STEPS] += 1.0
+        stats[RS_STEPS] += 1.0
+    if ctrl >= 0:
+        stats[RS_EGO_ACC] = acc[ctrl]
+
+
+@nb.njit(cache=True, error_model="numpy")
 def advance_ring(model, x, v, length, ring_length, dem, override, dt, n_sub, P, acc, reg, gap,
                  vs, ctrl, cmd, safe, b_safe, hb_thr, hb_state, coll_state,
-                 stats, k0, lag, glance, xi, rho, gcv, rsd, hist, frozen,
-                 noise):  # pragma: no cover - compiled
+                 stats):  # pragma: no cover - compiled
     """Advance a ring by ``n_sub`` steps of ``chain_step`` and accumulate statistics.
 
     ``stats`` (see ``RING_STAT_NAMES``) is reset here; its entries refer to the state at
@@ -172,84 +249,35 @@ def advance_ring(model, x, v, length, ring_length, dem, override, dt, n_sub, P, 
         Per-vehicle flags (int): braking hard / in contact at the last step.
     stats : numpy.ndarray
         Output statistics, shape (len(RING_STAT_NAMES),).
+    """
+    f3 = np.empty((0, 0, 0))
+    _advance_core(False, model, x, v, length, ring_length, dem, override, dt, n_sub, P, acc,
+                  reg, gap, vs, ctrl, cmd, safe, b_safe, hb_thr, hb_state, coll_state, stats,
+                  0, f3, np.empty((0, 0), np.bool_), f3, f3, np.empty((0, 0)))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def advance_ring_perceived(model, x, v, length, ring_length, dem, override, dt, n_sub, P, acc,
+                           reg, gap, vs, ctrl, cmd, safe, b_safe, hb_thr, hb_state, coll_state,
+                           stats, k0, pin, glance, xi, hist, mem):  # pragma: no cover
+    """``advance_ring`` with impaired drivers (``chain_step_perceived`` at every sub-step).
+
+    Parameters
+    ----------
+    model, x, v, length, ring_length, dem, override, dt, n_sub, P
+        As in ``advance_ring``.
+    acc, reg, gap, vs, ctrl, cmd, safe, b_safe, hb_thr, hb_state, coll_state, stats
+        As in ``advance_ring``.
     k0 : int
-        Perception step number at the first sub-step; < 0: no impairment.
-    lag, glance, xi, rho, gcv, rsd : numpy.ndarray
-        Perception inputs of each sub-step, shape (n_sub, N) (xi (n_sub, N, 2)).
-    hist, frozen, noise : numpy.ndarray
+        Perception step number at the first sub-step.
+    pin, glance, xi : numpy.ndarray
+        Perception inputs of each sub-step, shapes (n_sub, N, 4), (n_sub, N), (n_sub, N, 2).
+    hist, mem : numpy.ndarray
         Perception state of the vehicles, updated in place.
     """
-    n = x.shape[0]
-    stats[:] = 0.0
-    stats[RS_MIN_GAP] = np.inf
-    stats[RS_MIN_TTC] = np.inf
-    for sub in range(n_sub):
-        if ctrl >= 0:
-            u = cmd
-            if safe > 0:
-                j = n - 1 if ctrl == 0 else ctrl - 1
-                rear = x[j] - length[j] + (ring_length if ctrl == 0 else 0.0)
-                s = rear - x[ctrl]
-                if safe == 1:
-                    human, _r = law(model, s, v[ctrl], v[ctrl] - v[j], P[0, ctrl], P[1, ctrl],
-                                    P[2, ctrl], P[3, ctrl], P[4, ctrl], P[5, ctrl],
-                                    P[6, ctrl], dem[ctrl], P[7, ctrl])
-                    u = min(u, human)
-                else:  # Gipps (1981) safe speed with braking b_safe and reaction time dt
-                    arg = (b_safe * dt) ** 2 + v[j] * v[j] + 2.0 * b_safe * (s - P[2, ctrl])
-                    v_safe = -b_safe * dt + math.sqrt(max(arg, 0.0))
-                    u = min(u, (v_safe - v[ctrl]) / dt)
-            override[ctrl] = u
-        sv = 0.0
-        sv2 = 0.0
-        for i in range(n):
-            vs[i] = v[i]
-            sv += v[i]
-            sv2 += v[i] * v[i]
-        m = sv / n
-        var = max(sv2 / n - m * m, 0.0)
-        stats[RS_SUM_SPEED] += m
-        stats[RS_SUM_STD] += math.sqrt(var)
-        if k0 >= 0:
-            chain_step(model, x, v, length, ring_length, np.inf, 0.0, dem, override, dt,
-                       P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], acc, reg, gap,
-                       k0 + sub, lag[sub], glance[sub], xi[sub], rho[sub], gcv[sub], rsd[sub],
-                       hist, frozen, noise)
-        else:
-            chain_step(model, x, v, length, ring_length, np.inf, 0.0, dem, override, dt,
-                       P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], acc, reg, gap,
-                       -1, lag[0], glance[0], xi[0], rho[0], gcv[0], rsd[0], hist, frozen,
-                       noise)
-        # gap/acc/reg (and vs) are those at the start of the step
-        for i in range(n):
-            g = gap[i]
-            if g < stats[RS_MIN_GAP]:
-                stats[RS_MIN_GAP] = g
-            j = n - 1 if i == 0 else i - 1
-            closing = vs[i] - vs[j]
-            if closing > 1e-9 and g > 0.0:
-                ttc = g / closing
-                if ttc < stats[RS_MIN_TTC]:
-                    stats[RS_MIN_TTC] = ttc
-            if acc[i] <= -hb_thr:
-                if hb_state[i] == 0:
-                    stats[RS_HARD_BRAKING] += 1.0
-                    hb_state[i] = 1
-            else:
-                hb_state[i] = 0
-            if g <= 0.0:
-                stats[RS_CONTACTS] += 1.0
-                if coll_state[i] == 0:
-                    stats[RS_COLLISIONS] += 1.0
-                    coll_state[i] = 1
-            else:
-                coll_state[i] = 0
-            if i != ctrl:
-                stats[RS_FDR + reg[i]] += 1.0
-                stats[RS_HUMAN_STEPS] += 1.0
-        stats[RS_STEPS] += 1.0
-    if ctrl >= 0:
-        stats[RS_EGO_ACC] = acc[ctrl]
+    _advance_core(True, model, x, v, length, ring_length, dem, override, dt, n_sub, P, acc,
+                  reg, gap, vs, ctrl, cmd, safe, b_safe, hb_thr, hb_state, coll_state, stats,
+                  k0, pin, glance, xi, hist, mem)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -375,7 +403,6 @@ class Chain:
         self.state = ChainState(x=x, v=vv, length=np.array(np.broadcast_to(length, (n,)), float),
                                 gap=np.zeros(n), acc=np.zeros(n), regime=np.zeros(n, np.int64))
         self._nan = np.full(n, np.nan)
-        self._none = tuple(a[0] for a in no_perception(n)[:6]) + no_perception(n)[6:]
         self.impairment = impairment if impairment is not None and impairment.impairs else None
         self._k = 0
         self._perception: tuple[np.ndarray, ...] | None = None
@@ -394,7 +421,8 @@ class Chain:
             The drivers; fields broadcast to (N,).
         """
         self.params = params
-        self._cols = params.arrays((self.n,))
+        cols = params.arrays((self.n,))
+        self._P = np.ascontiguousarray(np.stack([cols[f] for f in FIELDS]))
 
     def step(self, dt: float, demand: ArrayLike = 0.0, override: ArrayLike | None = None,
              head_rear: float = np.inf, head_v: float = 0.0,
@@ -422,25 +450,23 @@ class Chain:
         ChainState
             The updated state (gaps, accelerations and regimes of the step).
         """
-        c = self._cols
         s = self.state
         dem = np.ascontiguousarray(np.broadcast_to(np.asarray(demand, float), (self.n,)))
         ov = self._nan if override is None else np.ascontiguousarray(
             np.broadcast_to(np.asarray(override, float), (self.n,)))
-        k, perception = -1, self._none
-        if self.impairment is not None:
+        args = (self.model, s.x, s.v, s.length, self.ring_length, float(head_rear),
+                float(head_v), dem, ov, float(dt), self._P, s.acc, s.regime, s.gap)
+        if self.impairment is None:
+            chain_step(*args)
+        else:
             if self._perception is None:
                 self._perception = new_state(self.n, dt if dt > 0 else 0.1)
             on = dem > 0 if impaired is None else np.broadcast_to(
                 np.asarray(impaired, bool), (self.n,))
             inputs = self._plan.step([self.impairment if a else None for a in on],
                                      dt if dt > 0 else 0.1)
-            perception = (*inputs, *self._perception)
-            k = self._k
+            chain_step_perceived(*args, self._k, *inputs, *self._perception)
             self._k += 1
-        chain_step(self.model, s.x, s.v, s.length, self.ring_length, float(head_rear),
-                   float(head_v), dem, ov, float(dt), c["a"], c["b"], c["s0"], c["v0"], c["T"],
-                   c["delta"], c["gamma"], c["capacity"], s.acc, s.regime, s.gap, k, *perception)
         return s
 
 

@@ -92,11 +92,15 @@ def _follow_kernel(model, t, lx, lv, ll, dem, obs, k0, k1, x0, v0,
 
 @nb.njit(cache=True, error_model="numpy")
 def _follow_impaired_kernel(model, t, lx, lv, ll, dem, n, x0, v0, A, B, S0, V0, TT, DL, GM, CAP,
-                            lag, glance, xi, rho, gcv, rsd, hist, frozen, noise,
+                            pin, glance, xi, hist, mem,
                             X, V, G, ACC, REG):  # pragma: no cover - compiled
     """Followers acting on perceived stimuli (``perceive``); layout of ``_follow_kernel``
-    with records (P, N, K) and the perception inputs (P, N) shared by a trajectory's drivers."""
+    with records (P, N, K); the perception inputs, (P, N, ...), are shared by a trajectory's
+    parameter sets (driver i = p K + j has its own perception state)."""
     P, K = A.shape
+    wpin = np.zeros((P * K, 4))
+    wglance = np.zeros(P * K, np.bool_)
+    wxi = np.zeros((P * K, 2))
     for p in range(P):
         for j in range(K):
             i = p * K + j
@@ -104,9 +108,12 @@ def _follow_impaired_kernel(model, t, lx, lv, ll, dem, n, x0, v0, A, B, S0, V0, 
             v = v0[p, j]
             for k in range(n[p]):
                 gap = lx[p, k] - ll[p] - x
-                ps, pv, pdv = perceive(i, k, gap, v, v - lv[p, k], lag[p, k], glance[p, k],
-                                       xi[p, k, 0], xi[p, k, 1], rho[p, k], gcv[p, k],
-                                       rsd[p, k], hist, frozen, noise)
+                for c in range(4):
+                    wpin[i, c] = pin[p, k, c]
+                wglance[i] = glance[p, k]
+                wxi[i, 0] = xi[p, k, 0]
+                wxi[i, 1] = xi[p, k, 1]
+                ps, pv, pdv = perceive(i, k, gap, v, v - lv[p, k], wpin, wglance, wxi, hist, mem)
                 acc, reg = law(model, ps, pv, pdv, A[p, j], B[p, j], S0[p, j], V0[p, j],
                                TT[p, j], DL[p, j], GM[p, j], dem[p, k], CAP[p, j])
                 X[p, k, j] = x
@@ -120,21 +127,20 @@ def _follow_impaired_kernel(model, t, lx, lv, ll, dem, n, x0, v0, A, B, S0, V0, 
 
 def _perception_inputs(impairment: Impairment, active: np.ndarray, t: np.ndarray, n: np.ndarray,
                        rng: np.random.Generator) -> tuple[np.ndarray, ...]:
-    """Per-step inputs of ``perceive`` for P trajectories: (P, N) arrays (xi (P, N, 2))."""
+    """Per-step inputs of ``perceive`` for P trajectories: pin (P, N, 4), glance (P, N),
+    xi (P, N, 2)."""
     from ..impairment import PerceptionPlan  # the configuration layer sits above sim
 
     P, N = active.shape
     plan = PerceptionPlan(P, rng)
-    out = [np.zeros((P, N)), np.zeros((P, N), bool), np.zeros((P, N, 2)), np.ones((P, N)),
-           np.zeros((P, N)), np.zeros((P, N))]
+    pin, glance, xi = np.zeros((P, N, 4)), np.zeros((P, N), bool), np.zeros((P, N, 2))
     # the history is spaced by the steps before each sample: backward differences
     dt = np.diff(t, axis=1, prepend=2 * t[:, :1] - t[:, 1:2]) if N > 1 else np.ones((P, 1))
     dt = np.where(np.isfinite(dt) & (dt > 0), dt, 1.0)
     for k in range(int(n.max())):
-        step = plan.step([impairment if active[p, k] else None for p in range(P)], dt[:, k])
-        for arr, val in zip(out, step, strict=True):
-            arr[:, k] = val
-    return tuple(out)
+        pin[:, k], glance[:, k], xi[:, k] = plan.step(
+            [impairment if active[p, k] else None for p in range(P)], dt[:, k])
+    return pin, glance, xi
 
 
 def _call_kernel(*args: Any) -> None:
@@ -399,11 +405,10 @@ def follow_leader(
             np.asarray(impaired, bool), tshape + (N,)).reshape(P, N)
         rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
         steps = _perception_inputs(imp, on, tt, n, rng)
-        hist, frozen, noise = new_state(P * K, float(np.nanmin(np.diff(tt, axis=1)))
-                                        if N > 1 else 0.1)
+        state = new_state(P * K, float(np.nanmin(np.diff(tt, axis=1))) if N > 1 else 0.1)
         args = (kernel_model_id(model, cols["gamma"]), tt, lxc, np.nan_to_num(lvc), ll, dem,
                 n.astype(np.int64), np.ascontiguousarray(x0b), np.ascontiguousarray(v0b),
-                *(cols[f] for f in FIELDS), *steps, hist, frozen, noise, X, V, G, ACC, REG)
+                *(cols[f] for f in FIELDS), *steps, *state, X, V, G, ACC, REG)
         _follow_impaired_kernel(*(np.require(a, requirements=("C", "W"))
                                   if isinstance(a, np.ndarray) else a for a in args))
     else:

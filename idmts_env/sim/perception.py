@@ -36,7 +36,7 @@ def history_length(dt: float) -> int:
     return int(math.ceil(MAX_REACTION_DELAY / dt)) + 3
 
 
-def new_state(n: int, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def new_state(n: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Empty perception state of ``n`` drivers.
 
     Parameters
@@ -49,15 +49,19 @@ def new_state(n: int, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     Returns
     -------
     tuple of numpy.ndarray
-        ``hist`` (n, M, 3) stimulus history, ``frozen`` (n, 3) last perceived stimulus and
-        ``noise`` (n, 2) error processes.
+        ``hist`` (n, M, 3): the stimulus history; ``mem`` (n, 5): the last perceived stimulus
+        (columns 0-2) and the two error processes (columns 3-4).
     """
-    return np.zeros((n, history_length(dt), 3)), np.zeros((n, 3)), np.zeros((n, 2))
+    return np.zeros((n, history_length(dt), 3)), np.zeros((n, 5))
+
+
+LAG, RHO, GAP_CV, RATE_SD = 0, 1, 2, 3
+"""Columns of the per-step perception inputs ``pin`` (``PerceptionPlan.step``): delay in steps,
+one-step autocorrelation of the errors, V_s (dimensionless) and sigma_r (1/s)."""
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def perceive(i, k, s, v, dv, lag, glancing, xi_s, xi_r, rho, gap_cv, rate_sd, hist, frozen,
-             noise):  # pragma: no cover - compiled
+def perceive(i, k, s, v, dv, pin, glancing, xi, hist, mem):  # pragma: no cover - compiled
     """Perceived (gap, speed, approach rate) of driver ``i`` at step ``k``.
 
     Parameters
@@ -66,33 +70,30 @@ def perceive(i, k, s, v, dv, lag, glancing, xi_s, xi_r, rho, gap_cv, rate_sd, hi
         Driver index and step number (k counts from 0 for every driver of the state).
     s, v, dv : float
         True gap (m), own speed (m/s) and approach rate v - v_leader (m/s) now.
-    lag : float
-        Reaction delay in steps (>= 0; at most the steps recorded so far are used).
-    glancing : bool
-        Whether the driver looks away now (the last perceived stimulus is kept).
-    xi_s, xi_r : float
-        Standard normal draws driving the gap and rate errors this step.
-    rho : float
-        One-step autocorrelation exp(-dt / tau) of the errors.
-    gap_cv : float
-        V_s, log-gap error scale (dimensionless); 0 for none.
-    rate_sd : float
-        sigma_r, error scale of dv / s (1/s); 0 for none.
-    hist, frozen, noise : numpy.ndarray
+    pin : numpy.ndarray
+        This step's inputs of the drivers, shape (n, 4): reaction delay in steps (>= 0; at
+        most the steps recorded so far are used), one-step autocorrelation exp(-dt / tau) of
+        the errors, V_s (log-gap error scale, dimensionless; 0: none) and sigma_r (error scale
+        of dv / s, 1/s; 0: none).
+    glancing : numpy.ndarray of bool
+        Whether each driver looks away now (the last perceived stimulus is kept), shape (n,).
+    xi : numpy.ndarray
+        Standard normal draws driving the gap and rate errors this step, shape (n, 2).
+    hist, mem : numpy.ndarray
         Perception state (see ``new_state``), updated in place.
 
     Returns
     -------
     tuple of float
-        Perceived gap (m), speed (m/s) and approach rate (m/s); the true ones when ``lag`` is
-        0, the driver is not glancing and both error scales are 0.
+        Perceived gap (m), speed (m/s) and approach rate (m/s); the true ones when the delay
+        is 0, the driver is not glancing and both error scales are 0.
     """
     m_len = hist.shape[1]
     slot = k % m_len
     hist[i, slot, 0] = s
     hist[i, slot, 1] = v
     hist[i, slot, 2] = dv
-    lag = min(max(lag, 0.0), float(min(k, m_len - 2)))
+    lag = min(max(pin[i, LAG], 0.0), float(min(k, m_len - 2)))
     j = int(math.floor(lag))
     beta = lag - j
     a0 = (k - j) % m_len
@@ -104,24 +105,23 @@ def perceive(i, k, s, v, dv, lag, glancing, xi_s, xi_r, rho, gap_cv, rate_sd, hi
         ps = (1.0 - beta) * ps + beta * hist[i, a1, 0]
         pv = (1.0 - beta) * pv + beta * hist[i, a1, 1]
         pdv = (1.0 - beta) * pdv + beta * hist[i, a1, 2]
+    rho = pin[i, RHO]
     c = math.sqrt(max(1.0 - rho * rho, 0.0))
-    noise[i, 0] = rho * noise[i, 0] + c * xi_s
-    noise[i, 1] = rho * noise[i, 1] + c * xi_r
-    if gap_cv > 0.0:
-        ps = ps * math.exp(gap_cv * noise[i, 0])
-    if rate_sd > 0.0 and math.isfinite(ps):
-        pdv = pdv + ps * rate_sd * noise[i, 1]
-    if glancing:
-        return frozen[i, 0], frozen[i, 1], frozen[i, 2]
-    frozen[i, 0] = ps
-    frozen[i, 1] = pv
-    frozen[i, 2] = pdv
+    mem[i, 3] = rho * mem[i, 3] + c * xi[i, 0]
+    mem[i, 4] = rho * mem[i, 4] + c * xi[i, 1]
+    if pin[i, GAP_CV] > 0.0:
+        ps = ps * math.exp(pin[i, GAP_CV] * mem[i, 3])
+    if pin[i, RATE_SD] > 0.0 and math.isfinite(ps):
+        pdv = pdv + ps * pin[i, RATE_SD] * mem[i, 4]
+    if glancing[i]:
+        return mem[i, 0], mem[i, 1], mem[i, 2]
+    mem[i, 0] = ps
+    mem[i, 1] = pv
+    mem[i, 2] = pdv
     return ps, pv, pdv
 
 
 @nb.njit(cache=True)
-def perceive_one(i, k, s, v, dv, lag, glancing, xi_s, xi_r, rho, gap_cv, rate_sd, hist, frozen,
-                 noise):  # pragma: no cover - compiled
+def perceive_one(i, k, s, v, dv, pin, glancing, xi, hist, mem):  # pragma: no cover - compiled
     """``perceive`` callable from Python (one driver, one step); same arguments and result."""
-    return perceive(i, k, s, v, dv, lag, glancing, xi_s, xi_r, rho, gap_cv, rate_sd, hist,
-                    frozen, noise)
+    return perceive(i, k, s, v, dv, pin, glancing, xi, hist, mem)
