@@ -58,7 +58,6 @@ def main() -> None:
     ap.add_argument("--num-envs", type=int, default=1024)
     ap.add_argument("--vector-steps", type=int, default=500, help="vector steps")
     args = ap.parse_args()
-    nw.register()
     print(f"python {platform.python_version()}, numpy {np.__version__}, numba "
           f"{numba.__version__}, gymnasium {gym.__version__}, {platform.machine()}")
     single = bench_single(args.steps)

@@ -17,11 +17,20 @@ ENV_IDS: dict[str, str] = {
     "idmts/highway-v0": "idmts_env.envs.highway:IDMTSHighwayEnv",
     "idmts/distraction-v0": "idmts_env.envs.workload:DistractionEnv",
     "idmts/platoon-v0": "idmts_env.envs.platoon:PlatoonEnv",
+    "idmts/workload-v0": "idmts_env.envs.ngsim_workload:NGSIMWorkloadEnv",
 }
+"""Environment id -> entry point of its single environment."""
+
+VECTOR_ENTRY_POINTS: dict[str, str] = {
+    "idmts/workload-v0": "idmts_env.envs.ngsim_workload:NGSIMWorkloadVectorEnv",
+}
+"""Environment id -> native vector environment, for
+``gym.make_vec(id, num_envs, vectorization_mode="vector_entry_point")``."""
 
 
 def register_envs() -> None:
     """Register every id of ``ENV_IDS`` that is not registered yet."""
     for env_id, entry_point in ENV_IDS.items():
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=entry_point)
+            gym.register(id=env_id, entry_point=entry_point,
+                         vector_entry_point=VECTOR_ENTRY_POINTS.get(env_id))

@@ -11,13 +11,13 @@ import pytest
 import yaml
 from gymnasium.utils.env_checker import check_env
 
+import idmts_env
 from idmts_env.envs import ngsim_workload as nw
 from idmts_env.envs.ngsim_workload import (
     OBS_NAMES,
     NGSIMWorkloadEnv,
     NGSIMWorkloadVectorEnv,
     default_config,
-    register,
     run_episode,
     split_pairs,
     surrogate_measures,
@@ -144,8 +144,8 @@ def test_delivery_raises_demand_and_impairment_changes_trajectory() -> None:
 
 
 def test_vector_env_autoreset_and_equals_single_envs() -> None:
-    register()
-    register()  # idempotent
+    idmts_env.register_envs()
+    idmts_env.register_envs()  # idempotent
     n, seed = 3, 11
     cfg = {"duration": 2.0}   # 4 agent steps per episode
     venv = gym.make_vec(nw.ENV_ID, num_envs=n, vectorization_mode="vector_entry_point",

@@ -1611,14 +1611,7 @@ class NGSIMWorkloadVectorEnv(VectorEnv):
         return out
 
 
-def register() -> None:
-    """Register ``idmts/workload-v0`` (single and vector entry points) unless registered."""
-    if ENV_ID not in gym.registry:
-        gym.register(id=ENV_ID, entry_point=f"{__name__}:NGSIMWorkloadEnv",
-                     vector_entry_point=f"{__name__}:NGSIMWorkloadVectorEnv")
-
-
 __all__ = ["DEFAULT_TASKS", "ENV_ID", "EPISODE_NAMES", "OBS_NAMES", "STEP_KEYS", "TERM_NAMES",
            "ForesightOracle", "HeuristicPolicy", "NGSIMWorkloadEnv", "NGSIMWorkloadVectorEnv",
-           "default_config", "oracle_action", "policy_actions", "register", "run_episode",
+           "default_config", "oracle_action", "policy_actions", "run_episode",
            "seed_state", "split_pairs", "surrogate_measures"]
