@@ -220,8 +220,10 @@ def task_saturation_scalar(s, v, T, demand, capacity):  # pragma: no cover - com
 
     ``s`` > 0 (m), ``v`` >= 0 (m/s), ``T`` (s), ``demand`` and ``capacity`` in units of nominal
     task capacity; H is ``FOLLOWING_HEADWAY``. With demand 0 this is the paper's Eq. (3)."""
-    vs = v / s
-    return (vs * T + demand * min(1.0, FOLLOWING_HEADWAY * vs)) / capacity
+    ts = v * T / s
+    if demand > 0.0:  # a branch the kernels unswitch: no extra division without a task
+        ts += demand * min(1.0, FOLLOWING_HEADWAY * v / s)
+    return ts / capacity
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
