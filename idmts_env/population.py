@@ -24,6 +24,11 @@ or, as calibration writes it (``population_<model>.yaml``), a bootstrap over fit
     samples: [{a: 1.2, b: 2.0, s0: 2.1, v0: 25.0, T: 1.1, delta: 0.5, gamma: 3}, ...]
     parameters: {capacity: {value: 1.0}}   # optional, for fields the samples lack
 
+Either layout may add ``impairment:`` (any value ``idmts_env.impairment.impairment_from_config``
+reads, e.g. ``{phone_call: {reaction_delay: 0.4}}`` for a population of older drivers): how
+secondary tasks impair this population's drivers, used by the environments and wrappers whenever
+their own ``impairment`` is not set.
+
 Distributions (every draw is truncated to the bounds of its field: the paper's Table 2 unless
 ``bounds`` overrides them, intersected with the distribution's own ``min``/``max``):
 
@@ -58,7 +63,7 @@ from .paths import config_path
 POPULATION_MODELS = ("idm+", "idmts")
 """Models a population can drive (IDM drivers have no population)."""
 TOP_KEYS = ("name", "model", "source", "units", "bounds", "parameters", "correlation", "dist",
-            "samples", "notes")
+            "samples", "notes", "impairment")
 DISTS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     # dist: (required keys, optional keys)
     "truncnorm": (("mean", "std"), ("min", "max")),
@@ -206,12 +211,19 @@ class DriverPopulation:
         Where the numbers come from.
     bounds : dict of (float, float)
         Truncation bounds per field (SI).
+    impairment : TaskImpairments or None
+        How tasks impair these drivers (``idmts_env.impairment``); None: not set.
     """
 
     def __init__(self, name: str, model: str, source: str, marginals: dict[str, _Marginal],
                  samples: dict[str, np.ndarray] | None = None,
                  correlation: tuple[list[str], np.ndarray] | None = None,
-                 bounds: dict[str, tuple[float, float]] | None = None, notes: str = "") -> None:
+                 bounds: dict[str, tuple[float, float]] | None = None, notes: str = "",
+                 impairment: Any = None) -> None:
+        from .impairment import impairment_from_config
+
+        self.impairment_config = impairment
+        self.impairment = impairment_from_config(impairment, "impairment")
         self.name = name
         self.model = model
         self.source = source
@@ -390,7 +402,8 @@ class DriverPopulation:
                 raise ValueError("correlation.matrix is not positive definite") from None
             correlation = (cf, mat)
         return cls(name, model, source, marginals, samples, correlation,
-                   {f: bounds[f] for f in FIELDS}, str(d.get("notes", "")))
+                   {f: bounds[f] for f in FIELDS}, str(d.get("notes", "")),
+                   d.get("impairment"))
 
     # -- use ----------------------------------------------------------------------------------
     @property
@@ -465,6 +478,8 @@ class DriverPopulation:
         d: dict[str, Any] = {"name": self.name, "model": self.model, "source": self.source}
         if self.notes:
             d["notes"] = self.notes
+        if self.impairment_config is not None:
+            d["impairment"] = self.impairment_config
         changed = {f: list(b) for f, b in self.bounds.items() if b != _bounds_of(f)}
         if changed:
             d["bounds"] = changed

@@ -259,3 +259,36 @@ def test_ring_environment_with_impaired_drivers():
     with pytest.raises(ValueError, match=r"config\['impairment'\]: unknown key"):
         gym.make("idmts/platoon-v0", config={"distraction": "none",
                                              "impairment": {"delay": 0.3}})
+
+
+def test_a_population_carries_its_own_impairment(tmp_path):
+    import gymnasium as gym
+    import yaml
+
+    from idmts_env.population import DriverPopulation
+
+    spec = {"name": "older", "model": "idmts", "parameters": {
+        "a": 1.0, "b": 1.5, "s0": 2.0, "v0": 30.0, "T": 1.2, "delta": 0.5, "gamma": 2.0},
+        "impairment": {"phone_call": {"reaction_delay": 0.6}}}
+    path = tmp_path / "older.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    pop = DriverPopulation.from_yaml(path)
+    assert pop.impairment.of("phone_call").reaction_delay == 0.6
+    assert DriverPopulation.from_dict(pop.to_dict()).impairment == pop.impairment
+    bad = dict(spec, impairment={"phone_call": {"delay": 1}})
+    with pytest.raises(ValueError, match=r"impairment.phone_call: unknown key\(s\) \['delay'\]"):
+        DriverPopulation.from_dict(bad)
+
+    def ring(population, impairment=None):
+        env = gym.make("idmts/platoon-v0", config={
+            "n_vehicles": 8, "ring_length": 160.0, "warmup": 0.0, "duration": 20.0,
+            "population": population, "impairment": impairment,
+            "distraction": phone_call(2.0, 1e9)})
+        env.reset(seed=0)
+        for _ in range(20):
+            _, _, _, _, info = env.step(np.zeros(1, np.float32))
+        return info["impaired"]
+
+    assert ring(str(path)) == 8  # the population's impairment applies by default
+    assert ring(str(path), {"reaction_delay": 0.0}) == 0  # the env's own overrides it
+    assert ring(dict(spec, impairment=None)) == 0

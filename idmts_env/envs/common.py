@@ -403,8 +403,9 @@ class TrafficDistraction:
         The vehicles' population: when given, normal and distracted drivers are redrawn as
         quantile-coupled pairs (``paired_drivers``).
     impairment : TaskImpairments or None
-        How each task kind impairs the drivers (``idmts_env.impairment``); None: no
-        impairment. Each vehicle then gets its own generator, spawned from ``rng``.
+        How each task kind impairs the drivers (``idmts_env.impairment``); None: the
+        population's own ``impairment`` if it has one, else no impairment. Each vehicle then
+        gets its own generator, spawned from ``rng``.
     """
 
     def __init__(self, schedule: DistractionSchedule, vehicles: list[DriverVehicle],
@@ -412,6 +413,8 @@ class TrafficDistraction:
                  impairment: TaskImpairments | None = None) -> None:
         self.schedule = schedule
         self.vehicles = vehicles
+        if impairment is None and population is not None:
+            impairment = population.impairment
         self.impairment = impairment
         schedule.reset(len(vehicles), rng)
         if impairment is not None:

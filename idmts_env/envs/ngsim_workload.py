@@ -96,7 +96,6 @@ reference, not a realisable policy.
 from __future__ import annotations
 
 import functools
-import inspect
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -108,6 +107,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
+from numba.core.cpu import CPUTargetOptions
 from numpy.typing import ArrayLike
 
 from ..distraction import Task
@@ -115,9 +115,8 @@ from ..impairment import impairment_from_config
 from ..models import FIELDS, DriverParams
 from ..models.laws import S_MIN, kernel_model_id, law, task_saturation_scalar
 from ..paths import PACKAGE_DIR
-from ..sim import perception as _perception
 from ..sim.integrator import ballistic
-from ..sim.perception import history_length, perceive
+from ..sim.perception import GAP_CV, LAG, RATE_SD, RHO, history_length, perceive
 from .common import Baseline, ConstantPolicy, check_keys, integer, number, resolve_population
 
 ENV_ID = "idmts/workload-v0"
@@ -229,6 +228,16 @@ DEFAULT_TASKS: tuple[dict[str, Any], ...] = (
 durations in s, share of arrivals; the name selects the kind's impairment."""
 _TASK_KEYS = ("name", "demand", "mean_duration", "sd_duration", "share")
 
+# -- compilation ----------------------------------------------------------------------------
+_NO_NRT: dict[str, bool] = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
+"""numba option of the kernels that allocate nothing: without numba's reference-counting
+runtime, the state arrays handed to the inlined helpers (``perceive`` above all) are not
+reference-counted at every call. With it, each call costs two atomic operations per array,
+about half the run time of a step; the kernels only read and write arrays owned by the
+Python objects, so nothing is leaked or freed early."""
+_KERNEL: dict[str, Any] = {"cache": True, "error_model": "numpy", **_NO_NRT}
+
+
 # -- generator -----------------------------------------------------------------------------
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -266,28 +275,20 @@ def _randint(rng, e, n):  # pragma: no cover - compiled
     return min(np.int64(_uniform(rng, e) * n), n - 1)
 
 
-_PIN_API = "pin" in inspect.signature(_perception.perceive.py_func).parameters
-"""Whether ``perceive`` takes its per-step inputs as arrays (``pin``, ``glancing``, ``xi``)."""
-
-if _PIN_API:
-    @nb.njit(cache=True, inline="always", error_model="numpy")
-    def _perceive(e, k, s, v, dv, lag, glancing, xs, xr, rho, gcv, rsd, H, FZ, NZ, MEM, PIN,
-                  GLA, XI):  # pragma: no cover - compiled
-        """``perceive`` of environment e's managed driver (array-input form)."""
-        PIN[e, 0] = lag
-        PIN[e, 1] = rho
-        PIN[e, 2] = gcv
-        PIN[e, 3] = rsd
-        GLA[e] = glancing
-        XI[e, 0] = xs
-        XI[e, 1] = xr
-        return perceive(e, k, s, v, dv, PIN, GLA, XI, H, MEM)
-else:  # pragma: no cover - the scalar-input form
-    @nb.njit(cache=True, inline="always", error_model="numpy")
-    def _perceive(e, k, s, v, dv, lag, glancing, xs, xr, rho, gcv, rsd, H, FZ, NZ, MEM, PIN,
-                  GLA, XI):  # pragma: no cover - compiled
-        """``perceive`` of environment e's managed driver (scalar-input form)."""
-        return perceive(e, k, s, v, dv, lag, glancing, xs, xr, rho, gcv, rsd, H, FZ, NZ)
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _perceive(e, k, s, v, dv, lag, glancing, xs, xr, rho, gcv, rsd, H, MEM, PIN, GLA,
+              XI):  # pragma: no cover - compiled
+    """``perceive`` of environment e's managed driver: this step's inputs into row e of
+    ``PIN``, ``GLA`` and ``XI`` (lag in steps, glancing, the two standard normal draws, the
+    errors' autocorrelation, V_s, sigma_r), then the one implementation."""
+    PIN[e, LAG] = lag
+    PIN[e, RHO] = rho
+    PIN[e, GAP_CV] = gcv
+    PIN[e, RATE_SD] = rsd
+    GLA[e] = glancing
+    XI[e, 0] = xs
+    XI[e, 1] = xr
+    return perceive(e, k, s, v, dv, PIN, GLA, XI, H, MEM)
 
 
 def seed_state(seed: int) -> np.uint64:
@@ -331,7 +332,7 @@ def _prune(e, t, F, I):  # pragma: no cover - compiled
     I[e, INA] = m
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_KERNEL)
 def _observe(e, F, I, obs, LA, NP, TK, CF, CI):  # pragma: no cover - compiled
     """Write the observation of environment e (``OBS_NAMES``) into ``obs[e]``."""
     nv = CI[CI_V]
@@ -373,8 +374,8 @@ def _observe(e, F, I, obs, LA, NP, TK, CF, CI):  # pragma: no cover - compiled
         k += 1
 
 
-@nb.njit(cache=True, error_model="numpy")
-def _reset_env(e, F, I, R, FZ, NZ, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
+@nb.njit(**_KERNEL)
+def _reset_env(e, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
                CI):  # pragma: no cover - compiled
     """Start a new episode of environment e from its generator state ``R[e]``."""
     nv = CI[CI_V]
@@ -405,10 +406,6 @@ def _reset_env(e, F, I, R, FZ, NZ, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT
         F[e, OV + j] = v
         F[e, OX + j] = F[e, OX + j - 1] - F[e, OL + j - 1] - _eq_gap(F, e, j, v)
     F[e, OEP + 9] = math.inf  # episode_min_ttc
-    for c in range(3):
-        FZ[e, c] = 0.0
-    NZ[e, 0] = 0.0
-    NZ[e, 1] = 0.0
     for c in range(MEM.shape[1]):
         MEM[e, c] = 0.0
     _observe(e, F, I, obs, LA, NP, TK, CF, CI)
@@ -433,7 +430,7 @@ def _surrogate(s, dv, thr, drac_thr, dt):  # pragma: no cover - compiled
             dt if drac > drac_thr else 0.0)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_KERNEL)
 def surrogate_measures(s, dv, thr, drac_thr, dt):  # pragma: no cover - compiled
     """Totals of ``_surrogate`` over a sampled trajectory of one vehicle.
 
@@ -464,12 +461,40 @@ def surrogate_measures(s, dv, thr, drac_thr, dt):  # pragma: no cover - compiled
     return mn, tet, tit, dmax, dexp
 
 
-@nb.njit(cache=True, error_model="numpy")
-def _agent_step(e, action, F, I, R, H, FZ, NZ, MEM, PIN, GLA, XI, obs, stats, terms, rew, LX,
-                LV, LA, NP, TK, CF, CI):  # pragma: no cover - compiled
-    """Advance environment e by one agent step (deliver if ``action`` == 1, else hold)."""
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _begin_step(e, action, F, I, stats):  # pragma: no cover - compiled
+    """Start an agent step of environment e: clear its step statistics and deliver the
+    oldest pending task if ``action`` == 1 (and one is pending and fewer than ``MAX_ACTIVE``
+    are active)."""
+    for c in range(N_STEP):
+        stats[e, c] = 0.0
+    stats[e, S_MIN_TTC] = math.inf
+    stats[e, S_MIN_TTC_M] = math.inf
+    if action == 1 and I[e, INP] > 0:
+        _prune(e, I[e, IK] * DT, F, I)
+        if I[e, INA] < MAX_ACTIVE:
+            na = I[e, INA]
+            F[e, OAE + na] = I[e, IK] * DT + F[e, OPD]
+            I[e, IAK + na] = I[e, IPK]
+            I[e, INA] = na + 1
+            n = I[e, INP]
+            for p in range(1, n):
+                F[e, OPT + p - 1] = F[e, OPT + p]
+                F[e, OPD + p - 1] = F[e, OPD + p]
+                I[e, IPK + p - 1] = I[e, IPK + p]
+            I[e, INP] = n - 1
+            stats[e, S_DELIV] = 1.0
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF,
+             CI):  # pragma: no cover - compiled
+    """One integration step (``DT``) of environment e: the active tasks' demand and
+    impairment, the glances, the accelerations (the managed driver through ``perceive``),
+    the ballistic update, the leader's record, the surrogate safety measures and the queue
+    (expiry, arrivals). Counts and sums go into ``stats[e]`` (``_finish_step`` turns them into
+    the step's figures)."""
     nv = CI[CI_V]
-    sub = CI[CI_SUB]
     q = CI[CI_Q]
     model = CI[CI_MODEL]
     ntk = TK.shape[0]
@@ -480,204 +505,167 @@ def _agent_step(e, action, F, I, R, H, FZ, NZ, MEM, PIN, GLA, XI, obs, stats, te
     hb = CF[CF_HB]
     rate = CF[CF_RATE]
     p_arr = CF[CF_P_ARRIVE]
-    for c in range(N_STEP):
-        stats[e, c] = 0.0
-    stats[e, S_MIN_TTC] = math.inf
-    stats[e, S_MIN_TTC_M] = math.inf
-    t0 = I[e, IK] * DT
-    delivered = 0
-    if action == 1 and I[e, INP] > 0:
-        _prune(e, t0, F, I)
-        if I[e, INA] < MAX_ACTIVE:
-            na = I[e, INA]
-            F[e, OAE + na] = t0 + F[e, OPD]
-            I[e, IAK + na] = I[e, IPK]
-            I[e, INA] = na + 1
-            n = I[e, INP]
-            for p in range(1, n):
-                F[e, OPT + p - 1] = F[e, OPT + p]
-                F[e, OPD + p - 1] = F[e, OPD + p]
-                I[e, IPK + p - 1] = I[e, IPK + p]
-            I[e, INP] = n - 1
-            delivered = 1
-    expired = 0
-    arrived = 0
-    tet = 0.0
-    tit = 0.0
-    drac_exp = 0.0
-    drac_max = 0.0
-    n_hb = 0
-    n_coll = 0
-    min_ttc = math.inf
-    min_ttc_m = math.inf
-    speed_sum = 0.0
-    ts_sum = 0.0
-    dem_sum = 0.0
-    n_glance = 0
-    n_imp = 0
-    reg_n0 = 0
-    reg_n1 = 0
-    reg_n2 = 0
-    for _ in range(sub):
-        k = I[e, IK]
-        t = k * DT
-        _prune(e, t, F, I)
-        # demand and combined impairment of the active tasks
-        demand = 0.0
-        delay = 0.0
-        gl = -1
-        noisy = False
-        gcv = 0.0
-        rsd = 0.0
-        tau = math.inf
-        for a in range(I[e, INA]):
-            kd = I[e, IAK + a]
-            demand += TK[kd, TK_DEMAND]
-            delay = max(delay, TK[kd, TK_DELAY])
-            if TK[kd, TK_GLANCE] > 0.0 and (gl < 0 or kd < gl):
-                gl = kd
-            if TK[kd, TK_NOISE] > 0.0:
-                noisy = True
-                gcv = max(gcv, TK[kd, TK_GAPCV])
-                rsd = max(rsd, TK[kd, TK_RATESD])
-                tau = min(tau, TK[kd, TK_TAU])
-        xi_s = 0.0
-        xi_r = 0.0
-        rho = 1.0
-        if noisy:
-            xi_s = _normal(R, e)
-            xi_r = _normal(R, e)
-            rho = math.exp(-DT / tau)
-        if gl >= 0:
-            if F[e, OGL] <= 0.0:
-                off = 1 - I[e, IOFF]
-                I[e, IOFF] = off
-                if off == 1:
-                    dur = math.exp(TK[gl, TK_OFF_MU] + TK[gl, TK_OFF_SIG] * _normal(R, e))
-                else:
-                    dur = math.exp(TK[gl, TK_ON_MU] + TK[gl, TK_ON_SIG] * _normal(R, e))
-                F[e, OGL] += dur
-            F[e, OGL] -= DT
+    k = I[e, IK]
+    t = k * DT
+    _prune(e, t, F, I)
+    # demand and combined impairment of the active tasks
+    demand = 0.0
+    delay = 0.0
+    gl = -1
+    noisy = False
+    gcv = 0.0
+    rsd = 0.0
+    tau = math.inf
+    for a in range(I[e, INA]):
+        kd = I[e, IAK + a]
+        demand += TK[kd, TK_DEMAND]
+        delay = max(delay, TK[kd, TK_DELAY])
+        if TK[kd, TK_GLANCE] > 0.0 and (gl < 0 or kd < gl):
+            gl = kd
+        if TK[kd, TK_NOISE] > 0.0:
+            noisy = True
+            gcv = max(gcv, TK[kd, TK_GAPCV])
+            rsd = max(rsd, TK[kd, TK_RATESD])
+            tau = min(tau, TK[kd, TK_TAU])
+    xi_s = 0.0
+    xi_r = 0.0
+    rho = 1.0
+    if noisy:
+        xi_s = _normal(R, e)
+        xi_r = _normal(R, e)
+        rho = math.exp(-DT / tau)
+    if gl >= 0:
+        if F[e, OGL] <= 0.0:
+            off = 1 - I[e, IOFF]
+            I[e, IOFF] = off
+            if off == 1:
+                dur = math.exp(TK[gl, TK_OFF_MU] + TK[gl, TK_OFF_SIG] * _normal(R, e))
+            else:
+                dur = math.exp(TK[gl, TK_ON_MU] + TK[gl, TK_ON_SIG] * _normal(R, e))
+            F[e, OGL] += dur
+        F[e, OGL] -= DT
+    else:
+        I[e, IOFF] = 0
+        F[e, OGL] = 0.0
+    glancing = I[e, IOFF] == 1
+    stats[e, S_GLANCE] += glancing
+    stats[e, S_IMPAIRED] += delay > 0.0 or gl >= 0 or noisy
+    stats[e, S_DEMAND] += demand
+    # accelerations
+    for j in range(1, nv):
+        s = F[e, OX + j - 1] - F[e, OL + j - 1] - F[e, OX + j]
+        v = F[e, OV + j]
+        dv = v - F[e, OV + j - 1]
+        pa = F[e, OP + _A_F * _V + j]
+        pb = F[e, OP + _B_F * _V + j]
+        ps0 = F[e, OP + _S0_F * _V + j]
+        pv0 = F[e, OP + _V0_F * _V + j]
+        pT = F[e, OP + _T_F * _V + j]
+        pdl = F[e, OP + _DL_F * _V + j]
+        pg = F[e, OP + _G_F * _V + j]
+        pc = F[e, OP + _C_F * _V + j]
+        if j == 1:
+            ps, pv, pdv = _perceive(e, k, s, v, dv, delay * (1.0 / DT), glancing, xi_s,
+                                    xi_r, rho, gcv, rsd, H, MEM, PIN, GLA, XI)
+            acc, reg = law(model, ps, pv, pdv, pa, pb, ps0, pv0, pT, pdl, pg, demand, pc)
+            stats[e, S_TS] += task_saturation_scalar(max(s, S_MIN), v, pT, demand, pc)
         else:
-            I[e, IOFF] = 0
-            F[e, OGL] = 0.0
-        glancing = I[e, IOFF] == 1
-        n_glance += glancing
-        n_imp += delay > 0.0 or gl >= 0 or noisy
-        dem_sum += demand
-        # accelerations
-        for j in range(1, nv):
-            s = F[e, OX + j - 1] - F[e, OL + j - 1] - F[e, OX + j]
-            v = F[e, OV + j]
-            dv = v - F[e, OV + j - 1]
-            pa = F[e, OP + _A_F * _V + j]
-            pb = F[e, OP + _B_F * _V + j]
-            ps0 = F[e, OP + _S0_F * _V + j]
-            pv0 = F[e, OP + _V0_F * _V + j]
-            pT = F[e, OP + _T_F * _V + j]
-            pdl = F[e, OP + _DL_F * _V + j]
-            pg = F[e, OP + _G_F * _V + j]
-            pc = F[e, OP + _C_F * _V + j]
-            if j == 1:
-                ps, pv, pdv = _perceive(e, k, s, v, dv, delay * (1.0 / DT), glancing, xi_s,
-                                        xi_r, rho, gcv, rsd, H, FZ, NZ, MEM, PIN, GLA, XI)
-                acc, reg = law(model, ps, pv, pdv, pa, pb, ps0, pv0, pT, pdl, pg, demand, pc)
-                ts_sum += task_saturation_scalar(max(s, S_MIN), v, pT, demand, pc)
-            else:
-                acc, reg = law(model, s, v, dv, pa, pb, ps0, pv0, pT, pdl, pg, 0.0, pc)
-            F[e, OA + j] = acc
-            if reg == 0:
-                reg_n0 += 1
-            elif reg == 1:
-                reg_n1 += 1
-            else:
-                reg_n2 += 1
-            if acc < hb and I[e, ICR + j] == 0:
-                if I[e, IHB + j] == 0:
-                    n_hb += 1
-                    I[e, IHB + j] = 1
-            else:
-                I[e, IHB + j] = 0
-        # integrate: the leader from the record, the drivers ballistically
-        for j in range(1, nv):
-            x_new, v_new = ballistic(F[e, OX + j], F[e, OV + j], F[e, OA + j], DT)
-            F[e, OX + j] = x_new
-            F[e, OV + j] = v_new
-        k += 1
-        I[e, IK] = k
-        r = min(I[e, ISTART] + k, last)
-        F[e, OA] = (LV[pair, r] - F[e, OV]) * (1.0 / DT)
-        F[e, OX] = LX[pair, r]
-        F[e, OV] = LV[pair, r]
-        # surrogate safety measures on the new state
-        for j in range(1, nv):
-            s = F[e, OX + j - 1] - F[e, OL + j - 1] - F[e, OX + j]
-            v = F[e, OV + j]
-            dv = v - F[e, OV + j - 1]
-            speed_sum += v
-            if s <= 0.0 and I[e, ICR + j] == 0:
-                I[e, ICR + j] = 1
-                n_coll += 1
-            ttc, d_tet, d_tit, drac, d_drac = _surrogate(s, dv, thr, drac_thr, DT)
-            min_ttc = min(min_ttc, ttc)
-            if j == 1:
-                min_ttc_m = min(min_ttc_m, ttc)
-            tet += d_tet
-            tit += d_tit
-            drac_max = max(drac_max, drac)
-            drac_exp += d_drac
-        # queue: expiry, then arrivals
-        t = k * DT
-        n = I[e, INP]
-        m = 0
-        for p in range(n):
-            if t - F[e, OPT + p] < CF[CF_MAX_WAIT]:
-                F[e, OPT + m] = F[e, OPT + p]
-                F[e, OPD + m] = F[e, OPD + p]
-                I[e, IPK + m] = I[e, IPK + p]
-                m += 1
-        expired += n - m
-        I[e, INP] = m
-        if rate > 0.0 and _uniform(R, e) < p_arr:
-            arrived += 1
-            if m < q:
-                u = _uniform(R, e)
-                kd = ntk - 1
-                for c in range(ntk):
-                    if u < TK[c, TK_CUM]:
-                        kd = c
-                        break
-                F[e, OPT + m] = t
-                F[e, OPD + m] = math.exp(TK[kd, TK_MU] + TK[kd, TK_SIG] * _normal(R, e))
-                I[e, IPK + m] = kd
-                I[e, INP] = m + 1
-            else:
-                expired += 1
+            acc, reg = law(model, s, v, dv, pa, pb, ps0, pv0, pT, pdl, pg, 0.0, pc)
+        F[e, OA + j] = acc
+        if reg == 0:
+            stats[e, S_FDR] += 1.0
+        elif reg == 1:
+            stats[e, S_CFR] += 1.0
+        else:
+            stats[e, S_BAR] += 1.0
+        if acc < hb and I[e, ICR + j] == 0:
+            if I[e, IHB + j] == 0:
+                stats[e, S_HB] += 1.0
+                I[e, IHB + j] = 1
+        else:
+            I[e, IHB + j] = 0
+    # integrate: the leader from the record, the drivers ballistically
+    for j in range(1, nv):
+        x_new, v_new = ballistic(F[e, OX + j], F[e, OV + j], F[e, OA + j], DT)
+        F[e, OX + j] = x_new
+        F[e, OV + j] = v_new
+    k += 1
+    I[e, IK] = k
+    r = min(I[e, ISTART] + k, last)
+    F[e, OA] = (LV[pair, r] - F[e, OV]) * (1.0 / DT)
+    F[e, OX] = LX[pair, r]
+    F[e, OV] = LV[pair, r]
+    # surrogate safety measures on the new state
+    for j in range(1, nv):
+        s = F[e, OX + j - 1] - F[e, OL + j - 1] - F[e, OX + j]
+        v = F[e, OV + j]
+        dv = v - F[e, OV + j - 1]
+        stats[e, S_SPEED] += v
+        if s <= 0.0 and I[e, ICR + j] == 0:
+            I[e, ICR + j] = 1
+            stats[e, S_COLL] += 1.0
+        ttc, d_tet, d_tit, drac, d_drac = _surrogate(s, dv, thr, drac_thr, DT)
+        stats[e, S_MIN_TTC] = min(stats[e, S_MIN_TTC], ttc)
+        if j == 1:
+            stats[e, S_MIN_TTC_M] = min(stats[e, S_MIN_TTC_M], ttc)
+        stats[e, S_TET] += d_tet
+        stats[e, S_TIT] += d_tit
+        stats[e, S_DRAC_MAX] = max(stats[e, S_DRAC_MAX], drac)
+        stats[e, S_DRAC_EXP] += d_drac
+    # queue: expiry, then arrivals
+    t = k * DT
+    n = I[e, INP]
+    m = 0
+    for p in range(n):
+        if t - F[e, OPT + p] < CF[CF_MAX_WAIT]:
+            F[e, OPT + m] = F[e, OPT + p]
+            F[e, OPD + m] = F[e, OPD + p]
+            I[e, IPK + m] = I[e, IPK + p]
+            m += 1
+    stats[e, S_EXP] += n - m
+    I[e, INP] = m
+    if rate > 0.0 and _uniform(R, e) < p_arr:
+        stats[e, S_ARR] += 1.0
+        if m < q:
+            u = _uniform(R, e)
+            kd = ntk - 1
+            for c in range(ntk):
+                if u < TK[c, TK_CUM]:
+                    kd = c
+                    break
+            F[e, OPT + m] = t
+            F[e, OPD + m] = math.exp(TK[kd, TK_MU] + TK[kd, TK_SIG] * _normal(R, e))
+            I[e, IPK + m] = kd
+            I[e, INP] = m + 1
+        else:
+            stats[e, S_EXP] += 1.0
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _finish_step(e, F, I, obs, stats, terms, rew, LA, NP, TK, CF,
+                 CI):  # pragma: no cover - compiled
+    """End an agent step of environment e: the step's means and shares, the reward terms,
+    the episode totals, termination / truncation (``I[e, IDONE]``) and the observation."""
+    nv = CI[CI_V]
+    sub = CI[CI_SUB]
     _prune(e, I[e, IK] * DT, F, I)
     nd = max((nv - 1) * sub, 1)
-    stats[e, S_DELIV] = delivered
-    stats[e, S_EXP] = expired
-    stats[e, S_ARR] = arrived
-    stats[e, S_TET] = tet
-    stats[e, S_TIT] = tit
-    stats[e, S_DRAC_MAX] = drac_max
-    stats[e, S_DRAC_EXP] = drac_exp
-    stats[e, S_HB] = n_hb
-    stats[e, S_COLL] = n_coll
-    stats[e, S_MIN_TTC] = min_ttc
-    stats[e, S_MIN_TTC_M] = min_ttc_m
-    stats[e, S_SPEED] = speed_sum / nd
-    stats[e, S_TS] = ts_sum / sub
-    stats[e, S_DEMAND] = dem_sum / sub
-    stats[e, S_GLANCE] = n_glance / sub
-    stats[e, S_IMPAIRED] = n_imp / sub
-    stats[e, S_FDR] = reg_n0 / nd
-    stats[e, S_CFR] = reg_n1 / nd
-    stats[e, S_BAR] = reg_n2 / nd
+    stats[e, S_SPEED] /= nd
+    stats[e, S_TS] /= sub
+    stats[e, S_DEMAND] /= sub
+    stats[e, S_GLANCE] /= sub
+    stats[e, S_IMPAIRED] /= sub
+    stats[e, S_FDR] /= nd
+    stats[e, S_CFR] /= nd
+    stats[e, S_BAR] /= nd
+    delivered = stats[e, S_DELIV]
+    expired = stats[e, S_EXP]
+    n_hb = stats[e, S_HB]
+    n_coll = stats[e, S_COLL]
     terms[e, 0] = CF[CF_W_DELIV] * delivered
-    terms[e, 1] = -CF[CF_W_TET] * tet
-    terms[e, 2] = -CF[CF_W_TIT] * tit
-    terms[e, 3] = -CF[CF_W_DRAC] * drac_exp
+    terms[e, 1] = -CF[CF_W_TET] * stats[e, S_TET]
+    terms[e, 2] = -CF[CF_W_TIT] * stats[e, S_TIT]
+    terms[e, 3] = -CF[CF_W_DRAC] * stats[e, S_DRAC_EXP]
     terms[e, 4] = -CF[CF_W_HB] * n_hb
     terms[e, 5] = -CF[CF_W_COLL] * n_coll
     terms[e, 6] = -CF[CF_W_EXP] * expired
@@ -687,20 +675,30 @@ def _agent_step(e, action, F, I, R, H, FZ, NZ, MEM, PIN, GLA, XI, obs, stats, te
     rew[e] = total
     F[e, OEP + 0] += delivered
     F[e, OEP + 1] += expired
-    F[e, OEP + 2] += arrived
-    F[e, OEP + 3] += tet
-    F[e, OEP + 4] += tit
-    F[e, OEP + 5] += drac_exp
-    F[e, OEP + 6] = max(F[e, OEP + 6], drac_max)
+    F[e, OEP + 2] += stats[e, S_ARR]
+    F[e, OEP + 3] += stats[e, S_TET]
+    F[e, OEP + 4] += stats[e, S_TIT]
+    F[e, OEP + 5] += stats[e, S_DRAC_EXP]
+    F[e, OEP + 6] = max(F[e, OEP + 6], stats[e, S_DRAC_MAX])
     F[e, OEP + 7] += n_hb
     F[e, OEP + 8] += n_coll
-    F[e, OEP + 9] = min(F[e, OEP + 9], min_ttc)
+    F[e, OEP + 9] = min(F[e, OEP + 9], stats[e, S_MIN_TTC])
     F[e, OEP + 10] += total
     I[e, ISTEP] += 1
     term = CI[CI_TERM] == 1 and F[e, OEP + 8] > 0
     trunc = I[e, ISTEP] >= I[e, IEND]
     I[e, IDONE] = 1 if term else (2 if trunc else 0)
     _observe(e, F, I, obs, LA, NP, TK, CF, CI)
+
+
+@nb.njit(**_KERNEL)
+def _agent_step(e, action, F, I, R, H, MEM, PIN, GLA, XI, obs, stats, terms, rew, LX, LV, LA,
+                NP, TK, CF, CI):  # pragma: no cover - compiled
+    """Advance environment e by one agent step (deliver if ``action`` == 1, else hold)."""
+    _begin_step(e, action, F, I, stats)
+    for _ in range(CI[CI_SUB]):
+        _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF, CI)
+    _finish_step(e, F, I, obs, stats, terms, rew, LA, NP, TK, CF, CI)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
@@ -726,15 +724,22 @@ def policy_actions(pid, obs, PF):  # pragma: no cover - compiled
     return out
 
 
-@nb.njit(cache=True, error_model="numpy")
-def _step_batch(actions, autoreset, F, I, R, H, FZ, NZ, MEM, PIN, GLA, XI, obs, stats, terms,
-                rew, term, trunc, reset_mask, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK,
-                CF, CI):  # pragma: no cover - compiled
-    """One agent step of every environment; with ``autoreset`` those that ended are reset."""
-    for e in range(actions.shape[0]):
-        if autoreset and I[e, IDONE] != 0:
-            _reset_env(e, F, I, R, FZ, NZ, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL,
-                       TK, CF, CI)
+@nb.njit(**_KERNEL)
+def _step_batch(actions, autoreset, F, I, R, H, MEM, PIN, GLA, XI, obs, stats, terms, rew, term,
+                trunc, reset_mask, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
+                CI):  # pragma: no cover - compiled
+    """One agent step of every environment; with ``autoreset`` those that ended are reset.
+
+    The integration steps run with the environments innermost (every environment's first
+    integration step, then every environment's second, ...): consecutive iterations are
+    independent, so the processor overlaps their long chains of divisions; each
+    environment's own sequence, random draws included, is that of ``_agent_step``."""
+    n = actions.shape[0]
+    for e in range(n):
+        reset_mask[e] = autoreset and I[e, IDONE] != 0
+        if reset_mask[e]:
+            _reset_env(e, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
+                       CI)
             for c in range(N_STEP):
                 stats[e, c] = 0.0
             stats[e, S_MIN_TTC] = math.inf
@@ -744,41 +749,43 @@ def _step_batch(actions, autoreset, F, I, R, H, FZ, NZ, MEM, PIN, GLA, XI, obs, 
             rew[e] = 0.0
             term[e] = False
             trunc[e] = False
-            reset_mask[e] = True
-            continue
-        reset_mask[e] = False
-        _agent_step(e, actions[e], F, I, R, H, FZ, NZ, MEM, PIN, GLA, XI, obs, stats, terms, rew,
-                    LX, LV, LA, NP, TK, CF, CI)
-        term[e] = I[e, IDONE] == 1
-        trunc[e] = I[e, IDONE] == 2
+        else:
+            _begin_step(e, actions[e], F, I, stats)
+    for _ in range(CI[CI_SUB]):
+        for e in range(n):
+            if not reset_mask[e]:
+                _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF, CI)
+    for e in range(n):
+        if not reset_mask[e]:
+            _finish_step(e, F, I, obs, stats, terms, rew, LA, NP, TK, CF, CI)
+            term[e] = I[e, IDONE] == 1
+            trunc[e] = I[e, IDONE] == 2
 
 
-@nb.njit(cache=True, error_model="numpy")
-def _reset_batch(mask, F, I, R, FZ, NZ, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
+@nb.njit(**_KERNEL)
+def _reset_batch(mask, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
                  CI):  # pragma: no cover - compiled
     """Reset the environments where ``mask`` is true."""
     for e in range(mask.shape[0]):
         if mask[e]:
-            _reset_env(e, F, I, R, FZ, NZ, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL,
+            _reset_env(e, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL,
                        TK, CF, CI)
 
 
-@nb.njit(cache=True, error_model="numpy")
-def _copy_env(e, d, F, I, R, H, FZ, NZ, MEM, F2, I2, R2, H2, FZ2, NZ2,
+@nb.njit(**_KERNEL)
+def _copy_env(e, d, F, I, R, H, MEM, F2, I2, R2, H2,
               MEM2):  # pragma: no cover - compiled
     """Copy the full state of environment e of one batch into slot d of another."""
     F2[d, :] = F[e, :]
     I2[d, :] = I[e, :]
     R2[d] = R[e]
     H2[d, :, :] = H[e, :, :]
-    FZ2[d, :] = FZ[e, :]
-    NZ2[d, :] = NZ[e, :]
     MEM2[d, :] = MEM[e, :]
 
 
-@nb.njit(cache=True, error_model="numpy")
-def oracle_action(e, horizon, heuristics, PF, F, I, R, H, FZ, NZ, MEM, F2, I2, R2, H2, FZ2,
-                  NZ2, MEM2, PIN2, GLA2, XI2, obs2, stats2, terms2, rew2, LX, LV, LA, NP, TK,
+@nb.njit(**_KERNEL)
+def oracle_action(e, horizon, heuristics, PF, F, I, R, H, MEM, F2, I2, R2, H2,
+                  MEM2, PIN2, GLA2, XI2, obs2, stats2, terms2, rew2, LX, LV, LA, NP, TK,
                   CF, CI):  # pragma: no cover - compiled
     """The foresight oracle's action for environment e (module docstring).
 
@@ -792,12 +799,12 @@ def oracle_action(e, horizon, heuristics, PF, F, I, R, H, FZ, NZ, MEM, F2, I2, R
     best_a = 0
     for a in range(2):
         for hh in range(heuristics.shape[0]):
-            _copy_env(e, 0, F, I, R, H, FZ, NZ, MEM, F2, I2, R2, H2, FZ2, NZ2, MEM2)
+            _copy_env(e, 0, F, I, R, H, MEM, F2, I2, R2, H2, MEM2)
             ret = 0.0
             act = a
             n = 0
             while True:
-                _agent_step(0, act, F2, I2, R2, H2, FZ2, NZ2, MEM2, PIN2, GLA2, XI2, obs2,
+                _agent_step(0, act, F2, I2, R2, H2, MEM2, PIN2, GLA2, XI2, obs2,
                             stats2, terms2, rew2, LX, LV, LA, NP, TK, CF, CI)
                 ret += rew2[0]
                 n += 1
@@ -1070,8 +1077,6 @@ class _Batch:
         self.I = np.zeros((n, NI), np.int64)
         self.R = np.zeros(n, np.uint64)
         self.H = np.zeros((n, history_length(DT), 3))
-        self.FZ = np.zeros((n, 3))
-        self.NZ = np.zeros((n, 2))
         self.MEM = np.zeros((n, 5))
         self.PIN = np.zeros((n, 4))
         self.GLA = np.zeros(n, np.bool_)
@@ -1087,14 +1092,14 @@ class _Batch:
 
     def reset(self, mask: np.ndarray) -> None:
         s = self.setup.tables
-        _reset_batch(mask, self.F, self.I, self.R, self.FZ, self.NZ, self.MEM, self.obs, *s)
+        _reset_batch(mask, self.F, self.I, self.R, self.MEM, self.obs, *s)
         self.stats[mask] = 0.0
         self.stats[mask, S_MIN_TTC:S_MIN_TTC_M + 1] = math.inf
         self.terms[mask] = 0.0
 
     def step(self, actions: np.ndarray, autoreset: bool) -> None:
         (lx, lv, la, fx, fv, llen, npair, split, pool, tk, cf, ci) = self.setup.tables
-        _step_batch(actions, autoreset, self.F, self.I, self.R, self.H, self.FZ, self.NZ,
+        _step_batch(actions, autoreset, self.F, self.I, self.R, self.H,
                     self.MEM, self.PIN, self.GLA, self.XI, self.obs, self.stats, self.terms,
                     self.rew, self.term, self.trunc, self.reset_mask, lx, lv, la, fx, fv, llen,
                     npair, split, pool, tk, cf, ci)
@@ -1435,7 +1440,7 @@ class ForesightOracle:
         s = self._scratch
         lx, lv, la, _, _, _, npair, _, _, tk, cf, ci = self.env.setup.tables
         return int(oracle_action(e, self.horizon, self.heuristics, self.params, b.F, b.I, b.R,
-                                 b.H, b.FZ, b.NZ, b.MEM, s.F, s.I, s.R, s.H, s.FZ, s.NZ,
+                                 b.H, b.MEM, s.F, s.I, s.R, s.H,
                                  s.MEM, s.PIN, s.GLA, s.XI, s.obs, s.stats, s.terms, s.rew, lx,
                                  lv, la, npair, tk, cf, ci))
 

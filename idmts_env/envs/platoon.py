@@ -59,6 +59,7 @@ from gymnasium import spaces
 
 from ..impairment import PerceptionPlan, impairment_from_config
 from ..models import FIELDS, IDMTS, DriverParams, equilibrium_speed, model_id, model_name
+from ..population import DriverPopulation
 from ..sim.chain import (
     RING_STAT_NAMES,
     RS_COLLISIONS,
@@ -327,6 +328,9 @@ class PlatoonEnv(gym.Env):
         if self._impairment is not None and self._schedule is None:
             raise ValueError("config['impairment'] acts while a task lasts: it needs a "
                              "config['distraction'] schedule")
+        if (self._impairment is None and self._schedule is not None
+                and isinstance(self._population, DriverPopulation)):
+            self._impairment = self._population.impairment  # the population's own, if any
         self._distracted = None
         if self._schedule is not None and self._schedule.switches:
             self._distracted = self._drivers(self._schedule.distracted,
