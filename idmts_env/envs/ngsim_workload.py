@@ -34,6 +34,11 @@ durations, glances and noise from a per-environment splitmix64 generator whose s
 array entry (so each environment is deterministic per seed and independent of numba's global
 random state), accounts for the safety measures, computes the reward and the observation,
 and, in the vector environment, resets the environments that ended on the previous step.
+The vector kernel advances blocks of ``_BLOCK`` environments integration step by integration
+step (environments innermost), which lets the processor overlap independent environments'
+chains of divisions while their state stays in cache; it runs without numba's
+reference-counting runtime (``_NO_NRT``). Each environment's sequence of states and random
+draws is the same as the single environment's.
 Drivers are drawn per episode from a pool of ``driver_pool`` parameter sets sampled once from
 the population with ``driver_pool_seed`` (``population.sample(n, rng)``), which keeps resets
 compiled; the pool is part of the environment's definition, like the pairs data.
@@ -236,6 +241,12 @@ reference-counted at every call. With it, each call costs two atomic operations 
 about half the run time of a step; the kernels only read and write arrays owned by the
 Python objects, so nothing is leaked or freed early."""
 _KERNEL: dict[str, Any] = {"cache": True, "error_model": "numpy", **_NO_NRT}
+
+
+_BLOCK = 16
+"""Environments advanced together, integration step by integration step, in
+``_step_batch``: enough independent work to overlap, few enough for their state to stay in
+the core's caches."""
 
 
 # -- generator -----------------------------------------------------------------------------
@@ -751,10 +762,12 @@ def _step_batch(actions, autoreset, F, I, R, H, MEM, PIN, GLA, XI, obs, stats, t
             trunc[e] = False
         else:
             _begin_step(e, actions[e], F, I, stats)
-    for _ in range(CI[CI_SUB]):
-        for e in range(n):
-            if not reset_mask[e]:
-                _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF, CI)
+    for e0 in range(0, n, _BLOCK):
+        e1 = min(e0 + _BLOCK, n)
+        for _ in range(CI[CI_SUB]):
+            for e in range(e0, e1):
+                if not reset_mask[e]:
+                    _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF, CI)
     for e in range(n):
         if not reset_mask[e]:
             _finish_step(e, F, I, obs, stats, terms, rew, LA, NP, TK, CF, CI)
@@ -776,11 +789,16 @@ def _reset_batch(mask, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, P
 def _copy_env(e, d, F, I, R, H, MEM, F2, I2, R2, H2,
               MEM2):  # pragma: no cover - compiled
     """Copy the full state of environment e of one batch into slot d of another."""
-    F2[d, :] = F[e, :]
-    I2[d, :] = I[e, :]
+    for c in range(F.shape[1]):
+        F2[d, c] = F[e, c]
+    for c in range(I.shape[1]):
+        I2[d, c] = I[e, c]
     R2[d] = R[e]
-    H2[d, :, :] = H[e, :, :]
-    MEM2[d, :] = MEM[e, :]
+    for m in range(H.shape[1]):
+        for c in range(H.shape[2]):
+            H2[d, m, c] = H[e, m, c]
+    for c in range(MEM.shape[1]):
+        MEM2[d, c] = MEM[e, c]
 
 
 @nb.njit(**_KERNEL)
