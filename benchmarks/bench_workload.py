@@ -3,14 +3,18 @@
 Run ``python benchmarks/bench_workload.py`` (``--steps``, ``--num-envs``, ``--vector-steps``);
 the first run compiles the kernels (cached afterwards). Actions are random (0/1); episodes
 reset as they end (``reset()`` for the single env, next-step autoreset in the vector env).
-One core: numba kernels run single-threaded.
+One core: numba kernels run single-threaded. Each figure is the median of ``--repeat`` timed
+runs (the vector env's after 200 untimed steps, so that episodes are spread over their length
+as in training).
 """
 
 from __future__ import annotations
 
 import argparse
 import platform
+import statistics
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numba
@@ -20,7 +24,18 @@ from idmts_env.envs import ngsim_workload as nw
 
 
 def bench_single(steps: int) -> float:
-    """Env steps per second of one ``NGSIMWorkloadEnv`` driven from Python."""
+    """Env steps per second of one ``NGSIMWorkloadEnv`` driven from Python.
+
+    Parameters
+    ----------
+    steps : int
+        Timed steps (random actions; ``reset()`` as episodes end).
+
+    Returns
+    -------
+    float
+        Env steps per second.
+    """
     env = gym.make(nw.ENV_ID).unwrapped
     acts = np.random.default_rng(0).integers(0, 2, steps)
     env.reset(seed=0)
@@ -36,19 +51,47 @@ def bench_single(steps: int) -> float:
     return steps / (time.perf_counter() - t)
 
 
-def bench_vector(num_envs: int, steps: int) -> float:
-    """Env steps per second of the vector env (``num_envs`` envs, one compiled call a step)."""
+def bench_vector(num_envs: int, steps: int, repeat: int = 1) -> float:
+    """Env steps per second of the vector env (``num_envs`` envs, one compiled call a step).
+
+    Parameters
+    ----------
+    num_envs : int
+        Environments.
+    steps : int
+        Vector steps per timed run.
+    repeat : int, default 1
+        Timed runs; the median is returned.
+
+    Returns
+    -------
+    float
+        Env steps per second (``num_envs`` per vector step).
+    """
     venv = gym.make_vec(nw.ENV_ID, num_envs=num_envs, vectorization_mode="vector_entry_point")
     acts = np.random.default_rng(0).integers(0, 2, (steps, num_envs))
     venv.reset(seed=0)
-    for a in acts[:20]:
+    for a in acts[:200]:
         venv.step(a)
-    t = time.perf_counter()
-    for a in acts:
-        venv.step(a)
-    rate = steps * num_envs / (time.perf_counter() - t)
+    rates = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        for a in acts:
+            venv.step(a)
+        rates.append(steps * num_envs / (time.perf_counter() - t))
     venv.close()
-    return rate
+    return statistics.median(rates)
+
+
+def cpu_name() -> str:
+    """The processor's model name (``/proc/cpuinfo``), else ``platform.processor()``."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
 
 
 def main() -> None:
@@ -56,12 +99,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--steps", type=int, default=20000, help="single-env steps")
     ap.add_argument("--num-envs", type=int, default=1024)
-    ap.add_argument("--vector-steps", type=int, default=500, help="vector steps")
+    ap.add_argument("--vector-steps", type=int, default=500, help="vector steps per run")
+    ap.add_argument("--repeat", type=int, default=3, help="timed runs (median reported)")
     args = ap.parse_args()
     print(f"python {platform.python_version()}, numpy {np.__version__}, numba "
-          f"{numba.__version__}, gymnasium {gym.__version__}, {platform.machine()}")
-    single = bench_single(args.steps)
-    vector = bench_vector(args.num_envs, args.vector_steps)
+          f"{numba.__version__}, gymnasium {gym.__version__}, {platform.machine()}, "
+          f"{cpu_name()}")
+    single = statistics.median(bench_single(args.steps) for _ in range(args.repeat))
+    vector = bench_vector(args.num_envs, args.vector_steps, args.repeat)
     print(f"{'single env':<28s} {single:>14,.0f} env steps/s  (target >= 20,000)")
     print(f"{f'vector env x {args.num_envs}':<28s} {vector:>14,.0f} env steps/s  "
           f"(target >= 1,000,000)")
