@@ -78,6 +78,7 @@ nav:
       - Vehicles in highway-env: guide/vehicles.md
       - Distraction: guide/distraction.md
       - Environments: guide/environments.md
+      - Workload manager on NGSIM leaders: guide/workload.md
       - Wrappers for any scene: guide/wrappers.md
       - Calibration: guide/calibration.md
       - Reinforcement learning: guide/rl.md

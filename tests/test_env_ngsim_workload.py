@@ -143,10 +143,11 @@ def test_delivery_raises_demand_and_impairment_changes_trajectory() -> None:
     assert not np.allclose(xa, xc, rtol=0, atol=1e-9)
 
 
-def test_vector_env_autoreset_and_equals_single_envs() -> None:
+@pytest.mark.parametrize("n", [3, nw._BLOCK + 3])  # within one block, across two
+def test_vector_env_autoreset_and_equals_single_envs(n: int) -> None:
     idmts_env.register_envs()
     idmts_env.register_envs()  # idempotent
-    n, seed = 3, 11
+    seed = 11
     cfg = {"duration": 2.0}   # 4 agent steps per episode
     venv = gym.make_vec(nw.ENV_ID, num_envs=n, vectorization_mode="vector_entry_point",
                         config=cfg)
