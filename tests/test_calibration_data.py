@@ -80,7 +80,8 @@ def test_gap_from_positions_without_spacing_and_gzip(tmp_path):
     (lambda d: d.assign(follower_x=np.where(d.index == 4, d.follower_x - 900, d.follower_x)),
      r"line 6 is absurd"),
     (lambda d: d.assign(leader_v=np.where(d.index == 3, -1.0, d.leader_v)), r"negative.*line 5"),
-    (lambda d: d.assign(pair_id="x"), r"'pair_id'"),
+    (lambda d: d.assign(pair_id=d.pair_id.where(d.index != 5)), r"'pair_id'.*line 7"),
+    (lambda d: d.assign(pair_id=np.where(d.index == 5, 0.5, d.pair_id)), r"pair_id.*line 7"),
 ])
 def test_bad_input_names_file_column_and_line(tmp_path, mutate, match):
     p = _write(tmp_path, mutate(_pair_frame()))
@@ -132,3 +133,14 @@ def test_ngsim_raw_missing_column(tmp_path):
     pd.DataFrame({"Vehicle_ID": [1], "Frame_ID": [1], "Local_Y": [0.0]}).to_csv(p, index=False)
     with pytest.raises(DataError, match=r"missing NGSIM column\(s\).*v_Vel"):
         extract_ngsim_pairs(p)
+
+
+def test_named_pair_ids_are_kept_as_given(tmp_path):
+    d = _pair_frame()
+    p = _write(tmp_path, d.assign(pair_id="jiang_101"))
+    b = load_pairs(p)
+    assert b.pair_id.tolist() == ["jiang_101"] and b.text_ids and b.keys() == ["jiang_101"]
+    assert b.select(["jiang_101"]).n.tolist() == b.n.tolist()
+    assert load_pairs(p, pairs=["jiang_101"]).pair_id.tolist() == ["jiang_101"]
+    with pytest.raises(DataError, match="jiang_7"):
+        b.select(["jiang_7"])

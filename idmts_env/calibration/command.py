@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .polish import POLISH_METHODS
-from .settings import GAMMA_MODES, CalibrationSettings, default_options
+from .settings import GAMMA_MODES, CalibrationSettings, auto_islands, default_options
 from .woa import METHODS
 
 if TYPE_CHECKING:
@@ -98,9 +98,10 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--method", default=d["method"], choices=METHODS,
                         help="optimiser: Whale Optimization, optionally polished by a bounded "
                              "local search, or differential evolution (default %(default)s)")
-    parser.add_argument("--islands", type=int, default=d["islands"],
-                        help="WOA pods searching independently in one population "
-                             "(%(default)s; 1 = the original algorithm)")
+    parser.add_argument("--islands", type=int, default=None,
+                        help="WOA pods searching independently in one population (1 = the "
+                             "original algorithm); default: the largest divisor of --pop not "
+                             f"above {d['islands']} with >= 2 whales per island")
     parser.add_argument("--greedy", action=argparse.BooleanOptionalAction, default=d["greedy"],
                         help="per-whale elitist WOA variant")
     parser.add_argument("--polish-method", default=d["polish_method"],
@@ -151,14 +152,18 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _parse_pairs(text: str | None) -> list[int] | None:
-    """Pair ids of ``--pairs`` (``0,3,10-20``); None when not given."""
+def _parse_pairs(text: str | None) -> list[int | str] | None:
+    """Pair ids of ``--pairs`` (``0,3,10-20``, or names such as ``jiang_101``); None when not
+    given."""
     if text is None:
         return None
-    out: list[int] = []
+    out: list[int | str] = []
     for part in text.split(","):
         part = part.strip()
         if not part:
+            continue
+        if not part.lstrip("-").replace("-", "").isdigit():
+            out.append(part)                       # a named pair
             continue
         try:
             if "-" in part[1:]:
@@ -236,15 +241,20 @@ def _settings(args: argparse.Namespace) -> CalibrationSettings:
     """The run's settings from the flags (``cal_fraction`` from the calibration config)."""
     if args.polish_kicks < 0 or args.kick_size <= 0:
         raise ValueError("--polish-kicks must be >= 0 and --kick-size > 0")
-    if args.pop % args.islands or args.pop // args.islands < 2:
-        raise ValueError(f"--pop {args.pop} must be a multiple of --islands {args.islands} "
-                         "with >= 2 whales per island")
+    if args.islands is None:
+        islands = auto_islands(args.pop, int(config_defaults()["islands"]))
+    elif args.islands < 1 or args.pop % args.islands or args.pop // args.islands < 2:
+        raise ValueError(f"--islands {args.islands} does not fit --pop {args.pop}: the "
+                         "population must be a multiple of the islands with >= 2 whales per "
+                         "island (leave --islands out to adapt it to --pop)")
+    else:
+        islands = args.islands
     pattern = args.polish_method == "pattern"   # kicks and the finish belong to the pattern polish
     return CalibrationSettings(
         pop=args.pop, iters=args.iters, seed=args.seed, method=args.method, gamma=args.gamma,
         gamma_max=args.gamma_max, cal_fraction=float(config_defaults()["cal_fraction"]),
         polish_method=args.polish_method, polish_maxfev=args.polish_maxfev,
-        polish_starts=args.polish_starts, islands=args.islands, greedy=bool(args.greedy),
+        polish_starts=args.polish_starts, islands=islands, greedy=bool(args.greedy),
         polish_kicks=args.polish_kicks if pattern else 0, kick_size=args.kick_size,
         polish_finish=args.polish_finish if pattern else 0)
 
@@ -277,7 +287,8 @@ def _load(args: argparse.Namespace) -> tuple[PairBatch, Path, str]:
     return batch, path, used
 
 
-def _resume(out: Path, manifest: dict[str, Any], resume: bool) -> list[pd.DataFrame]:
+def _resume(out: Path, manifest: dict[str, Any], resume: bool, text_ids: bool = False
+            ) -> list[pd.DataFrame]:
     """Prepare the output folder; with ``resume``, the rows of the chunks already written.
 
     A new run empties ``<out>/chunks`` and writes ``run.json``; resuming checks that
@@ -296,8 +307,9 @@ def _resume(out: Path, manifest: dict[str, Any], resume: bool) -> list[pd.DataFr
         if diff:
             raise ValueError(f"--resume: {out} holds a run with other settings ({diff}); use "
                              "the same flags or another --out")
+        dtype = {"pair_id": str} if text_ids else None
         for f in sorted(chunk_dir.glob("chunk-*.csv")):
-            done_rows.append(pd.read_csv(f))
+            done_rows.append(pd.read_csv(f, dtype=dtype))
     else:
         chunk_dir.mkdir(parents=True, exist_ok=True)
         for f in chunk_dir.glob("chunk-*.csv"):
@@ -307,16 +319,19 @@ def _resume(out: Path, manifest: dict[str, Any], resume: bool) -> list[pd.DataFr
     return done_rows
 
 
-def _done_pairs(done_rows: list[pd.DataFrame], wanted: set[tuple[int, str]]
-                ) -> set[tuple[int, str]]:
+def _done_pairs(done_rows: list[pd.DataFrame], wanted: set[tuple[int | str, str]],
+                text_ids: bool = False) -> set[tuple[int | str, str]]:
     """The (pair id, model) of the finished rows that this run wants."""
+    from .data import pair_key
+
     done = set()
     for d in done_rows:
-        done |= {(int(p), str(m)) for p, m in zip(d["pair_id"], d["model"], strict=True)}
+        done |= {(pair_key(p, text_ids), str(m))
+                 for p, m in zip(d["pair_id"], d["model"], strict=True)}
     return done & wanted
 
 
-def _chunks(batch: PairBatch, done: set[tuple[int, str]], models: list[str], size: int
+def _chunks(batch: PairBatch, done: set[tuple[int | str, str]], models: list[str], size: int
             ) -> list[Task]:
     """Chunks of at most ``size`` pairs still to do, heavier models first."""
     import numpy as np
@@ -326,7 +341,7 @@ def _chunks(batch: PairBatch, done: set[tuple[int, str]], models: list[str], siz
     tasks = []
     # heavier models first (IDMTS, IDM+, IDM), so that parallel workers finish together
     for m in sorted(models, key=model_id, reverse=True):
-        todo = np.array([i for i, p in enumerate(batch.pair_id) if (int(p), m) not in done],
+        todo = np.array([i for i, p in enumerate(batch.keys()) if (p, m) not in done],
                         dtype=np.int64)
         for k in range(0, len(todo), size):
             tasks.append((m, todo[k:k + size]))
@@ -347,8 +362,9 @@ class _ChunkSink:
 
         from .report import write_atomic
 
-        name = (f"chunk-{model.replace('+', 'plus')}-{int(self.batch.pair_id[idx[0]])}-"
-                f"{len(idx)}.csv")
+        first = "".join(c if c.isalnum() or c in "_." else "_"
+                        for c in str(self.batch.keys()[int(idx[0])]))
+        name = f"chunk-{model.replace('+', 'plus')}-{first}-{len(idx)}.csv"
         write_atomic(self.chunk_dir / name, df.to_csv(index=False))
         self.results.append(df)
         self.best[model] = min(self.best.get(model, np.inf), float(df["rmse_cal"].min()))
@@ -373,7 +389,7 @@ def _execute(args: argparse.Namespace, batch: PairBatch, tasks: list[Task],
 
 
 def _collect(results: list[pd.DataFrame], batch: PairBatch, models: list[str],
-             wanted: set[tuple[int, str]]) -> pd.DataFrame:
+             wanted: set[tuple[int | str, str]]) -> pd.DataFrame:
     """The rows of ``params.csv``: one per wanted pair and model, by model then pair order."""
     import pandas as pd
 
@@ -381,10 +397,14 @@ def _collect(results: list[pd.DataFrame], batch: PairBatch, models: list[str],
 
     params = pd.concat(results, ignore_index=True) if results else pd.DataFrame(
         columns=list(RESULT_COLUMNS))
+    from .data import pair_key
+
+    text = batch.text_ids
+    params = params.assign(pair_id=[pair_key(p, text) for p in params["pair_id"]])
     params = params.drop_duplicates(["pair_id", "model"], keep="last")
-    order = {int(p): i for i, p in enumerate(batch.pair_id)}
-    params = params[[(int(p), m) in wanted for p, m in zip(params["pair_id"], params["model"],
-                                                            strict=True)]]
+    order = {p: i for i, p in enumerate(batch.keys())}
+    params = params[[(p, m) in wanted for p, m in zip(params["pair_id"], params["model"],
+                                                      strict=True)]]
     params = params.assign(_m=params["model"].map({m: i for i, m in enumerate(models)}),
                            _p=params["pair_id"].map(order)).sort_values(["_m", "_p"])
     return params[list(RESULT_COLUMNS)].reset_index(drop=True)
@@ -404,9 +424,9 @@ def _run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     manifest = {"data": str(path.resolve()), "selection": used, "pairs": args.pairs,
                 "limit": args.limit, "settings": settings.to_dict()}
-    done_rows = _resume(out, manifest, args.resume)
-    wanted = {(int(p), m) for p in batch.pair_id for m in models}
-    done = _done_pairs(done_rows, wanted)
+    done_rows = _resume(out, manifest, args.resume, batch.text_ids)
+    wanted = {(p, m) for p in batch.keys() for m in models}
+    done = _done_pairs(done_rows, wanted, batch.text_ids)
     tasks = _chunks(batch, done, models, args.chunk_size)
     n_total = len(wanted)
     print(f"calibrating {len(batch)} pairs ({used}) of {path.name} with "

@@ -71,7 +71,7 @@ class PairBatch:
     Attributes
     ----------
     pair_id : numpy.ndarray
-        (P,) int pair ids.
+        (P,) pair ids: int64, or object (str) for named pairs such as ``jiang_101``.
     t : numpy.ndarray
         (P, N) time (s); this and the other (P, N) arrays are padded with NaN after ``n[p]``
         samples.
@@ -138,7 +138,7 @@ class PairBatch:
             leader_length=self.leader_length[idx], n=n,
             meta=self.meta.iloc[idx].reset_index(drop=True), source=self.source)
 
-    def select(self, pair_ids: Sequence[int]) -> PairBatch:
+    def select(self, pair_ids: Sequence[int | str]) -> PairBatch:
         """The pairs with the given ids, in that order.
 
         Parameters
@@ -156,11 +156,28 @@ class PairBatch:
         DataError
             Naming the ids that are not in the batch.
         """
-        pos = {int(p): i for i, p in enumerate(self.pair_id)}
-        missing = [int(p) for p in pair_ids if int(p) not in pos]
+        text = self.text_ids
+        pos = {pair_key(p, text): i for i, p in enumerate(self.pair_id)}
+        want = [pair_key(p, text) for p in pair_ids]
+        missing = [p for p in want if p not in pos]
         if missing:
             raise DataError(f"{self.source}: unknown pair_id(s) {missing[:10]}")
-        return self.subset([pos[int(p)] for p in pair_ids])
+        return self.subset([pos[p] for p in want])
+
+    @property
+    def text_ids(self) -> bool:
+        """Whether the pair ids are names (strings) rather than integers."""
+        return self.pair_id.dtype.kind not in "iu"
+
+    def keys(self) -> list[int | str]:
+        """The pair ids as plain Python values: int, or str for named pairs.
+
+        Returns
+        -------
+        list of int or str
+            One per pair, in batch order.
+        """
+        return [pair_key(p, self.text_ids) for p in self.pair_id]
 
     def driver_keys(self) -> np.ndarray:
         """One key per pair identifying the follower vehicle.
@@ -175,6 +192,24 @@ class PairBatch:
             per = self.meta["period"].astype(str) if "period" in self.meta else ""
             return (per + ":" + self.meta["follower_id"].astype(str)).to_numpy()
         return np.array([str(p) for p in self.pair_id])
+
+
+def pair_key(p: object, text: bool) -> int | str:
+    """A pair id as a plain, hashable Python value.
+
+    Parameters
+    ----------
+    p : object
+        A pair id as read (int, numpy integer, float from a CSV or str).
+    text : bool
+        Whether the batch's ids are names: then ``str(p)``, else ``int(p)``.
+
+    Returns
+    -------
+    int or str
+        The key used to match rows of ``params.csv``, chunks and intervals to pairs.
+    """
+    return str(p) if text else int(p)
 
 
 def _where(path: object) -> str:
@@ -290,17 +325,32 @@ def load_pairs(
             pf = pf.astype(str).str.lower().isin(["true", "1", "yes"])
         df = df[pf.to_numpy()]
     cols = list(REQUIRED) + (["spacing"] if "spacing" in df.columns else [])
-    numeric_columns(df, cols, where, context=lambda i: f" (pair {df['pair_id'].iloc[i]!r})")
+    if df["pair_id"].isna().any():
+        i = int(np.flatnonzero(df["pair_id"].isna().to_numpy())[0])
+        raise DataError(f"{where}: column 'pair_id' has a missing value at line {_line(df, i)}")
+    text_ids = not pd.api.types.is_numeric_dtype(df["pair_id"]) and pd.to_numeric(
+        df["pair_id"], errors="coerce").isna().any()
+    numeric_columns(df, [c for c in cols if c != "pair_id" or not text_ids], where,
+                    context=lambda i: f" (pair {df['pair_id'].iloc[i]!r})")
     for c in cols:
         if c != "pair_id":
             df[c] = df[c].astype(float)
-    if (df["pair_id"] != np.round(df["pair_id"])).any():
-        i = int(np.flatnonzero(df["pair_id"] != np.round(df["pair_id"]))[0])
-        raise DataError(f"{where}: pair_id must be an integer, got {df['pair_id'].iloc[i]!r} "
-                        f"at line {_line(df, i)}")
-    df["pair_id"] = df["pair_id"].astype(np.int64)
+    if text_ids:                      # names such as 'jiang_101': kept as given, as strings
+        df["pair_id"] = df["pair_id"].astype(str).str.strip()
+    else:
+        pid = pd.to_numeric(df["pair_id"])
+        if (pid != np.round(pid)).any():
+            i = int(np.flatnonzero(pid != np.round(pid))[0])
+            raise DataError(f"{where}: pair_id must be an integer or a name, got "
+                            f"{df['pair_id'].iloc[i]!r} at line {_line(df, i)}")
+        df["pair_id"] = pid.astype(np.int64)
     if pairs is not None:
-        want = [int(p) for p in pairs]
+        names = [p for p in pairs if not text_ids and isinstance(p, str)
+                 and not p.strip().lstrip("-").isdigit()]
+        if names:
+            raise DataError(f"{where}: unknown pair_id(s) {names[:10]}: the ids of this data "
+                            "are integers (--pairs: use ids like 0,3,10-20)")
+        want = [pair_key(p, text_ids) for p in pairs]
         unknown = sorted(set(want) - set(df["pair_id"].unique()))
         if unknown:
             raise DataError(f"{where}: unknown pair_id(s) {unknown[:10]}")
@@ -327,7 +377,8 @@ def _to_batch(df: pd.DataFrame, groups: list[pd.DataFrame], where: str) -> PairB
     ll = np.empty(P)
     meta_rows = []
     for p, g in enumerate(groups):
-        pid = int(g["pair_id"].iloc[0])
+        pid = g["pair_id"].iloc[0]
+        pid = pid if isinstance(pid, str) else int(pid)
         if len(g) < 3:
             raise DataError(f"{where}: pair {pid} has {len(g)} sample(s) (line "
                             f"{_line(g, 0)}); at least 3 are needed")
@@ -378,7 +429,9 @@ def _to_batch(df: pd.DataFrame, groups: list[pd.DataFrame], where: str) -> PairB
             if c in g.columns:
                 row[c] = g[c].iloc[0]
         meta_rows.append(row)
-    return PairBatch(pair_id=np.array([r["pair_id"] for r in meta_rows], np.int64),
+    ids = [r["pair_id"] for r in meta_rows]
+    text = any(isinstance(p, str) for p in ids)
+    return PairBatch(pair_id=np.array(ids, object if text else np.int64),
                      leader_length=ll, n=n, meta=pd.DataFrame(meta_rows), source=where, **arrs)
 
 

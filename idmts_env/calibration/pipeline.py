@@ -108,8 +108,8 @@ def pair_seeds(seed: int, pair_ids: ArrayLike, model: str | int
     ----------
     seed : int
         Base seed of the run.
-    pair_ids : array_like of int
-        Pair ids.
+    pair_ids : array_like of int or str
+        Pair ids; a named pair (str) enters through ``pair_number``.
     model : str or int
         Model name or id.
 
@@ -118,8 +118,30 @@ def pair_seeds(seed: int, pair_ids: ArrayLike, model: str | int
     list of numpy.random.SeedSequence
         One per pair, independent of how pairs are grouped into chunks.
     """
-    return [np.random.SeedSequence(entropy=int(seed), spawn_key=(int(p), model_id(model)))
+    return [np.random.SeedSequence(entropy=int(seed), spawn_key=(pair_number(p), model_id(model)))
             for p in pair_ids]
+
+
+def pair_number(p: object) -> int:
+    """A non-negative integer standing for a pair id in its random stream.
+
+    Parameters
+    ----------
+    p : int or str
+        Pair id.
+
+    Returns
+    -------
+    int
+        ``int(p)`` for a numeric id (streams of numbered pairs are unchanged); for a named
+        pair the first 8 bytes of the SHA-256 of its name plus 2**63, which no
+        numeric id below 2**63 can take.
+    """
+    if isinstance(p, str):
+        import hashlib
+
+        return int.from_bytes(hashlib.sha256(p.encode()).digest()[:8], "big") + 2**63
+    return int(p)
 
 
 class GapObjective:

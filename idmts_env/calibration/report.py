@@ -289,7 +289,7 @@ def population_dict(params: pd.DataFrame, model: str, name: str, source: str,
             line += ", counts " + ", ".join(f"{v}: {c}" for v, c in zip(vals, counts,
                                                                            strict=True))
         notes.append(line)
-    notes.append("pair ids: " + ", ".join(str(int(p)) for p in rows["pair_id"]))
+    notes.append("pair ids: " + ", ".join(str(p) for p in rows["pair_id"]))
     out: dict[str, Any] = {"name": name, "model": model, "source": source,
                            "notes": "\n".join(notes)}
     if "gamma" in fields and gamma_max > TABLE2_BOUNDS["gamma"][1]:

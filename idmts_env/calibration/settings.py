@@ -100,3 +100,23 @@ def default_options() -> dict[str, Any]:
         Option name (underscores) to default value.
     """
     return {**RUN_DEFAULTS, **CalibrationSettings().to_dict()}
+
+
+def auto_islands(pop: int, most: int = CalibrationSettings.islands) -> int:
+    """The island count used when ``--islands`` is not given: adapted to the population.
+
+    Parameters
+    ----------
+    pop : int
+        WOA population per pair (dimensionless, >= 2).
+    most : int
+        The default island count (dimensionless; 8), the most islands used.
+
+    Returns
+    -------
+    int
+        The largest divisor of ``pop`` not above ``most`` that leaves at least 2 whales per
+        island (200 -> 8, 60 -> 6, 50 -> 5, 7 -> 1), so that every island has the same size.
+    """
+    pop, most = int(pop), max(int(most), 1)
+    return next(i for i in range(min(most, pop // 2), 0, -1) if pop % i == 0) if pop >= 2 else 1
