@@ -23,6 +23,9 @@ from .polish import POLISH_METHODS
 from .settings import GAMMA_MODES, CalibrationSettings, auto_islands, default_options
 from .woa import METHODS
 
+UNCERTAINTY_METHODS: tuple[str, ...] = ("none", "profile")
+"""Values of ``--uncertainty`` (``idmts_env.calibration.uncertainty.UNCERTAINTY_METHODS``)."""
+
 if TYPE_CHECKING:
     import numpy as np
     import pandas as pd
@@ -123,6 +126,15 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
                         help="distinct starting points polished per pair (%(default)s)")
     parser.add_argument("--polish-maxfev", type=int, default=d["polish_maxfev"],
                         help="evaluations per polish start (%(default)s)")
+    parser.add_argument("--uncertainty", default=d["uncertainty"],
+                        choices=UNCERTAINTY_METHODS,
+                        help="profile: also 90 %% profile-likelihood intervals of every "
+                             "parameter (intervals.csv; AR(1) effective sample size) "
+                             "(default %(default)s)")
+    parser.add_argument("--profile-points", type=int, default=d["profile_points"],
+                        help="profile grid points per continuous parameter (%(default)s)")
+    parser.add_argument("--profile-maxfev", type=int, default=d["profile_maxfev"],
+                        help="evaluations per profile point's re-optimisation (%(default)s)")
     parser.add_argument("--gamma", default=d["gamma"], choices=GAMMA_MODES,
                         help="IDMTS gamma in {1..gamma-max} or in [1, gamma-max]")
     parser.add_argument("--gamma-max", type=float, default=d["gamma_max"],
@@ -239,6 +251,8 @@ def _check_args(args: argparse.Namespace) -> None:
 
 def _settings(args: argparse.Namespace) -> CalibrationSettings:
     """The run's settings from the flags (``cal_fraction`` from the calibration config)."""
+    if args.profile_points < 3 or args.profile_maxfev < 1:
+        raise ValueError("--profile-points must be >= 3 and --profile-maxfev >= 1")
     if args.polish_kicks < 0 or args.kick_size <= 0:
         raise ValueError("--polish-kicks must be >= 0 and --kick-size > 0")
     if args.islands is None:
@@ -256,7 +270,8 @@ def _settings(args: argparse.Namespace) -> CalibrationSettings:
         polish_method=args.polish_method, polish_maxfev=args.polish_maxfev,
         polish_starts=args.polish_starts, islands=islands, greedy=bool(args.greedy),
         polish_kicks=args.polish_kicks if pattern else 0, kick_size=args.kick_size,
-        polish_finish=args.polish_finish if pattern else 0)
+        polish_finish=args.polish_finish if pattern else 0, uncertainty=args.uncertainty,
+        profile_points=args.profile_points, profile_maxfev=args.profile_maxfev)
 
 
 def _load(args: argparse.Namespace) -> tuple[PairBatch, Path, str]:
@@ -288,11 +303,12 @@ def _load(args: argparse.Namespace) -> tuple[PairBatch, Path, str]:
 
 
 def _resume(out: Path, manifest: dict[str, Any], resume: bool, text_ids: bool = False
-            ) -> list[pd.DataFrame]:
+            ) -> tuple[list[pd.DataFrame], list[pd.DataFrame]]:
     """Prepare the output folder; with ``resume``, the rows of the chunks already written.
 
     A new run empties ``<out>/chunks`` and writes ``run.json``; resuming checks that
-    ``run.json`` describes the same data and settings (ValueError otherwise).
+    ``run.json`` describes the same data and settings (ValueError otherwise). Returns the
+    finished rows of ``params.csv`` and of ``intervals.csv``.
     """
     import pandas as pd
 
@@ -300,6 +316,7 @@ def _resume(out: Path, manifest: dict[str, Any], resume: bool, text_ids: bool = 
 
     chunk_dir = out / "chunks"
     done_rows: list[pd.DataFrame] = []
+    done_iv: list[pd.DataFrame] = []
     if resume and (out / "run.json").exists():
         old = json.loads((out / "run.json").read_text())
         diff = [k for k in MANIFEST_KEYS if old.get(k) != manifest[k]]
@@ -310,13 +327,16 @@ def _resume(out: Path, manifest: dict[str, Any], resume: bool, text_ids: bool = 
         dtype = {"pair_id": str} if text_ids else None
         for f in sorted(chunk_dir.glob("chunk-*.csv")):
             done_rows.append(pd.read_csv(f, dtype=dtype))
+        for f in sorted(chunk_dir.glob("intervals-*.csv")):
+            done_iv.append(pd.read_csv(f, dtype={**(dtype or {}), "categories": str}
+                                       ).fillna({"categories": ""}))
     else:
         chunk_dir.mkdir(parents=True, exist_ok=True)
-        for f in chunk_dir.glob("chunk-*.csv"):
+        for f in [*chunk_dir.glob("chunk-*.csv"), *chunk_dir.glob("intervals-*.csv")]:
             f.unlink()
         write_atomic(out / "run.json", json.dumps(manifest, indent=1))
     chunk_dir.mkdir(parents=True, exist_ok=True)
-    return done_rows
+    return done_rows, done_iv
 
 
 def _done_pairs(done_rows: list[pd.DataFrame], wanted: set[tuple[int | str, str]],
@@ -352,20 +372,27 @@ class _ChunkSink:
     """Writes each finished chunk, collects its rows and updates the progress bar."""
 
     def __init__(self, batch: PairBatch, chunk_dir: Path, results: list[pd.DataFrame],
-                 bar: Any):
+                 bar: Any, intervals: list[pd.DataFrame] | None = None):
         self.batch, self.chunk_dir, self.results, self.bar = batch, chunk_dir, results, bar
+        self.intervals = [] if intervals is None else intervals
         self.best: dict[str, float] = {}
 
-    def __call__(self, model: str, idx: np.ndarray, df: pd.DataFrame) -> None:
-        """Record the rows ``df`` of the chunk of ``model`` with pairs ``idx``."""
+    def __call__(self, model: str, idx: np.ndarray,
+                 out: tuple[pd.DataFrame, pd.DataFrame | None]) -> None:
+        """Record the rows and intervals ``out`` of the chunk of ``model`` with pairs
+        ``idx`` (the intervals first: a chunk's params file implies its intervals)."""
         import numpy as np
 
         from .report import write_atomic
 
+        df, iv = out
         first = "".join(c if c.isalnum() or c in "_." else "_"
                         for c in str(self.batch.keys()[int(idx[0])]))
-        name = f"chunk-{model.replace('+', 'plus')}-{first}-{len(idx)}.csv"
-        write_atomic(self.chunk_dir / name, df.to_csv(index=False))
+        name = f"{model.replace('+', 'plus')}-{first}-{len(idx)}.csv"
+        if iv is not None:
+            write_atomic(self.chunk_dir / f"intervals-{name}", iv.to_csv(index=False))
+            self.intervals.append(iv)
+        write_atomic(self.chunk_dir / f"chunk-{name}", df.to_csv(index=False))
         self.results.append(df)
         self.best[model] = min(self.best.get(model, np.inf), float(df["rmse_cal"].min()))
         self.bar.update(len(idx))
@@ -375,7 +402,7 @@ class _ChunkSink:
 def _execute(args: argparse.Namespace, batch: PairBatch, tasks: list[Task],
              settings: CalibrationSettings, finish: _ChunkSink) -> None:
     """Run the chunks on the chosen backend, calling ``finish`` as each ends."""
-    from .pipeline import calibrate_chunk
+    from .uncertainty import calibrate_chunk_intervals as calibrate_chunk
 
     sdict = settings.to_dict()
     if args.backend == "dask":
@@ -410,6 +437,31 @@ def _collect(results: list[pd.DataFrame], batch: PairBatch, models: list[str],
     return params[list(RESULT_COLUMNS)].reset_index(drop=True)
 
 
+def _collect_intervals(intervals: list[pd.DataFrame], batch: PairBatch, models: list[str],
+                       wanted: set[tuple[int | str, str]]) -> pd.DataFrame:
+    """The rows of ``intervals.csv``: by model, pair and parameter order."""
+    import pandas as pd
+
+    from .data import pair_key
+    from .pipeline import model_fields
+    from .uncertainty import INTERVAL_COLUMNS
+
+    if not intervals:
+        return pd.DataFrame(columns=list(INTERVAL_COLUMNS))
+    iv = pd.concat(intervals, ignore_index=True)
+    text = batch.text_ids
+    iv = iv.assign(pair_id=[pair_key(p, text) for p in iv["pair_id"]])
+    iv = iv.drop_duplicates(["pair_id", "model", "param"], keep="last")
+    iv = iv[[(p, m) in wanted for p, m in zip(iv["pair_id"], iv["model"], strict=True)]]
+    order = {p: i for i, p in enumerate(batch.keys())}
+    iv = iv.assign(_m=iv["model"].map({m: i for i, m in enumerate(models)}),
+                   _p=iv["pair_id"].map(order),
+                   _f=[model_fields(m).index(f) for m, f in zip(iv["model"], iv["param"],
+                                                                 strict=True)])
+    iv = iv.sort_values(["_m", "_p", "_f"])
+    return iv[list(INTERVAL_COLUMNS)].reset_index(drop=True)
+
+
 def _run(args: argparse.Namespace) -> int:
     """Check, load, resume, schedule, calibrate and write; exit status 0."""
     from tqdm.auto import tqdm
@@ -424,7 +476,7 @@ def _run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     manifest = {"data": str(path.resolve()), "selection": used, "pairs": args.pairs,
                 "limit": args.limit, "settings": settings.to_dict()}
-    done_rows = _resume(out, manifest, args.resume, batch.text_ids)
+    done_rows, done_iv = _resume(out, manifest, args.resume, batch.text_ids)
     wanted = {(p, m) for p in batch.keys() for m in models}
     done = _done_pairs(done_rows, wanted, batch.text_ids)
     tasks = _chunks(batch, done, models, args.chunk_size)
@@ -434,21 +486,36 @@ def _run(args: argparse.Namespace) -> int:
           f"{settings.iters} iterations; {len(done)} of {n_total} pair-models done"
           + (" (resumed)" if done else ""), flush=True)
     t0 = time.perf_counter()
-    results = list(done_rows)
+    results, intervals = list(done_rows), list(done_iv)
     bar = tqdm(total=n_total, initial=len(done), unit="pair", disable=args.no_progress,
                dynamic_ncols=True, file=sys.stderr)
     try:
-        _execute(args, batch, tasks, settings, _ChunkSink(batch, out / "chunks", results, bar))
+        _execute(args, batch, tasks, settings,
+                 _ChunkSink(batch, out / "chunks", results, bar, intervals))
     finally:
         bar.close()
     wall = time.perf_counter() - t0
     params = _collect(results, batch, models, wanted)
     write_atomic(out / "params.csv", params.to_csv(index=False, float_format="%.6g"))
     text = summary_text(batch, params, models, settings, path, used, wall)
+    written = [out / "params.csv", out / "summary.md"]
+    if settings.uncertainty == "profile":
+        from .uncertainty import identifiability_markdown
+
+        iv = _collect_intervals(intervals, batch, models, wanted)
+        write_atomic(out / "intervals.csv", iv.to_csv(index=False, float_format="%.6g"))
+        written.append(out / "intervals.csv")
+        text = text.replace("\n## Notes", "\n## Profile-likelihood intervals (90 %)\n\n"
+                            "Share of pairs where each parameter is identified (the profile "
+                            "deviance, with the AR(1) effective sample size, rises above "
+                            "2.706 on both sides of the estimate within the bounds), at a "
+                            "bound, and the median interval width; per pair in intervals.csv."
+                            "\n\n" + identifiability_markdown(iv, settings.gamma_max)
+                            + "\n\n## Notes", 1)
     write_atomic(out / "summary.md", text)
     write_populations(out, params, models, settings, path, used)
     print(text.split("\n## Notes")[0])
-    print(f"wrote {out / 'params.csv'}, {out / 'summary.md'} and "
+    print(f"wrote {', '.join(str(w) for w in written)} and "
           + ", ".join(str(out / f"population_{m}.yaml") for m in models if model_id(m) != IDM))
     return 0
 
@@ -459,10 +526,10 @@ def _run_processes(workers: int, batch: PairBatch, tasks: list[Task], sdict: dic
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    from .pipeline import calibrate_chunk
+    from .uncertainty import calibrate_chunk_intervals as calibrate_chunk
 
     ctx = mp.get_context("forkserver")
-    ctx.set_forkserver_preload(["idmts_env.calibration.pipeline"])
+    ctx.set_forkserver_preload(["idmts_env.calibration.uncertainty"])
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
         futs = {ex.submit(calibrate_chunk, batch.subset(idx), m, sdict): (m, idx)
                 for m, idx in tasks}
@@ -485,7 +552,7 @@ def _run_dask(args: argparse.Namespace, batch: PairBatch, tasks: list[Task],
     except ImportError:
         raise ValueError("--backend dask needs the 'distributed' package "
                          "(pip install idmts-env[dask])") from None
-    from .pipeline import calibrate_chunk
+    from .uncertainty import calibrate_chunk_intervals as calibrate_chunk
 
     cluster = None
     if args.scheduler:

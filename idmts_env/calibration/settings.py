@@ -56,6 +56,13 @@ class CalibrationSettings:
         (dimensionless).
     polish_finish : int
         Pattern polish: evaluations of the final lockstep BFGS (dimensionless; 0: none).
+    uncertainty : str
+        One of ``idmts_env.calibration.uncertainty.UNCERTAINTY_METHODS``: ``"profile"`` adds
+        90 % profile-likelihood intervals (``intervals.csv``).
+    profile_points : int
+        Profile grid points per continuous parameter, across its bounds (dimensionless).
+    profile_maxfev : int
+        Objective evaluations per profile point's re-optimisation (dimensionless).
     """
 
     pop: int = 200
@@ -73,6 +80,9 @@ class CalibrationSettings:
     polish_kicks: int = 2
     kick_size: float = 0.3
     polish_finish: int = 300
+    uncertainty: str = "none"
+    profile_points: int = 21
+    profile_maxfev: int = 400
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a plain mapping (stored in ``run.json``, sent to workers).

@@ -1,0 +1,509 @@
+"""Profile-likelihood intervals of calibrated parameters, per pair and model.
+
+Error model
+-----------
+The gap error of the calibrated model on a pair's calibration part, e_k = s_sim,k - s_obs,k
+(m), is taken as Gaussian with a stationary AR(1) structure, e_k = r1 e_(k-1) + u_k. Gap errors
+of a simulated 10 Hz trajectory are strongly correlated (an error in speed persists in the gap
+for many samples), so treating the n samples as independent would make every interval far
+too narrow. The AR(1) structure is carried by an *effective sample size*
+
+    n_eff = n (1 - r1) / (1 + r1),   kept within [1, n],
+
+with r1 the lag-1 autocorrelation of the residuals at the optimum (demeaned, clipped to
+[0, 1)). With the error variance profiled out, the log-likelihood of the parameters theta is
+l(theta) = -(n_eff / 2) ln SSE(theta) + const, so the profile deviance of parameter j is
+
+    D_j(x) = 2 (l_max - l_j(x)) = n_eff ln(SSE_j(x) / SSE_min),
+
+where SSE_j(x) is the smallest sum of squared gap errors (m2) with parameter j fixed at x and
+the others re-optimised within their bounds, and SSE_min the smallest SSE found (the estimate
+or any profile point, whichever is lower). The 90 % interval is {x : D_j(x) <= 2.706}, the
+chi-square(1) 90 % quantile (Wilks), within the bounds of the calibration (paper Table 2).
+
+Computation
+-----------
+Each continuous parameter is fixed on ``points`` values spread evenly across its bounds (and
+at the estimate); the other parameters are re-optimised by the package's bounded lockstep
+pattern search (``idmts_env.calibration.polish.pattern_polish``), warm-started from the
+optimum, for all pairs, parameters and grid points of a chunk at once (one compiled
+``batch_gap_sse`` call per iteration and size class of pairs). Each profile then gets
+``refine`` further points in the grid cells where it crosses the threshold (started from the
+inner neighbour's solution), and every point is re-polished once from its neighbours'
+solutions, so that a local minimum at one grid point does not make the interval too narrow.
+The crossings are interpolated linearly in D between neighbouring points. A categorical gamma
+({1, ..., gamma_max}) is profiled over its categories.
+
+Output columns (``INTERVAL_COLUMNS``): ``lo`` and ``hi`` are the ends of the hull of the
+accepted set (for gamma: the smallest and largest accepted category, listed in
+``categories`` as e.g. ``2;3``); ``identified`` is true only when the profile rises above
+the threshold on both sides of the estimate inside the bounds (for gamma: the accepted
+categories reach neither bound category); ``at_bound`` when the estimate lies within 0.1 %
+of a bound's width of it; ``r1`` and ``n_eff`` the pair's residual autocorrelation and
+effective sample size.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..models import IDMTS, model_id
+from ..sim import follow_leader
+from .data import PairBatch
+from .pipeline import GapObjective, bounds_for, model_fields, params_matrix, split_index
+from .polish import pattern_polish
+from .problem import OptimizeResult
+from .settings import CalibrationSettings
+
+UNCERTAINTY_METHODS: tuple[str, ...] = ("none", "profile")
+"""Values of ``--uncertainty`` (``CalibrationSettings.uncertainty``)."""
+
+THRESHOLD: float = 2.705543454095404
+"""The chi-square(1) 90 % quantile: the profile deviance that bounds a 90 % interval."""
+
+INTERVAL_COLUMNS: tuple[str, ...] = ("pair_id", "model", "param", "estimate", "lo", "hi",
+                                     "identified", "at_bound", "categories", "r1", "n_eff")
+"""Columns of ``intervals.csv`` (SI units: v0 in m/s)."""
+
+AT_BOUND: float = 1e-3
+"""Share of a bound's width within which an estimate counts as at the bound."""
+
+NEAR: np.ndarray = np.array([0.003, 0.01, 0.03, 0.08])
+"""Profile points beside the estimate, each side, as shares of the bound's width."""
+
+RECENTER: float = 0.2
+"""Profile deviance of the estimate (against the best point found) above which a pair's
+profiles are computed again around the best point."""
+
+REFINE: int = 3
+"""Extra profile points in each grid cell where a profile leaves the accepted set."""
+
+
+def effective_sample_size(residuals: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lag-1 autocorrelation and AR(1) effective sample size of residual series.
+
+    Parameters
+    ----------
+    residuals : numpy.ndarray
+        (P, N) gap errors (m), NaN after each pair's ``n`` samples.
+    n : numpy.ndarray
+        (P,) samples per pair (dimensionless).
+
+    Returns
+    -------
+    r1 : numpy.ndarray
+        (P,) lag-1 autocorrelation of the demeaned residuals, clipped to [0, 1).
+    n_eff : numpy.ndarray
+        (P,) n (1 - r1) / (1 + r1), kept within [1, n].
+    """
+    P = residuals.shape[0]
+    r1 = np.zeros(P)
+    for p in range(P):
+        e = residuals[p, :int(n[p])]
+        e = e - e.mean()
+        den = float(e @ e)
+        r1[p] = float(e[1:] @ e[:-1]) / den if den > 0 else 0.0
+    r1 = np.clip(r1, 0.0, 1.0 - 1e-12)
+    n_eff = np.clip(np.asarray(n, float) * (1 - r1) / (1 + r1), 1.0, np.asarray(n, float))
+    return r1, n_eff
+
+
+def residuals(model: str, batch: PairBatch, X: np.ndarray, stop: np.ndarray) -> np.ndarray:
+    """Simulated minus observed gap of each pair's own parameter set on samples [0, stop).
+
+    Parameters
+    ----------
+    model : str
+        Model name.
+    batch : PairBatch
+        P pairs.
+    X : numpy.ndarray
+        (P, dim) parameter sets in the order of ``model_fields`` (SI).
+    stop : numpy.ndarray
+        (P,) end sample (exclusive) per pair.
+
+    Returns
+    -------
+    numpy.ndarray
+        (P, max(stop)) gap errors (m), NaN beyond each pair's ``stop``.
+    """
+    fields = model_fields(model)
+    N = int(np.max(stop))
+    from ..models import DriverParams
+
+    p = DriverParams(**{f: X[:, i].copy() for i, f in enumerate(fields)})
+    tr = follow_leader(model, p, batch.t[:, :N], batch.leader_x[:, :N], batch.leader_v[:, :N],
+                       batch.leader_length, batch.follower_x[:, 0], batch.follower_v[:, 0],
+                       n_steps=stop)
+    e = tr.gap[:, :N] - batch.gap[:, :N]
+    e[np.arange(N)[None, :] >= np.asarray(stop)[:, None]] = np.nan
+    return e
+
+
+class _Profiles:
+    """SSE (m2) of the reduced problems: pair ``pair[b]`` with dimension ``fix[b]`` held at
+    ``val[b]``; positions hold the other dimensions (in order). Pairs are grouped by how many
+    rows they have in a call, so that padding at most doubles a group's work."""
+
+    def __init__(self, obj: GapObjective, dim: int, pair: np.ndarray, fix: np.ndarray,
+                 val: np.ndarray):
+        self.obj, self.dim = obj, dim
+        self.pair, self.fix, self.val = pair, fix, val
+        allc = np.arange(dim)
+        self.cols = np.stack([np.delete(allc, j) for j in fix]) if len(fix) else \
+            np.zeros((0, dim - 1), np.int64)
+
+    def full(self, X: np.ndarray, index: np.ndarray) -> np.ndarray:
+        """(R, M, dim - 1) reduced positions of problems ``index`` -> (R, M, dim)."""
+        R, M, _ = X.shape
+        out = np.empty((R, M, self.dim))
+        rr = np.arange(R)[:, None, None]
+        mm = np.arange(M)[None, :, None]
+        out[rr, mm, self.cols[index][:, None, :]] = X
+        out[np.arange(R), :, self.fix[index]] = self.val[index][:, None]
+        return out
+
+    def __call__(self, X: np.ndarray, index: np.ndarray | None = None) -> np.ndarray:
+        idx = np.arange(len(self.pair)) if index is None else np.asarray(index)
+        Xf = self.full(X, idx)
+        R, M, dim = Xf.shape
+        pr = self.pair[idx]
+        u, inv, cnt = np.unique(pr, return_inverse=True, return_counts=True)
+        starts = np.cumsum(cnt) - cnt
+        order = np.argsort(inv, kind="stable")
+        slot = np.empty(R, np.int64)
+        slot[order] = np.arange(R) - np.repeat(starts, cnt)
+        out = np.empty((R, M))
+        size = 2 ** np.ceil(np.log2(np.maximum(cnt, 1))).astype(np.int64)
+        for C in np.unique(size):
+            g = np.flatnonzero(size == C)                    # groups (pairs) of this size
+            Xg = np.empty((len(g), int(C), M, dim))
+            Xg[:] = Xf[order[starts[g]]][:, None]           # padding: the pair's first row
+            rows = np.flatnonzero(np.isin(inv, g))
+            gpos = np.searchsorted(g, inv[rows])
+            Xg[gpos, slot[rows]] = Xf[rows]
+            sse, _, _ = self.obj.sse(Xg.reshape(len(g), int(C) * M, dim), index=u[g])
+            out[rows] = sse.reshape(len(g), int(C), M)[gpos, slot[rows]]
+        return out
+
+
+def _polish(obj: GapObjective, lo: np.ndarray, hi: np.ndarray, imask: np.ndarray,
+            pair: np.ndarray, fix: np.ndarray, val: np.ndarray, starts: np.ndarray,
+            maxfev: int) -> tuple[np.ndarray, np.ndarray]:
+    """Re-optimise the free dimensions of every reduced problem from ``starts`` (B, S, dim).
+
+    Returns the full positions (B, dim) and their SSE (B,) (m2)."""
+    B, S, dim = starts.shape
+    f = _Profiles(obj, dim, pair, fix, val)
+    if B == 0:
+        return np.zeros((0, dim)), np.zeros(0)
+    red = np.take_along_axis(starts, f.cols[:, None, :], axis=2)       # (B, S, dim - 1)
+    blo = np.take_along_axis(lo[pair], f.cols, axis=1)
+    bhi = np.take_along_axis(hi[pair], f.cols, axis=1)
+    red = np.clip(red, blo[:, None], bhi[:, None])
+    rim = imask[f.cols[0]] if B else imask[:-1]
+    if len(np.unique(imask[f.cols], axis=0)) > 1:
+        raise ValueError("profiles of one call must share their integer dimensions")
+    res0 = OptimizeResult(x=red[:, 0], fun=np.full(B, np.inf), history=np.zeros((B, 0)),
+                          n_evals=np.zeros(B, np.int64), method="profile",
+                          starts_x=red[:, 1:] if S > 1 else None,
+                          starts_fun=np.zeros((B, S - 1)) if S > 1 else None)
+    res = pattern_polish(f, res0, np.stack([blo, bhi], axis=-1), integer=rim, batch=B,
+                         n_starts=S, maxfev=maxfev, step=0.05, min_step=1e-3)
+    X = f.full(np.asarray(res.x)[:, None, :], np.arange(B))[:, 0]
+    return X, np.asarray(res.fun, float)
+
+
+def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
+                      settings: CalibrationSettings | None = None, *,
+                      points: int | None = None, maxfev: int | None = None,
+                      refine: int = REFINE, recenter: bool = True) -> pd.DataFrame:
+    """90 % profile-likelihood intervals of every calibrated parameter of every pair.
+
+    Parameters
+    ----------
+    batch : PairBatch
+        P pairs.
+    model : str
+        Model name.
+    X : numpy.ndarray
+        (P, dim) calibrated parameter sets in the order of ``model_fields`` (SI).
+    settings : CalibrationSettings or None
+        The calibration's settings (bounds, gamma mode, ``cal_fraction``, profile grid).
+    points : int or None
+        Grid points per continuous parameter (None: ``settings.profile_points``).
+    maxfev : int or None
+        Objective evaluations per profile point (None: ``settings.profile_maxfev``).
+    refine : int
+        Extra points in each grid cell where a profile crosses the threshold.
+    recenter : bool
+        Where a profile finds a point better than the estimate by more than ``RECENTER`` in
+        deviance, compute that pair's profiles again around the best point found (the
+        ``estimate`` column keeps the calibrated value).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per pair and parameter with the columns of ``INTERVAL_COLUMNS``.
+    """
+    s = settings or CalibrationSettings()
+    points = int(points or s.profile_points)
+    maxfev = int(maxfev or s.profile_maxfev)
+    fields = model_fields(model)
+    dim, P = len(fields), len(batch)
+    X = np.asarray(X, float).reshape(P, dim)
+    bd = bounds_for(model, s.gamma_max)
+    lo = np.broadcast_to(bd[:, 0], (P, dim)).copy()
+    hi = np.broadcast_to(bd[:, 1], (P, dim)).copy()
+    cat = model_id(model) == IDMTS and s.gamma == "categorical"
+    imask = np.array([f == "gamma" and cat for f in fields])
+    kcal = split_index(batch.n, s.cal_fraction)
+    obj = GapObjective(model, batch, 0, kcal)
+    sse_hat = obj.sse(X[:, None, :])[0][:, 0]
+    r1, n_eff = effective_sample_size(residuals(model, batch, X, kcal), kcal)
+    cont = [j for j in range(dim) if not imask[j]]
+
+    # 1. every continuous parameter on an even grid across its bounds plus points close to
+    # the estimate (NEAR, shares of the bound's width), warm-started at the optimum
+    seg: dict[tuple[int, int], np.ndarray] = {}
+    pr_l, fx_l, vv_l = [], [], []
+    for p in range(P):
+        for j in cont:
+            w = bd[j, 1] - bd[j, 0]
+            v = np.concatenate([np.linspace(bd[j, 0], bd[j, 1], points),
+                                X[p, j] + w * np.concatenate([-NEAR, NEAR])])
+            v = np.unique(np.clip(v, bd[j, 0], bd[j, 1]))
+            v = v[np.abs(v - X[p, j]) > 1e-9 * w]                # the estimate is known
+            seg[(p, j)] = len(pr_l) + np.arange(len(v))
+            pr_l += [p] * len(v)
+            fx_l += [j] * len(v)
+            vv_l += list(v)
+    pr, fx, vv = np.array(pr_l, np.int64), np.array(fx_l, np.int64), np.array(vv_l)
+    B = len(pr)
+    st = X[pr].copy()
+    st[np.arange(B), fx] = vv
+    Xg, Fg = _polish(obj, lo, hi, imask, pr, fx, vv, st[:, None], maxfev)
+
+    # 2. continuation: each point again from its inner neighbour's solution (toward the
+    # estimate), so that a local minimum at one point does not narrow the interval
+    nb = np.full(B, -1)
+    for (p, j), ix in seg.items():
+        v = vv[ix]
+        up, dn = ix[v > X[p, j]], ix[v < X[p, j]]
+        nb[up[1:]] = up[:-1]
+        nb[dn[:-1]] = dn[1:]
+    c = np.flatnonzero(nb >= 0)
+    st = Xg[nb[c]].copy()
+    st[np.arange(len(c)), fx[c]] = vv[c]
+    Xc, Fc = _polish(obj, lo, hi, imask, pr[c], fx[c], vv[c], st[:, None], maxfev)
+    better = Fc < Fg[c]
+    Xg[c[better]], Fg[c[better]] = Xc[better], Fc[better]
+
+    # 3. a categorical gamma: its categories, all continuous parameters re-optimised
+    gam: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    if cat:
+        jg = fields.index("gamma")
+        levels = np.arange(int(bd[jg, 0]), int(bd[jg, 1]) + 1, dtype=float)
+        L = len(levels)
+        gp = np.repeat(np.arange(P), L)
+        gv = np.tile(levels, P)
+        st = X[gp].copy()
+        st[:, jg] = gv
+        Xl, Fl = _polish(obj, lo, hi, imask, gp, np.full(len(gp), jg), gv, st[:, None],
+                         maxfev)
+        for p in range(P):
+            gam[p] = (levels, Fl[p * L:(p + 1) * L])
+    best_x, sse_min = X.copy(), sse_hat.copy()
+
+    def record(rows_p: np.ndarray, Xs: np.ndarray, Fs: np.ndarray) -> None:
+        for p, xx, ff in zip(rows_p, Xs, Fs, strict=True):
+            if ff < sse_min[p]:
+                sse_min[p], best_x[p] = ff, xx
+
+    record(pr, Xg, Fg)
+    if cat:
+        record(gp, Xl, Fl)
+
+    def dev(p: int, F: np.ndarray) -> np.ndarray:
+        return n_eff[p] * np.log(np.maximum(F, 1e-300) / max(sse_min[p], 1e-300))
+
+    def curve(p: int, j: int, ex: list[tuple[float, float]] = ()) -> tuple:
+        """The profile of (p, j): sorted values (with the estimate) and their SSE."""
+        ix = seg[(p, j)]
+        x = np.concatenate([vv[ix], [X[p, j]], [a for a, _ in ex]])
+        F = np.concatenate([Fg[ix], [sse_hat[p]], [b for _, b in ex]])
+        o = np.argsort(x, kind="stable")
+        return x[o], F[o]
+
+    # 4. refinement: `refine` points in each cell where a profile leaves the accepted set,
+    # started from the solutions at both ends of the cell
+    rp, rf, rv, rs = [], [], [], []
+    sol = {}
+    for (p, j), ix in seg.items():
+        x, F = curve(p, j)
+        sol_x = np.concatenate([Xg[ix], X[p][None]])[np.argsort(
+            np.concatenate([vv[ix], [X[p, j]]]), kind="stable")]
+        sol[(p, j)] = sol_x
+        ok = np.flatnonzero(dev(p, F) <= THRESHOLD)
+        if len(ok) == 0:
+            continue
+        for a, b in ((ok[0], ok[0] - 1), (ok[-1], ok[-1] + 1)):
+            if not 0 <= b < len(x):
+                continue
+            for w in np.linspace(0, 1, refine + 2)[1:-1]:
+                v = x[a] + w * (x[b] - x[a])
+                s2 = np.stack([sol_x[a], sol_x[b]]).copy()
+                s2[:, j] = v
+                rp.append(p)
+                rf.append(j)
+                rv.append(v)
+                rs.append(s2)
+    extra: dict[tuple[int, int], list[tuple[float, float]]] = {}
+    if rp:
+        Xr, Fr = _polish(obj, lo, hi, imask, np.array(rp), np.array(rf), np.array(rv),
+                         np.stack(rs), maxfev)
+        for i, (p, j, v) in enumerate(zip(rp, rf, rv, strict=True)):
+            extra.setdefault((p, j), []).append((v, float(Fr[i])))
+        record(np.array(rp), Xr, Fr)
+
+    rows: list[dict[str, Any]] = []
+    keys = batch.keys()
+    for p in range(P):
+        for j, f in enumerate(fields):
+            est = float(X[p, j])
+            width = bd[j, 1] - bd[j, 0]
+            atb = bool(min(est - bd[j, 0], bd[j, 1] - est) <= AT_BOUND * width)
+            row = {"pair_id": keys[p], "model": model, "param": f, "estimate": est,
+                   "at_bound": atb, "categories": "", "r1": float(r1[p]),
+                   "n_eff": float(n_eff[p])}
+            if imask[j]:
+                levels, F = gam[p]
+                ok = levels[dev(p, F) <= THRESHOLD]
+                if len(ok) == 0:
+                    ok = np.array([est])
+                row.update(lo=float(ok.min()), hi=float(ok.max()),
+                           identified=bool(ok.min() > levels[0] and ok.max() < levels[-1]),
+                           categories=";".join(str(int(c)) for c in ok))
+            else:
+                x, F = curve(p, j, extra.get((p, j), []))
+                lo_, hi_, ident = _interval(x, dev(p, F), est)
+                row.update(lo=lo_, hi=hi_, identified=ident and not atb)
+            rows.append(row)
+    out = pd.DataFrame(rows, columns=list(INTERVAL_COLUMNS))
+    moved = np.flatnonzero(n_eff * np.log(np.maximum(sse_hat, 1e-300)
+                                          / np.maximum(sse_min, 1e-300)) > RECENTER)
+    if recenter and len(moved):
+        again = profile_intervals(batch.subset(moved), model, best_x[moved], s, points=points,
+                                  maxfev=maxfev, refine=refine, recenter=False)
+        again["estimate"] = X[moved].reshape(-1)
+        again["at_bound"] = out["at_bound"].to_numpy().reshape(P, dim)[moved].reshape(-1)
+        again["identified"] &= ~again["at_bound"]
+        res = out.to_numpy(object).reshape(P, dim, -1)
+        res[moved] = again.to_numpy(object).reshape(len(moved), dim, -1)
+        out = pd.DataFrame(res.reshape(P * dim, -1), columns=out.columns).astype(
+            out.dtypes.to_dict())
+    return out
+
+
+def _interval(x: np.ndarray, D: np.ndarray, est: float) -> tuple[float, float, bool]:
+    """Hull of {x : D(x) <= THRESHOLD} on a sorted grid, its ends interpolated linearly in
+    the root deviance sqrt(D) (about linear in x near the optimum); identified when D exceeds
+    the threshold at both ends of the grid (the bounds)."""
+    ok = D <= THRESHOLD
+    if not ok.any():          # the profile never came near the best fit found: unreliable
+        return float("nan"), float("nan"), False
+    i0, i1 = np.flatnonzero(ok)[[0, -1]]
+    r = np.sqrt(np.maximum(D, 0.0))
+
+    def cross(a: int, b: int) -> float:
+        t = (np.sqrt(THRESHOLD) - r[a]) / max(r[b] - r[a], 1e-300)
+        return float(x[a] + np.clip(t, 0.0, 1.0) * (x[b] - x[a]))
+
+    lo = float(x[0]) if i0 == 0 else cross(i0, i0 - 1)
+    hi = float(x[-1]) if i1 == len(x) - 1 else cross(i1, i1 + 1)
+    return min(lo, est), max(hi, est), bool(i0 > 0 and i1 < len(x) - 1)
+
+
+def intervals_for_rows(batch: PairBatch, rows: pd.DataFrame, model: str,
+                       settings: CalibrationSettings) -> pd.DataFrame:
+    """Profile intervals of calibrated ``params.csv`` rows (one per pair of ``batch``).
+
+    Parameters
+    ----------
+    batch : PairBatch
+        The pairs, in the order of ``rows``.
+    rows : pandas.DataFrame
+        Rows of one model (``RESULT_COLUMNS``).
+    model : str
+        Model name.
+    settings : CalibrationSettings
+        The calibration's settings.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The rows of ``intervals.csv`` (``INTERVAL_COLUMNS``).
+    """
+    return profile_intervals(batch, model, params_matrix(rows, model), settings)
+
+
+def calibrate_chunk_intervals(batch: PairBatch, model: str, settings: dict[str, Any]
+                              ) -> tuple[pd.DataFrame, pd.DataFrame | None]:
+    """Calibrate one chunk and, with ``uncertainty="profile"``, profile its parameters.
+
+    The worker entry point of ``idmts calibrate`` (local processes and Dask).
+
+    Parameters
+    ----------
+    batch : PairBatch
+        The chunk's pairs.
+    model : str
+        Model name.
+    settings : dict of str to Any
+        ``CalibrationSettings.to_dict`` of the run.
+
+    Returns
+    -------
+    rows : pandas.DataFrame
+        One row per pair (``RESULT_COLUMNS``).
+    intervals : pandas.DataFrame or None
+        One row per pair and parameter (``INTERVAL_COLUMNS``); None without profiles.
+    """
+    from .pipeline import calibrate_chunk
+
+    rows = calibrate_chunk(batch, model, settings)
+    s = CalibrationSettings(**settings)
+    if s.uncertainty != "profile":
+        return rows, None
+    return rows, intervals_for_rows(batch, rows, model, s)
+
+
+def identifiability_markdown(intervals: pd.DataFrame,
+                             gamma_max: float = CalibrationSettings.gamma_max) -> str:
+    """Share of pairs where each parameter is identified and where it sits at a bound.
+
+    Parameters
+    ----------
+    intervals : pandas.DataFrame
+        Rows of ``intervals.csv``.
+    gamma_max : float
+        Upper bound of gamma in the calibration (dimensionless).
+
+    Returns
+    -------
+    str
+        A markdown table: model, parameter, pairs, identified (%), at a bound (%), median
+        interval width as a share of the bound's width (%).
+    """
+    lines = ["| model | parameter | pairs | identified | at a bound | median width / bounds |",
+             "|---|---|---|---|---|---|"]
+    for (m, f), g in intervals.groupby(["model", "param"], sort=False):
+        bd = bounds_for(m, gamma_max)
+        j = model_fields(m).index(f)
+        w = (g["hi"] - g["lo"]) / (bd[j, 1] - bd[j, 0])
+        lines.append(f"| {m.upper()} | {f} | {len(g)} | {100 * g['identified'].mean():.0f} % | "
+                     f"{100 * g['at_bound'].mean():.0f} % | {100 * w.median():.0f} % |")
+    return "\n".join(lines)
