@@ -89,7 +89,8 @@ def main() -> None:
     iv = pd.concat(out, ignore_index=True)
     print(f"# bench_uncertainty: {versions()}")
     print(f"profile intervals, {len(batch)} pairs x 2 models (IDM+, IDMTS), "
-          f"{s.profile_points} grid points, {s.profile_maxfev} evaluations per point, "
+          f"{s.profile_points} grid points, {s.profile_maxfev} pattern + {s.profile_finish} "
+          "BFGS evaluations per point, "
           f"{args.workers} worker processes: {wall:.1f} s")
     share = iv.groupby(["model", "param"], sort=False).agg(
         identified=("identified", "mean"), at_bound=("at_bound", "mean"))

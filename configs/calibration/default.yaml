@@ -17,7 +17,8 @@ kick_size: 0.3            # pattern: restart draws, share of each bound's width
 polish_finish: 300        # pattern: final L-BFGS-B evaluations on each pair's best point
 uncertainty: none         # none | profile (90 % profile-likelihood intervals, intervals.csv)
 profile_points: 21        # profile grid points per continuous parameter across its bounds
-profile_maxfev: 400       # evaluations per profile point's re-optimisation
+profile_maxfev: 150       # pattern-search evaluations per profile point's re-optimisation
+profile_finish: 300       # then lockstep BFGS evaluations per profile point
 gamma: categorical        # categorical {1..gamma_max} (paper) | continuous [1, gamma_max]
 gamma_max: 4.0
 cal_fraction: 0.7         # first 70 % of each pair calibrates, last 30 % validates

@@ -134,7 +134,10 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--profile-points", type=int, default=d["profile_points"],
                         help="profile grid points per continuous parameter (%(default)s)")
     parser.add_argument("--profile-maxfev", type=int, default=d["profile_maxfev"],
-                        help="evaluations per profile point's re-optimisation (%(default)s)")
+                        help="pattern-search evaluations per profile point's "
+                             "re-optimisation (%(default)s)")
+    parser.add_argument("--profile-finish", type=int, default=d["profile_finish"],
+                        help="then lockstep BFGS evaluations per profile point (%(default)s)")
     parser.add_argument("--gamma", default=d["gamma"], choices=GAMMA_MODES,
                         help="IDMTS gamma in {1..gamma-max} or in [1, gamma-max]")
     parser.add_argument("--gamma-max", type=float, default=d["gamma_max"],
@@ -251,8 +254,9 @@ def _check_args(args: argparse.Namespace) -> None:
 
 def _settings(args: argparse.Namespace) -> CalibrationSettings:
     """The run's settings from the flags (``cal_fraction`` from the calibration config)."""
-    if args.profile_points < 3 or args.profile_maxfev < 1:
-        raise ValueError("--profile-points must be >= 3 and --profile-maxfev >= 1")
+    if args.profile_points < 3 or args.profile_maxfev < 1 or args.profile_finish < 0:
+        raise ValueError("--profile-points must be >= 3, --profile-maxfev >= 1 and "
+                         "--profile-finish >= 0")
     if args.polish_kicks < 0 or args.kick_size <= 0:
         raise ValueError("--polish-kicks must be >= 0 and --kick-size > 0")
     if args.islands is None:
@@ -271,7 +275,8 @@ def _settings(args: argparse.Namespace) -> CalibrationSettings:
         polish_starts=args.polish_starts, islands=islands, greedy=bool(args.greedy),
         polish_kicks=args.polish_kicks if pattern else 0, kick_size=args.kick_size,
         polish_finish=args.polish_finish if pattern else 0, uncertainty=args.uncertainty,
-        profile_points=args.profile_points, profile_maxfev=args.profile_maxfev)
+        profile_points=args.profile_points, profile_maxfev=args.profile_maxfev,
+        profile_finish=args.profile_finish)
 
 
 def _load(args: argparse.Namespace) -> tuple[PairBatch, Path, str]:

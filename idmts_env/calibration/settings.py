@@ -62,7 +62,10 @@ class CalibrationSettings:
     profile_points : int
         Profile grid points per continuous parameter, across its bounds (dimensionless).
     profile_maxfev : int
-        Objective evaluations per profile point's re-optimisation (dimensionless).
+        Pattern-search evaluations per profile point's re-optimisation (dimensionless).
+    profile_finish : int
+        Evaluations of the lockstep BFGS that ends each profile point's re-optimisation
+        (dimensionless).
     """
 
     pop: int = 200
@@ -82,7 +85,8 @@ class CalibrationSettings:
     polish_finish: int = 300
     uncertainty: str = "none"
     profile_points: int = 21
-    profile_maxfev: int = 400
+    profile_maxfev: int = 150
+    profile_finish: int = 300
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a plain mapping (stored in ``run.json``, sent to workers).

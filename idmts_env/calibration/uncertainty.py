@@ -192,8 +192,9 @@ class _Profiles:
 
 def _polish(obj: GapObjective, lo: np.ndarray, hi: np.ndarray, imask: np.ndarray,
             pair: np.ndarray, fix: np.ndarray, val: np.ndarray, starts: np.ndarray,
-            maxfev: int) -> tuple[np.ndarray, np.ndarray]:
-    """Re-optimise the free dimensions of every reduced problem from ``starts`` (B, S, dim).
+            maxfev: int, finish: int) -> tuple[np.ndarray, np.ndarray]:
+    """Re-optimise the free dimensions of every reduced problem from ``starts`` (B, S, dim):
+    a pattern search of ``maxfev`` evaluations, then ``finish`` of the lockstep BFGS.
 
     Returns the full positions (B, dim) and their SSE (B,) (m2)."""
     B, S, dim = starts.shape
@@ -212,7 +213,8 @@ def _polish(obj: GapObjective, lo: np.ndarray, hi: np.ndarray, imask: np.ndarray
                           starts_x=red[:, 1:] if S > 1 else None,
                           starts_fun=np.zeros((B, S - 1)) if S > 1 else None)
     res = pattern_polish(f, res0, np.stack([blo, bhi], axis=-1), integer=rim, batch=B,
-                         n_starts=S, maxfev=maxfev, step=0.05, min_step=1e-3)
+                         n_starts=S, maxfev=maxfev, step=0.05, min_step=1e-3,
+                         finish_maxfev=finish)
     X = f.full(np.asarray(res.x)[:, None, :], np.arange(B))[:, 0]
     return X, np.asarray(res.fun, float)
 
@@ -220,7 +222,8 @@ def _polish(obj: GapObjective, lo: np.ndarray, hi: np.ndarray, imask: np.ndarray
 def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
                       settings: CalibrationSettings | None = None, *,
                       points: int | None = None, maxfev: int | None = None,
-                      refine: int = REFINE, recenter: bool = True) -> pd.DataFrame:
+                      finish: int | None = None, refine: int = REFINE,
+                      recenter: bool = True) -> pd.DataFrame:
     """90 % profile-likelihood intervals of every calibrated parameter of every pair.
 
     Parameters
@@ -236,7 +239,10 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
     points : int or None
         Grid points per continuous parameter (None: ``settings.profile_points``).
     maxfev : int or None
-        Objective evaluations per profile point (None: ``settings.profile_maxfev``).
+        Pattern-search evaluations per profile point (None: ``settings.profile_maxfev``).
+    finish : int or None
+        Evaluations of the final lockstep BFGS per profile point, which follows the narrow
+        curved valleys of correlated parameters (None: ``settings.profile_finish``).
     refine : int
         Extra points in each grid cell where a profile crosses the threshold.
     recenter : bool
@@ -252,6 +258,7 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
     s = settings or CalibrationSettings()
     points = int(points or s.profile_points)
     maxfev = int(maxfev or s.profile_maxfev)
+    finish = int(s.profile_finish if finish is None else finish)
     fields = model_fields(model)
     dim, P = len(fields), len(batch)
     X = np.asarray(X, float).reshape(P, dim)
@@ -285,9 +292,51 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
     B = len(pr)
     st = X[pr].copy()
     st[np.arange(B), fx] = vv
-    Xg, Fg = _polish(obj, lo, hi, imask, pr, fx, vv, st[:, None], maxfev)
+    Xg, Fg = _polish(obj, lo, hi, imask, pr, fx, vv, st[:, None], maxfev, finish)
 
-    # 2. continuation: each point again from its inner neighbour's solution (toward the
+    # 2. a categorical gamma: its categories, all continuous parameters re-optimised from
+    # three starts
+    gam: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    if cat:
+        jg = fields.index("gamma")
+        levels = np.arange(int(bd[jg, 0]), int(bd[jg, 1]) + 1, dtype=float)
+        L = len(levels)
+        gp = np.repeat(np.arange(P), L)
+        gv = np.tile(levels, P)
+        st = np.repeat(X[gp][:, None], 3, axis=1)
+        st[:, :, jg] = gv[:, None]
+        jd = fields.index("delta")              # BAR off (delta 0) and halfway, besides
+        st[:, 1, jd] = bd[jd, 0]                # the estimate's: the modes of a category
+        st[:, 2, jd] = bd[jd].mean()
+        Xl, Fl = _polish(obj, lo, hi, imask, gp, np.full(len(gp), jg), gv, st, maxfev,
+                         finish)
+        for p in range(P):
+            gam[p] = (levels, Fl[p * L:(p + 1) * L])
+    # 3. with a categorical gamma, the rejected points again from the optimum of every other
+    # accepted category (the profile is the lowest over the categories: a local search from
+    # the estimate's category can miss another's valley)
+    if cat:
+        sm = np.minimum(sse_hat, Fl.reshape(P, L).min(axis=1))
+        np.minimum.at(sm, pr, Fg)
+        Dg = n_eff[pr] * np.log(np.maximum(Fg, 1e-300) / np.maximum(sm[pr], 1e-300))
+        Dl = n_eff[gp] * np.log(np.maximum(Fl, 1e-300) / np.maximum(sm[gp], 1e-300))
+        own = gv == np.rint(X[gp, jg])
+        cand = (Dl <= THRESHOLD) & ~own                      # (P * L,) other accepted levels
+        c = np.flatnonzero(Dg > THRESHOLD)
+        lev = [np.flatnonzero(cand[pr[b] * L:(pr[b] + 1) * L]) for b in c]
+        S = max([len(x) for x in lev], default=0)
+        keep = np.array([len(x) > 0 for x in lev], bool)
+        if S and keep.any():
+            c = c[keep]
+            st = np.stack([Xl[pr[b] * L + np.resize(x, S)] for b, x in
+                           zip(c, [x for x, k in zip(lev, keep, strict=True) if k],
+                               strict=True)])
+            st[np.arange(len(c)), :, fx[c]] = vv[c][:, None]
+            Xo, Fo = _polish(obj, lo, hi, imask, pr[c], fx[c], vv[c], st, maxfev, finish)
+            better = Fo < Fg[c]
+            Xg[c[better]], Fg[c[better]] = Xo[better], Fo[better]
+
+    # 4. continuation: each point again from its inner neighbour's solution (toward the
     # estimate), so that a local minimum at one point does not narrow the interval
     nb = np.full(B, -1)
     for (p, j), ix in seg.items():
@@ -298,24 +347,10 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
     c = np.flatnonzero(nb >= 0)
     st = Xg[nb[c]].copy()
     st[np.arange(len(c)), fx[c]] = vv[c]
-    Xc, Fc = _polish(obj, lo, hi, imask, pr[c], fx[c], vv[c], st[:, None], maxfev)
+    Xc, Fc = _polish(obj, lo, hi, imask, pr[c], fx[c], vv[c], st[:, None], maxfev, finish)
     better = Fc < Fg[c]
     Xg[c[better]], Fg[c[better]] = Xc[better], Fc[better]
 
-    # 3. a categorical gamma: its categories, all continuous parameters re-optimised
-    gam: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    if cat:
-        jg = fields.index("gamma")
-        levels = np.arange(int(bd[jg, 0]), int(bd[jg, 1]) + 1, dtype=float)
-        L = len(levels)
-        gp = np.repeat(np.arange(P), L)
-        gv = np.tile(levels, P)
-        st = X[gp].copy()
-        st[:, jg] = gv
-        Xl, Fl = _polish(obj, lo, hi, imask, gp, np.full(len(gp), jg), gv, st[:, None],
-                         maxfev)
-        for p in range(P):
-            gam[p] = (levels, Fl[p * L:(p + 1) * L])
     best_x, sse_min = X.copy(), sse_hat.copy()
 
     def record(rows_p: np.ndarray, Xs: np.ndarray, Fs: np.ndarray) -> None:
@@ -338,7 +373,7 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
         o = np.argsort(x, kind="stable")
         return x[o], F[o]
 
-    # 4. refinement: `refine` points in each cell where a profile leaves the accepted set,
+    # 5. refinement: `refine` points in each cell where a profile leaves the accepted set,
     # started from the solutions at both ends of the cell
     rp, rf, rv, rs = [], [], [], []
     sol = {}
@@ -364,7 +399,7 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
     extra: dict[tuple[int, int], list[tuple[float, float]]] = {}
     if rp:
         Xr, Fr = _polish(obj, lo, hi, imask, np.array(rp), np.array(rf), np.array(rv),
-                         np.stack(rs), maxfev)
+                         np.stack(rs), maxfev, finish)
         for i, (p, j, v) in enumerate(zip(rp, rf, rv, strict=True)):
             extra.setdefault((p, j), []).append((v, float(Fr[i])))
         record(np.array(rp), Xr, Fr)
@@ -397,7 +432,8 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
                                           / np.maximum(sse_min, 1e-300)) > RECENTER)
     if recenter and len(moved):
         again = profile_intervals(batch.subset(moved), model, best_x[moved], s, points=points,
-                                  maxfev=maxfev, refine=refine, recenter=False)
+                                  maxfev=maxfev, finish=finish, refine=refine,
+                                  recenter=False)
         again["estimate"] = X[moved].reshape(-1)
         again["at_bound"] = out["at_bound"].to_numpy().reshape(P, dim)[moved].reshape(-1)
         again["identified"] &= ~again["at_bound"]

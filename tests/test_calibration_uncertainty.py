@@ -1,0 +1,187 @@
+"""Profile-likelihood intervals (``idmts calibrate --uncertainty profile``), named pair ids and
+the island count adapted to the population.
+
+Synthetic pairs: an IDMTS driver with known parameters behind generated stop-and-go leaders
+(``conftest.oscillating_leader``), the observed gap the simulated one plus AR(1) noise
+(lag-1 correlation PHI, standard deviation SD), as a 10 Hz measurement error would be. Coverage
+is checked loosely: over about 20 identified intervals the truth must lie inside at least 60 %
+of them (nominal 90 %); a failing profile (AR(1) structure ignored, intervals several times
+too narrow) gives far less.
+"""
+
+import json
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import oscillating_leader
+
+from idmts_env.calibration.data import load_pairs
+from idmts_env.calibration.pipeline import CalibrationSettings, calibrate, params_matrix
+from idmts_env.calibration.settings import auto_islands
+from idmts_env.calibration.uncertainty import (
+    INTERVAL_COLUMNS,
+    THRESHOLD,
+    effective_sample_size,
+    profile_intervals,
+)
+from idmts_env.cli import main
+from idmts_env.models import BAR, DriverParams
+from idmts_env.sim import follow_leader
+
+PHI, SD = 0.9, 0.3
+TRUTH = DriverParams(a=1.5, b=2.0, s0=2.0, v0=30.0, T=1.0, delta=0.6, gamma=2.0)
+SETTINGS = CalibrationSettings(pop=100, iters=40, islands=4, polish_maxfev=600,
+                               polish_starts=8, polish_finish=1000)
+
+
+def ar1(rng, n, phi=PHI, sd=SD):
+    """Stationary AR(1) noise (m)."""
+    u = rng.standard_normal(n) * sd * np.sqrt(1 - phi**2)
+    e = np.empty(n)
+    e[0] = rng.standard_normal() * sd
+    for k in range(1, n):
+        e[k] = phi * e[k - 1] + u[k]
+    return e
+
+
+def synthetic(p, seeds, ids=None, gap0=12.0, noise_seed=7):
+    """Pairs behind oscillating leaders; returns the batch and each pair's regimes."""
+    rows, regimes = [], []
+    rng = np.random.default_rng(noise_seed)
+    for i, s in enumerate(seeds):
+        t, lx, lv = oscillating_leader(s)
+        tr = follow_leader("idmts", p, t, lx, lv, 4.5, lx[0] - 4.5 - gap0, lv[0])
+        assert not tr.collided
+        regimes.append(tr.regime)
+        gap = tr.gap + ar1(rng, len(t))
+        rows.append(pd.DataFrame(dict(pair_id=i if ids is None else ids[i], t=t, leader_x=lx,
+                                      leader_v=lv, leader_length=4.5, follower_x=tr.x,
+                                      follower_v=tr.v, spacing=np.maximum(gap, 0.01))))
+    return load_pairs(frame=pd.concat(rows)), regimes
+
+
+@pytest.fixture(scope="module")
+def switching():
+    """Six pairs of a switching driver (BAR acts), calibrated and profiled."""
+    batch, regimes = synthetic(TRUTH, seeds=range(11, 17))
+    assert all(np.mean(r == BAR) > 0.2 for r in regimes)
+    df, _ = calibrate(batch, "idmts", SETTINGS)
+    return batch, profile_intervals(batch, "idmts", params_matrix(df, "idmts"), SETTINGS)
+
+
+def test_layout_and_effective_sample_size(switching):
+    _, iv = switching
+    assert list(iv.columns) == list(INTERVAL_COLUMNS)
+    assert len(iv) == 6 * 7 and set(iv.param) == {"a", "b", "s0", "v0", "T", "delta", "gamma"}
+    assert np.isclose(THRESHOLD, 2.705543, atol=1e-6)
+    # residual autocorrelation near the noise's, n_eff = n (1 - r1) / (1 + r1)
+    assert iv.r1.between(0.8, 0.97).all()
+    n = np.rint(0.7 * 901)
+    assert np.allclose(iv.n_eff, n * (1 - iv.r1) / (1 + iv.r1), rtol=0.01)
+    c = iv[iv.param != "gamma"]
+    assert ((c.lo <= c.estimate + 1e-9) & (c.estimate <= c.hi + 1e-9)).all()
+    # white noise: r1 about 0, n_eff about n
+    r1, ne = effective_sample_size(np.random.default_rng(0).standard_normal((1, 2000)), [2000])
+    assert abs(r1[0]) < 0.06 and ne[0] > 1700
+
+
+def test_coverage_of_identified_intervals(switching):
+    _, iv = switching
+    got = iv[iv.identified & (iv.param != "v0")]
+    assert len(got) >= 18, got
+    want = np.array([float(getattr(TRUTH, f)) for f in got.param])
+    inside = (got.lo.to_numpy() - 1e-9 <= want) & (want <= got.hi.to_numpy() + 1e-9)
+    assert inside.mean() >= 0.6, got.assign(truth=want, inside=inside)
+
+
+def test_switching_driver_identifies_delta(switching):
+    _, iv = switching
+    d = iv[iv.param == "delta"]
+    assert d.identified.mean() >= 0.5
+    ok = d[d.identified]
+    assert (ok.hi < 0.9).all() and (ok.lo > 0.0).all()         # both bounds excluded
+    g = iv[iv.param == "gamma"]                   # the categories within the threshold
+    assert all(c and set(c.split(";")) <= {"1", "2", "3", "4"} for c in g.categories)
+    assert ((g.lo <= g.estimate) & (g.estimate <= g.hi)).all()
+
+
+def test_delta_not_identified_where_bar_never_acts():
+    # an IDM+-like driver keeping a large gap (s0 8 m, T 0.8 s): TS = vT/s stays low and,
+    # with gamma 3 and delta small, BAR never acts
+    p = DriverParams(a=1.2, b=2.0, s0=8.0, v0=30.0, T=0.8, delta=0.05, gamma=3.0)
+    batch, regimes = synthetic(p, seeds=(21, 22), gap0=20.0, noise_seed=3)
+    assert all(not np.any(r == BAR) for r in regimes)
+    df, _ = calibrate(batch, "idmts", SETTINGS)
+    iv = profile_intervals(batch, "idmts", params_matrix(df, "idmts"), SETTINGS)
+    d = iv[iv.param == "delta"]
+    assert not d.identified.any(), d
+    assert (d.lo <= 0.05).all()          # the lower bound is not excluded
+
+
+NAMES = ["jiang_101", "jiang_7"]
+
+
+def _named_csv(tmp_path):
+    batch, _ = synthetic(TRUTH, seeds=(31, 32), ids=NAMES)
+    rows = []
+    for i, name in enumerate(NAMES):
+        k = int(batch.n[i])
+        rows.append(pd.DataFrame(dict(
+            pair_id=name, t=batch.t[i, :k], leader_x=batch.leader_x[i, :k],
+            leader_v=batch.leader_v[i, :k], leader_length=batch.leader_length[i],
+            follower_x=batch.follower_x[i, :k], follower_v=batch.follower_v[i, :k],
+            spacing=batch.gap[i, :k])))
+    path = tmp_path / "named.csv"
+    pd.concat(rows).to_csv(path, index=False)
+    return path
+
+
+TINY = ["--pop", "8", "--iters", "2", "--polish-starts", "2", "--polish-maxfev", "40",
+        "--polish-kicks", "0", "--polish-finish", "0", "--uncertainty", "profile",
+        "--profile-points", "5", "--profile-maxfev", "30", "--no-progress", "--workers", "0",
+        "--chunk-size", "1"]
+
+
+def test_named_pairs_and_resume_equal_fresh(tmp_path):
+    data = _named_csv(tmp_path)
+    a = tmp_path / "a"
+    assert main(["calibrate", "--data", str(data), *TINY, "--out", str(a)]) == 0
+    params = pd.read_csv(a / "params.csv", dtype={"pair_id": str})
+    iv = pd.read_csv(a / "intervals.csv", dtype={"pair_id": str})
+    assert params.pair_id.tolist() == NAMES * 2
+    assert list(iv.columns) == list(INTERVAL_COLUMNS)
+    assert set(iv.pair_id) == set(NAMES) and len(iv) == 2 * 5 + 2 * 7
+    assert "jiang_101" in (a / "population_idmts.yaml").read_text()
+    # resume: drop one finished chunk (its params and intervals), continue, same outputs
+    b = tmp_path / "b"
+    shutil.copytree(a, b)
+    for f in [*(b / "chunks").glob("*idmts-jiang_7-1.csv")]:
+        f.unlink()
+    (b / "params.csv").unlink()
+    (b / "intervals.csv").unlink()
+    assert main(["calibrate", "--data", str(data), *TINY, "--out", str(b), "--resume"]) == 0
+    for name in ("params.csv", "intervals.csv"):
+        assert (a / name).read_text() == (b / name).read_text(), name
+    # a named pair selected by --pairs
+    c = tmp_path / "c"
+    assert main(["calibrate", "--data", str(data), *TINY, "--out", str(c),
+                 "--pairs", "jiang_7", "--models", "idm+"]) == 0
+    assert pd.read_csv(c / "params.csv").pair_id.tolist() == ["jiang_7"]
+
+
+def test_islands_adapt_to_pop(tmp_path, capsys):
+    assert [auto_islands(p) for p in (200, 60, 50, 7, 8)] == [8, 6, 5, 1, 4]
+    out = tmp_path / "p60"
+    rc = main(["calibrate", "--pop", "60", "--iters", "1", "--pairs", "0", "--models", "idm+",
+               "--polish-maxfev", "20", "--polish-starts", "1", "--polish-kicks", "0",
+               "--polish-finish", "0", "--no-progress", "--workers", "0", "--out", str(out)])
+    assert rc == 0
+    assert json.loads((out / "run.json").read_text())["settings"]["islands"] == 6
+    capsys.readouterr()
+    rc = main(["calibrate", "--pop", "60", "--islands", "7", "--pairs", "0", "--no-progress",
+               "--out", str(tmp_path / "bad")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1
+    assert "--islands 7" in err and "--pop 60" in err
