@@ -23,24 +23,26 @@ chi-square(1) 90 % quantile (Wilks), within the bounds of the calibration (paper
 
 Computation
 -----------
-Each continuous parameter is fixed on ``points`` values spread evenly across its bounds (and
-at the estimate); the other parameters are re-optimised by the package's bounded lockstep
-pattern search (``idmts_env.calibration.polish.pattern_polish``), warm-started from the
-optimum, for all pairs, parameters and grid points of a chunk at once (one compiled
-``batch_gap_sse`` call per iteration and size class of pairs). Each profile then gets
-``refine`` further points in the grid cells where it crosses the threshold (started from the
-inner neighbour's solution), and every point is re-polished once from its neighbours'
-solutions, so that a local minimum at one grid point does not make the interval too narrow.
-The crossings are interpolated linearly in D between neighbouring points. A categorical gamma
-({1, ..., gamma_max}) is profiled over its categories.
+Each continuous parameter is fixed on ``points`` values spread evenly across its bounds plus
+``NEAR`` values each side of the estimate; at each, the other parameters are re-optimised by
+the package's bounded lockstep pattern search followed by its lockstep projected BFGS
+(``idmts_env.calibration.polish.pattern_polish``), warm-started from the optimum, for all
+pairs, parameters and points of a chunk at once (one compiled ``batch_gap_sse`` call per
+iteration and size class of pairs). A categorical gamma ({1, ..., gamma_max}) is profiled over
+its categories, from three starts each (the estimate's delta, delta 0 and halfway). Profile
+points above the threshold are re-polished from the optimum of every other accepted gamma
+category, every point once more from its inner neighbour's solution (continuation), and
+``REFINE`` points are added in each grid cell where a profile leaves the accepted set. The
+ends are interpolated linearly in sqrt(D). Where a profile finds a fit better than the
+estimate by more than ``RECENTER`` in deviance, the pair is profiled again around that point.
 
 Output columns (``INTERVAL_COLUMNS``): ``lo`` and ``hi`` are the ends of the hull of the
-accepted set (for gamma: the smallest and largest accepted category, listed in
-``categories`` as e.g. ``2;3``); ``identified`` is true only when the profile rises above
-the threshold on both sides of the estimate inside the bounds (for gamma: the accepted
-categories reach neither bound category); ``at_bound`` when the estimate lies within 0.1 %
-of a bound's width of it; ``r1`` and ``n_eff`` the pair's residual autocorrelation and
-effective sample size.
+accepted set (NaN where the profile never came near the best fit found; for gamma: the
+smallest and largest accepted category, all listed in ``categories`` as e.g. ``2;3``);
+``identified`` is true only when the profile rises above the threshold on both sides of the
+estimate inside the bounds (for gamma: the accepted categories reach neither bound
+category); ``at_bound`` when the estimate lies within 0.1 % of a bound's width of it; ``r1``
+and ``n_eff`` the pair's residual autocorrelation and effective sample size.
 """
 
 from __future__ import annotations
@@ -376,12 +378,10 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
     # 5. refinement: `refine` points in each cell where a profile leaves the accepted set,
     # started from the solutions at both ends of the cell
     rp, rf, rv, rs = [], [], [], []
-    sol = {}
     for (p, j), ix in seg.items():
         x, F = curve(p, j)
         sol_x = np.concatenate([Xg[ix], X[p][None]])[np.argsort(
             np.concatenate([vv[ix], [X[p, j]]]), kind="stable")]
-        sol[(p, j)] = sol_x
         ok = np.flatnonzero(dev(p, F) <= THRESHOLD)
         if len(ok) == 0:
             continue
