@@ -58,6 +58,7 @@ if TYPE_CHECKING:
         write_population,
     )
     from .settings import GAMMA_MODES, RUN_DEFAULTS, CalibrationSettings
+    from .uncertainty import effective_sample_size, identifiability_markdown, profile_intervals
     from .woa import METHODS, minimize
 
 _HOMES: dict[str, tuple[str, ...]] = {
@@ -74,6 +75,7 @@ _HOMES: dict[str, tuple[str, ...]] = {
     "report": ("driver_split", "idmts_vs_idmplus", "population_dict", "population_transfer",
                "table5", "table5_markdown", "write_atomic", "write_population"),
     "settings": ("GAMMA_MODES", "RUN_DEFAULTS", "CalibrationSettings"),
+    "uncertainty": ("effective_sample_size", "identifiability_markdown", "profile_intervals"),
     "woa": ("METHODS", "minimize"),
 }
 _MODULE_OF = {name: mod for mod, names in _HOMES.items() for name in names}
@@ -83,11 +85,12 @@ __all__ = [
     "OptimizeResult", "PAPER_TABLE5", "PAPER_TABLES", "PARAM_COLUMNS", "POLISH_METHODS",
     "PairBatch", "RESULT_COLUMNS", "RUN_DEFAULTS", "SAMPLE_PATH", "bounds_for", "calibrate",
     "calibrate_chunk", "child_seeds", "describe_pairs", "differential_evolution", "driver_split",
-    "extract_ngsim_pairs", "idmts_vs_idmplus", "is_ngsim_raw", "load_any", "load_ngsim_pairs",
-    "load_pairs", "minimize", "model_fields", "numeric_columns", "pair_seeds",
-    "paper_mean_params", "params_matrix", "pattern_polish", "population_dict",
-    "population_transfer", "read_ngsim", "simulate_rmse", "split_index", "table5",
-    "table5_markdown", "write_atomic", "write_population",
+    "effective_sample_size", "extract_ngsim_pairs", "identifiability_markdown",
+    "idmts_vs_idmplus", "is_ngsim_raw", "load_any", "load_ngsim_pairs", "load_pairs", "minimize",
+    "model_fields", "numeric_columns", "pair_seeds", "paper_mean_params", "params_matrix",
+    "pattern_polish", "population_dict", "population_transfer", "profile_intervals", "read_ngsim",
+    "simulate_rmse", "split_index", "table5", "table5_markdown", "write_atomic",
+    "write_population",
 ]
 
 
