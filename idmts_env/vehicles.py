@@ -408,7 +408,7 @@ class DriverVehicle(IDMVehicle):
 
 
 class IDMPlusVehicle(DriverVehicle):
-    """IDM+ driver (Schakel et al. 2012): a min[free road, interaction]; no adaptation."""
+    """IDM+ driver (Schakel et al. 2010): a min[free road, interaction]; no adaptation."""
 
     MODEL = "idm+"
     POPULATION: Any = "ngsim_i80_idmplus"

@@ -20,6 +20,7 @@ from idmts_env.models import (
     equilibrium_flow,
     equilibrium_gap,
     equilibrium_speed,
+    free_road_speed,
     fundamental_diagram_grid,
     max_admissible_delta,
     partial_derivatives,
@@ -333,3 +334,20 @@ def test_vectorisable_power_matches_libm(x, y):
     assert _pow_pos_py(x, y) == pytest.approx(ref, rel=5e-14)
     n = float(max(1, min(15, round(y))))
     assert _pow_int_py(x, n) == pytest.approx(x**n, rel=1e-14)
+
+
+@settings(max_examples=200, deadline=None)
+@given(p=params_st, demand=st.floats(0.0, 1.0), cap=st.floats(0.5, 2.0), v=st.floats(2.0, 30.0))
+def test_bar_string_stability_criterion_with_demand(p, demand, cap, v):
+    from idmts_env.models import FOLLOWING_HEADWAY as H
+    from idmts_env.models import equilibrium_regime
+
+    assume(v < 0.9 * float(free_road_speed(p, demand, cap)))
+    assume(int(equilibrium_regime(v, p, demand, cap)) == BAR)
+    s_e = float(equilibrium_gap(v, p, demand, cap))
+    t_w = p.T if H * v / s_e >= 1 else p.T + demand * H
+    assume(abs(H * v / s_e - 1) > 1e-6)
+    criterion = p.a * p.gamma * t_w / (v * cap * (1 - p.delta) ** (1 / p.gamma)) - 2
+    assume(abs(criterion) > 1e-6)
+    margin = float(string_stability_margin(v, p, demand, cap))
+    assert np.sign(margin) == np.sign(criterion)

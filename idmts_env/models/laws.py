@@ -24,7 +24,7 @@ from .params import DriverParams
 IDM = 0
 """Kernel id of IDM (Treiber et al. 2000)."""
 IDM_PLUS = 1
-"""Kernel id of IDM+ (Schakel et al. 2012)."""
+"""Kernel id of IDM+ (Schakel et al. 2010)."""
 IDMTS = 2
 """Kernel id of IDMTS (the paper's Eq. 10)."""
 
@@ -235,7 +235,7 @@ def law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pr
     ``DriverParams``; ``s`` (m), ``v`` (m/s), ``dv = v - v_leader`` (m/s), ``demand`` and
     ``capacity`` in units of nominal task capacity. Returns ``(acceleration (m/s2), regime)``.
 
-    IDM (Treiber et al. 2000): a [1 - (v/v0)^4 - (s*/s)^2]; IDM+ (Schakel et al. 2012, Eq. 4):
+    IDM (Treiber et al. 2000): a [1 - (v/v0)^4 - (s*/s)^2]; IDM+ (Schakel et al. 2010, Eq. 4):
     a min[1 - (v/v0)^4, 1 - (s*/s)^2]; IDMTS (Eq. 10) adds the behaviour-adaptation term
     1 - TS^gamma / (1 - delta) with TS from ``task_saturation_scalar``. s* = s0 + max(0,
     v T + v dv / (2 sqrt(a b))) (Eq. 8 with the max; see ``desired_gap``).

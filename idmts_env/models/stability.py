@@ -199,7 +199,10 @@ def string_stability_margin(
     """String-stability margin f_v^2 / 2 + f_v f_dv - f_s at the steady state of speed ``v_e``.
 
     This is Eq. (37) multiplied by f_v^2 (same sign, finite where f_v = 0). In BAR at
-    equilibrium it is > 0 iff a gamma T / (v kappa) > 2 (corrected Eq. 39).
+    equilibrium TS = (1 - delta)^(1/gamma), so it is > 0 iff
+    a gamma T' / (v c (1 - delta)^(1/gamma)) > 2 (corrected Eq. 39), with c the capacity and
+    T' = T while the headway is within ``FOLLOWING_HEADWAY`` (independent of demand),
+    T + demand H beyond it.
 
     Parameters
     ----------
