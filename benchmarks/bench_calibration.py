@@ -32,6 +32,7 @@ for _k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_k, "1")   # before numpy: the polish calls BLAS on tiny arrays
 
 import numpy as np  # noqa: E402
+from machine import cpu_name  # noqa: E402 - benchmarks/machine.py
 
 ROOT = Path(__file__).resolve().parents[1]
 FULL_DATA = ROOT / "data" / "ngsim_i80_pairs.csv.gz"
@@ -50,13 +51,7 @@ def versions() -> str:
         out.append(f"mealpy {mealpy.__version__}")
     except ImportError:
         pass
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as fh:
-            names = [ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")]
-        cpu = names[0] if names else cpu
-    except OSError:
-        pass
+    cpu = cpu_name()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     return (", ".join(out) + f"\nmachine: {cpu}, {os.cpu_count()} cores, {platform.system()}; "
             f"load average at start {load:.2f}")

@@ -23,6 +23,7 @@ for _k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from machine import cpu_name  # noqa: E402 - benchmarks/machine.py
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data" / "ngsim_i80_pairs.csv.gz"
@@ -34,13 +35,7 @@ def versions() -> str:
     import numba
     import scipy
 
-    cpu = platform.machine()
-    try:
-        with open("/proc/cpuinfo") as fh:
-            names = [ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")]
-        cpu = names[0] if names else cpu
-    except OSError:
-        pass
+    cpu = cpu_name()
     return (f"python {platform.python_version()}, numpy {np.__version__}, numba "
             f"{numba.__version__}, scipy {scipy.__version__}, pandas {pd.__version__}; {cpu}, "
             f"{os.cpu_count()} cores")

@@ -14,11 +14,11 @@ import argparse
 import platform
 import statistics
 import time
-from pathlib import Path
 
 import gymnasium as gym
 import numba
 import numpy as np
+from machine import cpu_name  # noqa: E402 - benchmarks/machine.py
 
 from idmts_env.envs import ngsim_workload as nw
 
@@ -81,17 +81,6 @@ def bench_vector(num_envs: int, steps: int, repeat: int = 1) -> float:
         rates.append(steps * num_envs / (time.perf_counter() - t))
     venv.close()
     return statistics.median(rates)
-
-
-def cpu_name() -> str:
-    """The processor's model name (``/proc/cpuinfo``), else ``platform.processor()``."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def main() -> None:
