@@ -22,6 +22,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "evaluate": ("idmts_env.rl.command", "evaluate a trained agent against the env's baselines"),
     "figures": ("idmts_env.analysis.command", "reproduce the paper's figures and tables"),
     "simulate": ("idmts_env.cli", "simulate one driver behind a braking leader (built-in demo)"),
+    "sumo": ("idmts_env.sumo.command",
+             "drive SUMO vehicle types with IDM / IDM+ / IDMTS through libsumo"),
 }
 
 

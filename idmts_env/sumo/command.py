@@ -1,0 +1,179 @@
+"""``idmts sumo``: a SUMO scenario with chosen vehicle types driven by the package's laws."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import tempfile
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import Any
+
+FCD_COLUMNS: tuple[str, ...] = ("t", "id", "x", "v", "gap", "lane", "regime", "task_saturation")
+"""Columns of ``--fcd``: time (s), vehicle id, position along the route (m), speed (m/s), gap to
+the leader (m; empty without one), lane id, regime name (empty for SUMO-driven vehicles), task
+saturation (dimensionless; empty for SUMO-driven vehicles)."""
+
+
+def configure_sumo(parser: argparse.ArgumentParser) -> None:
+    """Add the options of ``idmts sumo``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser.
+    """
+    parser.add_argument("--net", help="SUMO network (.net.xml)")
+    parser.add_argument("--routes", help="route file(s) (.rou.xml), comma-separated")
+    parser.add_argument("--sumocfg", help="SUMO configuration (.sumocfg); --net/--routes "
+                                          "override its files")
+    parser.add_argument("--example", choices=("ring", "road"),
+                        help="run a generated example (ring: 22 cars on 260 m; road: 2 lanes, "
+                             "2 km, 2,000 veh/h); controls 'car' as IDMTS from ngsim_i80 "
+                             "unless --control is given")
+    parser.add_argument("--step-length", type=float, default=0.1, help="step (s)")
+    parser.add_argument("--end", type=float, default=300.0, help="end time (s)")
+    parser.add_argument("--control", action="append", default=[], metavar="VTYPE=MODEL:SOURCE",
+                        help="drive vehicle type VTYPE with MODEL (idm, idm+, idmts) and SOURCE "
+                             "a population name/file (car=idmts:ngsim_i80) or parameters "
+                             "(car=idm:a=1.5,b=2.0,s0=2.0,v0=30,T=1.2); repeatable")
+    parser.add_argument("--plain", action="store_true",
+                        help="with --example: plain SUMO, no vehicle type controlled")
+    parser.add_argument("--speed-mode", type=int, default=None,
+                        help="SUMO speed mode of the controlled vehicles (default: SUMO's, 31; "
+                             "30 drops the safe-speed ceiling of the type's own model)")
+    parser.add_argument("--distraction", default=None,
+                        help="distraction schedule type (fixed, stochastic) with its defaults")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the parameter draws")
+    parser.add_argument("--fcd", help="write one CSV row per vehicle and step here")
+    parser.add_argument("--out", help="write summary.json (and the FCD if --fcd is a bare "
+                                      "file name) into this folder")
+
+
+def _fail(msg: str) -> int:
+    print(f"idmts sumo: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def _check_xml(path: str | None, what: str) -> None:
+    if path is None:
+        return
+    for p in str(path).split(","):
+        f = Path(p)
+        if not f.is_file():
+            raise FileNotFoundError(f"{what}: no such file {p!r}")
+        try:
+            ET.parse(f)
+        except ET.ParseError as exc:
+            raise ValueError(f"{what}: malformed XML in {p!r} ({exc})") from None
+
+
+class _FcdWriter:
+    def __init__(self, path: Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.fh = path.open("w", newline="")
+        self.w = csv.writer(self.fh)
+        self.w.writerow(FCD_COLUMNS)
+
+    def __call__(self, frame: dict[str, Any]) -> None:
+        from ..models import REGIME_NAMES
+
+        t = f"{frame['t']:.3f}"
+        rows = []
+        for i, vid in enumerate(frame["id"]):
+            g = frame["gap"][i]
+            r = int(frame["regime"][i])
+            ts = frame["task_saturation"][i]
+            rows.append((t, vid, f"{frame['x'][i]:.4f}", f"{frame['v'][i]:.4f}",
+                         "" if math.isnan(g) else f"{g:.4f}", frame["lane"][i],
+                         REGIME_NAMES[r] if r >= 0 else "", "" if math.isnan(ts) else f"{ts:.4f}"))
+        self.w.writerows(rows)
+
+    def close(self) -> None:
+        self.fh.close()
+
+
+def run_sumo(args: argparse.Namespace) -> int:
+    """Run ``idmts sumo``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of ``configure_sumo``.
+
+    Returns
+    -------
+    int
+        0 on success; 2 for a missing or malformed file, an unknown vehicle type or bad
+        parameters (one line on stderr naming it).
+    """
+    try:
+        import libsumo  # noqa: F401
+    except ImportError:
+        return _fail("libsumo is not installed; pip install 'idmts-env[sumo]'")
+    from . import control as ctl
+    from .scenarios import example
+
+    tmp = None
+    controls_text = list(args.control)
+    net, routes, cfg = args.net, args.routes, args.sumocfg
+    try:
+        if args.example:
+            tmp = tempfile.TemporaryDirectory(prefix=f"idmts_sumo_{args.example}_")
+            sc = example(args.example, tmp.name)
+            net, routes, cfg = str(sc.net), str(sc.routes), None
+            if not controls_text and not args.plain:
+                controls_text = ["car=idmts:ngsim_i80"]
+        if cfg is None and (net is None or routes is None):
+            return _fail("give --net and --routes, a --sumocfg, or --example")
+        _check_xml(net, "--net")
+        _check_xml(routes, "--routes")
+        _check_xml(cfg, "--sumocfg")
+        if args.step_length <= 0 or not math.isfinite(args.step_length):
+            return _fail(f"--step-length must be > 0, got {args.step_length}")
+        controls = [ctl.parse_control(c) for c in controls_text]
+        sumo_cmd = ctl.sumo_args(net, routes.split(",") if routes else None, cfg,
+                                 args.step_length, args.end)
+        try:
+            sim = ctl.SumoSimulation(sumo_cmd, controls, distraction=args.distraction,
+                                     seed=args.seed, speed_mode=args.speed_mode, record=True)
+        except ValueError:
+            raise
+        except Exception as exc:  # SUMO refused the scenario
+            msg = str(exc).strip().splitlines()
+            return _fail(f"SUMO could not load the scenario: {msg[0] if msg else exc!r}")
+    except (ValueError, FileNotFoundError) as exc:
+        if tmp is not None:
+            tmp.cleanup()
+        return _fail(str(exc).splitlines()[0])
+    out = Path(args.out) if args.out else None
+    fcd = None
+    if args.fcd:
+        fpath = Path(args.fcd)
+        if out is not None and fpath.parent == Path("."):
+            fpath = out / fpath
+        fcd = _FcdWriter(fpath)
+    try:
+        summary = sim.run(args.end, fcd=fcd)
+    finally:
+        sim.close()
+        if fcd is not None:
+            fcd.close()
+        if tmp is not None:
+            tmp.cleanup()
+    summary["controls"] = controls_text
+    summary["step_length"] = args.step_length
+    for k in ("flow", "mean_speed", "hard_braking", "min_ttc", "share_fdr", "share_cfr",
+              "share_bar", "clipped"):
+        if k in summary:
+            print(f"{k:>13}: {summary[k]:.4g}" if isinstance(summary[k], float)
+                  else f"{k:>13}: {summary[k]}")
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "summary.json").write_text(json.dumps(
+            {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+             for k, v in summary.items()}, indent=2) + "\n")
+    return 0

@@ -1,0 +1,184 @@
+"""SUMO coupling: the package's laws driving SUMO vehicles, checked against SUMO and the package."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+libsumo = pytest.importorskip("libsumo")
+pytest.importorskip("sumo")
+
+from idmts_env.cli import main  # noqa: E402
+from idmts_env.models import DriverParams  # noqa: E402
+from idmts_env.sim import follow_leader  # noqa: E402
+from idmts_env.sumo import (  # noqa: E402
+    Control,
+    SumoSimulation,
+    parse_control,
+    straight_road,
+    sumo_args,
+)
+from idmts_env.sumo.scenarios import _netconvert  # noqa: E402
+
+IDM_P = DriverParams(a=1.5, b=2.0, s0=2.0, v0=30.0, T=1.2)
+DT = 0.1
+
+
+@pytest.fixture(scope="module")
+def line_net(tmp_path_factory):
+    d = tmp_path_factory.mktemp("line")
+    net = d / "line.net.xml"
+    _netconvert(d, '<nodes><node id="A" x="0" y="0"/><node id="B" x="5000" y="0"/></nodes>',
+                '<edges><edge id="E" from="A" to="B" numLanes="1" speed="40"/></edges>', net)
+    return d, net
+
+
+def _routes(d, p: DriverParams, follower_type: str):
+    """A replayed leader "L" (no checks) 40 m ahead of a follower "F" of ``follower_type``:
+    "sidm" is SUMO's IDM with ``p``; "car" a Krauss type with the same accel, minGap, maxSpeed."""
+    path = d / f"r_{follower_type}.rou.xml"
+    path.write_text(f"""<routes>
+<vType id="lead" length="5" minGap="2" accel="9" decel="9" emergencyDecel="9" sigma="0"
+       speedDev="0" maxSpeed="40"/>
+<vType id="sidm" length="5" minGap="{p.s0}" accel="{p.a}" decel="{p.b}" emergencyDecel="9"
+       sigma="0" speedDev="0" maxSpeed="{p.v0}" tau="{p.T}" carFollowModel="IDM" delta="4"
+       stepping="{DT}"/>
+<vType id="car" length="5" minGap="{p.s0}" accel="{p.a}" decel="9" emergencyDecel="9"
+       sigma="0" speedDev="0" maxSpeed="{p.v0}"/>
+<route id="r" edges="E"/>
+<vehicle id="L" type="lead" route="r" depart="0" departPos="80" departSpeed="15"/>
+<vehicle id="F" type="{follower_type}" route="r" depart="0" departPos="40" departSpeed="15"/>
+</routes>""")
+    return path
+
+
+def _replay(sim: SumoSimulation, leader_v: np.ndarray) -> np.ndarray:
+    """Step with the leader's speed set from ``leader_v``; rows t, leader x, v, follower x, v."""
+    while "L" not in sim.vehicle_type:
+        sim.step()
+    veh = sim.ts.vehicle
+    veh.setSpeedMode("L", 0)
+    out = []
+    for k in range(len(leader_v)):
+        out.append((sim.time, veh.getLanePosition("L"), veh.getSpeed("L"),
+                    veh.getLanePosition("F"), veh.getSpeed("F")))
+        veh.setSpeed("L", float(leader_v[min(k + 1, len(leader_v) - 1)]))
+        sim.step()
+    return np.array(out)
+
+
+def _profile(n: int, stop: bool = False) -> np.ndarray:
+    t = np.arange(n) * DT
+    v = 15 + 5 * np.sin(2 * np.pi * t / 40) - 6 * np.clip((t - 50) / 10, 0, 1) * np.clip(
+        (90 - t) / 10, 0, 1)
+    if stop:  # an emergency stop at 6 m/s2 from t = 30 s, 20 s standing, then off again
+        v = np.where(t < 30, v, np.maximum(v[300] - 6.0 * (t - 30), 0.0))
+        v = np.where(t < 55, v, np.minimum(1.0 * (t - 55), 15.0))
+    return np.clip(v, 0.0, None)
+
+
+def test_parse_control():
+    c = parse_control("car=idm:a=1.5,b=2.0,s0=2.0,v0=30,T=1.2")
+    assert c.vtype == "car" and c.model == "idm" and c.params.v0 == 30.0
+    c = parse_control("truck=idmts:ngsim_i80")
+    assert c.model == "idmts" and c.population is not None
+    for bad, word in [("car", "VTYPE=MODEL:SOURCE"), ("car=foo:ngsim_i80", "unknown model"),
+                      ("car=idm:a=1.5,b=2", "missing"), ("car=idm:a=x,b=2,s0=2,v0=3,T=1", "'x'"),
+                      ("car=idm:a=-1,b=2,s0=2,v0=30,T=1", "DriverParams.a"),
+                      ("car=idm:q=1", "bad parameter")]:
+        with pytest.raises(ValueError, match=word):
+            parse_control(bad)
+    with pytest.raises(FileNotFoundError):
+        parse_control("car=idmts:no_such_population")
+
+
+def test_idm_reproduces_sumo_idm(line_net):
+    """Package-driven IDM == SUMO's own IDM (carFollowModel="IDM", delta=4, stepping = step,
+    ballistic) behind the same replayed leader; and == follow_leader."""
+    d, net = line_net
+    lv = _profile(1200)
+    with SumoSimulation(sumo_args(net, _routes(d, IDM_P, "sidm"))) as sim:
+        ref = _replay(sim, lv)
+    with SumoSimulation(sumo_args(net, _routes(d, IDM_P, "car")),
+                        {"car": Control("car", "idm", params=IDM_P)}, speed_mode=30) as sim:
+        got = _replay(sim, lv)
+    np.testing.assert_array_equal(ref[:, 1], got[:, 1])  # the same leader
+    gap_ref = ref[:, 1] - 5.0 - ref[:, 3]
+    gap = got[:, 1] - 5.0 - got[:, 3]
+    rmse = float(np.sqrt(np.mean((gap - gap_ref) ** 2)))
+    assert rmse < 1e-3, rmse
+    assert np.abs(gap - gap_ref).max() < 1e-6
+    tr = follow_leader("idm", IDM_P, got[:, 0], got[:, 1], got[:, 2], 5.0, got[0, 3], got[0, 4])
+    assert np.abs(tr.x - got[:, 3]).max() < 1e-6
+    assert np.abs(tr.v - got[:, 4]).max() < 1e-6
+
+
+def test_idmts_equals_follow_leader(line_net):
+    """IDMTS under SUMO behind a replayed leader that stops hard (exact stop) with a phone
+    call (demand 0.4 during 10-40 s) == follow_leader with the same leader and demand."""
+    d, net = line_net
+    p = DriverParams(a=1.8, b=2.2, s0=2.0, v0=30.0, T=1.4, delta=0.6, gamma=2.5)
+    lv = _profile(900, stop=True)
+    sched = {"type": "fixed", "intervals": [[10.0, 40.0]], "demand": 0.4}
+    with SumoSimulation(sumo_args(net, _routes(d, p, "car")),
+                        {"car": Control("car", "idmts", params=p)}, distraction=sched,
+                        max_drivers=4, speed_mode=30) as sim:
+        got = _replay(sim, lv)
+        state = sim.driver_state()
+        assert list(state["id"]) == ["F"]
+    t = got[:, 0]
+    # the demand the driver saw at t_k (the schedule is read at each step's t_k)
+    demand = np.where((t >= 10.0) & (t < 40.0), 0.4, 0.0)
+    tr = follow_leader("idmts", p, t, got[:, 1], got[:, 2], 5.0, got[0, 3], got[0, 4],
+                       demand=demand)
+    assert np.any(got[:, 4] == 0.0)  # the follower stopped
+    assert np.any(tr.regime == 2)  # behaviour adaptation acted
+    assert np.abs(tr.x - got[:, 3]).max() < 1e-6
+    assert np.abs(tr.v - got[:, 4]).max() < 1e-6
+
+
+def test_entering_leaving_and_fcd(tmp_path):
+    sc = straight_road(tmp_path / "road", length=300.0, lanes=2, flow=1800.0, end=40.0)
+    with SumoSimulation(sumo_args(sc.net, sc.routes),
+                        [parse_control("car=idmts:ngsim_i80")], record=True) as sim:
+        frames = []
+        summary = sim.run(60.0, fcd=frames.append)
+        assert sim.n_drivers == summary["vehicles"] > 10
+        assert summary["arrived"] > 0 and len(sim.driver) < sim.n_drivers
+        st = sim.driver_state()
+        assert set(st) >= {"id", "acc", "regime", "task_saturation", "demand"}
+    assert abs(sum(summary[f"share_{r}"] for r in ("fdr", "cfr", "bar")) - 1.0) < 1e-9
+    assert summary["flow"] > 0 and summary["mean_speed"] > 0
+    assert all(np.all(f["regime"] >= 0) for f in frames if len(f["id"]))
+
+
+def test_cli_example_and_errors(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["sumo", "--example", "ring", "--end", "10", "--fcd", "fcd.csv",
+                 "--out", str(out)]) == 0
+    rows = list(csv.DictReader((out / "fcd.csv").open()))
+    assert list(rows[0]) == ["t", "id", "x", "v", "gap", "lane", "regime", "task_saturation"]
+    assert len({r["id"] for r in rows}) == 22 and {r["regime"] for r in rows} <= {
+        "FDR", "CFR", "BAR"}
+    s = json.loads((out / "summary.json").read_text())
+    assert s["controlled"] == 22 and "min_ttc" in s
+    assert main(["sumo", "--example", "ring", "--plain", "--end", "5"]) == 0
+    sc = straight_road(tmp_path / "road", length=300.0, lanes=1, flow=900.0, end=20.0)
+    bad_xml = tmp_path / "bad.rou.xml"
+    bad_xml.write_text("<routes><vType id='car'</routes>")
+    cases = [
+        (["--net", str(tmp_path / "nope.net.xml"), "--routes", str(sc.routes)], "nope.net.xml"),
+        (["--net", str(sc.net), "--routes", str(bad_xml)], "bad.rou.xml"),
+        (["--net", str(sc.net), "--routes", str(sc.routes), "--control", "bus=idm:ngsim_i80"],
+         "bus"),
+        (["--net", str(sc.net), "--routes", str(sc.routes), "--control",
+          "car=idm:a=1,b=2,s0=2,v0=-3,T=1"], "v0"),
+    ]
+    for argv, word in cases:
+        capsys.readouterr()
+        assert main(["sumo", *argv, "--end", "5"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and word in err, err
