@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from itertools import repeat
 from pathlib import Path
 from typing import Any
 
@@ -327,6 +328,10 @@ class SumoSimulation:
         self.ts = backend_module(backend)
         self.ts.start(list(args))
         self.dt = float(self.ts.simulation.getDeltaT())
+        raw = getattr(self.ts, "_libsumo", None)  # libsumo's SWIG functions: no wrapper call
+        self._get_speed = getattr(raw, "vehicle_getSpeed", self.ts.vehicle.getSpeed)
+        self._get_leader = getattr(raw, "vehicle_getLeader", self.ts.vehicle.getLeader)
+        self._set_speed = getattr(raw, "vehicle_setSpeed", self.ts.vehicle.setSpeed)
         self._check_types()
         n0 = 64
         self._P = {f: np.zeros(n0) for f in FIELDS}
@@ -340,10 +345,12 @@ class SumoSimulation:
         self._acc_prev: dict[str, float] = {}
         self._cmd: dict[str, float] = {}
         self.time = float(self.ts.simulation.getTime())
-        self.last: dict[str, np.ndarray] = self._empty()
+        self.last: dict[str, Any] = self._empty()
         self.frame: dict[str, Any] | None = None
         self.metrics = _Metrics()
-        self._vars = [self.ts.VAR_SPEED, self.ts.VAR_DISTANCE, self.ts.VAR_LEADER,
+        # recording subscribes every vehicle to what the records need; otherwise the
+        # controlled vehicles' states are read by direct calls
+        self._vars = [self.ts.VAR_SPEED, self.ts.VAR_LEADER, self.ts.VAR_DISTANCE,
                       self.ts.VAR_ACCELERATION, self.ts.VAR_LANE_ID]
         self._enter(self.ts.vehicle.getIDList())
 
@@ -360,9 +367,10 @@ class SumoSimulation:
                 raise ValueError(f"--control: unknown vehicle type(s) {unknown}; the scenario "
                                  f"has {sorted(known)}")
 
-    def _empty(self) -> dict[str, np.ndarray]:
-        return {"id": np.zeros(0, dtype=object), "acc": np.zeros(0), "regime": np.zeros(0, int),
-                "task_saturation": np.zeros(0), "demand": np.zeros(0)}
+    def _empty(self) -> dict[str, Any]:
+        return {"id": [], "acc": np.zeros(0), "regime": np.zeros(0, dtype=np.int64),
+                "task_saturation": np.zeros(0), "demand": np.zeros(0), "gap": np.zeros(0),
+                "speed": np.zeros(0)}
 
     def _new_driver(self, control: Control) -> int:
         j = self.n_drivers
@@ -379,9 +387,11 @@ class SumoSimulation:
 
     def _enter(self, ids: Iterable[str]) -> None:
         veh = self.ts.vehicle
+        lead = {self.ts.VAR_LEADER: self.lookahead}
         for vid in ids:
-            veh.subscribe(vid, self._vars, parameters={self.ts.VAR_LEADER: self.lookahead})
             vt = veh.getTypeID(vid)
+            if self.record:
+                veh.subscribe(vid, self._vars, parameters=lead)
             self.vehicle_type[vid] = vt
             self.min_gap[vid] = veh.getMinGap(vid)
             self.x0[vid] = veh.getLanePosition(vid) - veh.getDistance(vid)
@@ -404,31 +414,69 @@ class SumoSimulation:
         self.controlled = [v for v in self.controlled if v not in gone]
 
     # -- stepping -----------------------------------------------------------------------------
+    def _read_subscribed(self, res: Mapping[str, Mapping[int, Any]]
+                         ) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+        """Controlled ids, speeds, gaps and leader speeds from the subscription results."""
+        ts = self.ts
+        SP, LD = ts.VAR_SPEED, ts.VAR_LEADER
+        ids = [v for v in self.controlled if v in res]
+        n = len(ids)
+        s = np.empty(n)
+        v = np.empty(n)
+        vl = np.empty(n)
+        mg = self.min_gap
+        for i, vid in enumerate(ids):
+            r = res[vid]
+            v[i] = vi = r[SP]
+            lid, dist = r[LD]
+            if lid and lid in res:
+                s[i] = dist + mg[vid]
+                vl[i] = res[lid][SP]
+            else:
+                s[i] = math.inf
+                vl[i] = vi
+        return ids, s, v, vl
+
+    def _read_direct(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+        """The same by direct calls (cheaper than subscriptions in libsumo: a subscription is
+        evaluated and converted for every vehicle at every step)."""
+        ids = self.controlled
+        gs, gl, la = self._get_speed, self._get_leader, self.lookahead
+        try:
+            speeds = list(map(gs, ids))
+            leaders = [gl(vid, la) for vid in ids]
+        except Exception:  # noqa: BLE001 - a vehicle off the road (teleporting): skip it
+            on = set(self.ts.vehicle.getIDList())
+            ids = [vid for vid in ids if vid in on]
+            speeds = list(map(gs, ids))
+            leaders = [gl(vid, la) for vid in ids]
+        n = len(ids)
+        if not n:
+            return [], np.zeros(0), np.zeros(0), np.zeros(0)
+        lids, dists = zip(*leaders, strict=True)
+        has = np.fromiter(map(bool, lids), dtype=bool, count=n)
+        v = np.array(speeds)
+        known = dict(zip(ids, speeds, strict=True))
+        vl = np.fromiter(map(known.get, lids, repeat(math.nan)), dtype=float, count=n)
+        for i in np.flatnonzero(has & np.isnan(vl)).tolist():  # a leader SUMO drives
+            vl[i] = gs(lids[i])
+        mg = np.fromiter(map(self.min_gap.__getitem__, ids), dtype=float, count=n)
+        s = np.where(has, np.array(dists) + mg, math.inf)
+        vl = np.where(has, vl, v)
+        return ids, s, v, vl
+
     def step(self) -> None:
         """Drive the controlled vehicles from t_k to t_k+1 and advance SUMO one step."""
         ts = self.ts
-        res = ts.vehicle.getAllSubscriptionResults()
         if self.record:
+            res = ts.vehicle.getAllSubscriptionResults()
             self._record(res)
-        ids = [v for v in self.controlled if v in res]
+            ids, s, v, vl = self._read_subscribed(res)
+        else:
+            ids, s, v, vl = self._read_direct()
         n = len(ids)
         if n:
-            SP, LD = ts.VAR_SPEED, ts.VAR_LEADER
-            s = np.empty(n)
-            v = np.empty(n)
-            vl = np.empty(n)
-            mg = self.min_gap
-            for i, vid in enumerate(ids):
-                r = res[vid]
-                v[i] = vi = r[SP]
-                lid, dist = r[LD]
-                if lid and lid in res:
-                    s[i] = dist + mg[vid]
-                    vl[i] = res[lid][SP]
-                else:
-                    s[i] = math.inf
-                    vl[i] = vi
-            slot = np.fromiter((self.driver[vid] for vid in ids), dtype=np.int64, count=n)
+            slot = np.array(list(map(self.driver.__getitem__, ids)), dtype=np.int64)
             if self.record:
                 cmd = np.fromiter((self._cmd.get(vid, np.nan) for vid in ids), float, count=n)
                 known = ~np.isnan(cmd)
@@ -445,15 +493,14 @@ class SumoSimulation:
             control_step(slot, self._M, P["a"], P["b"], P["s0"], P["v0"], P["T"], P["delta"],
                          P["gamma"], P["capacity"], s, v, vl, dem, self.dt,
                          acc, reg, tsat, v_new, v_prev)
-            veh = ts.vehicle
-            for vid, vn in zip(ids, v_new.tolist(), strict=True):
-                veh.setSpeed(vid, vn)
+            for _ in map(self._set_speed, ids, v_new.tolist()):
+                pass
             if self.exact_stop:
                 for i in np.flatnonzero(v_prev != v).tolist():
-                    veh.setPreviousSpeed(ids[i], float(v_prev[i]))
+                    ts.vehicle.setPreviousSpeed(ids[i], float(v_prev[i]))
             if self.record:
                 self._cmd = dict(zip(ids, v_new.tolist(), strict=True))
-            self.last = {"id": np.array(ids, dtype=object), "acc": acc, "regime": reg,
+            self.last = {"id": ids, "acc": acc, "regime": reg,
                          "task_saturation": tsat, "demand": dem, "gap": s, "speed": v}
         else:
             self.last = self._empty()
@@ -476,15 +523,15 @@ class SumoSimulation:
         end : float
             End time (s).
         fcd : callable, optional
-            Called with each recorded frame (implies ``record``).
+            Called with each recorded frame (needs ``record=True``).
 
         Returns
         -------
         dict
             The summary (``summary``).
         """
-        if fcd is not None:
-            self.record = True
+        if fcd is not None and not self.record:
+            raise ValueError("fcd needs a SumoSimulation made with record=True")
         while self.time < end - 1e-9:
             if self.ts.simulation.getMinExpectedNumber() <= 0:
                 break
@@ -493,14 +540,15 @@ class SumoSimulation:
                 fcd(self.frame)
         return self.summary()
 
-    def driver_state(self) -> dict[str, np.ndarray]:
+    def driver_state(self) -> dict[str, Any]:
         """The controlled vehicles' state at the last step's t_k.
 
         Returns
         -------
-        dict of numpy.ndarray
-            ``id``, ``acc`` (m/s2), ``regime`` (id; ``REGIME_NAMES``), ``task_saturation``
-            (-), ``demand`` (units of nominal task capacity), ``gap`` (m), ``speed`` (m/s).
+        dict
+            ``id`` (list of str) and arrays in its order: ``acc`` (m/s2), ``regime`` (id;
+            ``REGIME_NAMES``), ``task_saturation`` (-), ``demand`` (units of nominal task
+            capacity), ``gap`` (m), ``speed`` (m/s).
         """
         return self.last
 
@@ -585,7 +633,7 @@ class SumoSimulation:
     def close(self) -> None:
         """End the SUMO run (safe to call twice)."""
         try:  # libsumo keeps subscriptions across runs: drop ours
-            for vid in list(self.vehicle_type):
+            for vid in list(self.vehicle_type) if self.record else ():
                 self.ts.vehicle.unsubscribe(vid)
         except Exception:  # noqa: BLE001 - already closed
             pass
