@@ -80,6 +80,7 @@ nav:
       - Environments: guide/environments.md
       - Workload manager on NGSIM leaders: guide/workload.md
       - Wrappers for any scene: guide/wrappers.md
+      - SUMO: guide/sumo.md
       - Calibration: guide/calibration.md
       - Reinforcement learning: guide/rl.md
       - Reproducing the paper: guide/analysis.md
@@ -94,6 +95,7 @@ nav:
       - idmts_env.impairment: reference/impairment.md
       - idmts_env.envs: reference/envs.md
       - idmts_env.wrappers: reference/wrappers.md
+      - idmts_env.sumo: reference/sumo.md
       - idmts_env.calibration: reference/calibration.md
       - idmts_env.rl: reference/rl.md
       - idmts_env.analysis: reference/analysis.md

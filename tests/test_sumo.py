@@ -182,3 +182,14 @@ def test_cli_example_and_errors(tmp_path, capsys):
         assert main(["sumo", *argv, "--end", "5"]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and word in err, err
+
+
+def test_traci_backend_matches_libsumo(tmp_path):
+    pytest.importorskip("traci")
+    sc = straight_road(tmp_path / "road", length=300.0, lanes=2, flow=1800.0, end=20.0)
+    out = []
+    for backend in ("libsumo", "traci"):
+        with SumoSimulation(sumo_args(sc.net, sc.routes), [parse_control("car=idmts:ngsim_i80")],
+                            record=True, backend=backend) as sim:
+            out.append(sim.run(30.0))
+    assert out[0] == out[1] and out[0]["vehicles"] > 5

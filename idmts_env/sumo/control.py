@@ -327,10 +327,15 @@ class SumoSimulation:
         self.record = bool(record)
         self.ts = backend_module(backend)
         self.ts.start(list(args))
+        self._tc = getattr(self.ts, "constants", self.ts)  # TraCI keeps them in .constants
         self.dt = float(self.ts.simulation.getDeltaT())
         raw = getattr(self.ts, "_libsumo", None)  # libsumo's SWIG functions: no wrapper call
         self._get_speed = getattr(raw, "vehicle_getSpeed", self.ts.vehicle.getSpeed)
-        self._get_leader = getattr(raw, "vehicle_getLeader", self.ts.vehicle.getLeader)
+        if raw is not None:
+            self._get_leader = raw.vehicle_getLeader
+        else:  # TraCI answers None where libsumo answers ("", -1)
+            get = self.ts.vehicle.getLeader
+            self._get_leader = lambda vid, dist: get(vid, dist) or ("", -1.0)
         self._set_speed = getattr(raw, "vehicle_setSpeed", self.ts.vehicle.setSpeed)
         self._check_types()
         n0 = 64
@@ -350,8 +355,8 @@ class SumoSimulation:
         self.metrics = _Metrics()
         # recording subscribes every vehicle to what the records need; otherwise the
         # controlled vehicles' states are read by direct calls
-        self._vars = [self.ts.VAR_SPEED, self.ts.VAR_LEADER, self.ts.VAR_DISTANCE,
-                      self.ts.VAR_ACCELERATION, self.ts.VAR_LANE_ID]
+        self._vars = [self._tc.VAR_SPEED, self._tc.VAR_LEADER, self._tc.VAR_DISTANCE,
+                      self._tc.VAR_ACCELERATION, self._tc.VAR_LANE_ID]
         self._enter(self.ts.vehicle.getIDList())
 
     # -- setup --------------------------------------------------------------------------------
@@ -387,7 +392,7 @@ class SumoSimulation:
 
     def _enter(self, ids: Iterable[str]) -> None:
         veh = self.ts.vehicle
-        lead = {self.ts.VAR_LEADER: self.lookahead}
+        lead = {self._tc.VAR_LEADER: self.lookahead}
         for vid in ids:
             vt = veh.getTypeID(vid)
             if self.record:
@@ -417,8 +422,7 @@ class SumoSimulation:
     def _read_subscribed(self, res: Mapping[str, Mapping[int, Any]]
                          ) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
         """Controlled ids, speeds, gaps and leader speeds from the subscription results."""
-        ts = self.ts
-        SP, LD = ts.VAR_SPEED, ts.VAR_LEADER
+        SP, LD = self._tc.VAR_SPEED, self._tc.VAR_LEADER
         ids = [v for v in self.controlled if v in res]
         n = len(ids)
         s = np.empty(n)
@@ -428,7 +432,7 @@ class SumoSimulation:
         for i, vid in enumerate(ids):
             r = res[vid]
             v[i] = vi = r[SP]
-            lid, dist = r[LD]
+            lid, dist = r[LD] or ("", -1.0)
             if lid and lid in res:
                 s[i] = dist + mg[vid]
                 vl[i] = res[lid][SP]
@@ -569,9 +573,8 @@ class SumoSimulation:
 
     # -- records ------------------------------------------------------------------------------
     def _record(self, res: Mapping[str, Mapping[int, Any]]) -> None:
-        ts = self.ts
-        SP, LD, DI, AC, LA = (ts.VAR_SPEED, ts.VAR_LEADER, ts.VAR_DISTANCE,
-                              ts.VAR_ACCELERATION, ts.VAR_LANE_ID)
+        SP, LD, DI, AC, LA = (self._tc.VAR_SPEED, self._tc.VAR_LEADER, self._tc.VAR_DISTANCE,
+                              self._tc.VAR_ACCELERATION, self._tc.VAR_LANE_ID)
         ids = [vid for vid in res if vid in self.vehicle_type]
         n = len(ids)
         x = np.empty(n)
@@ -586,7 +589,7 @@ class SumoSimulation:
             v[i] = r[SP]
             acc[i] = r[AC]
             lane.append(r[LA])
-            lid, dist = r[LD]
+            lid, dist = r[LD] or ("", -1.0)
             if lid and lid in res:
                 gap[i] = dist + self.min_gap.get(vid, 0.0)
                 vl[i] = res[lid][SP]
