@@ -169,8 +169,11 @@ def test_cli_example_and_errors(tmp_path, capsys):
     sc = straight_road(tmp_path / "road", length=300.0, lanes=1, flow=900.0, end=20.0)
     bad_xml = tmp_path / "bad.rou.xml"
     bad_xml.write_text("<routes><vType id='car'</routes>")
+    bad_cfg = tmp_path / "bad.sumocfg"
+    bad_cfg.write_text(sc.sumocfg.read_text().replace("road.net.xml", "gone.net.xml"))
     cases = [
         (["--net", str(tmp_path / "nope.net.xml"), "--routes", str(sc.routes)], "nope.net.xml"),
+        (["--sumocfg", str(bad_cfg)], "gone.net.xml"),
         (["--net", str(sc.net), "--routes", str(bad_xml)], "bad.rou.xml"),
         (["--net", str(sc.net), "--routes", str(sc.routes), "--control", "bus=idm:ngsim_i80"],
          "bus"),

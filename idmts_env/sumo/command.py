@@ -66,9 +66,16 @@ def _check_xml(path: str | None, what: str) -> None:
         if not f.is_file():
             raise FileNotFoundError(f"{what}: no such file {p!r}")
         try:
-            ET.parse(f)
+            root = ET.parse(f).getroot()
         except ET.ParseError as exc:
             raise ValueError(f"{what}: malformed XML in {p!r} ({exc})") from None
+        if what == "--sumocfg":  # the files it names, relative to its folder
+            for key in ("net-file", "route-files"):
+                for el in root.iter(key):
+                    for name in (el.get("value") or "").split(","):
+                        if name.strip() and not (f.parent / name.strip()).is_file():
+                            raise FileNotFoundError(f"--sumocfg: {key} {name.strip()!r} named "
+                                                    f"in {p!r} does not exist")
 
 
 class _FcdWriter:
