@@ -125,7 +125,7 @@ def test_idmts_equals_follow_leader(line_net):
     sched = {"type": "fixed", "intervals": [[10.0, 40.0]], "demand": 0.4}
     with SumoSimulation(sumo_args(net, _routes(d, p, "car")),
                         {"car": Control("car", "idmts", params=p)}, distraction=sched,
-                        max_drivers=4, speed_mode=30) as sim:
+                        speed_mode=30) as sim:
         got = _replay(sim, lv)
         state = sim.driver_state()
         assert list(state["id"]) == ["F"]

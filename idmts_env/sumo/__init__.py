@@ -6,6 +6,7 @@ Needs the ``sumo`` extra (``pip install 'idmts-env[sumo]'``: the ``eclipse-sumo`
 """
 
 from .control import (
+    DRIVER_BLOCK,
     HARD_BRAKING,
     Control,
     SumoSimulation,
@@ -25,7 +26,7 @@ from .scenarios import (
 )
 
 __all__ = [
-    "EXAMPLES", "HARD_BRAKING", "Control", "Scenario", "SumoSimulation", "backend_module",
-    "control_step", "example", "parse_control", "ring_road", "straight_road", "sumo_args",
-    "sumo_binary", "write_sumocfg",
+    "DRIVER_BLOCK", "EXAMPLES", "HARD_BRAKING", "Control", "Scenario", "SumoSimulation",
+    "backend_module", "control_step", "example", "parse_control", "ring_road", "straight_road",
+    "sumo_args", "sumo_binary", "write_sumocfg",
 ]

@@ -23,6 +23,7 @@ type's safe speed, accel and decel unless the speed mode (``speed_mode``) turns 
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -46,6 +47,9 @@ from ..models.params import FIELDS, DriverParams
 from ..population import DriverPopulation, check_population, load_population
 
 HARD_BRAKING = -3.0
+DRIVER_BLOCK = 256
+"""Drivers per distraction schedule: driver ``i`` (the ``i``-th controlled vehicle to enter)
+belongs to schedule ``i // DRIVER_BLOCK``, drawn when its first driver enters."""
 """Acceleration (m/s2) below which a vehicle's braking counts as a hard-braking event."""
 
 
@@ -284,9 +288,9 @@ class SumoSimulation:
         The driven vehicle types; none: plain SUMO (same outputs, regime -1).
     distraction : mapping, str or DistractionSchedule, optional
         Secondary-task demand of the controlled drivers (``make_schedule``; "additive" mode),
-        driver ``i`` being the ``i``-th controlled vehicle to enter.
-    max_drivers : int, default 100000
-        Drivers the distraction schedule covers.
+        driver ``i`` being the ``i``-th controlled vehicle to enter; one copy of the schedule
+        covers each block of ``DRIVER_BLOCK`` drivers (a fraction or "all" applies per block,
+        indices count from the first driver).
     seed : int, default 0
         Seed of the parameter draws and of the schedule.
     speed_mode : int, optional
@@ -304,8 +308,8 @@ class SumoSimulation:
     """
 
     def __init__(self, args: Sequence[str], controls: Mapping[str, Control] | Sequence[Control]
-                 | None = None, distraction: Any = None, max_drivers: int = 100_000,
-                 seed: int = 0, speed_mode: int | None = None, lookahead: float = 250.0,
+                 | None = None, distraction: Any = None, seed: int = 0,
+                 speed_mode: int | None = None, lookahead: float = 250.0,
                  exact_stop: bool = True, record: bool = False, backend: str = "libsumo") -> None:
         if controls is None:
             controls = {}
@@ -314,13 +318,13 @@ class SumoSimulation:
         self.controls: dict[str, Control] = dict(controls)
         self.schedule: DistractionSchedule | None = None
         self.rng = np.random.default_rng(seed)
+        self.seed = int(seed)
+        self._blocks: dict[int, DistractionSchedule] = {}
         if distraction is not None:
             sched = make_schedule(distraction)
             if sched.switches:
                 raise ValueError("distraction: only 'additive' mode is supported under SUMO")
-            sched.reset(max_drivers, np.random.default_rng(seed + 1))
             self.schedule = sched
-        self.max_drivers = int(max_drivers)
         self.speed_mode = speed_mode
         self.lookahead = float(lookahead)
         self.exact_stop = bool(exact_stop)
@@ -419,6 +423,31 @@ class SumoSimulation:
         self.controlled = [v for v in self.controlled if v not in gone]
 
     # -- stepping -----------------------------------------------------------------------------
+    def _block(self, b: int) -> DistractionSchedule:
+        """The schedule of drivers ``b * DRIVER_BLOCK`` .. ``(b + 1) * DRIVER_BLOCK - 1``."""
+        sched = self._blocks.get(b)
+        if sched is None:
+            sched = copy.deepcopy(self.schedule)
+            drivers = sched.drivers
+            if not isinstance(drivers, (str, float, np.floating)):  # indices: this block's
+                lo = b * DRIVER_BLOCK
+                sched.drivers = [int(i) - lo for i in drivers
+                                 if lo <= int(i) < lo + DRIVER_BLOCK]
+            sched.reset(DRIVER_BLOCK, np.random.default_rng([self.seed, 1, b]))
+            self._blocks[b] = sched
+        return sched
+
+    def _demand(self, slot: np.ndarray) -> np.ndarray:
+        """Secondary-task demand at t_k of the drivers in ``slot``."""
+        dem = np.zeros(slot.shape[0])
+        block = slot // DRIVER_BLOCK
+        for b in np.unique(block).tolist():
+            m = block == b
+            dem[m] = self._block(b).demand(self.time)[slot[m] - b * DRIVER_BLOCK]
+        for b in [b for b in self._blocks if b < block.min()]:
+            del self._blocks[b]  # every driver of it has left
+        return dem
+
     def _read_subscribed(self, res: Mapping[str, Mapping[int, Any]]
                          ) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
         """Controlled ids, speeds, gaps and leader speeds from the subscription results."""
@@ -486,8 +515,7 @@ class SumoSimulation:
                 known = ~np.isnan(cmd)
                 self.metrics.commanded += int(known.sum())
                 self.metrics.clipped += int(np.sum(np.abs(cmd[known] - v[known]) > 1e-9))
-            dem = (self.schedule.demand(self.time)[slot] if self.schedule is not None
-                   else np.zeros(n))
+            dem = self._demand(slot) if self.schedule is not None else np.zeros(n)
             acc = np.empty(n)
             reg = np.empty(n, dtype=np.int64)
             tsat = np.empty(n)
