@@ -49,8 +49,8 @@ def configure_sumo(parser: argparse.ArgumentParser) -> None:
                         help="distraction schedule type (fixed, stochastic) with its defaults")
     parser.add_argument("--seed", type=int, default=0, help="seed of the parameter draws")
     parser.add_argument("--fcd", help="write one CSV row per vehicle and step here")
-    parser.add_argument("--out", help="write summary.json (and the FCD if --fcd is a bare "
-                                      "file name) into this folder")
+    parser.add_argument("--out", help="write summary.json and time_space.png (and the FCD if "
+                                      "--fcd is a bare file name) into this folder")
 
 
 def _fail(msg: str) -> int:
@@ -103,6 +103,28 @@ class _FcdWriter:
         self.fh.close()
 
 
+def _time_space(path: Path, points: list[tuple[Any, Any, Any]]) -> None:
+    """Time-space diagram: each vehicle's position along its route (m) over time (s), coloured
+    by speed (m/s), one sample per vehicle and second."""
+    import matplotlib
+    import numpy as np
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = np.concatenate([p[0] for p in points])
+    x = np.concatenate([p[1] for p in points])
+    v = np.concatenate([p[2] for p in points])
+    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=120)
+    sc = ax.scatter(t, x, c=v, s=1.0, cmap="viridis", linewidths=0, rasterized=True)
+    fig.colorbar(sc, ax=ax, label="speed (m/s)")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("position along the route (m)")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
 def run_sumo(args: argparse.Namespace) -> int:
     """Run ``idmts sumo``.
 
@@ -117,6 +139,8 @@ def run_sumo(args: argparse.Namespace) -> int:
         0 on success; 2 for a missing or malformed file, an unknown vehicle type or bad
         parameters (one line on stderr naming it).
     """
+    import numpy as np
+
     try:
         import libsumo  # noqa: F401
     except ImportError:
@@ -163,8 +187,18 @@ def run_sumo(args: argparse.Namespace) -> int:
         if out is not None and fpath.parent == Path("."):
             fpath = out / fpath
         fcd = _FcdWriter(fpath)
+    ts_points: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    every = max(1, int(round(1.0 / args.step_length)))  # one sample per second
+
+    def on_frame(frame: dict[str, Any]) -> None:
+        if fcd is not None:
+            fcd(frame)
+        if out is not None and len(frame["id"]) and int(round(frame["t"] / args.step_length)
+                                                        ) % every == 0:
+            ts_points.append((np.full(len(frame["id"]), frame["t"]), frame["x"], frame["v"]))
+
     try:
-        summary = sim.run(args.end, fcd=fcd)
+        summary = sim.run(args.end, fcd=on_frame)
     finally:
         sim.close()
         if fcd is not None:
@@ -180,6 +214,8 @@ def run_sumo(args: argparse.Namespace) -> int:
                   else f"{k:>13}: {summary[k]}")
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
+        if ts_points:
+            _time_space(out / "time_space.png", ts_points)
         (out / "summary.json").write_text(json.dumps(
             {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
              for k, v in summary.items()}, indent=2) + "\n")
