@@ -9,7 +9,7 @@ and once more as IDM with the native run's parameters (the same traffic, so the 
 the coupling alone). Each run warms up (the road fills), then times ``--measure`` simulated
 seconds; prints microseconds per vehicle-step and the ratio to native.
 
-    python benchmarks/bench_sumo.py [--warmup 250] [--measure 200] [--repeats 2]
+    python benchmarks/bench_sumo.py [--warmup 250] [--measure 100] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -63,8 +63,8 @@ def run(folder: Path, control: str | None, warmup: float, measure: float) -> tup
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--warmup", type=float, default=250.0, help="simulated seconds (s)")
-    ap.add_argument("--measure", type=float, default=200.0, help="simulated seconds (s)")
-    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--measure", type=float, default=100.0, help="simulated seconds (s)")
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     from importlib.metadata import version
 
