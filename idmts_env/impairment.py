@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -455,23 +455,6 @@ class PerceptionPlan:
         return pin, self.off_road.copy(), xi
 
 
-def scaled(impairment: Impairment, factor: float) -> Impairment:
-    """An impairment with its reaction delay scaled, e.g. for an older driver population.
-
-    Parameters
-    ----------
-    impairment : Impairment
-        The task's impairment.
-    factor : float
-        Factor on the reaction delay (dimensionless), >= 0.
-
-    Returns
-    -------
-    Impairment
-    """
-    return replace(impairment, reaction_delay=impairment.reaction_delay * float(factor))
-
-
 __all__ = ["COGNITIVE", "DEFAULT_REACTION_DELAY", "MAX_REACTION_DELAY", "TASK_IMPAIRMENTS",
            "VISUAL_MANUAL", "GlanceModel", "Impairment", "PerceptionNoise", "PerceptionPlan",
-           "TaskImpairments", "impairment_from_config", "make_impairment", "scaled"]
+           "TaskImpairments", "impairment_from_config", "make_impairment"]
