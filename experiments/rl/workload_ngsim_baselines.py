@@ -11,40 +11,16 @@ Run: ``python experiments/rl/workload_ngsim_baselines.py [--seeds 20] [--duratio
 from __future__ import annotations
 
 import argparse
-import math
 import time
 from collections.abc import Sequence
 
 import numpy as np
-from scipy import stats
 
 from idmts_env.envs.ngsim_workload import NGSIMWorkloadEnv, run_episode
+from idmts_env.rl.stats import t_interval
 
 COLUMNS = ("split", "policy", "return (95 % CI)", "delivered / ep", "TET / ep (s)",
            "collisions / ep")
-
-
-def t_interval(x: Sequence[float], level: float = 0.95) -> tuple[float, float]:
-    """Mean and half-width of the two-sided Student-t interval of the mean.
-
-    Parameters
-    ----------
-    x : sequence of float
-        One value per seed.
-    level : float, default 0.95
-        Coverage (dimensionless).
-
-    Returns
-    -------
-    tuple of float
-        Mean and half-width (units of ``x``); the half-width is nan for fewer than two
-        values.
-    """
-    a = np.asarray(x, float)
-    if a.size < 2:
-        return float(a.mean()), math.nan
-    half = stats.t.ppf(0.5 + level / 2.0, a.size - 1) * a.std(ddof=1) / math.sqrt(a.size)
-    return float(a.mean()), float(half)
 
 
 def evaluate(split: str, seeds: int, duration: float) -> list[dict[str, float | str]]:

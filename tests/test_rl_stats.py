@@ -1,0 +1,35 @@
+"""Seed intervals of the RL experiments (idmts_env.rl.stats)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from idmts_env.rl.stats import format_interval, t_interval
+
+
+def test_t_interval_matches_the_printed_t_quantile():
+    # x = 1, 2, 3: mean 2, sd 1; t_{0.975, 2} = 4.302653 (statistical tables)
+    mean, half = t_interval([1.0, 2.0, 3.0])
+    assert mean == 2.0
+    assert half == pytest.approx(4.302653 / math.sqrt(3.0), rel=1e-6)
+
+
+def test_t_interval_covers_the_mean_at_its_level():
+    rng = np.random.default_rng(0)
+    hits = 0
+    for _ in range(2000):
+        m, h = t_interval(rng.normal(1.0, 2.0, 5), 0.9)
+        hits += abs(m - 1.0) <= h
+    assert 0.88 <= hits / 2000 <= 0.92
+
+
+def test_degenerate_inputs_and_format():
+    assert math.isnan(t_interval([4.0])[1])
+    assert all(math.isnan(v) for v in t_interval([]))
+    assert t_interval([1.0, math.nan, 3.0])[0] == 2.0
+    assert format_interval([1.0, 2.0, 3.0]) == "2.00 ± 2.48"
+    assert format_interval([5.0], digits=1) == "5.0"
+    assert format_interval([]) == "n/a"
+    with pytest.raises(ValueError, match="level"):
+        t_interval([1.0, 2.0], level=1.5)
