@@ -139,7 +139,8 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--profile-finish", type=int, default=d["profile_finish"],
                         help="then lockstep BFGS evaluations per profile point (%(default)s)")
     parser.add_argument("--gamma", default=d["gamma"], choices=GAMMA_MODES,
-                        help="IDMTS gamma in {1..gamma-max} or in [1, gamma-max]")
+                        help="IDMTS gamma in {1..gamma-max}, in [1, gamma-max], or fixed: "
+                             "held at --gamma-max (the nested variant, e.g. --gamma-max 3)")
     parser.add_argument("--gamma-max", type=float, default=d["gamma_max"],
                         help="upper bound of gamma (Table 2: 4)")
     parser.add_argument("--pairs", default=None,
@@ -250,6 +251,9 @@ def _check_args(args: argparse.Namespace) -> None:
         raise ValueError("--chunk-size must be >= 1 and --workers >= 0")
     if args.gamma_max < 1:
         raise ValueError("--gamma-max must be >= 1")
+    if args.gamma == "fixed" and args.uncertainty != "none":
+        raise ValueError("--gamma fixed: --uncertainty is not available (the intervals "
+                         "profile gamma over its categories); leave --uncertainty out")
 
 
 def _settings(args: argparse.Namespace) -> CalibrationSettings:

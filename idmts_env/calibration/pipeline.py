@@ -258,19 +258,23 @@ def calibrate(batch: PairBatch, model: str, settings: CalibrationSettings | None
     Raises
     ------
     ValueError
-        For a gamma mode not in ``GAMMA_MODES``.
+        For a gamma mode not in ``GAMMA_MODES``. With ``gamma="fixed"`` IDMTS's gamma is held
+        at ``gamma_max``.
     """
     s = settings or CalibrationSettings()
     if s.gamma not in GAMMA_MODES:
-        raise ValueError(f"gamma must be 'categorical' or 'continuous', got {s.gamma!r}")
+        raise ValueError(f"gamma must be one of {', '.join(GAMMA_MODES)}, got {s.gamma!r}")
     fields = model_fields(model)
     P = len(batch)
     kcal = split_index(batch.n, s.cal_fraction)
     obj = GapObjective(model, batch, 0, kcal)
-    integer = np.array([f == "gamma" and s.gamma == "categorical" for f in fields])
+    integer = np.array([f == "gamma" and s.gamma != "continuous" for f in fields])
+    bounds = bounds_for(model, s.gamma_max)
+    if s.gamma == "fixed" and "gamma" in fields:      # the nested variant: gamma not searched
+        bounds[fields.index("gamma")] = s.gamma_max
     seeds = pair_seeds(s.seed, batch.pair_id, model)
     pattern = s.polish_method == "pattern"     # kicks and the finish belong to it
-    res = minimize(obj, bounds_for(model, s.gamma_max), method=s.method, n_pop=s.pop,
+    res = minimize(obj, bounds, method=s.method, n_pop=s.pop,
                    n_iter=s.iters, seed=seeds,
                    integer=integer, batch=P, polish_method=s.polish_method,
                    polish_maxfev=s.polish_maxfev, polish_starts=s.polish_starts,

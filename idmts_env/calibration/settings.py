@@ -10,8 +10,10 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
-GAMMA_MODES: tuple[str, ...] = ("categorical", "continuous")
-"""How IDMTS's gamma is searched: in {1, ..., gamma_max} (the paper) or in [1, gamma_max]."""
+GAMMA_MODES: tuple[str, ...] = ("categorical", "continuous", "fixed")
+"""How IDMTS's gamma is searched: in {1, ..., gamma_max} (the paper), in [1, gamma_max], or
+held at gamma_max (``fixed``: the nested variant with gamma not calibrated, e.g. 3 as the paper
+suggests, six free parameters)."""
 
 
 @dataclass(frozen=True)
@@ -35,7 +37,8 @@ class CalibrationSettings:
     gamma : str
         One of ``GAMMA_MODES``.
     gamma_max : float
-        Upper bound of gamma (dimensionless; Table 2: 4).
+        Upper bound of gamma (dimensionless; Table 2: 4); with ``gamma="fixed"`` the value
+        gamma is held at.
     cal_fraction : float
         Share of each pair's samples used for calibration, the rest validates
         (dimensionless).
