@@ -76,6 +76,7 @@ def read_fig1(d: dict[str, Any], tab: dict[str, Any]) -> str:
     e8, e2 = r8["equilibrium"], r2["equilibrium"]
     q = d["demand_value"]
     on = tab["bar_onset_demand"]
+    slow = adaptation_table(v=5.0, driver=d["driver"])["bar_onset_demand"]
     gaps = tab["gap"]
     p = d["driver"]
     return (
@@ -99,8 +100,11 @@ def read_fig1(d: dict[str, Any], tab: dict[str, Any]) -> str:
         f"paper's Fig. 1b reading (\"the risk-taker does not adapt\") holds only for small "
         f"demand; in closed form BAR takes over for δ 0.2 as soon as the demand exceeds "
         f"{on[1]:.4f}, and the gap grows by {gaps[1, 1] - gaps[1, 0]:.1f} m at demand 0.05 vs "
-        f"{gaps[0, 1] - gaps[0, 0]:.1f} m for δ 0.8: with additive demand the risk-taker's "
-        f"adaptation is small, never absent. The dashed lines switch to a distracted parameter "
+        f"{gaps[0, 1] - gaps[0, 0]:.1f} m for δ 0.8. That onset depends on speed (it is "
+        f"(1-δ)^(1/γ) - vT/(s0 + vT), the BAR ratio minus the CFR one): "
+        f"{slow[1]:.2f} at 5 m/s against {on[1]:.4f} at {tab['v']:g} m/s, so with additive "
+        f"demand the risk-taker's adaptation is small at speed and absent in slow traffic "
+        f"below a demand of about {slow[1]:.2f}. The dashed lines switch to a distracted parameter "
         f"set instead (the paper's approach of calibrating normal and distracted driving "
         f"separately): a, b, s0, v0, T scaled by the Table 4 / Table 3 IDMTS means ("
         + ", ".join(f"{k} x{v:.3f}" for k, v in d["ratios"].items())
