@@ -1,17 +1,5 @@
-"""What the benchmark scripts print about the machine they ran on."""
+"""What the benchmark scripts print about the machine they ran on (``idmts_env.provenance``)."""
 
-from __future__ import annotations
+from idmts_env.provenance import cpu_name, machine_line, versions
 
-import platform
-from pathlib import Path
-
-
-def cpu_name() -> str:
-    """The processor's model name (``/proc/cpuinfo``), else ``platform.processor()``."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine() or "unknown CPU"
+__all__ = ["cpu_name", "machine_line", "versions"]

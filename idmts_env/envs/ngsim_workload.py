@@ -1484,11 +1484,16 @@ class ForesightOracle:
 class NGSIMWorkloadVectorEnv(VectorEnv):
     """``num_envs`` copies of ``idmts/workload-v0`` advanced in one compiled call per step.
 
-    Autoreset is Gymnasium's next-step mode (``AutoresetMode.NEXT_STEP``): the step after an
-    environment terminates or truncates ignores its action and resets it, returning the reset
-    observation, reward 0 and terminated = truncated = False (``info["_reset"]`` marks it).
+    Autoreset follows Gymnasium's ``AutoresetMode``. In next-step mode (the default) the step
+    after an environment terminates or truncates ignores its action and resets it, returning
+    the reset observation, reward 0 and terminated = truncated = False (``info["_reset"]``
+    marks it). In same-step mode (``autoreset_mode="same_step"``, what Stable-Baselines3's
+    vectorised environments expect; ``idmts_env.rl.vec_env.SB3VecEnv``) an environment that
+    ends is reset within the same step: the step returns its reward and termination flags with
+    the reset observation, and its last observation and infos go to ``info["final_obs"]``
+    and ``info["final_info"]`` (masked by ``info["_final_obs"]``, ``info["_final_info"]``).
     Environment i reset with seed s + i (``reset(seed=s)``) follows exactly the single
-    environment reset with seed s + i, episode after episode.
+    environment reset with seed s + i, episode after episode, in either mode.
 
     Parameters
     ----------
@@ -1496,15 +1501,28 @@ class NGSIMWorkloadVectorEnv(VectorEnv):
         Number of environments.
     config : Mapping or None
         Configuration (as ``NGSIMWorkloadEnv``).
+    autoreset_mode : AutoresetMode or str, default "next_step"
+        ``"next_step"`` or ``"same_step"`` (above).
     **kwargs : Any
         More configuration keys; ``max_episode_steps`` and ``render_mode`` (None) are
         accepted for ``gym.make_vec``.
     """
 
     metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    _MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
 
     def __init__(self, num_envs: int = 1, config: Mapping[str, Any] | None = None,
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
                  **kwargs: Any) -> None:
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            mode = None
+        if mode not in self._MODES:
+            raise ValueError(f"autoreset_mode must be 'next_step' or 'same_step', got "
+                             f"{autoreset_mode!r}")
+        self.autoreset_mode = mode
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
         kwargs = dict(kwargs)
         kwargs.pop("max_episode_steps", None)
         if kwargs.pop("render_mode", None) is not None:
@@ -1609,8 +1627,25 @@ class NGSIMWorkloadVectorEnv(VectorEnv):
         if np.any((self._actions != 0) & (self._actions != 1)):
             raise ValueError("actions must be 0 (hold) or 1 (deliver)")
         b = self._b
-        b.step(self._actions, True)
-        return (b.obs.copy(), b.rew.copy(), b.term.copy(), b.trunc.copy(), self._infos(True))
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            b.step(self._actions, True)
+            return (b.obs.copy(), b.rew.copy(), b.term.copy(), b.trunc.copy(),
+                    self._infos(True))
+        b.step(self._actions, False)
+        out = (b.rew.copy(), b.term.copy(), b.trunc.copy())
+        done = out[1] | out[2]
+        if not done.any():
+            return (b.obs.copy(), *out, self._infos(True))
+        final_obs = np.empty(self.num_envs, object)
+        final_obs[:] = None
+        for e in np.flatnonzero(done):
+            final_obs[e] = b.obs[e].copy()
+        final_info = self._infos(True)
+        b.reset(done)
+        infos = self._infos(True)
+        infos.update({"final_obs": final_obs, "_final_obs": done, "final_info": final_info,
+                      "_final_info": done})
+        return (b.obs.copy(), *out, infos)
 
     def _infos(self, stepped: bool) -> dict[str, Any]:
         b = self._b

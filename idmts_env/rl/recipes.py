@@ -9,7 +9,7 @@ Layout of ``configs/agents/<name>.yaml``::
     env: idmts/platoon-v0        # a registered id
     env_config: {duration: 300}  # passed as gym.make(env, config=env_config)
     n_envs: 4
-    vec_env: auto                # auto (subproc if n_envs > 1) | subproc | dummy
+    vec_env: auto                # auto (subproc if n_envs > 1) | subproc | dummy | native
     seed: 0
     total_timesteps: 200000      # the budget (env steps over all envs)
     policy: MlpPolicy
@@ -38,6 +38,11 @@ from ..paths import config_path
 ALGOS: tuple[str, ...] = ("ppo", "sac", "dqn")
 """Supported Stable-Baselines3 algorithms."""
 
+VEC_ENVS: tuple[str, ...] = ("auto", "subproc", "dummy", "native")
+"""How a recipe's copies run: ``auto`` (subprocesses when more than one), ``subproc``,
+``dummy`` (one process) or ``native`` (the env's own compiled vector env,
+``idmts_env.rl.vec_env``)."""
+
 OFF_POLICY: tuple[str, ...] = ("sac", "dqn")
 """Algorithms with a replay buffer (saved with checkpoints, reloaded on resume)."""
 
@@ -56,6 +61,7 @@ ENV_ALIASES: dict[str, str] = {
     "platoon": "idmts/platoon-v0",
     "highway": "idmts/highway-v0",
     "distraction": "idmts/distraction-v0",
+    "workload": "idmts/workload-v0",
 }
 
 
@@ -252,8 +258,8 @@ class Recipe:
                 raise ValueError(f"{where}: {key!r} must be an integer >= {low}, got {val!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):
             raise ValueError(f"{where}: 'seed' must be an integer, got {self.seed!r}")
-        if self.vec_env not in ("auto", "subproc", "dummy"):
-            raise ValueError(f"{where}: 'vec_env' must be auto, subproc or dummy, got "
+        if self.vec_env not in VEC_ENVS:
+            raise ValueError(f"{where}: 'vec_env' must be one of {', '.join(VEC_ENVS)}, got "
                              f"{self.vec_env!r}")
         accepted = set(inspect.signature(cls.__init__).parameters) - {"self", *_RESERVED}
         bad = sorted(set(self.hyperparams) - accepted)

@@ -66,8 +66,9 @@ def make_env(recipe: Recipe, n_envs: int | None = None, seed: int | None = None,
     seed : int or None
         Seed (None: the recipe's).
     vec_env : str or None
-        ``auto`` (SubprocVecEnv when more than one env runs), ``subproc`` or ``dummy``
-        (None: the recipe's).
+        ``auto`` (SubprocVecEnv when more than one env runs), ``subproc``, ``dummy`` or
+        ``native`` (the env's compiled vector env, ``idmts_env.rl.vec_env``; None: the
+        recipe's).
 
     Returns
     -------
@@ -79,12 +80,17 @@ def make_env(recipe: Recipe, n_envs: int | None = None, seed: int | None = None,
 
     n = recipe.n_envs if n_envs is None else n_envs
     kind = vec_env or recipe.vec_env
+    seed = recipe.seed if seed is None else seed
+    if kind == "native":
+        from .vec_env import make_native_vec_env
+
+        return make_native_vec_env(recipe.env, n, seed, dict(recipe.env_config or {}))
     if kind == "auto":
         kind = "subproc" if n > 1 else "dummy"
     cls = SubprocVecEnv if kind == "subproc" else DummyVecEnv
     kwargs = {"config": dict(recipe.env_config)} if recipe.env_config else {}
-    return make_vec_env(gym_id(recipe.env), n_envs=n, seed=recipe.seed if seed is None else seed,
-                        vec_env_cls=cls, env_kwargs=kwargs)
+    return make_vec_env(gym_id(recipe.env), n_envs=n, seed=seed, vec_env_cls=cls,
+                        env_kwargs=kwargs)
 
 
 def progress_bar_available() -> bool:
