@@ -1,7 +1,8 @@
 """The ``idmts`` command line: calibrate, data, train, evaluate, figures, simulate.
 
 Each command lives beside the code it drives; a command module provides
-``configure_<name>(parser)`` and ``run_<name>(args) -> int`` and keeps heavy imports inside
+``configure_<name>(parser)`` and ``run_<name>(args) -> int`` (a ``-`` in the name read as
+``_``) and keeps heavy imports inside
 ``run_<name>`` so that ``idmts --help`` stays fast.
 """
 
@@ -24,6 +25,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("idmts_env.cli", "simulate one driver behind a braking leader (built-in demo)"),
     "sumo": ("idmts_env.sumo.command",
              "drive SUMO vehicle types with IDM / IDM+ / IDMTS through libsumo"),
+    "sumo-sweep": ("idmts_env.sumo.sweep_command",
+                   "sweep SUMO runs over seeds, control sets and demand scales (local or Dask)"),
 }
 
 
@@ -91,7 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="idmts", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
-        configure = getattr(importlib.import_module(module), f"configure_{name}")
+        configure = getattr(importlib.import_module(module),
+                            f"configure_{name.replace('-', '_')}")
         p = sub.add_parser(name, help=help_text, description=help_text)
         configure(p)
         p.set_defaults(_module=module, _name=name)
@@ -112,7 +116,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         Exit status: 0 on success, 2 on bad input.
     """
     args = build_parser().parse_args(argv)
-    run = getattr(importlib.import_module(args._module), f"run_{args._name}")
+    run = getattr(importlib.import_module(args._module),
+                  f"run_{args._name.replace('-', '_')}")
     try:
         return int(run(args) or 0)
     except BrokenPipeError:  # output piped into a reader that stopped early (e.g. head)
