@@ -249,7 +249,8 @@ def parameter_space(model: str, fixed: Mapping[str, float] | None = None,
     bounds : mapping of str to (float, float) or None
         Bounds replacing the calibration's for some varied parameters (SI).
     settings : CalibrationSettings or None
-        Gives gamma_max and the gamma mode (None: the defaults).
+        Gives gamma_max and the gamma mode (None: the defaults); with ``gamma="fixed"``
+        gamma is held at gamma_max unless ``fixed`` sets it.
 
     Returns
     -------
@@ -265,6 +266,8 @@ def parameter_space(model: str, fixed: Mapping[str, float] | None = None,
     s = settings or CalibrationSettings()
     fields = model_fields(model)
     fixed, bounds = dict(fixed or {}), dict(bounds or {})
+    if s.gamma == "fixed" and "gamma" in fields and "gamma" not in fixed:
+        fixed["gamma"] = s.gamma_max            # the nested variant: gamma not calibrated
     for kind, d in (("fixed", fixed), ("bounded", bounds)):
         bad = [k for k in d if k not in fields]
         if bad:
