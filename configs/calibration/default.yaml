@@ -15,10 +15,14 @@ polish_maxfev: 800        # objective evaluations per polish start
 polish_kicks: 2           # pattern: restart rounds around each pair's best (8 starts each)
 kick_size: 0.3            # pattern: restart draws, share of each bound's width
 polish_finish: 300        # pattern: final L-BFGS-B evaluations on each pair's best point
-uncertainty: none         # none | profile (90 % profile-likelihood intervals, intervals.csv)
+uncertainty: none         # none | profile (90 % profile intervals, intervals.csv) | mcmc
 profile_points: 21        # profile grid points per continuous parameter across its bounds
 profile_maxfev: 150       # pattern-search evaluations per profile point's re-optimisation
 profile_finish: 300       # then lockstep BFGS evaluations per profile point
+mcmc_walkers: 32          # mcmc: ensemble walkers per pair (even, >= 2 x parameters)
+mcmc_steps: 3000          # mcmc: steps per walker, burn-in included
+mcmc_burn: 1000           # mcmc: first steps discarded
+mcmc_thin: 10             # mcmc: every 10th step after burn-in stored in posterior_<model>.npz
 gamma: categorical        # categorical {1..gamma_max} (paper) | continuous [1, gamma_max]
 gamma_max: 4.0
 cal_fraction: 0.7         # first 70 % of each pair calibrates, last 30 % validates
@@ -26,3 +30,4 @@ chunk_size: 8             # pairs per chunk (written as soon as it is done)
 workers: 1
 filter: auto              # auto | paper | all
 out: idmts-calibration
+population_from: point    # population_<model>.yaml from point (calibrated sets) | posterior (mcmc draws)

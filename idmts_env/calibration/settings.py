@@ -61,7 +61,8 @@ class CalibrationSettings:
         Pattern polish: evaluations of the final lockstep BFGS (dimensionless; 0: none).
     uncertainty : str
         One of ``idmts_env.calibration.uncertainty.UNCERTAINTY_METHODS``: ``"profile"`` adds
-        90 % profile-likelihood intervals (``intervals.csv``).
+        90 % profile-likelihood intervals (``intervals.csv``), ``"mcmc"`` posterior draws
+        (``idmts_env.calibration.posterior``).
     profile_points : int
         Profile grid points per continuous parameter, across its bounds (dimensionless).
     profile_maxfev : int
@@ -69,6 +70,16 @@ class CalibrationSettings:
     profile_finish : int
         Evaluations of the lockstep BFGS that ends each profile point's re-optimisation
         (dimensionless).
+    mcmc_walkers : int
+        ``uncertainty="mcmc"``: ensemble walkers per pair (even, >= 2 x the parameters;
+        dimensionless).
+    mcmc_steps : int
+        Steps of every walker, burn-in included (dimensionless).
+    mcmc_burn : int
+        First steps discarded (dimensionless, < ``mcmc_steps``).
+    mcmc_thin : int
+        Every ``mcmc_thin``-th step after burn-in is stored in ``posterior_<model>.npz``; the
+        diagnostics use every step (dimensionless).
     """
 
     pop: int = 200
@@ -90,6 +101,10 @@ class CalibrationSettings:
     profile_points: int = 21
     profile_maxfev: int = 150
     profile_finish: int = 300
+    mcmc_walkers: int = 32
+    mcmc_steps: int = 3000
+    mcmc_burn: int = 1000
+    mcmc_thin: int = 10
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a plain mapping (stored in ``run.json``, sent to workers).
@@ -103,9 +118,11 @@ class CalibrationSettings:
 
 
 RUN_DEFAULTS: dict[str, Any] = {"models": "idm+,idmts", "chunk_size": 8, "workers": 1,
-                                "filter": "auto", "out": "idmts-calibration"}
+                                "filter": "auto", "out": "idmts-calibration",
+                                "population_from": "point"}
 """Defaults of ``idmts calibrate`` beyond the settings: models, pairs per chunk, worker
-processes, pair selection and output folder."""
+processes, pair selection, output folder and what ``population_<model>.yaml`` is built from
+(``point``: the calibrated parameter sets; ``posterior``: posterior draws)."""
 
 
 def default_options() -> dict[str, Any]:
