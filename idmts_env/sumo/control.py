@@ -5,9 +5,11 @@ Each step (``SumoSimulation.step``):
 1. vehicles that entered get subscribed (speed, odometer, acceleration, lane, leader); those of
    a controlled type get a driver (``DriverParams`` from a population or fixed parameters);
    those that left are dropped;
-2. the controlled vehicles' gaps, speeds and leader speeds at t_k come from the batched
-   subscription results, and ONE compiled call (a numba loop over the vehicles calling
-   ``idmts_env.models.law``) gives every acceleration, regime and task saturation;
+2. the controlled vehicles' speeds and leaders at t_k come from direct libsumo calls (the
+   subscription results when recording), and ONE compiled call (``couple_step``, a numba loop
+   over the vehicles) assembles gaps and leader speeds, lets impaired drivers perceive their
+   stimulus (``idmts_env.sim.perception.perceive``) and calls ``idmts_env.models.law`` for
+   every acceleration, regime and task saturation;
 3. the speeds at t_k+1, v + acc dt (the package's ballistic scheme), go back with
    ``vehicle.setSpeed``; with ``--step-method.ballistic`` SUMO then moves each vehicle by
    (v + v_new) dt / 2 = v dt + acc dt^2 / 2, which is ``idmts_env.sim.integrator.ballistic``.
@@ -25,6 +27,8 @@ from __future__ import annotations
 
 import copy
 import math
+import time as _time
+from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from itertools import repeat
@@ -35,6 +39,7 @@ import numba as nb
 import numpy as np
 
 from ..distraction import DistractionSchedule, make_schedule
+from ..impairment import PerceptionPlan, TaskImpairments, impairment_from_config
 from ..models.laws import (
     MODEL_NAMES,
     REGIME_NAMES,
@@ -45,12 +50,16 @@ from ..models.laws import (
 )
 from ..models.params import FIELDS, DriverParams
 from ..population import DriverPopulation, check_population, load_population
+from ..sim.perception import history_length, perceive
 
 HARD_BRAKING = -3.0
+"""Acceleration (m/s2) below which a vehicle's braking counts as a hard-braking event."""
 DRIVER_BLOCK = 256
 """Drivers per distraction schedule: driver ``i`` (the ``i``-th controlled vehicle to enter)
 belongs to schedule ``i // DRIVER_BLOCK``, drawn when its first driver enters."""
-"""Acceleration (m/s2) below which a vehicle's braking counts as a hard-braking event."""
+PERCEPTION_STREAM = 2
+"""Driver ``i``'s glance durations and perception errors come from
+``numpy.random.default_rng([seed, PERCEPTION_STREAM, i])`` (the schedules use stream 1)."""
 
 
 @dataclass(frozen=True)
@@ -68,12 +77,18 @@ class Control:
     population : str, Path or DriverPopulation, optional
         Population each vehicle's parameters are drawn from (exactly one of ``params`` and
         ``population``).
+    impairment : optional
+        How the distraction schedule's tasks impair these drivers while they last (any value
+        ``idmts_env.impairment.impairment_from_config`` reads: ``"default"`` for
+        ``TASK_IMPAIRMENTS``, a task kind, a mapping); None: the simulation's ``impairment``,
+        else the population's, else none; False: none.
     """
 
     vtype: str
     model: str
     params: DriverParams | None = None
     population: str | Path | DriverPopulation | None = None
+    impairment: Any = None
 
     def __post_init__(self) -> None:
         name = model_name(self.model)  # raises on an unknown model, naming it
@@ -86,6 +101,33 @@ class Control:
             object.__setattr__(self, "population", pop)
         elif any(np.ndim(getattr(self.params, f)) for f in FIELDS):
             raise ValueError(f"control {self.vtype!r}: params must have scalar fields")
+        if self.impairment is not None and self.impairment is not False:
+            object.__setattr__(self, "impairment", impairment_from_config(
+                self.impairment, f"control {self.vtype!r}: impairment"))
+
+    def task_impairments(self, default: TaskImpairments | None = None
+                         ) -> TaskImpairments | None:
+        """How tasks impair this type's drivers.
+
+        Parameters
+        ----------
+        default : TaskImpairments, optional
+            The simulation-wide impairment, used when the control sets none.
+
+        Returns
+        -------
+        TaskImpairments or None
+            None: the drivers perceive the true stimulus.
+        """
+        if self.impairment is False:
+            return None
+        if self.impairment is not None:
+            return self.impairment
+        if default is not None:
+            return default
+        if isinstance(self.population, DriverPopulation):
+            return self.population.impairment
+        return None
 
     def draw(self, rng: np.random.Generator) -> DriverParams:
         """Parameters of one new vehicle.
@@ -157,6 +199,25 @@ def parse_control(text: str) -> Control:
     return Control(vtype, model, population=source)
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _act(i, j, ps, pv, pdv, v, MODEL, A, B, S0, V0, TT, DL, GM, CAP, dem, dt,
+         acc, reg, ts, v_new, v_prev):  # pragma: no cover - compiled
+    """Law of vehicle ``i`` (driver slot ``j``) on the stimulus (ps, pv, pdv) it acts on, and its
+    speeds for SUMO from its true speed ``v`` (see ``control_step``)."""
+    a_i, r_i = law(MODEL[j], ps, pv, pdv, A[j], B[j], S0[j], V0[j], TT[j], DL[j], GM[j], dem[i],
+                   CAP[j])
+    acc[i] = a_i
+    reg[i] = r_i
+    ts[i] = task_saturation_scalar(max(ps, 1e-9), max(pv, 0.0), TT[j], dem[i], CAP[j])
+    vn = v + a_i * dt
+    if vn < 0.0:
+        v_new[i] = 0.0
+        v_prev[i] = v * v / (max(-a_i, 1e-12) * dt)
+    else:
+        v_new[i] = vn
+        v_prev[i] = v
+
+
 @nb.njit(cache=True, error_model="numpy")
 def control_step(slot, MODEL, A, B, S0, V0, TT, DL, GM, CAP, s, v, vl, dem, dt,
                  acc, reg, ts, v_new, v_prev):  # pragma: no cover - compiled
@@ -181,19 +242,67 @@ def control_step(slot, MODEL, A, B, S0, V0, TT, DL, GM, CAP, s, v, vl, dem, dt,
         one (v, or v^2 / (|acc| dt) for a vehicle that stops inside the step).
     """
     for i in range(slot.shape[0]):
-        j = slot[i]
-        a_i, r_i = law(MODEL[j], s[i], v[i], v[i] - vl[i], A[j], B[j], S0[j], V0[j], TT[j],
-                       DL[j], GM[j], dem[i], CAP[j])
-        acc[i] = a_i
-        reg[i] = r_i
-        ts[i] = task_saturation_scalar(max(s[i], 1e-9), max(v[i], 0.0), TT[j], dem[i], CAP[j])
-        vn = v[i] + a_i * dt
-        if vn < 0.0:
-            v_new[i] = 0.0
-            v_prev[i] = v[i] * v[i] / (max(-a_i, 1e-12) * dt)
+        _act(i, slot[i], s[i], v[i], v[i] - vl[i], v[i], MODEL, A, B, S0, V0, TT, DL, GM, CAP,
+             dem, dt, acc, reg, ts, v_new, v_prev)
+
+
+NO_LEADER = -2
+"""Leader index of a vehicle without a leader within the lookahead (``couple_step``)."""
+OTHER_LEADER = -1
+"""Leader index of a vehicle whose leader is not a controlled vehicle (``couple_step``)."""
+
+
+@nb.njit(cache=True, error_model="numpy")
+def couple_step(slot, li, dist, mg, vx, v, MODEL, A, B, S0, V0, TT, DL, GM, CAP, dem, dt,
+                prow, pk, pin, glance, xi, hist, mem,
+                s, vl, acc, reg, ts, v_new, v_prev):  # pragma: no cover - compiled
+    """``control_step`` from libsumo's raw leader answers, with impaired drivers (one call).
+
+    Parameters
+    ----------
+    slot : int64 array (n,)
+        Driver slot of each vehicle.
+    li : int64 array (n,)
+        Index of each vehicle's leader among the n (``OTHER_LEADER``: a vehicle SUMO drives,
+        whose speed is ``vx``; ``NO_LEADER``: none within the lookahead).
+    dist, mg : float64 arrays (n,)
+        ``vehicle.getLeader``'s distance (m) and the vehicle's ``minGap`` (m): the gap is their
+        sum.
+    vx : float64 array (n,)
+        Speed of a leader SUMO drives (m/s; read where ``li`` is ``OTHER_LEADER``).
+    v : float64 array (n,)
+        Speeds at t_k (m/s).
+    MODEL, A, B, S0, V0, TT, DL, GM, CAP, dem, dt
+        As in ``control_step``.
+    prow : int64 array (n,)
+        Perception row of each vehicle (-1: it perceives the true stimulus).
+    pk : int64 array
+        Steps recorded so far in each perception row (advanced here).
+    pin, glance, xi, hist, mem : arrays
+        Perception inputs of this step and perception state, by row
+        (``idmts_env.sim.perception.perceive``).
+    s, vl, acc, reg, ts, v_new, v_prev : arrays (n,)
+        Out: true gap (m; inf without a leader), leader speed (m/s), then as in
+        ``control_step`` (regime and task saturation of the perceived stimulus).
+    """
+    for i in range(slot.shape[0]):
+        l_i = li[i]
+        if l_i == NO_LEADER:
+            s_i = np.inf
+            vl_i = v[i]
         else:
-            v_new[i] = vn
-            v_prev[i] = v[i]
+            s_i = dist[i] + mg[i]
+            vl_i = v[l_i] if l_i >= 0 else vx[i]
+        s[i] = s_i
+        vl[i] = vl_i
+        r = prow[i]
+        if r >= 0:
+            ps, pv, pdv = perceive(r, pk[r], s_i, v[i], v[i] - vl_i, pin, glance, xi, hist, mem)
+            pk[r] += 1
+        else:
+            ps, pv, pdv = s_i, v[i], v[i] - vl_i
+        _act(i, slot[i], ps, pv, pdv, v[i], MODEL, A, B, S0, V0, TT, DL, GM, CAP, dem, dt,
+             acc, reg, ts, v_new, v_prev)
 
 
 def backend_module(backend: str = "libsumo") -> Any:
@@ -292,7 +401,7 @@ class SumoSimulation:
         covers each block of ``DRIVER_BLOCK`` drivers (a fraction or "all" applies per block,
         indices count from the first driver).
     seed : int, default 0
-        Seed of the parameter draws and of the schedule.
+        Seed of the parameter draws, of the schedule and of the impairments.
     speed_mode : int, optional
         SUMO speed mode of the controlled vehicles (``vehicle.setSpeedMode``); None keeps
         SUMO's (31: safe speed, accel, decel, right of way and red lights respected).
@@ -305,12 +414,25 @@ class SumoSimulation:
         Collect every vehicle's state after each step in ``frame`` (needed for FCD and the
         summary).
     backend : {"libsumo", "traci"}, default "libsumo"
+    impairment : optional
+        How the schedule's tasks impair the controlled drivers while they last
+        (``idmts_env.impairment.impairment_from_config``: ``"default"``, a task kind or a
+        mapping); a ``Control``'s own ``impairment`` overrides it, and without either a
+        population's ``impairment:`` applies. Each impaired driver perceives through
+        ``idmts_env.sim.perception.perceive`` (reaction delay, glances away, perception
+        errors) with its own generator (``PERCEPTION_STREAM``). Needs ``distraction``.
+
+    Attributes
+    ----------
+    sumo_seconds : float
+        Wall-clock time spent inside SUMO's ``simulationStep`` so far (s).
     """
 
     def __init__(self, args: Sequence[str], controls: Mapping[str, Control] | Sequence[Control]
                  | None = None, distraction: Any = None, seed: int = 0,
                  speed_mode: int | None = None, lookahead: float = 250.0,
-                 exact_stop: bool = True, record: bool = False, backend: str = "libsumo") -> None:
+                 exact_stop: bool = True, record: bool = False, backend: str = "libsumo",
+                 impairment: Any = None) -> None:
         if controls is None:
             controls = {}
         if not isinstance(controls, Mapping):
@@ -325,6 +447,17 @@ class SumoSimulation:
             if sched.switches:
                 raise ValueError("distraction: only 'additive' mode is supported under SUMO")
             self.schedule = sched
+        self.impairment = impairment_from_config(impairment, "impairment")
+        if self.schedule is None and (self.impairment is not None or any(
+                c.impairment not in (None, False) for c in self.controls.values())):
+            raise ValueError("impairment acts while a secondary task lasts: give a distraction "
+                             "schedule (distraction=..., --distraction)")
+        self._impair: dict[str, TaskImpairments | None] = {}
+        if self.schedule is not None:
+            for vt, c in self.controls.items():
+                timp = c.task_impairments(self.impairment)
+                self._impair[vt] = timp if timp is not None and (
+                    timp.other is not None or timp.by_task) else None
         self.speed_mode = speed_mode
         self.lookahead = float(lookahead)
         self.exact_stop = bool(exact_stop)
@@ -341,6 +474,7 @@ class SumoSimulation:
             get = self.ts.vehicle.getLeader
             self._get_leader = lambda vid, dist: get(vid, dist) or ("", -1.0)
         self._set_speed = getattr(raw, "vehicle_setSpeed", self.ts.vehicle.setSpeed)
+        self.sumo_seconds = 0.0
         self._check_types()
         n0 = 64
         self._P = {f: np.zeros(n0) for f in FIELDS}
@@ -353,6 +487,24 @@ class SumoSimulation:
         self.controlled: list[str] = []
         self._acc_prev: dict[str, float] = {}
         self._cmd: dict[str, float] = {}
+        # arrays aligned with ``controlled``, rebuilt when it changes
+        self._stale = True
+        self._ids: list[str] = []
+        self._pos: dict[str, int] = {}
+        self._slot = np.zeros(0, dtype=np.int64)
+        self._mg = np.zeros(0)
+        self._prow = np.zeros(0, dtype=np.int64)
+        # perception rows of the impaired drivers (reused after a driver leaves)
+        self._prow_of: dict[str, int] = {}
+        self._plans: dict[int, tuple[PerceptionPlan, TaskImpairments, int]] = {}
+        self._free_rows: list[int] = []
+        m = history_length(self.dt)
+        self._pk = np.zeros(0, dtype=np.int64)
+        self._pin = np.zeros((0, 4))
+        self._glance = np.zeros(0, dtype=np.bool_)
+        self._xi = np.zeros((0, 2))
+        self._hist = np.zeros((0, m, 3))
+        self._mem = np.zeros((0, 5))
         self.time = float(self.ts.simulation.getTime())
         self.last: dict[str, Any] = self._empty()
         self.frame: dict[str, Any] | None = None
@@ -379,7 +531,8 @@ class SumoSimulation:
     def _empty(self) -> dict[str, Any]:
         return {"id": [], "acc": np.zeros(0), "regime": np.zeros(0, dtype=np.int64),
                 "task_saturation": np.zeros(0), "demand": np.zeros(0), "gap": np.zeros(0),
-                "speed": np.zeros(0)}
+                "speed": np.zeros(0), "impaired": np.zeros(0, dtype=bool),
+                "glancing": np.zeros(0, dtype=bool)}
 
     def _new_driver(self, control: Control) -> int:
         j = self.n_drivers
@@ -394,19 +547,46 @@ class SumoSimulation:
         self.n_drivers += 1
         return j
 
+    def _new_row(self, vid: str, j: int, timp: TaskImpairments) -> None:
+        """A perception row (empty history) and generator for driver slot ``j``."""
+        if not self._free_rows:
+            r0 = self._pk.shape[0]
+            extra = max(16, r0)
+            self._pk = np.concatenate([self._pk, np.zeros(extra, np.int64)])
+            self._pin = np.concatenate([self._pin, np.zeros((extra, 4))])
+            self._glance = np.concatenate([self._glance, np.zeros(extra, np.bool_)])
+            self._xi = np.concatenate([self._xi, np.zeros((extra, 2))])
+            self._hist = np.concatenate([self._hist,
+                                         np.zeros((extra,) + self._hist.shape[1:])])
+            self._mem = np.concatenate([self._mem, np.zeros((extra, 5))])
+            self._free_rows = list(range(r0 + extra - 1, r0 - 1, -1))
+        r = self._free_rows.pop()
+        self._pk[r] = 0
+        self._hist[r] = 0.0
+        self._mem[r] = 0.0
+        self._prow_of[vid] = r
+        rng = np.random.default_rng([self.seed, PERCEPTION_STREAM, j])
+        self._plans[r] = (PerceptionPlan(1, rng), timp, j)
+
     def _enter(self, ids: Iterable[str]) -> None:
         veh = self.ts.vehicle
         lead = {self._tc.VAR_LEADER: self.lookahead}
         for vid in ids:
             vt = veh.getTypeID(vid)
+            self._known_types.add(vt)
             if self.record:
                 veh.subscribe(vid, self._vars, parameters=lead)
             self.vehicle_type[vid] = vt
             self.min_gap[vid] = veh.getMinGap(vid)
             self.x0[vid] = veh.getLanePosition(vid) - veh.getDistance(vid)
             if vt in self.controls:
-                self.driver[vid] = self._new_driver(self.controls[vt])
+                j = self._new_driver(self.controls[vt])
+                self.driver[vid] = j
                 self.controlled.append(vid)
+                self._stale = True
+                timp = self._impair.get(vt)
+                if timp is not None:
+                    self._new_row(vid, j, timp)
                 if self.speed_mode is not None:
                     veh.setSpeedMode(vid, int(self.speed_mode))
 
@@ -415,12 +595,29 @@ class SumoSimulation:
         if not gone:
             return
         for vid in gone:
-            self.driver.pop(vid, None)
+            if self.driver.pop(vid, None) is not None:
+                self._stale = True
             self.vehicle_type.pop(vid, None)
             self.min_gap.pop(vid, None)
             self.x0.pop(vid, None)
             self._acc_prev.pop(vid, None)
-        self.controlled = [v for v in self.controlled if v not in gone]
+            r = self._prow_of.pop(vid, None)
+            if r is not None:
+                del self._plans[r]
+                self._free_rows.append(r)
+        if self._stale:
+            self.controlled = [v for v in self.controlled if v not in gone]
+
+    def _refresh(self) -> None:
+        """Rebuild the arrays aligned with ``controlled``."""
+        ids = self._ids = list(self.controlled)
+        n = len(ids)
+        self._pos = {vid: i for i, vid in enumerate(ids)}
+        self._pos[""] = NO_LEADER  # libsumo's leader id when there is none
+        self._slot = np.fromiter(map(self.driver.__getitem__, ids), np.int64, n)
+        self._mg = np.fromiter(map(self.min_gap.__getitem__, ids), float, n)
+        self._prow = np.fromiter(map(self._prow_of.get, ids, repeat(-1)), np.int64, n)
+        self._stale = False
 
     # -- stepping -----------------------------------------------------------------------------
     def _block(self, b: int) -> DistractionSchedule:
@@ -448,55 +645,81 @@ class SumoSimulation:
             del self._blocks[b]  # every driver of it has left
         return dem
 
-    def _read_subscribed(self, res: Mapping[str, Mapping[int, Any]]
-                         ) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
-        """Controlled ids, speeds, gaps and leader speeds from the subscription results."""
+    def _perception_inputs(self, prow: np.ndarray) -> np.ndarray:
+        """Draw this step's perception inputs of the rows in ``prow`` (>= 0); which rows act
+        impaired now (the tasks each driver does at t_k, through its ``TaskImpairments``)."""
+        rows = prow[prow >= 0].tolist()
+        impaired = np.zeros(self._pk.shape[0], dtype=bool)
+        active: dict[int, np.ndarray] = {}
+        for r in rows:
+            plan, timp, j = self._plans[r]
+            b = j // DRIVER_BLOCK
+            act = active.get(b)
+            if act is None:
+                sched = self._block(b)
+                act = active[b] = sched.active_tasks(self.time)
+            row = act[j - b * DRIVER_BLOCK]
+            imp = timp.of_active(self._block(b).task_names, row[None])[0] if row.any() else None
+            pin, glancing, xi = plan.step([imp], self.dt)
+            self._pin[r] = pin[0]
+            self._glance[r] = glancing[0]
+            self._xi[r] = xi[0]
+            impaired[r] = imp is not None
+        return impaired
+
+    def _read_subscribed(self, res: Mapping[str, Mapping[int, Any]]) -> tuple[
+            list[str], np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Controlled ids, speeds, leader indices, distances, other leaders' speeds and minimum
+        gaps from the subscription results."""
         SP, LD = self._tc.VAR_SPEED, self._tc.VAR_LEADER
         ids = [v for v in self.controlled if v in res]
         n = len(ids)
-        s = np.empty(n)
+        pos = {vid: i for i, vid in enumerate(ids)}
         v = np.empty(n)
-        vl = np.empty(n)
-        mg = self.min_gap
+        li = np.full(n, NO_LEADER, dtype=np.int64)
+        dist = np.zeros(n)
+        vx = np.zeros(n)
         for i, vid in enumerate(ids):
             r = res[vid]
-            v[i] = vi = r[SP]
-            lid, dist = r[LD] or ("", -1.0)
+            v[i] = r[SP]
+            lid, d = r[LD] or ("", -1.0)
             if lid and lid in res:
-                s[i] = dist + mg[vid]
-                vl[i] = res[lid][SP]
-            else:
-                s[i] = math.inf
-                vl[i] = vi
-        return ids, s, v, vl
+                li[i] = pos.get(lid, OTHER_LEADER)
+                dist[i] = d
+                vx[i] = res[lid][SP]
+        mg = np.fromiter(map(self.min_gap.__getitem__, ids), float, n)
+        return ids, v, li, dist, vx, mg
 
-    def _read_direct(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+    def _read_direct(self) -> tuple[
+            list[str], np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The same by direct calls (cheaper than subscriptions in libsumo: a subscription is
-        evaluated and converted for every vehicle at every step)."""
-        ids = self.controlled
-        gs, gl, la = self._get_speed, self._get_leader, self.lookahead
+        evaluated and converted for every vehicle at every step): one ``getSpeed`` and one
+        ``getLeader`` per controlled vehicle, the rest in arrays."""
+        if self._stale:
+            self._refresh()
+        ids, pos, mg = self._ids, self._pos, self._mg
+        gs, gl = self._get_speed, self._get_leader
         try:
             speeds = list(map(gs, ids))
-            leaders = [gl(vid, la) for vid in ids]
+            leaders = list(map(gl, ids, repeat(self.lookahead)))
         except Exception:  # noqa: BLE001 - a vehicle off the road (teleporting): skip it
             on = set(self.ts.vehicle.getIDList())
-            ids = [vid for vid in ids if vid in on]
+            keep = [i for i, vid in enumerate(ids) if vid in on]
+            ids = [ids[i] for i in keep]
+            pos = {vid: i for i, vid in enumerate(ids)}
+            pos[""] = NO_LEADER
+            mg = mg[keep]
             speeds = list(map(gs, ids))
-            leaders = [gl(vid, la) for vid in ids]
+            leaders = list(map(gl, ids, repeat(self.lookahead)))
         n = len(ids)
         if not n:
-            return [], np.zeros(0), np.zeros(0), np.zeros(0)
+            return [], np.zeros(0), np.zeros(0, np.int64), np.zeros(0), np.zeros(0), mg
         lids, dists = zip(*leaders, strict=True)
-        has = np.fromiter(map(bool, lids), dtype=bool, count=n)
-        v = np.array(speeds)
-        known = dict(zip(ids, speeds, strict=True))
-        vl = np.fromiter(map(known.get, lids, repeat(math.nan)), dtype=float, count=n)
-        for i in np.flatnonzero(has & np.isnan(vl)).tolist():  # a leader SUMO drives
-            vl[i] = gs(lids[i])
-        mg = np.fromiter(map(self.min_gap.__getitem__, ids), dtype=float, count=n)
-        s = np.where(has, np.array(dists) + mg, math.inf)
-        vl = np.where(has, vl, v)
-        return ids, s, v, vl
+        li = np.fromiter(map(pos.get, lids, repeat(OTHER_LEADER)), np.int64, n)
+        vx = np.zeros(n)
+        for i in np.flatnonzero(li == OTHER_LEADER).tolist():  # a leader SUMO drives
+            vx[i] = gs(lids[i])
+        return ids, np.array(speeds), li, np.array(dists), vx, mg
 
     def step(self) -> None:
         """Drive the controlled vehicles from t_k to t_k+1 and advance SUMO one step."""
@@ -504,48 +727,62 @@ class SumoSimulation:
         if self.record:
             res = ts.vehicle.getAllSubscriptionResults()
             self._record(res)
-            ids, s, v, vl = self._read_subscribed(res)
+            ids, v, li, dist, vx, mg = self._read_subscribed(res)
+            slot = np.fromiter(map(self.driver.__getitem__, ids), np.int64, len(ids))
+            prow = np.fromiter(map(self._prow_of.get, ids, repeat(-1)), np.int64, len(ids))
         else:
-            ids, s, v, vl = self._read_direct()
+            ids, v, li, dist, vx, mg = self._read_direct()
+            if ids is self._ids:
+                slot, prow = self._slot, self._prow
+            else:
+                slot = np.fromiter(map(self.driver.__getitem__, ids), np.int64, len(ids))
+                prow = np.fromiter(map(self._prow_of.get, ids, repeat(-1)), np.int64, len(ids))
         n = len(ids)
         if n:
-            slot = np.array(list(map(self.driver.__getitem__, ids)), dtype=np.int64)
             if self.record:
                 cmd = np.fromiter((self._cmd.get(vid, np.nan) for vid in ids), float, count=n)
                 known = ~np.isnan(cmd)
                 self.metrics.commanded += int(known.sum())
                 self.metrics.clipped += int(np.sum(np.abs(cmd[known] - v[known]) > 1e-9))
             dem = self._demand(slot) if self.schedule is not None else np.zeros(n)
+            impaired = self._perception_inputs(prow) if self._plans else None
+            s = np.empty(n)
+            vl = np.empty(n)
             acc = np.empty(n)
             reg = np.empty(n, dtype=np.int64)
             tsat = np.empty(n)
             v_new = np.empty(n)
             v_prev = np.empty(n)
             P = self._P
-            control_step(slot, self._M, P["a"], P["b"], P["s0"], P["v0"], P["T"], P["delta"],
-                         P["gamma"], P["capacity"], s, v, vl, dem, self.dt,
-                         acc, reg, tsat, v_new, v_prev)
-            for _ in map(self._set_speed, ids, v_new.tolist()):
-                pass
+            couple_step(slot, li, dist, mg, vx, v, self._M, P["a"], P["b"], P["s0"], P["v0"],
+                        P["T"], P["delta"], P["gamma"], P["capacity"], dem, self.dt,
+                        prow, self._pk, self._pin, self._glance, self._xi, self._hist,
+                        self._mem, s, vl, acc, reg, tsat, v_new, v_prev)
+            deque(map(self._set_speed, ids, v_new.tolist()), maxlen=0)
             if self.exact_stop:
                 for i in np.flatnonzero(v_prev != v).tolist():
                     ts.vehicle.setPreviousSpeed(ids[i], float(v_prev[i]))
             if self.record:
                 self._cmd = dict(zip(ids, v_new.tolist(), strict=True))
-            self.last = {"id": ids, "acc": acc, "regime": reg,
-                         "task_saturation": tsat, "demand": dem, "gap": s, "speed": v}
+            if impaired is None:
+                imp_now = glancing = np.zeros(n, dtype=bool)
+            else:
+                has = prow >= 0
+                imp_now = np.where(has, impaired[prow], False)
+                glancing = np.where(has, self._glance[prow], False) & imp_now
+            self.last = {"id": ids, "acc": acc, "regime": reg, "task_saturation": tsat,
+                         "demand": dem, "gap": s, "speed": v, "impaired": imp_now,
+                         "glancing": glancing}
         else:
             self.last = self._empty()
         if self.record:
             self._attach_regimes()
+        t0 = _time.perf_counter()
         ts.simulationStep()
+        self.sumo_seconds += _time.perf_counter() - t0
         self.time = float(ts.simulation.getTime())
         self._leave(ts.simulation.getArrivedIDList())
-        departed = ts.simulation.getDepartedIDList()
-        if departed and self.controls:
-            for vt in {ts.vehicle.getTypeID(v) for v in departed}:
-                self._known_types.add(vt)
-        self._enter(departed)
+        self._enter(ts.simulation.getDepartedIDList())
 
     def run(self, end: float, fcd: Any = None) -> dict[str, Any]:
         """Step until ``end`` (or until no vehicle is left or expected).
