@@ -1514,8 +1514,10 @@ class NGSIMWorkloadVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 1, config: Mapping[str, Any] | None = None,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
                  **kwargs: Any) -> None:
+        names = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
         try:
-            mode = AutoresetMode(autoreset_mode)
+            mode = names.get(autoreset_mode) if isinstance(autoreset_mode, str) \
+                and autoreset_mode in names else AutoresetMode(autoreset_mode)
         except ValueError:
             mode = None
         if mode not in self._MODES:
