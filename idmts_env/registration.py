@@ -18,6 +18,7 @@ ENV_IDS: dict[str, str] = {
     "idmts/distraction-v0": "idmts_env.envs.workload:DistractionEnv",
     "idmts/platoon-v0": "idmts_env.envs.platoon:PlatoonEnv",
     "idmts/workload-v0": "idmts_env.envs.ngsim_workload:NGSIMWorkloadEnv",
+    "idmts/sumo-v0": "idmts_env.envs.sumo_env:SumoEnv",
 }
 """Environment id -> entry point of its single environment."""
 

@@ -1,0 +1,650 @@
+"""``idmts/sumo-v0``: drive one vehicle inside a SUMO scenario amid IDMTS drivers.
+
+The scenario is one of the generated examples of ``idmts_env.sumo`` (``scenario``): the
+``ring`` (22 cars on a ~270 m one-lane ring, Sugiyama et al. 2008 scale) or the ``road`` (a
+2-lane 2 km road fed at 2,000 veh/h), written once per environment into a temporary folder
+with one vehicle turned into the *ego* (SUMO vehicle type ``ego``, a copy of the type
+``car``): on the ring the first car, on the road a vehicle that departs on the right lane at
+``warmup`` seconds. Every vehicle of type ``car`` is an IDMTS driver (``model``) whose
+parameters are drawn from ``population`` as it enters, driven through libsumo by
+``idmts_env.sumo.SumoSimulation`` (with ``distraction``, a schedule of secondary-task demand
+of those drivers); SUMO keeps insertion, lane changes and its speed-mode checks for them.
+
+The agent sets the ego's acceleration (``Box(-1, 1, (1,))``: the fraction of ``max_accel``
+when positive, of ``max_decel`` when negative; a non-finite action reads as 0), held for
+``action_repeat`` SUMO steps of ``step_length`` seconds. The ego's speed at t_k+1 is
+max(v + acc dt, 0), set with ``vehicle.setSpeed`` under the speed mode ``ego_speed_mode``
+(default 0: none of SUMO's checks, so the agent can collide); with SUMO's ballistic update
+(always on) the ego then moves v dt + acc dt^2 / 2, as the package's integrator. The ego
+keeps its lane (lane-change mode 0). During the first ``warmup`` seconds, and throughout
+with ``ego_control="idmts"`` (the baseline), the ego follows its own IDMTS driver
+(``ego_driver``, or a draw from ``population`` per episode) through the same compiled step
+as the traffic (``idmts_env.sumo.control_step``); the agent's actions are then ignored.
+
+An episode lasts ``duration`` seconds after the warm-up. It is terminated when the ego
+collides (SUMO's collision detection at zero gap, ``--collision.action warn``; or a gap to
+its leader that reaches 0) with ``terminate_on_collision``, and truncated at the end of
+``duration``, when the ego leaves the network (the road's end) or when SUMO has nothing left
+to simulate. Each reset restarts SUMO with a seed drawn from the episode's generator (as
+are the traffic's draws and the ego's driver), so the same seed gives the same trajectory.
+
+libsumo runs one simulation per process: with ``backend="auto"`` an environment uses libsumo
+unless another libsumo simulation is open in the process, then TraCI (a SUMO subprocess; one
+TraCI connection per process); a third simulation in one process is refused with a
+``RuntimeError``. Vectorise with subprocesses (``SubprocVecEnv``, ``AsyncVectorEnv``).
+
+Observation (float32, ``OBS_NAMES``, clipped to [-10, 10], finite in every state): ego speed
+/ 30 m/s, bumper-to-bumper gap to the leader within ``lookahead`` / 100 m (at most 2; 2
+without a leader), approach rate v - v_leader / 10 m/s (0 without a leader), leader speed /
+30 m/s (the ego's own without a leader), inverse TTC max(v - v_leader, 0) / gap (1/s, at most
+5), the ego driver's task saturation (paper Eq. 3 with demand 0, at most 5), the ego's last
+acceleration / ``max_accel``, the follower's gap / 100 m (at most 2; 2 without one), its
+approach rate v_follower - v / 10 m/s (0 without one) and the share of the episode left.
+
+Reward per agent step: the terms of ``idmts/platoon-v0`` (``PlatoonEnv.reward_terms``, same
+keys and defaults), over the ego and the IDMTS drivers on the road:
+
+```text
+    speed_reward * mean_speed / speed_scale                    (all drivers, over the step)
+  - speed_std_penalty * speed_std / speed_scale                (spread of their speeds)
+  - accel_penalty * (ego_acc / max_decel)**2
+  - jerk_penalty * ((ego_acc - last_acc) / (max_accel + max_decel))**2
+  - headway_penalty * clip((s_safe - gap) / s_safe, 0, 1)      s_safe = min_gap + v min_time_headway
+  - ttc_penalty * clip(1 - ttc / ttc_threshold, 0, 1)          the ego's TTC at the step's end
+  - hard_braking_penalty * hard-braking onsets (ego and IDMTS drivers, deceleration
+                           beyond hard_braking)
+  - collision_penalty * ego collisions - collision_time_penalty * control time lost (s)
+```
+
+``info``: the keys of ``idmts_env.envs.INFO_KEYS`` (tracked vehicles for ``min_ttc``: the
+ego and its follower; ``mean_speed`` and the regime shares over the IDMTS drivers and, for the
+speed, the ego) and ``STEP_KEYS``.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ..models import FIELDS, DriverParams, model_name
+from ..models.laws import REGIME_NAMES, kernel_model_id
+from .common import (
+    SHARE_KEYS,
+    Baseline,
+    ConstantPolicy,
+    check_keys,
+    integer,
+    number,
+    resolve_population,
+)
+
+ENV_ID = "idmts/sumo-v0"
+"""The Gymnasium id ``idmts_env.registration`` registers."""
+
+EGO = "ego"
+"""SUMO id and vehicle type of the agent's vehicle."""
+
+SCENARIOS: tuple[str, ...] = ("ring", "road")
+"""Values of ``scenario`` (``idmts_env.sumo.example``)."""
+
+BACKENDS: tuple[str, ...] = ("auto", "libsumo", "traci")
+"""Values of ``backend``."""
+
+EGO_CONTROLS: tuple[str, ...] = ("agent", "idmts")
+"""Values of ``ego_control``: the agent's actions, or the ego's own IDMTS driver."""
+
+OBS_NAMES: tuple[str, ...] = ("speed", "gap", "approach_rate", "leader_speed", "inv_ttc",
+                              "task_saturation", "last_acc", "follower_gap",
+                              "follower_approach_rate", "time_left")
+"""Components of the observation, in order (module docstring)."""
+
+STEP_KEYS: dict[str, str] = {
+    "t": "SUMO time (s)",
+    "ego_speed": "ego speed (m/s)",
+    "ego_gap": "ego bumper-to-bumper gap to its leader (m; inf without one)",
+    "ego_acc": "ego acceleration over the last SUMO step (m/s2)",
+    "ego_ttc": "ego time-to-collision now (s; inf when not closing in)",
+    "ego_task_saturation": "task saturation of the ego's driver (dimensionless)",
+    "speed_std": "spread of the drivers' speeds, averaged over the step (m/s)",
+    "vehicles": "vehicles on the road (count)",
+}
+"""``info`` keys beside ``INFO_KEYS`` (``reward_terms`` after a step too)."""
+
+_SPEED, _GAP, _RATE, _TTC_INV, _TS = 30.0, 100.0, 10.0, 5.0, 5.0
+
+
+def _zero_action(env: gym.Env) -> ConstantPolicy:
+    """A policy commanding zero acceleration."""
+    space = env.action_space
+    return ConstantPolicy(np.zeros(space.shape, space.dtype))
+
+
+def _prepare(name: str, folder: Path, warmup: float) -> tuple[Path, Path, str]:
+    """Generate the example into ``folder`` and add the ego; returns the network, the routes
+    and the type of the IDMTS drivers."""
+    from ..sumo import example
+
+    sc = example(name, folder)
+    tree = ET.parse(sc.routes)
+    root = tree.getroot()
+    vtypes = root.findall("vType")
+    if len(vtypes) != 1:
+        raise RuntimeError(f"the {name} example has {len(vtypes)} vehicle types; expected 1")
+    car = vtypes[0]
+    ego_type = ET.Element("vType", {**car.attrib, "id": EGO})
+    root.insert(list(root).index(car) + 1, ego_type)
+    if name == "ring":
+        first = root.find("vehicle")
+        first.set("id", EGO)
+        first.set("type", EGO)
+    else:
+        flow = root.find("flow")
+        ET.SubElement(root, "vehicle", {
+            "id": EGO, "type": EGO, "route": flow.get("route"), "depart": f"{warmup:g}",
+            "departLane": "0", "departSpeed": "max", "departPos": "base"})
+    routes = folder / f"{name}_ego.rou.xml"
+    tree.write(routes)
+    return sc.net, routes, car.get("id")
+
+
+def _lib_open() -> bool:
+    try:
+        import libsumo
+    except ImportError:
+        return False
+    return bool(libsumo.isLoaded())
+
+
+def _traci_open() -> bool:
+    try:
+        import traci
+    except ImportError:
+        return False
+    return bool(traci.isLoaded())
+
+
+class SumoEnv(gym.Env):
+    """One ego vehicle amid IDMTS drivers in a SUMO scenario (module docstring).
+
+    Configuration: ``gym.make("idmts/sumo-v0", config={...})`` or keyword arguments (both
+    merge over ``default_config``). Keys: ``scenario`` ("ring" | "road"), ``step_length``
+    (s, 0.1), ``action_repeat`` (5), ``warmup`` (s before the agent acts, 20), ``duration``
+    (s under control, 60), ``model`` (law of the traffic, "idmts"), ``population`` (the
+    traffic's drivers, "ngsim_i80"), ``distraction`` (None or a ``make_schedule`` config of
+    the traffic, additive), ``ego_driver`` (None: drawn from ``population`` per episode; or
+    a mapping of ``DriverParams`` fields, SI), ``ego_control`` ("agent" | "idmts"),
+    ``ego_speed_mode`` (SUMO speed mode of the ego, 0), ``traffic_speed_mode`` (of the IDMTS
+    drivers; None: SUMO's 31), ``lookahead`` (m, 250), ``max_accel`` / ``max_decel``
+    (m/s2, 1.5 / 3), ``hard_braking`` (m/s2 deceleration of a hard-braking event, 3), the
+    reward weights of ``idmts/platoon-v0`` (``speed_scale`` 10 m/s, ``speed_reward`` 1,
+    ``speed_std_penalty`` 1, ``accel_penalty`` 0.05, ``jerk_penalty`` 0.1,
+    ``headway_penalty`` 1, ``min_time_headway`` 1 s, ``min_gap`` 2 m, ``ttc_penalty`` 1,
+    ``ttc_threshold`` 3 s, ``hard_braking_penalty`` 0.1, ``collision_penalty`` 10,
+    ``collision_time_penalty`` 2 per s), ``terminate_on_collision`` (True) and ``backend``
+    ("auto" | "libsumo" | "traci").
+
+    Parameters
+    ----------
+    config : Mapping or None
+        Configuration keys overriding the defaults.
+    render_mode : None
+        No rendering (use SUMO's own GUI on the written scenario instead).
+    **kwargs : Any
+        More configuration keys, applied after ``config``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown key (all named) or an invalid value, naming it.
+    """
+
+    metadata = {"render_modes": []}
+
+    @classmethod
+    def baselines(cls) -> dict[str, Baseline]:
+        """The non-learning baselines: the ego driven by its own IDMTS driver, and the ego
+        holding its speed (zero acceleration).
+
+        Returns
+        -------
+        dict
+            Baseline name -> ``Baseline``.
+        """
+        return {"idmts ego": Baseline(_zero_action, {"ego_control": "idmts"}),
+                "hold speed": Baseline(_zero_action)}
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        """The default configuration.
+
+        Returns
+        -------
+        dict
+            A fresh dict of every key and its default (see the class docstring).
+        """
+        return {
+            "scenario": "ring", "step_length": 0.1, "action_repeat": 5, "warmup": 20.0,
+            "duration": 60.0, "model": "idmts", "population": "ngsim_i80",
+            "distraction": None, "ego_driver": None, "ego_control": "agent",
+            "ego_speed_mode": 0, "traffic_speed_mode": None, "lookahead": 250.0,
+            "max_accel": 1.5, "max_decel": 3.0, "hard_braking": 3.0, "speed_scale": 10.0,
+            "speed_reward": 1.0, "speed_std_penalty": 1.0, "accel_penalty": 0.05,
+            "jerk_penalty": 0.1, "headway_penalty": 1.0, "min_time_headway": 1.0,
+            "min_gap": 2.0, "ttc_penalty": 1.0, "ttc_threshold": 3.0,
+            "hard_braking_penalty": 0.1, "collision_penalty": 10.0,
+            "collision_time_penalty": 2.0, "terminate_on_collision": True, "backend": "auto",
+        }
+
+    def __init__(self, config: Mapping[str, Any] | None = None, render_mode: str | None = None,
+                 **kwargs: Any) -> None:
+        super().__init__()
+        cfg = self.default_config()
+        for source in (config or {}), kwargs:
+            check_keys(source, cfg, type(self).__name__)
+            cfg.update(source)
+        if render_mode is not None:
+            raise ValueError(f"render_mode must be None, got {render_mode!r}")
+        self.render_mode = None
+        self.config = cfg
+        self._validate()
+        self.observation_space = spaces.Box(-10.0, 10.0, (len(OBS_NAMES),), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        self.sim: Any = None
+        self._tmp = tempfile.TemporaryDirectory(prefix=f"idmts_sumo_env_{cfg['scenario']}_")
+        self.net, self.routes, self._vtype = _prepare(cfg["scenario"], Path(self._tmp.name),
+                                                      self.warmup)
+        self.ego_params: DriverParams | None = None
+        self._reset_state()
+
+    # -- configuration ------------------------------------------------------------------------
+    def _validate(self) -> None:
+        from ..sumo import Control
+
+        cfg = self.config
+        for key, allowed in (("scenario", SCENARIOS), ("backend", BACKENDS),
+                             ("ego_control", EGO_CONTROLS)):
+            if cfg[key] not in allowed:
+                raise ValueError(f"config[{key!r}] must be one of {list(allowed)}, got "
+                                 f"{cfg[key]!r}")
+        self.dt = number(cfg, "step_length", low=0.0, strict=True)
+        self.action_repeat = integer(cfg, "action_repeat", 1)
+        self.warmup = number(cfg, "warmup", low=0.0)
+        self.duration = number(cfg, "duration", low=0.0, strict=True)
+        self.max_steps = max(1, int(round(self.duration / (self.dt * self.action_repeat))))
+        for key in ("max_accel", "max_decel", "hard_braking", "speed_scale", "min_gap",
+                    "ttc_threshold", "lookahead"):
+            number(cfg, key, low=0.0, strict=True)
+        number(cfg, "min_time_headway", low=0.0)
+        for key in ("speed_reward", "speed_std_penalty", "accel_penalty", "jerk_penalty",
+                    "headway_penalty", "ttc_penalty", "hard_braking_penalty",
+                    "collision_penalty", "collision_time_penalty"):
+            number(cfg, key)
+        for key in ("ego_speed_mode", "traffic_speed_mode"):
+            if cfg[key] is not None or key == "ego_speed_mode":
+                integer(cfg, key, 0)
+        if not isinstance(cfg["terminate_on_collision"], bool):
+            raise ValueError(f"config['terminate_on_collision'] must be a bool, got "
+                             f"{cfg['terminate_on_collision']!r}")
+        try:
+            self._model = model_name(cfg["model"])
+        except ValueError as exc:
+            raise ValueError(f"config['model']: {exc}") from None
+        self._population = resolve_population(cfg["population"], "config['population']",
+                                              model=self._model)
+        self._traffic = Control("car", self._model, population=self._population)
+        if cfg["distraction"] is not None:
+            from ..distraction import make_schedule
+
+            try:
+                sched = make_schedule(cfg["distraction"])
+            except (ValueError, FileNotFoundError) as exc:
+                raise ValueError(f"config['distraction']: {exc}") from None
+            if sched.switches:
+                raise ValueError("config['distraction']: only 'additive' schedules run under "
+                                 "SUMO")
+        drv = cfg["ego_driver"]
+        self._ego_fixed: DriverParams | None = None
+        if drv is not None:
+            if not isinstance(drv, Mapping) or set(drv) - set(FIELDS):
+                bad = sorted(set(drv) - set(FIELDS)) if isinstance(drv, Mapping) else drv
+                raise ValueError(f"config['ego_driver'] must be a mapping of DriverParams "
+                                 f"fields; unknown {bad!r}")
+            missing = [f for f in ("a", "b", "s0", "v0", "T") if f not in drv]
+            if missing:
+                raise ValueError(f"config['ego_driver']: missing field(s) {missing}")
+            try:
+                self._ego_fixed = DriverParams(**{k: float(v) for k, v in drv.items()})
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"config['ego_driver']: {exc}") from None
+
+    # -- state --------------------------------------------------------------------------------
+    def _reset_state(self) -> None:
+        self._steps = 0
+        self._last_acc = 0.0
+        self._acc = 0.0
+        self._crashed = False
+        self._left = False
+        self._ep = {"collisions": 0, "hard_braking": 0}
+        self._braking: set[str] = set()
+        self._stats = self._empty_stats()
+        self._ego = {"v": 0.0, "gap": math.inf, "vl": 0.0, "ts": 0.0, "fgap": math.inf,
+                     "fv": 0.0}
+
+    @staticmethod
+    def _empty_stats() -> dict[str, Any]:
+        return {"n": 0, "speed": 0.0, "std": 0.0, "regimes": np.zeros(len(REGIME_NAMES),
+                                                                      np.int64),
+                "hard": 0, "collisions": 0, "min_ttc": math.inf, "vehicles": 0}
+
+    def _backend(self) -> str:
+        want = self.config["backend"]
+        lib, tra = _lib_open(), _traci_open()
+        if want == "auto":
+            import importlib.util
+
+            if importlib.util.find_spec("libsumo") is None:
+                if importlib.util.find_spec("traci") is None:
+                    raise RuntimeError("idmts/sumo-v0 needs libsumo or traci; pip install "
+                                       "'idmts-env[sumo]'")
+                lib = True  # no libsumo: TraCI
+            if not lib:
+                return "libsumo"
+            if not tra:
+                return "traci"
+            raise RuntimeError("idmts/sumo-v0: a libsumo and a TraCI simulation are already "
+                               "open in this process (libsumo allows one per process, the "
+                               "TraCI backend one connection); close one or run the "
+                               "environments in subprocesses (SubprocVecEnv, AsyncVectorEnv)")
+        if (want == "libsumo" and lib) or (want == "traci" and tra):
+            raise RuntimeError(f"idmts/sumo-v0: a {want} simulation is already open in this "
+                               "process (one per process); use backend='auto' or run the "
+                               "environments in subprocesses")
+        return want
+
+    def _start(self, seed: int) -> None:
+        from ..sumo import SumoSimulation, sumo_args
+        from ..sumo.sweep import seeded_args
+
+        cfg = self.config
+        end = self.warmup + self.duration + 120.0
+        args = seeded_args(sumo_args(self.net, self.routes, step_length=self.dt, end=end,
+                                     extra=["--collision.action", "warn",
+                                            "--collision.mingap-factor", "0"]), seed)
+        self.sim = SumoSimulation(args, {self._vtype: self._traffic},
+                                  distraction=cfg["distraction"], seed=seed,
+                                  speed_mode=cfg["traffic_speed_mode"],
+                                  lookahead=cfg["lookahead"], backend=self._backend())
+        self.ts = self.sim.ts
+        p = self.ego_params
+        self._ego_arrays = ({f: np.array([float(getattr(p, f))]) for f in FIELDS},
+                            np.array([kernel_model_id("idmts", float(p.gamma))], np.int64))
+        self._out = [np.zeros(1), np.zeros(1, np.int64), np.zeros(1), np.zeros(1),
+                     np.zeros(1)]
+        self._ego_in = False
+
+    # -- the ego ------------------------------------------------------------------------------
+    def _ego_present(self) -> bool:
+        if not self._ego_in and EGO in self.ts.simulation.getDepartedIDList():
+            self._ego_in = True
+            self.ts.vehicle.setSpeedMode(EGO, int(self.config["ego_speed_mode"]))
+            self.ts.vehicle.setLaneChangeMode(EGO, 0)
+        if self._ego_in and EGO in self.ts.simulation.getArrivedIDList():
+            self._left = True
+        return self._ego_in and not self._left
+
+    def _read_ego(self) -> None:
+        """The ego's speed, leader, gap, follower and task saturation now."""
+        veh = self.ts.vehicle
+        la = float(self.config["lookahead"])
+        v = float(veh.getSpeed(EGO))
+        lid, dist = veh.getLeader(EGO, la) or ("", -1.0)
+        if lid:
+            gap = float(dist) + float(veh.getMinGap(EGO))
+            vl = float(veh.getSpeed(lid))
+        else:
+            gap, vl = math.inf, v
+        fid, fdist = veh.getFollower(EGO, la) or ("", -1.0)
+        if fid:
+            fgap = float(fdist) + float(veh.getMinGap(fid))
+            fv = float(veh.getSpeed(fid))
+        else:
+            fgap, fv = math.inf, v
+        law_acc, ts = self._ego_law(gap, v, vl)
+        self._ego = {"v": v, "gap": gap, "vl": vl, "ts": ts, "fgap": fgap, "fv": fv,
+                     "law_acc": law_acc}
+
+    def _ego_law(self, gap: float, v: float, vl: float) -> tuple[float, float]:
+        """Acceleration (m/s2) and task saturation of the ego's own IDMTS driver."""
+        from ..sumo import control_step
+
+        P, M = self._ego_arrays
+        acc, reg, ts, v_new, v_prev = self._out
+        control_step(np.zeros(1, np.int64), M, P["a"], P["b"], P["s0"], P["v0"], P["T"],
+                     P["delta"], P["gamma"], P["capacity"], np.array([gap]), np.array([v]),
+                     np.array([vl]), np.zeros(1), self.dt, acc, reg, ts, v_new, v_prev)
+        return float(acc[0]), float(ts[0])
+
+    def _substep(self, acc_cmd: float | None) -> None:
+        """One SUMO step: the ego's command (None: its IDMTS driver), the traffic, the
+        statistics."""
+        ts = self.ts
+        ego_on = self._ego_present()
+        v_before = 0.0
+        if ego_on:
+            self._read_ego()
+            acc = self._ego["law_acc"] if acc_cmd is None else acc_cmd
+            v_before = self._ego["v"]
+            ts.vehicle.setSpeed(EGO, max(v_before + acc * self.dt, 0.0))
+        self.sim.step()
+        st = self.sim.driver_state()
+        speeds = np.asarray(st["speed"], float)
+        stats = self._stats
+        coll = set(ts.simulation.getCollidingVehiclesIDList())
+        on = self._ego_present()
+        if on:
+            self._read_ego()
+            self._acc = (self._ego["v"] - v_before) / self.dt if ego_on else 0.0
+            speeds = np.append(speeds, self._ego["v"])
+            if EGO in coll or self._ego["gap"] <= 0.0:
+                if not self._crashed:
+                    stats["collisions"] += 1
+                self._crashed = True
+            e = self._ego
+            for gap, closing in ((e["gap"], e["v"] - e["vl"]), (e["fgap"], e["fv"] - e["v"])):
+                if closing > 1e-9:
+                    stats["min_ttc"] = min(stats["min_ttc"], max(gap, 0.0) / closing)
+        if len(speeds):
+            stats["n"] += 1
+            stats["speed"] += float(speeds.mean())
+            stats["std"] += float(speeds.std())
+        reg = np.asarray(st["regime"], np.int64)
+        if len(reg):
+            stats["regimes"] += np.bincount(reg, minlength=len(REGIME_NAMES))[:len(REGIME_NAMES)]
+        accs = dict(zip(st["id"], np.asarray(st["acc"], float).tolist(), strict=True))
+        if on:
+            accs[EGO] = self._acc
+        thr = -float(self.config["hard_braking"])
+        for vid, a in accs.items():
+            if a < thr:
+                if vid not in self._braking:
+                    self._braking.add(vid)
+                    stats["hard"] += 1
+            else:
+                self._braking.discard(vid)
+        stats["vehicles"] = len(st["id"]) + int(on)
+
+    # -- gymnasium API ------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Restart SUMO with a seed of the episode's generator and run the warm-up.
+
+        Parameters
+        ----------
+        seed : int or None
+            Seed of the episode's generator (SUMO's seed, the traffic's drivers, the ego's
+            driver).
+        options : dict or None
+            Ignored.
+
+        Returns
+        -------
+        observation : numpy.ndarray
+            Float32, shape (10,), ``OBS_NAMES``.
+        info : dict
+            ``INFO_KEYS`` and ``STEP_KEYS``, over the last warm-up step.
+        """
+        super().reset(seed=seed)
+        self._close_sim()
+        rng = self.np_random
+        sumo_seed = int(rng.integers(0, 2**31 - 1))
+        self.ego_params = (self._ego_fixed if self._ego_fixed is not None
+                           else self._population.sample_one(rng))
+        self._reset_state()
+        self._start(sumo_seed)
+        limit = self.warmup + 120.0  # the ego must have entered by then
+        while True:
+            self._stats = self._empty_stats()
+            self._substep(None)
+            if self._left or (self._ego_in and self.sim.time >= self.warmup - 1e-9):
+                break
+            if self.sim.time > limit or self.ts.simulation.getMinExpectedNumber() <= 0:
+                self._close_sim()
+                name = self.config["scenario"]
+                raise RuntimeError(f"idmts/sumo-v0: the ego did not enter the {name} "
+                                   f"scenario within {limit:g} s")
+        self._ep = {"collisions": 0, "hard_braking": 0}
+        self._last_acc = self._acc
+        return self._observation(), self._info()
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Command the ego for ``action_repeat`` SUMO steps.
+
+        Parameters
+        ----------
+        action : numpy.ndarray
+            Shape (1,), in [-1, 1]: the acceleration as a fraction of ``max_accel``
+            (positive) or ``max_decel`` (negative); ignored with ``ego_control="idmts"``.
+
+        Returns
+        -------
+        observation : numpy.ndarray
+            As from ``reset``.
+        reward : float
+            The sum of ``info["reward_terms"]`` (module docstring).
+        terminated : bool
+            Whether the ego collided (with ``terminate_on_collision``).
+        truncated : bool
+            Whether ``duration`` has passed, the ego left the network or SUMO ended.
+        info : dict
+            ``INFO_KEYS``, ``STEP_KEYS`` and ``reward_terms`` over the step.
+        """
+        if self.sim is None:
+            raise RuntimeError("idmts/sumo-v0: call reset() before step()")
+        from .platoon import PlatoonEnv
+
+        cfg = self.config
+        cmd: float | None = None
+        if cfg["ego_control"] == "agent":
+            u = float(np.asarray(action, dtype=float).reshape(-1)[0])
+            if not math.isfinite(u):
+                u = 0.0
+            u = min(max(u, -1.0), 1.0)
+            cmd = u * (cfg["max_accel"] if u >= 0.0 else cfg["max_decel"])
+        self._stats = self._empty_stats()
+        crashed_before = self._crashed
+        for _ in range(self.action_repeat):
+            if self._left or self.ts.simulation.getMinExpectedNumber() <= 0:
+                break
+            self._substep(cmd)
+            if self._crashed and cfg["terminate_on_collision"]:
+                break
+        self._steps += 1
+        st = self._stats
+        self._ep["collisions"] += st["collisions"]
+        self._ep["hard_braking"] += st["hard"]
+        n = max(st["n"], 1)
+        e = self._ego
+        terminated = bool(cfg["terminate_on_collision"] and self._crashed
+                          and not crashed_before)
+        truncated = (not terminated) and (self._steps >= self.max_steps or self._left
+                                          or self.ts.simulation.getMinExpectedNumber() <= 0)
+        remaining = (self.max_steps - self._steps) * self.dt * self.action_repeat
+        terms = PlatoonEnv.reward_terms(cfg, st["speed"] / n, st["std"] / n, e["gap"],
+                                        e["v"], e["vl"], self._acc, self._last_acc,
+                                        st["hard"], st["collisions"],
+                                        remaining if terminated else 0.0)
+        self._last_acc = self._acc
+        info = self._info()
+        info["reward_terms"] = terms
+        return self._observation(), float(sum(terms.values())), terminated, truncated, info
+
+    # -- observation and info -----------------------------------------------------------------
+    def _ttc(self) -> float:
+        e = self._ego
+        closing = e["v"] - e["vl"]
+        if e["gap"] <= 0.0:
+            return 0.0
+        return e["gap"] / closing if closing > 1e-9 else math.inf
+
+    def _observation(self) -> np.ndarray:
+        e = self._ego
+        has_leader = math.isfinite(e["gap"])
+        gap = max(e["gap"], 0.0)
+        dv = e["v"] - e["vl"] if has_leader else 0.0
+        inv = max(dv, 0.0) / max(gap, 0.1) if has_leader else 0.0
+        vals = [e["v"] / _SPEED, min(gap / _GAP, 2.0), dv / _RATE, e["vl"] / _SPEED,
+                min(inv, _TTC_INV), min(e["ts"], _TS),
+                self._last_acc / float(self.config["max_accel"]),
+                min(max(e["fgap"], 0.0) / _GAP, 2.0),
+                (e["fv"] - e["v"]) / _RATE if math.isfinite(e["fgap"]) else 0.0,
+                1.0 - self._steps / self.max_steps]
+        obs = np.nan_to_num(np.asarray(vals, dtype=np.float64), nan=0.0, posinf=10.0,
+                            neginf=-10.0)
+        return np.clip(obs, -10.0, 10.0).astype(np.float32)
+
+    def _info(self) -> dict[str, Any]:
+        st = self._stats
+        n = max(st["n"], 1)
+        tot = max(int(st["regimes"].sum()), 1)
+        e = self._ego
+        out: dict[str, Any] = {
+            "collisions": int(st["collisions"]), "crashed": bool(self._crashed),
+            "min_ttc": float(st["min_ttc"]), "hard_braking": int(st["hard"]),
+            "mean_speed": float(st["speed"] / n),
+            **{k: float(st["regimes"][r] / tot) for r, k in enumerate(SHARE_KEYS)},
+            "episode_collisions": self._ep["collisions"],
+            "episode_hard_braking": self._ep["hard_braking"],
+            "t": float(self.sim.time) if self.sim is not None else 0.0,
+            "ego_speed": float(e["v"]), "ego_gap": float(e["gap"]),
+            "ego_acc": float(self._acc), "ego_ttc": float(self._ttc()),
+            "ego_task_saturation": float(e["ts"]), "speed_std": float(st["std"] / n),
+            "vehicles": int(st["vehicles"]),
+        }
+        return out
+
+    # -- closing ------------------------------------------------------------------------------
+    def _close_sim(self) -> None:
+        if self.sim is not None:
+            self.sim.close()
+            self.sim = None
+
+    def close(self) -> None:
+        """End the SUMO run and remove the written scenario (safe to call twice)."""
+        self._close_sim()
+        tmp = getattr(self, "_tmp", None)
+        if tmp is not None:
+            tmp.cleanup()
+            self._tmp = None
+        super().close()
+
+
+__all__ = ["BACKENDS", "EGO", "EGO_CONTROLS", "ENV_ID", "OBS_NAMES", "SCENARIOS", "STEP_KEYS",
+           "SumoEnv"]
