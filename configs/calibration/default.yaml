@@ -19,10 +19,10 @@ uncertainty: none         # none | profile (90 % profile intervals, intervals.cs
 profile_points: 21        # profile grid points per continuous parameter across its bounds
 profile_maxfev: 150       # pattern-search evaluations per profile point's re-optimisation
 profile_finish: 300       # then lockstep BFGS evaluations per profile point
-mcmc_walkers: 32          # mcmc: ensemble walkers per pair (even, >= 2 x parameters)
-mcmc_steps: 3000          # mcmc: steps per walker, burn-in included
+mcmc_walkers: 24          # mcmc: ensemble walkers per pair (even, >= 2 x parameters)
+mcmc_steps: 5000          # mcmc: steps per walker, burn-in included
 mcmc_burn: 1000           # mcmc: first steps discarded
-mcmc_thin: 10             # mcmc: every 10th step after burn-in stored in posterior_<model>.npz
+mcmc_thin: 20             # mcmc: every 20th step after burn-in stored in posterior_<model>.npz
 gamma: categorical        # categorical {1..gamma_max} (paper) | continuous [1, gamma_max]
 gamma_max: 4.0
 cal_fraction: 0.7         # first 70 % of each pair calibrates, last 30 % validates

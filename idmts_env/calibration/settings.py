@@ -101,10 +101,10 @@ class CalibrationSettings:
     profile_points: int = 21
     profile_maxfev: int = 150
     profile_finish: int = 300
-    mcmc_walkers: int = 32
-    mcmc_steps: int = 3000
+    mcmc_walkers: int = 24
+    mcmc_steps: int = 5000
     mcmc_burn: int = 1000
-    mcmc_thin: int = 10
+    mcmc_thin: int = 20
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a plain mapping (stored in ``run.json``, sent to workers).
