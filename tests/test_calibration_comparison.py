@@ -185,3 +185,28 @@ def test_missing_pairs_and_single_model_are_errors(idmplus_data):
                                                                     gamma_max=3))
     assert fixed[0].k == 6 and fixed[0].label == "IDMTS (gamma 3)"
     assert isinstance(fixed[0], ModelRun)
+
+
+def test_population_exports_only_identified_parameters():
+    from idmts_env.calibration.report import population_dict
+    from idmts_env.population import DriverPopulation
+
+    X = np.array([[1.0, 2.0, 2.0, 20.0, 1.0], [1.5, 1.0, 3.0, 25.0, 1.4],
+                  [2.0, 3.0, 2.5, 15.0, 0.8], [0.8, 2.5, 1.5, 30.0, 1.2]])
+    fields = ["a", "b", "s0", "v0", "T"]
+    params = pd.DataFrame(X, columns=fields).assign(pair_id=range(4), model="idm+")
+    iv = pd.DataFrame([{"pair_id": i, "model": "idm+", "param": f,
+                        "identified": f == "T" and i < 3} for i in range(4) for f in fields])
+    d = population_dict(params, "idm+", "x", "test", intervals=iv)
+    assert d["dist"] == "empirical" and [set(r) for r in d["samples"]] == [{"T"}] * 4
+    assert [r["T"] for r in d["samples"]] == X[:, 4].tolist()
+    for j, f in enumerate(fields[:4]):
+        m = d["parameters"][f]
+        assert m["dist"] == "truncnorm"
+        assert m["mean"] == pytest.approx(X[:, j].mean())
+        assert m["std"] == pytest.approx(X[:, j].std(ddof=1))
+    assert "identified (90 % profile interval) on 75% of the pairs: calibrated" in d["notes"]
+    DriverPopulation.from_dict(d).sample(10, np.random.default_rng(0))
+    plain = population_dict(params, "idm+", "x", "test")
+    assert "parameters" not in plain and set(plain["samples"][0]) == set(fields)
+    assert "identification not checked" in plain["notes"]

@@ -522,7 +522,8 @@ def _run(args: argparse.Namespace) -> int:
                             "\n\n" + identifiability_markdown(iv, settings.gamma_max)
                             + "\n\n## Notes", 1)
     write_atomic(out / "summary.md", text)
-    write_populations(out, params, models, settings, path, used)
+    write_populations(out, params, models, settings, path, used,
+                      iv if settings.uncertainty == "profile" else None)
     print(text.split("\n## Notes")[0])
     print(f"wrote {', '.join(str(w) for w in written)} and "
           + ", ".join(str(out / f"population_{m}.yaml") for m in models if model_id(m) != IDM))
@@ -688,7 +689,8 @@ def summary_text(batch: PairBatch, params: pd.DataFrame, models: list[str],
 
 
 def write_populations(out: Path, params: pd.DataFrame, models: list[str],
-                      settings: CalibrationSettings, path: Path, used: str) -> list[Path]:
+                      settings: CalibrationSettings, path: Path, used: str,
+                      intervals: pd.DataFrame | None = None) -> list[Path]:
     """Write ``population_<model>.yaml`` for every calibrated IDM+ and IDMTS model.
 
     Parameters
@@ -705,6 +707,9 @@ def write_populations(out: Path, params: pd.DataFrame, models: list[str],
         The data file.
     used : str
         How the pairs were selected.
+    intervals : pandas.DataFrame or None
+        The rows of ``intervals.csv``: only parameters identified on enough pairs are
+        exported as calibrated (``idmts_env.calibration.report.population_dict``).
 
     Returns
     -------
@@ -724,6 +729,6 @@ def write_populations(out: Path, params: pd.DataFrame, models: list[str],
                        f"{int((params['model'] == m).sum())} pairs), {settings.method} "
                        f"pop {settings.pop} x {settings.iters}",
                 categorical_gamma=settings.gamma == "categorical",
-                gamma_max=settings.gamma_max))
+                gamma_max=settings.gamma_max, intervals=intervals))
             written.append(f)
     return written

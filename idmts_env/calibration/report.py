@@ -249,10 +249,42 @@ def population_transfer(batch: PairBatch, params: pd.DataFrame, model: str, seed
             "random_member": float(r_pop.mean()), "best_member": float(r_pop.min(axis=1).mean())}
 
 
+IDENTIFIED_SHARE: float = 0.5
+"""Share of the pairs on which a parameter's 90 % profile interval must be identified for the
+parameter to be exported as calibrated (bootstrapped per-driver values)."""
+
+
+def _marginal(x: np.ndarray, field: str, categorical_gamma: bool, gamma_max: float
+              ) -> dict[str, Any]:
+    """The marginal a non-identified parameter is drawn from: the spread of its estimates."""
+    if field == "gamma" and categorical_gamma:
+        vals = np.arange(1, int(gamma_max) + 1)
+        counts = np.array([(np.rint(x) == v).sum() for v in vals], float)
+        return {"dist": "categorical", "values": [int(v) for v in vals],
+                "probs": [float(c) for c in counts / counts.sum()]}
+    lo, hi = TABLE2_BOUNDS[field]
+    if field == "gamma":
+        hi = float(gamma_max)
+    sd = float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
+    if sd <= 0:
+        return {"dist": "fixed", "value": float(np.mean(x))}
+    return {"dist": "truncnorm", "mean": float(np.mean(x)), "std": sd, "min": float(lo),
+            "max": float(hi)}
+
+
 def population_dict(params: pd.DataFrame, model: str, name: str, source: str,
                     categorical_gamma: bool = True,
-                    gamma_max: float = TABLE2_BOUNDS["gamma"][1]) -> dict[str, Any]:
+                    gamma_max: float = TABLE2_BOUNDS["gamma"][1],
+                    intervals: pd.DataFrame | None = None) -> dict[str, Any]:
     """A driver population mapping (layout of ``idmts_env.population``, SI units).
+
+    Only identified parameters are exported as calibrated. With ``intervals`` (the rows of
+    ``intervals.csv``), a parameter whose 90 % profile interval is identified on at least
+    ``IDENTIFIED_SHARE`` of the pairs keeps its per-driver values (bootstrap rows, their
+    correlation kept); any other parameter is drawn independently from the spread of its
+    estimates across the pairs: a truncated normal with their mean and standard deviation
+    within the bounds (gamma: the frequencies of its categories). Without ``intervals``
+    identification was not checked, every parameter is bootstrapped, and the notes say so.
 
     Parameters
     ----------
@@ -269,15 +301,27 @@ def population_dict(params: pd.DataFrame, model: str, name: str, source: str,
     gamma_max : float
         Upper bound of gamma (dimensionless); above 4 it is written as a bound.
 
+    intervals : pandas.DataFrame or None
+        ``intervals.csv`` rows (any models; this model's are used).
+
     Returns
     -------
     dict of str to Any
-        ``dist: empirical`` with the per-driver ``samples`` it bootstraps; summary statistics
-        of each parameter and the pair ids in ``notes``.
+        ``dist: empirical`` with the per-driver ``samples`` it bootstraps (the identified
+        parameters), ``parameters`` with the marginals of the others; summary statistics of
+        each parameter, its identified share and how it is drawn, and the pair ids in
+        ``notes``.
     """
     rows = params[params["model"] == model]
     fields = model_fields(model)
     X = params_matrix(rows, model)
+    share: dict[str, float] | None = None
+    if intervals is not None:
+        iv = intervals[intervals["model"] == model]
+        share = {f: float(iv.loc[iv["param"] == f, "identified"].astype(str).str.lower()
+                          .eq("true").mean()) if (iv["param"] == f).any() else 0.0
+                 for f in fields}
+    kept = [f for f in fields if share is None or share[f] >= IDENTIFIED_SHARE]
     notes = [f"{len(X)} calibrated drivers (one per pair); summary, SI units:"]
     for i, f in enumerate(fields):
         x = X[:, i]
@@ -288,14 +332,35 @@ def population_dict(params: pd.DataFrame, model: str, name: str, source: str,
             counts = [int((np.rint(x) == v).sum()) for v in vals]
             line += ", counts " + ", ".join(f"{v}: {c}" for v, c in zip(vals, counts,
                                                                            strict=True))
+        if share is not None:
+            line += (f"; identified (90 % profile interval) on {share[f]:.0%} of the pairs: "
+                     + ("calibrated, bootstrapped per driver" if f in kept else
+                        "not calibrated, drawn independently from the spread of the "
+                        "estimates (parameters:)"))
         notes.append(line)
+    if share is None:
+        notes.append("identification not checked (no profile intervals): every parameter is "
+                     "bootstrapped per driver; idmts calibrate --uncertainty profile exports "
+                     f"only parameters identified on >= {IDENTIFIED_SHARE:.0%} of the pairs")
+    else:
+        notes.append(f"rule: a parameter identified on >= {IDENTIFIED_SHARE:.0%} of the pairs "
+                     "keeps its per-driver values (bootstrap rows); any other is drawn "
+                     "independently: truncated normal with the mean and std of the estimates "
+                     "within the bounds (gamma: its category frequencies). The spread of "
+                     "non-identified estimates mixes drivers' differences and estimation "
+                     "error: an assumption, not a measurement")
     notes.append("pair ids: " + ", ".join(str(p) for p in rows["pair_id"]))
     out: dict[str, Any] = {"name": name, "model": model, "source": source,
                            "notes": "\n".join(notes)}
     if "gamma" in fields and gamma_max > TABLE2_BOUNDS["gamma"][1]:
         out["bounds"] = {"gamma": [1.0, float(gamma_max)]}
-    out["dist"] = "empirical"
-    out["samples"] = [{f: float(v) for f, v in zip(fields, x, strict=True)} for x in X]
+    drawn = {f: _marginal(X[:, i], f, categorical_gamma, gamma_max)
+             for i, f in enumerate(fields) if f not in kept}
+    if drawn:
+        out["parameters"] = drawn
+    if kept:
+        out["dist"] = "empirical"
+        out["samples"] = [{f: float(x[fields.index(f)]) for f in kept} for x in X]
     return out
 
 
