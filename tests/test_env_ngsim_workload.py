@@ -213,6 +213,7 @@ def test_surrogate_measures_closed_forms(tmp_path: Path) -> None:
     _stopped_leader_csv(csv, s0, v, 10.0)
     env = NGSIMWorkloadEnv(data=str(csv), paper_filter=False, split="all", duration=10.0,
                            action_repeat=1, n_followers=0, task_rate=0.0, ttc_threshold=thr,
+                           warmup=0.0,
                            driver={"a": 1e-6, "b": 1e6, "s0": 0.5, "T": 0.01, "delta": 0.0,
                                    "gamma": 1.0})
     env.reset(seed=0)
@@ -252,3 +253,30 @@ def test_baselines_and_oracle() -> None:
     obs[2, nw._O_INV_TTC] = 0.5  # TTC 2 s
     obs[3, nw._O_QUEUE] = 0.0
     np.testing.assert_array_equal(pol.predict(obs)[0], [1, 0, 0, 0])
+
+
+def test_warmup_starts_from_the_platoons_own_state(tmp_path: Path) -> None:
+    # a leader slowing from 12 to 6 m/s and back; the pair is exactly as long as each
+    # episode plus its warm-up, so both envs start at the record's first sample
+    t = np.round(np.arange(0.0, 30.0 + 1e-9, 0.1), 1)
+    lv = 9.0 + 3.0 * np.cos(2 * np.pi * t / 20.0)
+    lx = 300.0 + np.concatenate([[0.0], np.cumsum(0.5 * (lv[1:] + lv[:-1]) * 0.1)])
+    csv = tmp_path / "wave.csv"
+    pd.DataFrame({"pair_id": 0, "t": t, "leader_x": lx, "leader_v": lv, "leader_length": 5.0,
+                  "follower_x": lx - 5.0 - 8.0, "follower_v": 11.0}).to_csv(csv, index=False)
+    common = dict(data=str(csv), paper_filter=False, split="all", task_rate=0.0)
+    warm = NGSIMWorkloadEnv(**common, duration=25.0, warmup=5.0)
+    cold = NGSIMWorkloadEnv(**common, duration=30.0, warmup=0.0)
+    warm.reset(seed=4)
+    cold.reset(seed=4)
+    for _ in range(10):  # 10 agent steps of 0.5 s = the 5 s warm-up
+        cold.step(0)
+    np.testing.assert_allclose(warm.positions, cold.positions, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(warm.speeds, cold.speeds, rtol=0, atol=1e-9)
+    # the placement transient (recorded gap 8 m at 11 m/s, followers at equilibrium) is
+    # braked off during the warm-up, not inside the measured episode
+    warm_hb = sum(warm.step(0)[4]["hard_braking"] for _ in range(5))
+    assert warm_hb == 0
+    cold2 = NGSIMWorkloadEnv(**common, duration=30.0, warmup=0.0)
+    cold2.reset(seed=4)
+    assert sum(cold2.step(0)[4]["hard_braking"] for _ in range(5)) >= 1

@@ -39,3 +39,4 @@ ts_threshold: 0.8           # "TS threshold": deliver while TS <= this
 calm_decel: 0.5             # m/s2, "calm traffic": hold while the leader decelerates harder ...
 calm_ttc: 8.0               # s, ... or a TTC in the platoon is below this
 oracle_horizon: 0           # agent steps per simulated branch; 0 = to the episode's end
+warmup: 5.0                 # s the drivers follow the record undistracted and unmeasured before an episode starts

@@ -6,8 +6,13 @@ is the *managed* IDMTS driver, starting where the recorded follower was; vehicle
 ``n_followers + 1`` are IDMTS drivers behind it, starting at their equilibrium gaps at the
 managed driver's speed. Every driver's parameters come from ``population`` (NGSIM I-80, the
 paper's Table 5, by default). Each episode samples a pair of the ``split`` and a start time
-uniformly among those that leave ``duration`` seconds of record (shorter pairs give shorter
-episodes). Pairs are split into train and test sets *by follower vehicle*
+uniformly among those that leave ``warmup`` + ``duration`` seconds of record (shorter pairs
+give shorter episodes). During the ``warmup`` (5 s by default) the drivers follow the record
+undistracted, with no task arriving and nothing measured; the episode starts from the state
+they reach. Without it the placement (the managed driver at the recorded follower's gap and
+speed, with parameters of its own) is braked off in the episode's first two seconds: with
+never a task delivered it caused 0.6 hard-braking onsets per episode, 0.015 with the
+warm-up (200 train episodes). Pairs are split into train and test sets *by follower vehicle*
 (``PairBatch.driver_keys``): a shuffle by ``split_seed`` puts ``test_fraction`` of the
 vehicles in the test set, so no recorded driver's trajectories appear in both.
 
@@ -64,10 +69,11 @@ contact), TET and TIT as Minderhoud & Bovy (2001), DRAC = dv^2 / (2 s) (Almqvist
 How the defaults were chosen. NGSIM I-80 in these periods is congested and slow (leader speeds
 0-18 m/s, mean 6 m/s), so TTCs are long even for an impaired driver. We probed the simple rules
 on 20 seeds of the train split (``NGSIMWorkloadEnv.probe``): with every task delivered the
-median episode's minimum TTC in the platoon is 2.6 s (3.9 s delivering none), with no
-collision. A 2 s TTC* would hardly ever be reached, so the TTC threshold is 4 s (Minderhoud &
-Bovy used 1.5-4 s; congested-motorway studies use up to 4 s): at 4 s delivering everything
-costs 4.1 vehicle-s of TET per minute against 1.6 s for delivering nothing, and the oracle
+median episode's minimum TTC in the platoon is 2.6 s (5.5 s delivering none), with no
+collision. A 2 s TTC* would hardly ever be reached (0.1 vehicle-s of TET per episode
+delivering everything), so the TTC threshold is 4 s (Minderhoud & Bovy used 1.5-4 s;
+congested-motorway studies use up to 4 s): at 4 s delivering everything costs 3.9 vehicle-s
+of TET per minute against 1.4 s for delivering nothing, and the oracle
 delivers as many tasks as "always deliver" at the TET of "never deliver", so *when* a task is
 delivered matters. Pairs are those of the paper's filter (passenger-car leaders, at least
 60 s), episodes last 60 s. The task kinds are those of ``idmts/distraction-v0`` (a phone
@@ -218,8 +224,8 @@ N_TK = 14
  CF_W_HB, CF_W_COLL, CF_W_EXP, CF_LEN, CF_DURATION, CF_P_ARRIVE) = range(15)
 N_CF = 15
 # int config
-CI_V, CI_Q, CI_SUB, CI_MAXSTEPS, CI_MODEL, CI_TERM, CI_NPOOL = range(7)
-N_CI = 7
+CI_V, CI_Q, CI_SUB, CI_MAXSTEPS, CI_MODEL, CI_TERM, CI_NPOOL, CI_WARMUP = range(8)
+N_CI = 8
 # policies (compiled heuristics; the oracle's base policies)
 P_NEVER, P_ALWAYS, P_TS, P_CALM = range(4)
 PF_TS, PF_CALM_DECEL, PF_CALM_TTC = range(3)
@@ -394,12 +400,13 @@ def _reset_env(e, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, 
     pair = SPLIT[_randint(R, e, SPLIT.shape[0])]
     avail = NP[pair] - 1
     span = CI[CI_MAXSTEPS] * sub
-    start = _randint(R, e, max(avail - span, 0) + 1)
+    warm = min(CI[CI_WARMUP], max(avail - sub, 0) // 2)
+    start = _randint(R, e, max(avail - span - warm, 0) + 1)
     F[e, :] = 0.0
     I[e, :] = 0
     I[e, IPAIR] = pair
     I[e, ISTART] = start
-    I[e, IEND] = max(min(span, avail - start) // sub, 1)
+    I[e, IEND] = max(min(span, avail - start - warm) // sub, 1)
     npool = CI[CI_NPOOL]
     for j in range(1, nv):
         idx = _randint(R, e, npool)
@@ -416,6 +423,27 @@ def _reset_env(e, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, 
         v = F[e, OV + 1]
         F[e, OV + j] = v
         F[e, OX + j] = F[e, OX + j - 1] - F[e, OL + j - 1] - _eq_gap(F, e, j, v)
+    # warm-up: the drivers follow the record undistracted and unmeasured for ``warm`` steps,
+    # so the episode starts from the platoon's own state, not from the initial placement
+    model = CI[CI_MODEL]
+    for k in range(warm):
+        for j in range(1, nv):
+            s = F[e, OX + j - 1] - F[e, OL + j - 1] - F[e, OX + j]
+            v = F[e, OV + j]
+            F[e, OA + j] = law(model, s, v, v - F[e, OV + j - 1],
+                               F[e, OP + _A_F * _V + j], F[e, OP + _B_F * _V + j],
+                               F[e, OP + _S0_F * _V + j], F[e, OP + _V0_F * _V + j],
+                               F[e, OP + _T_F * _V + j], F[e, OP + _DL_F * _V + j],
+                               F[e, OP + _G_F * _V + j], 0.0, F[e, OP + _C_F * _V + j])[0]
+        for j in range(1, nv):
+            F[e, OX + j], F[e, OV + j] = ballistic(F[e, OX + j], F[e, OV + j], F[e, OA + j],
+                                                   DT)
+        r = start + k + 1
+        F[e, OX] = LX[pair, r]
+        F[e, OV] = LV[pair, r]
+    I[e, ISTART] = start + warm
+    for j in range(1, nv):
+        F[e, OA + j] = 0.0
     F[e, OEP + 9] = math.inf  # episode_min_ttc
     for c in range(MEM.shape[1]):
         MEM[e, c] = 0.0
@@ -936,6 +964,7 @@ def default_config() -> dict[str, Any]:
         "calm_decel": 0.5,
         "calm_ttc": 8.0,
         "oracle_horizon": 0,
+        "warmup": 5.0,
     }
 
 
@@ -1013,6 +1042,7 @@ class _Setup:
                             number(cfg, "calm_decel", low=0.0),
                             number(cfg, "calm_ttc", low=0.0)])
         integer(cfg, "oracle_horizon", 0)
+        warmup = int(round(number(cfg, "warmup", low=0.0) / DT))
         self.max_steps = max(1, int(round(duration / (DT * sub))))
         self.cf = np.zeros(N_CF)
         self.cf[[CF_RATE, CF_MAX_WAIT, CF_TTC, CF_DRAC, CF_HB, CF_LEN, CF_DURATION,
@@ -1023,8 +1053,9 @@ class _Setup:
                                     "drac_penalty", "hard_braking_penalty",
                                     "collision_penalty", "expiry_penalty")]
         self.ci = np.zeros(N_CI, np.int64)
-        self.ci[[CI_V, CI_Q, CI_SUB, CI_MAXSTEPS, CI_MODEL, CI_TERM, CI_NPOOL]] = (
-            nf + 2, mp, sub, self.max_steps, model, int(cfg["terminate_on_collision"]), npool)
+        self.ci[[CI_V, CI_Q, CI_SUB, CI_MAXSTEPS, CI_MODEL, CI_TERM, CI_NPOOL, CI_WARMUP]] = (
+            nf + 2, mp, sub, self.max_steps, model, int(cfg["terminate_on_collision"]), npool,
+            warmup)
         d = self.data
         self.tables = (d["LX"], d["LV"], d["LA"], d["FX"], d["FV"], d["LLEN"], d["NP"],
                        self.split, self.pool, self.tk, self.cf, self.ci)
