@@ -23,8 +23,12 @@ from .polish import POLISH_METHODS
 from .settings import GAMMA_MODES, CalibrationSettings, auto_islands, default_options
 from .woa import METHODS
 
-UNCERTAINTY_METHODS: tuple[str, ...] = ("none", "profile")
-"""Values of ``--uncertainty`` (``idmts_env.calibration.uncertainty.UNCERTAINTY_METHODS``)."""
+UNCERTAINTY_METHODS: tuple[str, ...] = ("none", "profile", "mcmc")
+"""Values of ``--uncertainty``: profile intervals (``idmts_env.calibration.uncertainty``) or
+posterior draws (``idmts_env.calibration.posterior``)."""
+
+POPULATION_SOURCES: tuple[str, ...] = ("point", "posterior")
+"""Values of ``--population-from``: the calibrated parameter sets or posterior draws."""
 
 if TYPE_CHECKING:
     import numpy as np
@@ -129,8 +133,23 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--uncertainty", default=d["uncertainty"],
                         choices=UNCERTAINTY_METHODS,
                         help="profile: also 90 %% profile-likelihood intervals of every "
-                             "parameter (intervals.csv; AR(1) effective sample size) "
+                             "parameter (intervals.csv; AR(1) effective sample size); mcmc: "
+                             "posterior draws (posterior_<model>.npz, mcmc_diagnostics.csv) "
                              "(default %(default)s)")
+    parser.add_argument("--mcmc-walkers", type=int, default=d["mcmc_walkers"],
+                        help="mcmc: ensemble walkers per pair, even and >= 2 x the "
+                             "parameters (%(default)s)")
+    parser.add_argument("--mcmc-steps", type=int, default=d["mcmc_steps"],
+                        help="mcmc: steps per walker, burn-in included (%(default)s)")
+    parser.add_argument("--mcmc-burn", type=int, default=d["mcmc_burn"],
+                        help="mcmc: first steps discarded (%(default)s)")
+    parser.add_argument("--mcmc-thin", type=int, default=d["mcmc_thin"],
+                        help="mcmc: every N-th step after burn-in stored (%(default)s)")
+    parser.add_argument("--population-from", default=d["population_from"],
+                        choices=POPULATION_SOURCES,
+                        help="population_<model>.yaml from the calibrated parameter sets "
+                             "(point) or from posterior draws of every pair (posterior; "
+                             "needs --uncertainty mcmc) (default %(default)s)")
     parser.add_argument("--profile-points", type=int, default=d["profile_points"],
                         help="profile grid points per continuous parameter (%(default)s)")
     parser.add_argument("--profile-maxfev", type=int, default=d["profile_maxfev"],
@@ -251,6 +270,8 @@ def _check_args(args: argparse.Namespace) -> None:
         raise ValueError("--chunk-size must be >= 1 and --workers >= 0")
     if args.gamma_max < 1:
         raise ValueError("--gamma-max must be >= 1")
+    if args.population_from == "posterior" and args.uncertainty != "mcmc":
+        raise ValueError("--population-from posterior needs --uncertainty mcmc")
     if args.gamma == "fixed" and args.uncertainty != "none":
         raise ValueError("--gamma fixed: --uncertainty is not available (the intervals "
                          "profile gamma over its categories); leave --uncertainty out")
@@ -280,7 +301,8 @@ def _settings(args: argparse.Namespace) -> CalibrationSettings:
         polish_kicks=args.polish_kicks if pattern else 0, kick_size=args.kick_size,
         polish_finish=args.polish_finish if pattern else 0, uncertainty=args.uncertainty,
         profile_points=args.profile_points, profile_maxfev=args.profile_maxfev,
-        profile_finish=args.profile_finish)
+        profile_finish=args.profile_finish, mcmc_walkers=args.mcmc_walkers,
+        mcmc_steps=args.mcmc_steps, mcmc_burn=args.mcmc_burn, mcmc_thin=args.mcmc_thin)
 
 
 def _load(args: argparse.Namespace) -> tuple[PairBatch, Path, str]:
@@ -341,7 +363,8 @@ def _resume(out: Path, manifest: dict[str, Any], resume: bool, text_ids: bool = 
                                        ).fillna({"categories": ""}))
     else:
         chunk_dir.mkdir(parents=True, exist_ok=True)
-        for f in [*chunk_dir.glob("chunk-*.csv"), *chunk_dir.glob("intervals-*.csv")]:
+        for f in [*chunk_dir.glob("chunk-*.csv"), *chunk_dir.glob("intervals-*.csv"),
+                  *chunk_dir.glob("posterior-*.npz")]:
             f.unlink()
         write_atomic(out / "run.json", json.dumps(manifest, indent=1))
     chunk_dir.mkdir(parents=True, exist_ok=True)
@@ -381,9 +404,11 @@ class _ChunkSink:
     """Writes each finished chunk, collects its rows and updates the progress bar."""
 
     def __init__(self, batch: PairBatch, chunk_dir: Path, results: list[pd.DataFrame],
-                 bar: Any, intervals: list[pd.DataFrame] | None = None):
+                 bar: Any, intervals: list[pd.DataFrame] | None = None,
+                 posteriors: list[Any] | None = None):
         self.batch, self.chunk_dir, self.results, self.bar = batch, chunk_dir, results, bar
         self.intervals = [] if intervals is None else intervals
+        self.posteriors = [] if posteriors is None else posteriors
         self.best: dict[str, float] = {}
 
     def __call__(self, model: str, idx: np.ndarray,
@@ -394,13 +419,19 @@ class _ChunkSink:
 
         from .report import write_atomic
 
-        df, iv = out
+        df, iv, *more = out
+        post = more[0] if more else None
         first = "".join(c if c.isalnum() or c in "_." else "_"
                         for c in str(self.batch.keys()[int(idx[0])]))
         name = f"{model.replace('+', 'plus')}-{first}-{len(idx)}.csv"
         if iv is not None:
             write_atomic(self.chunk_dir / f"intervals-{name}", iv.to_csv(index=False))
             self.intervals.append(iv)
+        if post is not None:
+            from .posterior import save_posterior
+
+            save_posterior(self.chunk_dir / f"posterior-{name[:-4]}.npz", post)
+            self.posteriors.append(post)
         write_atomic(self.chunk_dir / f"chunk-{name}", df.to_csv(index=False))
         self.results.append(df)
         self.best[model] = min(self.best.get(model, np.inf), float(df["rmse_cal"].min()))
@@ -411,7 +442,7 @@ class _ChunkSink:
 def _execute(args: argparse.Namespace, batch: PairBatch, tasks: list[Task],
              settings: CalibrationSettings, finish: _ChunkSink) -> None:
     """Run the chunks on the chosen backend, calling ``finish`` as each ends."""
-    from .uncertainty import calibrate_chunk_intervals as calibrate_chunk
+    from .posterior import calibrate_chunk_uncertainty as calibrate_chunk
 
     sdict = settings.to_dict()
     if args.backend == "dask":
@@ -481,6 +512,10 @@ def _run(args: argparse.Namespace) -> int:
     _check_args(args)
     models = _models(args.models)
     settings = _settings(args)
+    if settings.uncertainty == "mcmc":
+        from .posterior import check_mcmc_settings
+
+        check_mcmc_settings(settings, models)
     batch, path, used = _load(args)
     out = Path(args.out)
     manifest = {"data": str(path.resolve()), "selection": used, "pairs": args.pairs,
@@ -496,11 +531,16 @@ def _run(args: argparse.Namespace) -> int:
           + (" (resumed)" if done else ""), flush=True)
     t0 = time.perf_counter()
     results, intervals = list(done_rows), list(done_iv)
+    posteriors: list[Any] = []
+    if settings.uncertainty == "mcmc" and done:
+        from .posterior import load_posterior
+
+        posteriors = [load_posterior(f) for f in sorted((out / "chunks").glob("posterior-*.npz"))]
     bar = tqdm(total=n_total, initial=len(done), unit="pair", disable=args.no_progress,
                dynamic_ncols=True, file=sys.stderr)
     try:
         _execute(args, batch, tasks, settings,
-                 _ChunkSink(batch, out / "chunks", results, bar, intervals))
+                 _ChunkSink(batch, out / "chunks", results, bar, intervals, posteriors))
     finally:
         bar.close()
     wall = time.perf_counter() - t0
@@ -521,8 +561,19 @@ def _run(args: argparse.Namespace) -> int:
                             "bound, and the median interval width; per pair in intervals.csv."
                             "\n\n" + identifiability_markdown(iv, settings.gamma_max)
                             + "\n\n## Notes", 1)
+    if settings.uncertainty == "mcmc":
+        from .posterior import write_posterior_outputs
+
+        files, section = write_posterior_outputs(out, posteriors, batch, models)
+        written += files
+        text = text.replace("\n## Notes", "\n" + section + "\n\n## Notes", 1)
     write_atomic(out / "summary.md", text)
-    write_populations(out, params, models, settings, path, used,
+    if args.population_from == "posterior":
+        from .posterior import write_posterior_populations
+
+        write_posterior_populations(out, posteriors, batch, models, settings, path, used)
+    else:
+        write_populations(out, params, models, settings, path, used,
                       iv if settings.uncertainty == "profile" else None)
     print(text.split("\n## Notes")[0])
     print(f"wrote {', '.join(str(w) for w in written)} and "
@@ -536,10 +587,10 @@ def _run_processes(workers: int, batch: PairBatch, tasks: list[Task], sdict: dic
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    from .uncertainty import calibrate_chunk_intervals as calibrate_chunk
+    from .posterior import calibrate_chunk_uncertainty as calibrate_chunk
 
     ctx = mp.get_context("forkserver")
-    ctx.set_forkserver_preload(["idmts_env.calibration.uncertainty"])
+    ctx.set_forkserver_preload(["idmts_env.calibration.posterior"])
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
         futs = {ex.submit(calibrate_chunk, batch.subset(idx), m, sdict): (m, idx)
                 for m, idx in tasks}
@@ -562,7 +613,7 @@ def _run_dask(args: argparse.Namespace, batch: PairBatch, tasks: list[Task],
     except ImportError:
         raise ValueError("--backend dask needs the 'distributed' package "
                          "(pip install idmts-env[dask])") from None
-    from .uncertainty import calibrate_chunk_intervals as calibrate_chunk
+    from .posterior import calibrate_chunk_uncertainty as calibrate_chunk
 
     cluster = None
     if args.scheduler:
