@@ -4,10 +4,13 @@ A 4-lane 5 km road fed at 4,000 veh/h (``idmts_env.sumo.straight_road``), 0.1 s 
 update, libsumo. Native: the vehicle type is SUMO's ``carFollowModel="IDM"``, the loop calls
 ``simulationStep`` only. Driven: the type (SUMO's default model, which keeps only the speed-mode
 checks and the lane changes) is driven by ``SumoSimulation`` as IDMTS with drivers from the
-``ngsim_i80`` population (direct libsumo reads, one compiled law call, ``setSpeed``; no FCD),
-and once more as IDM with the native run's parameters (the same traffic, so the difference is
-the coupling alone). Each run warms up (the road fills), then times ``--measure`` simulated
-seconds; prints microseconds per vehicle-step and the ratio to native.
+``ngsim_i80`` population (direct libsumo reads, one compiled call, ``setSpeed``; no FCD);
+once more as IDM with the native run's parameters (the same traffic, so the difference is
+the coupling alone); and as IDMTS with stochastic phone and message tasks impairing the drivers
+(``TASK_IMPAIRMENTS``: reaction delay, glances away). Each run warms up (the road fills), then
+times ``--measure`` simulated seconds. Prints microseconds per vehicle-step and the ratio to
+native, split into SUMO's own ``simulationStep`` and the coupling, and what the three libsumo
+calls per controlled vehicle (``getSpeed``, ``getLeader``, ``setSpeed``) cost measured alone.
 
     python benchmarks/bench_sumo.py [--warmup 250] [--measure 100] [--repeats 3]
 """
@@ -20,6 +23,8 @@ import platform
 import sys
 import tempfile
 import time
+from collections import deque
+from itertools import repeat
 from pathlib import Path
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
@@ -35,14 +40,37 @@ from machine import cpu_name  # noqa: E402
 IDM_SAME = "car=idm:a=4.0,b=4.5,s0=2.0,v0=33.0,T=1.2"
 """SUMO's IDM of the native run (the type's accel, decel, minGap, maxSpeed, tau) as a control."""
 
+DISTRACTION = {"type": "stochastic"}
+"""Naturalistic phone and message tasks (``idmts_env.distraction.NATURALISTIC_TASKS``)."""
 
-def run(folder: Path, control: str | None, warmup: float, measure: float) -> tuple[float, int]:
-    """Seconds and vehicle-steps of the measured window."""
+
+def _calls_alone(sim: SumoSimulation, reps: int = 20) -> float:
+    """Microseconds per controlled vehicle of getSpeed + getLeader + setSpeed, called alone."""
+    ids = list(sim.controlled)
+    if not ids:
+        return float("nan")
+    raw = sim.ts._libsumo
+    speeds = list(map(raw.vehicle_getSpeed, ids))
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            deque(map(raw.vehicle_getSpeed, ids), maxlen=0)
+            deque(map(raw.vehicle_getLeader, ids, repeat(sim.lookahead)), maxlen=0)
+            deque(map(raw.vehicle_setSpeed, ids, speeds), maxlen=0)
+        best = min(best, (time.perf_counter() - t0) / reps / len(ids) * 1e6)
+    return best
+
+
+def run(folder: Path, control: str | None, warmup: float, measure: float,
+        impaired: bool = False) -> dict[str, float]:
+    """Seconds, SUMO's own seconds and vehicle-steps of the measured window."""
     driven = control is not None
     sc = straight_road(folder, length=5000.0, lanes=4, flow=4000.0,
                        end=warmup + measure + 10.0, car_follow_model=None if driven else "IDM")
     controls = [parse_control(control)] if driven else None
-    sim = SumoSimulation(sumo_args(sc.net, sc.routes), controls, seed=1)
+    extra = {"distraction": DISTRACTION, "impairment": "default"} if impaired else {}
+    sim = SumoSimulation(sumo_args(sc.net, sc.routes), controls, seed=1, **extra)
     ts = sim.ts
     try:
         step = sim.step if driven else ts.simulationStep
@@ -50,14 +78,19 @@ def run(folder: Path, control: str | None, warmup: float, measure: float) -> tup
             step()
         n_steps = int(round(measure / sim.dt))
         veh_steps = 0
+        sumo0 = sim.sumo_seconds
         t0 = time.perf_counter()
         for _ in range(n_steps):
             veh_steps += ts.vehicle.getIDCount()
             step()
         elapsed = time.perf_counter() - t0
+        out = {"sec": elapsed, "sumo": sim.sumo_seconds - sumo0 if driven else elapsed,
+               "veh_steps": veh_steps, "calls": _calls_alone(sim) if driven else float("nan"),
+               "impaired_share": float(np.mean(sim.driver_state()["impaired"]))
+               if impaired and len(sim.driver_state()["id"]) else 0.0}
     finally:
         sim.close()
-    return elapsed, veh_steps
+    return out
 
 
 def main() -> None:
@@ -73,22 +106,32 @@ def main() -> None:
     print(f"machine: {cpu_name()}, python {platform.python_version()}, numpy {np.__version__}, "
           f"numba {numba.__version__}, libsumo {version('libsumo')} ({libsumo.getVersion()[1]})")
     print("4-lane 5 km road, 4,000 veh/h, step 0.1 s, ballistic; best of "
-          f"{args.repeats}, {args.measure:g} s measured after {args.warmup:g} s warm-up")
-    runs = {"SUMO native IDM": None, "IDMTS (ngsim_i80) driven": "car=idmts:ngsim_i80",
-            "IDM (native's params) driven": IDM_SAME}
-    per: dict[str, list[float]] = {k: [] for k in runs}
-    count: dict[str, float] = {}
+          f"{args.repeats} interleaved, {args.measure:g} s measured after {args.warmup:g} s "
+          "warm-up")
+    runs = {"SUMO native IDM": (None, False),
+            "IDMTS (ngsim_i80) driven": ("car=idmts:ngsim_i80", False),
+            "IDM (native's params) driven": (IDM_SAME, False),
+            "IDMTS impaired (tasks) driven": ("car=idmts:ngsim_i80", True)}
+    per: dict[str, list[dict[str, float]]] = {k: [] for k in runs}
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.repeats):  # interleaved: load changes hit every variant alike
-            for k, (name, control) in enumerate(runs.items()):
-                sec, vs = run(Path(tmp) / f"{k}_{r}", control, args.warmup, args.measure)
-                per[name].append(sec / vs * 1e6)
-                count[name] = vs / (args.measure / 0.1)
-    best = {k: min(v) for k, v in per.items()}
-    native = best["SUMO native IDM"]
-    for name in runs:
-        print(f"{name:>29}: {best[name]:6.2f} us per vehicle-step, {best[name] / native:.2f}x"
-              f" ({count[name]:.0f} vehicles on the road)")
+            for k, (name, (control, imp)) in enumerate(runs.items()):
+                per[name].append(run(Path(tmp) / f"{k}_{r}", control, args.warmup,
+                                     args.measure, imp))
+    best = {k: min(v, key=lambda o: o["sec"] / o["veh_steps"]) for k, v in per.items()}
+    native = best["SUMO native IDM"]["sec"] / best["SUMO native IDM"]["veh_steps"] * 1e6
+    print(f"{'run':>30} | us/veh-step | vs native | SUMO step us | coupling us | "
+          "3 calls alone us | vehicles")
+    for name, o in best.items():
+        us = o["sec"] / o["veh_steps"] * 1e6
+        sumo = o["sumo"] / o["veh_steps"] * 1e6
+        n = o["veh_steps"] / (args.measure / 0.1)
+        note = f" ({o['impaired_share']:.0%} impaired at the end)" if runs[name][1] else ""
+        print(f"{name:>30} | {us:11.2f} | {us / native:8.2f}x | {sumo:12.2f} | "
+              f"{us - sumo:11.2f} | {o['calls']:16.2f} | {n:8.0f}{note}")
+    print("SUMO step: inside simulationStep (per vehicle on the road); coupling: the rest of "
+          "SumoSimulation.step; 3 calls alone: getSpeed + getLeader + setSpeed per controlled "
+          "vehicle, timed by themselves after the run")
 
 
 if __name__ == "__main__":

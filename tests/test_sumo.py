@@ -12,9 +12,11 @@ libsumo = pytest.importorskip("libsumo")
 pytest.importorskip("sumo")
 
 from idmts_env.cli import main  # noqa: E402
+from idmts_env.impairment import make_impairment  # noqa: E402
 from idmts_env.models import DriverParams  # noqa: E402
 from idmts_env.sim import follow_leader  # noqa: E402
 from idmts_env.sumo import (  # noqa: E402
+    DRIVER_BLOCK,
     Control,
     SumoSimulation,
     parse_control,
@@ -55,8 +57,9 @@ def _routes(d, p: DriverParams, follower_type: str):
     return path
 
 
-def _replay(sim: SumoSimulation, leader_v: np.ndarray) -> np.ndarray:
-    """Step with the leader's speed set from ``leader_v``; rows t, leader x, v, follower x, v."""
+def _replay(sim: SumoSimulation, leader_v: np.ndarray, states: list | None = None) -> np.ndarray:
+    """Step with the leader's speed set from ``leader_v``; rows t, leader x, v, follower x, v;
+    ``states`` collects ``driver_state()`` after each step (the state at that row's t)."""
     while "L" not in sim.vehicle_type:
         sim.step()
     veh = sim.ts.vehicle
@@ -67,6 +70,8 @@ def _replay(sim: SumoSimulation, leader_v: np.ndarray) -> np.ndarray:
                     veh.getLanePosition("F"), veh.getSpeed("F")))
         veh.setSpeed("L", float(leader_v[min(k + 1, len(leader_v) - 1)]))
         sim.step()
+        if states is not None:
+            states.append({k: np.copy(v) for k, v in sim.driver_state().items()})
     return np.array(out)
 
 
@@ -138,6 +143,61 @@ def test_idmts_equals_follow_leader(line_net):
     assert np.any(tr.regime == 2)  # behaviour adaptation acted
     assert np.abs(tr.x - got[:, 3]).max() < 1e-6
     assert np.abs(tr.v - got[:, 4]).max() < 1e-6
+
+
+def test_impaired_idmts_equals_follow_leader(line_net):
+    """An impaired IDMTS driver under SUMO (a message task during 10-40 s: 0.4 s reaction
+    delay, glances away, perception errors) == follow_leader with the same impairment and
+    draws; its impairment, glances, regime, task saturation and demand are readable per step."""
+    d, net = line_net
+    p = DriverParams(a=1.8, b=2.2, s0=2.0, v0=30.0, T=1.4, delta=0.6, gamma=2.5)
+    lv = _profile(700)
+    spec = {"reaction_delay": 0.4, "glances": "default", "noise": "default"}
+    sched = {"type": "fixed", "intervals": [[10.0, 40.0]], "demand": 0.4, "task": "message"}
+    runs = {}
+    for imp in (spec, False):
+        states: list = []
+        with SumoSimulation(sumo_args(net, _routes(d, p, "car")),
+                            {"car": Control("car", "idmts", params=p, impairment=imp)},
+                            distraction=sched, speed_mode=30, seed=3) as sim:
+            runs[bool(imp)] = (_replay(sim, lv, states), states)
+    got, states = runs[True]
+    t, n = got[:, 0], len(got)
+    task = (t >= 10.0) & (t < 40.0)
+    demand = np.where(task, 0.4, 0.0)
+    # the SUMO coupling's draws: row 0 of block 0's plan, i.e. trajectory 0 of a follow_leader
+    # batch of DRIVER_BLOCK trajectories in which only trajectory 0 is impaired
+    batch = (DRIVER_BLOCK, n)
+    impaired = np.zeros(batch, dtype=bool)
+    impaired[0] = task
+    tr = follow_leader("idmts", p, np.broadcast_to(t, batch), np.broadcast_to(got[:, 1], batch),
+                       np.broadcast_to(got[:, 2], batch), 5.0, got[0, 3], got[0, 4],
+                       demand=np.broadcast_to(demand, batch), impairment=make_impairment(spec),
+                       impaired=impaired, seed=np.random.default_rng([3, 2, 0]))
+    assert np.abs(tr.x[0] - got[:, 3]).max() < 1e-6
+    assert np.abs(tr.v[0] - got[:, 4]).max() < 1e-6
+    # the impairment changed the driving (the unimpaired run differs by decimetres)
+    assert np.abs(runs[False][0][:, 3] - got[:, 3]).max() > 0.1
+    imp = np.array([st["impaired"][0] for st in states])
+    glancing = np.array([st["glancing"][0] for st in states])
+    np.testing.assert_array_equal(imp, task)
+    assert glancing[task].mean() > 0.2 and not glancing[~task].any()
+    np.testing.assert_array_equal([st["demand"][0] for st in states], demand)
+    np.testing.assert_array_equal([st["regime"][0] for st in states], tr.regime[0])
+    # without a task the driver sees the true stimulus: TS = v T / s (Eq. 3, demand 0)
+    ts = np.array([st["task_saturation"][0] for st in states])
+    gap = got[:, 1] - 5.0 - got[:, 3]
+    after = t >= 45.0
+    np.testing.assert_allclose(ts[after], got[after, 4] * p.T / gap[after], rtol=1e-9)
+
+
+def test_impairment_needs_a_schedule(line_net):
+    d, net = line_net
+    with pytest.raises(ValueError, match="distraction schedule"):
+        SumoSimulation(sumo_args(net, _routes(d, IDM_P, "car")),
+                       [Control("car", "idmts", params=IDM_P)], impairment="default")
+    with pytest.raises(ValueError, match="unknown task kind 'txt'"):
+        Control("car", "idmts", params=IDM_P, impairment="txt")
 
 
 def test_entering_leaving_and_fcd(tmp_path):

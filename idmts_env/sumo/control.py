@@ -58,8 +58,11 @@ DRIVER_BLOCK = 256
 """Drivers per distraction schedule: driver ``i`` (the ``i``-th controlled vehicle to enter)
 belongs to schedule ``i // DRIVER_BLOCK``, drawn when its first driver enters."""
 PERCEPTION_STREAM = 2
-"""Driver ``i``'s glance durations and perception errors come from
-``numpy.random.default_rng([seed, PERCEPTION_STREAM, i])`` (the schedules use stream 1)."""
+"""The glance durations and perception errors of drivers ``b * DRIVER_BLOCK`` ..
+``(b + 1) * DRIVER_BLOCK - 1`` come from one ``idmts_env.impairment.PerceptionPlan`` of
+``DRIVER_BLOCK`` rows (driver ``i`` is row ``i % DRIVER_BLOCK``) drawing from
+``numpy.random.default_rng([seed, PERCEPTION_STREAM, b])``, made with the block's schedule and
+stepped at every step one of its drivers is on the road (the schedules use stream 1)."""
 
 
 @dataclass(frozen=True)
@@ -420,7 +423,8 @@ class SumoSimulation:
         mapping); a ``Control``'s own ``impairment`` overrides it, and without either a
         population's ``impairment:`` applies. Each impaired driver perceives through
         ``idmts_env.sim.perception.perceive`` (reaction delay, glances away, perception
-        errors) with its own generator (``PERCEPTION_STREAM``). Needs ``distraction``.
+        errors) with its own perception state (``PERCEPTION_STREAM``). Needs
+        ``distraction``.
 
     Attributes
     ----------
@@ -496,10 +500,12 @@ class SumoSimulation:
         self._prow = np.zeros(0, dtype=np.int64)
         # perception rows of the impaired drivers (reused after a driver leaves)
         self._prow_of: dict[str, int] = {}
-        self._plans: dict[int, tuple[PerceptionPlan, TaskImpairments, int]] = {}
+        self._plans: dict[int, tuple[TaskImpairments, int]] = {}  # row -> impairment, slot
+        self._bplans: dict[int, PerceptionPlan] = {}  # block -> its drivers' draws
         self._free_rows: list[int] = []
         m = history_length(self.dt)
         self._pk = np.zeros(0, dtype=np.int64)
+        self._row_slot = np.zeros(0, dtype=np.int64)
         self._pin = np.zeros((0, 4))
         self._glance = np.zeros(0, dtype=np.bool_)
         self._xi = np.zeros((0, 2))
@@ -548,11 +554,12 @@ class SumoSimulation:
         return j
 
     def _new_row(self, vid: str, j: int, timp: TaskImpairments) -> None:
-        """A perception row (empty history) and generator for driver slot ``j``."""
+        """A perception row (empty history) for driver slot ``j``."""
         if not self._free_rows:
             r0 = self._pk.shape[0]
             extra = max(16, r0)
             self._pk = np.concatenate([self._pk, np.zeros(extra, np.int64)])
+            self._row_slot = np.concatenate([self._row_slot, np.zeros(extra, np.int64)])
             self._pin = np.concatenate([self._pin, np.zeros((extra, 4))])
             self._glance = np.concatenate([self._glance, np.zeros(extra, np.bool_)])
             self._xi = np.concatenate([self._xi, np.zeros((extra, 2))])
@@ -562,11 +569,11 @@ class SumoSimulation:
             self._free_rows = list(range(r0 + extra - 1, r0 - 1, -1))
         r = self._free_rows.pop()
         self._pk[r] = 0
+        self._row_slot[r] = j
         self._hist[r] = 0.0
         self._mem[r] = 0.0
         self._prow_of[vid] = r
-        rng = np.random.default_rng([self.seed, PERCEPTION_STREAM, j])
-        self._plans[r] = (PerceptionPlan(1, rng), timp, j)
+        self._plans[r] = (timp, j)
 
     def _enter(self, ids: Iterable[str]) -> None:
         veh = self.ts.vehicle
@@ -632,6 +639,9 @@ class SumoSimulation:
                                  if lo <= int(i) < lo + DRIVER_BLOCK]
             sched.reset(DRIVER_BLOCK, np.random.default_rng([self.seed, 1, b]))
             self._blocks[b] = sched
+            if self._impair:
+                self._bplans[b] = PerceptionPlan(
+                    DRIVER_BLOCK, np.random.default_rng([self.seed, PERCEPTION_STREAM, b]))
         return sched
 
     def _demand(self, slot: np.ndarray) -> np.ndarray:
@@ -643,28 +653,41 @@ class SumoSimulation:
             dem[m] = self._block(b).demand(self.time)[slot[m] - b * DRIVER_BLOCK]
         for b in [b for b in self._blocks if b < block.min()]:
             del self._blocks[b]  # every driver of it has left
+            self._bplans.pop(b, None)
         return dem
 
     def _perception_inputs(self, prow: np.ndarray) -> np.ndarray:
-        """Draw this step's perception inputs of the rows in ``prow`` (>= 0); which rows act
-        impaired now (the tasks each driver does at t_k, through its ``TaskImpairments``)."""
-        rows = prow[prow >= 0].tolist()
+        """Draw this step's perception inputs of the rows in ``prow`` (>= 0): each block's
+        ``PerceptionPlan`` steps once, its rows impaired by the tasks their drivers do at t_k
+        (through the driver's ``TaskImpairments``; rows without a driver on the road: none).
+        Returns which perception rows act impaired now."""
+        rows = prow[prow >= 0]
         impaired = np.zeros(self._pk.shape[0], dtype=bool)
-        active: dict[int, np.ndarray] = {}
-        for r in rows:
-            plan, timp, j = self._plans[r]
-            b = j // DRIVER_BLOCK
-            act = active.get(b)
-            if act is None:
-                sched = self._block(b)
-                act = active[b] = sched.active_tasks(self.time)
-            row = act[j - b * DRIVER_BLOCK]
-            imp = timp.of_active(self._block(b).task_names, row[None])[0] if row.any() else None
-            pin, glancing, xi = plan.step([imp], self.dt)
-            self._pin[r] = pin[0]
-            self._glance[r] = glancing[0]
-            self._xi[r] = xi[0]
-            impaired[r] = imp is not None
+        if not rows.size:
+            return impaired
+        slots = self._row_slot[rows]
+        block = slots // DRIVER_BLOCK
+        for b in np.unique(block).tolist():
+            m = block == b
+            rb, local = rows[m], slots[m] - b * DRIVER_BLOCK
+            sched = self._block(b)
+            act = sched.active_tasks(self.time)[local]
+            imps: list[Any] = [None] * DRIVER_BLOCK
+            on = np.flatnonzero(act.any(axis=1)).tolist()
+            if on:
+                groups: dict[int, list[int]] = {}
+                for q in on:
+                    groups.setdefault(id(self._plans[int(rb[q])][0]), []).append(q)
+                for qs in groups.values():
+                    timp = self._plans[int(rb[qs[0]])][0]
+                    for q, imp in zip(qs, timp.of_active(sched.task_names, act[qs]),
+                                      strict=True):
+                        imps[int(local[q])] = imp
+            pin, glancing, xi = self._bplans[b].step(imps, self.dt)
+            self._pin[rb] = pin[local]
+            self._glance[rb] = glancing[local]
+            self._xi[rb] = xi[local]
+            impaired[rb] = [imps[q] is not None for q in local.tolist()]
         return impaired
 
     def _read_subscribed(self, res: Mapping[str, Mapping[int, Any]]) -> tuple[
