@@ -15,7 +15,10 @@ when positive, of ``max_decel`` when negative; a non-finite action reads as 0), 
 ``action_repeat`` SUMO steps of ``step_length`` seconds. The ego's speed at t_k+1 is
 max(v + acc dt, 0), set with ``vehicle.setSpeed`` under the speed mode ``ego_speed_mode``
 (default 0: none of SUMO's checks, so the agent can collide); with SUMO's ballistic update
-(always on) the ego then moves v dt + acc dt^2 / 2, as the package's integrator. The ego
+(always on) the ego then moves v dt + acc dt^2 / 2, as the package's integrator
+(``idmts_env.sim.integrator.ballistic``), and a stop inside a step lands on the exact
+stopping point v^2 / (2 |acc|) (its speed at t_k is reset with ``setPreviousSpeed``, as
+``SumoSimulation`` does for its drivers). The ego
 keeps its lane (lane-change mode 0). During the first ``warmup`` seconds, and throughout
 with ``ego_control="idmts"`` (the baseline), the ego follows its own IDMTS driver
 (``ego_driver``, or a draw from ``population`` per episode) through the same compiled step
@@ -76,6 +79,7 @@ from gymnasium import spaces
 
 from ..models import FIELDS, DriverParams, model_name
 from ..models.laws import REGIME_NAMES, kernel_model_id
+from ..sim.integrator import ballistic
 from .common import (
     SHARE_KEYS,
     Baseline,
@@ -442,7 +446,13 @@ class SumoEnv(gym.Env):
             self._read_ego()
             acc = self._ego["law_acc"] if acc_cmd is None else acc_cmd
             v_before = self._ego["v"]
-            ts.vehicle.setSpeed(EGO, max(v_before + acc * self.dt, 0.0))
+            # the package's ballistic step; SUMO moves (v_prev + v_new) dt / 2, so a stop
+            # inside the step lands on the exact stopping point with v_prev = 2 d / dt - v_new
+            d, v_new = ballistic(0.0, v_before, acc, self.dt)
+            ts.vehicle.setSpeed(EGO, v_new)
+            v_prev = 2.0 * d / self.dt - v_new
+            if v_prev != v_before:
+                ts.vehicle.setPreviousSpeed(EGO, v_prev)
         self.sim.step()
         st = self.sim.driver_state()
         speeds = np.asarray(st["speed"], float)
