@@ -27,6 +27,7 @@ from idmts_env.calibration.comparison import (
 )
 from idmts_env.calibration.data import PairBatch, load_pairs
 from idmts_env.calibration.pipeline import CalibrationSettings, calibrate
+from idmts_env.cli import main
 from idmts_env.models import DriverParams
 from idmts_env.sim import follow_leader
 
@@ -147,13 +148,14 @@ def idmplus_data():
         rows.append(pd.DataFrame(dict(pair_id=i, t=t, leader_x=lx, leader_v=lv,
                                       leader_length=4.5, follower_x=tr.x, follower_v=tr.v,
                                       spacing=np.maximum(tr.gap + e, 0.01))))
-    batch = load_pairs(frame=pd.concat(rows))
+    frame = pd.concat(rows)
+    batch = load_pairs(frame=frame)
     params = pd.concat([calibrate(batch, m, SMALL)[0] for m in ("idm+", "idmts")])
-    return batch, params
+    return batch, params, frame
 
 
 def test_idmts_does_not_win_out_of_sample_on_idmplus_data(idmplus_data):
-    batch, params = idmplus_data
+    batch, params, _ = idmplus_data
     runs = runs_from_params(params, ["idm+", "idmts"], SMALL)
     assert [r.k for r in runs] == [5, 7]
     per_pair, table, md = comparison_section(batch, runs, SMALL, n_boot=2000, k=5,
@@ -175,7 +177,7 @@ def test_idmts_does_not_win_out_of_sample_on_idmplus_data(idmplus_data):
 
 
 def test_missing_pairs_and_single_model_are_errors(idmplus_data):
-    batch, params = idmplus_data
+    batch, params, _ = idmplus_data
     runs = runs_from_params(params[params.pair_id != 3], ["idm+", "idmts"])
     with pytest.raises(KeyError, match=r"pair\(s\) \[3\]"):
         comparison_section(batch, runs, seeds=(0,), n_boot=10)
@@ -210,3 +212,38 @@ def test_population_exports_only_identified_parameters():
     plain = population_dict(params, "idm+", "x", "test")
     assert "parameters" not in plain and set(plain["samples"][0]) == set(fields)
     assert "identification not checked" in plain["notes"]
+
+
+def test_calibrate_compare_writes_csv_and_section(idmplus_data, tmp_path, capsys):
+    _, _, frame = idmplus_data
+    data = tmp_path / "pairs.csv"
+    frame.to_csv(data, index=False)
+    tiny = ["--data", str(data), "--pop", "8", "--iters", "2", "--polish-starts", "2",
+            "--polish-maxfev", "40", "--polish-kicks", "0", "--polish-finish", "0",
+            "--no-progress", "--workers", "0"]
+    out = tmp_path / "run"
+    assert main(["calibrate", *tiny, "--compare", "--out", str(out)]) == 0
+    table = pd.read_csv(out / "comparison.csv")
+    assert list(table.columns) == list(COMPARISON_COLUMNS)
+    assert set(table.model) == {"IDM+", "IDMTS"} and set(table.n_drivers) == {10}
+    summary = (out / "summary.md").read_text()
+    assert "## Model comparison" in summary and summary.index("## Model comparison") < \
+        summary.index("## Notes")
+    assert main(["calibrate", *tiny, "--models", "idm+", "--compare", "--out",
+                 str(tmp_path / "one")]) == 2
+    assert "--compare needs at least two models" in capsys.readouterr().err
+    assert not (tmp_path / "one").exists()
+    assert main(["calibrate", *tiny, "--gamma", "fixed", "--uncertainty", "profile",
+                 "--out", str(tmp_path / "fx")]) == 2
+    assert "--gamma fixed" in capsys.readouterr().err
+
+
+def test_gamma_fixed_is_held(idmplus_data):
+    from dataclasses import replace
+
+    batch, _, _ = idmplus_data
+    df, _ = calibrate(batch.subset([0, 1]), "idmts", replace(SMALL, gamma="fixed",
+                                                               gamma_max=3.0))
+    assert (df["gamma"] == 3.0).all() and np.isfinite(df["rmse_cal"]).all()
+    with pytest.raises(ValueError, match="gamma must be one of"):
+        calibrate(batch.subset([0]), "idmts", replace(SMALL, gamma="fixd"))

@@ -157,6 +157,10 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
                              "re-optimisation (%(default)s)")
     parser.add_argument("--profile-finish", type=int, default=d["profile_finish"],
                         help="then lockstep BFGS evaluations per profile point (%(default)s)")
+    parser.add_argument("--compare", action="store_true",
+                        help="also compare the models (by-driver 5-fold cross-validation, "
+                             "driver-bootstrap 95 %% intervals, AIC/BIC, other goodness-of-fit "
+                             "measures): comparison.csv and a section of summary.md")
     parser.add_argument("--gamma", default=d["gamma"], choices=GAMMA_MODES,
                         help="IDMTS gamma in {1..gamma-max}, in [1, gamma-max], or fixed: "
                              "held at --gamma-max (the nested variant, e.g. --gamma-max 3)")
@@ -511,6 +515,8 @@ def _run(args: argparse.Namespace) -> int:
 
     _check_args(args)
     models = _models(args.models)
+    if getattr(args, "compare", False) and len(models) < 2:
+        raise ValueError("--compare needs at least two models in --models")
     settings = _settings(args)
     if settings.uncertainty == "mcmc":
         from .posterior import check_mcmc_settings
@@ -567,6 +573,16 @@ def _run(args: argparse.Namespace) -> int:
         files, section = write_posterior_outputs(out, posteriors, batch, models)
         written += files
         text = text.replace("\n## Notes", "\n" + section + "\n\n## Notes", 1)
+    if getattr(args, "compare", False):
+        from .comparison import comparison_section, runs_from_params
+
+        runs = runs_from_params(params, models, settings)
+        if len(runs) < 2:
+            raise ValueError("--compare needs at least two models in --models")
+        _, table, md = comparison_section(batch, runs, settings)
+        write_atomic(out / "comparison.csv", table.to_csv(index=False, float_format="%.6g"))
+        written.append(out / "comparison.csv")
+        text = text.replace("\n## Notes", "\n## Model comparison\n\n" + md + "\n\n## Notes", 1)
     write_atomic(out / "summary.md", text)
     if args.population_from == "posterior":
         from .posterior import write_posterior_populations
@@ -574,7 +590,7 @@ def _run(args: argparse.Namespace) -> int:
         write_posterior_populations(out, posteriors, batch, models, settings, path, used)
     else:
         write_populations(out, params, models, settings, path, used,
-                      iv if settings.uncertainty == "profile" else None)
+                          iv if settings.uncertainty == "profile" else None)
     print(text.split("\n## Notes")[0])
     print(f"wrote {', '.join(str(w) for w in written)} and "
           + ", ".join(str(out / f"population_{m}.yaml") for m in models if model_id(m) != IDM))
