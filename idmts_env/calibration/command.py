@@ -696,7 +696,9 @@ def summary_text(batch: PairBatch, params: pd.DataFrame, models: list[str],
              f"{len(batch)} leader-follower pairs ({used}), models "
              f"{', '.join(m.upper() for m in models)}; optimiser {settings.method}, population "
              f"{settings.pop} x {settings.iters} iterations, seed {settings.seed}; gamma "
-             f"{settings.gamma} in [1, {settings.gamma_max:g}]; wall time {wall:.1f} s.", "",
+             + (f"fixed at {settings.gamma_max:g}" if settings.gamma == "fixed" else
+                f"{settings.gamma} in [1, {settings.gamma_max:g}]")
+             + f"; wall time {wall:.1f} s.", "",
              "Goodness of fit: RMSE of the bumper-to-bumper gap (Eq. 43; spacing as measure of "
              "performance and RMSE as goodness of fit, Punzo et al. 2021). RMSE calibration: "
              f"first {settings.cal_fraction:.0%} of each pair; RMSE validation: last "
