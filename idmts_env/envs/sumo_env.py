@@ -259,8 +259,8 @@ class SumoEnv(gym.Env):
         self.render_mode = None
         self.config = cfg
         self._validate()
-        self.observation_space = spaces.Box(-10.0, 10.0, (len(OBS_NAMES),), np.float32)
-        self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        self.observation_space = spaces.Box(-10.0, 10.0, (len(self.obs_names),), np.float32)
+        self.action_space = self._action_space()
         self.sim: Any = None
         self._tmp = tempfile.TemporaryDirectory(prefix=f"idmts_sumo_env_{cfg['scenario']}_")
         self.net, self.routes, self._vtype = _prepare(cfg["scenario"], Path(self._tmp.name),
@@ -268,13 +268,32 @@ class SumoEnv(gym.Env):
         self.ego_params: DriverParams | None = None
         self._reset_state()
 
+    obs_names: tuple[str, ...] = OBS_NAMES
+    """Components of this environment's observation."""
+
+    def _action_space(self) -> spaces.Space:
+        return spaces.Box(-1.0, 1.0, (1,), np.float32)
+
     # -- configuration ------------------------------------------------------------------------
     def _validate(self) -> None:
+        self._validate_common()
+        cfg = self.config
+        if cfg["ego_control"] not in EGO_CONTROLS:
+            raise ValueError(f"config['ego_control'] must be one of {list(EGO_CONTROLS)}, got "
+                             f"{cfg['ego_control']!r}")
+        for key in ("max_accel", "max_decel", "speed_scale", "min_gap"):
+            number(cfg, key, low=0.0, strict=True)
+        number(cfg, "min_time_headway", low=0.0)
+        for key in ("speed_reward", "speed_std_penalty", "accel_penalty", "jerk_penalty",
+                    "headway_penalty", "collision_time_penalty"):
+            number(cfg, key)
+
+    def _validate_common(self) -> None:
+        """Check the keys both environments share."""
         from ..sumo import Control
 
         cfg = self.config
-        for key, allowed in (("scenario", SCENARIOS), ("backend", BACKENDS),
-                             ("ego_control", EGO_CONTROLS)):
+        for key, allowed in (("scenario", SCENARIOS), ("backend", BACKENDS)):
             if cfg[key] not in allowed:
                 raise ValueError(f"config[{key!r}] must be one of {list(allowed)}, got "
                                  f"{cfg[key]!r}")
@@ -283,13 +302,9 @@ class SumoEnv(gym.Env):
         self.warmup = number(cfg, "warmup", low=0.0)
         self.duration = number(cfg, "duration", low=0.0, strict=True)
         self.max_steps = max(1, int(round(self.duration / (self.dt * self.action_repeat))))
-        for key in ("max_accel", "max_decel", "hard_braking", "speed_scale", "min_gap",
-                    "ttc_threshold", "lookahead"):
+        for key in ("hard_braking", "ttc_threshold", "lookahead"):
             number(cfg, key, low=0.0, strict=True)
-        number(cfg, "min_time_headway", low=0.0)
-        for key in ("speed_reward", "speed_std_penalty", "accel_penalty", "jerk_penalty",
-                    "headway_penalty", "ttc_penalty", "hard_braking_penalty",
-                    "collision_penalty", "collision_time_penalty"):
+        for key in ("ttc_penalty", "hard_braking_penalty", "collision_penalty"):
             number(cfg, key)
         for key in ("ego_speed_mode", "traffic_speed_mode"):
             if cfg[key] is not None or key == "ego_speed_mode":
@@ -421,11 +436,19 @@ class SumoEnv(gym.Env):
             fv = float(veh.getSpeed(fid))
         else:
             fgap, fv = math.inf, v
-        law_acc, ts = self._ego_law(gap, v, vl)
+        law_acc, ts = self._ego_law(gap, v, vl, self._ego_demand())
         self._ego = {"v": v, "gap": gap, "vl": vl, "ts": ts, "fgap": fgap, "fv": fv,
                      "law_acc": law_acc}
 
-    def _ego_law(self, gap: float, v: float, vl: float) -> tuple[float, float]:
+    def _ego_demand(self) -> float:
+        """Secondary-task demand of the ego's driver now (units of nominal task capacity)."""
+        return 0.0
+
+    def _after_substep(self) -> None:
+        """Called after every SUMO step (task arrivals in the workload environment)."""
+
+    def _ego_law(self, gap: float, v: float, vl: float, demand: float = 0.0
+                 ) -> tuple[float, float]:
         """Acceleration (m/s2) and task saturation of the ego's own IDMTS driver."""
         from ..sumo import control_step
 
@@ -433,7 +456,7 @@ class SumoEnv(gym.Env):
         acc, reg, ts, v_new, v_prev = self._out
         control_step(np.zeros(1, np.int64), M, P["a"], P["b"], P["s0"], P["v0"], P["T"],
                      P["delta"], P["gamma"], P["capacity"], np.array([gap]), np.array([v]),
-                     np.array([vl]), np.zeros(1), self.dt, acc, reg, ts, v_new, v_prev)
+                     np.array([vl]), np.array([demand]), self.dt, acc, reg, ts, v_new, v_prev)
         return float(acc[0]), float(ts[0])
 
     def _substep(self, acc_cmd: float | None) -> None:
@@ -490,6 +513,7 @@ class SumoEnv(gym.Env):
             else:
                 self._braking.discard(vid)
         stats["vehicles"] = len(st["id"]) + int(on)
+        self._after_substep()
 
     # -- gymnasium API ------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -558,17 +582,9 @@ class SumoEnv(gym.Env):
         """
         if self.sim is None:
             raise RuntimeError("idmts/sumo-v0: call reset() before step()")
-        from .platoon import PlatoonEnv
-
         cfg = self.config
-        cmd: float | None = None
-        if cfg["ego_control"] == "agent":
-            u = float(np.asarray(action, dtype=float).reshape(-1)[0])
-            if not math.isfinite(u):
-                u = 0.0
-            u = min(max(u, -1.0), 1.0)
-            cmd = u * (cfg["max_accel"] if u >= 0.0 else cfg["max_decel"])
         self._stats = self._empty_stats()
+        cmd = self._command(action)
         crashed_before = self._crashed
         for _ in range(self.action_repeat):
             if self._left or self.ts.simulation.getMinExpectedNumber() <= 0:
@@ -580,21 +596,44 @@ class SumoEnv(gym.Env):
         st = self._stats
         self._ep["collisions"] += st["collisions"]
         self._ep["hard_braking"] += st["hard"]
-        n = max(st["n"], 1)
-        e = self._ego
         terminated = bool(cfg["terminate_on_collision"] and self._crashed
                           and not crashed_before)
         truncated = (not terminated) and (self._steps >= self.max_steps or self._left
                                           or self.ts.simulation.getMinExpectedNumber() <= 0)
-        remaining = (self.max_steps - self._steps) * self.dt * self.action_repeat
-        terms = PlatoonEnv.reward_terms(cfg, st["speed"] / n, st["std"] / n, e["gap"],
-                                        e["v"], e["vl"], self._acc, self._last_acc,
-                                        st["hard"], st["collisions"],
-                                        remaining if terminated else 0.0)
+        terms = self._reward_terms(terminated)
         self._last_acc = self._acc
         info = self._info()
         info["reward_terms"] = terms
         return self._observation(), float(sum(terms.values())), terminated, truncated, info
+
+    def _command(self, action: Any) -> float | None:
+        """The ego's acceleration over the step (m/s2); None: its own IDMTS driver."""
+        cfg = self.config
+        if cfg["ego_control"] != "agent":
+            return None
+        u = float(np.asarray(action, dtype=float).reshape(-1)[0])
+        if not math.isfinite(u):
+            u = 0.0
+        u = min(max(u, -1.0), 1.0)
+        return u * (cfg["max_accel"] if u >= 0.0 else cfg["max_decel"])
+
+    def _reward_terms(self, terminated: bool) -> dict[str, float]:
+        """The signed reward terms of the step just taken (module docstring)."""
+        from .platoon import PlatoonEnv
+
+        st, e = self._stats, self._ego
+        n = max(st["n"], 1)
+        remaining = (self.max_steps - self._steps) * self.dt * self.action_repeat
+        return PlatoonEnv.reward_terms(self.config, st["speed"] / n, st["std"] / n, e["gap"],
+                                       e["v"], e["vl"], self._acc, self._last_acc,
+                                       st["hard"], st["collisions"],
+                                       remaining if terminated else 0.0)
+
+    def _acc_scale(self) -> float:
+        return float(self.config["max_accel"])
+
+    def _extra_obs(self) -> list[float]:
+        return []
 
     # -- observation and info -----------------------------------------------------------------
     def _ttc(self) -> float:
@@ -612,10 +651,10 @@ class SumoEnv(gym.Env):
         inv = max(dv, 0.0) / max(gap, 0.1) if has_leader else 0.0
         vals = [e["v"] / _SPEED, min(gap / _GAP, 2.0), dv / _RATE, e["vl"] / _SPEED,
                 min(inv, _TTC_INV), min(e["ts"], _TS),
-                self._last_acc / float(self.config["max_accel"]),
+                self._last_acc / self._acc_scale(),
                 min(max(e["fgap"], 0.0) / _GAP, 2.0),
                 (e["fv"] - e["v"]) / _RATE if math.isfinite(e["fgap"]) else 0.0,
-                1.0 - self._steps / self.max_steps]
+                1.0 - self._steps / self.max_steps, *self._extra_obs()]
         obs = np.nan_to_num(np.asarray(vals, dtype=np.float64), nan=0.0, posinf=10.0,
                             neginf=-10.0)
         return np.clip(obs, -10.0, 10.0).astype(np.float32)
