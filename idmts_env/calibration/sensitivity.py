@@ -491,7 +491,7 @@ def plot_indices(indices: pd.DataFrame, path: str | Path, title: str = "") -> No
             ax.plot(i + 0.18 + rng.uniform(-0.1, 0.1, len(st)), st, ".", color="k", ms=2,
                     alpha=0.5)
         ax.axhline(NEGLIGIBLE, color="grey", lw=0.8, ls=":")
-        ax.set_xticks(x, list(a["param"]))
+        ax.set_xticks(x, list(a["param"]), fontsize=8)
         ax.set_title(m.upper())
         ax.set_ylim(-0.05, 1.05)
     axes[0, 0].set_ylabel("Sobol index of the gap RMSE")
