@@ -19,6 +19,7 @@ ENV_IDS: dict[str, str] = {
     "idmts/platoon-v0": "idmts_env.envs.platoon:PlatoonEnv",
     "idmts/workload-v0": "idmts_env.envs.ngsim_workload:NGSIMWorkloadEnv",
     "idmts/sumo-v0": "idmts_env.envs.sumo_env:SumoEnv",
+    "idmts/sumo-workload-v0": "idmts_env.envs.sumo_env:SumoWorkloadEnv",
 }
 """Environment id -> entry point of its single environment."""
 

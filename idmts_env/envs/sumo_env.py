@@ -346,6 +346,7 @@ class SumoEnv(gym.Env):
 
     # -- state --------------------------------------------------------------------------------
     def _reset_state(self) -> None:
+        self._in_control = False
         self._steps = 0
         self._last_acc = 0.0
         self._acc = 0.0
@@ -556,6 +557,7 @@ class SumoEnv(gym.Env):
                                    f"scenario within {limit:g} s")
         self._ep = {"collisions": 0, "hard_braking": 0}
         self._last_acc = self._acc
+        self._in_control = True
         return self._observation(), self._info()
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -695,5 +697,294 @@ class SumoEnv(gym.Env):
         super().close()
 
 
-__all__ = ["BACKENDS", "EGO", "EGO_CONTROLS", "ENV_ID", "OBS_NAMES", "SCENARIOS", "STEP_KEYS",
-           "SumoEnv"]
+# -- the workload manager ----------------------------------------------------------------------
+WORKLOAD_ENV_ID = "idmts/sumo-workload-v0"
+"""The Gymnasium id of ``SumoWorkloadEnv``."""
+
+DRIVE_KEYS: tuple[str, ...] = (
+    "ego_control", "max_accel", "max_decel", "speed_scale", "speed_reward",
+    "speed_std_penalty", "accel_penalty", "jerk_penalty", "headway_penalty",
+    "min_time_headway", "min_gap", "collision_time_penalty")
+"""Keys of ``SumoEnv`` that ``SumoWorkloadEnv`` does not have (the agent does not drive)."""
+
+WORKLOAD_OBS_NAMES: tuple[str, ...] = (*OBS_NAMES, "demand", "queue_fill", "pending_demand",
+                                       "pending_wait", "task_remaining")
+"""Components of ``SumoWorkloadEnv``'s observation, in order."""
+
+WORKLOAD_KEYS: dict[str, str] = {
+    "delivered": "tasks delivered this step (count)",
+    "expired": "tasks expired or lost at a full queue this step (count)",
+    "arrived": "tasks that arrived this step (count)",
+    "episode_delivered": "tasks delivered since reset (count)",
+    "episode_expired": "tasks expired since reset (count)",
+    "episode_arrived": "tasks arrived since reset (count)",
+    "pending": "tasks waiting (count)",
+    "demand": "demand of the tasks the ego's driver is doing now (nominal task capacity)",
+}
+"""``info`` keys ``SumoWorkloadEnv`` adds to those of ``SumoEnv``."""
+
+_ACC = 3.0
+
+
+def _never(env: gym.Env) -> ConstantPolicy:
+    return ConstantPolicy(0)
+
+
+def _always(env: gym.Env) -> ConstantPolicy:
+    return ConstantPolicy(1)
+
+
+class SaturationGate:
+    """Deliver (1) while a task is pending and the driver's task saturation is at most a
+    threshold, else hold (0).
+
+    Parameters
+    ----------
+    threshold : float
+        Task saturation (dimensionless) up to which a task is delivered.
+    """
+
+    def __init__(self, threshold: float) -> None:
+        self.threshold = float(threshold)
+
+    def __call__(self, obs: Any) -> int:
+        """The action for one observation of ``SumoWorkloadEnv``.
+
+        Parameters
+        ----------
+        obs : numpy.ndarray
+            ``WORKLOAD_OBS_NAMES``.
+
+        Returns
+        -------
+        int
+        """
+        o = np.asarray(obs, dtype=float).reshape(-1)
+        queued = o[WORKLOAD_OBS_NAMES.index("queue_fill")] > 0.0
+        return int(queued and o[OBS_NAMES.index("task_saturation")] <= self.threshold)
+
+
+def _gate(env: gym.Env) -> SaturationGate:
+    return SaturationGate(env.unwrapped.config["ts_threshold"])
+
+
+class SumoWorkloadEnv(SumoEnv):
+    """The ego's in-vehicle workload manager in a SUMO scenario amid IDMTS drivers.
+
+    The scenario, the traffic and the ego are those of ``SumoEnv``; the ego is always driven
+    by its own IDMTS driver (``ego_driver`` or a draw from ``population``). Secondary tasks
+    arrive as in ``idmts/distraction-v0`` and ``idmts/workload-v0``: Poisson arrivals
+    (``task_rate`` per s, one draw per SUMO step with probability 1 - exp(-rate dt)), a kind
+    drawn by ``share`` from ``tasks`` with a lognormal duration (``mean_duration``,
+    ``sd_duration``), at most ``max_pending`` waiting (an arrival at a full queue is lost and
+    counted as expired), and a task not delivered within ``max_wait`` s expires. Every agent
+    step (``Discrete(2)``) the agent delivers the oldest pending task (1) or holds (0); a
+    delivered task is active for its duration and its demand adds to the ego driver's demand
+    in the IDMTS law (compensation: task saturation and behaviour adaptation). Impairment of
+    perception (reaction delay, glances away) is not modelled here. Tasks arrive only after
+    the warm-up.
+
+    Reward per agent step::
+
+          delivery_reward * delivered
+        - ttc_penalty * [min TTC of the ego and its follower < ttc_threshold]
+        - hard_braking_penalty * hard-braking onsets (ego and IDMTS drivers)
+        - collision_penalty * ego collisions
+        - expiry_penalty * expired
+
+    Observation: ``WORKLOAD_OBS_NAMES``, those of ``SumoEnv`` (the last acceleration / 3
+    m/s2) and the current demand, the queue fill (pending / ``max_pending``), the oldest
+    pending task's demand and waiting time / ``max_wait``, and the active tasks' longest
+    remaining time / 60 s (at most 2).
+
+    Keys: those of ``SumoEnv`` but ``DRIVE_KEYS``, and ``tasks`` (``DEFAULT_TASKS`` of
+    ``idmts_env.wrappers``: a phone call, demand 0.3, 20 +- 10 s, and a message, 0.5, 5 +- 2
+    s, half of the arrivals each), ``task_rate`` (0.1 per s), ``max_pending`` (3),
+    ``max_wait`` (30 s), ``delivery_reward`` (1), ``expiry_penalty`` (0) and
+    ``ts_threshold`` (0.8, the threshold of the ``SaturationGate`` baseline).
+
+    Parameters
+    ----------
+    config : Mapping or None
+        Configuration keys overriding the defaults.
+    render_mode : None
+        No rendering.
+    **kwargs : Any
+        More configuration keys, applied after ``config``.
+    """
+
+    obs_names = WORKLOAD_OBS_NAMES
+
+    @classmethod
+    def baselines(cls) -> dict[str, Baseline]:
+        """The non-learning baselines: never deliver, always deliver, and deliver while the
+        driver's task saturation is at most ``ts_threshold`` (``SaturationGate``).
+
+        Returns
+        -------
+        dict
+            Baseline name -> ``Baseline``.
+        """
+        return {"never deliver": Baseline(_never), "always deliver": Baseline(_always),
+                "saturation threshold": Baseline(_gate)}
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        """The default configuration.
+
+        Returns
+        -------
+        dict
+            A fresh dict of every key and its default (see the class docstring).
+        """
+        from ..wrappers import DEFAULT_TASKS
+
+        cfg = {k: v for k, v in super().default_config().items() if k not in DRIVE_KEYS}
+        cfg.update({"tasks": [dict(t) for t in DEFAULT_TASKS], "task_rate": 0.1,
+                    "max_pending": 3, "max_wait": 30.0, "delivery_reward": 1.0,
+                    "expiry_penalty": 0.0, "ts_threshold": 0.8})
+        return cfg
+
+    def _action_space(self) -> spaces.Space:
+        return spaces.Discrete(2)
+
+    def _validate(self) -> None:
+        from ..wrappers import parse_tasks
+
+        self._validate_common()
+        cfg = self.config
+        self.tasks, self.shares = parse_tasks(cfg["tasks"], "config['tasks']")
+        self.task_rate = number(cfg, "task_rate", low=0.0)
+        self.max_pending = integer(cfg, "max_pending", 1)
+        self.max_wait = number(cfg, "max_wait", low=0.0, strict=True)
+        for key in ("delivery_reward", "expiry_penalty", "ts_threshold"):
+            number(cfg, key)
+
+    def _reset_state(self) -> None:
+        super()._reset_state()
+        self._pending: list[tuple[float, int, float]] = []  # (arrival s, kind, duration s)
+        self._active: list[tuple[float, int]] = []  # (end s, kind)
+        self._wep = {"delivered": 0, "expired": 0, "arrived": 0}
+
+    def _empty_stats(self) -> dict[str, Any]:
+        out = super()._empty_stats()
+        out.update(delivered=0, expired=0, arrived=0)
+        return out
+
+    def _now(self) -> float:
+        return float(self.sim.time) if self.sim is not None else 0.0
+
+    def _command(self, action: Any) -> None:
+        a = np.asarray(action).reshape(-1)
+        if a.size != 1 or a[0] not in (0, 1):
+            raise ValueError(f"action must be 0 (hold) or 1 (deliver), got {action!r}")
+        if int(a[0]) == 1 and self._pending:
+            _, kind, duration = self._pending.pop(0)
+            self._active.append((self._now() + duration, kind))
+            self._stats["delivered"] += 1
+        return None
+
+    def _ego_demand(self) -> float:
+        t = self._now()
+        return float(sum(self.tasks[k].demand for end, k in self._active if end > t))
+
+    def _after_substep(self) -> None:
+        if not self._in_control:
+            return
+        t = self._now()
+        st = self._stats
+        self._active = [(end, k) for end, k in self._active if end > t]
+        n = len(self._pending)
+        self._pending = [p for p in self._pending if t - p[0] < self.max_wait]
+        st["expired"] += n - len(self._pending)
+        rng = self.np_random
+        if self.task_rate > 0 and rng.random() < 1.0 - math.exp(-self.task_rate * self.dt):
+            st["arrived"] += 1
+            if len(self._pending) < self.max_pending:
+                k = int(rng.choice(len(self.tasks), p=self.shares))
+                mu, sigma = self.tasks[k].lognormal
+                self._pending.append((t, k, float(rng.lognormal(mu, sigma))))
+            else:
+                st["expired"] += 1
+
+    def _reward_terms(self, terminated: bool) -> dict[str, float]:
+        cfg, st = self.config, self._stats
+        return {
+            "delivery": float(cfg["delivery_reward"] * st["delivered"]),
+            "ttc": -float(cfg["ttc_penalty"]) * float(st["min_ttc"] < cfg["ttc_threshold"]),
+            "hard_braking": -float(cfg["hard_braking_penalty"] * st["hard"]),
+            "collision": -float(cfg["collision_penalty"] * st["collisions"]),
+            "expiry": -float(cfg["expiry_penalty"] * st["expired"]),
+        }
+
+    def _acc_scale(self) -> float:
+        return _ACC
+
+    def _extra_obs(self) -> list[float]:
+        t = self._now()
+        remaining = max((end - t for end, _ in self._active), default=0.0)
+        if self._pending:
+            arrival, kind, _ = self._pending[0]
+            pdem, pwait = self.tasks[kind].demand, (t - arrival) / self.max_wait
+        else:
+            pdem = pwait = 0.0
+        return [self._ego_demand(), len(self._pending) / self.max_pending, pdem, pwait,
+                min(remaining / 60.0, 2.0)]
+
+    def _workload_info(self) -> dict[str, Any]:
+        st = self._stats
+        return {"delivered": int(st["delivered"]), "expired": int(st["expired"]),
+                "arrived": int(st["arrived"]),
+                **{f"episode_{k}": int(v) for k, v in self._wep.items()},
+                "pending": len(self._pending), "demand": self._ego_demand()}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Restart SUMO and run the warm-up (as ``SumoEnv.reset``); the queue starts empty.
+
+        Parameters
+        ----------
+        seed : int or None
+            Seed of the episode's generator (SUMO, drivers, task arrivals and durations).
+        options : dict or None
+            Ignored.
+
+        Returns
+        -------
+        observation : numpy.ndarray
+            Float32, shape (15,), ``WORKLOAD_OBS_NAMES``.
+        info : dict
+            ``INFO_KEYS``, ``STEP_KEYS`` and ``WORKLOAD_KEYS``.
+        """
+        obs, info = super().reset(seed=seed, options=options)
+        info.update(self._workload_info())
+        return obs, info
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Deliver the oldest pending task (1) or hold (0), then ``action_repeat`` SUMO steps.
+
+        Parameters
+        ----------
+        action : int
+            0 or 1.
+
+        Returns
+        -------
+        observation, reward, terminated, truncated, info
+            As ``SumoEnv.step``; ``info`` adds ``WORKLOAD_KEYS``.
+
+        Raises
+        ------
+        ValueError
+            For an action other than 0 or 1.
+        """
+        obs, reward, terminated, truncated, info = super().step(action)
+        for k in self._wep:
+            self._wep[k] += int(self._stats[k])
+        info.update(self._workload_info())
+        return obs, reward, terminated, truncated, info
+
+
+__all__ = ["BACKENDS", "DRIVE_KEYS", "EGO", "EGO_CONTROLS", "ENV_ID", "OBS_NAMES", "SCENARIOS",
+           "STEP_KEYS", "WORKLOAD_ENV_ID", "WORKLOAD_KEYS", "WORKLOAD_OBS_NAMES",
+           "SaturationGate", "SumoEnv", "SumoWorkloadEnv"]
