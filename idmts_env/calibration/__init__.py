@@ -18,6 +18,16 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from .baselines import differential_evolution
+    from .comparison import (
+        ModelRun,
+        comparison_section,
+        cv_by_driver,
+        driver_folds,
+        goodness_of_fit,
+        information_criteria,
+        paired_bootstrap,
+        runs_from_params,
+    )
     from .data import (
         SAMPLE_PATH,
         DataError,
@@ -63,6 +73,9 @@ if TYPE_CHECKING:
 
 _HOMES: dict[str, tuple[str, ...]] = {
     "baselines": ("differential_evolution",),
+    "comparison": ("ModelRun", "comparison_section", "cv_by_driver", "driver_folds",
+                   "goodness_of_fit", "information_criteria", "paired_bootstrap",
+                   "runs_from_params"),
     "data": ("SAMPLE_PATH", "DataError", "PairBatch", "extract_ngsim_pairs", "is_ngsim_raw",
              "load_any", "load_ngsim_pairs", "load_pairs", "numeric_columns", "read_ngsim"),
     "data_command": ("describe_pairs",),
@@ -81,7 +94,9 @@ _HOMES: dict[str, tuple[str, ...]] = {
 _MODULE_OF = {name: mod for mod, names in _HOMES.items() for name in names}
 
 __all__ = [
-    "CalibrationSettings", "DataError", "GAMMA_MODES", "GapObjective", "METHODS",
+    "CalibrationSettings", "DataError", "GAMMA_MODES", "GapObjective", "METHODS", "ModelRun",
+    "comparison_section", "cv_by_driver", "driver_folds", "goodness_of_fit",
+    "information_criteria", "paired_bootstrap", "runs_from_params",
     "OptimizeResult", "PAPER_TABLE5", "PAPER_TABLES", "PARAM_COLUMNS", "POLISH_METHODS",
     "PairBatch", "RESULT_COLUMNS", "RUN_DEFAULTS", "SAMPLE_PATH", "bounds_for", "calibrate",
     "calibrate_chunk", "child_seeds", "describe_pairs", "differential_evolution", "driver_split",
