@@ -23,7 +23,7 @@ from idmts_env.sumo import (  # noqa: E402
     straight_road,
     sumo_args,
 )
-from idmts_env.sumo.scenarios import _netconvert  # noqa: E402
+from idmts_env.sumo.scenarios import _netconvert, example  # noqa: E402
 
 IDM_P = DriverParams(a=1.5, b=2.0, s0=2.0, v0=30.0, T=1.2)
 DT = 0.1
@@ -257,3 +257,50 @@ def test_traci_backend_matches_libsumo(tmp_path):
                             record=True, backend=backend) as sim:
             out.append(sim.run(30.0))
     assert out[0] == out[1] and out[0]["vehicles"] > 5
+
+
+def test_merge_example_both_origins(tmp_path):
+    """The generated merge corridor: the ramp feeds the acceleration lane, which ends; IDMTS
+    drivers from the main road and from the ramp both enter, and ramp drivers merge."""
+    import xml.etree.ElementTree as ET
+
+    sc = example("merge", tmp_path / "merge")
+    conns = {(c.get("from"), int(c.get("fromLane")), c.get("to"), int(c.get("toLane")))
+             for c in ET.parse(sc.net).getroot().iter("connection")
+             if not c.get("from").startswith(":")}
+    assert ("ramp", 0, "merge", 0) in conns and ("main_in", 0, "merge", 1) in conns
+    assert not any(f == "merge" and fl == 0 for f, fl, _, _ in conns)  # the lane ends
+    seen: dict[str, set[str]] = {"main": set(), "ramp": set()}
+    merged = set()
+    with SumoSimulation(sumo_args(sc.net, sc.routes), [parse_control("car=idmts:ngsim_i80")],
+                        seed=2) as sim:
+        while sim.time < 45.0:
+            sim.step()
+            st = sim.driver_state()
+            assert np.all((st["regime"] >= 0) & (st["regime"] <= 2))
+            for vid in st["id"]:
+                seen[vid.split(".")[0]].add(vid)
+                if vid.startswith("ramp.") and sim.ts.vehicle.getRoadID(vid) == "main_out":
+                    merged.add(vid)
+        assert sim.n_drivers == len(seen["main"]) + len(seen["ramp"])
+    # 45 s at 2,400 and 600 veh/h: about 30 and 7 vehicles
+    assert len(seen["main"]) >= 15 and len(seen["ramp"]) >= 3
+    assert merged
+
+
+def test_cli_merge_with_impairment(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["sumo", "--example", "merge", "--end", "20", "--distraction",
+                 "{type: fixed, intervals: [[5, 15]], demand: 0.4, task: message}",
+                 "--impairment", "default", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    # every controlled driver is impaired during 5-15 s of the 20 s: ~half its vehicle-steps
+    assert 0.3 < s["share_impaired"] < 0.8 and 0 < s["share_glancing"] < s["share_impaired"]
+    for argv, word in [(["--impairment", "default"], "--distraction"),
+                       (["--distraction", "fixed", "--impairment", "txt"], "txt"),
+                       (["--distraction", "{type: fixed", "--impairment", "default"],
+                        "malformed")]:
+        capsys.readouterr()
+        assert main(["sumo", "--example", "merge", "--end", "2", *argv]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and word in err, err

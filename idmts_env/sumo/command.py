@@ -30,9 +30,10 @@ def configure_sumo(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--routes", help="route file(s) (.rou.xml), comma-separated")
     parser.add_argument("--sumocfg", help="SUMO configuration (.sumocfg); --net/--routes "
                                           "override its files")
-    parser.add_argument("--example", choices=("ring", "road"),
+    parser.add_argument("--example", choices=("ring", "road", "merge"),
                         help="run a generated example (ring: 22 cars on 260 m; road: 2 lanes, "
-                             "2 km, 2,000 veh/h); controls 'car' as IDMTS from ngsim_i80 "
+                             "2 km, 2,000 veh/h; merge: a 2-lane motorway at 2,400 veh/h with "
+                             "an on-ramp at 600 veh/h); controls 'car' as IDMTS from ngsim_i80 "
                              "unless --control is given")
     parser.add_argument("--step-length", type=float, default=0.1, help="step (s)")
     parser.add_argument("--end", type=float, default=300.0, help="end time (s)")
@@ -46,11 +47,35 @@ def configure_sumo(parser: argparse.ArgumentParser) -> None:
                         help="SUMO speed mode of the controlled vehicles (default: SUMO's, 31; "
                              "30 drops the safe-speed ceiling of the type's own model)")
     parser.add_argument("--distraction", default=None,
-                        help="distraction schedule type (fixed, stochastic) with its defaults")
+                        help="distraction schedule: a type (fixed, stochastic) with its "
+                             "defaults, or a YAML/JSON mapping such as '{type: fixed, "
+                             "intervals: [[10, 40]], demand: 0.4, task: message}'")
+    parser.add_argument("--impairment", default=None,
+                        help="how the schedule's tasks impair the controlled drivers while "
+                             "they last: 'default' (reaction delay for calls, glances away "
+                             "too for visual-manual tasks), a task kind (message, phone_call, "
+                             "...) for every task, or a YAML/JSON mapping (reaction_delay, "
+                             "glances, noise); needs --distraction")
     parser.add_argument("--seed", type=int, default=0, help="seed of the parameter draws")
     parser.add_argument("--fcd", help="write one CSV row per vehicle and step here")
     parser.add_argument("--out", help="write summary.json and time_space.png (and the FCD if "
                                       "--fcd is a bare file name) into this folder")
+
+
+def _config_value(text: str | None, what: str) -> Any:
+    """A command-line value that is a name or a YAML/JSON mapping."""
+    if text is None or not text.lstrip().startswith("{"):
+        return text
+    import yaml
+
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{what}: malformed mapping {text!r} ({str(exc).splitlines()[0]})"
+                         ) from None
+    if not isinstance(value, dict):
+        raise ValueError(f"{what}: expected a mapping, got {text!r}")
+    return value
 
 
 def _fail(msg: str) -> int:
@@ -166,11 +191,16 @@ def run_sumo(args: argparse.Namespace) -> int:
         if args.step_length <= 0 or not math.isfinite(args.step_length):
             return _fail(f"--step-length must be > 0, got {args.step_length}")
         controls = [ctl.parse_control(c) for c in controls_text]
+        distraction = _config_value(args.distraction, "--distraction")
+        impairment = _config_value(args.impairment, "--impairment")
+        if impairment is not None and distraction is None:
+            return _fail("--impairment acts while a secondary task lasts: give --distraction")
         sumo_cmd = ctl.sumo_args(net, routes.split(",") if routes else None, cfg,
                                  args.step_length, args.end)
         try:
-            sim = ctl.SumoSimulation(sumo_cmd, controls, distraction=args.distraction,
-                                     seed=args.seed, speed_mode=args.speed_mode, record=True)
+            sim = ctl.SumoSimulation(sumo_cmd, controls, distraction=distraction,
+                                     seed=args.seed, speed_mode=args.speed_mode, record=True,
+                                     impairment=impairment)
         except ValueError:
             raise
         except Exception as exc:  # SUMO refused the scenario
@@ -207,8 +237,11 @@ def run_sumo(args: argparse.Namespace) -> int:
             tmp.cleanup()
     summary["controls"] = controls_text
     summary["step_length"] = args.step_length
-    for k in ("flow", "mean_speed", "hard_braking", "min_ttc", "share_fdr", "share_cfr",
-              "share_bar", "clipped"):
+    keys = ["flow", "mean_speed", "hard_braking", "min_ttc", "share_fdr", "share_cfr",
+            "share_bar", "clipped"]
+    if impairment is not None or any(c.impairment not in (None, False) for c in controls):
+        keys += ["share_impaired", "share_glancing"]
+    for k in keys:
         if k in summary:
             print(f"{k:>13}: {summary[k]:.4g}" if isinstance(summary[k], float)
                   else f"{k:>13}: {summary[k]}")

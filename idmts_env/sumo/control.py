@@ -839,8 +839,10 @@ class SumoSimulation:
         -------
         dict
             ``id`` (list of str) and arrays in its order: ``acc`` (m/s2), ``regime`` (id;
-            ``REGIME_NAMES``), ``task_saturation`` (-), ``demand`` (units of nominal task
-            capacity), ``gap`` (m), ``speed`` (m/s).
+            ``REGIME_NAMES``), ``task_saturation`` (-, of the stimulus the driver acts on),
+            ``demand`` (units of nominal task capacity), ``gap`` (m, true), ``speed`` (m/s),
+            ``impaired`` (bool: a task impairs the driver now) and ``glancing`` (bool: looking
+            away from the road now, acting on the last stimulus seen).
         """
         return self.last
 
@@ -902,6 +904,8 @@ class SumoSimulation:
         self.frame["regime"] = reg
         self.frame["task_saturation"] = tsat
         self.metrics.add_regimes(self.last["regime"])
+        self.metrics.impaired += int(np.count_nonzero(self.last["impaired"]))
+        self.metrics.glancing += int(np.count_nonzero(self.last["glancing"]))
 
     def summary(self) -> dict[str, Any]:
         """Flow, mean speed, hard braking, minimum TTC and regime shares of the recorded steps.
@@ -914,8 +918,9 @@ class SumoSimulation:
             vehicle's acceleration falling below ``HARD_BRAKING``), ``min_ttc`` (s; inf when
             nobody closes in), ``share_fdr`` / ``share_cfr`` / ``share_bar`` (of controlled
             vehicle-steps), ``clipped`` (share of controlled vehicle-steps whose commanded speed
-            SUMO's speed-mode checks changed), ``controlled`` (vehicles driven by the laws,
-            count).
+            SUMO's speed-mode checks changed), ``share_impaired`` / ``share_glancing`` (of
+            controlled vehicle-steps: a task impairs the driver / the driver looks away),
+            ``controlled`` (vehicles driven by the laws, count).
         """
         out = self.metrics.summary()
         out["controlled"] = self.n_drivers
@@ -957,6 +962,8 @@ class _Metrics:
         self.arrived = 0
         self.commanded = 0
         self.clipped = 0
+        self.impaired = 0
+        self.glancing = 0
 
     def add(self, t: float, ids: list[str], v: np.ndarray, gap: np.ndarray, vl: np.ndarray,
             acc: np.ndarray, acc_prev: dict[str, float]) -> None:
@@ -992,6 +999,8 @@ class _Metrics:
             "mean_speed": self.speed_sum / self.samples if self.samples else float("nan"),
             "hard_braking": self.hard, "min_ttc": self.min_ttc,
             "clipped": self.clipped / self.commanded if self.commanded else 0.0,
+            "share_impaired": self.impaired / tot if tot else 0.0,
+            "share_glancing": self.glancing / tot if tot else 0.0,
         }
         for k, name in enumerate(REGIME_NAMES):
             out[f"share_{name.lower()}"] = float(self.regimes[k] / tot) if tot else 0.0

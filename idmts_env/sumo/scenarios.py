@@ -14,7 +14,7 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-EXAMPLES: tuple[str, ...] = ("ring", "road")
+EXAMPLES: tuple[str, ...] = ("ring", "road", "merge")
 """Names of the generated examples (``idmts sumo --example NAME``)."""
 
 
@@ -248,13 +248,102 @@ def ring_road(folder: str | Path, circumference: float = 260.0, vehicles: int = 
     return Scenario(net, routes, cfg)
 
 
+def merge_road(folder: str | Path, main_flow: float = 2400.0, ramp_flow: float = 600.0,
+               main_lanes: int = 2, upstream: float = 600.0, merge_length: float = 200.0,
+               downstream: float = 700.0, ramp_length: float = 300.0,
+               speed_limit: float = 30.0, ramp_speed: float = 22.0, end: float = 300.0,
+               vtype: str = "car", step_length: float = 0.1) -> Scenario:
+    """A motorway with an on-ramp: the ramp's lane becomes an acceleration lane that ends.
+
+    Edges: ``main_in`` (``main_lanes`` lanes, ``upstream`` m) and ``ramp`` (1 lane,
+    ``ramp_length`` m, joining from the right) meet at node ``M``; ``merge`` (``main_lanes`` + 1
+    lanes, ``merge_length`` m: the right lane is the acceleration lane) and ``main_out``
+    (``main_lanes`` lanes, ``downstream`` m) follow, so ramp vehicles change lanes left before
+    the acceleration lane ends (SUMO's lane-change model). Two flows of type ``vtype``:
+    ``main`` (route ``main``) and ``ramp`` (route ``ramp``); vehicle ids are ``main.K`` and
+    ``ramp.K``.
+
+    Parameters
+    ----------
+    folder : str or Path
+        Where to write (created).
+    main_flow, ramp_flow : float, default 2400 and 600
+        Inflows (veh/h).
+    main_lanes : int, default 2
+        Lanes of the main road.
+    upstream, merge_length, downstream, ramp_length : float
+        Edge lengths (m).
+    speed_limit, ramp_speed : float, default 30 and 22
+        Lane speed limits of the main road and the ramp (m/s).
+    end : float, default 300
+        End of the inflows and of the run (s).
+    vtype : str, default "car"
+        Vehicle-type id.
+    step_length : float, default 0.1
+        Step written into the .sumocfg (s).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ValueError
+        For a non-positive length, flow below 0 or fewer than one main lane.
+    """
+    lengths = {"upstream": upstream, "merge_length": merge_length, "downstream": downstream,
+               "ramp_length": ramp_length, "speed_limit": speed_limit, "ramp_speed": ramp_speed}
+    for name, value in lengths.items():
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"merge_road: {name} must be finite and > 0, got {value!r}")
+    for name, value in (("main_flow", main_flow), ("ramp_flow", ramp_flow)):
+        if not (math.isfinite(value) and value >= 0):
+            raise ValueError(f"merge_road: {name} must be finite and >= 0, got {value!r}")
+    if int(main_lanes) != main_lanes or main_lanes < 1:
+        raise ValueError(f"merge_road: main_lanes must be an integer >= 1, got {main_lanes!r}")
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    xm = upstream
+    xn = xm + merge_length
+    xb = xn + downstream
+    # the ramp leaves at 1:8, so its straight length is ramp_length
+    dy = ramp_length / math.sqrt(65.0)
+    xr = xm - 8.0 * dy
+    nodes = ('<nodes>\n  <node id="A" x="0" y="0"/>\n'
+             f'  <node id="R" x="{xr:.3f}" y="{-dy:.3f}"/>\n'
+             f'  <node id="M" x="{xm:g}" y="0"/>\n  <node id="N" x="{xn:g}" y="0"/>\n'
+             f'  <node id="B" x="{xb:g}" y="0"/>\n</nodes>\n')
+    n = int(main_lanes)
+    edges = ("<edges>\n"
+             f'  <edge id="main_in" from="A" to="M" numLanes="{n}" speed="{speed_limit:g}"/>\n'
+             f'  <edge id="ramp" from="R" to="M" numLanes="1" speed="{ramp_speed:g}"/>\n'
+             f'  <edge id="merge" from="M" to="N" numLanes="{n + 1}" speed="{speed_limit:g}"/>\n'
+             f'  <edge id="main_out" from="N" to="B" numLanes="{n}" speed="{speed_limit:g}"/>\n'
+             "</edges>\n")
+    net = folder / "merge.net.xml"
+    _netconvert(folder, nodes, edges, net)
+    routes = folder / "merge.rou.xml"
+    routes.write_text(
+        "<routes>\n  " + VTYPE.format(id=vtype, accel=4.0, decel=4.5, vmax=33.0, extra="")
+        + '\n  <route id="main" edges="main_in merge main_out"/>\n'
+        '  <route id="ramp" edges="ramp merge main_out"/>\n'
+        f'  <flow id="main" type="{vtype}" route="main" begin="0" end="{end:g}" '
+        f'vehsPerHour="{main_flow:g}" departLane="best" departSpeed="max"/>\n'
+        f'  <flow id="ramp" type="{vtype}" route="ramp" begin="0" end="{end:g}" '
+        f'vehsPerHour="{ramp_flow:g}" departLane="best" departSpeed="max"/>\n'
+        "</routes>\n")
+    cfg = write_sumocfg(folder / "merge.sumocfg", net, routes, step_length, end)
+    return Scenario(net, routes, cfg)
+
+
 def example(name: str, folder: str | Path) -> Scenario:
     """Generate one of ``EXAMPLES`` into ``folder``.
 
     Parameters
     ----------
-    name : {"ring", "road"}
-        "ring": 22 cars on a 260 m ring; "road": a 2-lane 2 km road at 2,000 veh/h.
+    name : {"ring", "road", "merge"}
+        "ring": 22 cars on a 260 m ring; "road": a 2-lane 2 km road at 2,000 veh/h; "merge":
+        a 2-lane motorway at 2,400 veh/h with an on-ramp at 600 veh/h (``merge_road``).
     folder : str or Path
         Where to write.
 
@@ -266,4 +355,6 @@ def example(name: str, folder: str | Path) -> Scenario:
         return ring_road(folder)
     if name == "road":
         return straight_road(folder, length=2000.0, lanes=2, flow=2000.0, end=300.0)
+    if name == "merge":
+        return merge_road(folder)
     raise ValueError(f"unknown example {name!r}; expected one of {list(EXAMPLES)}")
