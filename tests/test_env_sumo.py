@@ -17,7 +17,13 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import idmts_env  # noqa: E402, F401  (registers the ids)
 from idmts_env.envs.common import INFO_KEYS  # noqa: E402
-from idmts_env.envs.sumo_env import EGO, OBS_NAMES, STEP_KEYS, SumoEnv  # noqa: E402
+from idmts_env.envs.sumo_env import (  # noqa: E402
+    EGO,
+    OBS_NAMES,
+    STEP_KEYS,
+    SumoEnv,
+    SumoWorkloadEnv,
+)
 from idmts_env.sim import follow_leader  # noqa: E402
 
 
@@ -205,3 +211,103 @@ def test_baselines_hook():
 def test_bad_config_names_the_key(cfg, word):
     with pytest.raises(ValueError, match=word):
         SumoEnv(config=cfg)
+
+
+# -- idmts/sumo-workload-v0 ---------------------------------------------------------------------
+def test_workload_check_env_and_task_accounting():
+    from idmts_env.envs.sumo_env import WORKLOAD_KEYS, WORKLOAD_OBS_NAMES
+
+    env = gym.make("idmts/sumo-workload-v0", duration=5.0, warmup=2.0, task_rate=0.5)
+    check_env(env.unwrapped)
+    for action in (0, 1):
+        obs, info = env.reset(seed=4)
+        assert obs.shape == (len(WORKLOAD_OBS_NAMES),) and set(WORKLOAD_KEYS) <= set(info)
+        assert info["pending"] == 0 and info["episode_arrived"] == 0
+        done = False
+        while not done:
+            obs, r, term, trunc, info = env.step(action)
+            done = term or trunc
+            # every task that arrived is delivered, expired (or lost) or still waiting
+            assert info["episode_arrived"] == (info["episode_delivered"]
+                                               + info["episode_expired"] + info["pending"])
+            assert math.isclose(r, sum(info["reward_terms"].values()), abs_tol=1e-12)
+        assert info["episode_arrived"] > 0
+        assert (info["episode_delivered"] == 0) == (action == 0)
+    with pytest.raises(ValueError, match="0 \\(hold\\) or 1"):
+        env.step(2)
+    env.close()
+
+
+def test_workload_arrivals_are_poisson():
+    """1 task/s for 30 s, one draw per 0.1 s step with p = 1 - exp(-0.1): 5 seeds give
+    5 * 300 p = 1427 arrivals in expectation (binomial sd 36)."""
+    env = SumoWorkloadEnv(duration=30.0, warmup=0.0, task_rate=1.0, max_pending=16)
+    total = 0
+    for seed in range(5):
+        env.reset(seed=seed)
+        done = False
+        while not done:
+            _, _, term, trunc, info = env.step(1)
+            done = term or trunc
+        total += info["episode_arrived"]
+    env.close()
+    p = 1.0 - math.exp(-0.1)
+    mean, sd = 5 * 300 * p, math.sqrt(5 * 300 * p * (1 - p))
+    assert abs(total - mean) < 4 * sd, (total, mean)
+
+
+def test_workload_demand_reaches_the_ego_law():
+    """Tasks of demand 0.4 that outlast the episode, each delivered as it arrives: the ego is
+    follow_leader with demand 0.4 x (tasks delivered so far) behind its recorded leader."""
+    tasks = [{"name": "long", "demand": 0.4, "mean_duration": 1e4, "sd_duration": 1e-3}]
+    env = SumoWorkloadEnv(warmup=2.0, duration=15.0, action_repeat=1, tasks=tasks,
+                          task_rate=0.3, max_pending=8)
+    env.reset(seed=5)
+    veh = env.ts.vehicle
+    lead = veh.getLeader(EGO, 250.0)[0]
+    rows, delivered = [], []
+
+    def record():
+        gap = veh.getLeader(EGO, 250.0)[1] + veh.getMinGap(EGO)
+        rows.append((env.sim.time, veh.getDistance(lead), veh.getSpeed(lead),
+                     veh.getDistance(EGO), veh.getSpeed(EGO), gap))
+
+    record()
+    done = False
+    while not done:
+        _, _, term, trunc, info = env.step(1)
+        delivered.append(info["delivered"])
+        record()
+        done = term or trunc
+    p = env.ego_params
+    env.close()
+    a = np.array(rows)
+    assert 2 <= sum(delivered) and info["demand"] == pytest.approx(0.4 * sum(delivered))
+    demand = np.append(0.4 * np.cumsum(delivered), 0.0)  # demand of step k -> k + 1
+    lx = a[:, 1] - a[0, 1] + a[0, 3] + a[0, 5] + 5.0
+    tr = follow_leader("idmts", p, a[:, 0], lx, a[:, 2], 5.0, a[0, 3], a[0, 4],
+                       demand=demand)
+    assert np.abs(tr.x - a[:, 3]).max() < 1e-9 and np.abs(tr.v - a[:, 4]).max() < 1e-9
+    plain = follow_leader("idmts", p, a[:, 0], lx, a[:, 2], 5.0, a[0, 3], a[0, 4])
+    assert np.abs(plain.x - a[:, 3]).max() > 1e-3  # the demand changed the driving
+
+
+def test_workload_baselines_and_keys():
+    from idmts_env.envs.sumo_env import WORKLOAD_OBS_NAMES, SaturationGate
+
+    assert set(SumoWorkloadEnv.baselines()) == {"never deliver", "always deliver",
+                                                "saturation threshold"}
+    gate = SaturationGate(0.8)
+    obs = np.zeros(len(WORKLOAD_OBS_NAMES), np.float32)
+    ts, queue = OBS_NAMES.index("task_saturation"), WORKLOAD_OBS_NAMES.index("queue_fill")
+    obs[ts], obs[queue] = 0.5, 1 / 3
+    assert gate(obs) == 1
+    obs[ts] = 0.9
+    assert gate(obs) == 0
+    obs[ts], obs[queue] = 0.5, 0.0
+    assert gate(obs) == 0
+    for cfg, word in (({"max_accel": 1.0}, "max_accel"), ({"tasks": [{"demand": 0.3}]},
+                                                          "mean_duration"),
+                      ({"max_pending": 0}, "max_pending"), ({"max_wait": 0}, "max_wait")):
+        with pytest.raises(ValueError, match=word):
+            SumoWorkloadEnv(config=cfg)
