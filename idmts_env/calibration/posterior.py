@@ -576,8 +576,9 @@ def chain_ess(chains: np.ndarray) -> float:
     The autocorrelation at lag t combines the chains as
     rho_t = 1 - (W - mean_m acov_m(t)) / var+, with W the mean within-chain variance and var+
     the pooled variance estimate; the sum is truncated by Geyer's initial positive sequence
-    (pairs rho_2k + rho_2k+1 while positive), made monotone; as in the Stan reference
-    manual, a positive last even term is kept and tau is at least 1 / log10(M N).
+    (pairs rho_2k + rho_2k+1 while positive, at most up to lag N - 2), made monotone; as in
+    the Stan reference manual, the positive even term of the first pair left out is added
+    once and tau is at least 1 / log10(M N).
 
     Parameters
     ----------
@@ -600,16 +601,12 @@ def chain_ess(chains: np.ndarray) -> float:
         var_plus += float(np.var(np.mean(x, axis=1), ddof=1))
     rho = 1.0 - (w - np.mean(acov, axis=0)) / var_plus                 # (N,)
     rho[0] = 1.0
-    K = (N - 1) // 2                                    # pairs (rho_2k, rho_2k+1) available
-    pair = rho[0:2 * K:2] + rho[1:2 * K:2]
-    neg = np.flatnonzero(pair <= 0)
-    k_end = int(neg[0]) if len(neg) else K              # pairs 0..k_end-1 kept (positive)
-    k_end = max(k_end, 1)
-    kept = np.minimum.accumulate(pair[:k_end])          # initial monotone sequence
-    tau = -1.0 + 2.0 * float(np.sum(kept))
-    nxt = 2 * k_end
-    if nxt < N and rho[nxt] > 0:                        # the positive even term after them
-        tau += float(rho[nxt])
+    K = (N - 3) // 2                          # pairs (rho_2k, rho_2k+1), k = 0..K, summed
+    pair = rho[0:2 * K + 1:2] + rho[1:2 * K + 2:2]
+    neg = np.flatnonzero(pair[1:] <= 0)
+    stop = int(neg[0]) + 1 if len(neg) else K           # the first pair not kept (or the last)
+    kept = np.minimum.accumulate(pair[:stop])           # initial monotone sequence
+    tau = -1.0 + 2.0 * float(np.sum(kept)) + max(float(rho[2 * stop]), 0.0)
     tau = max(tau, 1.0 / np.log10(M * N))
     return float(M * N / tau)
 
