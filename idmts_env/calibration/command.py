@@ -752,7 +752,13 @@ def summary_text(batch: PairBatch, params: pd.DataFrame, models: list[str],
               "* params.csv: one row per pair and model; v0 in m/s; delta and gamma empty for "
               "IDM and IDM+.",
               "* population_<model>.yaml: the per-pair parameter sets as an empirical driver "
-              "population (bootstrap), loadable with idmts_env.population.DriverPopulation.",
+              "population (bootstrap), loadable with idmts_env.population.DriverPopulation"
+              + ("; only parameters identified (90 % profile interval) on at least half of "
+                 "the pairs are bootstrapped as calibrated, the others drawn independently "
+                 "from the spread of their estimates (the file's notes say which)."
+                 if settings.uncertainty == "profile" else
+                 "; identification not checked (--uncertainty profile exports only identified "
+                 "parameters as calibrated)."),
               f"* Bounds: Table 2 (v0 36-120 km/h), gamma up to {settings.gamma_max:g}.", ""]
     return "\n".join(lines)
 
