@@ -168,3 +168,27 @@ def test_bad_config_keys_are_named(tmp_path, capsys):
     assert main(["train", "--resume", str(tmp_path / "nothing")]) == 2
     assert "recipe.yaml" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_state_reading_baselines_act_in_the_evaluated_env():
+    # the foresight oracle reads its environment's state: built for another instance it
+    # would see no pending task and always hold
+    from idmts_env.rl.evaluate import EnvPolicy, evaluate
+
+    cfg = {"duration": 10.0, "split": "test"}
+    found = baselines("idmts/workload-v0", cfg)
+    oracle, _ = found["oracle"]
+    never, _ = found["never deliver"]
+    assert isinstance(oracle, EnvPolicy)
+    with pytest.raises(TypeError, match="bound"):
+        oracle(np.zeros(16, np.float32))
+    got = evaluate(oracle, "idmts/workload-v0", cfg, 3, seed=5)
+    held = evaluate(never, "idmts/workload-v0", cfg, 3, seed=5)
+    assert sum(s.extra["delivered"] for s in got) > 0
+    assert sum(s.extra["delivered"] for s in held) == 0
+    # and it is the env's own oracle: the same episodes as NGSIMWorkloadEnv's run_episode
+    from idmts_env.envs.ngsim_workload import ForesightOracle, NGSIMWorkloadEnv, run_episode
+
+    env = NGSIMWorkloadEnv(cfg)
+    ref = [run_episode(env, ForesightOracle(env), 5 + k)["episode_delivered"] for k in range(3)]
+    assert [s.extra["delivered"] for s in got] == ref

@@ -7,7 +7,8 @@ shared ``info`` keys of ``idmts_env.envs.common.INFO_KEYS``; the numeric per-ste
 reports them.
 
 Baselines come from the environment class's ``baselines()`` hook (name ->
-``Baseline``).
+``Baseline``). Each is built for the environment it is evaluated in (``EnvPolicy``), since
+some read that environment's state (the foresight oracle of ``idmts/workload-v0``).
 """
 
 from __future__ import annotations
@@ -28,6 +29,31 @@ EXTRA_SUM_KEYS: tuple[str, ...] = ("delivered", "expired")
 
 EXTRA_MEAN_KEYS: tuple[str, ...] = ("speed_std", "mean_task_saturation", "ego_gap")
 """Per-step values averaged over the episode when an env reports them."""
+
+
+class EnvPolicy:
+    """A policy built for the environment it runs in, from a ``Baseline`` factory.
+
+    ``run_episode`` binds it to its environment before the episode, so a policy that reads
+    the environment's state (the foresight oracle) reads the one it acts in.
+
+    Parameters
+    ----------
+    factory : Callable
+        Called with the unwrapped environment; returns a callable or an object with
+        ``predict``.
+    """
+
+    def __init__(self, factory: Any) -> None:
+        self.factory = factory
+
+    def bind(self, env: gym.Env) -> Policy:
+        """The policy for ``env`` (``obs -> action``)."""
+        return as_policy(self.factory(env.unwrapped))
+
+    def __call__(self, obs: Any) -> Any:
+        raise TypeError("an EnvPolicy acts once bound to an environment: use bind(env) or "
+                        "run_episode")
 
 
 @dataclass
@@ -98,6 +124,8 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, record_trace: bool = Fa
     EpisodeStats
         The episode's statistics.
     """
+    if isinstance(policy, EnvPolicy):
+        policy = policy.bind(env)
     obs, info = env.reset(seed=seed)
     st = EpisodeStats()
     speeds: list[float] = []
@@ -211,26 +239,17 @@ def baselines(env_id: str, env_config: Mapping[str, Any] | None = None
     Returns
     -------
     dict
-        ``{name: (policy, config overrides)}``; empty when the env has no hook.
+        ``{name: (EnvPolicy, config overrides)}``; empty when the env has no hook. Evaluate
+        each with its overrides merged over ``env_config`` (``run_episode`` binds it to the
+        environment).
     """
     env = make_eval_env(env_id, env_config)
     try:
         hook = getattr(type(env.unwrapped), "baselines", None)
         if not callable(hook):
             return {}
-        out: dict[str, tuple[Policy, dict[str, Any]]] = {}
-        for name, base in hook().items():
-            over = dict(base.overrides)
-            if over:
-                probe = make_eval_env(env_id, {**(env_config or {}), **over})
-                try:
-                    policy = base.factory(probe.unwrapped)
-                finally:
-                    probe.close()
-            else:
-                policy = base.factory(env.unwrapped)
-            out[name] = (as_policy(policy), over)
-        return out
+        return {name: (EnvPolicy(base.factory), dict(base.overrides))
+                for name, base in hook().items()}
     finally:
         env.close()
 
@@ -499,7 +518,7 @@ def plot_trace(trace: list[dict[str, float]], path: str | Path, title: str = "")
     return path
 
 
-__all__ = ["EXTRA_MEAN_KEYS", "EXTRA_SUM_KEYS", "EpisodeStats", "as_policy", "baselines",
-           "evaluate",
+__all__ = ["EXTRA_MEAN_KEYS", "EXTRA_SUM_KEYS", "EnvPolicy", "EpisodeStats", "as_policy",
+           "baselines", "evaluate",
            "format_table", "make_eval_env", "model_policy", "plot_trace", "run_episode",
            "save_video", "summarise"]

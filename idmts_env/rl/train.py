@@ -88,9 +88,26 @@ def make_env(recipe: Recipe, n_envs: int | None = None, seed: int | None = None,
     if kind == "auto":
         kind = "subproc" if n > 1 else "dummy"
     cls = SubprocVecEnv if kind == "subproc" else DummyVecEnv
-    kwargs = {"config": dict(recipe.env_config)} if recipe.env_config else {}
+    kwargs: dict[str, Any] = {"config": dict(recipe.env_config)} if recipe.env_config else {}
+    if "rgb_array" not in _render_modes(recipe.env):
+        kwargs["render_mode"] = None  # SB3's make_vec_env asks for rgb_array otherwise
     return make_vec_env(gym_id(recipe.env), n_envs=n, seed=seed, vec_env_cls=cls,
                         env_kwargs=kwargs)
+
+
+def _render_modes(env_id: str) -> list[str]:
+    """The render modes the id's environment class declares (empty when unknown)."""
+    import gymnasium as gym
+
+    import idmts_env  # noqa: F401  (registers the ids)
+
+    try:
+        spec = gym.spec(env_id)
+        entry = spec.entry_point
+        cls = gym.envs.registration.load_env_creator(entry) if isinstance(entry, str) else entry
+    except Exception:  # an id gym.make resolves later (module prefix) or reports itself
+        return ["rgb_array"]
+    return list(getattr(cls, "metadata", {}).get("render_modes", []))
 
 
 def progress_bar_available() -> bool:
