@@ -2,7 +2,7 @@ name: dqn_workload
 algo: dqn
 env: idmts/workload-v0
 env_config: {split: train}
-n_envs: 64
+n_envs: 128
 vec_env: native
 seed: 0
 total_timesteps: 1000000
@@ -23,5 +23,5 @@ eval: {freq: 0, episodes: 0, deterministic: true}
 checkpoint: {freq: 0}
 torch_threads: 1
 notes: >
-  idmts/workload-v0 on its compiled vector env (64 copies): train_freq 1 counts vector steps,
-  so 4 gradient steps of 256 samples per 64 env steps (a replay ratio of 16).
+  idmts/workload-v0 on its compiled vector env (128 copies): train_freq 1 counts vector steps,
+  so 4 gradient steps of 256 samples per 128 env steps (8 samples replayed per env step).

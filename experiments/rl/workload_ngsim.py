@@ -196,6 +196,12 @@ def main() -> None:
     unknown = [s for s in settings if s not in SETTINGS]
     if unknown:
         raise SystemExit(f"--settings: unknown {unknown}; choose from {list(SETTINGS)}")
+    # every training first, seed-major, so that an interrupted run has whole seeds of every
+    # algorithm and setting (rerun with --seeds k to tabulate the first k)
+    for seed in range(args.seeds):
+        for setting in settings:
+            for algo in algos:
+                train_and_evaluate(algo, setting, seed, args.timesteps, args.episodes, runs)
     blocks = []
     for setting in settings:
         cfg = {"impairment": SETTINGS[setting]}
