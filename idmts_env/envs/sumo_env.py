@@ -784,13 +784,15 @@ class SumoWorkloadEnv(SumoEnv):
     perception (reaction delay, glances away) is not modelled here. Tasks arrive only after
     the warm-up.
 
-    Reward per agent step::
+    Reward per agent step:
 
-          delivery_reward * delivered
-        - ttc_penalty * [min TTC of the ego and its follower < ttc_threshold]
-        - hard_braking_penalty * hard-braking onsets (ego and IDMTS drivers)
-        - collision_penalty * ego collisions
-        - expiry_penalty * expired
+    ```text
+      delivery_reward * delivered
+    - ttc_penalty * [min TTC of the ego and its follower < ttc_threshold]
+    - hard_braking_penalty * hard-braking onsets (ego and IDMTS drivers)
+    - collision_penalty * ego collisions
+    - expiry_penalty * expired
+    ```
 
     Observation: ``WORKLOAD_OBS_NAMES``, those of ``SumoEnv`` (the last acceleration / 3
     m/s2) and the current demand, the queue fill (pending / ``max_pending``), the oldest
