@@ -8,9 +8,11 @@ checks and the lane changes) is driven by ``SumoSimulation`` as IDMTS with drive
 once more as IDM with the native run's parameters (the same traffic, so the difference is
 the coupling alone); and as IDMTS with stochastic phone and message tasks impairing the drivers
 (``TASK_IMPAIRMENTS``: reaction delay, glances away). Each run warms up (the road fills), then
-times ``--measure`` simulated seconds. Prints microseconds per vehicle-step and the ratio to
-native, split into SUMO's own ``simulationStep`` and the coupling, and what the three libsumo
-calls per controlled vehicle (``getSpeed``, ``getLeader``, ``setSpeed``) cost measured alone.
+times ``--measure`` simulated seconds in CPU seconds of the process (libsumo runs inside it;
+CPU time is far less sensitive than wall-clock time to other jobs on shared cores). Prints
+microseconds per vehicle-step and the ratio to native, split into SUMO's own
+``simulationStep`` and the coupling, and what the three libsumo calls per controlled vehicle
+(``getSpeed``, ``getLeader``, ``setSpeed``) cost measured alone.
 
     python benchmarks/bench_sumo.py [--warmup 250] [--measure 100] [--repeats 3]
 """
@@ -53,18 +55,18 @@ def _calls_alone(sim: SumoSimulation, reps: int = 20) -> float:
     speeds = list(map(raw.vehicle_getSpeed, ids))
     best = float("inf")
     for _ in range(3):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for _ in range(reps):
             deque(map(raw.vehicle_getSpeed, ids), maxlen=0)
             deque(map(raw.vehicle_getLeader, ids, repeat(sim.lookahead)), maxlen=0)
             deque(map(raw.vehicle_setSpeed, ids, speeds), maxlen=0)
-        best = min(best, (time.perf_counter() - t0) / reps / len(ids) * 1e6)
+        best = min(best, (time.process_time() - t0) / reps / len(ids) * 1e6)
     return best
 
 
 def run(folder: Path, control: str | None, warmup: float, measure: float,
         impaired: bool = False) -> dict[str, float]:
-    """Seconds, SUMO's own seconds and vehicle-steps of the measured window."""
+    """CPU seconds, SUMO's own CPU seconds and vehicle-steps of the measured window."""
     driven = control is not None
     sc = straight_road(folder, length=5000.0, lanes=4, flow=4000.0,
                        end=warmup + measure + 10.0, car_follow_model=None if driven else "IDM")
@@ -79,11 +81,11 @@ def run(folder: Path, control: str | None, warmup: float, measure: float,
         n_steps = int(round(measure / sim.dt))
         veh_steps = 0
         sumo0 = sim.sumo_seconds
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for _ in range(n_steps):
             veh_steps += ts.vehicle.getIDCount()
             step()
-        elapsed = time.perf_counter() - t0
+        elapsed = time.process_time() - t0
         out = {"sec": elapsed, "sumo": sim.sumo_seconds - sumo0 if driven else elapsed,
                "veh_steps": veh_steps, "calls": _calls_alone(sim) if driven else float("nan"),
                "impaired_share": float(np.mean(sim.driver_state()["impaired"]))
@@ -129,9 +131,9 @@ def main() -> None:
         note = f" ({o['impaired_share']:.0%} impaired at the end)" if runs[name][1] else ""
         print(f"{name:>30} | {us:11.2f} | {us / native:8.2f}x | {sumo:12.2f} | "
               f"{us - sumo:11.2f} | {o['calls']:16.2f} | {n:8.0f}{note}")
-    print("SUMO step: inside simulationStep (per vehicle on the road); coupling: the rest of "
-          "SumoSimulation.step; 3 calls alone: getSpeed + getLeader + setSpeed per controlled "
-          "vehicle, timed by themselves after the run")
+    print("CPU time of the process. SUMO step: inside simulationStep (per vehicle on the road); "
+          "coupling: the rest of SumoSimulation.step; 3 calls alone: getSpeed + getLeader + "
+          "setSpeed per controlled vehicle, timed by themselves after the run")
 
 
 if __name__ == "__main__":

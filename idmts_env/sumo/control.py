@@ -57,6 +57,8 @@ HARD_BRAKING = -3.0
 DRIVER_BLOCK = 256
 """Drivers per distraction schedule: driver ``i`` (the ``i``-th controlled vehicle to enter)
 belongs to schedule ``i // DRIVER_BLOCK``, drawn when its first driver enters."""
+DRAW_BATCH = 64
+"""Drivers of a population drawn at once (``numpy.random.default_rng(seed)``, in entry order)."""
 PERCEPTION_STREAM = 2
 """The glance durations and perception errors of drivers ``b * DRIVER_BLOCK`` ..
 ``(b + 1) * DRIVER_BLOCK - 1`` come from one ``idmts_env.impairment.PerceptionPlan`` of
@@ -429,7 +431,9 @@ class SumoSimulation:
     Attributes
     ----------
     sumo_seconds : float
-        Wall-clock time spent inside SUMO's ``simulationStep`` so far (s).
+        Time spent inside SUMO's ``simulationStep`` so far (s): CPU time of this process with
+        libsumo (robust to other load on the machine), wall-clock time with TraCI (SUMO runs in
+        its own process).
     """
 
     def __init__(self, args: Sequence[str], controls: Mapping[str, Control] | Sequence[Control]
@@ -479,11 +483,13 @@ class SumoSimulation:
             self._get_leader = lambda vid, dist: get(vid, dist) or ("", -1.0)
         self._set_speed = getattr(raw, "vehicle_setSpeed", self.ts.vehicle.setSpeed)
         self.sumo_seconds = 0.0
+        self._clock = _time.process_time if raw is not None else _time.perf_counter
         self._check_types()
         n0 = 64
         self._P = {f: np.zeros(n0) for f in FIELDS}
         self._M = np.zeros(n0, dtype=np.int64)
         self.n_drivers = 0
+        self._draws: dict[str, tuple[dict[str, np.ndarray], int]] = {}
         self.driver: dict[str, int] = {}     # controlled vehicle id -> driver slot
         self.vehicle_type: dict[str, str] = {}
         self.min_gap: dict[str, float] = {}
@@ -546,10 +552,24 @@ class SumoSimulation:
             m = 2 * self._M.shape[0]
             self._M = np.resize(self._M, m)
             self._P = {f: np.resize(a, m) for f, a in self._P.items()}
-        p = control.draw(self.rng)
-        for f in FIELDS:
-            self._P[f][j] = float(getattr(p, f))
-        self._M[j] = kernel_model_id(control.model, float(p.gamma))
+        if isinstance(control.population, DriverPopulation):
+            # drawn DRAW_BATCH at a time: one population draw costs about as much for 64
+            # drivers as for one
+            q = self._draws.get(control.vtype)
+            if q is None or q[1] >= DRAW_BATCH:
+                batch = control.population.sample(DRAW_BATCH, self.rng)
+                q = ({f: np.asarray(getattr(batch, f), float) for f in FIELDS}, 0)
+            cols, k = q
+            self._draws[control.vtype] = (cols, k + 1)
+            for f in FIELDS:
+                self._P[f][j] = cols[f][k]
+            gamma = float(cols["gamma"][k])
+        else:
+            p = control.draw(self.rng)
+            for f in FIELDS:
+                self._P[f][j] = float(getattr(p, f))
+            gamma = float(p.gamma)
+        self._M[j] = kernel_model_id(control.model, gamma)
         self.n_drivers += 1
         return j
 
@@ -800,9 +820,9 @@ class SumoSimulation:
             self.last = self._empty()
         if self.record:
             self._attach_regimes()
-        t0 = _time.perf_counter()
+        t0 = self._clock()
         ts.simulationStep()
-        self.sumo_seconds += _time.perf_counter() - t0
+        self.sumo_seconds += self._clock() - t0
         self.time = float(ts.simulation.getTime())
         self._leave(ts.simulation.getArrivedIDList())
         self._enter(ts.simulation.getDepartedIDList())
