@@ -87,10 +87,15 @@ EVALUATION_LABELS: dict[str, str] = {
 COMPARISON_COLUMNS: tuple[str, ...] = (
     "evaluation", "measure", "model", "reference", "k", "n_pairs", "n_drivers", "mean",
     "median", "diff_mean", "diff_mean_lo", "diff_mean_hi", "diff_median", "diff_median_lo",
-    "diff_median_hi", "share_lower")
+    "diff_median_hi", "share_lower", "share_higher")
 """Columns of ``comparison.csv``: one row per evaluation, measure and model; the ``diff_*``
 columns are the paired differences model - reference with 95 % driver-bootstrap intervals,
-``share_lower`` the share of pairs where the model's value is the lower."""
+``share_lower`` and ``share_higher`` the shares of pairs where the model's value is lower or
+higher than the reference's by more than ``TIE`` (the rest are ties)."""
+
+TIE: float = 1e-4
+"""Paired differences within TIE times the median absolute reference value count as ties (a
+model that reduces to the reference on a pair gives differences of rounding size)."""
 
 
 @dataclass(frozen=True)
@@ -504,11 +509,13 @@ def compare(per_pair: pd.DataFrame, runs: Sequence[ModelRun], n_boot: int = N_BO
                    "mean": float(np.mean(x)), "median": float(np.median(x))}
             if r.label != ref:
                 d = x - wide[ref].to_numpy()
+                tie = TIE * float(np.median(np.abs(wide[ref].to_numpy())))
                 b = paired_bootstrap(d, drivers, n_boot, seed)
                 row.update({"diff_mean": b["mean"], "diff_mean_lo": b["mean_lo"],
                             "diff_mean_hi": b["mean_hi"], "diff_median": b["median"],
                             "diff_median_lo": b["median_lo"], "diff_median_hi": b["median_hi"],
-                            "share_lower": float(np.mean(d < 0))})
+                            "share_lower": float(np.mean(d < -tie)),
+                            "share_higher": float(np.mean(d > tie))})
             rows.append(row)
     return pd.DataFrame(rows, columns=list(COMPARISON_COLUMNS))
 
@@ -557,9 +564,11 @@ def comparison_markdown(table: pd.DataFrame, per_pair: pd.DataFrame | None = Non
     t = table[table["measure"] == "rmse_gap"]
     lines += ["### Gap RMSE: held-out drivers, time split, calibration", "",
               f"Mean and median per pair (m); paired difference against {ref}, mean (median) "
-              "with 95 % driver-bootstrap intervals; share of pairs where the model is lower.",
+              "with 95 % driver-bootstrap intervals; shares of pairs where the model is lower "
+              f"/ higher (the rest within {TIE:g} of the median reference value: ties).",
               "", "| evaluation | model | k | mean | median | difference, mean [95 %] | "
-              "difference, median [95 %] | lower on |", "|---|---|---|---|---|---|---|---|"]
+              "difference, median [95 %] | lower / higher on |",
+              "|---|---|---|---|---|---|---|---|"]
     for ev in EVALUATIONS:
         for _, r in t[t["evaluation"] == ev].iterrows():
             diff = med = share = ""
@@ -568,7 +577,7 @@ def comparison_markdown(table: pd.DataFrame, per_pair: pd.DataFrame | None = Non
                         f"{r['diff_mean_hi']:+.3f}]")
                 med = (f"{r['diff_median']:+.3f} [{r['diff_median_lo']:+.3f}, "
                        f"{r['diff_median_hi']:+.3f}]")
-                share = f"{r['share_lower']:.0%}"
+                share = f"{r['share_lower']:.0%} / {r['share_higher']:.0%}"
             lines.append(f"| {EVALUATION_LABELS[ev]} | {r['model']} | {r['k']} | "
                          f"{r['mean']:.3f} | {r['median']:.3f} | {diff} | {med} | {share} |")
     lines += ["", "### Other goodness-of-fit measures", "",
@@ -612,8 +621,10 @@ def comparison_markdown(table: pd.DataFrame, per_pair: pd.DataFrame | None = Non
     if len(ic):
         lines += ["", "### Information criteria (calibration part)", "",
                   "Sum over pairs and mean paired difference against "
-                  f"{ref} [95 %]; share of pairs where the model has the lower criterion.", "",
-                  "| criterion | model | k + 1 | sum | difference, mean [95 %] | lower on |",
+                  f"{ref} [95 %]; shares of pairs where the model has the lower / higher "
+                  "criterion.", "",
+                  "| criterion | model | k + 1 | sum | difference, mean [95 %] | "
+                  "lower / higher on |",
                   "|---|---|---|---|---|---|"]
         for meas in ("aic", "bic", "aic_iid", "bic_iid"):
             for _, r in ic[ic["measure"] == meas].iterrows():
@@ -621,7 +632,7 @@ def comparison_markdown(table: pd.DataFrame, per_pair: pd.DataFrame | None = Non
                 if r["model"] != ref:
                     diff = (f"{r['diff_mean']:+.2f} [{r['diff_mean_lo']:+.2f}, "
                             f"{r['diff_mean_hi']:+.2f}]")
-                    share = f"{r['share_lower']:.0%}"
+                    share = f"{r['share_lower']:.0%} / {r['share_higher']:.0%}"
                 lines.append(f"| {MEASURE_LABELS[meas]} | {r['model']} | {r['k'] + 1} | "
                              f"{r['mean'] * r['n_pairs']:.1f} | {diff} | {share} |")
         if per_pair is not None:
