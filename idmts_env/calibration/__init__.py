@@ -56,6 +56,16 @@ if TYPE_CHECKING:
         split_index,
     )
     from .polish import POLISH_METHODS, pattern_polish
+    from .posterior import (
+        DIAGNOSTIC_COLUMNS,
+        Posterior,
+        bulk_ess,
+        load_posterior,
+        population_posterior,
+        rank_rhat,
+        sample_posterior,
+        save_posterior,
+    )
     from .problem import OptimizeResult, child_seeds
     from .report import (
         driver_split,
@@ -84,6 +94,8 @@ _HOMES: dict[str, tuple[str, ...]] = {
                  "calibrate_chunk", "model_fields", "pair_seeds", "params_matrix",
                  "simulate_rmse", "split_index"),
     "polish": ("POLISH_METHODS", "pattern_polish"),
+    "posterior": ("DIAGNOSTIC_COLUMNS", "Posterior", "bulk_ess", "load_posterior",
+                  "population_posterior", "rank_rhat", "sample_posterior", "save_posterior"),
     "problem": ("OptimizeResult", "child_seeds"),
     "report": ("driver_split", "idmts_vs_idmplus", "population_dict", "population_transfer",
                "table5", "table5_markdown", "write_atomic", "write_population"),
@@ -106,6 +118,8 @@ __all__ = [
     "pattern_polish", "population_dict", "population_transfer", "profile_intervals", "read_ngsim",
     "simulate_rmse", "split_index", "table5", "table5_markdown", "write_atomic",
     "write_population",
+    "DIAGNOSTIC_COLUMNS", "Posterior", "bulk_ess", "load_posterior", "population_posterior",
+    "rank_rhat", "sample_posterior", "save_posterior",
 ]
 
 
