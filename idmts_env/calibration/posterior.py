@@ -550,10 +550,10 @@ def rank_rhat(chains: np.ndarray) -> float:
     Returns
     -------
     float
-        R-hat (dimensionless, 1 at convergence); NaN when all draws are equal.
+        R-hat (dimensionless, 1 at convergence); NaN when all draws are equal or N < 4.
     """
     x = np.asarray(chains, float)
-    if np.ptp(x) <= 0 or not np.all(np.isfinite(x)):
+    if x.shape[-1] < 4 or np.ptp(x) <= 0 or not np.all(np.isfinite(x)):
         return float("nan")
     s = _split_chains(x)
     bulk = _basic_rhat(_rank_normal(s))
@@ -588,11 +588,11 @@ def chain_ess(chains: np.ndarray) -> float:
     Returns
     -------
     float
-        M N / tau (draws); NaN when all draws are equal.
+        M N / tau (draws); NaN when all draws are equal or N < 2.
     """
     x = np.asarray(chains, float)
     M, N = x.shape
-    if np.ptp(x) <= 0 or not np.all(np.isfinite(x)):
+    if N < 2 or np.ptp(x) <= 0 or not np.all(np.isfinite(x)):
         return float("nan")
     acov = _autocov(x)
     w = float(np.mean(acov[:, 0])) * N / (N - 1)
@@ -623,10 +623,10 @@ def bulk_ess(chains: np.ndarray) -> float:
     Returns
     -------
     float
-        Bulk ESS (draws); NaN when all draws are equal.
+        Bulk ESS (draws); NaN when all draws are equal or N < 4.
     """
     x = np.asarray(chains, float)
-    if np.ptp(x) <= 0 or not np.all(np.isfinite(x)):
+    if x.shape[-1] < 4 or np.ptp(x) <= 0 or not np.all(np.isfinite(x)):
         return float("nan")
     return chain_ess(_rank_normal(_split_chains(x)))
 
