@@ -82,6 +82,7 @@ nav:
       - Wrappers for any scene: guide/wrappers.md
       - SUMO: guide/sumo.md
       - Calibration: guide/calibration.md
+      - Sensitivity and recovery: guide/uncertainty.md
       - Reinforcement learning: guide/rl.md
       - Reproducing the paper: guide/analysis.md
   - Data: data.md
