@@ -32,6 +32,7 @@ from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from itertools import repeat
+from operator import itemgetter
 from pathlib import Path
 from typing import Any
 
@@ -251,6 +252,7 @@ def control_step(slot, MODEL, A, B, S0, V0, TT, DL, GM, CAP, s, v, vl, dem, dt,
              dem, dt, acc, reg, ts, v_new, v_prev)
 
 
+_FIRST, _SECOND = itemgetter(0), itemgetter(1)
 NO_LEADER = -2
 """Leader index of a vehicle without a leader within the lookahead (``couple_step``)."""
 OTHER_LEADER = -1
@@ -742,27 +744,28 @@ class SumoSimulation:
             self._refresh()
         ids, pos, mg = self._ids, self._pos, self._mg
         gs, gl = self._get_speed, self._get_leader
+        n = len(ids)
         try:
-            speeds = list(map(gs, ids))
+            v = np.fromiter(map(gs, ids), float, n)
             leaders = list(map(gl, ids, repeat(self.lookahead)))
         except Exception:  # noqa: BLE001 - a vehicle off the road (teleporting): skip it
             on = set(self.ts.vehicle.getIDList())
             keep = [i for i, vid in enumerate(ids) if vid in on]
             ids = [ids[i] for i in keep]
+            n = len(ids)
             pos = {vid: i for i, vid in enumerate(ids)}
             pos[""] = NO_LEADER
             mg = mg[keep]
-            speeds = list(map(gs, ids))
+            v = np.fromiter(map(gs, ids), float, n)
             leaders = list(map(gl, ids, repeat(self.lookahead)))
-        n = len(ids)
         if not n:
             return [], np.zeros(0), np.zeros(0, np.int64), np.zeros(0), np.zeros(0), mg
-        lids, dists = zip(*leaders, strict=True)
-        li = np.fromiter(map(pos.get, lids, repeat(OTHER_LEADER)), np.int64, n)
+        li = np.fromiter(map(pos.get, map(_FIRST, leaders), repeat(OTHER_LEADER)), np.int64, n)
+        dist = np.fromiter(map(_SECOND, leaders), float, n)
         vx = np.zeros(n)
         for i in np.flatnonzero(li == OTHER_LEADER).tolist():  # a leader SUMO drives
-            vx[i] = gs(lids[i])
-        return ids, np.array(speeds), li, np.array(dists), vx, mg
+            vx[i] = gs(leaders[i][0])
+        return ids, v, li, dist, vx, mg
 
     def step(self) -> None:
         """Drive the controlled vehicles from t_k to t_k+1 and advance SUMO one step."""
