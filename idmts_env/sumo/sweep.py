@@ -14,10 +14,13 @@ Backends: ``"local"`` (``workers`` worker processes, 0: in the calling process) 
 ``"dask"`` (a ``distributed`` scheduler at ``scheduler``, else a ``LocalCluster`` of
 ``workers`` single-threaded worker processes), as ``idmts calibrate --backend``.
 
-Demand levels are SUMO's ``--scale``: every vehicle and flow of the route files is kept,
-dropped or duplicated at random (SUMO's generator, seeded with the run's seed) so that the
-demand is ``scale`` times the original. On the ``ring`` example a scale below 1 removes cars
-and one above 1 adds cars that wait for a free place to enter.
+Demand levels are SUMO's ``--scale``: SUMO keeps, drops or duplicates the vehicles of the
+route files (a flow's vehicles included) so that the demand is ``scale`` times the original.
+Its choice does not depend on the seed (on the examples a run with fixed parameters gives the
+same row for every seed); the seed acts through the drivers' parameter draws, the
+distraction schedules and SUMO's own randomness (``sigma``, speed deviation: none in the
+examples). On the ``ring`` example a scale below 1 removes cars and one above 1 adds cars
+that wait for a free place to enter.
 """
 
 from __future__ import annotations
