@@ -170,3 +170,15 @@ def test_cli(tmp_path, capsys):
     assert main(["sumo-sweep", "--grid", str(grid), "--seeds", "3,4", "--out", str(out),
                  "--resume", "--dry-run"]) == 0
     assert "seed 4, controls idm" in capsys.readouterr().out and out.read_text() == before
+
+
+def test_seeds_matter_only_where_something_is_drawn(tmp_path):
+    """Fixed IDM parameters on the ring: every seed gives the same summary (SUMO's --scale
+    and the example do not depend on it); drivers drawn from a population differ by seed."""
+    rows = run_sweep({"example": "ring", "end": 3.0, "seeds": [0, 1], "scales": [0.5],
+                      "controls": ["idm=car=idm:a=1.5,b=2,s0=2,v0=30,T=1.2",
+                                   "idmts=car=idmts:ngsim_i80"]}, tmp_path / "s.csv", workers=0)
+    by = {(r["seed"], r["controls"]): r for r in rows}
+    summary = list(COLUMNS[COLUMNS.index("duration"):])
+    assert [by["0", "idm"][k] for k in summary] == [by["1", "idm"][k] for k in summary]
+    assert by["0", "idmts"]["mean_speed"] != by["1", "idmts"]["mean_speed"]
