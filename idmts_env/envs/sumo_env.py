@@ -62,6 +62,10 @@ keys and defaults), over the ego and the IDMTS drivers on the road:
 ``info``: the keys of ``idmts_env.envs.INFO_KEYS`` (tracked vehicles for ``min_ttc``: the
 ego and its follower; ``mean_speed`` and the regime shares over the IDMTS drivers and, for the
 speed, the ego) and ``STEP_KEYS``.
+
+``idmts/sumo-workload-v0`` (``SumoWorkloadEnv``) is the same scene with the ego always driven
+by its IDMTS driver and the agent as its in-vehicle workload manager (deliver or hold
+secondary tasks, as ``idmts/distraction-v0``).
 """
 
 from __future__ import annotations
