@@ -27,9 +27,10 @@ def configure_sumo_sweep(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--grid", help="YAML mapping of the sweep (keys: example, net, routes, "
                                        "sumocfg, end, step_length, speed_mode, seeds, controls, "
                                        "scales, distractions); options below override it")
-    parser.add_argument("--example", choices=("ring", "road"), default=None,
-                        help="sweep a generated example (ring: 22 cars on 260 m; road: 2 lanes, "
-                             "2 km, 2,000 veh/h)")
+    from .scenarios import EXAMPLES
+
+    parser.add_argument("--example", choices=EXAMPLES, default=None,
+                        help="sweep a generated example (as idmts sumo --example)")
     parser.add_argument("--net", help="SUMO network (.net.xml)")
     parser.add_argument("--routes", help="route file(s) (.rou.xml), comma-separated")
     parser.add_argument("--sumocfg", help="SUMO configuration (.sumocfg)")
