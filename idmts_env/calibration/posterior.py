@@ -953,7 +953,10 @@ def write_posterior_outputs(out: Path, posteriors: list[Posterior], batch: PairB
                f"mcmc_diagnostics.csv, draws in posterior_<model>.npz. R-hat <= {RHAT_MAX:g} "
                f"and ESS >= {ESS_MIN:g} on {int(ok.sum())} of {len(defined)} pair-parameters "
                f"({100 * ok.mean() if len(defined) else 0:.0f} %); "
-               f"{len(diag) - len(defined)} with all draws equal (no diagnostics).\n\n"
+               f"{len(diag) - len(defined)} with all draws equal (no diagnostics). "
+               "With --population-from posterior, population_<model>.yaml holds "
+               f"{POPULATION_DRAWS} posterior draws of every pair instead of its calibrated "
+               "set.\n\n"
                + convergence_markdown(diag))
     return files, section
 
