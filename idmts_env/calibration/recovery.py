@@ -470,8 +470,10 @@ def plot_recovery(rows: pd.DataFrame, path: str | Path,
         idf = g[g["identified"]]
         un = g[~g["identified"]]
         ax.plot([lo, hi], [lo, hi], color="grey", lw=0.8)
+        # the interval of a re-centred profile need not contain the estimate: clip at 0
         ax.errorbar(idf["truth"], idf["estimate"],
-                    yerr=[idf["estimate"] - idf["lo"], idf["hi"] - idf["estimate"]],
+                    yerr=[np.maximum(idf["estimate"] - idf["lo"], 0),
+                          np.maximum(idf["hi"] - idf["estimate"], 0)],
                     fmt="o", ms=3, lw=0.7, color="#4c72b0", label="identified (90 % CI)")
         ax.plot(un["truth"], un["estimate"], "x", ms=3, color="#c44e52",
                 label="not identified")
