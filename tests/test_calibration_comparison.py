@@ -247,3 +247,26 @@ def test_gamma_fixed_is_held(idmplus_data):
     assert (df["gamma"] == 3.0).all() and np.isfinite(df["rmse_cal"]).all()
     with pytest.raises(ValueError, match="gamma must be one of"):
         calibrate(batch.subset([0]), "idmts", replace(SMALL, gamma="fixd"))
+
+
+@pytest.mark.parametrize("gamma", [1.0, 2.0, 3.0, 4.0])
+def test_corrected_eq14_delta_thresholds(gamma):
+    """The corrected Eq. (14) (listed with the paper's corrections): the BAR equilibrium speed
+    (1-delta)^(1/gamma) s/T lies below the CFR one (s-s0)/T iff delta > 1 - (1 - s0/s)^gamma,
+    and below v0 iff delta > 1 - (v0 T/s)^gamma; checked on the package's equilibrium."""
+    from idmts_env.models import equilibrium_speed
+
+    s0, T, v0 = 2.0, 1.2, 30.0
+    for s in (8.0, 26.0, 60.0):
+        cfr = 1 - (1 - s0 / s) ** gamma
+        free = 1 - min(v0 * T / s, 1.0) ** gamma
+        thr = max(cfr, free)
+        for delta, bar in ((thr + 0.01, True), (thr - 0.01, False)):
+            if not 0.0 <= delta <= 0.9:
+                continue
+            p = DriverParams(a=1.0, b=1.5, s0=s0, v0=v0, T=T, delta=delta, gamma=gamma)
+            ve = float(equilibrium_speed(s, p))
+            bar_speed = (1 - delta) ** (1 / gamma) * s / T
+            assert (abs(ve - bar_speed) < 1e-9) == bar, (s, delta)
+    # gamma 3, s0 2 m, s 26 m: BAR governs CFR from delta 0.213, not the printed s0/s = 0.077
+    assert 1 - (1 - 2 / 26) ** 3 == pytest.approx(0.2135, abs=1e-4)
