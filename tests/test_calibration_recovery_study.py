@@ -166,3 +166,14 @@ def test_command_writes_results_and_names_bad_input(tmp_path, capsys):
         assert main(["recovery", "--limit", "2", "--out", str(out)] + argv) == 2
         assert msg in capsys.readouterr().err
     assert (out / "recovery.csv").read_text() == before
+
+
+def test_figure_accepts_an_estimate_outside_its_interval(tmp_path):
+    # a re-centred profile's interval need not contain the calibrated estimate
+    from idmts_env.calibration.recovery import plot_recovery
+
+    rows = pd.DataFrame({"model": "idm+", "param": ["a", "T"], "truth": [1.0, 1.2],
+                         "estimate": [1.5, 1.0], "lo": [1.0, 1.1], "hi": [1.4, 1.3],
+                         "identified": [True, True]})
+    plot_recovery(rows, tmp_path / "r.png")
+    assert (tmp_path / "r.png").stat().st_size > 1000
