@@ -243,8 +243,8 @@ def run_sumo(args: argparse.Namespace) -> int:
         keys += ["share_impaired", "share_glancing"]
     for k in keys:
         if k in summary:
-            print(f"{k:>13}: {summary[k]:.4g}" if isinstance(summary[k], float)
-                  else f"{k:>13}: {summary[k]}")
+            print(f"{k:>14}: {summary[k]:.4g}" if isinstance(summary[k], float)
+                  else f"{k:>14}: {summary[k]}")
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         if ts_points:
