@@ -12,7 +12,7 @@ libsumo = pytest.importorskip("libsumo")
 pytest.importorskip("sumo")
 
 from idmts_env.cli import main  # noqa: E402
-from idmts_env.impairment import make_impairment  # noqa: E402
+from idmts_env.impairment import impairment_from_config, make_impairment  # noqa: E402
 from idmts_env.models import DriverParams  # noqa: E402
 from idmts_env.sim import follow_leader  # noqa: E402
 from idmts_env.sumo import (  # noqa: E402
@@ -248,15 +248,31 @@ def test_cli_example_and_errors(tmp_path, capsys):
         assert len(err.splitlines()) == 1 and word in err, err
 
 
-def test_traci_backend_matches_libsumo(tmp_path):
+@pytest.mark.parametrize("impairment", [None, "default"])
+def test_traci_backend_matches_libsumo(tmp_path, impairment):
     pytest.importorskip("traci")
     sc = straight_road(tmp_path / "road", length=300.0, lanes=2, flow=1800.0, end=20.0)
+    extra = {} if impairment is None else {
+        "distraction": {"type": "fixed", "intervals": [[5.0, 15.0]], "task": "message"},
+        "impairment": impairment}
     out = []
     for backend in ("libsumo", "traci"):
         with SumoSimulation(sumo_args(sc.net, sc.routes), [parse_control("car=idmts:ngsim_i80")],
-                            record=True, backend=backend) as sim:
+                            record=True, backend=backend, **extra) as sim:
             out.append(sim.run(30.0))
     assert out[0] == out[1] and out[0]["vehicles"] > 5
+    assert (out[0]["share_glancing"] > 0) == (impairment is not None)
+
+
+def test_impairment_resolution():
+    """A control's own impairment, else the simulation's, else none; False switches it off."""
+    sim_wide = impairment_from_config("default")
+    own = Control("car", "idmts", params=IDM_P, impairment="message")
+    assert own.task_impairments(sim_wide).of("phone_call").glances is not None
+    plain = Control("car", "idmts", params=IDM_P)
+    assert plain.task_impairments(sim_wide) is sim_wide and plain.task_impairments() is None
+    off = Control("car", "idmts", params=IDM_P, impairment=False)
+    assert off.task_impairments(sim_wide) is None
 
 
 def test_merge_example_both_origins(tmp_path):
