@@ -2,9 +2,10 @@
 
 Each step (``SumoSimulation.step``):
 
-1. vehicles that entered get subscribed (speed, odometer, acceleration, lane, leader); those of
-   a controlled type get a driver (``DriverParams`` from a population or fixed parameters);
-   those that left are dropped;
+1. vehicles that entered get subscribed when recording (speed, odometer, acceleration, lane,
+   leader); those of a controlled type get a driver (``DriverParams`` from a population or
+   fixed parameters) and, if a task is to impair them, a perception state; those that left are
+   dropped;
 2. the controlled vehicles' speeds and leaders at t_k come from direct libsumo calls (the
    subscription results when recording), and ONE compiled call (``couple_step``, a numba loop
    over the vehicles) assembles gaps and leader speeds, lets impaired drivers perceive their
