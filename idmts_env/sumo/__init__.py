@@ -6,12 +6,15 @@ Needs the ``sumo`` extra (``pip install 'idmts-env[sumo]'``: the ``eclipse-sumo`
 """
 
 from .control import (
+    DRAW_BATCH,
     DRIVER_BLOCK,
     HARD_BRAKING,
+    PERCEPTION_STREAM,
     Control,
     SumoSimulation,
     backend_module,
     control_step,
+    couple_step,
     parse_control,
     sumo_args,
 )
@@ -19,6 +22,7 @@ from .scenarios import (
     EXAMPLES,
     Scenario,
     example,
+    merge_road,
     ring_road,
     straight_road,
     sumo_binary,
@@ -26,7 +30,8 @@ from .scenarios import (
 )
 
 __all__ = [
-    "DRIVER_BLOCK", "EXAMPLES", "HARD_BRAKING", "Control", "Scenario", "SumoSimulation",
-    "backend_module", "control_step", "example", "parse_control", "ring_road", "straight_road",
-    "sumo_args", "sumo_binary", "write_sumocfg",
+    "DRAW_BATCH", "DRIVER_BLOCK", "EXAMPLES", "HARD_BRAKING", "PERCEPTION_STREAM", "Control",
+    "Scenario", "SumoSimulation", "backend_module", "control_step", "couple_step", "example",
+    "merge_road", "parse_control", "ring_road", "straight_road", "sumo_args", "sumo_binary",
+    "write_sumocfg",
 ]
