@@ -293,13 +293,15 @@ def test_workload_demand_reaches_the_ego_law():
 
 
 def test_workload_baselines_and_keys():
-    from idmts_env.envs.sumo_env import WORKLOAD_OBS_NAMES, SaturationGate
+    from idmts_env.envs.common import SaturationGate
+    from idmts_env.envs.sumo_env import WORKLOAD_OBS_NAMES
 
     assert set(SumoWorkloadEnv.baselines()) == {"never deliver", "always deliver",
                                                 "saturation threshold"}
-    gate = SaturationGate(0.8)
     obs = np.zeros(len(WORKLOAD_OBS_NAMES), np.float32)
     ts, queue = OBS_NAMES.index("task_saturation"), WORKLOAD_OBS_NAMES.index("queue_fill")
+    assert WORKLOAD_OBS_NAMES.index("task_saturation") == ts
+    gate = SaturationGate(0.8, ts, queue)
     obs[ts], obs[queue] = 0.5, 1 / 3
     assert gate(obs) == 1
     obs[ts] = 0.9

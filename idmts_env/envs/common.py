@@ -68,6 +68,59 @@ class Baseline:
     overrides: Mapping[str, Any] = field(default_factory=dict)
 
 
+class SaturationGate:
+    """Deliver a pending task (1) only while the driver's task saturation is at most
+    ``threshold``, else hold (0): the task-saturation threshold baseline of the workload
+    environments, for any observation layout.
+
+    Parameters
+    ----------
+    threshold : float
+        Largest task saturation at which a task is delivered (dimensionless, > 0).
+    ts_index, queue_index : int
+        Observation entries of the task saturation and of the queue fill (> 0: a task is
+        pending).
+
+    Raises
+    ------
+    ValueError
+        If ``threshold`` is not finite and positive.
+    """
+
+    def __init__(self, threshold: float, ts_index: int, queue_index: int) -> None:
+        if not (threshold > 0 and math.isfinite(threshold)):
+            raise ValueError(f"threshold must be finite and > 0, got {threshold!r}")
+        self.threshold = float(threshold)
+        self.ts_index = int(ts_index)
+        self.queue_index = int(queue_index)
+
+    def predict(self, obs: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[Any, Any]:
+        """1 (deliver) where a task is pending and the task saturation is at most the threshold.
+
+        Parameters
+        ----------
+        obs : ArrayLike
+            One observation or a batch (last axis: the observation).
+        state, episode_start, deterministic : Any
+            SB3 API; ``state`` is returned unchanged.
+
+        Returns
+        -------
+        action : numpy.ndarray or numpy.int64
+            1 or 0, shape ``obs.shape[:-1]`` (a scalar for one observation).
+        state : Any
+        """
+        obs = np.asarray(obs, dtype=float)
+        act = ((obs[..., self.ts_index] <= self.threshold)
+               & (obs[..., self.queue_index] > 0)).astype(np.int64)
+        return (act if act.shape else np.int64(act)), state
+
+    def __call__(self, obs: Any) -> int:
+        """The action for one observation (0 or 1)."""
+        return int(self.predict(obs)[0])
+
+
 class ConstantPolicy:
     """A policy that always returns the same action.
 
@@ -636,6 +689,6 @@ def ttc_to_front(vehicle: Any) -> float:
 
 
 __all__ = ["INFO_KEYS", "SHARE_KEYS", "Baseline", "CheckedConfig", "ConstantPolicy", "Policy",
-           "SafetyMetrics", "TrafficDistraction", "check_keys",
+           "SafetyMetrics", "SaturationGate", "TrafficDistraction", "check_keys",
            "check_traffic_config", "integer", "number", "paired_drivers", "population_from_config",
            "resolve_population", "schedule_from_config", "ttc_to_front"]

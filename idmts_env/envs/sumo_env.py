@@ -88,6 +88,7 @@ from .common import (
     SHARE_KEYS,
     Baseline,
     ConstantPolicy,
+    SaturationGate,
     check_keys,
     integer,
     number,
@@ -738,38 +739,10 @@ def _always(env: gym.Env) -> ConstantPolicy:
     return ConstantPolicy(1)
 
 
-class SaturationGate:
-    """Deliver (1) while a task is pending and the driver's task saturation is at most a
-    threshold, else hold (0).
-
-    Parameters
-    ----------
-    threshold : float
-        Task saturation (dimensionless) up to which a task is delivered.
-    """
-
-    def __init__(self, threshold: float) -> None:
-        self.threshold = float(threshold)
-
-    def __call__(self, obs: Any) -> int:
-        """The action for one observation of ``SumoWorkloadEnv``.
-
-        Parameters
-        ----------
-        obs : numpy.ndarray
-            ``WORKLOAD_OBS_NAMES``.
-
-        Returns
-        -------
-        int
-        """
-        o = np.asarray(obs, dtype=float).reshape(-1)
-        queued = o[WORKLOAD_OBS_NAMES.index("queue_fill")] > 0.0
-        return int(queued and o[OBS_NAMES.index("task_saturation")] <= self.threshold)
-
-
 def _gate(env: gym.Env) -> SaturationGate:
-    return SaturationGate(env.unwrapped.config["ts_threshold"])
+    return SaturationGate(env.unwrapped.config["ts_threshold"],
+                          WORKLOAD_OBS_NAMES.index("task_saturation"),
+                          WORKLOAD_OBS_NAMES.index("queue_fill"))
 
 
 class SumoWorkloadEnv(SumoEnv):
@@ -993,4 +966,4 @@ class SumoWorkloadEnv(SumoEnv):
 
 __all__ = ["BACKENDS", "DRIVE_KEYS", "EGO", "EGO_CONTROLS", "ENV_ID", "OBS_NAMES", "SCENARIOS",
            "STEP_KEYS", "WORKLOAD_ENV_ID", "WORKLOAD_KEYS", "WORKLOAD_OBS_NAMES",
-           "SaturationGate", "SumoEnv", "SumoWorkloadEnv"]
+           "SumoEnv", "SumoWorkloadEnv"]

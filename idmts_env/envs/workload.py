@@ -36,7 +36,6 @@ threshold), with an SB3-like ``predict(obs)``.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -53,6 +52,7 @@ from ..wrappers import DEFAULT_TASKS, WORKLOAD_OBS_NAMES, parse_tasks
 from .common import (
     Baseline,
     ConstantPolicy,
+    SaturationGate,
     check_traffic_config,
     number,
     population_from_config,
@@ -271,8 +271,9 @@ class AlwaysDeliver:
         return np.ones(shape, dtype=np.int64) if shape else np.int64(1), state
 
 
-class SaturationThreshold:
-    """Baseline: deliver a pending task only while the task saturation is at most ``threshold``.
+class SaturationThreshold(SaturationGate):
+    """Baseline: deliver a pending task only while the task saturation is at most ``threshold``
+    (``SaturationGate`` on this environment's observation, ``OBS_NAMES``).
 
     Parameters
     ----------
@@ -286,33 +287,4 @@ class SaturationThreshold:
     """
 
     def __init__(self, threshold: float = 0.8) -> None:
-        if not (threshold > 0 and math.isfinite(threshold)):
-            raise ValueError(f"threshold must be finite and > 0, got {threshold!r}")
-        self.threshold = float(threshold)
-
-    def predict(self, obs: ArrayLike, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        """1 (deliver) where a task is pending and the task saturation is at most ``threshold``.
-
-        Parameters
-        ----------
-        obs : ArrayLike
-            One observation, shape (10,), or a batch, shape (n, 10) (``OBS_NAMES``).
-        state : Any
-            Returned unchanged (SB3 API).
-        episode_start : Any
-            Ignored (SB3 API).
-        deterministic : bool
-            Ignored: the policy is deterministic.
-
-        Returns
-        -------
-        action : numpy.ndarray or numpy.int64
-            1 or 0, shape ``obs.shape[:-1]`` (a scalar for one observation).
-        state : Any
-            ``state``.
-        """
-        obs = np.asarray(obs, dtype=float)
-        act = ((obs[..., TS_INDEX] <= self.threshold) & (obs[..., QUEUE_INDEX] > 0))
-        act = act.astype(np.int64)
-        return (act if act.shape else np.int64(act)), state
+        super().__init__(threshold, TS_INDEX, QUEUE_INDEX)
