@@ -122,8 +122,9 @@ def _row(name: str, per_seed: list[dict[str, list[float]]] | None,
     return "| " + " | ".join(cells) + " |"
 
 
-def _figure(setting: str, model_path: Path, algo: str, path: Path) -> None:
-    """One test episode: leader speed and the platoon's gaps, deliveries marked."""
+def _figure(setting: str, model_path: Path, algo: str, path: Path, seed: int) -> None:
+    """One test episode (reset seed ``seed``): leader speed and the platoon's gaps, deliveries
+    marked."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -141,7 +142,7 @@ def _figure(setting: str, model_path: Path, algo: str, path: Path) -> None:
                              sharex=True)
     for i, (name, pol) in enumerate(policies.items()):
         env = env0 if name in ("always deliver", "oracle") else NGSIMWorkloadEnv(cfg)
-        obs, info = env.reset(seed=EVAL_SEED)
+        obs, info = env.reset(seed=seed)
         t, gaps, vlead, deliv = [], [], [], []
         while True:
             act = int(np.asarray(pol.predict(obs, deterministic=True)[0]).reshape(-1)[0]) \
@@ -168,8 +169,8 @@ def _figure(setting: str, model_path: Path, algo: str, path: Path) -> None:
         if i == 0:
             axes[0].plot(t, vlead, color="0.3")
             axes[0].set_ylabel("leader speed (m/s)")
-            axes[0].set_title(f"NGSIM leader of pair {info['pair_id']} (test split), "
-                              f"impairment {setting}", fontsize=9)
+            axes[0].set_title(f"NGSIM leader of pair {info['pair_id']} (test split, reset "
+                              f"seed {seed}), impairment {setting}", fontsize=9)
             ax.legend(fontsize=7, ncol=4, loc="upper right")
     axes[-1].set_xlabel("time in episode (s)")
     fig.tight_layout()
@@ -188,6 +189,8 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=100, help="test episodes per policy")
     ap.add_argument("--runs", default=str(HERE / "runs" / "workload_ngsim"))
     ap.add_argument("--out", default=str(HERE / "workload_ngsim.md"))
+    ap.add_argument("--figure", action=argparse.BooleanOptionalAction, default=True,
+                    help="draw figures/workload_ngsim_episode_<setting>.png")
     args = ap.parse_args()
     t0 = time.perf_counter()
     runs = Path(args.runs)
@@ -232,9 +235,14 @@ def main() -> None:
                 if span > 0 else None
             lines.append(_row(name, None, eps, g))
         blocks.append("\n".join(lines))
-        if algos:
+        if algos and args.figure:
+            # the test episode where timing matters most: the oracle's largest lead over
+            # "always deliver"
+            lead = oracle - np.array(rules["always deliver"]["episode_return"])
+            k = int(np.argmax(lead))
             _figure(setting, runs / setting / f"{algos[0]}_s0_{args.timesteps}" / "model.zip",
-                    algos[0], HERE / "figures" / f"workload_ngsim_episode_{setting}.png")
+                    algos[0], HERE / "figures" / f"workload_ngsim_episode_{setting}.png",
+                    EVAL_SEED + k)
     wall = (time.perf_counter() - t0) / 60.0
     head = (f"{args.seeds} training seeds x {args.timesteps:,} env steps per algorithm and "
             f"setting; {args.episodes} test episodes (reset seeds {EVAL_SEED}.."
