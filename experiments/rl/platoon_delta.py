@@ -27,6 +27,7 @@ import json
 import math
 import os
 import platform
+import textwrap
 import time
 from concurrent.futures import ProcessPoolExecutor
 from importlib.metadata import version
@@ -117,11 +118,12 @@ def _evaluate(policy: Any, env_cfg: dict[str, Any], episodes: int) -> list[dict[
 
 
 def _job(delta: float, variant: str, timesteps: int, seed: int, runs: str, episodes: int
-         ) -> tuple[float, str, int, list[dict[str, float]], float]:
+         ) -> tuple[float, str, int, list[dict[str, float]], float, bool]:
     """Train one controller (unless its run folder has ``model.zip``) and evaluate it.
 
     For ``variant == "human"`` nothing is trained: the all-human ring is evaluated.
-    Returns delta, variant, seed, the per-episode statistics and the training wall time (s).
+    Returns delta, variant, seed, the per-episode statistics, the training wall time (s) and
+    whether the model was trained by this call.
     """
     import stable_baselines3 as sb3
     import torch
@@ -135,7 +137,7 @@ def _job(delta: float, variant: str, timesteps: int, seed: int, runs: str, episo
     if variant == "human":
         cfg["controlled_vehicle"] = None
         eps = _evaluate(lambda o: np.zeros(1, np.float32), cfg, episodes)
-        return delta, variant, seed, eps, 0.0
+        return delta, variant, seed, eps, 0.0, False
     cfg.update(VARIANTS[variant][1])
     base = Recipe.from_yaml("ppo_platoon")
     recipe = base.with_overrides(name=f"ppo_platoon_delta{delta}_{variant}",
@@ -145,18 +147,19 @@ def _job(delta: float, variant: str, timesteps: int, seed: int, runs: str, episo
     if done.exists():
         saved = json.loads(done.read_text())
         if saved.get("episodes") == episodes and saved.get("first_seed") == SEEDS:
-            return delta, variant, seed, saved["results"], float(saved["train_seconds"])
+            return delta, variant, seed, saved["results"], float(saved["train_seconds"]), False
     model_path = out / "model.zip"
-    if model_path.exists():
-        secs = float(json.loads(done.read_text())["train_seconds"]) if done.exists() else math.nan
-    else:
+    fresh = not model_path.exists()
+    if fresh:
         res = train(recipe, out, progress_bar=False, log=lambda m: None)
         model_path, secs = res.model_path, res.seconds
+    else:  # trained by an earlier, interrupted invocation: wall time unknown
+        secs = math.nan
     model = sb3.PPO.load(model_path, device="cpu")
     eps = _evaluate(model_policy(model), cfg, episodes)
     _write_json(done, {"episodes": episodes, "first_seed": SEEDS, "train_seconds": secs,
                        "results": eps})
-    return delta, variant, seed, eps, secs
+    return delta, variant, seed, eps, secs, fresh
 
 
 def _per_seed(eps: list[dict[str, float]], key: str, how: str) -> float:
@@ -205,11 +208,13 @@ def main() -> None:
                                                 for v in variants]
     results: dict[tuple[float, str], dict[int, list[dict[str, float]]]] = {}
     train_secs: list[float] = []
+    trained_now = 0
     with ProcessPoolExecutor(args.jobs) as pool:
         futs = [pool.submit(_job, d, v, args.timesteps, s, args.runs, args.episodes)
                 for d, v, s in jobs]
         for f in futs:
-            d, v, s, eps, secs = f.result()
+            d, v, s, eps, secs, fresh = f.result()
+            trained_now += fresh
             results.setdefault((d, v), {})[s] = eps
             if v != "human":
                 train_secs.append(secs)
@@ -235,9 +240,12 @@ def main() -> None:
             f"{SEEDS + args.episodes - 1}); learned rows: mean ± 95 % t-interval over the "
             f"{args.seeds} seeds of the per-seed value, collisions over all seeds' episodes "
             f"(per-seed counts in brackets); all-human rows: one deterministic policy, plain "
-            f"values. Last invocation {minutes:.1f} min wall with {args.jobs} job(s); "
-            f"training time summed over the {len(train_secs)} models {summed:.1f} min. "
-            f"{environment()}.\n\n")
+            f"values. Training wall time summed over the {len(train_secs)} models "
+            f"{summed:.1f} min ({args.jobs} parallel job(s)); the last invocation took "
+            f"{minutes:.1f} min and trained {trained_now} of them (the others were read from "
+            f"`runs/`). "
+            f"{environment()}.")
+    head = textwrap.fill(head, 95, break_on_hyphens=False) + "\n\n"
     start, end = "<!-- table -->\n", "<!-- /table -->\n"
     if start in text and end in text:  # replace the generated table, keep the discussion
         text = text[:text.index(start) + len(start)] + head + table + text[text.index(end):]
