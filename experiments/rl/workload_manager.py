@@ -40,7 +40,7 @@ from idmts_env.rl.train import train
 HERE = Path(__file__).resolve().parent
 ENV = "idmts/distraction-v0"
 FIRST_SEED = 20_000  # first evaluation episode seed
-COLUMNS = ("policy", "delivered / ep", "expired / ep", "risky steps / ep", "hard brakes / ep",
+COLUMNS = ("policy", "delivered / ep", "expired / ep", "risky steps / ep", "hard-brake events / ep",
            "episodes with collision", "min TTC (s)", "mean TS", "BAR %", "return")
 # per-seed statistic of each column: (episode key, how episodes are reduced, scale, digits)
 STATS: tuple[tuple[str, str, float, int], ...] = (
@@ -128,11 +128,11 @@ def _minutes(secs: list[float]) -> str:
 
 
 def _learned(algo: str, seed: int, args: argparse.Namespace, cfg: dict, ttc_risk: float
-             ) -> tuple[list[dict[str, float]], int, float]:
+             ) -> tuple[list[dict[str, float]], int, float, bool]:
     """Train (unless ``model.zip`` exists) and evaluate one algorithm at one training seed.
 
-    Returns the per-episode statistics, the timesteps trained and the training wall time (s,
-    nan when the model was found trained).
+    Returns the per-episode statistics, the timesteps trained, the training wall time (s,
+    nan when the model was found trained) and whether this call trained it.
     """
     recipe = Recipe.from_yaml(f"{algo}_distraction").with_overrides(
         total_timesteps=args.timesteps, seed=seed, env_config=cfg, vec_env=args.vec_env,
@@ -141,10 +141,12 @@ def _learned(algo: str, seed: int, args: argparse.Namespace, cfg: dict, ttc_risk
     done = out / "eval.json"
     saved = json.loads(done.read_text()) if done.exists() else {}
     if saved.get("episodes") == args.episodes and saved.get("first_seed") == FIRST_SEED:
-        return saved["results"], int(saved["timesteps"]), float(saved["train_seconds"])
+        return (saved["results"], int(saved["timesteps"]), float(saved["train_seconds"]),
+                False)
     model_path = out / "model.zip"
     secs = math.nan  # not known for a model trained by an earlier, interrupted invocation
-    if not model_path.exists():
+    fresh = not model_path.exists()
+    if fresh:
         res = train(recipe, out, progress_bar=False)
         model_path, secs = res.model_path, res.seconds
     model = algo_class(algo).load(model_path, device="cpu")
@@ -153,7 +155,7 @@ def _learned(algo: str, seed: int, args: argparse.Namespace, cfg: dict, ttc_risk
     _write(done, json.dumps({"episodes": args.episodes, "first_seed": FIRST_SEED,
                              "timesteps": steps, "train_seconds": secs, "results": eps},
                             indent=1))
-    return eps, steps, secs
+    return eps, steps, secs, fresh
 
 
 def main() -> None:
@@ -180,9 +182,11 @@ def main() -> None:
     t0 = time.perf_counter()
     results: dict[str, dict[int, list[dict[str, float]]]] = {}
     budgets: dict[str, list[tuple[int, float]]] = {}
+    trained_now = 0
     for seed in range(args.seeds):  # seeds outermost: a partial run covers every algorithm
         for algo in algos:
-            eps, steps, secs = _learned(algo, seed, args, cfg, ttc_risk)
+            eps, steps, secs, fresh = _learned(algo, seed, args, cfg, ttc_risk)
+            trained_now += fresh
             results.setdefault(f"{algo.upper()} (learned)", {})[seed] = eps
             budgets.setdefault(algo, []).append((steps, secs))
             print(f"{algo} seed {seed}: delivered {np.mean([e['delivered'] for e in eps]):.2f}"
@@ -195,12 +199,13 @@ def main() -> None:
                                                              args.episodes, ttc_risk)}
                 print(name, "done", flush=True)
         # the report after every completed seed: an interrupted run leaves a valid table
-        _report(args, results, budgets, seed + 1, env_cfg, (time.perf_counter() - t0) / 60)
+        _report(args, results, budgets, seed + 1, env_cfg, (time.perf_counter() - t0) / 60,
+                trained_now)
 
 
 def _report(args: argparse.Namespace, results: dict[str, dict[int, list[dict[str, float]]]],
             budgets: dict[str, list[tuple[int, float]]], done: int, env_cfg: dict,
-            minutes: float) -> None:
+            minutes: float, trained_now: int) -> None:
     """Write the report for the first ``done`` training seeds, keeping the discussion."""
     ttc_risk = float(env_cfg["ttc_threshold"])
     lines = []
@@ -233,7 +238,8 @@ def _report(args: argparse.Namespace, results: dict[str, dict[int, list[dict[str
         f"`configs/agents/{{ppo,dqn}}_distraction.yaml` with every training in one process "
         f"(`vec_env: {args.vec_env}`). Evaluation on {args.episodes} episodes (seeds "
         f"{FIRST_SEED}..{FIRST_SEED + args.episodes - 1}, the same for every policy and seed, "
-        f"deterministic actions). Last invocation {minutes:.1f} min wall; {environment()}. "
+        f"deterministic actions). Last invocation {minutes:.1f} min wall, training "
+        f"{trained_now} of the models (the others were read from `runs/`); {environment()}. "
         f"Script: `python experiments/rl/workload_manager.py --seeds {args.seeds} --episodes "
         f"{args.episodes} --timesteps {args.timesteps}` (it skips the trainings and "
         f"evaluations already in `experiments/rl/runs/`).",
@@ -243,8 +249,9 @@ def _report(args: argparse.Namespace, results: dict[str, dict[int, list[dict[str
         f"Baseline rows: one deterministic rule on the same episodes, plain values. Columns: "
         f"tasks delivered per episode; tasks expired (not delivered within "
         f"{env_cfg['max_wait']:g} s or queue full); risky steps = agent steps whose minimum "
-        f"TTC was below {ttc_risk:g} s; hard brakes = ego frames below "
-        f"{env_cfg['hard_braking']:g} m/s2; episodes with a collision; minimum TTC (s); mean "
+        f"TTC was below {ttc_risk:g} s; hard-brake events = times the ego's acceleration "
+        f"fell below {env_cfg['hard_braking']:g} m/s2 (the env's `hard_braking` count, onsets, "
+        f"not frames); episodes with a collision; minimum TTC (s); mean "
         f"task saturation of the driver; BAR = share of time the driver spends in behaviour "
         f"adaptation; return = episode reward.",
     ]
