@@ -60,9 +60,9 @@ class CalibrationSettings:
     polish_finish : int
         Pattern polish: evaluations of the final lockstep BFGS (dimensionless; 0: none).
     uncertainty : str
-        One of ``idmts_env.calibration.uncertainty.UNCERTAINTY_METHODS``: ``"profile"`` adds
-        90 % profile-likelihood intervals (``intervals.csv``), ``"mcmc"`` posterior draws
-        (``idmts_env.calibration.posterior``).
+        One of ``idmts_env.calibration.command.UNCERTAINTY_METHODS``: ``"none"``,
+        ``"profile"`` (90 % profile-likelihood intervals, ``intervals.csv``) or ``"mcmc"``
+        (posterior draws, ``idmts_env.calibration.posterior``).
     profile_points : int
         Profile grid points per continuous parameter, across its bounds (dimensionless).
     profile_maxfev : int

@@ -60,9 +60,6 @@ from .polish import pattern_polish
 from .problem import OptimizeResult
 from .settings import CalibrationSettings
 
-UNCERTAINTY_METHODS: tuple[str, ...] = ("none", "profile")
-"""Values of ``--uncertainty`` (``CalibrationSettings.uncertainty``)."""
-
 THRESHOLD: float = 2.705543454095404
 """The chi-square(1) 90 % quantile: the profile deviance that bounds a 90 % interval."""
 
@@ -490,7 +487,8 @@ def calibrate_chunk_intervals(batch: PairBatch, model: str, settings: dict[str, 
                               ) -> tuple[pd.DataFrame, pd.DataFrame | None]:
     """Calibrate one chunk and, with ``uncertainty="profile"``, profile its parameters.
 
-    The worker entry point of ``idmts calibrate`` (local processes and Dask).
+    Called by ``idmts calibrate``'s worker entry point,
+    ``idmts_env.calibration.posterior.calibrate_chunk_uncertainty`` (local processes and Dask).
 
     Parameters
     ----------
