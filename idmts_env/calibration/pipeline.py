@@ -295,7 +295,8 @@ def calibrate(batch: PairBatch, model: str, settings: CalibrationSettings | None
 
 
 def calibrate_chunk(batch: PairBatch, model: str, settings: dict[str, Any]) -> pd.DataFrame:
-    """Calibrate one chunk of pairs: the worker entry point (local processes and Dask).
+    """Calibrate one chunk of pairs (the workers' entry point,
+    ``idmts_env.calibration.posterior.calibrate_chunk_uncertainty``, starts here).
 
     Parameters
     ----------
