@@ -6,7 +6,8 @@ update, libsumo. Native: the vehicle type is SUMO's ``carFollowModel="IDM"``, th
 checks and the lane changes) is driven by ``SumoSimulation`` as IDMTS with drivers from the
 ``ngsim_i80`` population (direct libsumo reads, one compiled call, ``setSpeed``; no FCD);
 once more as IDM with the native run's parameters (the same traffic, so the difference is
-the coupling alone); and as IDMTS with stochastic phone and message tasks impairing the drivers
+the coupling alone); as IDMTS with those parameters (traffic about as dense as native); and as
+IDMTS with stochastic phone and message tasks impairing the drivers
 (``TASK_IMPAIRMENTS``: reaction delay, glances away). Each run warms up (the road fills), then
 times ``--measure`` simulated seconds in CPU seconds of the process (libsumo runs inside it;
 CPU time is far less sensitive than wall-clock time to other jobs on shared cores). Prints
@@ -41,6 +42,10 @@ from machine import cpu_name  # noqa: E402
 
 IDM_SAME = "car=idm:a=4.0,b=4.5,s0=2.0,v0=33.0,T=1.2"
 """SUMO's IDM of the native run (the type's accel, decel, minGap, maxSpeed, tau) as a control."""
+
+IDMTS_SAME = "car=idmts:a=4.0,b=4.5,s0=2.0,v0=33.0,T=1.2"
+"""IDMTS with the native run's IDM parameters (delta and gamma at their defaults): IDMTS
+traffic about as dense as the native run's."""
 
 DISTRACTION = {"type": "stochastic"}
 """Naturalistic phone and message tasks (``idmts_env.distraction.NATURALISTIC_TASKS``)."""
@@ -113,6 +118,7 @@ def main() -> None:
     runs = {"SUMO native IDM": (None, False),
             "IDMTS (ngsim_i80) driven": ("car=idmts:ngsim_i80", False),
             "IDM (native's params) driven": (IDM_SAME, False),
+            "IDMTS (native's params) driven": (IDMTS_SAME, False),
             "IDMTS impaired (tasks) driven": ("car=idmts:ngsim_i80", True)}
     per: dict[str, list[dict[str, float]]] = {k: [] for k in runs}
     with tempfile.TemporaryDirectory() as tmp:
