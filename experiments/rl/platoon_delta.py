@@ -26,16 +26,15 @@ import argparse
 import json
 import math
 import os
-import platform
 import textwrap
 import time
 from concurrent.futures import ProcessPoolExecutor
-from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from idmts_env.provenance import machine_line
 from idmts_env.rl.stats import format_interval
 
 HERE = Path(__file__).resolve().parent
@@ -59,29 +58,12 @@ STATS: tuple[tuple[str, str, float, int], ...] = (
     ("bar", "mean", 100.0, 1), ("ret", "mean", 1.0, 1))
 
 
+LIBS = ("torch", "stable-baselines3", "gymnasium", "highway-env")
+"""Libraries whose versions the table header records."""
+
+
 def _header(cols: tuple[str, ...]) -> str:
     return "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
-
-
-def environment() -> str:
-    """Library versions and CPU of this machine, for the table header.
-
-    Returns
-    -------
-    str
-        ``"torch X, stable-baselines3 Y, gymnasium Z, highway-env W; CPU: ..."``.
-    """
-    libs = ", ".join(f"{p} {version(p)}" for p in ("torch", "stable-baselines3", "gymnasium",
-                                                   "highway-env"))
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{libs}, Python {platform.python_version()}; CPU: {cpu} ({os.cpu_count()} cores)"
 
 
 def _write_json(path: Path, data: Any) -> None:
@@ -244,7 +226,7 @@ def main() -> None:
             f"{summed:.1f} min ({args.jobs} parallel job(s)); the last invocation took "
             f"{minutes:.1f} min and trained {trained_now} of them (the others were read from "
             f"`runs/`). "
-            f"{environment()}.")
+            f"{machine_line(LIBS)}.")
     head = textwrap.fill(head, 95, break_on_hyphens=False) + "\n\n"
     start, end = "<!-- table -->\n", "<!-- /table -->\n"
     if start in text and end in text:  # replace the generated table, keep the discussion
