@@ -22,16 +22,15 @@ import argparse
 import json
 import math
 import os
-import platform
 import textwrap
 import time
-from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
+from idmts_env.provenance import machine_line
 from idmts_env.rl.evaluate import baselines, make_eval_env, model_policy, run_episode
 from idmts_env.rl.recipes import Recipe, algo_class
 from idmts_env.rl.stats import format_interval
@@ -40,6 +39,7 @@ from idmts_env.rl.train import train
 HERE = Path(__file__).resolve().parent
 ENV = "idmts/distraction-v0"
 FIRST_SEED = 20_000  # first evaluation episode seed
+LIBS = ("torch", "stable-baselines3", "gymnasium", "highway-env")  # versions in the header
 COLUMNS = ("policy", "delivered / ep", "expired / ep", "risky steps / ep", "hard-brake events / ep",
            "episodes with collision", "min TTC (s)", "mean TS", "BAR %", "return")
 # per-seed statistic of each column: (episode key, how episodes are reduced, scale, digits)
@@ -51,27 +51,6 @@ STATS: tuple[tuple[str, str, float, int], ...] = (
 
 def _header(cols: tuple[str, ...]) -> str:
     return "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
-
-
-def environment() -> str:
-    """Library versions and CPU of this machine, for the report header.
-
-    Returns
-    -------
-    str
-        ``"torch X, stable-baselines3 Y, gymnasium Z, highway-env W; CPU: ..."``.
-    """
-    libs = ", ".join(f"{p} {version(p)}" for p in ("torch", "stable-baselines3", "gymnasium",
-                                                   "highway-env"))
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{libs}, Python {platform.python_version()}; CPU: {cpu} ({os.cpu_count()} cores)"
 
 
 def _write(path: Path, text: str) -> None:
@@ -239,7 +218,7 @@ def _report(args: argparse.Namespace, results: dict[str, dict[int, list[dict[str
         f"(`vec_env: {args.vec_env}`). Evaluation on {args.episodes} episodes (seeds "
         f"{FIRST_SEED}..{FIRST_SEED + args.episodes - 1}, the same for every policy and seed, "
         f"deterministic actions). Last invocation {minutes:.1f} min wall, training "
-        f"{trained_now} of the models (the others were read from `runs/`); {environment()}. "
+        f"{trained_now} of the models (the others were read from `runs/`); {machine_line(LIBS)}. "
         f"Script: `python experiments/rl/workload_manager.py --seeds {args.seeds} --episodes "
         f"{args.episodes} --timesteps {args.timesteps}` (it skips the trainings and "
         f"evaluations already in `experiments/rl/runs/`).",
