@@ -124,7 +124,7 @@ def main() -> None:
     for r in runs[1:]:
         d = (cv_seed[r.label] - cv_seed["IDM+"]).mean(axis=1)
         spread.append(f"{r.label} - IDM+ from {d.min():+.3f} to {d.max():+.3f} m")
-    # relative calibration gain (the 'median relative gain')
+    # relative calibration gain per pair (its median is the 'median relative gain')
     cal = per_pair[(per_pair.evaluation == "calibration") & (per_pair.measure == "rmse_gap")]
     wide = cal.pivot_table(index="pair_id", columns="model", values="value")
     rel = (wide["IDM+"] - wide["IDMTS"]) / wide["IDM+"]
