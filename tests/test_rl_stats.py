@@ -33,3 +33,18 @@ def test_degenerate_inputs_and_format():
     assert format_interval([]) == "n/a"
     with pytest.raises(ValueError, match="level"):
         t_interval([1.0, 2.0], level=1.5)
+
+
+def test_per_seed_and_seed_cell():
+    from idmts_env.rl.stats import per_seed, seed_cell
+
+    eps = [{"x": 1.0, "c": 1}, {"x": 3.0, "c": 0}, {"x": math.nan, "c": 2}]
+    assert per_seed(eps, "x") == 2.0
+    assert per_seed(eps, "x", "min") == 1.0
+    assert per_seed(eps, "c", "count") == 3.0
+    with pytest.raises(ValueError, match="how"):
+        per_seed(eps, "x", "max")
+    assert seed_cell([3.0, 0.0, 1.0], "count", 0, 10) == "4/30 (seeds: 3,0,1)"
+    assert seed_cell([2.0], "count", 0, 10) == "2/10"
+    assert seed_cell([1.0, 2.0, 3.0], "mean", 2, 10) == "2.00 ± 2.48"
+    assert seed_cell([1.0, math.inf], "min", 1, 10) == "1.0 to inf"

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from idmts_env.provenance import machine_line
-from idmts_env.rl.stats import format_interval
+from idmts_env.rl.stats import per_seed, seed_cell
 
 HERE = Path(__file__).resolve().parent
 FULL_LENGTH = 600  # agent steps of a full episode: 300 s at 0.5 s
@@ -144,25 +144,6 @@ def _job(delta: float, variant: str, timesteps: int, seed: int, runs: str, episo
     return delta, variant, seed, eps, secs, fresh
 
 
-def _per_seed(eps: list[dict[str, float]], key: str, how: str) -> float:
-    """One training seed's value of a column from its evaluation episodes."""
-    x = np.array([e[key] for e in eps], float)
-    if how == "min":
-        return float(x.min())
-    if how == "count":
-        return float(x.sum())
-    return float(np.nanmean(x))
-
-
-def _cell(values: list[float], how: str, digits: int, episodes: int) -> str:
-    """Mean ± 95 % t-interval over seeds (or the plain value for one seed / a baseline)."""
-    if how == "count":
-        counts = [int(v) for v in values]
-        total = f"{sum(counts)}/{episodes * len(counts)}"
-        return total if len(counts) == 1 else f"{total} (seeds: {','.join(map(str, counts))})"
-    if any(math.isinf(v) for v in values):  # e.g. a TTC that never became finite
-        return f"{min(values):.{digits}f} to {max(values):.{digits}f}"
-    return format_interval(values, digits)
 
 
 def main() -> None:
@@ -209,9 +190,9 @@ def main() -> None:
     lines = []
     for d in deltas:
         for v in ["human", *variants]:
-            per_seed = results[d, v]
+            by_seed = results[d, v]
             name = "all-human ring" if v == "human" else VARIANTS[v][0]
-            cells = [_cell([_per_seed(per_seed[s], key, how) * scale for s in sorted(per_seed)],
+            cells = [seed_cell([per_seed(by_seed[s], key, how) * scale for s in sorted(by_seed)],
                            how, nd, args.episodes) for key, how, scale, nd in STATS]
             lines.append(f"| {d:.1f} | {name} | " + " | ".join(cells) + " |")
     table = _header(COLUMNS) + "\n".join(lines) + "\n"

@@ -33,7 +33,7 @@ import torch
 from idmts_env.provenance import machine_line
 from idmts_env.rl.evaluate import baselines, make_eval_env, model_policy, run_episode
 from idmts_env.rl.recipes import Recipe, algo_class
-from idmts_env.rl.stats import format_interval
+from idmts_env.rl.stats import per_seed, seed_cell
 from idmts_env.rl.train import train
 
 HERE = Path(__file__).resolve().parent
@@ -79,25 +79,6 @@ def _evaluate(policy: Any, cfg: dict, episodes: int, ttc_risk: float) -> list[di
     return rows
 
 
-def _per_seed(eps: list[dict[str, float]], key: str, how: str) -> float:
-    """One training seed's value of a column from its evaluation episodes."""
-    x = np.array([e[key] for e in eps], float)
-    if how == "min":
-        return float(x.min())
-    if how == "count":
-        return float(x.sum())
-    return float(np.nanmean(x))
-
-
-def _cell(values: list[float], how: str, digits: int, episodes: int) -> str:
-    """Mean ± 95 % t-interval over seeds (the plain value for one seed or a baseline)."""
-    if how == "count":
-        counts = [int(v) for v in values]
-        total = f"{sum(counts)}/{episodes * len(counts)}"
-        return total if len(counts) == 1 else f"{total} (seeds: {','.join(map(str, counts))})"
-    if any(math.isinf(v) for v in values):  # a TTC that never became finite
-        return f"{min(values):.{digits}f} to {max(values):.{digits}f}"
-    return format_interval(values, digits)
 
 
 def _minutes(secs: list[float]) -> str:
@@ -188,8 +169,8 @@ def _report(args: argparse.Namespace, results: dict[str, dict[int, list[dict[str
     """Write the report for the first ``done`` training seeds, keeping the discussion."""
     ttc_risk = float(env_cfg["ttc_threshold"])
     lines = []
-    for name, per_seed in results.items():
-        cells = [_cell([_per_seed(per_seed[s], key, how) * scale for s in sorted(per_seed)],
+    for name, by_seed in results.items():
+        cells = [seed_cell([per_seed(by_seed[s], key, how) * scale for s in sorted(by_seed)],
                        how, nd, args.episodes) for key, how, scale, nd in STATS]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     budget_txt = ", ".join(

@@ -73,4 +73,65 @@ def format_interval(x: Sequence[float], digits: int = 2, level: float = 0.95) ->
     return f"{mean:.{digits}f} ± {half:.{digits}f}"
 
 
-__all__ = ["format_interval", "t_interval"]
+def per_seed(episodes: Sequence[dict[str, float]], key: str, how: str = "mean") -> float:
+    """One training seed's figure from its evaluation episodes.
+
+    Parameters
+    ----------
+    episodes : sequence of dict
+        Per-episode figures of one trained policy.
+    key : str
+        The figure.
+    how : {"mean", "min", "count"}, default "mean"
+        Mean over the episodes (NaNs dropped), smallest value, or sum (a count of events).
+
+    Returns
+    -------
+    float
+        The seed's value (units of the figure).
+
+    Raises
+    ------
+    ValueError
+        For another ``how``.
+    """
+    x = np.array([e[key] for e in episodes], float)
+    if how == "min":
+        return float(x.min())
+    if how == "count":
+        return float(x.sum())
+    if how == "mean":
+        return float(np.nanmean(x))
+    raise ValueError(f"how must be 'mean', 'min' or 'count', got {how!r}")
+
+
+def seed_cell(values: Sequence[float], how: str, digits: int, episodes: int) -> str:
+    """A table cell over training seeds.
+
+    Parameters
+    ----------
+    values : sequence of float
+        One ``per_seed`` value per training seed.
+    how : {"mean", "min", "count"}
+        As in ``per_seed``: counts read ``"total/episodes (seeds: c0,c1,...)"``.
+    digits : int
+        Decimals.
+    episodes : int
+        Evaluation episodes per seed (for counts).
+
+    Returns
+    -------
+    str
+        ``"mean ± half"`` (``format_interval``), the plain value for one seed, or
+        ``"lo to hi"`` where a value is infinite (a TTC that never became finite).
+    """
+    if how == "count":
+        counts = [int(v) for v in values]
+        total = f"{sum(counts)}/{episodes * len(counts)}"
+        return total if len(counts) == 1 else f"{total} (seeds: {','.join(map(str, counts))})"
+    if any(math.isinf(v) for v in values):
+        return f"{min(values):.{digits}f} to {max(values):.{digits}f}"
+    return format_interval(values, digits)
+
+
+__all__ = ["format_interval", "per_seed", "seed_cell", "t_interval"]
