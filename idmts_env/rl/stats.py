@@ -83,7 +83,8 @@ def per_seed(episodes: Sequence[dict[str, float]], key: str, how: str = "mean") 
     key : str
         The figure.
     how : {"mean", "min", "count"}, default "mean"
-        Mean over the episodes (NaNs dropped), smallest value, or sum (a count of events).
+        Mean or smallest value over the episodes (NaNs dropped), or the sum (a count of
+        events).
 
     Returns
     -------
@@ -97,7 +98,7 @@ def per_seed(episodes: Sequence[dict[str, float]], key: str, how: str = "mean") 
     """
     x = np.array([e[key] for e in episodes], float)
     if how == "min":
-        return float(x.min())
+        return float(np.nanmin(x))
     if how == "count":
         return float(x.sum())
     if how == "mean":
