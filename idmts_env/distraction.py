@@ -408,6 +408,7 @@ class StochasticEpisodes(DistractionSchedule):
         self._starts = [[[] for _ in range(k)] for _ in range(n)]
         self._ends = [[[] for _ in range(k)] for _ in range(n)]
         self._horizon = [[0.0] * k for _ in range(n)]
+        self._last_t, self._last_on = math.nan, np.zeros((n, k), dtype=bool)
         self.exposed = np.zeros((n, k), dtype=bool)
         for i in range(n):
             for j, task in enumerate(self.tasks):
@@ -451,16 +452,20 @@ class StochasticEpisodes(DistractionSchedule):
         return [(a, b) for a, b in pairs if a < until]
 
     def _engaged(self, t: float) -> np.ndarray:
-        """(n_drivers, n_tasks) bool: who is in an episode of which task at ``t`` (s)."""
+        """(n_drivers, n_tasks) bool: who is in an episode of which task at ``t`` (s).
+
+        The answer for the latest ``t`` is kept: demand and active tasks at one time (as a
+        simulation step asks for both) cost one pass over the drivers. Read-only."""
+        if t == self._last_t:
+            return self._last_on
         on = np.zeros((self.n_drivers, len(self.tasks)), dtype=bool)
-        for i in range(self.n_drivers):
-            if not self.mask[i]:
-                continue
+        for i in np.flatnonzero(self.mask & self.exposed.any(axis=1)).tolist():
             for j in range(len(self.tasks)):
                 while self._horizon[i][j] <= t:
                     self._push(i, j, self._horizon[i][j])
                 k = bisect.bisect_right(self._starts[i][j], t) - 1
                 on[i, j] = k >= 0 and t < self._ends[i][j][k]
+        self._last_t, self._last_on = t, on
         return on
 
     def _task_demand(self, t: float) -> np.ndarray:
