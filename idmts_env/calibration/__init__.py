@@ -67,6 +67,7 @@ if TYPE_CHECKING:
         save_posterior,
     )
     from .problem import OptimizeResult, child_seeds
+    from .recovery import ar1_noise, recovery_study, synthetic_pairs
     from .report import (
         driver_split,
         idmts_vs_idmplus,
@@ -77,6 +78,7 @@ if TYPE_CHECKING:
         write_atomic,
         write_population,
     )
+    from .sensitivity import objective_sobol, sobol_indices
     from .settings import GAMMA_MODES, RUN_DEFAULTS, CalibrationSettings
     from .uncertainty import effective_sample_size, identifiability_markdown, profile_intervals
     from .woa import METHODS, minimize
@@ -97,6 +99,8 @@ _HOMES: dict[str, tuple[str, ...]] = {
     "posterior": ("DIAGNOSTIC_COLUMNS", "Posterior", "bulk_ess", "load_posterior",
                   "population_posterior", "rank_rhat", "sample_posterior", "save_posterior"),
     "problem": ("OptimizeResult", "child_seeds"),
+    "recovery": ("ar1_noise", "recovery_study", "synthetic_pairs"),
+    "sensitivity": ("objective_sobol", "sobol_indices"),
     "report": ("driver_split", "idmts_vs_idmplus", "population_dict", "population_transfer",
                "table5", "table5_markdown", "write_atomic", "write_population"),
     "settings": ("GAMMA_MODES", "RUN_DEFAULTS", "CalibrationSettings"),
@@ -120,6 +124,7 @@ __all__ = [
     "write_population",
     "DIAGNOSTIC_COLUMNS", "Posterior", "bulk_ess", "load_posterior", "population_posterior",
     "rank_rhat", "sample_posterior", "save_posterior",
+    "ar1_noise", "objective_sobol", "recovery_study", "sobol_indices", "synthetic_pairs",
 ]
 
 
