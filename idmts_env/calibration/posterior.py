@@ -59,8 +59,6 @@ population from the draws (``idmts calibrate --population-from posterior``).
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -655,18 +653,13 @@ def save_posterior(path: str | Path, post: Posterior) -> Path:
     text = any(isinstance(p, str) for p in post.pair_id)
     ids = np.array([str(p) for p in post.pair_id]) if text else np.array(
         post.pair_id, np.int64).reshape(len(post))
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez_compressed(fh, model=np.array(post.model), params=np.array(post.params),
-                                pair_id=ids, draws=post.draws, log_post=post.log_post,
-                                walkers=np.array(post.walkers), n_eff=post.n_eff, r1=post.r1,
-                                acceptance=post.acceptance, rhat=post.rhat, ess=post.ess)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    from .report import atomic_file
+
+    with atomic_file(path, "wb") as fh:
+        np.savez_compressed(fh, model=np.array(post.model), params=np.array(post.params),
+                            pair_id=ids, draws=post.draws, log_post=post.log_post,
+                            walkers=np.array(post.walkers), n_eff=post.n_eff, r1=post.r1,
+                            acceptance=post.acceptance, rhat=post.rhat, ess=post.ess)
     return path
 
 

@@ -8,10 +8,12 @@ fitted on the calibration drivers reproduces drivers it has not seen.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 import pandas as pd
@@ -32,8 +34,41 @@ LABELS: dict[str, str] = {
 """Row labels of the Table 5 layout in ``summary.md``."""
 
 
+@contextlib.contextmanager
+def atomic_file(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
+    """Open a file for writing that appears complete or not at all.
+
+    Writes go to a temporary file in the same folder, renamed over ``path`` (``os.replace``)
+    when the block ends without an exception; on an exception the temporary file is removed
+    and an existing ``path`` stays as it was.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file; its folder is created if needed.
+    mode : {"w", "wb"}, default "w"
+        Text or binary.
+
+    Yields
+    ------
+    file object
+        The temporary file, open for writing.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, mode) as fh:
+            yield fh
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
 def write_atomic(path: str | Path, text: str) -> None:
-    """Write a text file atomically, via a temporary file and ``os.replace``.
+    """Write a text file atomically (``atomic_file``).
 
     Parameters
     ----------
@@ -42,17 +77,8 @@ def write_atomic(path: str | Path, text: str) -> None:
     text : str
         The content.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_file(path) as fh:
+        fh.write(text)
 
 
 def _stats(x: np.ndarray) -> Stats:
