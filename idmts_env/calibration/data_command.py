@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -184,9 +183,10 @@ def _extract(args: argparse.Namespace) -> int:
     if not args.all_classes:
         dur = df.groupby("pair_id")["t"].transform("max")
         df["paper_filter"] = dur >= PAPER_MIN_DURATION - 1e-9
-    tmp = out.with_name(out.name + ".part")
-    df.to_csv(tmp, index=False, compression="gzip" if out.name.endswith(".gz") else None)
-    os.replace(tmp, out)  # a failed write leaves any previous file as it was
+    from .report import atomic_file
+
+    with atomic_file(out, "wb") as fh:  # a failed write leaves any previous file as it was
+        df.to_csv(fh, index=False, compression="gzip" if out.name.endswith(".gz") else None)
     print(_format(describe_pairs(load_pairs(out))))
     return 0
 

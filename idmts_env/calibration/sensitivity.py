@@ -28,8 +28,6 @@ pairs where ST exceeds ``NEGLIGIBLE``.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -444,17 +442,11 @@ def save_figure(fig: object, path: str | Path) -> None:
     path : str or pathlib.Path
         The image file (its suffix gives the format); its folder is created if needed.
     """
+    from .report import atomic_file
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=130, bbox_inches="tight")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_file(path, "wb") as fh:
+        fig.savefig(fh, format=path.suffix.lstrip(".") or None, dpi=130, bbox_inches="tight")
 
 
 def plot_indices(indices: pd.DataFrame, path: str | Path, title: str = "") -> None:
