@@ -624,24 +624,12 @@ def _run_dask(args: argparse.Namespace, batch: PairBatch, tasks: list[Task],
               sdict: dict[str, Any], finish: Callable[[str, np.ndarray, pd.DataFrame], None]
               ) -> None:
     """Calibrate the chunks on a Dask cluster (``--scheduler``, else a local one)."""
-    try:
-        from distributed import Client, LocalCluster, as_completed
-    except ImportError:
-        raise ValueError("--backend dask needs the 'distributed' package "
-                         "(pip install idmts-env[dask])") from None
+    from ..parallel import dask_client
     from .posterior import calibrate_chunk_uncertainty as calibrate_chunk
 
-    cluster = None
-    if args.scheduler:
-        try:
-            client = Client(args.scheduler, timeout=20)
-        except (OSError, TimeoutError) as exc:
-            raise ValueError(f"--scheduler {args.scheduler}: cannot connect ({exc})") from None
-    else:
-        cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None)
-        client = Client(cluster)
-    try:
+    with dask_client(args.scheduler, args.workers) as client:
+        from distributed import as_completed
+
         futs, flist = {}, []
         for m, idx in tasks:
             f = client.submit(calibrate_chunk, batch.subset(idx), m, sdict, pure=False)
@@ -650,10 +638,6 @@ def _run_dask(args: argparse.Namespace, batch: PairBatch, tasks: list[Task],
         for fut in as_completed(flist):
             m, idx = futs[fut.key]
             finish(m, idx, fut.result())
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 def summary_text(batch: PairBatch, params: pd.DataFrame, models: list[str],

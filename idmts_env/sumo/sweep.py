@@ -600,29 +600,14 @@ def _run_processes(workers: int, spec: dict[str, Any], todo: list[Run],
 
 def _run_dask(workers: int, scheduler: str | None, spec: dict[str, Any], todo: list[Run],
               finish: Callable[[dict[str, str]], None]) -> None:
-    try:
-        from distributed import Client, LocalCluster, as_completed
-    except ImportError:
-        raise ValueError("--backend dask needs the 'distributed' package "
-                         "(pip install idmts-env[dask])") from None
-    cluster = None
-    if scheduler:
-        try:
-            client = Client(scheduler, timeout=20)
-        except (OSError, TimeoutError) as exc:
-            raise ValueError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
-    else:
-        cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None)
-        client = Client(cluster)
-    try:
+    from ..parallel import dask_client
+
+    with dask_client(scheduler, workers) as client:
+        from distributed import as_completed
+
         futs = [client.submit(run_one, spec, asdict(r), pure=False) for r in todo]
         for fut in as_completed(futs):
             finish(fut.result())
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 def run_sweep(spec: SweepSpec | Mapping[str, Any], out: str | Path, backend: str = "local",
