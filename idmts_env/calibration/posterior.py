@@ -862,7 +862,7 @@ def calibrate_chunk_uncertainty(batch: PairBatch, model: str, settings: dict[str
     """Calibrate one chunk and add what ``uncertainty`` asks for.
 
     The worker entry point of ``idmts calibrate`` (local processes and Dask): ``"profile"``
-    adds profile intervals (``uncertainty.calibrate_chunk_intervals``), ``"mcmc"`` posterior
+    adds profile intervals (``uncertainty.intervals_for_rows``), ``"mcmc"`` posterior
     draws (``sample_posterior``, started at the calibrated parameters).
 
     Parameters
@@ -884,14 +884,15 @@ def calibrate_chunk_uncertainty(batch: PairBatch, model: str, settings: dict[str
         Posterior draws with ``"mcmc"``.
     """
     from .pipeline import calibrate_chunk
-    from .uncertainty import calibrate_chunk_intervals
+    from .uncertainty import intervals_for_rows
 
     s = CalibrationSettings(**settings)
-    if s.uncertainty != "mcmc":
-        rows, iv = calibrate_chunk_intervals(batch, model, settings)
-        return rows, iv, None
     rows = calibrate_chunk(batch, model, settings)
-    return rows, None, sample_posterior(batch, model, params_matrix(rows, model), s)
+    if s.uncertainty == "profile":
+        return rows, intervals_for_rows(batch, rows, model, s), None
+    if s.uncertainty == "mcmc":
+        return rows, None, sample_posterior(batch, model, params_matrix(rows, model), s)
+    return rows, None, None
 
 
 def _by_model(posteriors: list[Posterior], batch: PairBatch, models: list[str]

@@ -483,38 +483,6 @@ def intervals_for_rows(batch: PairBatch, rows: pd.DataFrame, model: str,
     return profile_intervals(batch, model, params_matrix(rows, model), settings)
 
 
-def calibrate_chunk_intervals(batch: PairBatch, model: str, settings: dict[str, Any]
-                              ) -> tuple[pd.DataFrame, pd.DataFrame | None]:
-    """Calibrate one chunk and, with ``uncertainty="profile"``, profile its parameters.
-
-    Called by ``idmts calibrate``'s worker entry point,
-    ``idmts_env.calibration.posterior.calibrate_chunk_uncertainty`` (local processes and Dask).
-
-    Parameters
-    ----------
-    batch : PairBatch
-        The chunk's pairs.
-    model : str
-        Model name.
-    settings : dict of str to Any
-        ``CalibrationSettings.to_dict`` of the run.
-
-    Returns
-    -------
-    rows : pandas.DataFrame
-        One row per pair (``RESULT_COLUMNS``).
-    intervals : pandas.DataFrame or None
-        One row per pair and parameter (``INTERVAL_COLUMNS``); None without profiles.
-    """
-    from .pipeline import calibrate_chunk
-
-    rows = calibrate_chunk(batch, model, settings)
-    s = CalibrationSettings(**settings)
-    if s.uncertainty != "profile":
-        return rows, None
-    return rows, intervals_for_rows(batch, rows, model, s)
-
-
 def identifiability_markdown(intervals: pd.DataFrame,
                              gamma_max: float = CalibrationSettings.gamma_max) -> str:
     """Share of pairs where each parameter is identified and where it sits at a bound.
