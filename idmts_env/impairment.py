@@ -122,7 +122,10 @@ class PerceptionNoise:
         sigma_r: standard deviation of the error on the inverse time-to-collision dv / s
         (1/s).
     correlation_time : float, default 20
-        tau: correlation time of the errors (s).
+        tau: correlation time of the errors (s). The errors are stationary Ornstein-Uhlenbeck
+        processes: a driver's first task finds them at a draw of their stationary law, and
+        between tasks they decorrelate as exp(-gap / tau), as if they had run all along. The
+        rate error is scaled by the true gap, as in the HDM.
     """
 
     gap_cv: float = 0.1

@@ -415,7 +415,8 @@ class IDMPlusVehicle(DriverVehicle):
 
 
 class IDMTSVehicle(DriverVehicle):
-    """IDMTS driver (Eq. 10): IDM+ plus the task-saturation behaviour-adaptation regime."""
+    """IDMTS driver (Eq. 10, extended with secondary-task demand): IDM+ plus the
+    task-saturation behaviour-adaptation regime."""
 
     MODEL = "idmts"
     POPULATION: Any = "ngsim_i80"

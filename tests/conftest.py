@@ -16,8 +16,9 @@ FULL_DATA = REPO / "data" / "ngsim_i80_pairs.csv.gz"
 
 def reference_law(model, s, v, dv, p, demand=0.0, cap=1.0):
     """Plain-Python transcription of the laws: Eqs. (4), (6)-(10), s* with the max of 0, and
-    for IDMTS with demand the README's free-road rule (demand weighted by min(1, H v / s), the
-    BAR term floored at -b/a, the free-road term lowered by min(b/a, psi_1 demand/capacity))."""
+    for IDMTS with demand the README's free-road rule (demand weighted by min(1, H v / s),
+    the braking it adds floored at b, the free-road term lowered by min(b/a, psi_1 min(1,
+    demand/capacity)))."""
     from idmts_env.models import FOLLOWING_HEADWAY, FREE_ROAD_SLOWDOWN
 
     s_star = p.s0 + max(0.0, v * p.T + v * dv / (2 * math.sqrt(p.a * p.b)))
@@ -30,9 +31,10 @@ def reference_law(model, s, v, dv, p, demand=0.0, cap=1.0):
     weight = min(1.0, FOLLOWING_HEADWAY * v / s)
     adapt = 1 - ((v * p.T / s + demand * weight) / cap) ** p.gamma / (1 - p.delta)
     if demand > 0:
+        adapt_0 = 1 - (v * p.T / s / cap) ** p.gamma / (1 - p.delta)
         psi_1 = 1 - (1 - FREE_ROAD_SLOWDOWN) ** 4
-        slow = max(free - min(p.b / p.a, psi_1 * demand / cap), min(free, -p.b / p.a))
-        adapt = min(max(adapt, -p.b / p.a), slow)
+        slow = max(free - min(p.b / p.a, psi_1 * min(1.0, demand / cap)), min(free, -p.b / p.a))
+        adapt = min(max(adapt, min(adapt_0, -p.b / p.a)), slow)
     return p.a * min(free, follow, adapt)
 
 

@@ -205,7 +205,8 @@ def test_diagnostics_are_sane(fitted):
     # the residual autocorrelation behind n_eff is the noise's
     assert np.all((post.r1 > 0.8) & (post.r1 < 0.97))
     n = split_index(batch.n, MCMC.cal_fraction)
-    assert np.allclose(post.n_eff, n * (1 - post.r1) / (1 + post.r1))
+    ratio = post.n_eff / (n * (1 - post.r1) / (1 + post.r1))   # AR(1): tau = (1 + r1)/(1 - r1)
+    assert np.all((ratio > 0.5) & (ratio < 2.0)), ratio
 
 
 def test_draws_do_not_depend_on_the_chunk(fitted):

@@ -24,6 +24,7 @@ from idmts_env.calibration.uncertainty import (
     INTERVAL_COLUMNS,
     THRESHOLD,
     effective_sample_size,
+    integrated_autocorrelation_time,
     profile_intervals,
 )
 from idmts_env.cli import main
@@ -76,10 +77,13 @@ def test_layout_and_effective_sample_size(switching):
     assert list(iv.columns) == list(INTERVAL_COLUMNS)
     assert len(iv) == 6 * 7 and set(iv.param) == {"a", "b", "s0", "v0", "T", "delta", "gamma"}
     assert np.isclose(THRESHOLD, 2.705543, atol=1e-6)
-    # residual autocorrelation near the noise's, n_eff = n (1 - r1) / (1 + r1)
+    # residual autocorrelation near the noise's; for AR(1) errors n / tau_int estimates
+    # n (1 - r1) / (1 + r1) (Geyer's estimator on 630 samples: within a factor of 2)
     assert iv.r1.between(0.8, 0.97).all()
     n = np.rint(0.7 * 901)
-    assert np.allclose(iv.n_eff, n * (1 - iv.r1) / (1 + iv.r1), rtol=0.01)
+    ratio = iv.n_eff / (n * (1 - iv.r1) / (1 + iv.r1))
+    assert ratio.between(0.5, 2.0).all(), ratio
+    assert (iv.low_n_eff == (iv.n_eff < 10)).all()
     c = iv[iv.param != "gamma"]
     assert ((c.lo <= c.estimate + 1e-9) & (c.estimate <= c.hi + 1e-9)).all()
     # white noise: r1 about 0, n_eff about n
@@ -185,3 +189,41 @@ def test_islands_adapt_to_pop(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert rc == 2 and len(err.splitlines()) == 1
     assert "--islands 7" in err and "--pop 60" in err
+
+
+def test_integrated_autocorrelation_time_of_known_processes():
+    """Geyer's estimator against closed forms: white noise tau 1; AR(1) (1 + phi) / (1 - phi);
+    a Gaussian-smoothed white noise (kernel sd sigma samples, rho_k = exp(-k^2 / (4 sigma^2)))
+    tau = 1 + 2 sum rho_k, about 2 sigma sqrt(pi)."""
+    rng = np.random.default_rng(4)
+    assert integrated_autocorrelation_time(rng.standard_normal(100_000)) == pytest.approx(
+        1.0, abs=0.05)
+    phi = 0.9
+    e = np.zeros(200_000)
+    u = rng.standard_normal(e.size)
+    for k in range(1, e.size):
+        e[k] = phi * e[k - 1] + u[k]
+    assert integrated_autocorrelation_time(e) == pytest.approx((1 + phi) / (1 - phi), rel=0.1)
+    sigma = 20.0
+    lags = np.arange(1, 400)
+    tau_true = 1 + 2 * np.sum(np.exp(-lags**2 / (4 * sigma**2)))
+    kernel = np.exp(-0.5 * (np.arange(-100, 101) / sigma) ** 2)
+    smooth = np.convolve(rng.standard_normal(1_000_200), kernel, mode="valid")
+    assert integrated_autocorrelation_time(smooth) == pytest.approx(tau_true, rel=0.1)
+
+
+def test_smooth_residuals_get_the_effective_sample_size_of_their_correlation_time():
+    """Gap-like residuals (smooth: lag-1 correlation 0.9994) of 500 samples have about
+    500 / tau = 7 independent errors. n (1 - r1) / (1 + r1) says under 1 (clipped at 1);
+    n / tau_int recovers the order of magnitude pair by pair."""
+    rng = np.random.default_rng(5)
+    sigma, n = 20.0, 500
+    tau_true = 1 + 2 * np.sum(np.exp(-np.arange(1, 400) ** 2 / (4 * sigma**2)))
+    kernel = np.exp(-0.5 * (np.arange(-100, 101) / sigma) ** 2)
+    res = np.stack([np.convolve(rng.standard_normal(n + 200), kernel, mode="valid")
+                    for _ in range(200)])
+    r1, ne = effective_sample_size(res, np.full(200, n))
+    assert np.median(r1) > 0.99
+    assert np.median(n * (1 - r1) / (1 + r1)) < 1.0          # what AR(1) would have said
+    assert np.median(ne) == pytest.approx(n / tau_true, rel=0.35)
+    assert np.all(ne >= 1.0) and np.all(ne <= n)

@@ -120,9 +120,49 @@ def test_perception_noise_is_an_ornstein_uhlenbeck_error_of_the_hdm():
     lag_k = int(round(0.5 / DT))
     corr = np.corrcoef(w[:-lag_k], w[lag_k:])[0, 1]
     assert corr == pytest.approx(math.exp(-0.5 / 2.0), abs=0.06)  # exp(-lag / tau)
-    # the rate error is s sigma_r w_r with its own, independent process
-    assert np.std(rate_err / (np.exp(log_ratio) * 50.0 * 0.01)) == pytest.approx(1.0, abs=0.1)
+    # the rate error is s sigma_r w_r, s the true gap (HDM), with its own, independent process
+    assert np.std(rate_err / (50.0 * 0.01)) == pytest.approx(1.0, abs=0.1)
     assert abs(np.corrcoef(w, rate_err)[0, 1]) < 0.1
+
+
+def _errors_of_many_drivers(n, schedule, tau=20.0, seed=5):
+    """Gap errors w = ln(perceived / true gap) / V_s of n independent drivers, one per step of
+    ``schedule`` (True: a noisy task is on); NaN where no task is on."""
+    noise = Impairment(noise=PerceptionNoise(gap_cv=0.1, rate_sd=0.01, correlation_time=tau))
+    plan = PerceptionPlan(n, np.random.default_rng(seed))
+    hist, mem = new_state(n, DT)
+    out = np.full((len(schedule), n), np.nan)
+    for k, on in enumerate(schedule):
+        pin, glancing, xi = plan.step([noise if on else None] * n, DT)
+        for i in range(n):
+            s, _, dv = perceive_one(i, k, 50.0, 20.0, 1.0, pin, glancing, xi, hist, mem)
+            if on:
+                out[k, i] = math.log(s / 50.0) / 0.1
+                # the rate error is scaled by the true gap, not the perceived one
+                assert dv - 1.0 == pytest.approx(50.0 * 0.01 * mem[i, 4], rel=1e-12)
+    return out
+
+
+def test_perception_errors_start_stationary_and_decorrelate_between_tasks():
+    """OU errors with tau 20 s: at a first task they are N(0, 1) at once (not 0, growing as
+    1 - exp(-2 t / tau)); after a 20 s pause they keep a correlation exp(-1) with the last
+    reading, as a process that ran through the pause would."""
+    n = 6000
+    pause = int(round(20.0 / DT))
+    schedule = [False] * 5 + [True] * 10 + [False] * (pause - 1) + [True] * 2
+    w = _errors_of_many_drivers(n, schedule)
+    first = w[5]
+    after_1s = w[14]
+    se_var = math.sqrt(2.0 / n)  # sampling sd of a unit variance
+    assert np.var(first) == pytest.approx(1.0, abs=5 * se_var)
+    assert np.var(after_1s) == pytest.approx(1.0, abs=5 * se_var)
+    resumed = w[15 + pause - 1]
+    corr = np.corrcoef(after_1s, resumed)[0, 1]
+    assert corr == pytest.approx(math.exp(-(pause * DT) / 20.0), abs=5 / math.sqrt(n))
+    assert np.var(resumed) == pytest.approx(1.0, abs=5 * se_var)
+    # within a task, consecutive steps keep exp(-dt / tau)
+    corr1 = np.corrcoef(w[-2], w[-1])[0, 1]
+    assert corr1 == pytest.approx(math.exp(-DT / 20.0), abs=0.003)
 
 
 def test_impaired_runs_are_deterministic_per_seed():

@@ -93,6 +93,77 @@ def test_idmts_equals_idm_plus_where_bar_not_minimum(p, x, demand, cap):
     assert a_ts >= min(a_calm, -p.b) - 1e-9
 
 
+# -- the law in demand: continuous at 0, non-increasing, bounded by b ------------------------------
+def _table2_states(n, seed):
+    """Random drivers in the paper's Table 2 bounds (integer and non-integer gamma) and states
+    from close following to an empty road."""
+    rng = np.random.default_rng(seed)
+    lo = {k: v[0] for k, v in TABLE2_BOUNDS.items()}
+    hi = {k: v[1] for k, v in TABLE2_BOUNDS.items()}
+    draw = {k: rng.uniform(lo[k], hi[k], n) for k in ("a", "b", "s0", "v0", "T", "delta")}
+    draw["gamma"] = np.where(rng.random(n) < 0.5, rng.integers(1, 5, n),
+                             rng.uniform(1.0, 4.0, n))
+    s = np.exp(rng.uniform(np.log(0.5), np.log(300.0), n))
+    v = rng.uniform(0.0, 35.0, n)
+    dv = rng.uniform(-10.0, 10.0, n)
+    cap = rng.uniform(0.5, 2.0, n)
+    return DriverParams(**draw), s, v, dv, cap
+
+
+def test_fig3_driver_brakes_as_hard_with_a_tiny_task():
+    """The paper's Fig. 3 driver at s 20 m, v 20 m/s, dv 0: by hand TS = 1.2, the BAR term is
+    1 - 1.2^3 / 0.2 = -7.64 (and IDM+'s car-following term -0.69), so the law is -7.64 m/s2
+    with or without a task of demand 1e-9; more demand never brakes less."""
+    p = DriverParams(a=1.0, b=1.5, s0=2.0, v0=120 * KMH, T=1.2, delta=0.8, gamma=3.0)
+    calm = float(acceleration("idmts", 20.0, 20.0, 0.0, p))
+    assert calm == pytest.approx(1.0 - 1.2**3 / 0.2, abs=1e-12)
+    for d in (1e-9, 1e-3, 0.3, 1.0, 5.0):
+        assert float(acceleration("idmts", 20.0, 20.0, 0.0, p, d)) <= calm + 1e-12
+    assert float(acceleration("idmts", 20.0, 20.0, 0.0, p, 1e-9)) == pytest.approx(calm,
+                                                                                    abs=1e-6)
+
+
+def test_law_is_continuous_at_demand_zero():
+    p, s, v, dv, cap = _table2_states(200_000, seed=11)
+    a0 = acceleration("idmts", s, v, dv, p, 0.0, cap)
+    for eps in (1e-9, 1e-7):
+        a_eps = acceleration("idmts", s, v, dv, p, eps, cap)
+        # Lipschitz in demand: gamma TS^(gamma-1)/(1-delta) a / cap is bounded on this domain
+        bound = 1e6 * eps
+        assert np.max(np.abs(a_eps - a0)) < bound, np.max(np.abs(a_eps - a0))
+
+
+def test_law_is_non_increasing_in_demand_and_bounded_by_b():
+    p, s, v, dv, cap = _table2_states(20_000, seed=12)
+    demands = np.concatenate([[0.0, 1e-12, 1e-6], np.linspace(0.001, 1.0, 60), [1.5, 3.0]])
+    acc = np.stack([acceleration("idmts", s, v, dv, p, d, cap) for d in demands])
+    rise = np.diff(acc, axis=0) / np.maximum(1.0, np.abs(acc[1:]))  # round-off is relative
+    assert np.all(rise <= 1e-12), np.max(rise)
+    # a task never asks for more braking than b or than the undistracted law already does
+    assert np.all(acc >= np.minimum(acc[0], -p.b) - 1e-12)
+    # and against the plain-Python transcription on a subsample
+    for i in range(0, 20_000, 997):
+        pi = DriverParams(**{k: float(getattr(p, k)[i]) for k in
+                             ("a", "b", "s0", "v0", "T", "delta", "gamma")})
+        for j in (0, 2, 20, 62):
+            ref = _reference("idmts", s[i], v[i], dv[i], pi, demands[j], cap[i])
+            assert acc[j, i] == pytest.approx(ref, rel=1e-9, abs=1e-9)
+
+
+def test_free_road_slowdown_is_capped_for_any_demand():
+    from idmts_env.models import FREE_ROAD_SLOWDOWN
+
+    p = DriverParams(a=0.5, b=4.5, s0=2.0, v0=30.0, T=1.2, delta=0.5, gamma=2.0)  # b > a
+    v_free = free_road_speed(p, np.array([0.0, 0.5, 1.0, 3.0, 100.0]))
+    assert np.all(np.isfinite(v_free))
+    assert np.allclose(v_free[2:], (1 - FREE_ROAD_SLOWDOWN) * p.v0)
+    assert np.all(np.diff(v_free) <= 0)
+    # and the law settles there: zero acceleration at that speed on an empty road
+    for d in (1.0, 3.0):
+        assert float(acceleration("idmts", np.inf, v_free[2], 0.0, p, d)) == pytest.approx(
+            0.0, abs=1e-9)
+
+
 # -- demand on a free road ----------------------------------------------------------------------
 def _table2_drivers(n, seed):
     rng = np.random.default_rng(seed)

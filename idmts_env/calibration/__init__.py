@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from .baselines import differential_evolution
     from .comparison import (
         ModelRun,
+        aicc,
         comparison_section,
         cv_by_driver,
         driver_folds,
@@ -80,12 +81,18 @@ if TYPE_CHECKING:
     )
     from .sensitivity import objective_sobol, sobol_indices
     from .settings import GAMMA_MODES, RUN_DEFAULTS, CalibrationSettings
-    from .uncertainty import effective_sample_size, identifiability_markdown, profile_intervals
+    from .uncertainty import (
+        LOW_N_EFF,
+        effective_sample_size,
+        identifiability_markdown,
+        integrated_autocorrelation_time,
+        profile_intervals,
+    )
     from .woa import METHODS, minimize
 
 _HOMES: dict[str, tuple[str, ...]] = {
     "baselines": ("differential_evolution",),
-    "comparison": ("ModelRun", "comparison_section", "cv_by_driver", "driver_folds",
+    "comparison": ("ModelRun", "aicc", "comparison_section", "cv_by_driver", "driver_folds",
                    "goodness_of_fit", "information_criteria", "paired_bootstrap",
                    "runs_from_params"),
     "data": ("SAMPLE_PATH", "DataError", "PairBatch", "extract_ngsim_pairs", "is_ngsim_raw",
@@ -104,19 +111,21 @@ _HOMES: dict[str, tuple[str, ...]] = {
     "report": ("driver_split", "idmts_vs_idmplus", "population_dict", "population_transfer",
                "table5", "table5_markdown", "write_atomic", "write_population"),
     "settings": ("GAMMA_MODES", "RUN_DEFAULTS", "CalibrationSettings"),
-    "uncertainty": ("effective_sample_size", "identifiability_markdown", "profile_intervals"),
+    "uncertainty": ("LOW_N_EFF", "effective_sample_size", "identifiability_markdown",
+                    "integrated_autocorrelation_time", "profile_intervals"),
     "woa": ("METHODS", "minimize"),
 }
 _MODULE_OF = {name: mod for mod, names in _HOMES.items() for name in names}
 
 __all__ = [
     "CalibrationSettings", "DataError", "GAMMA_MODES", "GapObjective", "METHODS", "ModelRun",
-    "comparison_section", "cv_by_driver", "driver_folds", "goodness_of_fit",
+    "aicc", "comparison_section", "cv_by_driver", "driver_folds", "goodness_of_fit",
     "information_criteria", "paired_bootstrap", "runs_from_params",
     "OptimizeResult", "PAPER_TABLE5", "PAPER_TABLES", "PARAM_COLUMNS", "POLISH_METHODS",
     "PairBatch", "RESULT_COLUMNS", "RUN_DEFAULTS", "SAMPLE_PATH", "bounds_for", "calibrate",
     "calibrate_chunk", "child_seeds", "describe_pairs", "differential_evolution", "driver_split",
     "effective_sample_size", "extract_ngsim_pairs", "identifiability_markdown",
+    "integrated_autocorrelation_time", "LOW_N_EFF",
     "idmts_vs_idmplus", "is_ngsim_raw", "load_any", "load_ngsim_pairs", "load_pairs", "minimize",
     "model_fields", "numeric_columns", "pair_seeds", "paper_mean_params", "params_matrix",
     "pattern_polish", "population_dict", "population_transfer", "profile_intervals", "read_ngsim",

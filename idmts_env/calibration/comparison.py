@@ -31,10 +31,13 @@ errors as independent and give far too narrow intervals.
 
 Information criteria
 --------------------
-With Gaussian errors of variance sigma^2 profiled out (sigma^2 = RMSE^2) and the AR(1)
-effective sample size n_eff of ``idmts_env.calibration.uncertainty.effective_sample_size``,
--2 ln L = n_eff (ln(2 pi RMSE^2) + 1); AIC = -2 ln L + 2 k and BIC = -2 ln L + k ln(n_eff),
-with k the model's free parameters plus one for sigma^2 (``information_criteria``). To
+With Gaussian errors of variance sigma^2 profiled out (sigma^2 = RMSE^2) and the effective
+sample size n_eff = n / tau_int of ``idmts_env.calibration.uncertainty.effective_sample_size``
+(Geyer's initial monotone sequence), -2 ln L = n_eff (ln(2 pi RMSE^2) + 1); AIC = -2 ln L +
+2 q and BIC = -2 ln L + q ln(n_eff), with q the model's free parameters plus one for sigma^2
+(``information_criteria``). With n_eff of the order of q, AIC's asymptotics do not hold and
+the small-sample AICc = AIC + 2 q (q + 1) / (n_eff - q - 1) is reported too (``aicc``;
+undefined, and the pair left out of that comparison, where n_eff <= q + 1 for a model). To
 compare models on a pair with one likelihood scale, the pair's n_eff is the smallest over
 the models compared (the most conservative); n_eff = n (independent errors) is given beside
 it for contrast.
@@ -358,6 +361,31 @@ def information_criteria(rmse: ArrayLike, n_eff: ArrayLike, k: ArrayLike
     return m2ll + 2 * q, m2ll + q * np.log(n_eff)
 
 
+def aicc(aic: ArrayLike, n_eff: ArrayLike, k: ArrayLike) -> np.ndarray:
+    """Small-sample AIC: AIC + 2 q (q + 1) / (n_eff - q - 1) with q = k + 1.
+
+    Parameters
+    ----------
+    aic : array_like
+        AIC from ``information_criteria`` (dimensionless).
+    n_eff : array_like
+        Effective sample size (dimensionless).
+    k : array_like of int
+        Free model parameters; the error variance is added as one more.
+
+    Returns
+    -------
+    numpy.ndarray
+        AICc (dimensionless); NaN where n_eff <= q + 1 (the correction is undefined: fewer
+        independent errors than parameters).
+    """
+    n_eff = np.asarray(n_eff, float)
+    q = np.asarray(k, float) + 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        corr = 2.0 * q * (q + 1.0) / (n_eff - q - 1.0)
+    return np.where(n_eff > q + 1.0, np.asarray(aic, float) + corr, np.nan)
+
+
 def paired_bootstrap(diff: ArrayLike, clusters: ArrayLike, n_boot: int = N_BOOT, seed: int = 0,
                      level: float = 0.95) -> dict[str, float]:
     """Mean and median of paired differences with cluster-bootstrap percentile intervals.
@@ -437,8 +465,9 @@ def per_pair_measures(batch: PairBatch, runs: Sequence[ModelRun],
     -------
     pandas.DataFrame
         Long table: ``pair_id``, ``driver``, ``model`` (label), ``evaluation``, ``measure``,
-        ``value``; evaluation ``calibration`` adds the measures ``aic``, ``bic`` (common
-        AR(1) n_eff per pair), ``aic_iid``, ``bic_iid`` (n_eff = n) and ``n_eff``.
+        ``value``; evaluation ``calibration`` adds the measures ``aic``, ``aicc`` (NaN where
+        undefined), ``bic`` (common n_eff per pair), ``aic_iid``, ``bic_iid`` (n_eff = n) and
+        ``n_eff``.
     """
     from .uncertainty import effective_sample_size, residuals
 
@@ -466,8 +495,8 @@ def per_pair_measures(batch: PairBatch, runs: Sequence[ModelRun],
     for run in runs:
         aic, bic = information_criteria(rmse_cal[run.label], n_common, run.k)
         aic_i, bic_i = information_criteria(rmse_cal[run.label], kcal, run.k)
-        for m, v in (("aic", aic), ("bic", bic), ("aic_iid", aic_i), ("bic_iid", bic_i),
-                     ("n_eff", neff[run.label])):
+        for m, v in (("aic", aic), ("aicc", aicc(aic, n_common, run.k)), ("bic", bic),
+                     ("aic_iid", aic_i), ("bic_iid", bic_i), ("n_eff", neff[run.label])):
             add(run.label, "calibration", m, v)
     return pd.concat(frames, ignore_index=True)
 
@@ -500,7 +529,9 @@ def compare(per_pair: pd.DataFrame, runs: Sequence[ModelRun], n_boot: int = N_BO
         if meas == "n_eff":
             continue
         wide = g.pivot_table(index=["pair_id", "driver"], columns="model", values="value",
-                             sort=False)
+                             sort=False, dropna=False).dropna()  # AICc: where defined for all
+        if wide.empty:
+            continue
         drivers = wide.index.get_level_values("driver").to_numpy()
         for r in runs:
             x = wide[r.label].to_numpy()
@@ -522,8 +553,9 @@ def compare(per_pair: pd.DataFrame, runs: Sequence[ModelRun], n_boot: int = N_BO
 
 MEASURE_LABELS: dict[str, str] = {
     "rmse_gap": "gap RMSE (m)", "nrmse_gap": "normalised gap RMSE", "theil_u_gap":
-    "Theil's U (gap)", "rmse_speed": "speed RMSE (m/s)", "aic": "AIC (AR(1) n_eff)",
-    "bic": "BIC (AR(1) n_eff)", "aic_iid": "AIC (n_eff = n)", "bic_iid": "BIC (n_eff = n)"}
+    "Theil's U (gap)", "rmse_speed": "speed RMSE (m/s)", "aic": "AIC (n_eff)",
+    "aicc": "AICc (n_eff)", "bic": "BIC (n_eff)", "aic_iid": "AIC (n_eff = n)",
+    "bic_iid": "BIC (n_eff = n)"}
 """Readable names of the measures."""
 
 
@@ -617,7 +649,7 @@ def comparison_markdown(table: pd.DataFrame, per_pair: pd.DataFrame | None = Non
             lines.append(f"| {ev} | {MEASURE_LABELS[meas]} | {rank} | " + " | ".join(verdicts)
                          + " |")
     ic = table[(table["evaluation"] == "calibration")
-               & table["measure"].isin(["aic", "bic", "aic_iid", "bic_iid"])]
+               & table["measure"].isin(["aic", "aicc", "bic", "aic_iid", "bic_iid"])]
     if len(ic):
         lines += ["", "### Information criteria (calibration part)", "",
                   "Sum over pairs and mean paired difference against "
@@ -626,7 +658,7 @@ def comparison_markdown(table: pd.DataFrame, per_pair: pd.DataFrame | None = Non
                   "| criterion | model | k + 1 | sum | difference, mean [95 %] | "
                   "lower / higher on |",
                   "|---|---|---|---|---|---|"]
-        for meas in ("aic", "bic", "aic_iid", "bic_iid"):
+        for meas in ("aic", "aicc", "bic", "aic_iid", "bic_iid"):
             for _, r in ic[ic["measure"] == meas].iterrows():
                 diff = share = ""
                 if r["model"] != ref:
@@ -636,12 +668,19 @@ def comparison_markdown(table: pd.DataFrame, per_pair: pd.DataFrame | None = Non
                 lines.append(f"| {MEASURE_LABELS[meas]} | {r['model']} | {r['k'] + 1} | "
                              f"{r['mean'] * r['n_pairs']:.1f} | {diff} | {share} |")
         if per_pair is not None:
+            from .uncertainty import LOW_N_EFF
+
             ne = per_pair[per_pair["measure"] == "n_eff"]
-            parts = [f"{m} median {g['value'].median():.2f}, above 2 on "
-                     f"{(g['value'] > 2).mean():.0%} of the pairs, at most {g['value'].max():.1f}"
+            parts = [f"{m} median {g['value'].median():.1f} (IQR {g['value'].quantile(0.25):.1f}"
+                     f"-{g['value'].quantile(0.75):.1f}), below {LOW_N_EFF:g} on "
+                     f"{(g['value'] < LOW_N_EFF).mean():.0%} of the pairs"
                      for m, g in ne.groupby("model", sort=False)]
-            lines += ["", "AR(1) effective sample size of the calibration residuals: "
-                      + "; ".join(parts) + ". The criteria use the smallest per pair."]
+            n_aicc = ic[ic["measure"] == "aicc"]["n_pairs"]
+            lines += ["", "Effective sample size n / tau_int (Geyer's initial monotone "
+                      "sequence) of the calibration residuals: " + "; ".join(parts)
+                      + ". The criteria use the smallest per pair; AICc is defined on "
+                      + (f"{int(n_aicc.iloc[0])}" if len(n_aicc) else "none")
+                      + " of the pairs (n_eff above the parameters plus 2 for every model)."]
     return "\n".join(lines)
 
 
@@ -688,6 +727,6 @@ def comparison_section(batch: PairBatch, runs: Sequence[ModelRun],
              f"(gamma: its most frequent category); each pair's error is averaged over {len(seeds)}"
              " seeded fold assignments. Intervals: 95 % percentile intervals of the mean "
              f"(median) paired difference, {n_boot} bootstrap resamples of the drivers. "
-             "AIC/BIC: Gaussian errors with the AR(1) effective sample size, k calibrated "
-             "parameters plus the error variance.")
+             "AIC/AICc/BIC: Gaussian errors with the effective sample size n / tau_int, "
+             "k calibrated parameters plus the error variance.")
     return per_pair, table, intro + "\n\n" + comparison_markdown(table, per_pair)

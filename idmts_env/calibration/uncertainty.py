@@ -3,15 +3,21 @@
 Error model
 -----------
 The gap error of the calibrated model on a pair's calibration part, e_k = s_sim,k - s_obs,k
-(m), is taken as Gaussian with a stationary AR(1) structure, e_k = r1 e_(k-1) + u_k. Gap errors
-of a simulated 10 Hz trajectory are strongly correlated (an error in speed persists in the gap
-for many samples), so treating the n samples as independent would make every interval far
-too narrow. The AR(1) structure is carried by an *effective sample size*
+(m), is taken as Gaussian and stationary with an unknown autocorrelation. Gap errors of a
+simulated 10 Hz trajectory are smooth (the gap integrates a speed error), so their lag-1
+autocorrelation r1 is near 1 whatever their correlation time, and neither independence
+(n_eff = n) nor an AR(1) fitted at lag 1 (n (1 - r1) / (1 + r1), about 0.5 on NGSIM) describes
+them. The correlation is carried instead by an *effective sample size* from the integrated
+autocorrelation time of the residuals at the optimum,
 
-    n_eff = n (1 - r1) / (1 + r1),   kept within [1, n],
+    n_eff = n / tau_int,   tau_int = 1 + 2 sum_k rho_k,
 
-with r1 the lag-1 autocorrelation of the residuals at the optimum (demeaned, clipped to
-[0, 1)). With the error variance profiled out, the log-likelihood of the parameters theta is
+with the sum taken by Geyer's (1992) initial monotone sequence estimator (pairs of
+autocorrelations summed while positive and non-increasing; ``integrated_autocorrelation_time``).
+On NGSIM the median is about 8 for 50 s pairs (its residuals cross zero a few times per pair).
+n_eff is kept within [1, n] and a pair whose n_eff is below ``LOW_N_EFF`` is flagged
+(``low_n_eff``): its intervals rest on very few independent errors. With the error variance
+profiled out, the log-likelihood of the parameters theta is
 l(theta) = -(n_eff / 2) ln SSE(theta) + const, so the profile deviance of parameter j is
 
     D_j(x) = 2 (l_max - l_j(x)) = n_eff ln(SSE_j(x) / SSE_min),
@@ -20,6 +26,8 @@ where SSE_j(x) is the smallest sum of squared gap errors (m2) with parameter j f
 the others re-optimised within their bounds, and SSE_min the smallest SSE found (the estimate
 or any profile point, whichever is lower). The 90 % interval is {x : D_j(x) <= 2.706}, the
 chi-square(1) 90 % quantile (Wilks), within the bounds of the calibration (paper Table 2).
+How well this covers known truths under smooth and AR(1) errors is measured by
+``idmts recovery`` (see the uncertainty guide).
 
 Computation
 -----------
@@ -42,7 +50,8 @@ smallest and largest accepted category, all listed in ``categories`` as e.g. ``2
 ``identified`` is true only when the profile rises above the threshold on both sides of the
 estimate inside the bounds (for gamma: the accepted categories reach neither bound
 category); ``at_bound`` when the estimate lies within 0.1 % of a bound's width of it; ``r1``
-and ``n_eff`` the pair's residual autocorrelation and effective sample size.
+and ``n_eff`` the pair's lag-1 residual autocorrelation and effective sample size;
+``low_n_eff`` when n_eff < ``LOW_N_EFF``.
 """
 
 from __future__ import annotations
@@ -64,7 +73,8 @@ THRESHOLD: float = 2.705543454095404
 """The chi-square(1) 90 % quantile: the profile deviance that bounds a 90 % interval."""
 
 INTERVAL_COLUMNS: tuple[str, ...] = ("pair_id", "model", "param", "estimate", "lo", "hi",
-                                     "identified", "at_bound", "categories", "r1", "n_eff")
+                                     "identified", "at_bound", "categories", "r1", "n_eff",
+                                     "low_n_eff")
 """Columns of ``intervals.csv`` (SI units: v0 in m/s)."""
 
 AT_BOUND: float = 1e-3
@@ -81,8 +91,48 @@ REFINE: int = 3
 """Extra profile points in each grid cell where a profile leaves the accepted set."""
 
 
+LOW_N_EFF: float = 10.0
+"""Effective sample size below which a pair is flagged: its likelihood rests on fewer than this
+many independent gap errors (a chi-square calibration of the deviance is then rough)."""
+
+
+def integrated_autocorrelation_time(e: np.ndarray) -> float:
+    """Integrated autocorrelation time of one series, Geyer's initial monotone sequence.
+
+    tau = -1 + 2 sum_{m < M} G_m with G_m = rho_2m + rho_(2m+1) the sums of consecutive
+    autocorrelations (rho_0 = 1), M the first m where G_m <= 0, and each G_m lowered to the
+    one before where it is larger (Geyer 1992, Statistical Science 7, 473-483).
+
+    Parameters
+    ----------
+    e : numpy.ndarray
+        (n,) series (any unit); demeaned here.
+
+    Returns
+    -------
+    float
+        tau_int (in samples, >= 1 / n); 1 for a constant series.
+    """
+    e = np.asarray(e, float)
+    n = e.size
+    e = e - e.mean()
+    c0 = float(e @ e)
+    if n < 2 or not c0 > 0:
+        return 1.0
+    f = np.fft.rfft(e, 2 * n)
+    acov = np.fft.irfft(f * np.conj(f), 2 * n)[:n]
+    rho = acov / acov[0]
+    if n % 2:
+        rho = np.append(rho, 0.0)
+    g = rho[0::2] + rho[1::2]
+    stop = np.flatnonzero(g <= 0.0)
+    g = g[:stop[0]] if stop.size else g
+    g = np.minimum.accumulate(g)
+    return float(max(-1.0 + 2.0 * g.sum(), 1.0 / n))
+
+
 def effective_sample_size(residuals: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Lag-1 autocorrelation and AR(1) effective sample size of residual series.
+    """Lag-1 autocorrelation and effective sample size n / tau_int of residual series.
 
     Parameters
     ----------
@@ -94,20 +144,21 @@ def effective_sample_size(residuals: np.ndarray, n: np.ndarray) -> tuple[np.ndar
     Returns
     -------
     r1 : numpy.ndarray
-        (P,) lag-1 autocorrelation of the demeaned residuals, clipped to [0, 1).
+        (P,) lag-1 autocorrelation of the demeaned residuals (reported, not used).
     n_eff : numpy.ndarray
-        (P,) n (1 - r1) / (1 + r1), kept within [1, n].
+        (P,) n / tau_int (``integrated_autocorrelation_time``), kept within [1, n].
     """
     P = residuals.shape[0]
+    n = np.broadcast_to(np.asarray(n, float), (P,))
     r1 = np.zeros(P)
+    n_eff = np.ones(P)
     for p in range(P):
         e = residuals[p, :int(n[p])]
         e = e - e.mean()
         den = float(e @ e)
         r1[p] = float(e[1:] @ e[:-1]) / den if den > 0 else 0.0
-    r1 = np.clip(r1, 0.0, 1.0 - 1e-12)
-    n_eff = np.clip(np.asarray(n, float) * (1 - r1) / (1 + r1), 1.0, np.asarray(n, float))
-    return r1, n_eff
+        n_eff[p] = n[p] / integrated_autocorrelation_time(e)
+    return r1, np.clip(n_eff, 1.0, n)
 
 
 def residuals(model: str, batch: PairBatch, X: np.ndarray, stop: np.ndarray) -> np.ndarray:
@@ -410,7 +461,7 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
             atb = bool(min(est - bd[j, 0], bd[j, 1] - est) <= AT_BOUND * width)
             row = {"pair_id": keys[p], "model": model, "param": f, "estimate": est,
                    "at_bound": atb, "categories": "", "r1": float(r1[p]),
-                   "n_eff": float(n_eff[p])}
+                   "n_eff": float(n_eff[p]), "low_n_eff": bool(n_eff[p] < LOW_N_EFF)}
             if imask[j]:
                 levels, F = gam[p]
                 ok = levels[dev(p, F) <= THRESHOLD]

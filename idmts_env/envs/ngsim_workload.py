@@ -127,7 +127,15 @@ from ..models import FIELDS, DriverParams
 from ..models.laws import S_MIN, kernel_model_id, law, task_saturation_scalar
 from ..paths import PACKAGE_DIR
 from ..sim.integrator import ballistic
-from ..sim.perception import GAP_CV, LAG, RATE_SD, RHO, history_length, perceive
+from ..sim.perception import (
+    GAP_CV,
+    LAG,
+    MEM_WIDTH,
+    RATE_SD,
+    RHO,
+    history_length,
+    perceive,
+)
 from .common import Baseline, ConstantPolicy, check_keys, integer, number, resolve_population
 
 ENV_ID = "idmts/workload-v0"
@@ -1126,7 +1134,7 @@ class _Batch:
         self.I = np.zeros((n, NI), np.int64)
         self.R = np.zeros(n, np.uint64)
         self.H = np.zeros((n, history_length(DT), 3))
-        self.MEM = np.zeros((n, 5))
+        self.MEM = np.zeros((n, MEM_WIDTH))
         self.PIN = np.zeros((n, 4))
         self.GLA = np.zeros(n, np.bool_)
         self.XI = np.zeros((n, 2))

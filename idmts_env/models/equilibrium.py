@@ -63,8 +63,9 @@ def free_road_speed(
 ) -> Any:
     """Speed an IDMTS driver settles at on an empty road: v0 (1 - psi)^(1/4).
 
-    psi = min(b / a, psi_1 demand / capacity) with (1 - psi_1)^(1/4) = 1 -
-    ``FREE_ROAD_SLOWDOWN`` (see ``idmts_env.models.law``); v0 without demand.
+    psi = min(b / a, psi_1 min(1, demand / capacity)) with (1 - psi_1)^(1/4) = 1 -
+    ``FREE_ROAD_SLOWDOWN`` (see ``idmts_env.models.law``); v0 without demand, at least
+    (1 - ``FREE_ROAD_SLOWDOWN``) v0 with any.
 
     Parameters
     ----------
@@ -81,7 +82,8 @@ def free_road_speed(
         Speed (m/s).
     """
     cap = _capacity(params, capacity)
-    psi = np.minimum(params.b / params.a, _FREE_ROAD_TERM * np.divide(_demand(demand), cap))
+    psi = np.minimum(params.b / params.a,
+                     _FREE_ROAD_TERM * np.minimum(np.divide(_demand(demand), cap), 1.0))
     return params.v0 * (1.0 - psi) ** 0.25
 
 

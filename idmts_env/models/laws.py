@@ -26,7 +26,7 @@ IDM = 0
 IDM_PLUS = 1
 """Kernel id of IDM+ (Schakel et al. 2010)."""
 IDMTS = 2
-"""Kernel id of IDMTS (the paper's Eq. 10)."""
+"""Kernel id of IDMTS (the paper's Eq. 10, extended with secondary-task demand)."""
 
 MODEL_NAMES: tuple[str, ...] = ("idm", "idm+", "idmts")
 """Canonical model names, indexed by model id."""
@@ -202,16 +202,21 @@ FOLLOWING_HEADWAY = 5.0
 """H (s): time headway s / v within which a secondary task competes fully with car following.
 
 Beyond it the task's demand enters task saturation with the weight H v / s, so that it fades
-as the leader gets far and vanishes on an empty road (see ``task_saturation_scalar``)."""
+as the leader gets far and vanishes on an empty road (see ``task_saturation_scalar``). A
+modelling choice of this package: the paper defines TS for car following only, and no study
+measures the headway at which a secondary task stops competing with it."""
 
 FREE_ROAD_SLOWDOWN = 0.1
-"""Fraction by which a driver whose secondary-task demand equals their task capacity lowers the
-free-road speed (dimensionless); proportionally less for less demand, and never by a
-deceleration above b. Drivers reduce speed by a few km/h to about 10 % when phoning (Caird et
-al. 2008; Choudhary & Velaga 2017); 10 % at full demand is the upper end of that range."""
+"""Fraction (dimensionless) by which a driver whose secondary-task demand reaches their task
+capacity lowers the free-road speed; proportionally less for less demand, no more for more,
+and never by a deceleration above b. A modelling choice of this package, not a measured
+constant: Choudhary & Velaga (2017) report mean speed reductions of 2.62 m/s (phone
+conversation) and 5.29 m/s (texting), 10-35 % at 15-25 m/s, while the meta-analysis of Caird
+et al. (2008) finds little speed compensation. 10 % sits at the low end of the former."""
 
 _FREE_ROAD_TERM = 1.0 - (1.0 - FREE_ROAD_SLOWDOWN) ** 4
-"""Free-term reduction psi at demand = capacity: (1 - psi)^(1/4) = 1 - FREE_ROAD_SLOWDOWN."""
+"""psi_1, the free-term reduction at demand = capacity: (1 - psi_1)^(1/4) = 1 -
+``FREE_ROAD_SLOWDOWN``; psi = min(b / a, psi_1 min(1, demand / capacity)) < 1."""
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
@@ -236,16 +241,19 @@ def law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pr
     ``capacity`` in units of nominal task capacity. Returns ``(acceleration (m/s2), regime)``.
 
     IDM (Treiber et al. 2000): a [1 - (v/v0)^4 - (s*/s)^2]; IDM+ (Schakel et al. 2010, Eq. 4):
-    a min[1 - (v/v0)^4, 1 - (s*/s)^2]; IDMTS (Eq. 10) adds the behaviour-adaptation term
+    a min[1 - (v/v0)^4, 1 - (s*/s)^2]; IDMTS (Eq. 10 at demand 0) adds the behaviour-adaptation term
     1 - TS^gamma / (1 - delta) with TS from ``task_saturation_scalar``. s* = s0 + max(0,
     v T + v dv / (2 sqrt(a b))) (Eq. 8 with the max; see ``desired_gap``).
 
     A secondary task (demand > 0) acts on an IDMTS driver in three ways, none of which exists
     at demand 0, where the law is Eq. (10) exactly: its demand enters TS weighted by
-    min(1, H v / s); the BAR term then never asks for a deceleration above b (the paper's
-    Eq. 12 concern, here for every delta); and the driver lowers the free-road speed, a
-    behaviour-adaptation term max(1 - (v/v0)^4 - psi, min(1 - (v/v0)^4, -b / a)) with
-    psi = min(b / a, psi_1 demand / capacity), psi_1 from ``FREE_ROAD_SLOWDOWN``.
+    min(1, H v / s); the braking the task adds to the BAR term is floored at b (the paper's
+    Eq. 12 concern, here for every delta), adapt = max(adapt_D, min(adapt_0, -b / a)) with
+    adapt_D and adapt_0 the term with and without the demand; and the driver lowers the
+    free-road speed, a term max(1 - (v/v0)^4 - psi, min(1 - (v/v0)^4, -b / a)) with
+    psi = min(b / a, psi_1 min(1, demand / capacity)), psi_1 from ``FREE_ROAD_SLOWDOWN``.
+    The law is therefore continuous in demand, never increases with it, and with demand never
+    falls below min(-b, its value at demand 0).
     """
     s = max(s, S_MIN)
     v = max(v, 0.0)
@@ -265,9 +273,11 @@ def law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pr
         adapt = 1.0 - power / (1.0 - delta)
         if demand > 0.0:  # loop-invariant in the kernels' candidate loops: unswitched there
             ba = b / a
-            adapt = max(adapt, -ba)
-            slow = max(free - min(ba, _FREE_ROAD_TERM * demand / capacity), min(free, -ba))
-            adapt = min(adapt, slow)
+            ts0 = max(v * T / s / capacity, _TS_MIN)  # as task_saturation_scalar rounds it
+            p0 = _pow_int(ts0, gamma) if model == IDMTS_INTEGER_GAMMA else _pow_pos(ts0, gamma)
+            adapt = max(adapt, min(1.0 - p0 / (1.0 - delta), -ba))
+            psi = min(ba, _FREE_ROAD_TERM * min(demand / capacity, 1.0))
+            adapt = min(adapt, max(free - psi, min(free, -ba)))
         reg = BAR if adapt < best else reg
         best = min(best, adapt)
     return a * best, reg

@@ -87,20 +87,28 @@ def partial_derivatives(
     k = p.a * p.gamma * ts ** (p.gamma - 1.0) / (1.0 - p.delta)
     ba_s = k * v * t_w / (cap * s**2)
     ba_v = -k * t_w / (cap * s)
-    # with demand (see idmts_env.models.law) the BAR term is max(TS term, -b/a) and competes
-    # with the lowered free-road term max(free - psi, min(free, -b/a)): pick the active piece
+    # with demand (see idmts_env.models.law) the BAR term is max(TS term, min(TS term at
+    # demand 0, -b/a)) and competes with the lowered free-road term max(free - psi,
+    # min(free, -b/a)): pick the active piece
     distracted = np.asarray(dem) > 0
     floor = -p.b / p.a
     ts_term = 1.0 - ts**p.gamma / (1.0 - p.delta)
+    ts0 = np.maximum(v * p.T / (cap * s), 1e-300)
+    ts0_term = 1.0 - ts0**p.gamma / (1.0 - p.delta)
+    k0 = p.a * p.gamma * ts0 ** (p.gamma - 1.0) / (1.0 - p.delta)
+    lower = np.minimum(ts0_term, floor)
     free = 1.0 - (v / p.v0) ** 4
-    psi = np.minimum(p.b / p.a, _FREE_ROAD_TERM * dem / cap)
+    psi = np.minimum(p.b / p.a, _FREE_ROAD_TERM * np.minimum(dem / cap, 1.0))
     slow_free = free - psi >= np.minimum(free, floor)  # slope of the free term, else flat
     slow = np.maximum(free - psi, np.minimum(free, floor))
     slow_v = np.where(slow_free | (free < floor), fr_v, 0.0)
-    use_slow = distracted & (slow < np.maximum(ts_term, floor))
-    flat = distracted & ~use_slow & (ts_term < floor)
-    ba_s = np.where(use_slow | flat, 0.0, ba_s)
-    ba_v = np.where(use_slow, slow_v, np.where(flat, 0.0, ba_v))
+    use_slow = distracted & (slow < np.maximum(ts_term, lower))
+    floored = distracted & ~use_slow & (ts_term < lower)
+    undistracted = floored & (ts0_term < floor)    # the floor is the demand-0 term itself
+    ba_s = np.where(use_slow | floored, 0.0, ba_s)
+    ba_v = np.where(use_slow, slow_v, np.where(floored, 0.0, ba_v))
+    ba_s = np.where(undistracted, k0 * v * p.T / (cap * s**2), ba_s)
+    ba_v = np.where(undistracted, -k0 * p.T / (cap * s), ba_v)
     reg = regime(s, v, dv, p, demand, capacity, model=model)
     f_s = np.select([reg == FDR, reg == CFR, reg == BAR], [zero, zero + cf_s, zero + ba_s])
     f_v = np.select([reg == FDR, reg == CFR, reg == BAR], [zero + fr_v, zero + cf_v, zero + ba_v])

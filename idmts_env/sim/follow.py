@@ -27,6 +27,10 @@ if TYPE_CHECKING:  # pragma: no cover
 
 FASTMATH = {"contract", "arcp", "nsz", "afn", "reassoc"}  # no nnan/ninf: inf gaps are legal
 
+CANDIDATE_PAD = 32
+"""``batch_gap_sse`` evaluates candidates in blocks of this many (padding with copies of the
+last), a multiple of any vector width times unroll of the compiled candidate loop."""
+
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def _follow_row(model, record, k, dt, rear, vl, d, o, x, v, A, B, S0, V0, TT, DL, GM, CAP,
@@ -238,16 +242,25 @@ def batch_gap_sse(
         np.asarray(N if stop is None else stop, np.int64), (P,)))
     if np.any(k1 <= k0) or np.any(k0 < 0) or np.any(k1 > N):
         raise ValueError("need 0 <= start < stop <= N for every trajectory")
-    sse = np.zeros((P, K))
-    mg = np.full((P, K), np.inf)
+    # every candidate goes through the vectorised body of the candidate loop, never its scalar
+    # remainder (whose rounding may differ under fast-math): a candidate's SSE is then the
+    # same whatever the batch it is evaluated in
+    Kp = -(-K // CANDIDATE_PAD) * CANDIDATE_PAD
+
+    def pad(a: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(np.pad(a, ((0, 0), (0, Kp - K)), mode="edge"))
+
+    cols = {n: pad(c) for n, c in cols.items()}
+    sse = np.zeros((P, Kp))
+    mg = np.full((P, Kp), np.inf)
     empty = np.empty((P, 0, 0))
     _call_kernel(kernel_model_id(model, cols["gamma"]), tt, lx, lv,
                    np.ascontiguousarray(np.broadcast_to(np.asarray(leader_length, float), (P,))),
-                   dem, ob, k0, k1, _as_pk(x0, P, K, True), _as_pk(v0, P, K, True),
+                   dem, ob, k0, k1, pad(_as_pk(x0, P, K, True)), pad(_as_pk(v0, P, K, True)),
                    cols["a"], cols["b"], cols["s0"], cols["v0"], cols["T"], cols["delta"],
                    cols["gamma"], cols["capacity"], False, empty, empty, empty, empty,
                    np.empty((P, 0, 0), np.int64), sse, mg)
-    return sse, (k1 - k0).astype(float), mg
+    return sse[:, :K].copy(), (k1 - k0).astype(float), mg[:, :K].copy()
 
 
 @dataclass(frozen=True)

@@ -36,6 +36,10 @@ def history_length(dt: float) -> int:
     return int(math.ceil(MAX_REACTION_DELAY / dt)) + 3
 
 
+MEM_WIDTH = 6
+"""Columns of a driver's perception memory (see ``new_state``); zeros are a fresh driver."""
+
+
 def new_state(n: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Empty perception state of ``n`` drivers.
 
@@ -49,10 +53,11 @@ def new_state(n: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
     Returns
     -------
     tuple of numpy.ndarray
-        ``hist`` (n, M, 3): the stimulus history; ``mem`` (n, 5): the last perceived stimulus
-        (columns 0-2) and the two error processes (columns 3-4).
+        ``hist`` (n, M, 3): the stimulus history; ``mem`` (n, ``MEM_WIDTH``): the last
+        perceived stimulus (columns 0-2), the two error processes (columns 3-4) and 1 + the
+        step at which they were last read (column 5; 0: never).
     """
-    return np.zeros((n, history_length(dt), 3)), np.zeros((n, 5))
+    return np.zeros((n, history_length(dt), 3)), np.zeros((n, MEM_WIDTH))
 
 
 LAG, RHO, GAP_CV, RATE_SD = 0, 1, 2, 3
@@ -73,8 +78,9 @@ def perceive(i, k, s, v, dv, pin, glancing, xi, hist, mem):  # pragma: no cover 
     pin : numpy.ndarray
         This step's inputs of the drivers, shape (n, 4): reaction delay in steps (>= 0; at
         most the steps recorded so far are used), one-step autocorrelation exp(-dt / tau) of
-        the errors, V_s (log-gap error scale, dimensionless; 0: none) and sigma_r (error scale
-        of dv / s, 1/s; 0: none).
+        the errors (read only while an error scale is > 0; steps since the errors were last
+        read decorrelate them by the same factor each), V_s (log-gap error scale,
+        dimensionless; 0: none) and sigma_r (error scale of dv / s, 1/s; 0: none).
     glancing : numpy.ndarray of bool
         Whether each driver looks away now (the last perceived stimulus is kept), shape (n,).
     xi : numpy.ndarray
@@ -105,14 +111,21 @@ def perceive(i, k, s, v, dv, pin, glancing, xi, hist, mem):  # pragma: no cover 
         ps = (1.0 - beta) * ps + beta * hist[i, a1, 0]
         pv = (1.0 - beta) * pv + beta * hist[i, a1, 1]
         pdv = (1.0 - beta) * pdv + beta * hist[i, a1, 2]
-    rho = pin[i, RHO]
-    c = math.sqrt(max(1.0 - rho * rho, 0.0))
-    mem[i, 3] = rho * mem[i, 3] + c * xi[i, 0]
-    mem[i, 4] = rho * mem[i, 4] + c * xi[i, 1]
-    if pin[i, GAP_CV] > 0.0:
-        ps = ps * math.exp(pin[i, GAP_CV] * mem[i, 3])
-    if pin[i, RATE_SD] > 0.0 and math.isfinite(ps):
-        pdv = pdv + ps * pin[i, RATE_SD] * mem[i, 4]
+    if pin[i, GAP_CV] > 0.0 or pin[i, RATE_SD] > 0.0:
+        # the errors are OU processes that run all the time and are read while a task makes
+        # them matter: over the steps since they were last read they decorrelate by rho per
+        # step, and at a driver's first noisy step they are drawn from the stationary N(0, 1)
+        gap = k + 1.0 - mem[i, 5]
+        rho = pin[i, RHO] ** gap if mem[i, 5] > 0.0 and gap >= 1.0 else 0.0
+        c = math.sqrt(max(1.0 - rho * rho, 0.0))
+        mem[i, 3] = rho * mem[i, 3] + c * xi[i, 0]
+        mem[i, 4] = rho * mem[i, 4] + c * xi[i, 1]
+        mem[i, 5] = k + 1.0
+        true_gap = ps
+        if pin[i, GAP_CV] > 0.0:
+            ps = ps * math.exp(pin[i, GAP_CV] * mem[i, 3])
+        if pin[i, RATE_SD] > 0.0 and math.isfinite(true_gap):
+            pdv = pdv + true_gap * pin[i, RATE_SD] * mem[i, 4]  # HDM: scaled by the true gap
     if glancing[i]:
         return mem[i, 0], mem[i, 1], mem[i, 2]
     mem[i, 0] = ps

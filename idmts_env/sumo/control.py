@@ -52,7 +52,7 @@ from ..models.laws import (
 )
 from ..models.params import FIELDS, DriverParams
 from ..population import DriverPopulation, check_population, load_population
-from ..sim.perception import history_length, perceive
+from ..sim.perception import MEM_WIDTH, history_length, perceive
 
 HARD_BRAKING = -3.0
 """Acceleration (m/s2) below which a vehicle's braking counts as a hard-braking event."""
@@ -519,7 +519,7 @@ class SumoSimulation:
         self._glance = np.zeros(0, dtype=np.bool_)
         self._xi = np.zeros((0, 2))
         self._hist = np.zeros((0, m, 3))
-        self._mem = np.zeros((0, 5))
+        self._mem = np.zeros((0, MEM_WIDTH))
         self.time = float(self.ts.simulation.getTime())
         self.last: dict[str, Any] = self._empty()
         self.frame: dict[str, Any] | None = None
@@ -588,7 +588,7 @@ class SumoSimulation:
             self._xi = np.concatenate([self._xi, np.zeros((extra, 2))])
             self._hist = np.concatenate([self._hist,
                                          np.zeros((extra,) + self._hist.shape[1:])])
-            self._mem = np.concatenate([self._mem, np.zeros((extra, 5))])
+            self._mem = np.concatenate([self._mem, np.zeros((extra, MEM_WIDTH))])
             self._free_rows = list(range(r0 + extra - 1, r0 - 1, -1))
         r = self._free_rows.pop()
         self._pk[r] = 0
