@@ -32,15 +32,22 @@ their own ``impairment`` is not set.
 Distributions (every draw is truncated to the bounds of its field: the paper's Table 2 unless
 ``bounds`` overrides them, intersected with the distribution's own ``min``/``max``):
 
-- ``truncnorm``: ``mean`` and ``std`` are the location and scale of the *underlying* normal,
-  truncated to [min, max]. The paper's tables give the mean and std of the calibrated values;
-  where those pile up at a bound (e.g. a = 4.0 m/s2) the truncated sample's mean is smaller
-  than the table's. This keeps the file a literal transcription of the table.
+- ``truncnorm``: a normal truncated to [min, max], given either by ``mean`` and ``std``, the
+  moments of the *truncated* distribution (what the draws have; the location and scale of the
+  underlying normal are solved for, and moments no truncated normal on [min, max] reaches are
+  an error naming the largest std it can have), or by ``loc`` and ``scale``, the location and
+  scale of the underlying normal. The paper's tables give the mean and std of calibrated
+  values that pile up at the bounds (a = 4.0 m/s2): no truncated normal has them, so the
+  bundled populations transcribe the tables as ``loc``/``scale`` and their draws' moments
+  differ from the tables' (their files say by how much).
 - ``uniform``: ``min``, ``max``.
 - ``lognormal``: ``mean``, ``std`` of the variable itself (moments matched), truncated.
 - ``categorical``: ``values``, ``probs`` (summing to 1).
 - ``fixed``: ``value`` (a bare ``{value: x}`` or a plain number means the same).
-- ``empirical`` (top level): bootstrap rows of ``samples``.
+- ``empirical`` (top level): bootstrap whole rows of ``samples``, so the dependence between a
+  driver's parameters is kept; ``jitter: h`` (optional, default 0) adds to each continuous
+  field a normal kernel of sd h times its bound width, reflected into the bounds (a smoothed
+  bootstrap; integer-valued fields such as a categorical gamma are not jittered).
 
 Fields the file does not give take the DriverParams defaults (delta 0, gamma 1, capacity 1);
 a, b, s0, v0 and T must be given. Anything malformed raises ``ValueError`` naming the key.
@@ -63,11 +70,11 @@ from .paths import config_path
 POPULATION_MODELS = ("idm+", "idmts")
 """Models a population can drive (IDM drivers have no population)."""
 TOP_KEYS = ("name", "model", "source", "units", "bounds", "parameters", "correlation", "dist",
-            "samples", "notes", "impairment")
+            "samples", "jitter", "notes", "impairment")
 DISTS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     # dist: (required keys, optional keys)
-    "truncnorm": (("mean", "std"), ("min", "max")),
-    "normal": (("mean", "std"), ("min", "max")),
+    "truncnorm": ((), ("mean", "std", "loc", "scale", "min", "max")),
+    "normal": ((), ("mean", "std", "loc", "scale", "min", "max")),
     "uniform": (("min", "max"), ()),
     "lognormal": (("mean", "std"), ("min", "max")),
     "categorical": (("values", "probs"), ()),
@@ -92,6 +99,42 @@ def _num(where: str, value: Any) -> float:
     if not math.isfinite(out):
         raise ValueError(f"{where} must be finite, got {value!r}")
     return out
+
+
+def _truncnorm_moments(loc: float, scale: float, lo: float, hi: float) -> tuple[float, float]:
+    """Mean and sd of N(loc, scale^2) truncated to [lo, hi] (closed form)."""
+    from scipy.stats import truncnorm
+
+    a, b = (lo - loc) / scale, (hi - loc) / scale
+    m, v = truncnorm.stats(a, b, loc=loc, scale=scale, moments="mv")
+    return float(m), float(math.sqrt(max(float(v), 0.0)))
+
+
+def _truncnorm_for_moments(mean: float, std: float, lo: float, hi: float, where: str
+                           ) -> tuple[float, float]:
+    """(loc, scale) of the normal whose truncation to [lo, hi] has this mean and std."""
+    from scipy.optimize import least_squares
+
+    width = hi - lo if math.isfinite(hi - lo) else max(abs(mean), std, 1.0) * 10
+    if not lo < mean < hi:
+        raise ValueError(f"{where}.mean={mean:g} (SI) lies outside [{lo:g}, {hi:g}]")
+    if math.isfinite(hi - lo) and std >= (hi - lo) / math.sqrt(12.0):
+        raise ValueError(f"{where}: std {std:g} (SI) is not reachable by a normal truncated to "
+                         f"[{lo:g}, {hi:g}] (at most {(hi - lo) / math.sqrt(12.0):.4g}, the "
+                         "uniform's); give loc/scale of the underlying normal instead, or "
+                         "use dist: uniform")
+
+    def resid(z: np.ndarray) -> np.ndarray:
+        m, sd = _truncnorm_moments(z[0], math.exp(z[1]), lo, hi)
+        return np.array([(m - mean) / width, (sd - std) / width])
+
+    sol = least_squares(resid, [mean, math.log(std)], xtol=1e-14, ftol=1e-14, gtol=1e-14,
+                        bounds=([lo - 50 * width, math.log(std) - 10],
+                                [hi + 50 * width, math.log(std) + 10]))
+    if np.max(np.abs(sol.fun)) > 1e-7:
+        raise ValueError(f"{where}: no normal truncated to [{lo:g}, {hi:g}] has mean "
+                         f"{mean:g} and std {std:g} (SI); give loc/scale instead")
+    return float(sol.x[0]), float(math.exp(sol.x[1]))
 
 
 class _Marginal:
@@ -126,7 +169,9 @@ class _Marginal:
                 raise ValueError(f"{where}: empty range [{lo:g}, {hi:g}] (SI) after truncating "
                                  f"to the bounds {bounds}")
         self.lo, self.hi = lo, hi
-        if self.dist in ("truncnorm", "lognormal"):
+        if self.dist == "truncnorm":
+            self._truncnorm(spec, factor, where)
+        elif self.dist == "lognormal":
             self.mean = _num(f"{where}.mean", spec["mean"]) * factor
             self.std = _num(f"{where}.std", spec["std"]) * factor
             if self.std <= 0:
@@ -167,8 +212,54 @@ class _Marginal:
                                  f"[{lo:g}, {hi:g}]")
         self.spec_si = self._spec_si()
 
+    def _truncnorm(self, spec: dict[str, Any], factor: float, where: str) -> None:
+        """Location and scale of the underlying normal from loc/scale or matched moments."""
+        by_moments = "mean" in spec or "std" in spec
+        by_loc = "loc" in spec or "scale" in spec
+        if by_moments == by_loc or (by_moments and not {"mean", "std"} <= set(spec)) or (
+                by_loc and not {"loc", "scale"} <= set(spec)):
+            raise ValueError(f"{where}: truncnorm needs either mean and std (moments after "
+                             "truncation) or loc and scale (the underlying normal)")
+        lo, hi = self.lo, self.hi
+        if by_loc:
+            self.mean = _num(f"{where}.loc", spec["loc"]) * factor
+            self.std = _num(f"{where}.scale", spec["scale"]) * factor
+            if self.std <= 0:
+                raise ValueError(f"{where}.scale must be > 0, got {spec['scale']!r}")
+            self.given = "loc"
+        else:
+            m = _num(f"{where}.mean", spec["mean"]) * factor
+            sd = _num(f"{where}.std", spec["std"]) * factor
+            if sd <= 0:
+                raise ValueError(f"{where}.std must be > 0, got {spec['std']!r}")
+            self.mean, self.std = _truncnorm_for_moments(m, sd, lo, hi, where)
+            self.given = "moments"
+        zlo, zhi = (lo - self.mean) / self.std, (hi - self.mean) / self.std
+        self._plo, self._phi = float(ndtr(zlo)), float(ndtr(zhi))
+        if not self._phi - self._plo > 1e-12:
+            raise ValueError(f"{where}: the range [{lo:g}, {hi:g}] has no probability mass "
+                             "under the truncnorm distribution")
+
+    def moments(self) -> tuple[float, float]:
+        """Mean and standard deviation of the draws (SI), exact for every distribution."""
+        if self.dist == "fixed":
+            return self.value, 0.0
+        if self.dist == "uniform":
+            return 0.5 * (self.lo + self.hi), (self.hi - self.lo) / math.sqrt(12.0)
+        if self.dist == "categorical":
+            m = float(self.probs @ self.values)
+            return m, float(math.sqrt(max(self.probs @ (self.values - m) ** 2, 0.0)))
+        if self.dist == "truncnorm":
+            return _truncnorm_moments(self.mean, self.std, self.lo, self.hi)
+        u = (np.arange(20000) + 0.5) / 20000  # lognormal: midpoint rule on the quantiles
+        x = self.ppf(u)
+        return float(x.mean()), float(x.std())
+
     def _spec_si(self) -> dict[str, Any]:
-        if self.dist in ("truncnorm", "lognormal"):
+        if self.dist == "truncnorm":
+            return {"dist": "truncnorm", "loc": self.mean, "scale": self.std, "min": self.lo,
+                    "max": self.hi}
+        if self.dist == "lognormal":
             return {"dist": self.dist, "mean": self.mean, "std": self.std, "min": self.lo,
                     "max": self.hi}
         if self.dist == "uniform":
@@ -219,7 +310,7 @@ class DriverPopulation:
                  samples: dict[str, np.ndarray] | None = None,
                  correlation: tuple[list[str], np.ndarray] | None = None,
                  bounds: dict[str, tuple[float, float]] | None = None, notes: str = "",
-                 impairment: Any = None) -> None:
+                 impairment: Any = None, jitter: float = 0.0) -> None:
         from .impairment import impairment_from_config
 
         self.impairment_config = impairment
@@ -232,6 +323,7 @@ class DriverPopulation:
         self._samples = samples
         self._correlation = correlation
         self.bounds = dict(bounds or {})
+        self.jitter = float(jitter)
 
     # -- construction -------------------------------------------------------------------------
     @classmethod
@@ -401,9 +493,16 @@ class DriverPopulation:
             except np.linalg.LinAlgError:
                 raise ValueError("correlation.matrix is not positive definite") from None
             correlation = (cf, mat)
+        jitter = d.get("jitter", 0.0)
+        if jitter and samples is None:
+            raise ValueError("jitter: only with dist: empirical")
+        jitter = _num("jitter", jitter)
+        if not 0.0 <= jitter <= 0.5:
+            raise ValueError(f"jitter must be in [0, 0.5] (a share of the bound width), got "
+                             f"{d.get('jitter')!r}")
         return cls(name, model, source, marginals, samples, correlation,
                    {f: bounds[f] for f in FIELDS}, str(d.get("notes", "")),
-                   d.get("impairment"))
+                   d.get("impairment"), jitter)
 
     # -- use ----------------------------------------------------------------------------------
     @property
@@ -436,6 +535,15 @@ class DriverPopulation:
             for f in FIELDS:
                 if f in self._samples:
                     out[f] = self._samples[f][idx].copy()
+            if self.jitter > 0:
+                for f in FIELDS:  # smoothed bootstrap, reflected into the bounds
+                    col = self._samples.get(f)
+                    if col is None or np.all(col == np.round(col)):
+                        continue
+                    lo, hi = self.bounds.get(f, _bounds_of(f))
+                    x = out[f] + self.jitter * (hi - lo) * rng.standard_normal(n)
+                    x = np.where(x < lo, 2 * lo - x, x)
+                    out[f] = np.clip(np.where(x > hi, 2 * hi - x, x), lo, hi)
         u: dict[str, np.ndarray] = {}
         if self._correlation is not None:
             cf, mat = self._correlation
@@ -490,6 +598,8 @@ class DriverPopulation:
                                 "matrix": self._correlation[1].tolist()}
         if self._samples is not None:
             d["dist"] = "empirical"
+            if self.jitter:
+                d["jitter"] = self.jitter
             m = len(next(iter(self._samples.values())))
             d["samples"] = [{k: float(v[i]) for k, v in self._samples.items()} for i in range(m)]
         return d

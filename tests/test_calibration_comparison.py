@@ -189,28 +189,42 @@ def test_missing_pairs_and_single_model_are_errors(idmplus_data):
     assert isinstance(fixed[0], ModelRun)
 
 
-def test_population_exports_only_identified_parameters():
+def test_population_keeps_the_dependence_between_parameters():
+    """Unidentified delta trades off against T so that T_B = T (1 - delta)^(-1/gamma) is what
+    the data fix: the exported population draws whole rows, so the draws keep corr(T, delta)
+    and T_B of the estimates (independent draws would not)."""
     from idmts_env.calibration.report import population_dict
     from idmts_env.population import DriverPopulation
 
-    X = np.array([[1.0, 2.0, 2.0, 20.0, 1.0], [1.5, 1.0, 3.0, 25.0, 1.4],
-                  [2.0, 3.0, 2.5, 15.0, 0.8], [0.8, 2.5, 1.5, 30.0, 1.2]])
-    fields = ["a", "b", "s0", "v0", "T"]
-    params = pd.DataFrame(X, columns=fields).assign(pair_id=range(4), model="idm+")
-    iv = pd.DataFrame([{"pair_id": i, "model": "idm+", "param": f,
-                        "identified": f == "T" and i < 3} for i in range(4) for f in fields])
-    d = population_dict(params, "idm+", "x", "test", intervals=iv)
-    assert d["dist"] == "empirical" and [set(r) for r in d["samples"]] == [{"T"}] * 4
-    assert [r["T"] for r in d["samples"]] == X[:, 4].tolist()
-    for j, f in enumerate(fields[:4]):
-        m = d["parameters"][f]
-        assert m["dist"] == "truncnorm"
-        assert m["mean"] == pytest.approx(X[:, j].mean())
-        assert m["std"] == pytest.approx(X[:, j].std(ddof=1))
-    assert "identified (90 % profile interval) on 75% of the pairs: calibrated" in d["notes"]
-    DriverPopulation.from_dict(d).sample(10, np.random.default_rng(0))
-    plain = population_dict(params, "idm+", "x", "test")
-    assert "parameters" not in plain and set(plain["samples"][0]) == set(fields)
+    rng = np.random.default_rng(2)
+    n = 60
+    gamma = rng.integers(1, 5, n).astype(float)
+    delta = rng.uniform(0.0, 0.85, n)
+    t_b = rng.normal(1.5, 0.1, n)
+    T = np.clip(t_b * (1 - delta) ** (1 / gamma), 0.2, 3.0)
+    params = pd.DataFrame({"pair_id": range(n), "model": "idmts", "a": rng.uniform(1, 3, n),
+                           "b": rng.uniform(1, 3, n), "s0": rng.uniform(1, 4, n),
+                           "v0": rng.uniform(15, 30, n), "T": T, "delta": delta,
+                           "gamma": gamma})
+    iv = pd.DataFrame([{"pair_id": i, "model": "idmts", "param": f, "identified": f == "T",
+                        "low_n_eff": i < 6} for i in range(n)
+                       for f in ("a", "b", "s0", "v0", "T", "delta", "gamma")])
+    d = population_dict(params, "idmts", "x", "test", intervals=iv)
+    assert d["dist"] == "empirical" and "parameters" not in d and len(d["samples"]) == n
+    assert "identified (90 % profile interval) on 100% of the pairs" in d["notes"]
+    assert "below 10: 10%" in d["notes"]
+    draws = DriverPopulation.from_dict(d).sample(50_000, np.random.default_rng(0))
+    dT, dd, dg = (np.asarray(getattr(draws, f)) for f in ("T", "delta", "gamma"))
+    est_corr = np.corrcoef(T, delta)[0, 1]
+    assert est_corr < -0.5
+    assert np.corrcoef(dT, dd)[0, 1] == pytest.approx(est_corr, abs=0.02)
+    tb_draws = dT * (1 - dd) ** (-1 / dg)
+    tb_est = T * (1 - delta) ** (-1 / gamma)
+    assert np.mean(tb_draws) == pytest.approx(np.mean(tb_est), abs=4 * np.std(tb_est) / np.sqrt(
+        50_000) + 1e-3)
+    assert np.std(tb_draws) == pytest.approx(np.std(tb_est), rel=0.05)
+    plain = population_dict(params, "idmts", "x", "test")
+    assert set(plain["samples"][0]) == {"a", "b", "s0", "v0", "T", "delta", "gamma"}
     assert "identification not checked" in plain["notes"]
 
 

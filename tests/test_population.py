@@ -63,12 +63,53 @@ def test_kmh_conversion_and_table2_truncation():
 
 
 def test_truncnorm_matches_scipy():
-    """The sampler's truncated normal equals scipy's truncnorm (independent implementation)."""
-    pop = _with(a={"dist": "truncnorm", "mean": 2.0, "std": 1.0, "min": 1.0, "max": 3.5})
+    """loc/scale: the sampler's truncated normal equals scipy's truncnorm (independent)."""
+    pop = _with(a={"dist": "truncnorm", "loc": 2.0, "scale": 1.0, "min": 1.0, "max": 3.5})
     x = np.asarray(pop.sample(20000, np.random.default_rng(3)).a)
     ref = stats.truncnorm((1.0 - 2.0) / 1.0, (3.5 - 2.0) / 1.0, loc=2.0, scale=1.0)
     assert stats.kstest(x, ref.cdf).pvalue > 1e-3
     assert abs(x.mean() - ref.mean()) < 0.02
+
+
+@pytest.mark.parametrize("mean,std", [(2.0, 0.6), (3.5, 0.35), (1.0, 0.4)])
+def test_truncnorm_mean_and_std_are_the_moments_of_the_draws(mean, std):
+    """mean/std state the truncated distribution's moments: the draws have them (within 4
+    standard errors), also where the mass piles up at a bound."""
+    pop = _with(a={"dist": "truncnorm", "mean": mean, "std": std, "min": 0.5, "max": 4.0})
+    n = 200_000
+    x = np.asarray(pop.sample(n, np.random.default_rng(4)).a)
+    assert x.min() >= 0.5 and x.max() <= 4.0
+    assert abs(x.mean() - mean) < 4 * std / np.sqrt(n)
+    assert abs(x.std() - std) < 4 * std / np.sqrt(2 * n)
+    # and scipy agrees with the solved location and scale
+    spec = pop.to_dict()["parameters"]["a"]
+    ref = stats.truncnorm((0.5 - spec["loc"]) / spec["scale"], (4.0 - spec["loc"]) /
+                          spec["scale"], loc=spec["loc"], scale=spec["scale"])
+    assert ref.mean() == pytest.approx(mean, abs=1e-6) and ref.std() == pytest.approx(std,
+                                                                                      abs=1e-6)
+
+
+def test_unreachable_truncnorm_moments_name_the_field_and_the_limit():
+    # the paper's Table 5 a: std 1.15 on [0.72, 4.0] exceeds the uniform's 0.947
+    with pytest.raises(ValueError, match=r"parameters\.a.*at most 0\.94"):
+        _with(a={"dist": "truncnorm", "mean": 2.31, "std": 1.15, "min": 0.72, "max": 4.0})
+    with pytest.raises(ValueError, match="either mean and std"):
+        _with(a={"dist": "truncnorm", "mean": 2.0, "scale": 1.0})
+
+
+def test_empirical_jitter_stays_in_bounds_and_keeps_categories():
+    rows = [{"a": 1.0, "b": 1.5, "s0": 2.0, "v0": 30.0, "T": 1.2, "delta": 0.89, "gamma": 3},
+            {"a": 3.9, "b": 2.5, "s0": 1.1, "v0": 25.0, "T": 0.3, "delta": 0.0, "gamma": 1}]
+    pop = DriverPopulation.from_dict({"name": "j", "model": "idmts", "source": "t",
+                                      "dist": "empirical", "samples": rows, "jitter": 0.05})
+    p = pop.sample(5000, np.random.default_rng(0))
+    for f, (lo, hi) in TABLE2_BOUNDS.items():
+        x = np.asarray(getattr(p, f))
+        assert np.all((x >= lo) & (x <= hi)), f
+    assert set(np.unique(p.gamma)) == {1.0, 3.0}
+    assert 0.0 < np.std(np.asarray(p.a)[np.asarray(p.gamma) == 3]) < 0.3
+    with pytest.raises(ValueError, match="jitter"):
+        DriverPopulation.from_dict({**BASE, "jitter": 0.1})
 
 
 def test_truncation_to_table2_bounds_even_if_spec_is_wider():

@@ -275,42 +275,20 @@ def population_transfer(batch: PairBatch, params: pd.DataFrame, model: str, seed
             "random_member": float(r_pop.mean()), "best_member": float(r_pop.min(axis=1).mean())}
 
 
-IDENTIFIED_SHARE: float = 0.5
-"""Share of the pairs on which a parameter's 90 % profile interval must be identified for the
-parameter to be exported as calibrated (bootstrapped per-driver values)."""
-
-
-def _marginal(x: np.ndarray, field: str, categorical_gamma: bool, gamma_max: float
-              ) -> dict[str, Any]:
-    """The marginal a non-identified parameter is drawn from: the spread of its estimates."""
-    if field == "gamma" and categorical_gamma:
-        vals = np.arange(1, int(gamma_max) + 1)
-        counts = np.array([(np.rint(x) == v).sum() for v in vals], float)
-        return {"dist": "categorical", "values": [int(v) for v in vals],
-                "probs": [float(c) for c in counts / counts.sum()]}
-    lo, hi = TABLE2_BOUNDS[field]
-    if field == "gamma":
-        hi = float(gamma_max)
-    sd = float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
-    if sd <= 0:
-        return {"dist": "fixed", "value": float(np.mean(x))}
-    return {"dist": "truncnorm", "mean": float(np.mean(x)), "std": sd, "min": float(lo),
-            "max": float(hi)}
-
-
 def population_dict(params: pd.DataFrame, model: str, name: str, source: str,
                     categorical_gamma: bool = True,
                     gamma_max: float = TABLE2_BOUNDS["gamma"][1],
                     intervals: pd.DataFrame | None = None) -> dict[str, Any]:
     """A driver population mapping (layout of ``idmts_env.population``, SI units).
 
-    Only identified parameters are exported as calibrated. With ``intervals`` (the rows of
-    ``intervals.csv``), a parameter whose 90 % profile interval is identified on at least
-    ``IDENTIFIED_SHARE`` of the pairs keeps its per-driver values (bootstrap rows, their
-    correlation kept); any other parameter is drawn independently from the spread of its
-    estimates across the pairs: a truncated normal with their mean and standard deviation
-    within the bounds (gamma: the frequencies of its categories). Without ``intervals``
-    identification was not checked, every parameter is bootstrapped, and the notes say so.
+    The population bootstraps whole calibrated rows, one per pair, so that it keeps the
+    dependence between a driver's parameters: where the data fix only a combination of
+    parameters (T and delta trade off through T_B = T (1 - delta)^(-1/gamma)), the drawn
+    drivers keep that combination, where independent draws of each parameter would build
+    drivers no pair supports. With ``intervals`` the notes give each parameter's identified
+    share (90 % profile interval) and the share of pairs flagged for a low effective sample
+    size: a parameter identified on few pairs varies across the rows by estimation error as
+    much as by drivers' differences.
 
     Parameters
     ----------
@@ -326,29 +304,29 @@ def population_dict(params: pd.DataFrame, model: str, name: str, source: str,
         Whether to count the gamma values in the notes.
     gamma_max : float
         Upper bound of gamma (dimensionless); above 4 it is written as a bound.
-
     intervals : pandas.DataFrame or None
         ``intervals.csv`` rows (any models; this model's are used).
 
     Returns
     -------
     dict of str to Any
-        ``dist: empirical`` with the per-driver ``samples`` it bootstraps (the identified
-        parameters), ``parameters`` with the marginals of the others; summary statistics of
-        each parameter, its identified share and how it is drawn, and the pair ids in
-        ``notes``.
+        ``dist: empirical`` with the per-driver ``samples`` it bootstraps; summary statistics
+        of each parameter, its identified share and the pair ids in ``notes``.
     """
     rows = params[params["model"] == model]
     fields = model_fields(model)
     X = params_matrix(rows, model)
     share: dict[str, float] | None = None
+    low = None
     if intervals is not None:
         iv = intervals[intervals["model"] == model]
         share = {f: float(iv.loc[iv["param"] == f, "identified"].astype(str).str.lower()
                           .eq("true").mean()) if (iv["param"] == f).any() else 0.0
                  for f in fields}
-    kept = [f for f in fields if share is None or share[f] >= IDENTIFIED_SHARE]
-    notes = [f"{len(X)} calibrated drivers (one per pair); summary, SI units:"]
+        if "low_n_eff" in iv and len(iv):
+            low = iv.groupby("pair_id")["low_n_eff"].first().astype(str).str.lower().eq("true")
+    notes = [f"{len(X)} calibrated drivers (one per pair), bootstrapped as whole rows (the "
+             "dependence between parameters kept); summary, SI units:"]
     for i, f in enumerate(fields):
         x = X[:, i]
         st = _stats(x)
@@ -359,34 +337,30 @@ def population_dict(params: pd.DataFrame, model: str, name: str, source: str,
             line += ", counts " + ", ".join(f"{v}: {c}" for v, c in zip(vals, counts,
                                                                            strict=True))
         if share is not None:
-            line += (f"; identified (90 % profile interval) on {share[f]:.0%} of the pairs: "
-                     + ("calibrated, bootstrapped per driver" if f in kept else
-                        "not calibrated, drawn independently from the spread of the "
-                        "estimates (parameters:)"))
+            line += f"; identified (90 % profile interval) on {share[f]:.0%} of the pairs"
         notes.append(line)
+    if "T" in fields and "delta" in fields:
+        j_t, j_d, j_g = fields.index("T"), fields.index("delta"), fields.index("gamma")
+        t_b = X[:, j_t] * (1.0 - X[:, j_d]) ** (-1.0 / X[:, j_g])
+        notes.append(f"T_B = T (1 - delta)^(-1/gamma): mean {np.mean(t_b):.4g}, median "
+                     f"{np.median(t_b):.4g} s; corr(T, delta) "
+                     f"{np.corrcoef(X[:, j_t], X[:, j_d])[0, 1]:+.2f}")
     if share is None:
-        notes.append("identification not checked (no profile intervals): every parameter is "
-                     "bootstrapped per driver; idmts calibrate --uncertainty profile exports "
-                     f"only parameters identified on >= {IDENTIFIED_SHARE:.0%} of the pairs")
+        notes.append("identification not checked (no profile intervals); idmts calibrate "
+                     "--uncertainty profile adds each parameter's identified share")
     else:
-        notes.append(f"rule: a parameter identified on >= {IDENTIFIED_SHARE:.0%} of the pairs "
-                     "keeps its per-driver values (bootstrap rows); any other is drawn "
-                     "independently: truncated normal with the mean and std of the estimates "
-                     "within the bounds (gamma: its category frequencies). The spread of "
-                     "non-identified estimates mixes drivers' differences and estimation "
-                     "error: an assumption, not a measurement")
+        notes.append("a parameter identified on few pairs varies across the rows by "
+                     "estimation error as much as by drivers' differences: its spread is an "
+                     "upper bound on the drivers' heterogeneity, not a measurement of it")
+    if low is not None:
+        notes.append(f"pairs with an effective sample size below 10: {float(low.mean()):.0%}")
     notes.append("pair ids: " + ", ".join(str(p) for p in rows["pair_id"]))
     out: dict[str, Any] = {"name": name, "model": model, "source": source,
                            "notes": "\n".join(notes)}
     if "gamma" in fields and gamma_max > TABLE2_BOUNDS["gamma"][1]:
         out["bounds"] = {"gamma": [1.0, float(gamma_max)]}
-    drawn = {f: _marginal(X[:, i], f, categorical_gamma, gamma_max)
-             for i, f in enumerate(fields) if f not in kept}
-    if drawn:
-        out["parameters"] = drawn
-    if kept:
-        out["dist"] = "empirical"
-        out["samples"] = [{f: float(x[fields.index(f)]) for f in kept} for x in X]
+    out["dist"] = "empirical"
+    out["samples"] = [{f: float(x[j]) for j, f in enumerate(fields)} for x in X]
     return out
 
 
