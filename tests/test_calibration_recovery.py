@@ -104,3 +104,25 @@ def test_idmts_calibrated_on_idmplus_data_and_vice_versa():
     d_plus, _ = calibrate(batch, "idm+", SETTINGS)
     d_ts, _ = calibrate(batch, "idmts", SETTINGS)
     assert d_ts.rmse_cal.iloc[0] < 0.01 < d_plus.rmse_cal.iloc[0]
+
+
+def test_smooth_noise_has_the_closed_form_autocorrelation():
+    """The smooth gap error (OU speed error integrated with feedback, tau 1.5 s) has
+    autocorrelation (1 + t / tau) exp(-t / tau), its stated sd from the first sample on, and
+    an integrated autocorrelation time of 4 tau (60 samples at 10 Hz)."""
+    from idmts_env.calibration.recovery import gap_noise, smooth_noise
+    from idmts_env.calibration.uncertainty import integrated_autocorrelation_time
+
+    e = smooth_noise(np.random.default_rng(0), (400, 6000), 0.5, 1.5)
+    assert e[:, 0].std() == pytest.approx(0.5, rel=0.1)            # stationary start
+    assert e.std() == pytest.approx(0.5, rel=0.03)
+    for lag in (0.1, 1.0, 5.0):
+        k = int(round(lag / 0.1))
+        rho = np.mean(e[:, :-k] * e[:, k:]) / np.mean(e**2)
+        assert rho == pytest.approx((1 + lag / 1.5) * np.exp(-lag / 1.5), abs=0.02)
+    taus = [integrated_autocorrelation_time(row) for row in e[:50]]
+    assert np.median(taus) == pytest.approx(60.0, rel=0.15)
+    with pytest.raises(ValueError, match="noise process"):
+        gap_noise(np.random.default_rng(0), (1, 2), 0.3, 0.9, "pink")
+    with pytest.raises(ValueError, match="tau"):
+        smooth_noise(np.random.default_rng(0), (1, 2), 0.3, 0.0)

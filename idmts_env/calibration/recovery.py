@@ -154,10 +154,83 @@ def _simulate(model: str, leaders: PairBatch, X: np.ndarray):
                          leaders.follower_v[:, 0], n_steps=leaders.n)
 
 
+NOISE_PROCESSES: tuple[str, ...] = ("ar1", "smooth")
+"""Gap error processes of the recovery study: ``ar1`` (``ar1_noise``) and ``smooth``
+(``smooth_noise``, like a calibrated model's residuals)."""
+
+
+def smooth_noise(rng: np.random.Generator, shape: tuple[int, ...], sd: float, tau: float,
+                 dt: float = 0.1) -> np.ndarray:
+    """Stationary smooth gap errors: an OU speed error integrated into the gap, which the
+    follower's feedback pulls back with the same time constant.
+
+    de = (w - e / tau) dt, dw = -(w / tau) dt + sigma dW: a critically damped second-order
+    process with autocorrelation (1 + t / tau) exp(-t / tau), lag-1 correlation near 1 at
+    10 Hz and integrated autocorrelation time 4 tau; the residuals of a car-following fit look
+    like this (smooth, a few zero crossings per minute), not like AR(1). Discretised exactly
+    (matrix exponential) and started from the stationary law.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Source of the innovations.
+    shape : tuple of int
+        Output shape; the last axis is time.
+    sd : float
+        Marginal standard deviation of e (m), >= 0.
+    tau : float
+        Time constant (s), > 0.
+    dt : float, default 0.1
+        Sampling step (s).
+
+    Returns
+    -------
+    numpy.ndarray
+        e (m).
+    """
+    from scipy.linalg import expm, solve_discrete_lyapunov
+
+    if not (np.isfinite(sd) and sd >= 0):
+        raise ValueError(f"noise sd must be >= 0 (m), got {sd!r}")
+    if not (np.isfinite(tau) and tau > 0):
+        raise ValueError(f"noise tau must be > 0 (s), got {tau!r}")
+    drift = np.array([[-1.0 / tau, 1.0], [0.0, -1.0 / tau]])
+    A = expm(drift * dt)
+    # exact innovation covariance: int_0^dt e^(F u) G G' e^(F' u) du, by Van Loan's method
+    G = np.array([[0.0, 0.0], [0.0, 1.0]])
+    M = expm(np.block([[-drift, G], [np.zeros((2, 2)), drift.T]]) * dt)
+    Q = A @ M[:2, 2:]
+    Q = 0.5 * (Q + Q.T)
+    S = solve_discrete_lyapunov(A, Q)
+    scale = sd / math.sqrt(S[0, 0])
+    Lq, Ls = np.linalg.cholesky(Q + 1e-300 * np.eye(2)), np.linalg.cholesky(S)
+    z = rng.standard_normal(shape[:-1] + (2,))
+    x = z @ Ls.T
+    out = np.empty(shape)
+    out[..., 0] = x[..., 0]
+    u = rng.standard_normal(shape + (2,))
+    for k in range(1, shape[-1]):
+        x = x @ A.T + u[..., k, :] @ Lq.T
+        out[..., k] = x[..., 0]
+    return scale * out
+
+
+def gap_noise(rng: np.random.Generator, shape: tuple[int, ...], sd: float, r1: float,
+              process: str = "ar1", tau: float = 1.5) -> np.ndarray:
+    """Gap errors of the recovery study: ``ar1_noise`` or ``smooth_noise`` (``process``)."""
+    if process == "ar1":
+        return ar1_noise(rng, shape, sd, r1)
+    if process == "smooth":
+        return smooth_noise(rng, shape, sd, tau)
+    raise ValueError(f"noise process {process!r}; expected one of {list(NOISE_PROCESSES)}")
+
+
 def synthetic_pairs(leaders: PairBatch, model: str, sd: float, r1: float,
                     rng: np.random.Generator, settings: CalibrationSettings | None = None,
-                    max_tries: int = MAX_TRIES) -> tuple[PairBatch, np.ndarray, pd.DataFrame]:
-    """Followers with known parameters behind real leaders, their gaps with AR(1) noise.
+                    max_tries: int = MAX_TRIES, process: str = "ar1", tau: float = 1.5
+                    ) -> tuple[PairBatch, np.ndarray, pd.DataFrame]:
+    """Followers with known parameters behind real leaders, their gaps with noise
+    (``gap_noise``: AR(1) with lag-1 correlation ``r1``, or smooth with time constant ``tau``).
 
     Parameters
     ----------
@@ -191,7 +264,7 @@ def synthetic_pairs(leaders: PairBatch, model: str, sd: float, r1: float,
         For bad noise settings, or a pair whose follower collides for ``max_tries`` draws.
     """
     s = settings or CalibrationSettings()
-    ar1_noise(rng, (1, 1), sd, r1)          # checks sd and r1 before any simulation
+    gap_noise(np.random.default_rng(0), (1, 2), sd, r1, process, tau)  # checks them first
     P = len(leaders)
     X = draw_parameters(model, P, rng, s)
     draws = np.ones(P, np.int64)
@@ -213,7 +286,7 @@ def synthetic_pairs(leaders: PairBatch, model: str, sd: float, r1: float,
         bad = bad[sub.collided]
     N = leaders.gap.shape[1]
     valid = np.arange(N)[None, :] < leaders.n[:, None]
-    noise = ar1_noise(rng, (P, N), sd, r1)
+    noise = gap_noise(rng, (P, N), sd, r1, process, tau)
     gap = np.where(valid, tr.gap[:, :N] + noise, np.nan)
     batch = dataclasses.replace(leaders, follower_x=np.where(valid, tr.x[:, :N], np.nan),
                                 follower_v=np.where(valid, tr.v[:, :N], np.nan), gap=gap)
@@ -316,7 +389,7 @@ def median_interval(x: np.ndarray, level: float = 0.95) -> tuple[float, float, f
 
 def recovery_study(leaders: PairBatch, model: str, sd: float, r1: float,
                    settings: CalibrationSettings | None = None, seed: int = 0,
-                   **profile: Any) -> pd.DataFrame:
+                   process: str = "ar1", tau: float = 1.5, **profile: Any) -> pd.DataFrame:
     """Draw, simulate, add noise, calibrate and profile: one replicate over all leaders.
 
     Parameters
@@ -333,6 +406,10 @@ def recovery_study(leaders: PairBatch, model: str, sd: float, r1: float,
         The calibration and profile settings (its ``seed`` is replaced by ``seed``).
     seed : int
         Seed of the draws, the noise and the optimiser.
+    process : {"ar1", "smooth"}
+        Gap error process (``gap_noise``).
+    tau : float
+        Time constant of the smooth process (s).
     **profile : Any
         Passed to ``profile_intervals`` (``points``, ``maxfev``, ``finish``, ...).
 
@@ -345,7 +422,7 @@ def recovery_study(leaders: PairBatch, model: str, sd: float, r1: float,
     _check_model(model, s)
     rng = np.random.default_rng(np.random.SeedSequence(entropy=int(seed),
                                                        spawn_key=(model_id(model), 7)))
-    batch, X, info = synthetic_pairs(leaders, model, sd, r1, rng, s)
+    batch, X, info = synthetic_pairs(leaders, model, sd, r1, rng, s, process=process, tau=tau)
     rows, _ = calibrate(batch, model, s)
     Xh = params_matrix(rows, model)
     iv = profile_intervals(batch, model, Xh, s, **profile)

@@ -92,6 +92,11 @@ def configure_recovery(parser: argparse.ArgumentParser) -> None:
                         help="gap noise standard deviation (m; default %(default)s)")
     parser.add_argument("--noise-r1", type=float, default=0.9,
                         help="gap noise lag-1 correlation in [0, 1) (default %(default)s)")
+    parser.add_argument("--noise-process", default="ar1", choices=("ar1", "smooth"),
+                        help="gap noise: ar1, or smooth (integrated OU speed error with "
+                             "feedback, like real residuals; default %(default)s)")
+    parser.add_argument("--noise-tau", type=float, default=1.5,
+                        help="time constant of the smooth noise (s; default %(default)s)")
     parser.add_argument("--pop", type=int, default=d.pop, help="WOA population (%(default)s)")
     parser.add_argument("--iters", type=int, default=d.iters,
                         help="WOA iterations (%(default)s)")
@@ -322,13 +327,14 @@ def _recovery(args: argparse.Namespace) -> int:
     import numpy as np
     import pandas as pd
 
-    from .recovery import ar1_noise, plot_recovery, recovery_study, summarize, summary_markdown
+    from .recovery import gap_noise, plot_recovery, recovery_study, summarize, summary_markdown
     from .report import write_atomic
     from .settings import auto_islands
 
     models = _models(args.models)
     seeds = _ints(args.seeds, "--seeds")
-    ar1_noise(np.random.default_rng(0), (1, 1), args.noise_sd, args.noise_r1)   # checks them
+    gap_noise(np.random.default_rng(0), (1, 2), args.noise_sd, args.noise_r1,
+              args.noise_process, args.noise_tau)   # checks them
     if args.pop < 2 or args.iters < 1:
         raise ValueError("--pop must be >= 2 and --iters >= 1")
     if args.gamma == "fixed":
@@ -347,7 +353,8 @@ def _recovery(args: argparse.Namespace) -> int:
         for sd in seeds:
             t1 = time.perf_counter()
             frames.append(recovery_study(batch, m, args.noise_sd, args.noise_r1, s,
-                                         seed=sd))
+                                         seed=sd, process=args.noise_process,
+                                         tau=args.noise_tau))
             write_atomic(out / "recovery.csv", pd.concat(frames).to_csv(index=False))
             print(f"{m} seed {sd}: {len(batch)} pairs in "
                   f"{time.perf_counter() - t1:.1f} s", file=sys.stderr)
