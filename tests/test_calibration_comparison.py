@@ -17,11 +17,13 @@ from idmts_env.calibration.comparison import (
     COMPARISON_COLUMNS,
     ModelRun,
     comparison_section,
+    cv_rules,
     driver_folds,
     goodness_of_fit,
     information_criteria,
     median_set,
     paired_bootstrap,
+    pooled_fit,
     runs_from_params,
     windows,
 )
@@ -174,6 +176,44 @@ def test_idmts_does_not_win_out_of_sample_on_idmplus_data(idmplus_data):
     aic = table[(table.measure == "aic") & (table.model == "IDMTS")].iloc[0]
     assert aic["share_lower"] <= 0.5
     assert "Does the ranking survive?" in md and "IDMTS vs IDM+" in md
+
+
+def test_population_rules_against_direct_simulation(idmplus_data):
+    """Each rule recomputed by hand with follow_leader: the population rule is the mean over
+    the training drivers' sets of each held-out pair's RMSE, the best set the training set of
+    lowest mean training RMSE; the pooled set fits the pooled drivers at least as well as any
+    single training set (it minimises that objective with the same budget)."""
+    batch, params, _ = idmplus_data
+    run = runs_from_params(params, ["idm+"], SMALL)[0]
+    got = cv_rules(batch, run, k=5, seeds=(0,), settings=SMALL)
+    X = params[params.model == "idm+"].set_index("pair_id").loc[batch.keys()][
+        ["a", "b", "s0", "v0", "T"]].to_numpy()
+    fold = driver_folds(batch.driver_keys(), 5, 0)
+
+    def rmse_of(x, idx):
+        p = DriverParams(**dict(zip(["a", "b", "s0", "v0", "T"], x, strict=True)))
+        out = []
+        for i in idx:
+            n = int(batch.n[i])
+            tr = follow_leader("idm+", p, batch.t[i, :n], batch.leader_x[i, :n],
+                               batch.leader_v[i, :n], batch.leader_length[i],
+                               batch.follower_x[i, 0], batch.follower_v[i, 0])
+            out.append(np.sqrt(np.mean((tr.gap - batch.gap[i, :n]) ** 2)))
+        return np.array(out)
+
+    for f in range(5):
+        test, train = np.flatnonzero(fold == f), np.flatnonzero(fold != f)
+        per_set = np.stack([rmse_of(x, test) for x in X[train]])
+        np.testing.assert_allclose(got["population"][test], per_set.mean(axis=0), rtol=1e-9)
+        on_train = np.array([rmse_of(x, train).mean() for x in X[train]])
+        best = X[train][np.argmin(on_train)]
+        np.testing.assert_allclose(got["best_set"][test], rmse_of(best, test), rtol=1e-9)
+    pooled = pooled_fit("idm+", batch.subset(np.flatnonzero(fold != 0)), SMALL, seed=3)
+    train0 = np.flatnonzero(fold != 0)
+    assert rmse_of(pooled, train0).mean() <= min(rmse_of(x, train0).mean()
+                                                 for x in X[train0]) + 1e-6
+    with pytest.raises(ValueError, match="unknown rule"):
+        cv_rules(batch, run, rules=["mean"])
 
 
 def test_missing_pairs_and_single_model_are_errors(idmplus_data):

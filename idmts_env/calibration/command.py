@@ -133,7 +133,7 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--uncertainty", default=d["uncertainty"],
                         choices=UNCERTAINTY_METHODS,
                         help="profile: also 90 %% profile-likelihood intervals of every "
-                             "parameter (intervals.csv; AR(1) effective sample size); mcmc: "
+                             "parameter (intervals.csv; effective sample size n / tau_int); mcmc: "
                              "posterior draws (posterior_<model>.npz, mcmc_diagnostics.csv) "
                              "(default %(default)s)")
     parser.add_argument("--mcmc-walkers", type=int, default=d["mcmc_walkers"],
@@ -562,9 +562,11 @@ def _run(args: argparse.Namespace) -> int:
         written.append(out / "intervals.csv")
         text = text.replace("\n## Notes", "\n## Profile-likelihood intervals (90 %)\n\n"
                             "Share of pairs where each parameter is identified (the profile "
-                            "deviance, with the AR(1) effective sample size, rises above "
-                            "2.706 on both sides of the estimate within the bounds), at a "
-                            "bound, and the median interval width; per pair in intervals.csv."
+                            "deviance, with the effective sample size n / tau_int of the "
+                            "pair's residuals, rises above 2.706 on both sides of the estimate "
+                            "within the bounds), at a bound, and the median interval width; "
+                            "per pair in intervals.csv (low_n_eff: pairs with n_eff < 10, "
+                            "whose intervals rest on very few independent errors)."
                             "\n\n" + identifiability_markdown(iv, settings.gamma_max)
                             + "\n\n## Notes", 1)
     if settings.uncertainty == "mcmc":
@@ -736,13 +738,11 @@ def summary_text(batch: PairBatch, params: pd.DataFrame, models: list[str],
               "* params.csv: one row per pair and model; v0 in m/s; delta and gamma empty for "
               "IDM and IDM+.",
               "* population_<model>.yaml: the per-pair parameter sets as an empirical driver "
-              "population (bootstrap), loadable with idmts_env.population.DriverPopulation"
-              + ("; only parameters identified (90 % profile interval) on at least half of "
-                 "the pairs are bootstrapped as calibrated, the others drawn independently "
-                 "from the spread of their estimates (the file's notes say which)."
+              "population bootstrapping whole rows (the dependence between a driver's "
+              "parameters kept), loadable with idmts_env.population.DriverPopulation"
+              + ("; its notes give each parameter's identified share."
                  if settings.uncertainty == "profile" else
-                 "; identification not checked (--uncertainty profile exports only identified "
-                 "parameters as calibrated)."),
+                 "; identification not checked (--uncertainty profile adds it to the notes)."),
               f"* Bounds: Table 2 (v0 36-120 km/h), gamma up to {settings.gamma_max:g}.", ""]
     return "\n".join(lines)
 
@@ -767,8 +767,8 @@ def write_populations(out: Path, params: pd.DataFrame, models: list[str],
     used : str
         How the pairs were selected.
     intervals : pandas.DataFrame or None
-        The rows of ``intervals.csv``: only parameters identified on enough pairs are
-        exported as calibrated (``idmts_env.calibration.report.population_dict``).
+        The rows of ``intervals.csv``: their identified shares go into the populations'
+        notes (``idmts_env.calibration.report.population_dict``).
 
     Returns
     -------

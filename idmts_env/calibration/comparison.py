@@ -58,7 +58,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike
 
-from ..models import DriverParams
+from ..models import DriverParams, model_id
 from ..sim import follow_leader
 from .data import PairBatch
 from .pipeline import model_fields, params_matrix, split_index
@@ -298,6 +298,128 @@ def _aligned(batch: PairBatch, run: ModelRun) -> np.ndarray:
     return params_matrix(rows.loc[batch.keys()].reset_index(), run.model)
 
 
+CV_RULES: tuple[str, ...] = ("median", "best_set", "population", "pooled")
+"""How the training drivers' calibrations become one simulated driver for a held-out pair:
+``median`` the coordinate-wise median set (``median_set``; gamma its mode); ``best_set`` the
+training driver's set with the lowest mean gap RMSE over all training pairs; ``population`` the
+empirical population itself, the held-out error being the mean over its members (what
+``population_<model>.yaml`` simulates on average); ``pooled`` one set calibrated on the pooled
+training pairs (mean gap RMSE over them, the pairs' optimiser and budget)."""
+
+CV_RULE_LABELS: dict[str, str] = {
+    "median": "median set", "best_set": "best training set",
+    "population": "empirical population (mean over members)",
+    "pooled": "pooled calibration"}
+"""Readable names of ``CV_RULES``."""
+
+
+def pooled_fit(model: str, batch: PairBatch, settings: CalibrationSettings | None = None,
+               seed: int = 0) -> np.ndarray:
+    """One parameter set calibrated on all pairs of a batch together.
+
+    Minimises the mean over the pairs of the gap RMSE, each pair simulated over its whole
+    length from its observed initial state, with the optimiser and budget of a pair's
+    calibration (``settings``: method, population, iterations, polish).
+
+    Parameters
+    ----------
+    model : str
+        Model name.
+    batch : PairBatch
+        The pooled pairs.
+    settings : CalibrationSettings or None
+        Optimiser, budget, bounds and gamma mode.
+    seed : int
+        Seed of the optimiser.
+
+    Returns
+    -------
+    numpy.ndarray
+        (dim,) the set, ``model_fields`` order (SI).
+    """
+    from .pipeline import bounds_for, simulate_rmse
+    from .woa import minimize
+
+    s = settings or CalibrationSettings()
+    fields = model_fields(model)
+    bounds = bounds_for(model, s.gamma_max)
+    if s.gamma == "fixed" and "gamma" in fields:
+        bounds[fields.index("gamma")] = s.gamma_max
+    integer = np.array([f == "gamma" and s.gamma != "continuous" for f in fields])
+
+    def objective(X: np.ndarray) -> np.ndarray:
+        rmse, _ = simulate_rmse(model, batch, X)
+        return rmse.mean(axis=0)
+
+    pattern = s.polish_method == "pattern"
+    res = minimize(objective, bounds, method=s.method, n_pop=s.pop, n_iter=s.iters,
+                   seed=np.random.SeedSequence(entropy=int(seed), spawn_key=(11,)),
+                   integer=integer, polish_method=s.polish_method,
+                   polish_maxfev=s.polish_maxfev, polish_starts=s.polish_starts,
+                   polish_kicks=s.polish_kicks if pattern else 0, kick_size=s.kick_size,
+                   polish_finish=s.polish_finish if pattern else 0, greedy=s.greedy,
+                   islands=s.islands)
+    return np.asarray(res.x, float)
+
+
+def cv_rules(batch: PairBatch, run: ModelRun, k: int = FOLDS,
+             seeds: Sequence[int] = FOLD_SEEDS, settings: CalibrationSettings | None = None,
+             rules: Sequence[str] = CV_RULES) -> dict[str, np.ndarray]:
+    """Held-out gap RMSE (m) of every pair under each of ``CV_RULES``, by-driver K-fold.
+
+    Parameters
+    ----------
+    batch : PairBatch
+        P pairs.
+    run : ModelRun
+        The model and its calibrated parameters for every pair of ``batch``.
+    k : int
+        Folds (dimensionless).
+    seeds : sequence of int
+        Fold-assignment seeds; each pair's errors are averaged over them.
+    settings : CalibrationSettings or None
+        The optimiser and budget of the ``pooled`` rule.
+    rules : sequence of str
+        Which of ``CV_RULES``.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Per rule, (P,) held-out gap RMSE averaged over the seeds (m).
+    """
+    from .pipeline import simulate_rmse
+
+    unknown = sorted(set(rules) - set(CV_RULES))
+    if unknown:
+        raise ValueError(f"unknown rule(s) {unknown}; expected some of {list(CV_RULES)}")
+    X = _aligned(batch, run)
+    fields = model_fields(run.model)
+    keys = batch.driver_keys()
+    acc = {r: np.zeros((len(seeds), len(batch))) for r in rules}
+    for i, sd in enumerate(seeds):
+        fold = driver_folds(keys, k, sd)
+        for f in range(k):
+            test = fold == f
+            train = batch.subset(np.flatnonzero(~test))
+            held = batch.subset(np.flatnonzero(test))
+            Xt = X[~test]
+            for r in rules:
+                if r == "median":
+                    rm, _ = simulate_rmse(run.model, held, median_set(Xt, fields)[None, :])
+                    acc[r][i, test] = rm[:, 0]
+                elif r == "best_set":
+                    on_train, _ = simulate_rmse(run.model, train, Xt)
+                    best = Xt[np.argmin(on_train.mean(axis=0))]
+                    acc[r][i, test] = simulate_rmse(run.model, held, best[None, :])[0][:, 0]
+                elif r == "population":
+                    acc[r][i, test] = simulate_rmse(run.model, held, Xt)[0].mean(axis=1)
+                else:
+                    x = pooled_fit(run.model, train, settings,
+                                   seed=1000 * int(sd) + 10 * f + model_id(run.model))
+                    acc[r][i, test] = simulate_rmse(run.model, held, x[None, :])[0][:, 0]
+    return {r: v.mean(axis=0) for r, v in acc.items()}
+
+
 def cv_by_driver(batch: PairBatch, run: ModelRun, k: int = FOLDS,
                  seeds: Sequence[int] = FOLD_SEEDS) -> dict[str, np.ndarray]:
     """By-driver K-fold cross-validation of a calibrated population (see the module notes).
@@ -467,7 +589,8 @@ def per_pair_measures(batch: PairBatch, runs: Sequence[ModelRun],
         Long table: ``pair_id``, ``driver``, ``model`` (label), ``evaluation``, ``measure``,
         ``value``; evaluation ``calibration`` adds the measures ``aic``, ``aicc`` (NaN where
         undefined), ``bic`` (common n_eff per pair), ``aic_iid``, ``bic_iid`` (n_eff = n) and
-        ``n_eff``.
+        ``n_eff``; evaluations ``cv_best_set``, ``cv_population`` and ``cv_pooled`` hold the
+        held-out gap RMSE under the other ``CV_RULES`` (``cv_driver`` is ``median``).
     """
     from .uncertainty import effective_sample_size, residuals
 
@@ -485,6 +608,9 @@ def per_pair_measures(batch: PairBatch, runs: Sequence[ModelRun],
     for run in runs:
         X = _aligned(batch, run)
         cv = cv_by_driver(batch, run, k, seeds)
+        by_rule = cv_rules(batch, run, k, seeds, s, rules=[r for r in CV_RULES if r != "median"])
+        for r, v in by_rule.items():
+            add(run.label, f"cv_{r}", "rmse_gap", v)
         for ev, gof in (("cv_driver", cv), ("validation", goodness_of_fit(run.model, val_w, X)),
                         ("calibration", goodness_of_fit(run.model, cal_w, X))):
             for m in MEASURES:
@@ -612,6 +738,42 @@ def comparison_markdown(table: pd.DataFrame, per_pair: pd.DataFrame | None = Non
                 share = f"{r['share_lower']:.0%} / {r['share_higher']:.0%}"
             lines.append(f"| {EVALUATION_LABELS[ev]} | {r['model']} | {r['k']} | "
                          f"{r['mean']:.3f} | {r['median']:.3f} | {diff} | {med} | {share} |")
+    rule_ev = {"median": "cv_driver", **{r: f"cv_{r}" for r in CV_RULES if r != "median"}}
+    rr = t[t["evaluation"].isin(rule_ev.values())]
+    if rr["evaluation"].nunique() > 1:
+        lines += ["", "### Held-out drivers: does the verdict depend on the population rule?",
+                  "", "Held-out gap RMSE (m) of each pair with the training drivers turned into "
+                  "one simulated driver by each rule (`CV_RULES`), the same folds; paired "
+                  f"difference against {ref}, mean [95 % driver bootstrap].", "",
+                  "| rule | " + " | ".join(models) + " | "
+                  + " | ".join(f"{m} - {ref}" for m in models[1:]) + " |",
+                  "|---|" + "---|" * (2 * len(models) - 1)]
+        verdicts: dict[str, set[str]] = {m: set() for m in models[1:]}
+        for rule, ev in rule_ev.items():
+            g = rr[rr["evaluation"] == ev]
+            if len(g) == 0:
+                continue
+            cells = [f"{g[g['model'] == m].iloc[0]['mean']:.3f}" for m in models]
+            for m in models[1:]:
+                r = g[g["model"] == m].iloc[0]
+                verdicts[m].add(_verdict(r))
+                cells.append(f"{r['diff_mean']:+.3f} [{r['diff_mean_lo']:+.3f}, "
+                             f"{r['diff_mean_hi']:+.3f}]")
+            lines.append(f"| {CV_RULE_LABELS[rule]} | " + " | ".join(cells) + " |")
+        for m, v in verdicts.items():
+            if v == {"higher"}:
+                say = f"{m} is worse than {ref} on held-out drivers under every rule."
+            elif v == {"lower"}:
+                say = f"{m} is better than {ref} on held-out drivers under every rule."
+            elif "lower" not in v:
+                say = (f"{m} is not better than {ref} on held-out drivers under any rule; "
+                       "whether it is worse depends on the rule.")
+            elif "higher" not in v:
+                say = (f"{m} is not worse than {ref} on held-out drivers under any rule; "
+                       "whether it is better depends on the rule.")
+            else:
+                say = f"{m} against {ref}: the sign of the difference depends on the rule."
+            lines += ["", say]
     lines += ["", "### Other goodness-of-fit measures", "",
               "Mean per pair; in brackets the paired difference against "
               f"{ref} with its 95 % driver-bootstrap interval.", "",
@@ -725,7 +887,10 @@ def comparison_section(batch: PairBatch, runs: Sequence[ModelRun],
              "folds (no driver in two); each held-out pair is simulated over its whole "
              "duration with the median calibrated parameter set of the other folds' drivers "
              f"(gamma: its most frequent category); each pair's error is averaged over {len(seeds)}"
-             " seeded fold assignments. Intervals: 95 % percentile intervals of the mean "
+             " seeded fold assignments. Three more population rules on the same folds: the "
+             "best training set, the empirical population (mean over its members) and one set "
+             "calibrated on the pooled training pairs with the pairs' optimiser and budget. "
+             "Intervals: 95 % percentile intervals of the mean "
              f"(median) paired difference, {n_boot} bootstrap resamples of the drivers. "
              "AIC/AICc/BIC: Gaussian errors with the effective sample size n / tau_int, "
              "k calibrated parameters plus the error variance.")

@@ -134,7 +134,7 @@ class Posterior:
     walkers : int
         Walkers per pair.
     n_eff : numpy.ndarray
-        (P,) AR(1) effective sample size of the likelihood.
+        (P,) effective sample size n / tau_int of the likelihood.
     r1 : numpy.ndarray
         (P,) lag-1 autocorrelation of the residuals at the calibrated optimum.
     acceptance : numpy.ndarray
