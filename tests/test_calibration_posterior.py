@@ -196,10 +196,11 @@ def test_diagnostics_are_sane(fitted):
     const = np.ptp(post.draws, axis=1).reshape(-1) == 0
     assert np.array_equal(d.rhat.isna().to_numpy(), const) and (~const[d.param != "gamma"]).all()
     ok = d[~const]
-    assert ok.rhat.between(0.99, 1.5).all() and ok.ess.between(30, 24 * 1500).all()
+    assert ok.rhat.between(0.99, 1.5).all() and ok.ess.between(30, 2 * 24 * 1500).all()
     assert d.acceptance.between(0.05, 0.6).all()
     # the stored draws: thinned, within the bounds, gamma on its categories
-    assert post.draws.shape == (4, 24 * (2000 - 500) // 10, 7)
+    assert post.draws.shape == (4, 2 * 24 * (2000 - 500) // 10, 7)   # two ensembles
+    assert post.walkers == 2 * 24
     assert set(np.unique(post.draws[..., 6])) <= {1.0, 2.0, 3.0, 4.0}
     assert (post.draws[..., 5] >= 0).all() and (post.draws[..., 5] <= 0.9).all()
     # the residual autocorrelation behind n_eff is the noise's
@@ -217,9 +218,34 @@ def test_draws_do_not_depend_on_the_chunk(fitted):
     alone = sample_posterior(batch.subset([2]), "idmts", X[[2]], s)
     assert np.array_equal(both.draws[1], alone.draws[0])
     assert np.array_equal(both.log_post[1], alone.log_post[0])
-    # 50 steps from a tight start are far from converged, and the diagnostics say so
+    # 50 steps from a tight start are far from converged, and the diagnostics say so: both
+    # ensembles sit in the same start ball (R-hat alone can miss that), but the chains are
+    # far shorter than 50 autocorrelation times
     d = both.diagnostics
-    assert (d.rhat[d.param != "gamma"] > 1.1).mean() > 0.8, d
+    c = d[d.param != "gamma"]
+    assert ((c.rhat > 1.01) | (c.length_over_tau < 50)).all(), d
+
+
+def test_ensemble_diagnostics_against_known_chains():
+    """Two ensembles of 16 independent AR(1) walkers (phi 0.9, tau 19): ESS = 2 S W / 19
+    within 15 %, R-hat near 1; shifting one ensemble by half an sd puts R-hat above 1.01."""
+    from idmts_env.calibration.posterior import ensemble_diagnostics
+
+    rng = np.random.default_rng(8)
+    S, W, phi = 4000, 16, 0.9
+    x = np.zeros((S, 1, 2 * W, 1))
+    u = rng.standard_normal(x.shape) * np.sqrt(1 - phi**2)
+    x[0] = rng.standard_normal((1, 2 * W, 1))
+    for k in range(1, S):
+        x[k] = phi * x[k - 1] + u[k]
+    rhat, ess = ensemble_diagnostics(x, W)
+    assert ess[0, 0] == pytest.approx(2 * S * W / ((1 + phi) / (1 - phi)), rel=0.15)
+    assert rhat[0, 0] < 1.01
+    shifted = x.copy()
+    shifted[:, :, W:] += 0.5
+    assert ensemble_diagnostics(shifted, W)[0][0, 0] > 1.01
+    const, _ = ensemble_diagnostics(np.ones((10, 1, 4, 1)), 2)
+    assert np.isnan(const[0, 0])
 
 
 # -- files ------------------------------------------------------------------------------------
@@ -345,7 +371,7 @@ def test_command_writes_posterior_files_and_resumes(tmp_path, named_csv):
     assert len(diag) == 2 * 5 + 2 * 7 and set(diag.pair_id) == set(NAMES)
     for m, dim in (("idm+", 5), ("idmts", 7)):
         post = load_posterior(a / f"posterior_{m}.npz")
-        assert post.pair_id == NAMES and post.draws.shape == (2, 14 * 60 // 5, dim)
+        assert post.pair_id == NAMES and post.draws.shape == (2, 2 * 14 * 60 // 5, dim)
         pop = DriverPopulation.from_yaml(a / f"population_{m}.yaml")
         assert pop.model == m
     text = (a / "population_idmts.yaml").read_text()

@@ -4,9 +4,9 @@ Posterior
 ---------
 The likelihood is the error model of the profile intervals
 (``idmts_env.calibration.uncertainty``): Gaussian gap errors on a pair's calibration part
-with an AR(1) structure carried by the effective sample size
-``n_eff = n (1 - r1) / (1 + r1)`` (``uncertainty.effective_sample_size`` of the residuals at
-the calibrated optimum, ``uncertainty.residuals``). The error standard deviation sigma is
+whose correlation is carried by the effective sample size ``n_eff = n / tau_int``
+(``uncertainty.effective_sample_size`` of the residuals at the calibrated optimum,
+``uncertainty.residuals``; Geyer's initial monotone sequence). The error standard deviation sigma is
 *marginalised analytically* under the scale-invariant prior p(sigma) ~ 1/sigma, which gives
 the same form as profiling it out:
 
@@ -44,11 +44,14 @@ within its category); the first ``burn`` steps are discarded.
 
 Diagnostics
 -----------
-Per pair and parameter, on the post-burn-in chains of all walkers (each walker a chain, not
-thinned): the rank-normalised split R-hat and the bulk effective sample size of Vehtari,
-Gelman, Simpson, Carpenter & Buerkner (2021), ``rank_rhat`` and ``bulk_ess``; and each pair's
-acceptance rate after burn-in. Where all draws of a parameter are equal (a categorical gamma
-that never leaves one category) R-hat and ESS are undefined and left empty.
+Each pair is sampled by ``ENSEMBLES`` independent ensembles (own random streams, same start
+ball): the walkers of one ensemble interact and are not independent chains. Per pair and
+parameter (``ensemble_diagnostics``), on the post-burn-in draws: the rank-normalised split
+R-hat of Vehtari, Gelman, Simpson, Carpenter & Buerkner (2021) with each ensemble as one chain
+(``rank_rhat``), and the ESS, steps x walkers / tau summed over the ensembles, tau from emcee's
+integrated autocorrelation time; and each pair's acceptance rate after burn-in. Targets:
+R-hat <= ``RHAT_MAX`` and ESS >= ``ESS_MIN``. Where all draws of a parameter are equal (a
+categorical gamma that never leaves one category) R-hat and ESS are undefined and left empty.
 
 Outputs
 -------
@@ -80,15 +83,25 @@ from .problem import child_seeds
 from .settings import CalibrationSettings
 from .uncertainty import effective_sample_size, residuals
 
-DIAGNOSTIC_COLUMNS: tuple[str, ...] = ("pair_id", "model", "param", "rhat", "ess", "acceptance")
-"""Columns of ``mcmc_diagnostics.csv``: rank-normalised split R-hat, bulk ESS (draws) and the
-pair's acceptance rate after burn-in (share of proposals accepted)."""
+DIAGNOSTIC_COLUMNS: tuple[str, ...] = ("pair_id", "model", "param", "rhat", "ess",
+                                       "length_over_tau", "acceptance")
+"""Columns of ``mcmc_diagnostics.csv``: rank-normalised split R-hat across the independent
+ensembles, ESS from emcee's integrated autocorrelation time (draws), the post-burn-in chain
+length in autocorrelation times (ESS / walkers) and the pair's acceptance rate after burn-in
+(share of proposals accepted)."""
 
-RHAT_MAX: float = 1.05
-"""Largest R-hat counted as converged."""
+LENGTH_OVER_TAU_MIN: float = 50.0
+"""Chain length, in integrated autocorrelation times, below which tau itself is unreliable
+(emcee's documentation); such a pair is not counted as converged."""
 
-ESS_MIN: float = 200.0
-"""Smallest bulk ESS counted as enough."""
+RHAT_MAX: float = 1.01
+"""Largest R-hat (across ``ENSEMBLES`` independent ensembles) counted as converged, Vehtari et
+al. (2021)'s threshold."""
+
+ESS_MIN: float = 400.0
+"""Smallest ESS (steps x walkers / tau, summed over the ensembles) counted as enough: Vehtari
+et al. (2021) ask for 100 per chain; with 24 walkers per ensemble it also means a chain of
+more than 8 tau (emcee's documentation asks 50 tau for a reliable tau itself)."""
 
 INIT_SCALE: float = 0.01
 """Standard deviation of the walkers' start around the estimate, share of each bound's width."""
@@ -104,6 +117,9 @@ DE_JUMP: float = 0.1
 
 POPULATION_DRAWS: int = 20
 """Posterior draws per pair in a population built from the posterior."""
+
+ENSEMBLES: int = 2
+"""Independent ensembles per pair, each of ``mcmc_walkers`` walkers: the chains of R-hat."""
 
 SEED_KEY: int = 0x6D636D63
 """Spawn key that separates the sampler's random streams from the calibration's."""
@@ -132,7 +148,7 @@ class Posterior:
     log_post : numpy.ndarray
         (P, D) log-posterior of the draws, up to a constant per pair.
     walkers : int
-        Walkers per pair.
+        Walkers per pair, over all ``ENSEMBLES`` ensembles (ensemble-major).
     n_eff : numpy.ndarray
         (P,) effective sample size n / tau_int of the likelihood.
     r1 : numpy.ndarray
@@ -140,9 +156,10 @@ class Posterior:
     acceptance : numpy.ndarray
         (P,) acceptance rate after burn-in.
     rhat : numpy.ndarray
-        (P, dim) rank-normalised split R-hat (NaN where all draws are equal).
+        (P, dim) rank-normalised split R-hat across the ensembles (NaN where all draws are
+        equal).
     ess : numpy.ndarray
-        (P, dim) bulk effective sample size (draws; NaN where all draws are equal).
+        (P, dim) effective sample size from emcee's tau (draws; NaN where all are equal).
     """
 
     model: str
@@ -168,6 +185,7 @@ class Posterior:
         return pd.DataFrame({"pair_id": np.repeat(np.array(self.pair_id, object), dim),
                              "model": self.model, "param": np.tile(self.params, P),
                              "rhat": self.rhat.reshape(-1), "ess": self.ess.reshape(-1),
+                             "length_over_tau": self.ess.reshape(-1) / max(self.walkers, 1),
                              "acceptance": np.repeat(self.acceptance, dim)},
                             columns=list(DIAGNOSTIC_COLUMNS))
 
@@ -461,8 +479,8 @@ def sample_posterior(batch: PairBatch, model: str, X: np.ndarray,
         The calibration's settings: bounds, gamma mode, ``cal_fraction``, seed and the
         sampler's ``mcmc_walkers``, ``mcmc_steps``, ``mcmc_burn``, ``mcmc_thin``.
     n_eff : numpy.ndarray or None
-        (P,) effective sample sizes to use instead of the AR(1) ones (for checks of the error
-        model; None: ``effective_sample_size`` of the residuals at ``X``).
+        (P,) effective sample sizes to use instead of the estimated ones (for checks of the
+        error model; None: ``effective_sample_size`` of the residuals at ``X``).
 
     Returns
     -------
@@ -486,23 +504,62 @@ def sample_posterior(batch: PairBatch, model: str, X: np.ndarray,
     if n_eff is not None:
         ne = np.broadcast_to(np.asarray(n_eff, float), (P,)).copy()
     lp = PairLogPosterior(model, batch, ne, s)
-    seeds = child_seeds(pair_seeds(s.seed, batch.pair_id, model), P, SEED_KEY)
-    rngs = [np.random.default_rng(q) for q in seeds]
     W, burn, thin = s.mcmc_walkers, s.mcmc_burn, s.mcmc_thin
-    chain, logp, acc = run_ensemble(lp, _start(lp, X, W, rngs), s.mcmc_steps, rngs)
-    chain, logp, acc = chain[burn:], logp[burn:], acc[burn:]
-    values = lp.decode(chain)                                    # (S, P, W, dim)
-    rhat, ess = np.empty((P, dim)), np.empty((P, dim))
-    for p in range(P):
-        for j in range(dim):
-            ch = values[:, p, :, j].T                            # (W, S) chains
-            rhat[p, j], ess[p, j] = rank_rhat(ch), bulk_ess(ch)
-    kept = values[::thin].transpose(1, 2, 0, 3)                  # (P, W, S', dim)
+    runs = []
+    for e in range(ENSEMBLES):       # independent ensembles: walkers of one are not chains
+        seeds = child_seeds(pair_seeds(s.seed, batch.pair_id, model), P, SEED_KEY + e)
+        rngs = [np.random.default_rng(q) for q in seeds]
+        chain, logp, acc = run_ensemble(lp, _start(lp, X, W, rngs), s.mcmc_steps, rngs)
+        runs.append((lp.decode(chain[burn:]), logp[burn:], acc[burn:]))
+    values = np.concatenate([r[0] for r in runs], axis=2)        # (S, P, E W, dim)
+    logp = np.concatenate([r[1] for r in runs], axis=2)
+    acc = np.concatenate([r[2] for r in runs], axis=2)
+    rhat, ess = ensemble_diagnostics(values, W)
+    kept = values[::thin].transpose(1, 2, 0, 3)                  # (P, E W, S', dim)
     return Posterior(model=model, params=fields, pair_id=batch.keys(),
                      draws=kept.reshape(P, -1, dim),
                      log_post=logp[::thin].transpose(1, 2, 0).reshape(P, -1),
-                     walkers=W, n_eff=ne, r1=r1, acceptance=acc.mean(axis=(0, 2)),
+                     walkers=ENSEMBLES * W, n_eff=ne, r1=r1, acceptance=acc.mean(axis=(0, 2)),
                      rhat=rhat, ess=ess)
+
+
+def ensemble_diagnostics(values: np.ndarray, walkers: int) -> tuple[np.ndarray, np.ndarray]:
+    """R-hat across independent ensembles and ESS from emcee's autocorrelation time.
+
+    The walkers of one affine-invariant or differential-evolution ensemble move together, so
+    they are not independent chains and an R-hat across them is optimistic. Each ensemble is
+    one chain here (its draws in step order); R-hat is the rank-normalised split R-hat of
+    Vehtari et al. (2021) across the ensembles (``rank_rhat``), and the ESS the sum over the
+    ensembles of steps x walkers / tau, tau from ``emcee.autocorr.integrated_time`` (the
+    walker-averaged autocorrelation function with Sokal's window, c = 5).
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        (S, P, E W, dim) post-burn-in draws, ensemble-major along the walker axis.
+    walkers : int
+        W, walkers per ensemble.
+
+    Returns
+    -------
+    rhat, ess : numpy.ndarray
+        (P, dim) each; NaN where a parameter's draws are all equal.
+    """
+    from emcee.autocorr import integrated_time
+
+    S, P, EW, dim = values.shape
+    E = EW // walkers
+    rhat, ess = np.full((P, dim), np.nan), np.full((P, dim), np.nan)
+    for p in range(P):
+        for j in range(dim):
+            x = values[:, p, :, j]
+            if np.ptp(x) == 0:
+                continue
+            per = [x[:, e * walkers:(e + 1) * walkers] for e in range(E)]
+            rhat[p, j] = rank_rhat(np.stack([c.reshape(-1) for c in per]))
+            taus = [float(integrated_time(c[:, :, None], quiet=True)[0]) for c in per]
+            ess[p, j] = sum(S * walkers / max(t, 1.0) for t in taus)
+    return rhat, ess
 
 
 # -- diagnostics (Vehtari et al. 2021) --------------------------------------------------------
@@ -785,16 +842,19 @@ def convergence_markdown(diagnostics: pd.DataFrame, rhat_max: float = RHAT_MAX,
         median acceptance.
     """
     lines = [f"| model | parameter | pairs | defined | R-hat <= {rhat_max:g} | ESS >= "
-             f"{ess_min:g} | both | median R-hat | median ESS | median acceptance |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             f"{ess_min:g} | chain >= {LENGTH_OVER_TAU_MIN:g} tau | all three | median R-hat | "
+             "median ESS | median acceptance |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for (m, f), g in diagnostics.groupby(["model", "param"], sort=False):
         d = g[g["rhat"].notna() & g["ess"].notna()]
         n = max(len(d), 1)
+        long = d["length_over_tau"] >= LENGTH_OVER_TAU_MIN if "length_over_tau" in d else True
+        ok = (d["rhat"] <= rhat_max) & (d["ess"] >= ess_min) & long
         lines.append(
             f"| {m.upper()} | {f} | {len(g)} | {len(d)} | "
             f"{100 * (d['rhat'] <= rhat_max).sum() / n:.0f} % | "
             f"{100 * (d['ess'] >= ess_min).sum() / n:.0f} % | "
-            f"{100 * ((d['rhat'] <= rhat_max) & (d['ess'] >= ess_min)).sum() / n:.0f} % | "
+            f"{100 * np.sum(long) / n:.0f} % | {100 * ok.sum() / n:.0f} % | "
             f"{d['rhat'].median():.3f} | {d['ess'].median():.0f} | "
             f"{g['acceptance'].median():.2f} |")
     return "\n".join(lines)
