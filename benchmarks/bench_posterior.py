@@ -1,8 +1,10 @@
 """Posterior-sampling benchmark: the draws of every parameter of the committed NGSIM calibration
 (115 paper_filter pairs, IDM+ and IDMTS) with the default sampler settings, in chunks on worker
 processes as ``idmts calibrate --uncertainty mcmc --workers 2`` computes them. Prints the wall
-time with the library versions, the share of pairs and parameters that reach R-hat <= 1.05
-and bulk ESS >= 200, and the median 90 % credible-interval width; asserts nothing.
+time with the library versions, the share of pairs and parameters that reach the targets of
+``idmts_env.calibration.posterior`` (R-hat across the two ensembles <= 1.01, ESS >= 400 and a
+chain of at least 50 autocorrelation times), and the median 90 % credible-interval width;
+asserts nothing.
 
     .venv/bin/python benchmarks/bench_posterior.py [--workers 2] [--limit N] [--seeds 0,1]
         [--compare 8]
@@ -65,16 +67,18 @@ def _rows(params: pd.DataFrame, batch, model: str) -> np.ndarray:
 
 
 def _shares(diag: pd.DataFrame) -> pd.DataFrame:
-    from idmts_env.calibration.posterior import ESS_MIN, RHAT_MAX
+    from idmts_env.calibration.posterior import ESS_MIN, LENGTH_OVER_TAU_MIN, RHAT_MAX
 
     d = diag.assign(defined=diag.rhat.notna() & diag.ess.notna(),
-                    rhat_ok=diag.rhat <= RHAT_MAX, ess_ok=diag.ess >= ESS_MIN)
-    d["both"] = d.rhat_ok & d.ess_ok
+                    rhat_ok=diag.rhat <= RHAT_MAX, ess_ok=diag.ess >= ESS_MIN,
+                    long_ok=diag.length_over_tau >= LENGTH_OVER_TAU_MIN)
+    d["both"] = d.rhat_ok & d.ess_ok & d.long_ok
     g = d.groupby(["model", "param"], sort=False)
     return pd.DataFrame({"pairs": g.size(), "constant": g.defined.apply(lambda x: (~x).sum()),
                          "rhat_ok_%": 100 * g.rhat_ok.sum() / g.defined.sum(),
                          "ess_ok_%": 100 * g.ess_ok.sum() / g.defined.sum(),
-                         "both_%": 100 * g.both.sum() / g.defined.sum(),
+                         "long_ok_%": 100 * g.long_ok.sum() / g.defined.sum(),
+                         "all_%": 100 * g.both.sum() / g.defined.sum(),
                          "rhat_median": g.rhat.median(), "rhat_max": g.rhat.max(),
                          "ess_median": g.ess.median(), "ess_min": g.ess.min(),
                          "acceptance": g.acceptance.median()})
@@ -93,7 +97,12 @@ def main() -> None:
 
     from idmts_env.calibration.data import load_pairs
     from idmts_env.calibration.pipeline import bounds_for, model_fields
-    from idmts_env.calibration.posterior import ESS_MIN, RHAT_MAX, sample_posterior
+    from idmts_env.calibration.posterior import (
+        ESS_MIN,
+        LENGTH_OVER_TAU_MIN,
+        RHAT_MAX,
+        sample_posterior,
+    )
     from idmts_env.calibration.settings import CalibrationSettings
 
     batch = load_pairs(DATA, paper_filter=True)
@@ -128,11 +137,13 @@ def main() -> None:
         ci = pd.concat([o[1] for o in out], ignore_index=True)
         n_eff = np.concatenate([o[2] for o in out])
         d = diag[diag.rhat.notna() & diag.ess.notna()]
-        ok = (d.rhat <= RHAT_MAX) & (d.ess >= ESS_MIN)
+        ok = (d.rhat <= RHAT_MAX) & (d.ess >= ESS_MIN) & (d.length_over_tau
+                                                           >= LENGTH_OVER_TAU_MIN)
         pair_ok = d.assign(ok=ok).groupby(["model", "pair_id"]).ok.all()
         results.append((seed, wall, ok.mean(), pair_ok.mean()))
-        print(f"\n## seed {seed}: {wall:.1f} s wall; R-hat <= {RHAT_MAX:g} and ESS >= "
-              f"{ESS_MIN:g} on {100 * ok.mean():.1f} % of {len(d)} pair-parameters "
+        print(f"\n## seed {seed}: {wall:.1f} s wall; R-hat <= {RHAT_MAX:g}, ESS >= "
+              f"{ESS_MIN:g} and chain >= {LENGTH_OVER_TAU_MIN:g} tau on "
+              f"{100 * ok.mean():.1f} % of {len(d)} pair-parameters "
               f"({len(diag) - len(d)} constant), all parameters of a pair on "
               f"{100 * pair_ok.mean():.1f} % of {len(pair_ok)} pair-models; median n_eff "
               f"{np.median(n_eff):.2f}")

@@ -2,7 +2,9 @@
 
 Gymnasium 1.x does not load plugin entry points, so ids are registered when ``idmts_env`` is
 imported; ``gym.make("idmts_env:idmts/highway-v0")`` imports the package first and therefore
-works in fresh ``SubprocVecEnv`` workers too.
+works in fresh ``SubprocVecEnv`` workers too. Importing ``idmts_env`` also imports highway-env,
+which registers its stock ids, so ``gym.make("highway-v0", ...)`` works after
+``import idmts_env`` alone.
 
 ``idmts/highway-v0`` and ``idmts/distraction-v0`` are compositions of the wrappers of
 ``idmts_env.wrappers`` over highway-env's ``HighwayEnv``; for other highway-env scenes wrap
@@ -31,7 +33,9 @@ VECTOR_ENTRY_POINTS: dict[str, str] = {
 
 
 def register_envs() -> None:
-    """Register every id of ``ENV_IDS`` that is not registered yet."""
+    """Register every id of ``ENV_IDS`` that is not registered yet, and highway-env's."""
+    import highway_env  # noqa: F401 - registers highway-env's stock ids (highway-v0, ...)
+
     for env_id, entry_point in ENV_IDS.items():
         if env_id not in gym.registry:
             gym.register(id=env_id, entry_point=entry_point,

@@ -97,3 +97,19 @@ def test_model_comes_first_or_by_keyword_everywhere():
     assert m.model_name("IDMplus") == "idm+" and m.model_id("idm_plus") == m.IDM_PLUS
     with pytest.raises(ValueError, match="unknown model id 7"):
         m.model_id(7)
+
+
+def test_import_idmts_env_alone_makes_highway_env_ids_available():
+    """The README's first highway-env snippet, in a fresh interpreter that never imports
+    highway_env itself (Gymnasium 1.x does not load it)."""
+    import subprocess
+    import sys
+
+    code = ("import gymnasium as gym\nimport idmts_env\n"
+            "env = gym.make('highway-v0', config={'other_vehicles_type': "
+            "'idmts_env.vehicles.IDMTSVehicle'})\nobs, _ = env.reset(seed=0)\n"
+            "print(type(env.unwrapped.road.vehicles[1]).__name__)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "IDMTSVehicle"
