@@ -306,6 +306,10 @@ empirical population itself, the held-out error being the mean over its members 
 ``population_<model>.yaml`` simulates on average); ``pooled`` one set calibrated on the pooled
 training pairs (mean gap RMSE over them, the pairs' optimiser and budget)."""
 
+POOLED_SEEDS: int = 1
+"""Fold assignments (the first of the seeds) on which the ``pooled`` rule calibrates: each of
+its fits costs a whole calibration's budget over all training pairs."""
+
 CV_RULE_LABELS: dict[str, str] = {
     "median": "median set", "best_set": "best training set",
     "population": "empirical population (mean over members)",
@@ -385,7 +389,8 @@ def cv_rules(batch: PairBatch, run: ModelRun, k: int = FOLDS,
     Returns
     -------
     dict of str to numpy.ndarray
-        Per rule, (P,) held-out gap RMSE averaged over the seeds (m).
+        Per rule, (P,) held-out gap RMSE averaged over the seeds (m; ``pooled``: over the
+        first ``POOLED_SEEDS`` of them).
     """
     from .pipeline import simulate_rmse
 
@@ -395,7 +400,8 @@ def cv_rules(batch: PairBatch, run: ModelRun, k: int = FOLDS,
     X = _aligned(batch, run)
     fields = model_fields(run.model)
     keys = batch.driver_keys()
-    acc = {r: np.zeros((len(seeds), len(batch))) for r in rules}
+    acc = {r: np.zeros((min(len(seeds), POOLED_SEEDS) if r == "pooled" else len(seeds),
+                        len(batch))) for r in rules}
     for i, sd in enumerate(seeds):
         fold = driver_folds(keys, k, sd)
         for f in range(k):
@@ -404,6 +410,8 @@ def cv_rules(batch: PairBatch, run: ModelRun, k: int = FOLDS,
             held = batch.subset(np.flatnonzero(test))
             Xt = X[~test]
             for r in rules:
+                if r == "pooled" and i >= POOLED_SEEDS:
+                    continue
                 if r == "median":
                     rm, _ = simulate_rmse(run.model, held, median_set(Xt, fields)[None, :])
                     acc[r][i, test] = rm[:, 0]
@@ -889,7 +897,9 @@ def comparison_section(batch: PairBatch, runs: Sequence[ModelRun],
              f"(gamma: its most frequent category); each pair's error is averaged over {len(seeds)}"
              " seeded fold assignments. Three more population rules on the same folds: the "
              "best training set, the empirical population (mean over its members) and one set "
-             "calibrated on the pooled training pairs with the pairs' optimiser and budget. "
+             "calibrated on the pooled training pairs with the pairs' optimiser and budget "
+             f"(on the first {POOLED_SEEDS} fold assignment(s) only: each fit costs a whole "
+             "calibration). "
              "Intervals: 95 % percentile intervals of the mean "
              f"(median) paired difference, {n_boot} bootstrap resamples of the drivers. "
              "AIC/AICc/BIC: Gaussian errors with the effective sample size n / tau_int, "

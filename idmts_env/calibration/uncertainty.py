@@ -24,8 +24,12 @@ l(theta) = -(n_eff / 2) ln SSE(theta) + const, so the profile deviance of parame
 
 where SSE_j(x) is the smallest sum of squared gap errors (m2) with parameter j fixed at x and
 the others re-optimised within their bounds, and SSE_min the smallest SSE found (the estimate
-or any profile point, whichever is lower). The 90 % interval is {x : D_j(x) <= 2.706}, the
-chi-square(1) 90 % quantile (Wilks), within the bounds of the calibration (paper Table 2).
+or any profile point, whichever is lower). Wilks' chi-square(1) calibration of D_j needs
+n_eff far above the k calibrated parameters, which NGSIM pairs do not have; the interval is
+therefore the small-sample (profile-t) one of nonlinear least squares,
+{x : (n_eff - k) (SSE_j(x) / SSE_min - 1) <= F_0.9(1, n_eff - k)} (Bates & Watts 1988),
+within the bounds of the calibration (paper Table 2); with n_eff <= k it is the whole range.
+``deviance`` puts the statistic on the chi-square scale, so that 2.706 bounds the interval.
 How well this covers known truths under smooth and AR(1) errors is measured by
 ``idmts recovery`` (see the uncertainty guide).
 
@@ -70,7 +74,11 @@ from .problem import OptimizeResult
 from .settings import CalibrationSettings
 
 THRESHOLD: float = 2.705543454095404
-"""The chi-square(1) 90 % quantile: the profile deviance that bounds a 90 % interval."""
+"""The chi-square(1) 90 % quantile: the profile deviance (``deviance``) that bounds a 90 %
+interval."""
+
+LEVEL: float = 0.90
+"""Nominal level of the intervals."""
 
 INTERVAL_COLUMNS: tuple[str, ...] = ("pair_id", "model", "param", "estimate", "lo", "hi",
                                      "identified", "at_bound", "categories", "r1", "n_eff",
@@ -94,6 +102,39 @@ REFINE: int = 3
 LOW_N_EFF: float = 10.0
 """Effective sample size below which a pair is flagged: its likelihood rests on fewer than this
 many independent gap errors (a chi-square calibration of the deviance is then rough)."""
+
+
+def deviance(sse: np.ndarray, sse_min: np.ndarray, n_eff: np.ndarray, k: int) -> np.ndarray:
+    """Profile deviance of SSE values on the chi-square(1) scale, small-sample calibrated.
+
+    The likelihood-ratio statistic n_eff ln(SSE / SSE_min) is chi-square(1) only for large
+    n_eff; with n_eff of the order of the k parameters (NGSIM pairs: about 8), its finite-sample
+    counterpart in nonlinear least squares is the F statistic (n_eff - k) (SSE / SSE_min - 1)
+    against F(1, n_eff - k) (Bates & Watts 1988, profile t). It is returned rescaled so that
+    ``THRESHOLD`` bounds the 90 % interval: THRESHOLD (n_eff - k) (SSE / SSE_min - 1) /
+    F_0.9(1, n_eff - k). With n_eff <= k nothing is excluded (0).
+
+    Parameters
+    ----------
+    sse, sse_min : numpy.ndarray
+        Sums of squared gap errors (m2) and the smallest found, broadcast together.
+    n_eff : numpy.ndarray
+        Effective sample sizes (dimensionless), broadcast with them.
+    k : int
+        Calibrated parameters of the model.
+
+    Returns
+    -------
+    numpy.ndarray
+        The deviance (dimensionless, >= 0 up to round-off below SSE_min).
+    """
+    from scipy.stats import f as f_dist
+
+    nu = np.asarray(n_eff, float) - k
+    ratio = np.maximum(np.asarray(sse, float), 1e-300) / np.maximum(np.asarray(sse_min, float),
+                                                                     1e-300)
+    q = f_dist.ppf(LEVEL, 1, np.maximum(nu, 1e-9))
+    return np.where(nu > 0, THRESHOLD * np.maximum(nu, 0.0) * (ratio - 1.0) / q, 0.0)
 
 
 def integrated_autocorrelation_time(e: np.ndarray) -> float:
@@ -368,8 +409,8 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
     if cat:
         sm = np.minimum(sse_hat, Fl.reshape(P, L).min(axis=1))
         np.minimum.at(sm, pr, Fg)
-        Dg = n_eff[pr] * np.log(np.maximum(Fg, 1e-300) / np.maximum(sm[pr], 1e-300))
-        Dl = n_eff[gp] * np.log(np.maximum(Fl, 1e-300) / np.maximum(sm[gp], 1e-300))
+        Dg = deviance(Fg, sm[pr], n_eff[pr], dim)
+        Dl = deviance(Fl, sm[gp], n_eff[gp], dim)
         own = gv == np.rint(X[gp, jg])
         cand = (Dl <= THRESHOLD) & ~own                      # (P * L,) other accepted levels
         c = np.flatnonzero(Dg > THRESHOLD)
@@ -413,7 +454,7 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
         record(gp, Xl, Fl)
 
     def dev(p: int, F: np.ndarray) -> np.ndarray:
-        return n_eff[p] * np.log(np.maximum(F, 1e-300) / max(sse_min[p], 1e-300))
+        return deviance(F, sse_min[p], n_eff[p], dim)
 
     def curve(p: int, j: int, ex: list[tuple[float, float]] = ()) -> tuple:
         """The profile of (p, j): sorted values (with the estimate) and their SSE."""
@@ -476,8 +517,7 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
                 row.update(lo=lo_, hi=hi_, identified=ident and not atb)
             rows.append(row)
     out = pd.DataFrame(rows, columns=list(INTERVAL_COLUMNS))
-    moved = np.flatnonzero(n_eff * np.log(np.maximum(sse_hat, 1e-300)
-                                          / np.maximum(sse_min, 1e-300)) > RECENTER)
+    moved = np.flatnonzero(deviance(sse_hat, sse_min, n_eff, dim) > RECENTER)
     if recenter and len(moved):
         again = profile_intervals(batch.subset(moved), model, best_x[moved], s, points=points,
                                   maxfev=maxfev, finish=finish, refine=refine,
