@@ -8,7 +8,36 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 DATA_DIR = PACKAGE_DIR / "data"
 """Package data: the bundled NGSIM I-80 sample."""
 
-_CONFIG_DIRS = (PACKAGE_DIR.parent / "configs", PACKAGE_DIR / "configs")
+REPO_DIR = PACKAGE_DIR.parent
+"""The project's clone, where the package is installed from one (``pip install -e .``)."""
+
+_CONFIG_DIRS = (REPO_DIR / "configs", PACKAGE_DIR / "configs")
+
+
+def repo_file(relpath: str | Path) -> Path:
+    """A file of the project's clone (``data/``, ``experiments/``), from any current folder.
+
+    Parameters
+    ----------
+    relpath : str or pathlib.Path
+        Path relative to the clone's root, e.g. ``"data/ngsim_i80_pairs.csv.gz"``.
+
+    Returns
+    -------
+    pathlib.Path
+        The absolute path.
+
+    Raises
+    ------
+    FileNotFoundError
+        Naming the path, where the package was not installed from a clone that has it.
+    """
+    p = REPO_DIR / relpath
+    if not p.exists():
+        raise FileNotFoundError(f"{p}: no such file; {relpath} is part of the idmts-env "
+                                "repository, not of the installed package: install from a "
+                                "clone (pip install -e .)")
+    return p
 
 
 def config_path(kind: str, name: str | Path) -> Path:

@@ -8,7 +8,7 @@ which registers its stock ids, so ``gym.make("highway-v0", ...)`` works after
 
 ``idmts/highway-v0`` and ``idmts/distraction-v0`` are compositions of the wrappers of
 ``idmts_env.wrappers`` over highway-env's ``HighwayEnv``; for other highway-env scenes wrap
-them directly (``idmts_env.wrappers.make_wrapped("merge-v0", ...)``).
+them directly (``idmts_env.wrappers.make_wrapped("merge-v1", ...)``).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Gymnasium wrappers that bring IDMTS drivers, distraction and workload into any highway-env scene.
 
 - ``IDMTSTraffic`` turns the traffic of any highway-env environment (``highway-v0``,
-  ``merge-v0``, ``roundabout-v0``, ``intersection-v0``, ``racetrack-v0``, ...) into law-driven
+  ``merge-v1``, ``roundabout-v1``, ``intersection-v2``, ``racetrack-v0``, ...) into law-driven
   drivers from a population, applies a distraction schedule and task impairment at every
   simulation frame and adds the traffic metrics to ``info``. Spaces are unchanged.
 - ``WorkloadControl`` adds an in-vehicle workload manager's decision (deliver or hold the
@@ -21,7 +21,7 @@ wrappers install ``FrameHooks`` on the road: instance attributes ``act`` and ``s
 call the registered callbacks before ``act`` (at the frame's start time ``env.steps / f``, s)
 and after ``step`` (at its end). The scene's own ``_simulate``, rewards and spawning code are
 untouched, so the hook works in every scene, including scenes that spawn vehicles during the
-episode (``intersection-v0``). Callbacks run in ``order``: ``IDMTSTraffic`` (order 0) writes a
+episode (``intersection-v2``). Callbacks run in ``order``: ``IDMTSTraffic`` (order 0) writes a
 driver's scheduled demand, parameter set and impairment, ``WorkloadControl`` (order 10) adds its
 delivered tasks on top.
 """
@@ -371,7 +371,7 @@ class IDMTSTraffic(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._metrics.begin()
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._step_info = self._metrics.end()
-        self._sync()  # vehicles the scene spawned after its frames (intersection-v0)
+        self._sync()  # vehicles the scene spawned after its frames (intersection-v2)
         return obs, reward, terminated, truncated, self._add_info(info)
 
     # -- frames -------------------------------------------------------------------------------
@@ -993,13 +993,13 @@ def make_wrapped(env_id: str, config: Mapping[str, Any] | None = None,
                  render_mode: str | None = None) -> gym.Env:
     """``gym.make`` a highway-env scene and wrap it in ``IDMTSTraffic`` (and ``WorkloadControl``).
 
-    A module-level function, so ``functools.partial(make_wrapped, "merge-v0", ...)`` pickles
+    A module-level function, so ``functools.partial(make_wrapped, "merge-v1", ...)`` pickles
     into ``SubprocVecEnv`` workers.
 
     Parameters
     ----------
     env_id : str
-        A highway-env id, e.g. ``"merge-v0"`` (highway-env is imported first).
+        A highway-env id, e.g. ``"merge-v1"`` (highway-env is imported first).
     config : Mapping or None
         The scene's config (``gym.make(env_id, config=...)``).
     traffic : Mapping or None

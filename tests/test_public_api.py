@@ -113,3 +113,13 @@ def test_import_idmts_env_alone_makes_highway_env_ids_available():
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "IDMTSVehicle"
+
+
+def test_repo_file_finds_clone_files_from_any_folder_and_names_a_missing_one(tmp_path,
+                                                                            monkeypatch):
+    from idmts_env.paths import repo_file
+
+    monkeypatch.chdir(tmp_path)
+    assert repo_file("data/ngsim_i80_pairs.csv.gz").is_file()
+    with pytest.raises(FileNotFoundError, match="data/no_such.csv: no such file"):
+        repo_file("data/no_such.csv")

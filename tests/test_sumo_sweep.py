@@ -182,3 +182,43 @@ def test_seeds_matter_only_where_something_is_drawn(tmp_path):
     summary = list(COLUMNS[COLUMNS.index("duration"):])
     assert [by["0", "idm"][k] for k in summary] == [by["1", "idm"][k] for k in summary]
     assert by["0", "idmts"]["mean_speed"] != by["1", "idmts"]["mean_speed"]
+
+
+@pytest.mark.parametrize("listener", ["nothing", "other"])
+def test_wrong_dask_scheduler_is_one_clear_error(listener):
+    """A local port with nothing listening, or with a server that is not Dask's: a one-line
+    ValueError naming the address after the timeout, not a traceback (loopback only)."""
+    import socket
+    import threading
+
+    pytest.importorskip("distributed")
+    from idmts_env.parallel import dask_client
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    port = srv.getsockname()[1]
+    stop = threading.Event()
+    if listener == "nothing":
+        srv.close()
+    else:
+        srv.listen(4)
+        srv.settimeout(0.2)
+
+        def serve():
+            while not stop.is_set():
+                try:
+                    conn, _ = srv.accept()
+                except OSError:
+                    continue
+                conn.sendall(b"HTTP/1.1 200 OK\r\n\r\n" + b"\xff" * 64)
+                conn.close()
+
+        threading.Thread(target=serve, daemon=True).start()
+    addr = f"tcp://127.0.0.1:{port}"
+    try:
+        with pytest.raises(ValueError, match=f"--scheduler {addr}: no Dask scheduler there"):
+            with dask_client(addr, 1, timeout=3):
+                pass
+    finally:
+        stop.set()
+        srv.close()

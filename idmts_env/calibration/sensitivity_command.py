@@ -364,10 +364,14 @@ def _recovery(args: argparse.Namespace) -> int:
     table = summary_markdown(summ)
     write_atomic(out / "summary.csv", summ.to_csv(index=False))
     sw = rows.drop_duplicates(["seed", "pair_id", "model"])
+    noise = (f"AR(1) gap noise sd {args.noise_sd:g} m, r1 {args.noise_r1:g}"
+             if args.noise_process == "ar1" else
+             f"smooth gap noise (OU speed error integrated with feedback) sd "
+             f"{args.noise_sd:g} m, tau {args.noise_tau:g} s")
     head = (f"# Synthetic recovery behind real leaders: {path.name}\n\n"
             f"{len(batch)} leaders ({used}) x {len(seeds)} seed(s); truths uniform over the "
-            f"Table 2 bounds (gamma {args.gamma} up to {args.gamma_max:g}); AR(1) gap noise sd "
-            f"{args.noise_sd:g} m, r1 {args.noise_r1:g}; calibration pop {args.pop} x "
+            f"Table 2 bounds (gamma {args.gamma} up to {args.gamma_max:g}); {noise}; "
+            f"calibration pop {args.pop} x "
             f"{args.iters}, 90 % profile intervals ({args.profile_points} points); wall time "
             f"{wall:.1f} s.\n"
             f"True trajectories that switch between CFR and BAR: "
