@@ -51,6 +51,7 @@ RMSE of the speed (m/s), a measure the calibration did not fit.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -115,12 +116,15 @@ class ModelRun:
         This model's ``params.csv`` rows (v0 in m/s).
     k : int
         Free (calibrated) parameters, the error variance not counted (dimensionless).
+    fixed_gamma : float or None
+        IDMTS calibrated with gamma held at this value (``--gamma fixed``); None otherwise.
     """
 
     label: str
     model: str
     params: pd.DataFrame
     k: int
+    fixed_gamma: float | None = None
 
 
 def runs_from_params(params: pd.DataFrame, models: Sequence[str],
@@ -149,7 +153,8 @@ def runs_from_params(params: pd.DataFrame, models: Sequence[str],
             continue
         k = len(model_fields(m)) - (1 if fixed and "gamma" in model_fields(m) else 0)
         label = m.upper() + (f" (gamma {settings.gamma_max:g})" if fixed and k == 6 else "")
-        out.append(ModelRun(label, m, rows.reset_index(drop=True), k))
+        held = float(settings.gamma_max) if fixed and "gamma" in model_fields(m) else None
+        out.append(ModelRun(label, m, rows.reset_index(drop=True), k, held))
     return out
 
 
@@ -400,6 +405,9 @@ def cv_rules(batch: PairBatch, run: ModelRun, k: int = FOLDS,
     X = _aligned(batch, run)
     fields = model_fields(run.model)
     keys = batch.driver_keys()
+    s = settings or CalibrationSettings()
+    if run.fixed_gamma is not None:          # the pooled set keeps the run's fixed gamma
+        s = dataclasses.replace(s, gamma="fixed", gamma_max=run.fixed_gamma)
     acc = {r: np.zeros((min(len(seeds), POOLED_SEEDS) if r == "pooled" else len(seeds),
                         len(batch))) for r in rules}
     for i, sd in enumerate(seeds):
@@ -422,7 +430,7 @@ def cv_rules(batch: PairBatch, run: ModelRun, k: int = FOLDS,
                 elif r == "population":
                     acc[r][i, test] = simulate_rmse(run.model, held, Xt)[0].mean(axis=1)
                 else:
-                    x = pooled_fit(run.model, train, settings,
+                    x = pooled_fit(run.model, train, s,
                                    seed=1000 * int(sd) + 10 * f + model_id(run.model))
                     acc[r][i, test] = simulate_rmse(run.model, held, x[None, :])[0][:, 0]
     return {r: v.mean(axis=0) for r, v in acc.items()}
