@@ -15,8 +15,8 @@ import shutil
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import oscillating_leader
 
+from conftest import oscillating_leader
 from idmts_env.calibration.data import load_pairs
 from idmts_env.calibration.pipeline import bounds_for, calibrate, params_matrix, split_index
 from idmts_env.calibration.posterior import (
@@ -246,6 +246,10 @@ def test_ensemble_diagnostics_against_known_chains():
     assert ensemble_diagnostics(shifted, W)[0][0, 0] > 1.01
     const, _ = ensemble_diagnostics(np.ones((10, 1, 4, 1)), 2)
     assert np.isnan(const[0, 0])
+    stuck = x.copy()
+    stuck[:, :, W:] = 0.3                  # the second ensemble never moved
+    r_stuck, e_stuck = ensemble_diagnostics(stuck, W)
+    assert e_stuck[0, 0] == pytest.approx(ess[0, 0] / 2, rel=0.2) and r_stuck[0, 0] > 1.01
 
 
 # -- files ------------------------------------------------------------------------------------

@@ -531,7 +531,8 @@ def ensemble_diagnostics(values: np.ndarray, walkers: int) -> tuple[np.ndarray, 
     one chain here (its draws in step order); R-hat is the rank-normalised split R-hat of
     Vehtari et al. (2021) across the ensembles (``rank_rhat``), and the ESS the sum over the
     ensembles of steps x walkers / tau, tau from ``emcee.autocorr.integrated_time`` (the
-    walker-averaged autocorrelation function with Sokal's window, c = 5).
+    walker-averaged autocorrelation function with Sokal's window, c = 5) over the walkers that
+    moved (a walker that kept one value, e.g. a gamma in one category, adds nothing).
 
     Parameters
     ----------
@@ -557,8 +558,13 @@ def ensemble_diagnostics(values: np.ndarray, walkers: int) -> tuple[np.ndarray, 
                 continue
             per = [x[:, e * walkers:(e + 1) * walkers] for e in range(E)]
             rhat[p, j] = rank_rhat(np.stack([c.reshape(-1) for c in per]))
-            taus = [float(integrated_time(c[:, :, None], quiet=True)[0]) for c in per]
-            ess[p, j] = sum(S * walkers / max(t, 1.0) for t in taus)
+            total = 0.0
+            for c in per:   # walkers that never moved (a gamma kept in one category) add 0
+                moving = c[:, np.ptp(c, axis=0) > 0]
+                if moving.shape[1]:
+                    tau = float(integrated_time(moving[:, :, None], quiet=True)[0])
+                    total += S * moving.shape[1] / max(tau, 1.0)
+            ess[p, j] = total
     return rhat, ess
 
 
