@@ -2,7 +2,7 @@
 committed paper-scale calibration (115 ``paper_filter`` pairs).
 
 Three models: IDM+ (5 parameters), IDMTS (7: gamma categorical in {1, ..., 4}, Table 2) from
-``ngsim_i80/params.csv``, and the nested IDMTS with gamma fixed at 3 as the paper suggests
+``ngsim_i80/params.csv``, and IDMTS with gamma fixed at 3 as the paper suggests
 (6) from ``ngsim_i80/gamma3/params.csv``
 (``idmts calibrate ... --models idmts --gamma fixed --gamma-max 3``). Everything is computed
 by ``idmts_env.calibration.comparison``: by-driver 5-fold cross-validation of the calibrated
