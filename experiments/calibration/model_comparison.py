@@ -10,8 +10,8 @@ populations (median set of the training drivers on each held-out driver's whole 
 assignment repeated over 5 seeds), the per-pair time split (``rmse_val``) and the
 calibration error, each with driver-bootstrap 95 % intervals of the paired difference
 against IDM+; AIC/AICc/BIC with the effective sample size n / tau_int; normalised gap RMSE,
-Theil's U and speed RMSE, and whether the ranking survives each. Beside them, as a baseline that uses
-no NGSIM data, the paper's Table 5 mean parameters on every pair, and as an upper bound each
+Theil's U and speed RMSE, and whether the ranking survives each. Beside them, as a baseline
+that uses no NGSIM data, the paper's Table 5 mean parameters on every pair, and as an upper bound each
 pair's own calibrated set over its whole pair.
 
 Writes ``model_comparison.csv`` and the generated part of ``model_comparison.md`` between its
