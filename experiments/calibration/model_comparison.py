@@ -6,13 +6,13 @@ Three models: IDM+ (5 parameters), IDMTS (7: gamma categorical in {1, ..., 4}, T
 (6) from ``ngsim_i80/gamma3/params.csv``
 (``idmts calibrate ... --models idmts --gamma fixed --gamma-max 3``). Everything is computed
 by ``idmts_env.calibration.comparison``: by-driver 5-fold cross-validation of the calibrated
-populations (median set of the training drivers on each held-out driver's whole pair, fold
-assignment repeated over 5 seeds), the per-pair time split (``rmse_val``) and the
-calibration error, each with driver-bootstrap 95 % intervals of the paired difference
-against IDM+; AIC/AICc/BIC with the effective sample size n / tau_int; normalised gap RMSE,
-Theil's U and speed RMSE, and whether the ranking survives each. Beside them, as a baseline
-that uses no NGSIM data, the paper's Table 5 mean parameters on every pair, and as an upper bound each
-pair's own calibrated set over its whole pair.
+populations (the median set and three more population rules of the training drivers on each
+held-out driver's whole pair, fold assignment repeated over 5 seeds), the per-pair time split
+(``rmse_val``) and the calibration error, each with driver-bootstrap 95 % intervals of the
+paired difference against IDM+; AIC/AICc/BIC with the effective sample size n / tau_int;
+normalised gap RMSE, Theil's U and speed RMSE, and whether the ranking survives each. Beside
+them, as a baseline that uses no NGSIM data, the paper's Table 5 mean parameters on every
+pair, and as an upper bound each pair's own calibrated set over its whole pair.
 
 Writes ``model_comparison.csv`` and the generated part of ``model_comparison.md`` between its
 ``<!-- table -->`` markers, keeping the discussion around it. Run from the repository root:
