@@ -15,8 +15,8 @@ import shutil
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import oscillating_leader
 
+from conftest import oscillating_leader
 from idmts_env.calibration.data import load_pairs
 from idmts_env.calibration.pipeline import CalibrationSettings, calibrate, params_matrix
 from idmts_env.calibration.settings import auto_islands
@@ -227,3 +227,41 @@ def test_smooth_residuals_get_the_effective_sample_size_of_their_correlation_tim
     assert np.median(n * (1 - r1) / (1 + r1)) < 1.0          # what AR(1) would have said
     assert np.median(ne) == pytest.approx(n / tau_true, rel=0.35)
     assert np.all(ne >= 1.0) and np.all(ne <= n)
+
+
+def test_block_resample_keeps_blocks_of_consecutive_values():
+    from idmts_env.calibration.uncertainty import block_resample
+
+    e = np.arange(50.0)
+    out = block_resample(e, 7, 30, np.random.default_rng(0))
+    assert out.shape == (30, 50)
+    steps = np.diff(out, axis=1)
+    # inside a block each value is the next one (mod 50); a new block may start anywhere
+    inside = np.ones_like(steps, bool)
+    inside[:, 6::7] = False
+    assert np.all((steps[inside] == 1) | (steps[inside] == -49))
+    assert block_resample(e, 1000, 2, np.random.default_rng(1)).shape == (2, 50)
+
+
+def test_bootstrap_intervals_cover_and_do_not_depend_on_the_chunk(switching):
+    """Moving-block residual bootstrap on the switching driver's pairs: the layout of the
+    profile intervals, intervals around the estimate, coverage of the identified ones at
+    least 60 % (a loose bound of 90 %, as for the profiles), and a pair's intervals the same
+    alone as in its batch (per-pair random streams)."""
+    from idmts_env.calibration.uncertainty import bootstrap_intervals
+
+    batch, _ = switching
+    df, _ = calibrate(batch, "idmts", SETTINGS)
+    X = params_matrix(df, "idmts")
+    iv = bootstrap_intervals(batch, "idmts", X, SETTINGS, replicates=24)
+    assert list(iv.columns) == list(INTERVAL_COLUMNS) and len(iv) == 6 * 7
+    c = iv[iv.param != "gamma"]
+    assert ((c.lo <= c.hi) & c.lo.notna()).all()
+    got = iv[iv.identified & (iv.param != "v0")]
+    assert len(got) >= 12
+    want = np.array([float(getattr(TRUTH, f)) for f in got.param])
+    inside = (got.lo.to_numpy() - 1e-9 <= want) & (want <= got.hi.to_numpy() + 1e-9)
+    assert inside.mean() >= 0.6, got.assign(truth=want, inside=inside)
+    alone = bootstrap_intervals(batch.subset([3]), "idmts", X[[3]], SETTINGS, replicates=24)
+    pd.testing.assert_frame_equal(alone.reset_index(drop=True),
+                                  iv[iv.pair_id == batch.keys()[3]].reset_index(drop=True))

@@ -7,9 +7,9 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=experiments/calibration/recovery
 common=(--data data/ngsim_i80_pairs.csv.gz --filter paper --limit 30 --seeds 0-2)
-run() {  # name model sd r1 [process tau]
+run() {  # name model sd r1 [process tau [more flags]]
   .venv/bin/idmts recovery "${common[@]}" --models "$2" --noise-sd "$3" --noise-r1 "$4" \
-    --noise-process "${5:-ar1}" --noise-tau "${6:-1.5}" --out "$out/$1"
+    --noise-process "${5:-ar1}" --noise-tau "${6:-1.5}" "${@:7}" --out "$out/$1"
   for f in "$out/$1"/recovery_*.png; do
     mv "$f" "experiments/calibration/figures/recovery_$1.png"
   done
@@ -20,3 +20,4 @@ run idmts_white idmts 0.3 0.0       # upper bound: independent errors (n_eff = n
 run idmts_ar099 idmts 1.0 0.99      # close to the NGSIM residuals (RMSE ~1.3 m, r1 0.998)
 run idmts_smooth idmts 1.0 0 smooth 1.5    # like real residuals: smooth, n_eff about 8
 run idmplus_smooth idm+ 1.0 0 smooth 1.5
+run idmts_smooth_boot idmts 1.0 0 smooth 1.5 --intervals bootstrap --bootstrap-replicates 40

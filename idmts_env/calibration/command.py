@@ -23,9 +23,9 @@ from .polish import POLISH_METHODS
 from .settings import GAMMA_MODES, CalibrationSettings, auto_islands, default_options
 from .woa import METHODS
 
-UNCERTAINTY_METHODS: tuple[str, ...] = ("none", "profile", "mcmc")
-"""Values of ``--uncertainty``: profile intervals (``idmts_env.calibration.uncertainty``) or
-posterior draws (``idmts_env.calibration.posterior``)."""
+UNCERTAINTY_METHODS: tuple[str, ...] = ("none", "profile", "bootstrap", "mcmc")
+"""Values of ``--uncertainty``: profile or moving-block bootstrap intervals
+(``idmts_env.calibration.uncertainty``) or posterior draws (``idmts_env.calibration.posterior``)."""
 
 POPULATION_SOURCES: tuple[str, ...] = ("point", "posterior")
 """Values of ``--population-from``: the calibrated parameter sets or posterior draws."""
@@ -133,9 +133,14 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--uncertainty", default=d["uncertainty"],
                         choices=UNCERTAINTY_METHODS,
                         help="profile: also 90 %% profile-likelihood intervals of every "
-                             "parameter (intervals.csv; effective sample size n / tau_int); mcmc: "
+                             "parameter (intervals.csv; effective sample size n / tau_int); "
+                             "bootstrap: 90 %% moving-block residual-bootstrap intervals "
+                             "(intervals.csv); mcmc: "
                              "posterior draws (posterior_<model>.npz, mcmc_diagnostics.csv) "
                              "(default %(default)s)")
+    parser.add_argument("--bootstrap-replicates", type=int, default=d["bootstrap_replicates"],
+                        help="bootstrap: re-calibrated moving-block replicates per pair "
+                             "(%(default)s)")
     parser.add_argument("--mcmc-walkers", type=int, default=d["mcmc_walkers"],
                         help="mcmc: ensemble walkers per pair, even and >= 2 x the "
                              "parameters (%(default)s)")
@@ -283,6 +288,8 @@ def _check_args(args: argparse.Namespace) -> None:
 
 def _settings(args: argparse.Namespace) -> CalibrationSettings:
     """The run's settings from the flags (``cal_fraction`` from the calibration config)."""
+    if args.bootstrap_replicates < 2:
+        raise ValueError("--bootstrap-replicates must be >= 2")
     if args.profile_points < 3 or args.profile_maxfev < 1 or args.profile_finish < 0:
         raise ValueError("--profile-points must be >= 3, --profile-maxfev >= 1 and "
                          "--profile-finish >= 0")
@@ -306,7 +313,8 @@ def _settings(args: argparse.Namespace) -> CalibrationSettings:
         polish_finish=args.polish_finish if pattern else 0, uncertainty=args.uncertainty,
         profile_points=args.profile_points, profile_maxfev=args.profile_maxfev,
         profile_finish=args.profile_finish, mcmc_walkers=args.mcmc_walkers,
-        mcmc_steps=args.mcmc_steps, mcmc_burn=args.mcmc_burn, mcmc_thin=args.mcmc_thin)
+        mcmc_steps=args.mcmc_steps, mcmc_burn=args.mcmc_burn, mcmc_thin=args.mcmc_thin,
+        bootstrap_replicates=args.bootstrap_replicates)
 
 
 def _load(args: argparse.Namespace) -> tuple[PairBatch, Path, str]:
@@ -554,19 +562,25 @@ def _run(args: argparse.Namespace) -> int:
     write_atomic(out / "params.csv", params.to_csv(index=False, float_format="%.6g"))
     text = summary_text(batch, params, models, settings, path, used, wall)
     written = [out / "params.csv", out / "summary.md"]
-    if settings.uncertainty == "profile":
+    with_intervals = settings.uncertainty in ("profile", "bootstrap")
+    if with_intervals:
         from .uncertainty import identifiability_markdown
 
         iv = _collect_intervals(intervals, batch, models, wanted)
         write_atomic(out / "intervals.csv", iv.to_csv(index=False, float_format="%.6g"))
         written.append(out / "intervals.csv")
-        text = text.replace("\n## Notes", "\n## Profile-likelihood intervals (90 %)\n\n"
-                            "Share of pairs where each parameter is identified (the profile "
-                            "deviance, with the effective sample size n / tau_int of the "
-                            "pair's residuals, rises above 2.706 on both sides of the estimate "
-                            "within the bounds), at a bound, and the median interval width; "
-                            "per pair in intervals.csv (low_n_eff: pairs with n_eff < 10, "
-                            "whose intervals rest on very few independent errors)."
+        how = ("the profile deviance, with the effective sample size n / tau_int of the pair's "
+               "residuals, rises above 2.706 on both sides of the estimate within the bounds"
+               if settings.uncertainty == "profile" else
+               f"the 5-95 % range of {settings.bootstrap_replicates} moving-block "
+               "residual-bootstrap re-calibrations stays off both bounds")
+        title = ("Profile-likelihood intervals (90 %)" if settings.uncertainty == "profile"
+                 else "Moving-block bootstrap intervals (90 %)")
+        text = text.replace("\n## Notes", f"\n## {title}\n\n"
+                            f"Share of pairs where each parameter is identified ({how}), at a "
+                            "bound, and the median interval width; per pair in intervals.csv "
+                            "(low_n_eff: pairs with n_eff < 10, whose intervals rest on very "
+                            "few independent errors)."
                             "\n\n" + identifiability_markdown(iv, settings.gamma_max)
                             + "\n\n## Notes", 1)
     if settings.uncertainty == "mcmc":
@@ -592,7 +606,7 @@ def _run(args: argparse.Namespace) -> int:
         write_posterior_populations(out, posteriors, batch, models, settings, path, used)
     else:
         write_populations(out, params, models, settings, path, used,
-                          iv if settings.uncertainty == "profile" else None)
+                          iv if with_intervals else None)
     print(text.split("\n## Notes")[0])
     print(f"wrote {', '.join(str(w) for w in written)} and "
           + ", ".join(str(out / f"population_{m}.yaml") for m in models if model_id(m) != IDM))
@@ -741,7 +755,7 @@ def summary_text(batch: PairBatch, params: pd.DataFrame, models: list[str],
               "population bootstrapping whole rows (the dependence between a driver's "
               "parameters kept), loadable with idmts_env.population.DriverPopulation"
               + ("; its notes give each parameter's identified share."
-                 if settings.uncertainty == "profile" else
+                 if settings.uncertainty in ("profile", "bootstrap") else
                  "; identification not checked (--uncertainty profile adds it to the notes)."),
               f"* Bounds: Table 2 (v0 36-120 km/h), gamma up to {settings.gamma_max:g}.", ""]
     return "\n".join(lines)

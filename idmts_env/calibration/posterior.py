@@ -928,8 +928,9 @@ def calibrate_chunk_uncertainty(batch: PairBatch, model: str, settings: dict[str
     """Calibrate one chunk and add what ``uncertainty`` asks for.
 
     The worker entry point of ``idmts calibrate`` (local processes and Dask): ``"profile"``
-    adds profile intervals (``uncertainty.intervals_for_rows``), ``"mcmc"`` posterior
-    draws (``sample_posterior``, started at the calibrated parameters).
+    adds profile intervals (``uncertainty.intervals_for_rows``), ``"bootstrap"`` moving-block
+    bootstrap intervals (``uncertainty.bootstrap_intervals``), ``"mcmc"`` posterior draws
+    (``sample_posterior``, started at the calibrated parameters).
 
     Parameters
     ----------
@@ -945,17 +946,19 @@ def calibrate_chunk_uncertainty(batch: PairBatch, model: str, settings: dict[str
     rows : pandas.DataFrame
         One row per pair (``RESULT_COLUMNS``).
     intervals : pandas.DataFrame or None
-        Profile intervals (``INTERVAL_COLUMNS``) with ``"profile"``.
+        Intervals (``INTERVAL_COLUMNS``) with ``"profile"`` or ``"bootstrap"``.
     posterior : Posterior or None
         Posterior draws with ``"mcmc"``.
     """
     from .pipeline import calibrate_chunk
-    from .uncertainty import intervals_for_rows
+    from .uncertainty import bootstrap_intervals, intervals_for_rows
 
     s = CalibrationSettings(**settings)
     rows = calibrate_chunk(batch, model, settings)
     if s.uncertainty == "profile":
         return rows, intervals_for_rows(batch, rows, model, s), None
+    if s.uncertainty == "bootstrap":
+        return rows, bootstrap_intervals(batch, model, params_matrix(rows, model), s), None
     if s.uncertainty == "mcmc":
         return rows, None, sample_posterior(batch, model, params_matrix(rows, model), s)
     return rows, None, None

@@ -48,7 +48,7 @@ from ..sim import follow_leader
 from .data import PairBatch
 from .pipeline import bounds_for, calibrate, model_fields, params_matrix, split_index
 from .settings import CalibrationSettings
-from .uncertainty import profile_intervals
+from .uncertainty import bootstrap_intervals, profile_intervals
 
 RECOVERY_COLUMNS: tuple[str, ...] = (
     "seed", "pair_id", "model", "param", "truth", "estimate", "lo", "hi", "categories",
@@ -389,7 +389,8 @@ def median_interval(x: np.ndarray, level: float = 0.95) -> tuple[float, float, f
 
 def recovery_study(leaders: PairBatch, model: str, sd: float, r1: float,
                    settings: CalibrationSettings | None = None, seed: int = 0,
-                   process: str = "ar1", tau: float = 1.5, **profile: Any) -> pd.DataFrame:
+                   process: str = "ar1", tau: float = 1.5, intervals: str = "profile",
+                   **profile: Any) -> pd.DataFrame:
     """Draw, simulate, add noise, calibrate and profile: one replicate over all leaders.
 
     Parameters
@@ -410,6 +411,8 @@ def recovery_study(leaders: PairBatch, model: str, sd: float, r1: float,
         Gap error process (``gap_noise``).
     tau : float
         Time constant of the smooth process (s).
+    intervals : {"profile", "bootstrap"}
+        ``profile_intervals`` or ``bootstrap_intervals`` (``settings.bootstrap_replicates``).
     **profile : Any
         Passed to ``profile_intervals`` (``points``, ``maxfev``, ``finish``, ...).
 
@@ -425,7 +428,12 @@ def recovery_study(leaders: PairBatch, model: str, sd: float, r1: float,
     batch, X, info = synthetic_pairs(leaders, model, sd, r1, rng, s, process=process, tau=tau)
     rows, _ = calibrate(batch, model, s)
     Xh = params_matrix(rows, model)
-    iv = profile_intervals(batch, model, Xh, s, **profile)
+    if intervals == "bootstrap":
+        iv = bootstrap_intervals(batch, model, Xh, s)
+    elif intervals == "profile":
+        iv = profile_intervals(batch, model, Xh, s, **profile)
+    else:
+        raise ValueError(f"intervals must be 'profile' or 'bootstrap', got {intervals!r}")
     fields = model_fields(model)
     bd = bounds_for(model, s.gamma_max)
     P, D = X.shape

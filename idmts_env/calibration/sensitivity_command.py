@@ -100,6 +100,11 @@ def configure_recovery(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--pop", type=int, default=d.pop, help="WOA population (%(default)s)")
     parser.add_argument("--iters", type=int, default=d.iters,
                         help="WOA iterations (%(default)s)")
+    parser.add_argument("--intervals", default="profile", choices=("profile", "bootstrap"),
+                        help="profile-likelihood or moving-block bootstrap intervals "
+                             "(default %(default)s)")
+    parser.add_argument("--bootstrap-replicates", type=int, default=d.bootstrap_replicates,
+                        help="bootstrap replicates per pair (%(default)s)")
     parser.add_argument("--profile-points", type=int, default=d.profile_points,
                         help="profile grid points per parameter (%(default)s)")
     parser.add_argument("--profile-maxfev", type=int, default=d.profile_maxfev,
@@ -344,7 +349,10 @@ def _recovery(args: argparse.Namespace) -> int:
                             gamma=args.gamma, gamma_max=args.gamma_max,
                             profile_points=args.profile_points,
                             profile_maxfev=args.profile_maxfev,
-                            profile_finish=args.profile_finish)
+                            profile_finish=args.profile_finish,
+                            bootstrap_replicates=args.bootstrap_replicates)
+    if args.bootstrap_replicates < 2:
+        raise ValueError("--bootstrap-replicates must be >= 2")
     batch, path, used = _load(args)
     out = Path(args.out)
     frames: list[pd.DataFrame] = []
@@ -354,7 +362,7 @@ def _recovery(args: argparse.Namespace) -> int:
             t1 = time.perf_counter()
             frames.append(recovery_study(batch, m, args.noise_sd, args.noise_r1, s,
                                          seed=sd, process=args.noise_process,
-                                         tau=args.noise_tau))
+                                         tau=args.noise_tau, intervals=args.intervals))
             write_atomic(out / "recovery.csv", pd.concat(frames).to_csv(index=False))
             print(f"{m} seed {sd}: {len(batch)} pairs in "
                   f"{time.perf_counter() - t1:.1f} s", file=sys.stderr)
@@ -372,7 +380,11 @@ def _recovery(args: argparse.Namespace) -> int:
             f"{len(batch)} leaders ({used}) x {len(seeds)} seed(s); truths uniform over the "
             f"Table 2 bounds (gamma {args.gamma} up to {args.gamma_max:g}); {noise}; "
             f"calibration pop {args.pop} x "
-            f"{args.iters}, 90 % profile intervals ({args.profile_points} points); wall time "
+            f"{args.iters}, "
+            + (f"90 % profile intervals ({args.profile_points} points)"
+               if args.intervals == "profile" else
+               f"90 % moving-block bootstrap intervals ({args.bootstrap_replicates} replicates)")
+            + "; wall time "
             f"{wall:.1f} s.\n"
             f"True trajectories that switch between CFR and BAR: "
             f"{100 * sw['switches'].mean():.0f} %; mean parameter draws per pair (collisions "

@@ -61,7 +61,8 @@ class CalibrationSettings:
         Pattern polish: evaluations of the final lockstep BFGS (dimensionless; 0: none).
     uncertainty : str
         One of ``idmts_env.calibration.command.UNCERTAINTY_METHODS``: ``"none"``,
-        ``"profile"`` (90 % profile-likelihood intervals, ``intervals.csv``) or ``"mcmc"``
+        ``"profile"`` (90 % profile-likelihood intervals, ``intervals.csv``), ``"bootstrap"``
+        (90 % moving-block residual-bootstrap intervals, ``intervals.csv``) or ``"mcmc"``
         (posterior draws, ``idmts_env.calibration.posterior``).
     profile_points : int
         Profile grid points per continuous parameter, across its bounds (dimensionless).
@@ -80,6 +81,8 @@ class CalibrationSettings:
     mcmc_thin : int
         Every ``mcmc_thin``-th step after burn-in is stored in ``posterior_<model>.npz``; the
         diagnostics use every step (dimensionless).
+    bootstrap_replicates : int
+        ``uncertainty="bootstrap"``: re-calibrated replicates per pair (dimensionless, >= 2).
     """
 
     pop: int = 200
@@ -105,6 +108,7 @@ class CalibrationSettings:
     mcmc_steps: int = 5000
     mcmc_burn: int = 1000
     mcmc_thin: int = 20
+    bootstrap_replicates: int = 100
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a plain mapping (stored in ``run.json``, sent to workers).

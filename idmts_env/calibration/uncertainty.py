@@ -60,6 +60,7 @@ and ``n_eff`` the pair's lag-1 residual autocorrelation and effective sample siz
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -572,6 +573,134 @@ def intervals_for_rows(batch: PairBatch, rows: pd.DataFrame, model: str,
         The rows of ``intervals.csv`` (``INTERVAL_COLUMNS``).
     """
     return profile_intervals(batch, model, params_matrix(rows, model), settings)
+
+
+BOOT_KEY: int = 0x626F6F74
+"""Spawn key that separates the bootstrap's random streams from the calibration's."""
+
+
+def block_resample(e: np.ndarray, block: int, size: int, rng: np.random.Generator
+                   ) -> np.ndarray:
+    """``size`` circular moving-block resamples of a series (Politis & Romano 1992).
+
+    Parameters
+    ----------
+    e : numpy.ndarray
+        (n,) series (any unit).
+    block : int
+        Block length (samples, >= 1).
+    size : int
+        Resamples.
+
+    Returns
+    -------
+    numpy.ndarray
+        (size, n): each row blocks of ``block`` consecutive values (wrapping around the end)
+        from uniform random starts, concatenated and cut to n.
+    """
+    n = len(e)
+    block = int(min(max(block, 1), n))
+    k = -(-n // block)
+    starts = rng.integers(0, n, (size, k))
+    idx = (starts[:, :, None] + np.arange(block)[None, None, :]).reshape(size, -1)[:, :n] % n
+    return e[idx]
+
+
+def bootstrap_intervals(batch: PairBatch, model: str, X: np.ndarray,
+                        settings: CalibrationSettings | None = None, *,
+                        replicates: int | None = None) -> pd.DataFrame:
+    """90 % moving-block residual-bootstrap intervals of every calibrated parameter.
+
+    For each pair, the gap errors of the calibrated model on the calibration part are
+    resampled in circular moving blocks of length tau_int (the pair's integrated
+    autocorrelation time, so that a block keeps the errors' correlation; at least 2 samples),
+    added back to the simulated gap as pseudo-observations, and the model re-calibrated on
+    each of ``replicates`` such pairs by the calibration's pattern polish from the estimate
+    (``polish_maxfev``, ``polish_kicks`` restarts of ``kick_size``, ``polish_finish``; the
+    global WOA stage is not repeated). The interval is the 5-95 % range of the
+    re-calibrated values; ``identified`` when neither end is within ``AT_BOUND`` of the
+    bound's width of a bound (gamma: the categories in that range reach neither bound
+    category). Each pair draws from its own stream derived from (seed, pair id, model).
+
+    Parameters
+    ----------
+    batch : PairBatch
+        P pairs.
+    model : str
+        Model name.
+    X : numpy.ndarray
+        (P, dim) calibrated parameter sets (``model_fields`` order, SI).
+    settings : CalibrationSettings or None
+        Bounds, gamma mode, ``cal_fraction``, seed, the polish budget and
+        ``bootstrap_replicates``.
+    replicates : int or None
+        Bootstrap replicates per pair (None: ``settings.bootstrap_replicates``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per pair and parameter with the columns of ``INTERVAL_COLUMNS``.
+    """
+    from .pipeline import pair_seeds
+    from .problem import child_seeds
+
+    s = settings or CalibrationSettings()
+    B = int(replicates or s.bootstrap_replicates)
+    if B < 2:
+        raise ValueError(f"bootstrap replicates must be >= 2, got {B}")
+    fields = model_fields(model)
+    dim, P = len(fields), len(batch)
+    X = np.asarray(X, float).reshape(P, dim)
+    bd = bounds_for(model, s.gamma_max)
+    cat = model_id(model) == IDMTS and s.gamma == "categorical"
+    imask = np.array([f == "gamma" and cat for f in fields])
+    kcal = split_index(batch.n, s.cal_fraction)
+    res = residuals(model, batch, X, kcal)
+    r1, n_eff = effective_sample_size(res, kcal)
+    # per pair: one stream for the resampling, one per replicate for the polish's restarts
+    streams = [np.random.SeedSequence(q.entropy, spawn_key=q.spawn_key).spawn(B + 1)
+               for q in child_seeds(pair_seeds(s.seed, batch.pair_id, model), P, BOOT_KEY)]
+    rep = batch.subset(np.repeat(np.arange(P), B))
+    gap = rep.gap.copy()
+    for p in range(P):
+        k = int(kcal[p])
+        e = res[p, :k]
+        star = block_resample(e, max(2, round(k / n_eff[p])), B,
+                              np.random.default_rng(streams[p][0]))
+        sim = batch.gap[p, :k] + e                       # the simulated gap at the estimate
+        gap[p * B:(p + 1) * B, :k] = sim[None, :] - star
+    rep = dataclasses.replace(rep, gap=gap)
+    obj = GapObjective(model, rep, 0, np.repeat(kcal, B))
+    start = np.repeat(X, B, axis=0)
+    res0 = OptimizeResult(x=start, fun=np.full(P * B, np.inf), history=np.zeros((P * B, 0)),
+                          n_evals=np.zeros(P * B, np.int64), method="bootstrap")
+    fit = pattern_polish(obj, res0, bd, integer=imask, batch=P * B, n_starts=1,
+                         maxfev=s.polish_maxfev, kicks=s.polish_kicks, kick_size=s.kick_size,
+                         seed=[q for st in streams for q in st[1:]],
+                         finish_maxfev=s.polish_finish)
+    est = np.asarray(fit.x, float).reshape(P, B, dim)
+    rows = []
+    width = bd[:, 1] - bd[:, 0]
+    for p, key in enumerate(batch.keys()):
+        for j, f in enumerate(fields):
+            x = est[p, :, j]
+            lo, hi = np.quantile(x, [0.05, 0.95])
+            row = {"pair_id": key, "model": model, "param": f, "estimate": float(X[p, j]),
+                   "at_bound": bool(min(X[p, j] - bd[j, 0], bd[j, 1] - X[p, j])
+                                    <= AT_BOUND * width[j]),
+                   "categories": "", "r1": float(r1[p]), "n_eff": float(n_eff[p]),
+                   "low_n_eff": bool(n_eff[p] < LOW_N_EFF)}
+            if imask[j]:
+                ok = np.unique(np.rint(x[(x >= lo) & (x <= hi)]))
+                row.update(lo=float(ok.min()), hi=float(ok.max()),
+                           identified=bool(ok.min() > bd[j, 0] and ok.max() < bd[j, 1]),
+                           categories=";".join(str(int(c)) for c in ok))
+            else:
+                tol = AT_BOUND * width[j]
+                row.update(lo=float(lo), hi=float(hi),
+                           identified=bool(lo > bd[j, 0] + tol and hi < bd[j, 1] - tol))
+            rows.append(row)
+    return pd.DataFrame(rows, columns=list(INTERVAL_COLUMNS))
 
 
 def identifiability_markdown(intervals: pd.DataFrame,
