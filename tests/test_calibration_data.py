@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import write_ngsim_raw
 
+from conftest import write_ngsim_raw
 from idmts_env.calibration.data import (
     FT,
     SAMPLE_PATH,

@@ -10,8 +10,8 @@ identifiable here (the follower never gets near its desired speed) and is not ch
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import oscillating_leader
 
+from conftest import oscillating_leader
 from idmts_env.calibration.data import load_pairs
 from idmts_env.calibration.pipeline import (
     CalibrationSettings,

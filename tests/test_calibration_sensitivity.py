@@ -14,8 +14,8 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import oscillating_leader
 
+from conftest import oscillating_leader
 from idmts_env.calibration.data import load_pairs
 from idmts_env.calibration.pipeline import split_index
 from idmts_env.calibration.sensitivity import (

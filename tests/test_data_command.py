@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import FULL_DATA
 
+from conftest import FULL_DATA
 from idmts_env import cli
 from idmts_env.calibration.data import FT, load_pairs
 

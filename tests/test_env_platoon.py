@@ -6,10 +6,10 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import phone_call
 from gymnasium.utils.env_checker import check_env
 
 import idmts_env  # noqa: F401  (registers the ids)
+from conftest import phone_call
 from idmts_env.envs.platoon import OBS_NAMES, PlatoonEnv
 from idmts_env.models import DriverParams, acceleration, adaptation_level, equilibrium_speed
 from idmts_env.sim import simulate_ring

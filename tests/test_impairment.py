@@ -4,8 +4,8 @@ import math
 
 import numpy as np
 import pytest
-from conftest import phone_call, random_leader, reference_law
 
+from conftest import phone_call, random_leader, reference_law
 from idmts_env.impairment import (
     TASK_IMPAIRMENTS,
     GlanceModel,

@@ -5,10 +5,10 @@ import math
 import numba as nb
 import numpy as np
 import pytest
-from conftest import reference_law as _reference
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from conftest import reference_law as _reference
 from idmts_env.models import (
     BAR,
     FDR,

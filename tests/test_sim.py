@@ -4,10 +4,10 @@ import math
 
 import numpy as np
 import pytest
-from conftest import random_leader
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from conftest import random_leader
 from idmts_env.models import DriverParams, acceleration, equilibrium_gap
 from idmts_env.sim import (
     ballistic,
