@@ -126,3 +126,31 @@ def test_smooth_noise_has_the_closed_form_autocorrelation():
         gap_noise(np.random.default_rng(0), (1, 2), 0.3, 0.9, "pink")
     with pytest.raises(ValueError, match="tau"):
         smooth_noise(np.random.default_rng(0), (1, 2), 0.3, 0.0)
+
+
+def test_model_residuals_are_the_real_misfit_of_a_second_model():
+    """The ``residuals`` error process: observed minus simulated gap of IDM+ calibrated on each
+    real pair, recomputed here with follow_leader from the calibrated parameters; added to a
+    synthetic follower's gap by ``recovery_study``."""
+    from idmts_env.calibration.pipeline import CalibrationSettings, calibrate
+    from idmts_env.calibration.recovery import model_residuals, recovery_study
+
+    small = CalibrationSettings(pop=8, iters=2, islands=2, polish_maxfev=40, polish_starts=2,
+                                polish_kicks=0, polish_finish=0, profile_points=5,
+                                profile_maxfev=20, profile_finish=0)
+    pairs = load_pairs(None, limit=2)
+    e = model_residuals(pairs, small)
+    rows, _ = calibrate(pairs, "idm+", small)
+    for i in range(2):
+        n = int(pairs.n[i])
+        r = rows.iloc[i]
+        p = DriverParams(a=r["a"], b=r["b"], s0=r["s0"], v0=r["v0"], T=r["T"])
+        tr = follow_leader("idm+", p, pairs.t[i, :n], pairs.leader_x[i, :n],
+                           pairs.leader_v[i, :n], pairs.leader_length[i],
+                           pairs.follower_x[i, 0], pairs.follower_v[i, 0])
+        np.testing.assert_allclose(e[i, :n], pairs.gap[i, :n] - tr.gap, atol=1e-9)
+        assert np.all(np.isnan(e[i, n:]))
+        assert np.sqrt(np.mean(e[i, :n] ** 2)) == pytest.approx(
+            np.sqrt(np.mean((pairs.gap[i, :n] - tr.gap) ** 2)))
+    out = recovery_study(pairs, "idm+", 0.0, 0.0, small, seed=0, process="residuals", points=5)
+    assert len(out) == 2 * 5 and out.rmse_cal.gt(0.05).all()   # the real misfit is there

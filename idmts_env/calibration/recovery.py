@@ -154,9 +154,44 @@ def _simulate(model: str, leaders: PairBatch, X: np.ndarray):
                          leaders.follower_v[:, 0], n_steps=leaders.n)
 
 
-NOISE_PROCESSES: tuple[str, ...] = ("ar1", "smooth")
-"""Gap error processes of the recovery study: ``ar1`` (``ar1_noise``) and ``smooth``
-(``smooth_noise``, like a calibrated model's residuals)."""
+NOISE_PROCESSES: tuple[str, ...] = ("ar1", "smooth", "residuals")
+"""Gap error processes of the recovery study: ``ar1`` (``ar1_noise``), ``smooth``
+(``smooth_noise``, like a calibrated model's residuals) and ``residuals`` (``model_residuals``:
+the real misfit of IDM+ calibrated on each leader's own pair)."""
+
+RESIDUAL_MODEL: str = "idm+"
+"""The second driver model whose real residuals are the ``residuals`` error process."""
+
+
+def model_residuals(leaders: PairBatch, settings: CalibrationSettings | None = None,
+                    model: str = RESIDUAL_MODEL) -> np.ndarray:
+    """Real gap errors of a second driver model: observed minus simulated gap (m).
+
+    ``model`` is calibrated on every real pair (``calibrate``, ``settings``) and simulated over
+    the whole pair from the observed initial state; what it misses of the observed gap, model
+    error and measurement noise together, is the error process. Added to a synthetic truth's
+    gap behind the same leader, it gives errors exactly as smooth, persistent and
+    heteroscedastic as those of real data.
+
+    Parameters
+    ----------
+    leaders : PairBatch
+        The real pairs.
+    settings : CalibrationSettings or None
+        The calibration of the second model.
+    model : str
+        The second model.
+
+    Returns
+    -------
+    numpy.ndarray
+        (P, N) errors, NaN after each pair's samples.
+    """
+    rows, _ = calibrate(leaders, model, settings or CalibrationSettings())
+    tr = _simulate(model, leaders, params_matrix(rows, model))
+    N = leaders.gap.shape[1]
+    valid = np.arange(N)[None, :] < leaders.n[:, None]
+    return np.where(valid, leaders.gap - tr.gap[:, :N], np.nan)
 
 
 def smooth_noise(rng: np.random.Generator, shape: tuple[int, ...], sd: float, tau: float,
@@ -217,11 +252,14 @@ def smooth_noise(rng: np.random.Generator, shape: tuple[int, ...], sd: float, ta
 
 def gap_noise(rng: np.random.Generator, shape: tuple[int, ...], sd: float, r1: float,
               process: str = "ar1", tau: float = 1.5) -> np.ndarray:
-    """Gap errors of the recovery study: ``ar1_noise`` or ``smooth_noise`` (``process``)."""
+    """Gap errors of the recovery study: ``ar1_noise`` or ``smooth_noise`` (``process``);
+    ``residuals`` needs the real pairs and is drawn by ``synthetic_pairs`` (zeros here)."""
     if process == "ar1":
         return ar1_noise(rng, shape, sd, r1)
     if process == "smooth":
         return smooth_noise(rng, shape, sd, tau)
+    if process == "residuals":
+        return np.zeros(shape)
     raise ValueError(f"noise process {process!r}; expected one of {list(NOISE_PROCESSES)}")
 
 
@@ -286,7 +324,10 @@ def synthetic_pairs(leaders: PairBatch, model: str, sd: float, r1: float,
         bad = bad[sub.collided]
     N = leaders.gap.shape[1]
     valid = np.arange(N)[None, :] < leaders.n[:, None]
-    noise = gap_noise(rng, (P, N), sd, r1, process, tau)
+    if process == "residuals":     # the real misfit of a second model behind each leader
+        noise = np.nan_to_num(model_residuals(leaders, s))
+    else:
+        noise = gap_noise(rng, (P, N), sd, r1, process, tau)
     gap = np.where(valid, tr.gap[:, :N] + noise, np.nan)
     batch = dataclasses.replace(leaders, follower_x=np.where(valid, tr.x[:, :N], np.nan),
                                 follower_v=np.where(valid, tr.v[:, :N], np.nan), gap=gap)

@@ -92,9 +92,11 @@ def configure_recovery(parser: argparse.ArgumentParser) -> None:
                         help="gap noise standard deviation (m; default %(default)s)")
     parser.add_argument("--noise-r1", type=float, default=0.9,
                         help="gap noise lag-1 correlation in [0, 1) (default %(default)s)")
-    parser.add_argument("--noise-process", default="ar1", choices=("ar1", "smooth"),
-                        help="gap noise: ar1, or smooth (integrated OU speed error with "
-                             "feedback, like real residuals; default %(default)s)")
+    parser.add_argument("--noise-process", default="ar1", choices=("ar1", "smooth", "residuals"),
+                        help="gap noise: ar1; smooth (integrated OU speed error with "
+                             "feedback, like real residuals); residuals (the real misfit of "
+                             "IDM+ calibrated on each leader's pair; --noise-sd unused) "
+                             "(default %(default)s)")
     parser.add_argument("--noise-tau", type=float, default=1.5,
                         help="time constant of the smooth noise (s; default %(default)s)")
     parser.add_argument("--pop", type=int, default=d.pop, help="WOA population (%(default)s)")
@@ -372,10 +374,11 @@ def _recovery(args: argparse.Namespace) -> int:
     table = summary_markdown(summ)
     write_atomic(out / "summary.csv", summ.to_csv(index=False))
     sw = rows.drop_duplicates(["seed", "pair_id", "model"])
-    noise = (f"AR(1) gap noise sd {args.noise_sd:g} m, r1 {args.noise_r1:g}"
-             if args.noise_process == "ar1" else
-             f"smooth gap noise (OU speed error integrated with feedback) sd "
-             f"{args.noise_sd:g} m, tau {args.noise_tau:g} s")
+    noise = {"ar1": f"AR(1) gap noise sd {args.noise_sd:g} m, r1 {args.noise_r1:g}",
+             "smooth": f"smooth gap noise (OU speed error integrated with feedback) sd "
+                       f"{args.noise_sd:g} m, tau {args.noise_tau:g} s",
+             "residuals": "gap errors: the real residuals of IDM+ calibrated on each "
+                          "leader's pair"}[args.noise_process]
     head = (f"# Synthetic recovery behind real leaders: {path.name}\n\n"
             f"{len(batch)} leaders ({used}) x {len(seeds)} seed(s); truths uniform over the "
             f"Table 2 bounds (gamma {args.gamma} up to {args.gamma_max:g}); {noise}; "
