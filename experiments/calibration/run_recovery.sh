@@ -21,3 +21,4 @@ run idmts_ar099 idmts 1.0 0.99      # close to the NGSIM residuals (RMSE ~1.3 m,
 run idmts_smooth idmts 1.0 0 smooth 1.5    # like real residuals: smooth, n_eff about 8
 run idmplus_smooth idm+ 1.0 0 smooth 1.5
 run idmts_smooth_boot idmts 1.0 0 smooth 1.5 --intervals bootstrap --bootstrap-replicates 40
+run idmts_residuals idmts 0 0 residuals 1.5     # the real residuals of IDM+ on each leader's own pair
