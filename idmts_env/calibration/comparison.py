@@ -62,8 +62,9 @@ from numpy.typing import ArrayLike
 from ..models import DriverParams, model_id
 from ..sim import follow_leader
 from .data import PairBatch
-from .pipeline import model_fields, params_matrix, split_index
+from .pipeline import bounds_for, model_fields, params_matrix, simulate_rmse, split_index
 from .settings import CalibrationSettings
+from .woa import minimize
 
 FOLDS: int = 5
 """Folds of the by-driver cross-validation (dimensionless)."""
@@ -346,9 +347,6 @@ def pooled_fit(model: str, batch: PairBatch, settings: CalibrationSettings | Non
     numpy.ndarray
         (dim,) the set, ``model_fields`` order (SI).
     """
-    from .pipeline import bounds_for, simulate_rmse
-    from .woa import minimize
-
     s = settings or CalibrationSettings()
     fields = model_fields(model)
     bounds = bounds_for(model, s.gamma_max)
@@ -397,8 +395,6 @@ def cv_rules(batch: PairBatch, run: ModelRun, k: int = FOLDS,
         Per rule, (P,) held-out gap RMSE averaged over the seeds (m; ``pooled``: over the
         first ``POOLED_SEEDS`` of them).
     """
-    from .pipeline import simulate_rmse
-
     unknown = sorted(set(rules) - set(CV_RULES))
     if unknown:
         raise ValueError(f"unknown rule(s) {unknown}; expected some of {list(CV_RULES)}")

@@ -67,9 +67,6 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
 MAX_TRIES: int = 200
 """Largest number of parameter draws per pair in the search for one without a collision."""
 
-LEVEL: float = 0.90
-"""Nominal level of the profile intervals."""
-
 
 def ar1_noise(rng: np.random.Generator, shape: tuple[int, ...], sd: float, r1: float
               ) -> np.ndarray:

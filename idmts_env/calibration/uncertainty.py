@@ -69,9 +69,16 @@ import pandas as pd
 from ..models import IDMTS, model_id
 from ..sim import follow_leader
 from .data import PairBatch
-from .pipeline import GapObjective, bounds_for, model_fields, params_matrix, split_index
+from .pipeline import (
+    GapObjective,
+    bounds_for,
+    model_fields,
+    pair_seeds,
+    params_matrix,
+    split_index,
+)
 from .polish import pattern_polish
-from .problem import OptimizeResult
+from .problem import OptimizeResult, child_seeds
 from .settings import CalibrationSettings
 
 THRESHOLD: float = 2.705543454095404
@@ -641,9 +648,6 @@ def bootstrap_intervals(batch: PairBatch, model: str, X: np.ndarray,
     pandas.DataFrame
         One row per pair and parameter with the columns of ``INTERVAL_COLUMNS``.
     """
-    from .pipeline import pair_seeds
-    from .problem import child_seeds
-
     s = settings or CalibrationSettings()
     B = int(replicates or s.bootstrap_replicates)
     if B < 2:
