@@ -135,7 +135,6 @@ def test_tiny_noise_recovers_the_identified_parameters():
     leaders = load_pairs(None, limit=3)
     rows = recovery_study(leaders, "idm+", 0.01, 0.5, FAST, seed=1, points=9)
     assert list(rows.columns) == list(RECOVERY_COLUMNS) and len(rows) == 3 * 5
-    g = rows.set_index(["pair_id", "param"])
     for f in ("a", "s0", "T"):
         sub = rows[rows.param == f]
         assert sub.identified.all(), f
@@ -146,7 +145,14 @@ def test_tiny_noise_recovers_the_identified_parameters():
         err = rows[rows.param == f].rel_error
         assert (err < tol).all(), (f, err.to_numpy())
     # v0 is not checked: the congested followers never get near their desired speed
-    assert g.loc[(0, "T"), "lo"] <= g.loc[(0, "T"), "truth"] <= g.loc[(0, "T"), "hi"]
+    # the intervals of s0 and T hold their estimates and pass within 0.1 % of the range of
+    # the truths (a 90 % interval may miss a truth, but with 1 cm noise only by a hair)
+    for f in ("s0", "T"):
+        sub = rows[rows.param == f]
+        width = bounds_for("idm+")[model_fields("idm+").index(f)]
+        assert ((sub.lo <= sub.estimate) & (sub.estimate <= sub.hi)).all(), f
+        miss = np.maximum(sub.lo - sub.truth, sub.truth - sub.hi).clip(lower=0.0)
+        assert (miss < 0.001 * (width[1] - width[0])).all(), (f, miss.to_numpy())
     assert rows.r1.between(0.0, 1.0).all() and (rows.n_eff >= 1).all()
 
 

@@ -17,12 +17,20 @@ import pandas as pd
 import pytest
 
 from conftest import oscillating_leader
+from idmts_env.calibration import uncertainty as unc
 from idmts_env.calibration.data import load_pairs
-from idmts_env.calibration.pipeline import CalibrationSettings, calibrate, params_matrix
+from idmts_env.calibration.pipeline import (
+    CalibrationSettings,
+    GapObjective,
+    calibrate,
+    params_matrix,
+    split_index,
+)
 from idmts_env.calibration.settings import auto_islands
 from idmts_env.calibration.uncertainty import (
     INTERVAL_COLUMNS,
     THRESHOLD,
+    deviance,
     effective_sample_size,
     integrated_autocorrelation_time,
     profile_intervals,
@@ -68,8 +76,9 @@ def switching():
     """Six pairs of a switching driver (BAR acts), calibrated and profiled."""
     batch, regimes = synthetic(TRUTH, seeds=range(11, 17))
     assert all(np.mean(r == BAR) > 0.2 for r in regimes)
-    df, _ = calibrate(batch, "idmts", SETTINGS)
-    return batch, profile_intervals(batch, "idmts", params_matrix(df, "idmts"), SETTINGS)
+    df, res = calibrate(batch, "idmts", SETTINGS)
+    return batch, profile_intervals(batch, "idmts", params_matrix(df, "idmts"), SETTINGS,
+                                    modes=res.starts_x)
 
 
 def test_layout_and_effective_sample_size(switching):
@@ -98,6 +107,43 @@ def test_coverage_of_identified_intervals(switching):
     want = np.array([float(getattr(TRUTH, f)) for f in got.param])
     inside = (got.lo.to_numpy() - 1e-9 <= want) & (want <= got.hi.to_numpy() + 1e-9)
     assert inside.mean() >= 0.6, got.assign(truth=want, inside=inside)
+
+
+def test_polish_reports_its_local_optima_and_intervals_span_the_accepted_ones(monkeypatch):
+    # the optima the calibration's polish reached are real evaluations of the objective,
+    # the best of them the result
+    batch, _ = synthetic(TRUTH, seeds=range(11, 14))
+    df, res = calibrate(batch, "idmts", SETTINGS)
+    X = params_matrix(df, "idmts")
+    kcal = split_index(batch.n, SETTINGS.cal_fraction)
+    obj = GapObjective("idmts", batch, 0, kcal)
+    M, Fm = np.asarray(res.starts_x), np.asarray(res.starts_fun)
+    assert M.shape[:2] == Fm.shape and M.shape[1] >= SETTINGS.polish_starts
+    ok = np.isfinite(Fm)
+    np.testing.assert_allclose(obj(M)[ok], Fm[ok], rtol=1e-9)
+    np.testing.assert_allclose(obj(X[:, None])[:, 0], np.where(ok, Fm, np.inf).min(axis=1),
+                               rtol=1e-9)
+    # every accepted fit bounds the profiles from above (their envelope): with a profile
+    # search that fails everywhere (its values made 10x worse), the intervals still span
+    # the estimate and every accepted local optimum of the calibration, in all coordinates
+    real = unc._polish
+    monkeypatch.setattr(unc, "_polish", lambda *a: (lambda X, F: (X, 10.0 * F))(*real(*a)))
+    iv = profile_intervals(batch, "idmts", X, SETTINGS, modes=M)
+    sse = obj.sse(M)[0]
+    sse_min = np.minimum(obj.sse(X[:, None])[0][:, 0], sse.min(axis=1))
+    n_eff = iv.groupby("pair_id", sort=False).n_eff.first().to_numpy()
+    acc = deviance(sse, sse_min[:, None], n_eff[:, None], 7) <= THRESHOLD
+    distinct = np.abs(M - X[:, None]).max(axis=2) > 1e-6
+    assert (acc & distinct).sum() >= 3                       # the test sees some
+    fields = list(iv.param[:7])
+    for p, key in enumerate(iv.pair_id.unique()):
+        g = iv[iv.pair_id == key].set_index("param")
+        for m in np.flatnonzero(acc[p]):
+            for j, f in enumerate(fields):
+                if f == "gamma":
+                    assert str(int(M[p, m, j])) in g.loc[f, "categories"].split(";")
+                else:
+                    assert g.loc[f, "lo"] - 1e-9 <= M[p, m, j] <= g.loc[f, "hi"] + 1e-9, f
 
 
 def test_switching_driver_identifies_delta(switching):

@@ -246,7 +246,9 @@ def pattern_polish(
     -------
     OptimizeResult
         The best point found, or the start if nothing was better; ``n_evals`` counts every
-        evaluated point and ``history`` gains the polished value.
+        evaluated point and ``history`` gains the polished value; ``starts_x`` and
+        ``starts_fun`` hold the local optimum reached from every start and restart (B, S', dim)
+        (other modes of the objective, which profiles start from).
     """
     B = 1 if batch is None else int(batch)
     lo, hi, imask = parse_bounds(bounds, B, integer)
@@ -329,9 +331,11 @@ def pattern_polish(
         Xf[..., free] = lo[:, None, free] + U[..., free] * span[:, None, free]
         return Xf, F
 
+    started = active.copy()
     Xf, F = search(X, active)
     if finish_maxfev > 0:
         Xf, F = _lockstep_bfgs(ev, Xf, F, lo, hi, imask, finish_maxfev)
+    optima_x, optima_f = [Xf], [np.where(started, F, np.inf)]   # padding: no optimum
     g = np.argmin(F, axis=1)
     rows = np.arange(B)
     bx, bf = Xf[rows, g], F[rows, g]
@@ -349,6 +353,8 @@ def pattern_polish(
             Xf, F = search(Xk, np.ones((B, J), bool))
             if finish_maxfev > 0:
                 Xf, F = _lockstep_bfgs(ev, Xf, F, lo, hi, imask, finish_maxfev)
+            optima_x.append(Xf)
+            optima_f.append(F)
             g = np.argmin(F, axis=1)
             better = F[rows, g] < bf
             bx[better], bf[better] = Xf[rows, g][better], F[rows, g][better]
@@ -359,7 +365,9 @@ def pattern_polish(
     hist = np.concatenate([hist, fs[:, None]], axis=1)
     n = np.atleast_1d(result.n_evals) + ev.n
     res = OptimizeResult(x=xs, fun=fs, history=hist, n_evals=n,
-                         method=f"{result.method}+polish")
+                         method=f"{result.method}+polish",
+                         starts_x=np.concatenate(optima_x, axis=1),
+                         starts_fun=np.concatenate(optima_f, axis=1))
     return res if batch is not None else res[0]
 
 def _lockstep_bfgs(ev: Evaluator, X: np.ndarray, F: np.ndarray, lo: np.ndarray,

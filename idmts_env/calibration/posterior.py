@@ -928,7 +928,8 @@ def calibrate_chunk_uncertainty(batch: PairBatch, model: str, settings: dict[str
     """Calibrate one chunk and add what ``uncertainty`` asks for.
 
     The worker entry point of ``idmts calibrate`` (local processes and Dask): ``"profile"``
-    adds profile intervals (``uncertainty.intervals_for_rows``), ``"bootstrap"`` moving-block
+    adds profile intervals (``uncertainty.profile_intervals``, started also from the
+    calibration's other local optima), ``"bootstrap"`` moving-block
     bootstrap intervals (``uncertainty.bootstrap_intervals``), ``"mcmc"`` posterior draws
     (``sample_posterior``, started at the calibrated parameters).
 
@@ -950,13 +951,14 @@ def calibrate_chunk_uncertainty(batch: PairBatch, model: str, settings: dict[str
     posterior : Posterior or None
         Posterior draws with ``"mcmc"``.
     """
-    from .pipeline import calibrate_chunk
-    from .uncertainty import bootstrap_intervals, intervals_for_rows
+    from .pipeline import calibrate
+    from .uncertainty import bootstrap_intervals, profile_intervals
 
     s = CalibrationSettings(**settings)
-    rows = calibrate_chunk(batch, model, settings)
+    rows, res = calibrate(batch, model, s)
     if s.uncertainty == "profile":
-        return rows, intervals_for_rows(batch, rows, model, s), None
+        return rows, profile_intervals(batch, model, params_matrix(rows, model), s,
+                                       modes=res.starts_x), None
     if s.uncertainty == "bootstrap":
         return rows, bootstrap_intervals(batch, model, params_matrix(rows, model), s), None
     if s.uncertainty == "mcmc":

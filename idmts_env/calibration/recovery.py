@@ -464,12 +464,12 @@ def recovery_study(leaders: PairBatch, model: str, sd: float, r1: float,
     rng = np.random.default_rng(np.random.SeedSequence(entropy=int(seed),
                                                        spawn_key=(model_id(model), 7)))
     batch, X, info = synthetic_pairs(leaders, model, sd, r1, rng, s, process=process, tau=tau)
-    rows, _ = calibrate(batch, model, s)
+    rows, res = calibrate(batch, model, s)
     Xh = params_matrix(rows, model)
     if intervals == "bootstrap":
         iv = bootstrap_intervals(batch, model, Xh, s)
     elif intervals == "profile":
-        iv = profile_intervals(batch, model, Xh, s, **profile)
+        iv = profile_intervals(batch, model, Xh, s, modes=res.starts_x, **profile)
     else:
         raise ValueError(f"intervals must be 'profile' or 'bootstrap', got {intervals!r}")
     fields = model_fields(model)

@@ -42,11 +42,18 @@ the package's bounded lockstep pattern search followed by its lockstep projected
 pairs, parameters and points of a chunk at once (one compiled ``batch_gap_sse`` call per
 iteration and size class of pairs). A categorical gamma ({1, ..., gamma_max}) is profiled over
 its categories, from three starts each (the estimate's delta, delta 0 and halfway). Profile
-points above the threshold are re-polished from the optimum of every other accepted gamma
-category, every point once more from its inner neighbour's solution (continuation), and
-``REFINE`` points are added in each grid cell where a profile leaves the accepted set. The
-ends are interpolated linearly in sqrt(D). Where a profile finds a fit better than the
-estimate by more than ``RECENTER`` in deviance, the pair is profiled again around that point.
+points above the threshold are re-polished from up to ``MODES`` other accepted optima of the
+pair (the optimum of every other gamma category and the calibration's other local optima,
+``modes``), every point once more from its inner neighbour's solution (continuation), and
+``REFINE`` points are added in each grid cell where a profile leaves the accepted set. Every
+fit evaluated on the way bounds all the profiles from above, so the interval of each
+parameter also spans the coordinates of every accepted fit (the profiles' envelope: a
+valley found by one parameter's profile widens the others'). On synthetic pairs with white
+noise, half of the intervals that missed a truth did so because the local searches from the
+estimate never reached the truth's valley; the other optima and the envelope halve those
+misses (see the uncertainty guide). The ends are interpolated linearly in sqrt(D). Where a
+profile finds a fit better than the estimate by more than ``RECENTER`` in deviance, the pair
+is profiled again around that point.
 
 Output columns (``INTERVAL_COLUMNS``): ``lo`` and ``hi`` are the ends of the hull of the
 accepted set (NaN where the profile never came near the best fit found; for gamma: the
@@ -74,7 +81,6 @@ from .pipeline import (
     bounds_for,
     model_fields,
     pair_seeds,
-    params_matrix,
     split_index,
 )
 from .polish import pattern_polish
@@ -105,6 +111,10 @@ profiles are computed again around the best point."""
 
 REFINE: int = 3
 """Extra profile points in each grid cell where a profile leaves the accepted set."""
+
+MODES: int = 3
+"""Other accepted optima of a pair (gamma categories, the calibration's local optima) from
+which its rejected profile points are searched again."""
 
 
 LOW_N_EFF: float = 10.0
@@ -322,7 +332,8 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
                       settings: CalibrationSettings | None = None, *,
                       points: int | None = None, maxfev: int | None = None,
                       finish: int | None = None, refine: int = REFINE,
-                      recenter: bool = True) -> pd.DataFrame:
+                      recenter: bool = True, modes: np.ndarray | None = None
+                      ) -> pd.DataFrame:
     """90 % profile-likelihood intervals of every calibrated parameter of every pair.
 
     Parameters
@@ -348,6 +359,10 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
         Where a profile finds a point better than the estimate by more than ``RECENTER`` in
         deviance, compute that pair's profiles again around the best point found (the
         ``estimate`` column keeps the calibrated value).
+    modes : numpy.ndarray or None
+        (P, S, dim) other local optima of each pair's calibration (``starts_x`` of its
+        ``OptimizeResult``): accepted ones bound the profiles and restart rejected profile
+        points, so that an interval spans every valley the calibration found.
 
     Returns
     -------
@@ -371,6 +386,7 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
     sse_hat = obj.sse(X[:, None, :])[0][:, 0]
     r1, n_eff = effective_sample_size(residuals(model, batch, X, kcal), kcal)
     cont = [j for j in range(dim) if not imask[j]]
+    span_max = float((bd[:, 1] - bd[:, 0]).max())
 
     # 1. every continuous parameter on an even grid across its bounds plus points close to
     # the estimate (NEAR, shares of the bound's width), warm-started at the optimum
@@ -392,6 +408,7 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
     st = X[pr].copy()
     st[np.arange(B), fx] = vv
     Xg, Fg = _polish(obj, lo, hi, imask, pr, fx, vv, st[:, None], maxfev, finish)
+    seen = [(pr, Xg.copy(), Fg.copy())]       # every profile solution: an evaluated fit
 
     # 2. a categorical gamma: its categories, all continuous parameters re-optimised from
     # three starts
@@ -409,31 +426,53 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
         st[:, 2, jd] = bd[jd].mean()
         Xl, Fl = _polish(obj, lo, hi, imask, gp, np.full(len(gp), jg), gv, st, maxfev,
                          finish)
+        seen.append((gp, Xl, Fl))
         for p in range(P):
             gam[p] = (levels, Fl[p * L:(p + 1) * L])
-    # 3. with a categorical gamma, the rejected points again from the optimum of every other
-    # accepted category (the profile is the lowest over the categories: a local search from
-    # the estimate's category can miss another's valley)
+    # 3. the rejected points again from each of the pair's other accepted optima: the
+    # optimum of every other accepted gamma category and the calibration's other local
+    # optima (``modes``). The profile is the lowest over the valleys, and a local search
+    # from the estimate can miss another valley's.
+    sm = sse_hat.copy()
+    np.minimum.at(sm, pr, Fg)
+    cand_x = [np.zeros((0, dim))] * P
+    cand_f = [np.zeros(0)] * P
     if cat:
-        sm = np.minimum(sse_hat, Fl.reshape(P, L).min(axis=1))
-        np.minimum.at(sm, pr, Fg)
-        Dg = deviance(Fg, sm[pr], n_eff[pr], dim)
-        Dl = deviance(Fl, sm[gp], n_eff[gp], dim)
+        np.minimum.at(sm, gp, Fl)
         own = gv == np.rint(X[gp, jg])
-        cand = (Dl <= THRESHOLD) & ~own                      # (P * L,) other accepted levels
-        c = np.flatnonzero(Dg > THRESHOLD)
-        lev = [np.flatnonzero(cand[pr[b] * L:(pr[b] + 1) * L]) for b in c]
-        S = max([len(x) for x in lev], default=0)
-        keep = np.array([len(x) > 0 for x in lev], bool)
-        if S and keep.any():
-            c = c[keep]
-            st = np.stack([Xl[pr[b] * L + np.resize(x, S)] for b, x in
-                           zip(c, [x for x, k in zip(lev, keep, strict=True) if k],
-                               strict=True)])
-            st[np.arange(len(c)), :, fx[c]] = vv[c][:, None]
-            Xo, Fo = _polish(obj, lo, hi, imask, pr[c], fx[c], vv[c], st, maxfev, finish)
-            better = Fo < Fg[c]
-            Xg[c[better]], Fg[c[better]] = Xo[better], Fo[better]
+        for p in range(P):
+            r = slice(p * L, (p + 1) * L)
+            cand_x[p], cand_f[p] = Xl[r][~own[r]], Fl[r][~own[r]]
+    if modes is not None:
+        M = np.clip(np.asarray(modes, float).reshape(P, -1, dim), lo[:, None], hi[:, None])
+        Fm = obj.sse(M)[0]
+        seen.append((np.repeat(np.arange(P), M.shape[1]), M.reshape(-1, dim), Fm.reshape(-1)))
+        np.minimum.at(sm, np.arange(P), Fm.min(axis=1))
+        for p in range(P):
+            far = np.abs(M[p] - X[p]).max(axis=1) > 1e-6 * span_max
+            cand_x[p] = np.concatenate([cand_x[p], M[p][far]])
+            cand_f[p] = np.concatenate([cand_f[p], Fm[p][far]])
+    alt = []
+    for p in range(P):
+        ok = np.flatnonzero(deviance(cand_f[p], sm[p], n_eff[p], dim) <= THRESHOLD)
+        ok = ok[np.argsort(cand_f[p][ok], kind="stable")]
+        chosen: list[np.ndarray] = []
+        for i in ok:                          # distinct optima, the best first
+            if len(chosen) < MODES and not any(
+                    np.allclose(cand_x[p][i], c, rtol=0, atol=1e-6 * span_max)
+                    for c in chosen):
+                chosen.append(cand_x[p][i])
+        alt.append(np.array(chosen).reshape(-1, dim))
+    c = np.flatnonzero(deviance(Fg, sm[pr], n_eff[pr], dim) > THRESHOLD)
+    c = c[[len(alt[pr[b]]) > 0 for b in c]]
+    S = max([len(alt[pr[b]]) for b in c], default=0)
+    if S:
+        st = np.stack([np.resize(alt[pr[b]], (S, dim)) for b in c])
+        st[np.arange(len(c)), :, fx[c]] = vv[c][:, None]
+        Xo, Fo = _polish(obj, lo, hi, imask, pr[c], fx[c], vv[c], st, maxfev, finish)
+        seen.append((pr[c], Xo, Fo))
+        better = Fo < Fg[c]
+        Xg[c[better]], Fg[c[better]] = Xo[better], Fo[better]
 
     # 4. continuation: each point again from its inner neighbour's solution (toward the
     # estimate), so that a local minimum at one point does not narrow the interval
@@ -447,6 +486,7 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
     st = Xg[nb[c]].copy()
     st[np.arange(len(c)), fx[c]] = vv[c]
     Xc, Fc = _polish(obj, lo, hi, imask, pr[c], fx[c], vv[c], st[:, None], maxfev, finish)
+    seen.append((pr[c], Xc, Fc))
     better = Fc < Fg[c]
     Xg[c[better]], Fg[c[better]] = Xc[better], Fc[better]
 
@@ -457,9 +497,8 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
             if ff < sse_min[p]:
                 sse_min[p], best_x[p] = ff, xx
 
-    record(pr, Xg, Fg)
-    if cat:
-        record(gp, Xl, Fl)
+    for rows_p, Xs, Fs in seen:
+        record(rows_p, Xs, Fs)
 
     def dev(p: int, F: np.ndarray) -> np.ndarray:
         return deviance(F, sse_min[p], n_eff[p], dim)
@@ -500,6 +539,16 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
         for i, (p, j, v) in enumerate(zip(rp, rf, rv, strict=True)):
             extra.setdefault((p, j), []).append((v, float(Fr[i])))
         record(np.array(rp), Xr, Fr)
+        seen.append((np.array(rp), Xr, Fr))
+
+    # 6. every fit evaluated on the way bounds every profile from above: the coordinates of
+    # an accepted fit are accepted values of all its parameters (the envelope of the
+    # profiles), so a valley that one parameter's profile found widens the others'
+    sp = np.concatenate([a for a, _, _ in seen])
+    sX = np.concatenate([b for _, b, _ in seen])
+    sF = np.concatenate([c for _, _, c in seen])
+    acc = deviance(sF, sse_min[sp], n_eff[sp], dim) <= THRESHOLD
+    sp, sX, sF = sp[acc], sX[acc], sF[acc]
 
     rows: list[dict[str, Any]] = []
     keys = batch.keys()
@@ -511,16 +560,18 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
             row = {"pair_id": keys[p], "model": model, "param": f, "estimate": est,
                    "at_bound": atb, "categories": "", "r1": float(r1[p]),
                    "n_eff": float(n_eff[p]), "low_n_eff": bool(n_eff[p] < LOW_N_EFF)}
+            mine = sp == p
             if imask[j]:
                 levels, F = gam[p]
-                ok = levels[dev(p, F) <= THRESHOLD]
+                ok = np.union1d(levels[dev(p, F) <= THRESHOLD], np.rint(sX[mine, j]))
                 if len(ok) == 0:
                     ok = np.array([est])
                 row.update(lo=float(ok.min()), hi=float(ok.max()),
                            identified=bool(ok.min() > levels[0] and ok.max() < levels[-1]),
                            categories=";".join(str(int(c)) for c in ok))
             else:
-                x, F = curve(p, j, extra.get((p, j), []))
+                x, F = curve(p, j, extra.get((p, j), [])
+                             + list(zip(sX[mine, j], sF[mine], strict=True)))
                 lo_, hi_, ident = _interval(x, dev(p, F), est)
                 row.update(lo=lo_, hi=hi_, identified=ident and not atb)
             rows.append(row)
@@ -529,7 +580,9 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
     if recenter and len(moved):
         again = profile_intervals(batch.subset(moved), model, best_x[moved], s, points=points,
                                   maxfev=maxfev, finish=finish, refine=refine,
-                                  recenter=False)
+                                  recenter=False, modes=None if modes is None else np.concatenate(
+                                      [np.asarray(modes, float).reshape(P, -1, dim)[moved],
+                                       X[moved][:, None]], axis=1))
         again["estimate"] = X[moved].reshape(-1)
         again["at_bound"] = out["at_bound"].to_numpy().reshape(P, dim)[moved].reshape(-1)
         again["identified"] &= ~again["at_bound"]
@@ -557,29 +610,6 @@ def _interval(x: np.ndarray, D: np.ndarray, est: float) -> tuple[float, float, b
     lo = float(x[0]) if i0 == 0 else cross(i0, i0 - 1)
     hi = float(x[-1]) if i1 == len(x) - 1 else cross(i1, i1 + 1)
     return min(lo, est), max(hi, est), bool(i0 > 0 and i1 < len(x) - 1)
-
-
-def intervals_for_rows(batch: PairBatch, rows: pd.DataFrame, model: str,
-                       settings: CalibrationSettings) -> pd.DataFrame:
-    """Profile intervals of calibrated ``params.csv`` rows (one per pair of ``batch``).
-
-    Parameters
-    ----------
-    batch : PairBatch
-        The pairs, in the order of ``rows``.
-    rows : pandas.DataFrame
-        Rows of one model (``RESULT_COLUMNS``).
-    model : str
-        Model name.
-    settings : CalibrationSettings
-        The calibration's settings.
-
-    Returns
-    -------
-    pandas.DataFrame
-        The rows of ``intervals.csv`` (``INTERVAL_COLUMNS``).
-    """
-    return profile_intervals(batch, model, params_matrix(rows, model), settings)
 
 
 BOOT_KEY: int = 0x626F6F74
