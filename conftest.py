@@ -45,9 +45,10 @@ def _teardown(namespace: dict) -> None:
     plt.close("all")
 
 
-CLONE_DIRS = ("data", "experiments", "configs")
-"""Folders of the clone that shell blocks, written to run from it, find in their scratch folder
-(as links, only while a shell block runs: Python blocks must find files without them)."""
+CLONE_DIRS = ("data", "experiments", "configs", "pyproject.toml")
+"""Folders (and the project file) of the clone that shell blocks, written to run from it,
+find in their scratch folder (as links, only while a shell block runs: Python blocks must find
+files without them)."""
 
 
 def _run_bash(example) -> str | None:

@@ -86,6 +86,7 @@ nav:
       - Reinforcement learning: guide/rl.md
       - Reproducing the paper: guide/analysis.md
   - Data: data.md
+  - Architecture: architecture.md
   - API reference:
       - Overview: reference/index.md
       - idmts_env.models: reference/models.md
@@ -100,6 +101,7 @@ nav:
       - idmts_env.calibration: reference/calibration.md
       - idmts_env.rl: reference/rl.md
       - idmts_env.analysis: reference/analysis.md
+      - idmts_env.stats: reference/stats.md
 
 validation:
   omitted_files: warn

@@ -39,7 +39,9 @@ from typing import Any
 
 import numpy as np
 
-from .sim.perception import GAP_CV, LAG, MAX_REACTION_DELAY, RATE_SD, RHO
+MAX_REACTION_DELAY = 5.0
+"""Largest reaction delay accepted (s); bounds the stimulus history a driver keeps
+(``idmts_env.sim.perception.history_length``)."""
 
 DEFAULT_REACTION_DELAY = 0.25
 """Added reaction time while a phone task lasts (s): Caird et al. (2008), all phone tasks."""
@@ -388,76 +390,6 @@ def impairment_from_config(value: Any, where: str = "impairment") -> TaskImpairm
     return TaskImpairments(by_task, other)
 
 
-class PerceptionPlan:
-    """The per-step impairment inputs of n drivers: delay, glancing, noise draws.
-
-    Keeps each driver's glance state and draws, step by step, what the compiled
-    ``idmts_env.sim.perception.perceive`` needs. One instance serves a batch of drivers that
-    advance together (a trajectory batch, a ring, one highway-env vehicle).
-
-    Parameters
-    ----------
-    n : int
-        Number of drivers.
-    rng : numpy.random.Generator
-        Source of the glance durations and noise draws.
-    """
-
-    def __init__(self, n: int, rng: np.random.Generator) -> None:
-        self.n = int(n)
-        self.rng = rng
-        self.off_road = np.zeros(self.n, bool)
-        self.left = np.zeros(self.n)
-
-    def step(self, impairments: Sequence[Impairment | None], dt: float | np.ndarray
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Inputs of one step of length ``dt``.
-
-        Parameters
-        ----------
-        impairments : sequence of Impairment or None
-            Each driver's impairment now (None: no task, or one that does not impair).
-        dt : float or numpy.ndarray
-            Step (s), > 0; one per driver or one for all.
-
-        Returns
-        -------
-        pin : numpy.ndarray
-            Shape (n, 4), columns ``LAG`` (delay in steps), ``RHO`` (one-step
-            autocorrelation of the errors), ``GAP_CV`` (dimensionless) and ``RATE_SD`` (1/s)
-            of ``idmts_env.sim.perception``.
-        glancing : numpy.ndarray of bool
-            Shape (n,): looking away now.
-        xi : numpy.ndarray
-            Standard normal draws of the two error processes, shape (n, 2).
-        """
-        n = self.n
-        dts = np.broadcast_to(np.asarray(dt, float), (n,))
-        pin = np.zeros((n, 4))
-        pin[:, RHO] = 1.0
-        xi = self.rng.standard_normal((n, 2))
-        for i, imp in enumerate(impairments):
-            if imp is None:
-                self.off_road[i] = False
-                self.left[i] = 0.0
-                continue
-            h = float(dts[i])
-            pin[i, LAG] = imp.reaction_delay / h if h > 0 else 0.0
-            if imp.noise is not None:
-                pin[i, RHO] = math.exp(-h / imp.noise.correlation_time)
-                pin[i, GAP_CV] = imp.noise.gap_cv
-                pin[i, RATE_SD] = imp.noise.rate_sd
-            if imp.glances is None:
-                self.off_road[i] = False
-                self.left[i] = 0.0
-                continue
-            if self.left[i] <= 0.0:  # a task starts with a glance away, then alternates
-                self.off_road[i] = not self.off_road[i]
-                self.left[i] += float(imp.glances.draw(bool(self.off_road[i]), self.rng))
-            self.left[i] -= h
-        return pin, self.off_road.copy(), xi
-
-
 __all__ = ["COGNITIVE", "DEFAULT_REACTION_DELAY", "MAX_REACTION_DELAY", "TASK_IMPAIRMENTS",
-           "VISUAL_MANUAL", "GlanceModel", "Impairment", "PerceptionNoise", "PerceptionPlan",
+           "VISUAL_MANUAL", "GlanceModel", "Impairment", "PerceptionNoise",
            "TaskImpairments", "impairment_from_config", "make_impairment"]

@@ -52,11 +52,11 @@ import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
-from .impairment import Impairment, PerceptionPlan
+from .impairment import Impairment
 from .models import S_MIN, DriverParams, law, model_id, model_name
 from .models.laws import desired_gap_scalar, task_saturation_scalar
 from .population import DriverPopulation, check_population, load_population
-from .sim.perception import new_state, perceive_one
+from .sim.perception import PerceptionPlan, new_state, perceive_one
 
 
 class DriverVehicle(IDMVehicle):

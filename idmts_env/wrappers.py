@@ -36,18 +36,12 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from .config import number, paired_drivers, resolve_population
 from .distraction import MODES, DistractionSchedule, NoDistraction, Task, make_schedule
-from .envs.common import (
-    SafetyMetrics,
-    TrafficDistraction,
-    number,
-    paired_drivers,
-    resolve_population,
-    ttc_to_front,
-)
 from .impairment import Impairment, TaskImpairments, impairment_from_config
 from .models import FIELDS, IDMTS, DriverParams, model_name
 from .population import DriverPopulation
+from .traffic import SafetyMetrics, TrafficDistraction, ttc_to_front
 from .vehicles import DriverVehicle, IDMTSVehicle, population_class
 
 WORKLOAD_OBS_NAMES: tuple[str, ...] = (
@@ -80,7 +74,7 @@ TRAFFIC_INFO_EXTRAS: dict[str, str] = {
     "impaired": "traffic drivers whose perception is impaired at the end of the step (count)",
     "glancing": "traffic drivers glancing away from the road at the end of the step (count)",
 }
-"""``info`` keys ``IDMTSTraffic`` adds beside ``idmts_env.envs.common.INFO_KEYS``."""
+"""``info`` keys ``IDMTSTraffic`` adds beside ``idmts_env.traffic.INFO_KEYS``."""
 
 WORKLOAD_INFO_KEYS: dict[str, str] = {
     "delivered": "tasks delivered this step (count, all controlled drivers)",
@@ -219,7 +213,7 @@ class IDMTSTraffic(gym.Wrapper, gym.utils.RecordConstructorArgs):
     at every simulation frame (module docstring); schedule index i is the i-th traffic vehicle
     in spawn order, and a vehicle spawned later takes the index of one that left the road.
 
-    ``info`` (after ``reset`` and ``step``) gets the keys of ``idmts_env.envs.common.INFO_KEYS``
+    ``info`` (after ``reset`` and ``step``) gets the keys of ``idmts_env.traffic.INFO_KEYS``
     (over the frames of the step and the vehicles of ``metrics``) and ``TRAFFIC_INFO_EXTRAS``.
     Observation and action spaces are the wrapped env's. All randomness comes from the wrapped
     env's ``np_random``, so a reset seed fixes the episode.

@@ -23,17 +23,16 @@ from idmts_env.calibration.recovery import (
     ar1_noise,
     covered,
     draw_parameters,
-    median_interval,
     recovery_study,
     summarize,
     summary_markdown,
     synthetic_pairs,
-    wilson_interval,
 )
 from idmts_env.calibration.settings import CalibrationSettings
 from idmts_env.cli import main
 from idmts_env.models import DriverParams
 from idmts_env.sim import follow_leader
+from idmts_env.stats import median_interval, wilson_interval
 
 FAST = CalibrationSettings(pop=60, iters=30, islands=4, polish_maxfev=400, polish_finish=600,
                            profile_points=9, profile_maxfev=100, profile_finish=200)

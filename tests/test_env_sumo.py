@@ -16,7 +16,6 @@ pytest.importorskip("sumo")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import idmts_env  # noqa: E402, F401  (registers the ids)
-from idmts_env.envs.common import INFO_KEYS  # noqa: E402
 from idmts_env.envs.sumo_env import (  # noqa: E402
     EGO,
     OBS_NAMES,
@@ -25,6 +24,7 @@ from idmts_env.envs.sumo_env import (  # noqa: E402
     SumoWorkloadEnv,
 )
 from idmts_env.sim import follow_leader  # noqa: E402
+from idmts_env.traffic import INFO_KEYS  # noqa: E402
 
 
 def _rollout(env, actions, seed):
@@ -293,8 +293,8 @@ def test_workload_demand_reaches_the_ego_law():
 
 
 def test_workload_baselines_and_keys():
-    from idmts_env.envs.common import SaturationGate
     from idmts_env.envs.sumo_env import WORKLOAD_OBS_NAMES
+    from idmts_env.traffic import SaturationGate
 
     assert set(SumoWorkloadEnv.baselines()) == {"never deliver", "always deliver",
                                                 "saturation threshold"}

@@ -11,13 +11,12 @@ from idmts_env.impairment import (
     GlanceModel,
     Impairment,
     PerceptionNoise,
-    PerceptionPlan,
     impairment_from_config,
     make_impairment,
 )
 from idmts_env.models import DriverParams, acceleration
 from idmts_env.sim import follow_leader
-from idmts_env.sim.perception import new_state, perceive_one
+from idmts_env.sim.perception import PerceptionPlan, new_state, perceive_one
 
 P = DriverParams(a=1.5, b=2.0, s0=2.0, v0=30.0, T=1.2, delta=0.6, gamma=2.5)
 DT = 0.1

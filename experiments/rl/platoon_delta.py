@@ -10,7 +10,7 @@ speed cap (``safety: gipps``), and the earlier reward without the headway, TTC, 
 and time-proportional crash terms. Each controller is trained with ``--seeds`` training seeds
 (0, 1, ...); every trained model and the all-human ring are run on the same evaluation
 episodes. A learned row reports, per column, the mean over seeds of the per-seed episode
-average with its 95 % Student-t interval over the seeds (``idmts_env.rl.stats``); collisions
+average with its 95 % Student-t interval over the seeds (``idmts_env.stats``); collisions
 are counted over all seeds' episodes, with the per-seed counts.
 
 Resumable: a seed whose run folder already holds ``model.zip`` is not trained again, and one
@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from idmts_env.provenance import machine_line
-from idmts_env.rl.stats import per_seed, seed_cell
+from idmts_env.stats import per_seed, seed_cell
 
 HERE = Path(__file__).resolve().parent
 FULL_LENGTH = 600  # agent steps of a full episode: 300 s at 0.5 s

@@ -5,7 +5,7 @@ Trains PPO and DQN (recipes configs/agents/ppo_distraction.yaml, dqn_distraction
 idmts/distraction-v0 with ``--seeds`` training seeds (0, 1, ...), then runs every trained model
 and the baselines (never deliver, always deliver, deliver while TS <= 0.8) on the same
 evaluation episodes. A learned row reports, per column, the mean over seeds of the per-seed
-episode average with its 95 % Student-t interval over the seeds (``idmts_env.rl.stats``);
+episode average with its 95 % Student-t interval over the seeds (``idmts_env.stats``);
 episodes with a collision are counted over all seeds' episodes, with the per-seed counts.
 
 Every training runs in one process (``--vec-env dummy``, the default, also for PPO's two
@@ -33,8 +33,8 @@ import torch
 from idmts_env.provenance import machine_line
 from idmts_env.rl.evaluate import baselines, make_eval_env, model_policy, run_episode
 from idmts_env.rl.recipes import Recipe, algo_class
-from idmts_env.rl.stats import per_seed, seed_cell
 from idmts_env.rl.train import train
+from idmts_env.stats import per_seed, seed_cell
 
 HERE = Path(__file__).resolve().parent
 ENV = "idmts/distraction-v0"

@@ -38,7 +38,7 @@ import numpy as np
 from idmts_env.envs.ngsim_workload import NGSIMWorkloadEnv, run_episode
 from idmts_env.provenance import machine_line
 from idmts_env.rl.recipes import Recipe
-from idmts_env.rl.stats import format_interval
+from idmts_env.stats import format_interval
 
 HERE = Path(__file__).resolve().parent
 EVAL_SEED = 500_000

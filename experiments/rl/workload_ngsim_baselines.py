@@ -17,7 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from idmts_env.envs.ngsim_workload import NGSIMWorkloadEnv, run_episode
-from idmts_env.rl.stats import t_interval
+from idmts_env.stats import t_interval
 
 COLUMNS = ("split", "policy", "return (95 % CI)", "delivered / ep", "TET / ep (s)",
            "collisions / ep")

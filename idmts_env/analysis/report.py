@@ -408,15 +408,19 @@ def read_table(ours: dict[str, Any], table: str | None) -> str:
 # -- the report ---------------------------------------------------------------------------------
 def _calibrate(out: Path, data: str | None, pop: int, iters: int, log: Callable) -> Path:
     """Run ``idmts calibrate`` into ``out/calibration``; returns that folder."""
-    from ..cli import main
+    import argparse
+
+    from ..calibration.command import configure_calibrate, run_calibrate
 
     cal = out / "calibration"
-    argv = ["calibrate", "--pop", str(pop), "--iters", str(iters), "--out", str(cal),
+    argv = ["--pop", str(pop), "--iters", str(iters), "--out", str(cal),
             "--no-progress"]
     if data:
         argv += ["--data", str(data)]
     log(f"calibrating ({'bundled sample' if not data else data}, pop {pop} x {iters} iters)")
-    if main(argv) != 0:
+    parser = argparse.ArgumentParser(prog="idmts calibrate")
+    configure_calibrate(parser)
+    if run_calibrate(parser.parse_args(argv)) != 0:
         raise RuntimeError("idmts calibrate failed")
     return cal
 

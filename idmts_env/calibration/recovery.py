@@ -45,6 +45,7 @@ import pandas as pd
 
 from ..models import BAR, CFR, IDMTS, DriverParams, model_id
 from ..sim import follow_leader
+from ..stats import median_interval, wilson_interval
 from .data import PairBatch
 from .pipeline import bounds_for, calibrate, model_fields, params_matrix, split_index
 from .settings import CalibrationSettings
@@ -364,65 +365,6 @@ def covered(truth: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                 cats = {int(float(x)) for x in c.split(";")}
                 out.ravel()[i] = int(round(truth.ravel()[i])) in cats
     return out
-
-
-def wilson_interval(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion.
-
-    Parameters
-    ----------
-    k : int
-        Successes (dimensionless).
-    n : int
-        Trials (dimensionless).
-    level : float
-        Coverage of the interval (dimensionless, in (0, 1)).
-
-    Returns
-    -------
-    tuple of float
-        Lower and upper end in [0, 1]; (nan, nan) for n = 0.
-    """
-    from scipy import stats
-
-    if n <= 0:
-        return math.nan, math.nan
-    z = float(stats.norm.ppf(0.5 + level / 2))
-    p = k / n
-    den = 1 + z * z / n
-    mid = (p + z * z / (2 * n)) / den
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return max(0.0, mid - half), min(1.0, mid + half)
-
-
-def median_interval(x: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
-    """Median and its distribution-free interval from order statistics.
-
-    Parameters
-    ----------
-    x : numpy.ndarray
-        Values (NaN dropped).
-    level : float
-        Coverage of the interval (dimensionless).
-
-    Returns
-    -------
-    tuple of float
-        Median, lower and upper end: the order statistics x_(l) and x_(n+1-l) with l the
-        largest rank such that P(Bin(n, 1/2) < l) <= (1 - level) / 2 (the whole range for
-        small n).
-    """
-    from scipy import stats
-
-    a = np.sort(np.asarray(x, float)[~np.isnan(np.asarray(x, float))])
-    n = len(a)
-    if n == 0:
-        return math.nan, math.nan, math.nan
-    lrank = int(stats.binom.ppf((1 - level) / 2, n, 0.5))    # P(B <= l - 1) <= alpha/2
-    if lrank >= 1 and stats.binom.cdf(lrank - 1, n, 0.5) > (1 - level) / 2:
-        lrank -= 1
-    lrank = max(lrank, 1)
-    return float(np.median(a)), float(a[lrank - 1]), float(a[n - lrank])
 
 
 def recovery_study(leaders: PairBatch, model: str, sd: float, r1: float,

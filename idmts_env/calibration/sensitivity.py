@@ -397,7 +397,7 @@ def aggregate(indices: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
     pandas.DataFrame
         One row per model and parameter, columns ``AGGREGATE_COLUMNS``.
     """
-    from ..rl.stats import t_interval
+    from ..stats import t_interval
 
     rows = []
     for (m, prm), g in indices.groupby(["model", "param"], sort=False):

@@ -11,8 +11,9 @@
   vehicle, or manage its driver's tasks, inside a SUMO scenario amid IDMTS drivers.
 
 The names below are imported on first use, so that importing one environment does not import
-the others (the ring does not need highway-env). Every environment reports the ``info`` keys of
-``INFO_KEYS`` and lists its non-learning baselines in a ``baselines()`` class method.
+the others (the ring does not need highway-env). Every environment reports the ``info`` keys
+of ``INFO_KEYS`` (``idmts_env.traffic``) and lists its non-learning baselines in a
+``baselines()`` class method.
 """
 
 from __future__ import annotations
@@ -21,27 +22,32 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .common import INFO_KEYS, SHARE_KEYS, Baseline, ConstantPolicy
+    from ..traffic import INFO_KEYS, SHARE_KEYS, Baseline, ConstantPolicy
     from .highway import ComposedHighwayEnv, IDMTSHighwayEnv, keep_lane
+    from .ngsim_workload import NGSIMWorkloadEnv, NGSIMWorkloadVectorEnv
     from .platoon import DEFAULT_DRIVER, PlatoonEnv
+    from .sumo_env import SumoEnv, SumoWorkloadEnv
     from .workload import AlwaysDeliver, DistractionEnv, SaturationThreshold
 
 _HOME: dict[str, str] = {
-    "INFO_KEYS": "common", "SHARE_KEYS": "common", "Baseline": "common",
-    "ConstantPolicy": "common", "ComposedHighwayEnv": "highway", "IDMTSHighwayEnv": "highway",
-    "keep_lane": "highway",
-    "DEFAULT_DRIVER": "platoon", "PlatoonEnv": "platoon", "AlwaysDeliver": "workload",
-    "DistractionEnv": "workload", "SaturationThreshold": "workload",
+    "INFO_KEYS": "..traffic", "SHARE_KEYS": "..traffic", "Baseline": "..traffic",
+    "ConstantPolicy": "..traffic", "ComposedHighwayEnv": ".highway",
+    "IDMTSHighwayEnv": ".highway", "keep_lane": ".highway",
+    "NGSIMWorkloadEnv": ".ngsim_workload", "NGSIMWorkloadVectorEnv": ".ngsim_workload",
+    "DEFAULT_DRIVER": ".platoon", "PlatoonEnv": ".platoon", "SumoEnv": ".sumo_env",
+    "SumoWorkloadEnv": ".sumo_env", "AlwaysDeliver": ".workload",
+    "DistractionEnv": ".workload", "SaturationThreshold": ".workload",
 }
 
 
 def __getattr__(name: str) -> Any:
     """Import a public name from its module on first use."""
     if name in _HOME:
-        return getattr(importlib.import_module(f".{_HOME[name]}", __name__), name)
+        return getattr(importlib.import_module(_HOME[name], __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 __all__ = ["DEFAULT_DRIVER", "INFO_KEYS", "SHARE_KEYS", "AlwaysDeliver", "Baseline",
            "ComposedHighwayEnv", "ConstantPolicy", "DistractionEnv", "IDMTSHighwayEnv",
-           "PlatoonEnv", "SaturationThreshold", "keep_lane"]
+           "NGSIMWorkloadEnv", "NGSIMWorkloadVectorEnv", "PlatoonEnv", "SaturationThreshold",
+           "SumoEnv", "SumoWorkloadEnv", "keep_lane"]

@@ -12,8 +12,8 @@ index i = the i-th traffic vehicle in spawn order) and the task impairment
 simulation frame.
 
 ``info`` (after ``reset`` and ``step``) holds highway-env's keys and the keys of
-``envs.common.INFO_KEYS``, over the simulation frames of the step and all vehicles (``min_ttc``
-includes the ego; the hard-braking threshold is ``config["hard_braking"]``, m/s2), plus
+``idmts_env.traffic.INFO_KEYS``, over the simulation frames of the step and all vehicles
+(``min_ttc`` includes the ego; the hard-braking threshold is ``config["hard_braking"]``, m/s2), plus
 ``mean_task_saturation`` (dimensionless), ``hard_braking_frames`` (vehicle-frames below the
 threshold), ``episode_min_ttc`` (s), ``distracted``, ``impaired`` and ``glancing`` (traffic
 drivers on a secondary task, with impaired perception, glancing away now; counts).
@@ -33,17 +33,15 @@ from gymnasium import spaces
 from highway_env import utils
 from highway_env.envs.highway_env import HighwayEnv
 
-from ..impairment import impairment_from_config
-from .common import (
-    Baseline,
-    ConstantPolicy,
-    TrafficDistraction,
+from ..config import (
     check_keys,
     check_traffic_config,
     number,
     population_from_config,
     schedule_from_config,
 )
+from ..impairment import impairment_from_config
+from ..traffic import Baseline, ConstantPolicy, TrafficDistraction
 
 
 def keep_lane(env: Any) -> ConstantPolicy:

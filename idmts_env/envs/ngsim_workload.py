@@ -121,6 +121,7 @@ from gymnasium.vector.utils import batch_space
 from numba.core.cpu import CPUTargetOptions
 from numpy.typing import ArrayLike
 
+from ..config import check_keys, integer, number, resolve_population
 from ..distraction import Task
 from ..impairment import impairment_from_config
 from ..models import FIELDS, DriverParams
@@ -136,7 +137,7 @@ from ..sim.perception import (
     history_length,
     perceive,
 )
-from .common import Baseline, ConstantPolicy, check_keys, integer, number, resolve_population
+from ..traffic import Baseline, ConstantPolicy
 
 ENV_ID = "idmts/workload-v0"
 """The Gymnasium id ``register`` registers."""

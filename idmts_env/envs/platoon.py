@@ -57,7 +57,15 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..impairment import PerceptionPlan, impairment_from_config
+from ..config import (
+    check_keys,
+    integer,
+    number,
+    paired_drivers,
+    resolve_population,
+    schedule_from_config,
+)
+from ..impairment import impairment_from_config
 from ..models import FIELDS, IDMTS, DriverParams, equilibrium_speed, model_id, model_name
 from ..population import DriverPopulation
 from ..sim.chain import (
@@ -76,18 +84,8 @@ from ..sim.chain import (
     advance_ring_perceived,
     observe_ring,
 )
-from ..sim.perception import new_state
-from .common import (
-    SHARE_KEYS,
-    Baseline,
-    ConstantPolicy,
-    check_keys,
-    integer,
-    number,
-    paired_drivers,
-    resolve_population,
-    schedule_from_config,
-)
+from ..sim.perception import PerceptionPlan, new_state
+from ..traffic import SHARE_KEYS, Baseline, ConstantPolicy
 
 OBS_NAMES: tuple[str, ...] = ("speed", "gap", "leader_speed", "follower_gap", "mean_speed",
                               "speed_std", "last_acc", "headway_margin", "closing_rate")
@@ -380,7 +378,7 @@ class PlatoonEnv(gym.Env):
         observation : numpy.ndarray
             Float32, shape (9,), the components ``OBS_NAMES`` (module docstring).
         info : dict
-            The keys of ``envs.common.INFO_KEYS`` plus ``t`` (s since reset), ``speed_std``
+            The keys of ``idmts_env.traffic.INFO_KEYS`` plus ``t`` (s since reset), ``speed_std``
             (m/s), ``min_gap`` (m), ``ego_speed`` (m/s), ``ego_gap`` (m) and ``ego_acc``
             (m/s2).
         """

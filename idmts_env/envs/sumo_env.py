@@ -81,19 +81,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from ..config import check_keys, integer, number, resolve_population
 from ..models import FIELDS, DriverParams, model_name
 from ..models.laws import REGIME_NAMES, kernel_model_id
 from ..sim.integrator import ballistic
-from .common import (
-    SHARE_KEYS,
-    Baseline,
-    ConstantPolicy,
-    SaturationGate,
-    check_keys,
-    integer,
-    number,
-    resolve_population,
-)
+from ..traffic import SHARE_KEYS, Baseline, ConstantPolicy, SaturationGate
 
 ENV_ID = "idmts/sumo-v0"
 """The Gymnasium id ``idmts_env.registration`` registers."""

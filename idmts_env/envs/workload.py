@@ -45,18 +45,12 @@ from highway_env import utils
 from highway_env.envs.highway_env import HighwayEnv
 from numpy.typing import ArrayLike
 
+from ..config import check_traffic_config, number, population_from_config
 from ..distraction import MODES
 from ..impairment import impairment_from_config
 from ..models import FIELDS, IDMTS, DriverParams, model_name
+from ..traffic import Baseline, ConstantPolicy, SaturationGate
 from ..wrappers import DEFAULT_TASKS, WORKLOAD_OBS_NAMES, parse_tasks
-from .common import (
-    Baseline,
-    ConstantPolicy,
-    SaturationGate,
-    check_traffic_config,
-    number,
-    population_from_config,
-)
 from .highway import ComposedHighwayEnv
 
 OBS_NAMES: tuple[str, ...] = WORKLOAD_OBS_NAMES
@@ -217,7 +211,7 @@ class DistractionEnv(ComposedHighwayEnv):
         truncated : bool
             Whether ``duration`` seconds have passed.
         info : dict
-            The keys of ``envs.common.INFO_KEYS`` for the ego vehicle, plus ``delivered``,
+            The keys of ``idmts_env.traffic.INFO_KEYS`` for the ego vehicle, plus ``delivered``,
             ``expired``, ``arrived`` (tasks, count), ``reward_terms`` (dict of str to float),
             ``speed`` (m/s), ``action``, ``regime``, ``task_saturation`` (dimensionless),
             ``demand`` (units of nominal task capacity), ``pending`` (count) and

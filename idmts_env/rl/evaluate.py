@@ -2,7 +2,7 @@
 
 Per episode: return, collisions, minimum time-to-collision (s), hard-braking events, mean speed
 (m/s) and the share of time the IDMTS drivers spend in each regime (FDR/CFR/BAR), read from the
-shared ``info`` keys of ``idmts_env.envs.common.INFO_KEYS``; the numeric per-step keys of
+shared ``info`` keys of ``idmts_env.traffic.INFO_KEYS``; the numeric per-step keys of
 ``EXTRA_SUM_KEYS`` are summed and those of ``EXTRA_MEAN_KEYS`` averaged when an env
 reports them.
 
@@ -22,7 +22,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from ..envs.common import SHARE_KEYS, Policy
+from ..traffic import SHARE_KEYS, Policy
 
 EXTRA_SUM_KEYS: tuple[str, ...] = ("delivered", "expired")
 """Per-step counters summed over the episode when an env reports them."""

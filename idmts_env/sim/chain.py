@@ -10,20 +10,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..impairment import Impairment
 from ..models.laws import law, model_id
 from ..models.params import FIELDS, DriverParams
 from .follow import FASTMATH
 from .integrator import ballistic
-from .perception import new_state, perceive
-
-if TYPE_CHECKING:  # pragma: no cover
-    from ..impairment import Impairment
+from .perception import PerceptionPlan, new_state, perceive
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
@@ -108,7 +105,7 @@ def chain_step_perceived(model, x, v, length, ring_length, head_rear, head_v, de
         Step number of the perception state (0 at its first step).
     pin, glance, xi : numpy.ndarray
         This step's inputs of ``idmts_env.sim.perception.perceive`` (shapes (N, 4), (N,),
-        (N, 2); ``idmts_env.impairment.PerceptionPlan.step``).
+        (N, 2); ``idmts_env.sim.perception.PerceptionPlan.step``).
     hist, mem : numpy.ndarray
         Perception state of the vehicles (``new_state``), updated in place.
     """
@@ -407,7 +404,6 @@ class Chain:
         self._k = 0
         self._perception: tuple[np.ndarray, ...] | None = None
         if self.impairment is not None:
-            from ..impairment import PerceptionPlan  # the configuration layer sits above sim
 
             rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
             self._plan = PerceptionPlan(n, rng)

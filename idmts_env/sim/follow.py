@@ -11,19 +11,17 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..impairment import Impairment, make_impairment
 from ..models.laws import kernel_model_id, law
 from ..models.params import FIELDS, DriverParams
 from .integrator import ballistic
-from .perception import new_state, perceive
-
-if TYPE_CHECKING:  # pragma: no cover
-    from ..impairment import Impairment
+from .perception import PerceptionPlan, new_state, perceive
 
 FASTMATH = {"contract", "arcp", "nsz", "afn", "reassoc"}  # no nnan/ninf: inf gaps are legal
 
@@ -133,7 +131,6 @@ def _perception_inputs(impairment: Impairment, active: np.ndarray, t: np.ndarray
                        rng: np.random.Generator) -> tuple[np.ndarray, ...]:
     """Per-step inputs of ``perceive`` for P trajectories: pin (P, N, 4), glance (P, N),
     xi (P, N, 2)."""
-    from ..impairment import PerceptionPlan  # the configuration layer sits above sim
 
     P, N = active.shape
     plan = PerceptionPlan(P, rng)
@@ -410,8 +407,6 @@ def follow_leader(
     sse = np.zeros((P, K))
     mg = np.full((P, K), np.inf)
     ll = np.ascontiguousarray(np.broadcast_to(np.asarray(leader_length, float), tshape).reshape(P))
-    from ..impairment import make_impairment  # the configuration layer sits above sim
-
     imp = make_impairment(impairment, "impairment")
     if imp is not None and imp.impairs:
         on = dem > 0 if impaired is None else np.broadcast_to(

@@ -4,20 +4,20 @@
 ``k`` in a ring buffer and returns the perceived one: delayed by ``lag`` steps (linear
 interpolation between steps, the Human Driver Model's delayed stimuli), with the HDM's
 Ornstein-Uhlenbeck estimation errors, and frozen at the last stimulus seen while the driver
-glances away. ``idmts_env.impairment`` documents the model and its defaults and draws the
-per-step inputs (``PerceptionPlan``); ``follow_leader``, the chain and ring kernels and the
-highway-env vehicles all call this function.
+glances away. ``idmts_env.impairment`` documents the model and its defaults;
+``PerceptionPlan`` draws the per-step inputs from them; ``follow_leader``, the chain and ring
+kernels, SUMO's drivers and the highway-env vehicles all call this function.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numba as nb
 import numpy as np
 
-MAX_REACTION_DELAY = 5.0
-"""Largest reaction delay accepted (s); bounds the stimulus history a driver keeps."""
+from ..impairment import MAX_REACTION_DELAY, Impairment
 
 
 def history_length(dt: float) -> int:
@@ -138,3 +138,73 @@ def perceive(i, k, s, v, dv, pin, glancing, xi, hist, mem):  # pragma: no cover 
 def perceive_one(i, k, s, v, dv, pin, glancing, xi, hist, mem):  # pragma: no cover - compiled
     """``perceive`` callable from Python (one driver, one step); same arguments and result."""
     return perceive(i, k, s, v, dv, pin, glancing, xi, hist, mem)
+
+
+class PerceptionPlan:
+    """The per-step impairment inputs of n drivers: delay, glancing, noise draws.
+
+    Keeps each driver's glance state and draws, step by step, what the compiled
+    ``idmts_env.sim.perception.perceive`` needs. One instance serves a batch of drivers that
+    advance together (a trajectory batch, a ring, one highway-env vehicle).
+
+    Parameters
+    ----------
+    n : int
+        Number of drivers.
+    rng : numpy.random.Generator
+        Source of the glance durations and noise draws.
+    """
+
+    def __init__(self, n: int, rng: np.random.Generator) -> None:
+        self.n = int(n)
+        self.rng = rng
+        self.off_road = np.zeros(self.n, bool)
+        self.left = np.zeros(self.n)
+
+    def step(self, impairments: Sequence[Impairment | None], dt: float | np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Inputs of one step of length ``dt``.
+
+        Parameters
+        ----------
+        impairments : sequence of idmts_env.impairment.Impairment or None
+            Each driver's impairment now (None: no task, or one that does not impair).
+        dt : float or numpy.ndarray
+            Step (s), > 0; one per driver or one for all.
+
+        Returns
+        -------
+        pin : numpy.ndarray
+            Shape (n, 4), columns ``LAG`` (delay in steps), ``RHO`` (one-step
+            autocorrelation of the errors), ``GAP_CV`` (dimensionless) and ``RATE_SD`` (1/s)
+            of ``idmts_env.sim.perception``.
+        glancing : numpy.ndarray of bool
+            Shape (n,): looking away now.
+        xi : numpy.ndarray
+            Standard normal draws of the two error processes, shape (n, 2).
+        """
+        n = self.n
+        dts = np.broadcast_to(np.asarray(dt, float), (n,))
+        pin = np.zeros((n, 4))
+        pin[:, RHO] = 1.0
+        xi = self.rng.standard_normal((n, 2))
+        for i, imp in enumerate(impairments):
+            if imp is None:
+                self.off_road[i] = False
+                self.left[i] = 0.0
+                continue
+            h = float(dts[i])
+            pin[i, LAG] = imp.reaction_delay / h if h > 0 else 0.0
+            if imp.noise is not None:
+                pin[i, RHO] = math.exp(-h / imp.noise.correlation_time)
+                pin[i, GAP_CV] = imp.noise.gap_cv
+                pin[i, RATE_SD] = imp.noise.rate_sd
+            if imp.glances is None:
+                self.off_road[i] = False
+                self.left[i] = 0.0
+                continue
+            if self.left[i] <= 0.0:  # a task starts with a glance away, then alternates
+                self.off_road[i] = not self.off_road[i]
+                self.left[i] += float(imp.glances.draw(bool(self.off_road[i]), self.rng))
+            self.left[i] -= h
+        return pin, self.off_road.copy(), xi

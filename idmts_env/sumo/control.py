@@ -41,7 +41,7 @@ import numba as nb
 import numpy as np
 
 from ..distraction import DistractionSchedule, make_schedule
-from ..impairment import PerceptionPlan, TaskImpairments, impairment_from_config
+from ..impairment import TaskImpairments, impairment_from_config
 from ..models.laws import (
     MODEL_NAMES,
     REGIME_NAMES,
@@ -52,7 +52,7 @@ from ..models.laws import (
 )
 from ..models.params import FIELDS, DriverParams
 from ..population import DriverPopulation, check_population, load_population
-from ..sim.perception import MEM_WIDTH, history_length, perceive
+from ..sim.perception import MEM_WIDTH, PerceptionPlan, history_length, perceive
 
 HARD_BRAKING = -3.0
 """Acceleration (m/s2) below which a vehicle's braking counts as a hard-braking event."""
@@ -63,7 +63,7 @@ DRAW_BATCH = 64
 """Drivers of a population drawn at once (``numpy.random.default_rng(seed)``, in entry order)."""
 PERCEPTION_STREAM = 2
 """The glance durations and perception errors of drivers ``b * DRIVER_BLOCK`` ..
-``(b + 1) * DRIVER_BLOCK - 1`` come from one ``idmts_env.impairment.PerceptionPlan`` of
+``(b + 1) * DRIVER_BLOCK - 1`` come from one ``idmts_env.sim.perception.PerceptionPlan`` of
 ``DRIVER_BLOCK`` rows (driver ``i`` is row ``i % DRIVER_BLOCK``) drawing from
 ``numpy.random.default_rng([seed, PERCEPTION_STREAM, b])``, made with the block's schedule and
 stepped at every step one of its drivers is on the road (the schedules use stream 1)."""

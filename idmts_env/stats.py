@@ -1,9 +1,11 @@
-"""Intervals over training seeds: the statistics every RL experiment reports.
+"""Intervals the package reports: Student's t over independent replicates, Wilson's for a
+proportion, order statistics for a median.
 
-A learned policy's figure (return, collisions per episode, ...) is first averaged over the
-evaluation episodes of one training seed; the seeds are then the independent replicates, and
-the interval is Student's t over them (the seeds' spread is what a reader needs to judge a
-difference between policies; Henderson et al. 2018, Agarwal et al. 2021).
+The RL experiments' convention: a learned policy's figure (return, collisions per episode,
+...) is first averaged over the evaluation episodes of one training seed; the seeds are then
+the independent replicates, and the interval is Student's t over them (the seeds' spread is
+what a reader needs to judge a difference between policies; Henderson et al. 2018, Agarwal
+et al. 2021).
 """
 
 from __future__ import annotations
@@ -136,3 +138,58 @@ def seed_cell(values: Sequence[float], how: str, digits: int, episodes: int) -> 
 
 
 __all__ = ["format_interval", "per_seed", "seed_cell", "t_interval"]
+
+
+def wilson_interval(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion.
+
+    Parameters
+    ----------
+    k : int
+        Successes (dimensionless).
+    n : int
+        Trials (dimensionless).
+    level : float
+        Coverage of the interval (dimensionless, in (0, 1)).
+
+    Returns
+    -------
+    tuple of float
+        Lower and upper end in [0, 1]; (nan, nan) for n = 0.
+    """
+    if n <= 0:
+        return math.nan, math.nan
+    z = float(stats.norm.ppf(0.5 + level / 2))
+    p = k / n
+    den = 1 + z * z / n
+    mid = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return max(0.0, mid - half), min(1.0, mid + half)
+
+
+def median_interval(x: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
+    """Median and its distribution-free interval from order statistics.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Values (NaN dropped).
+    level : float
+        Coverage of the interval (dimensionless).
+
+    Returns
+    -------
+    tuple of float
+        Median, lower and upper end: the order statistics x_(l) and x_(n+1-l) with l the
+        largest rank such that P(Bin(n, 1/2) < l) <= (1 - level) / 2 (the whole range for
+        small n).
+    """
+    a = np.sort(np.asarray(x, float)[~np.isnan(np.asarray(x, float))])
+    n = len(a)
+    if n == 0:
+        return math.nan, math.nan, math.nan
+    lrank = int(stats.binom.ppf((1 - level) / 2, n, 0.5))    # P(B <= l - 1) <= alpha/2
+    if lrank >= 1 and stats.binom.cdf(lrank - 1, n, 0.5) > (1 - level) / 2:
+        lrank -= 1
+    lrank = max(lrank, 1)
+    return float(np.median(a)), float(a[lrank - 1]), float(a[n - lrank])

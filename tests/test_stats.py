@@ -1,11 +1,11 @@
-"""Seed intervals of the RL experiments (idmts_env.rl.stats)."""
+"""Intervals of idmts_env.stats: Student-t over seeds, Wilson, median order statistics."""
 
 import math
 
 import numpy as np
 import pytest
 
-from idmts_env.rl.stats import format_interval, t_interval
+from idmts_env.stats import format_interval, t_interval
 
 
 def test_t_interval_matches_the_printed_t_quantile():
@@ -36,7 +36,7 @@ def test_degenerate_inputs_and_format():
 
 
 def test_per_seed_and_seed_cell():
-    from idmts_env.rl.stats import per_seed, seed_cell
+    from idmts_env.stats import per_seed, seed_cell
 
     eps = [{"x": 1.0, "c": 1}, {"x": 3.0, "c": 0}, {"x": math.nan, "c": 2}]
     assert per_seed(eps, "x") == 2.0
