@@ -7,13 +7,13 @@ notes: '115 calibrated drivers (one per pair), bootstrapped as whole rows (the d
 
   a: mean 1.87, std 1.296, min 0.5, max 4; identified (90 % profile interval) on 13% of the pairs
 
-  b: mean 1.343, std 1.405, min 0.5, max 4.5; identified (90 % profile interval) on 1% of the pairs
+  b: mean 1.343, std 1.405, min 0.5, max 4.5; identified (90 % profile interval) on 2% of the pairs
 
   s0: mean 3.693, std 2.167, min 1, max 10; identified (90 % profile interval) on 21% of the pairs
 
   v0: mean 17.73, std 7.635, min 10, max 33.33; identified (90 % profile interval) on 3% of the pairs
 
-  T: mean 0.9443, std 0.5404, min 0.2, max 2.331; identified (90 % profile interval) on 25% of the pairs
+  T: mean 0.9443, std 0.5404, min 0.2, max 2.331; identified (90 % profile interval) on 28% of the pairs
 
   delta: mean 0.3937, std 0.3445, min 0, max 0.9; identified (90 % profile interval) on 1% of the pairs
 
