@@ -15,6 +15,7 @@ import shutil
 import numpy as np
 import pandas as pd
 import pytest
+from scipy.signal import lfilter
 
 from conftest import oscillating_leader
 from idmts_env.calibration import uncertainty as unc
@@ -30,6 +31,8 @@ from idmts_env.calibration.settings import auto_islands
 from idmts_env.calibration.uncertainty import (
     INTERVAL_COLUMNS,
     THRESHOLD,
+    ar_autocorrelation_time,
+    ar_fit,
     deviance,
     effective_sample_size,
     integrated_autocorrelation_time,
@@ -261,7 +264,8 @@ def test_integrated_autocorrelation_time_of_known_processes():
 def test_smooth_residuals_get_the_effective_sample_size_of_their_correlation_time():
     """Gap-like residuals (smooth: lag-1 correlation 0.9994) of 500 samples have about
     500 / tau = 7 independent errors. n (1 - r1) / (1 + r1) says under 1 (clipped at 1);
-    n / tau_int recovers the order of magnitude pair by pair."""
+    the AR(p) tau_int recovers the order of magnitude (for this infinitely smooth process it
+    overstates n_eff by about 1.5; Geyer's sum by 1.3)."""
     rng = np.random.default_rng(5)
     sigma, n = 20.0, 500
     tau_true = 1 + 2 * np.sum(np.exp(-np.arange(1, 400) ** 2 / (4 * sigma**2)))
@@ -271,8 +275,52 @@ def test_smooth_residuals_get_the_effective_sample_size_of_their_correlation_tim
     r1, ne = effective_sample_size(res, np.full(200, n))
     assert np.median(r1) > 0.99
     assert np.median(n * (1 - r1) / (1 + r1)) < 1.0          # what AR(1) would have said
-    assert np.median(ne) == pytest.approx(n / tau_true, rel=0.35)
+    assert n / tau_true < np.median(ne) < 1.6 * n / tau_true
     assert np.all(ne >= 1.0) and np.all(ne <= n)
+
+
+def test_ar_model_and_its_autocorrelation_time_match_closed_forms():
+    """Yule-Walker recovers an AR(2) (x_t = 1.2 x_(t-1) - 0.5 x_(t-2) + w_t); its tau_int is
+    S(0) / gamma_0 in closed form: gamma_0 = v (1 - phi2) / ((1 + phi2)
+    ((1 - phi2)^2 - phi1^2)), S(0) = v / (1 - phi1 - phi2)^2."""
+    p1, p2 = 1.2, -0.5
+    x = lfilter([1.0], [1.0, -p1, -p2], np.random.default_rng(6).standard_normal(200_000))
+    phi, v = ar_fit(x[1000:])
+    np.testing.assert_allclose(phi[:2], [p1, p2], atol=0.01)   # AIC may add tiny terms
+    assert np.all(np.abs(phi[2:]) < 0.02)
+    assert v == pytest.approx(1.0, rel=0.02)
+    g0 = (1 - p2) / ((1 + p2) * ((1 - p2) ** 2 - p1**2))
+    assert ar_autocorrelation_time(np.array([p1, p2])) == pytest.approx(
+        1 / (1 - p1 - p2) ** 2 / g0, rel=1e-12)
+    assert ar_autocorrelation_time(np.array([0.9])) == pytest.approx(19.0, rel=1e-12)
+    assert ar_autocorrelation_time(np.zeros(0)) == 1.0
+    with pytest.raises(ValueError, match="not stationary"):
+        ar_autocorrelation_time(np.array([1.5]))
+
+
+def test_effective_sample_size_corrects_for_what_the_fit_absorbed():
+    """Residuals of a linear fit to five smooth columns, errors AR(1) with phi 0.9 (true
+    n_eff = n (1 - phi) / (1 + phi) = 26.3 in 500 samples): the fit removes the errors' slow
+    components, so their own AR model overstates n_eff; with the columns as sensitivities
+    the correction brings the median back within 10 %."""
+    n, P = 500, 200
+    t = np.arange(n) / n
+    J = np.stack([np.ones(n), t, np.sin(2 * np.pi * t), np.cos(2 * np.pi * t), t**2], axis=1)
+    Q, _ = np.linalg.qr(J)
+    rng = np.random.default_rng(8)
+    E = lfilter([1.0], [1.0, -0.9], rng.standard_normal((P, n + 2000)), axis=1)[:, 2000:]
+    R = E - (E @ Q) @ Q.T
+    true = n * 0.1 / 1.9
+    _, raw = effective_sample_size(E, np.full(P, n))            # the errors themselves
+    assert np.median(raw) == pytest.approx(true, rel=0.1)
+    _, plain = effective_sample_size(R, np.full(P, n))
+    assert np.median(plain) > 1.15 * true
+    _, fixed = effective_sample_size(R, np.full(P, n), np.broadcast_to(J, (P, n, 5)))
+    assert np.median(fixed) == pytest.approx(true, rel=0.1)
+    # white errors: nothing to correct
+    W = rng.standard_normal((50, n))
+    _, w = effective_sample_size(W - (W @ Q) @ Q.T, np.full(50, n), np.broadcast_to(J, (50, n, 5)))
+    assert np.median(w) == pytest.approx(n, rel=0.1)
 
 
 def test_block_resample_keeps_blocks_of_consecutive_values():

@@ -604,7 +604,7 @@ def per_pair_measures(batch: PairBatch, runs: Sequence[ModelRun],
         ``n_eff``; evaluations ``cv_best_set``, ``cv_population`` and ``cv_pooled`` hold the
         held-out gap RMSE under the other ``CV_RULES`` (``cv_driver`` is ``median``).
     """
-    from .uncertainty import effective_sample_size, residuals
+    from .uncertainty import pair_effective_sample_size
 
     s = settings or CalibrationSettings()
     kcal = split_index(batch.n, s.cal_fraction)
@@ -628,7 +628,7 @@ def per_pair_measures(batch: PairBatch, runs: Sequence[ModelRun],
             for m in MEASURES:
                 add(run.label, ev, m, gof[m])
         rmse_cal[run.label] = goodness_of_fit(run.model, cal_w, X)["rmse_gap"]
-        _, neff[run.label] = effective_sample_size(residuals(run.model, batch, X, kcal), kcal)
+        _, neff[run.label] = pair_effective_sample_size(run.model, batch, X, kcal, s.gamma_max)
     n_common = np.min(np.stack(list(neff.values())), axis=0)
     for run in runs:
         aic, bic = information_criteria(rmse_cal[run.label], n_common, run.k)

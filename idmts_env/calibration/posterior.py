@@ -81,7 +81,7 @@ from .pipeline import (
 )
 from .problem import child_seeds
 from .settings import CalibrationSettings
-from .uncertainty import effective_sample_size, residuals
+from .uncertainty import pair_effective_sample_size
 
 DIAGNOSTIC_COLUMNS: tuple[str, ...] = ("pair_id", "model", "param", "rhat", "ess",
                                        "length_over_tau", "acceptance")
@@ -500,7 +500,7 @@ def sample_posterior(batch: PairBatch, model: str, X: np.ndarray,
     P, dim = len(batch), len(fields)
     X = np.asarray(X, float).reshape(P, dim)
     kcal = split_index(batch.n, s.cal_fraction)
-    r1, ne = effective_sample_size(residuals(model, batch, X, kcal), kcal)
+    r1, ne = pair_effective_sample_size(model, batch, X, kcal, s.gamma_max)
     if n_eff is not None:
         ne = np.broadcast_to(np.asarray(n_eff, float), (P,)).copy()
     lp = PairLogPosterior(model, batch, ne, s)

@@ -8,13 +8,29 @@ simulated 10 Hz trajectory are smooth (the gap integrates a speed error), so the
 autocorrelation r1 is near 1 whatever their correlation time, and neither independence
 (n_eff = n) nor an AR(1) fitted at lag 1 (n (1 - r1) / (1 + r1), about 0.5 on NGSIM) describes
 them. The correlation is carried instead by an *effective sample size* from the integrated
-autocorrelation time of the residuals at the optimum,
+autocorrelation time of the errors,
 
-    n_eff = n / tau_int,   tau_int = 1 + 2 sum_k rho_k,
+    n_eff = n / tau_int,   tau_int = S(0) / gamma_0 = 1 + 2 sum_k rho_k,
 
-with the sum taken by Geyer's (1992) initial monotone sequence estimator (pairs of
-autocorrelations summed while positive and non-increasing; ``integrated_autocorrelation_time``).
-On NGSIM the median is about 8 for 50 s pairs (its residuals cross zero a few times per pair).
+estimated in two steps (``pair_effective_sample_size``):
+
+1. an autoregressive model AR(p) of the residuals at the optimum, fitted by Yule-Walker with
+   the order chosen by AIC (p <= ``AR_MAX_ORDER``), whose tau_int is exact (``ar_fit``,
+   ``ar_autocorrelation_time``);
+2. a correction for what the fit absorbed. The residuals are the errors less their
+   projection on the parameters' sensitivities (the derivatives of the simulated gap,
+   ``sensitivities``), which are slow, so the fit removes the errors' slowest components and
+   any estimate from the residuals alone falls short of the errors' tau_int. Errors are
+   simulated from the fitted AR model, projected on the same sensitivities and estimated the
+   same way, and tau_int is scaled by the model's value over the median estimate (a
+   parametric bootstrap bias correction; ``CORRECTION_DRAWS`` series per pair).
+
+On synthetic pairs with AR(1) errors (lag-1 correlation 0.9, true n_eff about 24) Geyer's
+(1992) initial monotone sum over the residuals' autocorrelations
+(``integrated_autocorrelation_time``) gave a median n_eff of 39, the uncorrected AR model
+30 and the corrected one 23; the identified 90 % intervals' coverage went from 80 % to 88 %
+(with the true n_eff: 93 %). The guide on uncertainty has the recovery study behind the
+choice.
 n_eff is kept within [1, n] and a pair whose n_eff is below ``LOW_N_EFF`` is flagged
 (``low_n_eff``): its intervals rest on very few independent errors. With the error variance
 profiled out, the log-likelihood of the parameters theta is
@@ -68,6 +84,7 @@ and ``n_eff`` the pair's lag-1 residual autocorrelation and effective sample siz
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -190,8 +207,122 @@ def integrated_autocorrelation_time(e: np.ndarray) -> float:
     return float(max(-1.0 + 2.0 * g.sum(), 1.0 / n))
 
 
-def effective_sample_size(residuals: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+AR_MAX_ORDER: int = 20
+"""Largest order of the autoregressive model fitted to a pair's residuals (AIC chooses)."""
+
+CORRECTION_DRAWS: int = 64
+"""Simulated error series per pair behind the fit-absorption correction of tau_int."""
+
+CORRECTION_SEED: int = 0x6E656666
+"""Seed of those series (the same for every pair: n_eff does not depend on the chunking)."""
+
+
+def ar_fit(e: np.ndarray, max_order: int = AR_MAX_ORDER) -> tuple[np.ndarray, float]:
+    """Autoregressive model of a series by Yule-Walker (Levinson-Durbin), order by AIC.
+
+    Parameters
+    ----------
+    e : numpy.ndarray
+        (n,) series (any unit); demeaned here.
+    max_order : int
+        Largest order tried (at most n / 4).
+
+    Returns
+    -------
+    phi : numpy.ndarray
+        (p,) coefficients of x_t = sum_i phi_i x_(t-i) + w_t (p = 0: white noise).
+    v : float
+        Innovation variance (unit of e squared).
+    """
+    e = np.asarray(e, float)
+    n = e.size
+    e = e - e.mean()
+    c0 = float(e @ e) / max(n, 1)
+    if n < 4 or not c0 > 0:
+        return np.zeros(0), c0
+    f = np.fft.rfft(e, 2 * n)
+    acov = np.fft.irfft(f * np.conj(f), 2 * n)[:max_order + 1] / n
+    phi, v = np.zeros(0), c0
+    best, best_aic = (phi, v), n * math.log(c0)
+    for p in range(1, min(int(max_order), n // 4) + 1):
+        k = (acov[p] - phi @ acov[1:p][::-1]) / v
+        phi = np.concatenate([phi - k * phi[::-1], [k]])
+        v *= 1.0 - k * k
+        if not v > 0:
+            break
+        aic = n * math.log(v) + 2 * p
+        if aic < best_aic:
+            best, best_aic = (phi.copy(), v), aic
+    return best
+
+
+def ar_autocorrelation_time(phi: np.ndarray) -> float:
+    """Integrated autocorrelation time of a stationary AR model, S(0) / gamma_0.
+
+    S(0) = v / (1 - sum phi)^2 and gamma_0 = v / prod(1 - k_m^2), with k_m the reflection
+    coefficients of phi (the Levinson-Durbin recursion run backwards).
+
+    Parameters
+    ----------
+    phi : numpy.ndarray
+        (p,) AR coefficients of a stationary model (``ar_fit``).
+
+    Returns
+    -------
+    float
+        tau_int (in samples): (1 + phi) / (1 - phi) for AR(1), 1 for white noise.
+
+    Raises
+    ------
+    ValueError
+        For a model that is not stationary (a reflection coefficient of modulus >= 1).
+    """
+    a = np.asarray(phi, float).copy()
+    if a.size == 0:
+        return 1.0
+    scale = (1.0 - a.sum()) ** 2
+    prod = 1.0
+    for m in range(a.size, 0, -1):
+        k = a[m - 1]
+        if not abs(k) < 1.0:
+            raise ValueError(f"AR model {phi!r} is not stationary")
+        prod *= 1.0 - k * k
+        a = (a[:m - 1] + k * a[:m - 1][::-1]) / (1.0 - k * k)
+    return float(prod / scale)
+
+
+def _absorption(phi: np.ndarray, sens: np.ndarray, rng: np.random.Generator) -> float:
+    """Factor by which fitting the parameters shortens the apparent tau_int of residuals whose
+    AR model is ``phi``.
+
+    The residuals of a fit are the errors less their projection on the fitted parameters'
+    sensitivities (the columns of ``sens``, (n, k)), which removes their slowest components,
+    so an AR model fitted to the residuals has a shorter tau_int than the errors'. Errors are
+    simulated from that AR model, projected the same way and their AR tau_int estimated the
+    same way; the factor is the model's tau_int over the median estimate (a parametric
+    bootstrap correction of the bias, which also takes in the estimator's own small-sample
+    bias)."""
+    from scipy.signal import lfilter
+
+    n = sens.shape[0]
+    tau_m = ar_autocorrelation_time(phi)
+    Q, _ = np.linalg.qr(sens)
+    burn = int(min(50_000, 1000 + 50 * tau_m))
+    w = rng.standard_normal((CORRECTION_DRAWS, n + burn))
+    x = lfilter([1.0], np.concatenate([[1.0], -phi]), w, axis=1)[:, burn:]
+    x -= (x @ Q) @ Q.T
+    est = np.median([ar_autocorrelation_time(ar_fit(r)[0]) for r in x])
+    return tau_m / est
+
+
+def effective_sample_size(residuals: np.ndarray, n: np.ndarray,
+                          sensitivities: np.ndarray | None = None
+                          ) -> tuple[np.ndarray, np.ndarray]:
     """Lag-1 autocorrelation and effective sample size n / tau_int of residual series.
+
+    tau_int is that of the autoregressive model of the residuals (``ar_fit``, order by AIC;
+    ``ar_autocorrelation_time``), corrected for what the fit absorbed when ``sensitivities``
+    are given (``_absorption``).
 
     Parameters
     ----------
@@ -199,25 +330,107 @@ def effective_sample_size(residuals: np.ndarray, n: np.ndarray) -> tuple[np.ndar
         (P, N) gap errors (m), NaN after each pair's ``n`` samples.
     n : numpy.ndarray
         (P,) samples per pair (dimensionless).
+    sensitivities : numpy.ndarray or None
+        (P, N, k) derivatives of the simulated gap with respect to the fitted parameters
+        (``sensitivities``); None: no correction (for errors that were not fitted).
 
     Returns
     -------
     r1 : numpy.ndarray
         (P,) lag-1 autocorrelation of the demeaned residuals (reported, not used).
     n_eff : numpy.ndarray
-        (P,) n / tau_int (``integrated_autocorrelation_time``), kept within [1, n].
+        (P,) n / tau_int, kept within [1, n].
     """
     P = residuals.shape[0]
     n = np.broadcast_to(np.asarray(n, float), (P,))
     r1 = np.zeros(P)
     n_eff = np.ones(P)
     for p in range(P):
-        e = residuals[p, :int(n[p])]
+        k = int(n[p])
+        e = residuals[p, :k]
         e = e - e.mean()
         den = float(e @ e)
         r1[p] = float(e[1:] @ e[:-1]) / den if den > 0 else 0.0
-        n_eff[p] = n[p] / integrated_autocorrelation_time(e)
+        phi, _ = ar_fit(e)
+        tau = ar_autocorrelation_time(phi)
+        if sensitivities is not None and den > 0:
+            sens = np.nan_to_num(np.asarray(sensitivities[p, :k], float))
+            sens = sens[:, np.abs(sens).max(axis=0) > 0]
+            if sens.shape[1]:
+                tau *= _absorption(phi, sens, np.random.default_rng(CORRECTION_SEED))
+        n_eff[p] = n[p] / tau
     return r1, np.clip(n_eff, 1.0, n)
+
+
+def sensitivities(model: str, batch: PairBatch, X: np.ndarray, stop: np.ndarray,
+                  gamma_max: int = 4) -> np.ndarray:
+    """Derivatives of the simulated gap with respect to the continuous parameters.
+
+    Central differences of 1e-4 of each bound's width (one-sided at a bound); gamma is left
+    out (an integer in the default calibration).
+
+    Parameters
+    ----------
+    model : str
+        Model name.
+    batch : PairBatch
+        P pairs.
+    X : numpy.ndarray
+        (P, dim) parameter sets in the order of ``model_fields`` (SI).
+    stop : numpy.ndarray
+        (P,) end sample (exclusive) per pair.
+    gamma_max : int
+        Upper bound of gamma (for the bounds only).
+
+    Returns
+    -------
+    numpy.ndarray
+        (P, max(stop), k) in m per unit of each parameter, NaN beyond each pair's ``stop``.
+    """
+    fields = model_fields(model)
+    bd = bounds_for(model, gamma_max)
+    X = np.asarray(X, float).reshape(len(batch), len(fields))
+    out = []
+    for j, f in enumerate(fields):
+        if f == "gamma":
+            continue
+        h = 1e-4 * (bd[j, 1] - bd[j, 0])
+        up, dn = X.copy(), X.copy()
+        up[:, j] = np.minimum(X[:, j] + h, bd[j, 1])
+        dn[:, j] = np.maximum(X[:, j] - h, bd[j, 0])
+        out.append((residuals(model, batch, up, stop) - residuals(model, batch, dn, stop))
+                   / (up[:, j] - dn[:, j])[:, None])
+    return np.stack(out, axis=-1)
+
+
+def pair_effective_sample_size(model: str, batch: PairBatch, X: np.ndarray,
+                               stop: np.ndarray, gamma_max: int = 4
+                               ) -> tuple[np.ndarray, np.ndarray]:
+    """Lag-1 autocorrelation and effective sample size of each pair's fit on [0, stop).
+
+    The error model of every interval, posterior and information criterion of the package:
+    ``effective_sample_size`` of the residuals of ``X``, corrected for what the fit absorbed.
+
+    Parameters
+    ----------
+    model : str
+        Model name.
+    batch : PairBatch
+        P pairs.
+    X : numpy.ndarray
+        (P, dim) calibrated parameter sets (SI).
+    stop : numpy.ndarray
+        (P,) end sample (exclusive) per pair.
+    gamma_max : int
+        Upper bound of gamma.
+
+    Returns
+    -------
+    r1, n_eff : numpy.ndarray
+        (P,) each, as ``effective_sample_size``.
+    """
+    return effective_sample_size(residuals(model, batch, X, stop), stop,
+                                 sensitivities(model, batch, X, stop, gamma_max))
 
 
 def residuals(model: str, batch: PairBatch, X: np.ndarray, stop: np.ndarray) -> np.ndarray:
@@ -384,7 +597,7 @@ def profile_intervals(batch: PairBatch, model: str, X: np.ndarray,
     kcal = split_index(batch.n, s.cal_fraction)
     obj = GapObjective(model, batch, 0, kcal)
     sse_hat = obj.sse(X[:, None, :])[0][:, 0]
-    r1, n_eff = effective_sample_size(residuals(model, batch, X, kcal), kcal)
+    r1, n_eff = pair_effective_sample_size(model, batch, X, kcal, s.gamma_max)
     cont = [j for j in range(dim) if not imask[j]]
     span_max = float((bd[:, 1] - bd[:, 0]).max())
 
@@ -690,7 +903,7 @@ def bootstrap_intervals(batch: PairBatch, model: str, X: np.ndarray,
     imask = np.array([f == "gamma" and cat for f in fields])
     kcal = split_index(batch.n, s.cal_fraction)
     res = residuals(model, batch, X, kcal)
-    r1, n_eff = effective_sample_size(res, kcal)
+    r1, n_eff = effective_sample_size(res, kcal, sensitivities(model, batch, X, kcal, s.gamma_max))
     # per pair: one stream for the resampling, one per replicate for the polish's restarts
     streams = [np.random.SeedSequence(q.entropy, spawn_key=q.spawn_key).spawn(B + 1)
                for q in child_seeds(pair_seeds(s.seed, batch.pair_id, model), P, BOOT_KEY)]
