@@ -1,0 +1,118 @@
+"""One contract for every registered id (``idmts_env.registration.ENV_IDS``).
+
+Gymnasium's and Stable-Baselines3's ``check_env``; the same seed and actions give the same
+episode; finite observations inside the observation space; an unknown config key is rejected
+by name; the shared ``info`` schema (``idmts_env.traffic.INFO_KEYS``) after ``reset`` and
+every ``step``; and the env runs in SB3's ``SubprocVecEnv`` workers. Each id runs with a
+small config (seconds of simulated time).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import idmts_env  # noqa: F401  (registers the ids)
+from idmts_env.registration import ENV_IDS
+from idmts_env.traffic import INFO_KEYS, SHARE_KEYS
+
+SMALL: dict[str, dict] = {
+    "idmts/highway-v0": {"duration": 3, "vehicles_count": 6},
+    "idmts/distraction-v0": {"duration": 3, "vehicles_count": 5, "task_rate": 0.5},
+    "idmts/platoon-v0": {"duration": 5.0, "warmup": 5.0},
+    "idmts/workload-v0": {},
+    "idmts/sumo-v0": {"duration": 5.0, "warmup": 2.0},
+    "idmts/sumo-workload-v0": {"duration": 5.0, "warmup": 2.0, "task_rate": 0.5},
+}
+
+
+def make(env_id: str, **extra):
+    return gym.make(env_id, config={**SMALL[env_id], **extra})
+
+
+def test_every_registered_id_has_a_contract_config():
+    assert set(SMALL) == set(ENV_IDS)
+    assert all(i in gym.registry for i in ENV_IDS)
+
+
+def _check_info(info: dict) -> None:
+    missing = sorted(set(INFO_KEYS) - set(info))
+    assert not missing, f"info lacks {missing}"
+    for key in INFO_KEYS:
+        val = float(info[key])
+        if key == "min_ttc":
+            assert val >= 0.0 and not math.isnan(val)
+        else:
+            assert math.isfinite(val), (key, info[key])
+    shares = [info[k] for k in SHARE_KEYS]
+    assert all(0.0 <= s <= 1.0 for s in shares) and sum(shares) <= 1.0 + 1e-9
+
+
+def _rollout(env, seed: int, steps: int = 5):
+    obs, info = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    out = [(np.asarray(obs, float).copy(), 0.0)]
+    _check_info(info)
+    for _ in range(steps):
+        obs, r, term, trunc, info = env.step(env.action_space.sample())
+        assert np.all(np.isfinite(obs)), obs
+        assert env.observation_space.contains(obs)
+        _check_info(info)
+        out.append((np.asarray(obs, float).copy(), float(r)))
+        if term or trunc:
+            break
+    return out
+
+
+@pytest.mark.parametrize("env_id", list(ENV_IDS))
+def test_check_env_of_gymnasium_and_sb3(env_id):
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = make(env_id)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            check_env(env.unwrapped, skip_render_check=True)
+            sb3_check_env(env.unwrapped, warn=False)
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("env_id", list(ENV_IDS))
+def test_same_seed_same_episode_and_the_info_schema(env_id):
+    a, b = make(env_id), make(env_id)
+    try:
+        ra, rb = _rollout(a, 7), _rollout(b, 7)
+        assert len(ra) == len(rb) >= 2
+        for (oa, qa), (ob, qb) in zip(ra, rb, strict=True):
+            np.testing.assert_array_equal(oa, ob)
+            assert qa == qb
+    finally:
+        a.close()
+        b.close()
+
+
+@pytest.mark.parametrize("env_id", list(ENV_IDS))
+def test_unknown_config_key_is_rejected_by_name(env_id):
+    with pytest.raises((ValueError, KeyError), match="no_such_key"):
+        make(env_id, no_such_key=1).reset(seed=0)
+
+
+@pytest.mark.parametrize("env_id", list(ENV_IDS))
+def test_runs_in_subprocess_workers(env_id):
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    cfg, spec = SMALL[env_id], f"idmts_env:{env_id}"     # imports the package in the worker
+    venv = SubprocVecEnv([lambda: gym.make(spec, config=cfg)] * 2, start_method="spawn")
+    try:
+        obs = venv.reset()
+        assert obs.shape[0] == 2 and np.all(np.isfinite(obs))
+        obs, rew, done, infos = venv.step(np.array([venv.action_space.sample()] * 2))
+        assert np.all(np.isfinite(rew)) and len(infos) == 2
+    finally:
+        venv.close()
