@@ -114,6 +114,36 @@ def number(config: Mapping[str, Any], key: str, low: float | None = None,
     return val
 
 
+def hard_braking_threshold(config: Mapping[str, Any], key: str = "hard_braking") -> float:
+    """Read the hard-braking threshold: an applied acceleration (m/s2) at or below 0.
+
+    Every env and wrapper counts a hard-braking event when a vehicle's acceleration falls
+    below this value (the default -3.0 m/s2).
+
+    Parameters
+    ----------
+    config : Mapping[str, Any]
+        The config.
+    key : str
+        Its key.
+
+    Returns
+    -------
+    float
+        The threshold (m/s2, <= 0).
+
+    Raises
+    ------
+    ValueError
+        For a positive value (a deceleration magnitude), naming the sign convention.
+    """
+    val = number(config, key)
+    if val > 0.0:
+        raise ValueError(f"config[{key!r}]={config[key]!r}: the hard-braking threshold is an "
+                         f"acceleration (m/s2, <= 0), e.g. {-val!r}")
+    return val
+
+
 def integer(config: Mapping[str, Any], key: str, low: int) -> int:
     """Read ``config[key]`` as an integer ``>= low`` (bool rejected).
 
@@ -309,6 +339,7 @@ def paired_drivers(normal: DriverPopulation | DriverParams,
     return draw(normal), (None if distracted is None else draw(distracted))
 
 
-__all__ = ["CheckedConfig", "check_keys", "check_traffic_config", "integer", "number",
+__all__ = ["CheckedConfig", "check_keys", "check_traffic_config", "hard_braking_threshold",
+           "integer", "number",
            "paired_drivers", "population_from_config", "resolve_population",
            "schedule_from_config"]

@@ -36,7 +36,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .config import number, paired_drivers, resolve_population
+from .config import hard_braking_threshold, number, paired_drivers, resolve_population
 from .distraction import MODES, DistractionSchedule, NoDistraction, Task, make_schedule
 from .impairment import Impairment, TaskImpairments, impairment_from_config
 from .models import FIELDS, IDMTS, DriverParams, model_name
@@ -264,7 +264,7 @@ class IDMTSTraffic(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if self.schedule.switches and not isinstance(self.schedule.distracted, DriverParams):
             resolve_population(self.schedule.distracted, "distraction")
         self.impairment: TaskImpairments | None = impairment_from_config(impairment)
-        self.hard_braking = number({"hard_braking": hard_braking}, "hard_braking", high=0.0)
+        self.hard_braking = hard_braking_threshold({"hard_braking": hard_braking})
         if metrics not in ("all", "ego"):
             raise ValueError(f"metrics must be 'all' or 'ego', got {metrics!r}")
         self.metrics_over = metrics
@@ -673,7 +673,7 @@ class WorkloadControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
                          ("expiry_penalty", expiry_penalty)):
             self.weights[key] = number({key: val}, key, low=0.0)
         self.ttc_threshold = number({"ttc_threshold": ttc_threshold}, "ttc_threshold", low=0.0)
-        self.hard_braking = number({"hard_braking": hard_braking}, "hard_braking", high=0.0)
+        self.hard_braking = hard_braking_threshold({"hard_braking": hard_braking})
         self.env_reward = (float(self.drive) if env_reward is None else
                            number({"env_reward": env_reward}, "env_reward"))
         if terminate_on_collision not in (None, True, False):

@@ -104,6 +104,16 @@ def test_unknown_config_key_is_rejected_by_name(env_id):
 
 
 @pytest.mark.parametrize("env_id", list(ENV_IDS))
+def test_hard_braking_is_an_acceleration_below_zero_everywhere(env_id):
+    # one sign for every env: a positive threshold (a deceleration magnitude) is refused
+    with pytest.raises(ValueError, match=r"hard_braking.*acceleration \(m/s2, <= 0\), e.g. -2.5"):
+        make(env_id, hard_braking=2.5).reset(seed=0)
+    assert gym.spec(env_id) is not None
+    env = make(env_id, hard_braking=-2.5)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", list(ENV_IDS))
 def test_runs_in_subprocess_workers(env_id):
     from stable_baselines3.common.vec_env import SubprocVecEnv
 

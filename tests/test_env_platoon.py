@@ -69,7 +69,7 @@ def test_all_human_ring_matches_core_simulator():
 
 def test_action_scaling_and_hard_braking():
     env = PlatoonEnv(warmup=0.0, action_repeat=1, initial_speed=5.0, max_accel=1.5,
-                     max_decel=3.0, hard_braking=2.5)
+                     max_decel=3.0, hard_braking=-2.5)
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.array([1.0], np.float32))
     assert info["ego_acc"] == pytest.approx(1.5)

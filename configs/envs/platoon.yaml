@@ -18,7 +18,7 @@ initial_jitter: 1.0         # m, uniform noise on the start positions
 initial_speed: null         # m/s; null = each driver's equilibrium speed at the mean gap
 max_accel: 1.5              # m/s2, action +1
 max_decel: 3.0              # m/s2, action -1
-hard_braking: 3.0           # m/s2, deceleration threshold of a hard-braking event
+hard_braking: -3.0          # m/s2, applied acceleration below this counts as a hard-braking event
 speed_scale: 10.0           # m/s, observation and reward normalisation
 # reward per agent step (PlatoonEnv.reward_terms in idmts_env/envs/platoon.py); any finite weights:
 speed_reward: 1.0           # + w * mean speed of all vehicles / speed_scale (throughput)

@@ -36,7 +36,7 @@ from highway_env.envs.highway_env import HighwayEnv
 from ..config import (
     check_keys,
     check_traffic_config,
-    number,
+    hard_braking_threshold,
     population_from_config,
     schedule_from_config,
 )
@@ -222,7 +222,7 @@ class IDMTSHighwayEnv(ComposedHighwayEnv):
         self._population = population_from_config(cfg)
         self._schedule = schedule_from_config(cfg)
         self._impairment = impairment_from_config(cfg["impairment"], "config['impairment']")
-        self._hard_braking = number(cfg, "hard_braking", high=0.0)
+        self._hard_braking = hard_braking_threshold(cfg)
         self._traffic_path = check_traffic_config(
             cfg, self._population, ("vehicles_count", "lanes_count", "controlled_vehicles",
                                     "simulation_frequency", "policy_frequency"))

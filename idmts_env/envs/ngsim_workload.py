@@ -121,7 +121,7 @@ from gymnasium.vector.utils import batch_space
 from numba.core.cpu import CPUTargetOptions
 from numpy.typing import ArrayLike
 
-from ..config import check_keys, integer, number, resolve_population
+from ..config import check_keys, hard_braking_threshold, integer, number, resolve_population
 from ..distraction import Task
 from ..impairment import impairment_from_config
 from ..models import FIELDS, DriverParams
@@ -1044,7 +1044,7 @@ class _Setup:
             number(cfg, key, low=0.0)
         ttc = number(cfg, "ttc_threshold", low=0.0, strict=True)
         drac = number(cfg, "drac_threshold", low=0.0, strict=True)
-        hb = number(cfg, "hard_braking", high=0.0)
+        hb = hard_braking_threshold(cfg)
         if not isinstance(cfg["terminate_on_collision"], bool):
             raise ValueError("config['terminate_on_collision'] must be a bool")
         self.pf = np.array([number(cfg, "ts_threshold", low=0.0, strict=True),

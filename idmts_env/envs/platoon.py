@@ -59,6 +59,7 @@ from gymnasium import spaces
 
 from ..config import (
     check_keys,
+    hard_braking_threshold,
     integer,
     number,
     paired_drivers,
@@ -123,7 +124,7 @@ class PlatoonEnv(gym.Env):
     (s, 0.1), ``action_repeat`` (5), ``duration`` (s under control, 300), ``warmup`` (s, 60),
     ``initial_jitter`` (m, uniform position noise, 1), ``initial_speed`` (m/s; None = equilibrium
     speed of each driver at the mean gap), ``max_accel`` / ``max_decel`` (m/s2, action range, 1.5 /
-    3), ``hard_braking`` (m/s2 deceleration threshold of a hard-braking event, 3), ``speed_scale``
+    3), ``hard_braking`` (m/s2, acceleration of a hard-braking event, -3), ``speed_scale``
     (m/s, 10), reward weights (module docstring) ``speed_reward`` (1), ``speed_std_penalty`` (1),
     ``accel_penalty`` (0.05), ``jerk_penalty`` (0.1), ``headway_penalty`` (1), ``min_time_headway``
     (s, 1), ``min_gap`` (m, 2), ``ttc_penalty`` (1), ``ttc_threshold`` (s, 3),
@@ -204,7 +205,7 @@ class PlatoonEnv(gym.Env):
             "initial_speed": None,
             "max_accel": 1.5,
             "max_decel": 3.0,
-            "hard_braking": 3.0,
+            "hard_braking": -3.0,
             "speed_scale": 10.0,
             "speed_reward": 1.0,
             "speed_std_penalty": 1.0,
@@ -287,9 +288,9 @@ class PlatoonEnv(gym.Env):
                              f"mean gap ({0.5 * self.mean_gap:.3g} m)")
         if cfg["initial_speed"] is not None:
             number(cfg, "initial_speed", low=0.0)
-        for key in ("max_accel", "max_decel", "hard_braking", "speed_scale", "min_gap",
-                    "ttc_threshold"):
+        for key in ("max_accel", "max_decel", "speed_scale", "min_gap", "ttc_threshold"):
             number(cfg, key, low=0.0, strict=True)
+        hard_braking_threshold(cfg)
         number(cfg, "min_time_headway", low=0.0)
         for key in ("speed_reward", "speed_std_penalty", "accel_penalty", "jerk_penalty",
                     "headway_penalty", "ttc_penalty", "hard_braking_penalty",
@@ -452,7 +453,7 @@ class PlatoonEnv(gym.Env):
         args = (self._model, self._x, self._v, self._len, self.ring_length, self._dem,
                 self._ov, self.dt, n_sub, self._P, self._acc, self._reg, self._gap,
                 self._vs, ctrl, cmd, self._safe, self.config["max_decel"],
-                self.config["hard_braking"], self._hb, self._coll, self._stats)
+                -self.config["hard_braking"], self._hb, self._coll, self._stats)
         if self._plan is None:
             advance_ring(*args)
         else:

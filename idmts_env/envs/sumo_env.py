@@ -54,8 +54,8 @@ keys and defaults), over the ego and the IDMTS drivers on the road:
   - jerk_penalty * ((ego_acc - last_acc) / (max_accel + max_decel))**2
   - headway_penalty * clip((s_safe - gap) / s_safe, 0, 1)      s_safe = min_gap + v min_time_headway
   - ttc_penalty * clip(1 - ttc / ttc_threshold, 0, 1)          the ego's TTC at the step's end
-  - hard_braking_penalty * hard-braking onsets (ego and IDMTS drivers, deceleration
-                           beyond hard_braking)
+  - hard_braking_penalty * hard-braking onsets (ego and IDMTS drivers, acceleration
+                           below hard_braking)
   - collision_penalty * ego collisions - collision_time_penalty * control time lost (s)
 ```
 
@@ -81,7 +81,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..config import check_keys, integer, number, resolve_population
+from ..config import check_keys, hard_braking_threshold, integer, number, resolve_population
 from ..models import FIELDS, DriverParams, model_name
 from ..models.laws import REGIME_NAMES, kernel_model_id
 from ..sim.integrator import ballistic
@@ -184,7 +184,7 @@ class SumoEnv(gym.Env):
     a mapping of ``DriverParams`` fields, SI), ``ego_control`` ("agent" | "idmts"),
     ``ego_speed_mode`` (SUMO speed mode of the ego, 0), ``traffic_speed_mode`` (of the IDMTS
     drivers; None: SUMO's 31), ``lookahead`` (m, 250), ``max_accel`` / ``max_decel``
-    (m/s2, 1.5 / 3), ``hard_braking`` (m/s2 deceleration of a hard-braking event, 3), the
+    (m/s2, 1.5 / 3), ``hard_braking`` (m/s2, acceleration of a hard-braking event, -3), the
     reward weights of ``idmts/platoon-v0`` (``speed_scale`` 10 m/s, ``speed_reward`` 1,
     ``speed_std_penalty`` 1, ``accel_penalty`` 0.05, ``jerk_penalty`` 0.1,
     ``headway_penalty`` 1, ``min_time_headway`` 1 s, ``min_gap`` 2 m, ``ttc_penalty`` 1,
@@ -236,7 +236,7 @@ class SumoEnv(gym.Env):
             "duration": 60.0, "model": "idmts", "population": "ngsim_i80",
             "distraction": None, "ego_driver": None, "ego_control": "agent",
             "ego_speed_mode": 0, "traffic_speed_mode": None, "lookahead": 250.0,
-            "max_accel": 1.5, "max_decel": 3.0, "hard_braking": 3.0, "speed_scale": 10.0,
+            "max_accel": 1.5, "max_decel": 3.0, "hard_braking": -3.0, "speed_scale": 10.0,
             "speed_reward": 1.0, "speed_std_penalty": 1.0, "accel_penalty": 0.05,
             "jerk_penalty": 0.1, "headway_penalty": 1.0, "min_time_headway": 1.0,
             "min_gap": 2.0, "ttc_penalty": 1.0, "ttc_threshold": 3.0,
@@ -299,8 +299,9 @@ class SumoEnv(gym.Env):
         self.warmup = number(cfg, "warmup", low=0.0)
         self.duration = number(cfg, "duration", low=0.0, strict=True)
         self.max_steps = max(1, int(round(self.duration / (self.dt * self.action_repeat))))
-        for key in ("hard_braking", "ttc_threshold", "lookahead"):
+        for key in ("ttc_threshold", "lookahead"):
             number(cfg, key, low=0.0, strict=True)
+        hard_braking_threshold(cfg)
         for key in ("ttc_penalty", "hard_braking_penalty", "collision_penalty"):
             number(cfg, key)
         for key in ("ego_speed_mode", "traffic_speed_mode"):
@@ -502,7 +503,7 @@ class SumoEnv(gym.Env):
         accs = dict(zip(st["id"], np.asarray(st["acc"], float).tolist(), strict=True))
         if on:
             accs[EGO] = self._acc
-        thr = -float(self.config["hard_braking"])
+        thr = float(self.config["hard_braking"])
         for vid, a in accs.items():
             if a < thr:
                 if vid not in self._braking:

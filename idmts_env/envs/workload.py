@@ -45,7 +45,7 @@ from highway_env import utils
 from highway_env.envs.highway_env import HighwayEnv
 from numpy.typing import ArrayLike
 
-from ..config import check_traffic_config, number, population_from_config
+from ..config import check_traffic_config, hard_braking_threshold, number, population_from_config
 from ..distraction import MODES
 from ..impairment import impairment_from_config
 from ..models import FIELDS, IDMTS, DriverParams, model_name
@@ -162,7 +162,7 @@ class DistractionEnv(ComposedHighwayEnv):
                     "collision_penalty", "expiry_penalty"):
             number(cfg, key, low=0.0)
         self._ttc_threshold = number(cfg, "ttc_threshold", low=0.0)
-        self._hard_braking = number(cfg, "hard_braking", high=0.0)
+        self._hard_braking = hard_braking_threshold(cfg)
         if cfg["controlled_vehicles"] != 1:
             raise ValueError("config['controlled_vehicles'] must be 1 (one ego driver)")
         self._traffic_path = check_traffic_config(
