@@ -114,6 +114,21 @@ def test_hard_braking_is_an_acceleration_below_zero_everywhere(env_id):
 
 
 @pytest.mark.parametrize("env_id", list(ENV_IDS))
+def test_renders_an_rgb_array(env_id):
+    env = gym.make(env_id, config=SMALL[env_id], render_mode="rgb_array")
+    try:
+        assert "rgb_array" in env.metadata["render_modes"]
+        env.reset(seed=1)
+        env.step(env.action_space.sample())
+        img = env.render()
+        assert isinstance(img, np.ndarray) and img.dtype == np.uint8
+        assert img.ndim == 3 and img.shape[2] == 3 and min(img.shape[:2]) >= 100
+        assert len(np.unique(img.reshape(-1, 3), axis=0)) >= 3      # a picture, not a blank
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("env_id", list(ENV_IDS))
 def test_runs_in_subprocess_workers(env_id):
     from stable_baselines3.common.vec_env import SubprocVecEnv
 

@@ -1216,8 +1216,8 @@ class NGSIMWorkloadEnv(gym.Env):
     ----------
     config : Mapping or None
         Configuration keys overriding the defaults.
-    render_mode : None
-        No rendering.
+    render_mode : {None, "rgb_array"}
+        ``"rgb_array"``: ``render`` returns a picture of the lane (``render``).
     **kwargs : Any
         More configuration keys, applied after ``config``.
 
@@ -1227,14 +1227,14 @@ class NGSIMWorkloadEnv(gym.Env):
         For an unknown key or an invalid value, naming it.
     """
 
-    metadata: dict[str, Any] = {"render_modes": []}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2}
 
     def __init__(self, config: Mapping[str, Any] | None = None, render_mode: str | None = None,
                  **kwargs: Any) -> None:
         super().__init__()
-        if render_mode is not None:
-            raise ValueError(f"render_mode must be None, got {render_mode!r}")
-        self.render_mode = None
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
         self.setup = _Setup(config, kwargs, type(self).__name__)
         self.config = self.setup.config
         self.observation_space = spaces.Box(-10.0, 10.0, (len(OBS_NAMES),), np.float32)
@@ -1328,6 +1328,55 @@ class NGSIMWorkloadEnv(gym.Env):
         b.step(self._act, False)
         return (b.obs[0].copy(), float(b.rew[0]), bool(b.term[0]), bool(b.trunc[0]),
                 b.info(0))
+
+    def render(self) -> np.ndarray | None:
+        """A picture of the lane now (600 x 150 pixels).
+
+        The lane runs left to right over 120 m ending 15 m ahead of the leader: the leader
+        (black), the managed driver (coloured from green, task saturation 0, to red, 1.5 or
+        more; a yellow bar above it while it glances away) and its followers (grey). Under
+        the lane: the managed driver's task saturation as a bar on a 0-1.5 scale (the tick
+        marks 1), then one square per queue slot (``max_pending``: filled while a task waits)
+        and one per active task (blue).
+
+        Returns
+        -------
+        numpy.ndarray or None
+            RGB, shape (150, 600, 3), uint8; None unless ``render_mode`` is ``"rgb_array"``.
+        """
+        if self.render_mode != "rgb_array":
+            return None
+        W, H, span = 600, 150, 120.0
+        img = np.full((H, W, 3), 255, np.uint8)
+        img[40:80] = (175, 175, 175)                                   # the lane
+        img[59:61, ::20] = (255, 255, 255)
+        F, i = self._b.F[0], self._b.I[0]
+        nv = int(self.setup.ci[CI_V])
+        x, length = F[OX:OX + nv], F[OL:OL + nv]
+        right = x[0] + 15.0
+        px = lambda m: int(round(W * (1.0 - (right - m) / span)))  # noqa: E731
+        ts = float(self._b.obs[0, _O_TS])
+        frac = min(max(ts / 1.5, 0.0), 1.0)
+        colour = (int(255 * frac), int(200 * (1.0 - frac)), 0)
+        for v in range(nv - 1, -1, -1):
+            a, b = max(px(x[v] - length[v]), 0), min(px(x[v]), W)
+            if b <= 0 or a >= W:
+                continue
+            img[47:73, a:b] = (20, 20, 20) if v == 0 else colour if v == 1 else (110, 110, 110)
+            if v == 1 and i[IOFF]:
+                img[30:36, a:b] = (240, 200, 0)
+        img[95:105, 10:10 + int(round(frac * 400))] = colour          # task saturation
+        img[92:108, 10 + int(round(400 / 1.5)) - 1:10 + int(round(400 / 1.5)) + 1] = (0, 0, 0)
+        slots = int(self.setup.ci[CI_Q])
+        for q in range(slots):
+            a = 10 + 22 * q
+            img[118:134, a:a + 16] = (200, 200, 200)
+            if q < i[INP]:
+                img[120:132, a + 2:a + 14] = (90, 90, 90)
+        for q in range(min(int(i[INA]), 10)):
+            a = 10 + 22 * (slots + 1 + q)
+            img[118:134, a:a + 16] = (40, 90, 220)
+        return img
 
     # -- state access (the oracle, tests) ------------------------------------------------------
     @property

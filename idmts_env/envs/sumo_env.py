@@ -196,8 +196,9 @@ class SumoEnv(gym.Env):
     ----------
     config : Mapping or None
         Configuration keys overriding the defaults.
-    render_mode : None
-        No rendering (use SUMO's own GUI on the written scenario instead).
+    render_mode : {None, "rgb_array"}
+        ``"rgb_array"``: ``render`` returns a top view around the ego (``render``; SUMO's own
+        GUI shows the written scenario in full).
     **kwargs : Any
         More configuration keys, applied after ``config``.
 
@@ -207,7 +208,7 @@ class SumoEnv(gym.Env):
         For an unknown key (all named) or an invalid value, naming it.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
     @classmethod
     def baselines(cls) -> dict[str, Baseline]:
@@ -251,14 +252,15 @@ class SumoEnv(gym.Env):
         for source in (config or {}), kwargs:
             check_keys(source, cfg, type(self).__name__)
             cfg.update(source)
-        if render_mode is not None:
-            raise ValueError(f"render_mode must be None, got {render_mode!r}")
-        self.render_mode = None
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
         self.config = cfg
         self._validate()
         self.observation_space = spaces.Box(-10.0, 10.0, (len(self.obs_names),), np.float32)
         self.action_space = self._action_space()
         self.sim: Any = None
+        self._lane_points: np.ndarray | None = None
         self._tmp = tempfile.TemporaryDirectory(prefix=f"idmts_sumo_env_{cfg['scenario']}_")
         self.net, self.routes, self._vtype = _prepare(cfg["scenario"], Path(self._tmp.name),
                                                       self.warmup)
@@ -684,6 +686,63 @@ class SumoEnv(gym.Env):
         if self.sim is not None:
             self.sim.close()
             self.sim = None
+
+    def render(self) -> np.ndarray | None:
+        """A top view of the 160 m x 160 m around the ego (400 x 400 pixels, north up).
+
+        Lanes are grey, the ego blue, the package's drivers (IDMTS, IDM+, IDM) green, SUMO's
+        own vehicles dark grey, each a square of about 4 m.
+
+        Returns
+        -------
+        numpy.ndarray or None
+            RGB, shape (400, 400, 3), uint8; None unless ``render_mode`` is ``"rgb_array"``
+            or before ``reset``.
+        """
+        if self.render_mode != "rgb_array" or self.sim is None:
+            return None
+        size, half = 400, 80.0
+        ts = self.ts
+        ids = list(ts.vehicle.getIDList())
+        cx, cy = ts.vehicle.getPosition(EGO) if EGO in ids else (0.0, 0.0)
+        scale = size / (2 * half)
+        img = np.full((size, size, 3), 235, np.uint8)
+
+        def pix(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return (np.round((x - cx + half) * scale).astype(int),
+                    np.round((cy + half - y) * scale).astype(int))
+
+        if self._lane_points is None:        # lane centre lines, sampled every 0.5 m
+            pts = []
+            for lane in ts.lane.getIDList():
+                if lane.startswith(":"):
+                    continue
+                shape = np.asarray(ts.lane.getShape(lane), float)
+                for a, b in zip(shape[:-1], shape[1:], strict=True):
+                    k = max(int(np.hypot(*(b - a)) / 0.5), 1)
+                    pts.append(a + (b - a) * np.linspace(0, 1, k + 1)[:, None])
+            self._lane_points = np.concatenate(pts) if pts else np.zeros((0, 2))
+        px, py = pix(self._lane_points[:, 0], self._lane_points[:, 1])
+        w = max(int(1.6 * scale), 1)
+        for dx in range(-w, w + 1):
+            for dy in range(-w, w + 1):
+                ok = (px + dx >= 0) & (px + dx < size) & (py + dy >= 0) & (py + dy < size)
+                img[py[ok] + dy, px[ok] + dx] = (160, 160, 160)
+        ours = set(self.sim.controlled)
+        r = max(int(2.0 * scale), 2)
+        for vid in ids:
+            x, y = ts.vehicle.getPosition(vid)
+            (i,), (j,) = pix(np.array([x]), np.array([y]))
+            if not (0 <= i < size and 0 <= j < size):
+                continue
+            if vid == EGO:
+                colour = (30, 80, 230)
+            elif vid in ours:
+                colour = (20, 170, 60)
+            else:
+                colour = (70, 70, 70)
+            img[max(j - r, 0):j + r + 1, max(i - r, 0):i + r + 1] = colour
+        return img
 
     def close(self) -> None:
         """End the SUMO run and remove the written scenario (safe to call twice)."""
