@@ -1225,6 +1225,16 @@ class NGSIMWorkloadEnv(gym.Env):
     ------
     ValueError
         For an unknown key or an invalid value, naming it.
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> import idmts_env
+    >>> env = gym.make("idmts/workload-v0", config={})
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape == env.observation_space.shape and env.action_space == gym.spaces.Discrete(2)
+    True
+    >>> env.close()
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2}

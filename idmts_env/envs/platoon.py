@@ -163,6 +163,16 @@ class PlatoonEnv(gym.Env):
     ------
     ValueError
         For an unknown key or an invalid value, naming it.
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> import idmts_env
+    >>> env = gym.make("idmts/platoon-v0", config={"duration": 5.0, "warmup": 5.0})
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape == env.observation_space.shape and env.action_space.shape == (1,)
+    True
+    >>> env.close()
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}

@@ -206,6 +206,16 @@ class SumoEnv(gym.Env):
     ------
     ValueError
         For an unknown key (all named) or an invalid value, naming it.
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> import idmts_env
+    >>> env = gym.make("idmts/sumo-v0", config={"duration": 5.0, "warmup": 2.0})
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape == env.observation_space.shape and env.action_space.shape == (1,)
+    True
+    >>> env.close()
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
@@ -842,6 +852,16 @@ class SumoWorkloadEnv(SumoEnv):
         No rendering.
     **kwargs : Any
         More configuration keys, applied after ``config``.
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> import idmts_env
+    >>> env = gym.make("idmts/sumo-workload-v0", config={"duration": 5.0, "warmup": 2.0})
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape == env.observation_space.shape and env.action_space == gym.spaces.Discrete(2)
+    True
+    >>> env.close()
     """
 
     obs_names = WORKLOAD_OBS_NAMES

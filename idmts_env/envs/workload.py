@@ -76,6 +76,16 @@ class DistractionEnv(ComposedHighwayEnv):
     ------
     ValueError
         For an unknown key or an invalid value, naming it.
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> import idmts_env
+    >>> env = gym.make("idmts/distraction-v0", config={"duration": 2, "vehicles_count": 5})
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape == env.observation_space.shape and env.action_space == gym.spaces.Discrete(2)
+    True
+    >>> env.close()
     """
 
     @classmethod
