@@ -37,6 +37,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .stats import lognormal_params
+
 MODES = ("additive", "switch", "both")
 """How a distraction acts: extra task demand, a switch to a distracted parameter set, or both."""
 
@@ -85,8 +87,7 @@ class Task:
     def lognormal(self) -> tuple[float, float]:
         """(mu, sigma) of the lognormal duration whose mean and sd match the task's."""
         sd = self.mean_duration if self.sd_duration is None else self.sd_duration
-        s2 = math.log1p((sd / self.mean_duration) ** 2)
-        return math.log(self.mean_duration) - s2 / 2.0, math.sqrt(s2)
+        return lognormal_params(self.mean_duration, sd)
 
     @property
     def mean_off(self) -> float:
@@ -601,5 +602,76 @@ def make_schedule(config: Mapping[str, Any] | DistractionSchedule | str | None
         raise ValueError(f"distraction: {exc}") from None
 
 
-__all__ = ["MODES", "NATURALISTIC_TASKS", "SCHEDULES", "AgentControlled", "DistractionSchedule",
-           "FixedIntervals", "NoDistraction", "StochasticEpisodes", "Task", "make_schedule"]
+# -- workload task kinds ------------------------------------------------------------------
+DEFAULT_TASKS: tuple[dict[str, Any], ...] = (
+    {"name": "phone_call", "demand": 0.3, "mean_duration": 20.0, "sd_duration": 10.0,
+     "share": 0.5},
+    {"name": "message", "demand": 0.5, "mean_duration": 5.0, "sd_duration": 2.0, "share": 0.5},
+)
+"""Workload task kinds of the workload-manager environments and ``WorkloadControl`` (demand in
+units of nominal task capacity, durations in s, share of arrivals; the name selects the
+kind's impairment). Durations are shortened from naturalistic phone calls (mean 92.7 s) to
+fit 60 s episodes."""
+
+TASK_KEYS: tuple[str, ...] = ("name", "demand", "mean_duration", "sd_duration", "share")
+"""Keys of a workload task mapping."""
+
+
+def parse_tasks(tasks: Sequence[Mapping[str, Any]], where: str = "tasks"
+                ) -> tuple[list[Task], np.ndarray]:
+    """Read workload task kinds (like ``DEFAULT_TASKS``).
+
+    Parameters
+    ----------
+    tasks : sequence of Mapping
+        Each with ``demand`` (units of nominal task capacity) and ``mean_duration`` (s), and
+        optionally ``name``, ``sd_duration`` (s) and ``share`` (relative share of arrivals).
+    where : str
+        Prefix of error messages.
+
+    Returns
+    -------
+    tasks : list of Task
+        The task kinds.
+    shares : numpy.ndarray
+        Their shares of the arrivals, summing to 1.
+
+    Raises
+    ------
+    ValueError
+        Naming the bad entry or key.
+    """
+    if isinstance(tasks, Mapping) or not isinstance(tasks, (list, tuple)) or not tasks:
+        raise ValueError(f"{where} must be a non-empty list of task mappings")
+    out: list[Task] = []
+    shares = []
+    for k, t in enumerate(tasks):
+        if not isinstance(t, Mapping):
+            raise ValueError(f"{where}[{k}] must be a mapping")
+        bad = sorted(set(t) - set(TASK_KEYS))
+        if bad:
+            raise ValueError(f"{where}[{k}]: unknown key(s) {bad}; allowed {list(TASK_KEYS)}")
+        missing = [key for key in ("demand", "mean_duration") if key not in t]
+        if missing:
+            raise ValueError(f"{where}[{k}]: missing {missing}")
+        share = t.get("share", 1.0)
+        if isinstance(share, bool) or not isinstance(share, (int, float, np.number)) or \
+                not (math.isfinite(share) and share >= 0):
+            raise ValueError(f"{where}[{k}]['share'] must be a finite number >= 0, got "
+                             f"{share!r}")
+        try:
+            out.append(Task(name=str(t.get("name", f"task{k}")), exposure=1.0, rate=1.0,
+                            mean_duration=float(t["mean_duration"]),
+                            sd_duration=t.get("sd_duration"), demand=float(t["demand"])))
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{where}[{k}]: {exc}") from None
+        shares.append(share)
+    total = sum(shares)
+    if not total > 0:
+        raise ValueError(f"{where}: shares must not all be zero")
+    return out, np.array(shares) / total
+
+
+__all__ = ["DEFAULT_TASKS", "MODES", "NATURALISTIC_TASKS", "SCHEDULES", "TASK_KEYS",
+           "AgentControlled", "DistractionSchedule", "FixedIntervals", "NoDistraction",
+           "StochasticEpisodes", "Task", "make_schedule", "parse_tasks"]

@@ -39,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from .stats import lognormal_params
+
 MAX_REACTION_DELAY = 5.0
 """Largest reaction delay accepted (s); bounds the stimulus history a driver keeps
 (``idmts_env.sim.perception.history_length``)."""
@@ -46,11 +48,6 @@ MAX_REACTION_DELAY = 5.0
 DEFAULT_REACTION_DELAY = 0.25
 """Added reaction time while a phone task lasts (s): Caird et al. (2008), all phone tasks."""
 
-
-
-def _lognormal(mean: float, sd: float) -> tuple[float, float]:
-    s2 = math.log1p((sd / mean) ** 2)
-    return math.log(mean) - s2 / 2.0, math.sqrt(s2)
 
 
 def _positive(owner: str, name: str, value: float, zero: bool = False) -> float:
@@ -107,7 +104,7 @@ class GlanceModel:
         float or numpy.ndarray
             Durations (s).
         """
-        mu, sigma = _lognormal(*((self.off_mean, self.off_sd) if off else
+        mu, sigma = lognormal_params(*((self.off_mean, self.off_sd) if off else
                                  (self.on_mean, self.on_sd)))
         return rng.lognormal(mu, sigma, size)
 

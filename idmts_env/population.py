@@ -66,6 +66,7 @@ from scipy.special import ndtr, ndtri
 
 from .models import FIELDS, IDM_FIELDS, KMH, TABLE2_BOUNDS, DriverParams, model_name
 from .paths import config_path
+from .stats import lognormal_params
 
 POPULATION_MODELS = ("idm+", "idmts")
 """Models a population can drive (IDM drivers have no population)."""
@@ -179,8 +180,7 @@ class _Marginal:
             if self.dist == "lognormal":
                 if self.mean <= 0:
                     raise ValueError(f"{where}.mean must be > 0 for lognormal")
-                s2 = math.log1p((self.std / self.mean) ** 2)
-                self._mu, self._sigma = math.log(self.mean) - s2 / 2, math.sqrt(s2)
+                self._mu, self._sigma = lognormal_params(self.mean, self.std)
                 zlo = (math.log(lo) - self._mu) / self._sigma if lo > 0 else -math.inf
                 zhi = (math.log(hi) - self._mu) / self._sigma if hi < math.inf else math.inf
             else:

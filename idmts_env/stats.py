@@ -17,6 +17,28 @@ import numpy as np
 from scipy import stats
 
 
+def lognormal_params(mean: float, sd: float) -> tuple[float, float]:
+    """(mu, sigma) of the lognormal distribution with the given mean and standard deviation.
+
+    sigma^2 = ln(1 + (sd / mean)^2) and mu = ln(mean) - sigma^2 / 2, so that
+    exp(mu + sigma^2 / 2) = mean and the variance is sd^2.
+
+    Parameters
+    ----------
+    mean : float
+        Mean (> 0, any unit).
+    sd : float
+        Standard deviation (>= 0, the unit of ``mean``).
+
+    Returns
+    -------
+    tuple of float
+        mu (log of the unit of ``mean``) and sigma (dimensionless).
+    """
+    s2 = math.log1p((sd / mean) ** 2)
+    return math.log(mean) - s2 / 2.0, math.sqrt(s2)
+
+
 def t_interval(x: Sequence[float], level: float = 0.95) -> tuple[float, float]:
     """Mean and half-width of the two-sided Student-t interval of the mean.
 
@@ -137,7 +159,8 @@ def seed_cell(values: Sequence[float], how: str, digits: int, episodes: int) -> 
     return format_interval(values, digits)
 
 
-__all__ = ["format_interval", "per_seed", "seed_cell", "t_interval"]
+__all__ = ["format_interval", "lognormal_params", "median_interval", "per_seed", "seed_cell",
+           "t_interval", "wilson_interval"]
 
 
 def wilson_interval(k: int, n: int, level: float = 0.95) -> tuple[float, float]:

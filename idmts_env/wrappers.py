@@ -37,7 +37,15 @@ import numpy as np
 from gymnasium import spaces
 
 from .config import hard_braking_threshold, number, paired_drivers, resolve_population
-from .distraction import MODES, DistractionSchedule, NoDistraction, Task, make_schedule
+from .distraction import (
+    DEFAULT_TASKS,
+    MODES,
+    TASK_KEYS,
+    DistractionSchedule,
+    NoDistraction,
+    make_schedule,
+    parse_tasks,
+)
 from .impairment import Impairment, TaskImpairments, impairment_from_config
 from .models import FIELDS, IDMTS, DriverParams, model_name
 from .population import DriverPopulation
@@ -52,18 +60,6 @@ gap / 100 m (at most 2; 2 without a leader), approach rate / 10 m/s, task satura
 5), 1 / TTC in 1/s (at most 5; 0 when not closing in), current secondary-task demand, queue
 fill (pending / max_pending), demand of the oldest pending task, its waiting time / max_wait,
 remaining time of the current task / 60 s (at most 2). Float32, clipped to [-10, 10]."""
-
-DEFAULT_TASKS: tuple[dict[str, Any], ...] = (
-    {"name": "phone_call", "demand": 0.3, "mean_duration": 20.0, "sd_duration": 10.0,
-     "share": 0.5},
-    {"name": "message", "demand": 0.5, "mean_duration": 5.0, "sd_duration": 2.0, "share": 0.5},
-)
-"""Workload task kinds (demand in units of nominal task capacity, durations in s, share of
-arrivals). Durations are shortened from naturalistic phone calls (mean 92.7 s) to fit 60 s
-episodes."""
-
-TASK_KEYS: tuple[str, ...] = ("name", "demand", "mean_duration", "sd_duration", "share")
-"""Keys of a workload task mapping."""
 
 TRAFFIC_INFO_EXTRAS: dict[str, str] = {
     "mean_task_saturation": "mean task saturation of the law-driven vehicle-frames "
@@ -453,57 +449,6 @@ class IDMTSTraffic(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
 
 # -- workload -----------------------------------------------------------------------------------
-def parse_tasks(tasks: Sequence[Mapping[str, Any]], where: str = "tasks"
-                ) -> tuple[list[Task], np.ndarray]:
-    """Read workload task kinds (like ``DEFAULT_TASKS``).
-
-    Parameters
-    ----------
-    tasks : sequence of Mapping
-        Each with ``demand`` (units of nominal task capacity) and ``mean_duration`` (s), and
-        optionally ``name``, ``sd_duration`` (s) and ``share`` (relative share of arrivals).
-    where : str
-        Prefix of error messages.
-
-    Returns
-    -------
-    tasks : list of Task
-        The task kinds.
-    shares : numpy.ndarray
-        Their shares of the arrivals, summing to 1.
-
-    Raises
-    ------
-    ValueError
-        Naming the bad entry or key.
-    """
-    if isinstance(tasks, Mapping) or not isinstance(tasks, (list, tuple)) or not tasks:
-        raise ValueError(f"{where} must be a non-empty list of task mappings")
-    out: list[Task] = []
-    shares = []
-    for k, t in enumerate(tasks):
-        if not isinstance(t, Mapping):
-            raise ValueError(f"{where}[{k}] must be a mapping")
-        bad = sorted(set(t) - set(TASK_KEYS))
-        if bad:
-            raise ValueError(f"{where}[{k}]: unknown key(s) {bad}; allowed {list(TASK_KEYS)}")
-        missing = [key for key in ("demand", "mean_duration") if key not in t]
-        if missing:
-            raise ValueError(f"{where}[{k}]: missing {missing}")
-        share = number(t, "share", low=0.0) if "share" in t else 1.0
-        try:
-            out.append(Task(name=str(t.get("name", f"task{k}")), exposure=1.0, rate=1.0,
-                            mean_duration=float(t["mean_duration"]),
-                            sd_duration=t.get("sd_duration"), demand=float(t["demand"])))
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{where}[{k}]: {exc}") from None
-        shares.append(share)
-    total = sum(shares)
-    if not total > 0:
-        raise ValueError(f"{where}: shares must not all be zero")
-    return out, np.array(shares) / total
-
-
 class _Queue:
     """One controlled driver's pending and active tasks."""
 

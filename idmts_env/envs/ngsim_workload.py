@@ -122,7 +122,7 @@ from numba.core.cpu import CPUTargetOptions
 from numpy.typing import ArrayLike
 
 from ..config import check_keys, hard_braking_threshold, integer, number, resolve_population
-from ..distraction import Task
+from ..distraction import DEFAULT_TASKS, Task, parse_tasks
 from ..impairment import impairment_from_config
 from ..models import FIELDS, DriverParams
 from ..models.laws import S_MIN, kernel_model_id, law, task_saturation_scalar
@@ -137,6 +137,7 @@ from ..sim.perception import (
     history_length,
     perceive,
 )
+from ..stats import lognormal_params
 from ..traffic import Baseline, ConstantPolicy
 
 ENV_ID = "idmts/workload-v0"
@@ -239,14 +240,6 @@ N_CI = 8
 P_NEVER, P_ALWAYS, P_TS, P_CALM = range(4)
 PF_TS, PF_CALM_DECEL, PF_CALM_TTC = range(3)
 
-DEFAULT_TASKS: tuple[dict[str, Any], ...] = (
-    {"name": "phone_call", "demand": 0.3, "mean_duration": 20.0, "sd_duration": 10.0,
-     "share": 0.5},
-    {"name": "message", "demand": 0.5, "mean_duration": 5.0, "sd_duration": 2.0, "share": 0.5},
-)
-"""Task kinds (those of ``idmts/distraction-v0``): demand in units of nominal task capacity,
-durations in s, share of arrivals; the name selects the kind's impairment."""
-_TASK_KEYS = ("name", "demand", "mean_duration", "sd_duration", "share")
 
 # -- compilation ----------------------------------------------------------------------------
 _NO_NRT: dict[str, bool] = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
@@ -1071,35 +1064,11 @@ class _Setup:
 
     @staticmethod
     def _tasks(cfg: Mapping[str, Any]) -> tuple[list[Task], np.ndarray]:
-        tasks = cfg["tasks"]
-        if not isinstance(tasks, (list, tuple)) or not tasks:
-            raise ValueError("config['tasks'] must be a non-empty list of task mappings")
-        out: list[Task] = []
-        shares = []
-        for k, t in enumerate(tasks):
-            if not isinstance(t, Mapping):
-                raise ValueError(f"config['tasks'][{k}] must be a mapping")
-            bad = sorted(set(t) - set(_TASK_KEYS))
-            if bad:
-                raise ValueError(f"config['tasks'][{k}]: unknown key(s) {bad}; allowed "
-                                 f"{list(_TASK_KEYS)}")
-            missing = [key for key in ("demand", "mean_duration") if key not in t]
-            if missing:
-                raise ValueError(f"config['tasks'][{k}]: missing {missing}")
-            try:
-                out.append(Task(name=str(t.get("name", f"task{k}")), exposure=1.0, rate=1.0,
-                                mean_duration=float(t["mean_duration"]),
-                                sd_duration=t.get("sd_duration"), demand=float(t["demand"])))
-            except (TypeError, ValueError) as exc:
-                raise ValueError(f"config['tasks'][{k}]: {exc}") from None
-            shares.append(number(t, "share", low=0.0) if "share" in t else 1.0)
-        total = sum(shares)
-        if not total > 0:
-            raise ValueError("config['tasks']: shares must not all be zero")
+        out, shares = parse_tasks(cfg["tasks"], "config['tasks']")
         imps = impairment_from_config(cfg["impairment"], "config['impairment']")
         tk = np.zeros((len(out), N_TK))
         tk[:, TK_TAU] = math.inf
-        cum = np.cumsum(shares) / total
+        cum = np.cumsum(shares)
         for k, task in enumerate(out):
             tk[k, TK_DEMAND] = task.demand
             tk[k, TK_MU], tk[k, TK_SIG] = task.lognormal
@@ -1113,9 +1082,7 @@ class _Setup:
                 tk[k, TK_GLANCE] = 1.0
                 for (mean, sd), cols in (((g.off_mean, g.off_sd), (TK_OFF_MU, TK_OFF_SIG)),
                                          ((g.on_mean, g.on_sd), (TK_ON_MU, TK_ON_SIG))):
-                    s2 = math.log1p((sd / mean) ** 2)
-                    tk[k, cols[0]] = math.log(mean) - s2 / 2.0
-                    tk[k, cols[1]] = math.sqrt(s2)
+                    tk[k, cols[0]], tk[k, cols[1]] = lognormal_params(mean, sd)
             if imp.noise is not None:
                 tk[k, TK_NOISE] = 1.0
                 tk[k, TK_GAPCV] = imp.noise.gap_cv

@@ -888,7 +888,7 @@ class SumoWorkloadEnv(SumoEnv):
         dict
             A fresh dict of every key and its default (see the class docstring).
         """
-        from ..wrappers import DEFAULT_TASKS
+        from ..distraction import DEFAULT_TASKS
 
         cfg = {k: v for k, v in super().default_config().items() if k not in DRIVE_KEYS}
         cfg.update({"tasks": [dict(t) for t in DEFAULT_TASKS], "task_rate": 0.1,
@@ -900,7 +900,7 @@ class SumoWorkloadEnv(SumoEnv):
         return spaces.Discrete(2)
 
     def _validate(self) -> None:
-        from ..wrappers import parse_tasks
+        from ..distraction import parse_tasks
 
         self._validate_common()
         cfg = self.config

@@ -46,11 +46,11 @@ from highway_env.envs.highway_env import HighwayEnv
 from numpy.typing import ArrayLike
 
 from ..config import check_traffic_config, hard_braking_threshold, number, population_from_config
-from ..distraction import MODES
+from ..distraction import DEFAULT_TASKS, MODES, parse_tasks
 from ..impairment import impairment_from_config
 from ..models import FIELDS, IDMTS, DriverParams, model_name
 from ..traffic import Baseline, ConstantPolicy, SaturationGate
-from ..wrappers import DEFAULT_TASKS, WORKLOAD_OBS_NAMES, parse_tasks
+from ..wrappers import WORKLOAD_OBS_NAMES
 from .highway import ComposedHighwayEnv
 
 OBS_NAMES: tuple[str, ...] = WORKLOAD_OBS_NAMES
