@@ -51,6 +51,38 @@ Policy = Callable[[Any], Any]
 """A policy: a callable ``obs -> action`` or an object with an SB3-like ``predict(obs)``."""
 
 
+def as_policy(p: Any) -> Policy:
+    """A callable ``obs -> action`` from a callable or an object with an SB3-like ``predict``.
+
+    ``predict`` is called with ``deterministic=True``: a learned policy is evaluated by the
+    mode of its action distribution (SB3's own default samples), so that an evaluation is
+    reproducible and measures the policy rather than its exploration.
+
+    Parameters
+    ----------
+    p : Any
+        The policy.
+
+    Returns
+    -------
+    Callable
+        ``obs -> action``.
+
+    Raises
+    ------
+    TypeError
+        If ``p`` is neither callable nor has ``predict``.
+    """
+    if hasattr(p, "predict"):
+        def act(obs: Any) -> Any:
+            out = p.predict(obs, deterministic=True)
+            return out[0] if isinstance(out, tuple) else out
+        return act
+    if callable(p):
+        return p
+    raise TypeError(f"baseline policy {p!r} is neither callable nor has predict()")
+
+
 @dataclass(frozen=True)
 class Baseline:
     """A non-learning baseline policy of an environment.
@@ -399,4 +431,4 @@ def ttc_to_front(vehicle: Any) -> float:
 
 
 __all__ = ["INFO_KEYS", "SHARE_KEYS", "Baseline", "ConstantPolicy", "Policy", "SafetyMetrics",
-           "SaturationGate", "TrafficDistraction", "ttc_to_front"]
+           "SaturationGate", "TrafficDistraction", "as_policy", "ttc_to_front"]

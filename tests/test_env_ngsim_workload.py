@@ -280,3 +280,20 @@ def test_warmup_starts_from_the_platoons_own_state(tmp_path: Path) -> None:
     cold2 = NGSIMWorkloadEnv(**common, duration=30.0, warmup=0.0)
     cold2.reset(seed=4)
     assert sum(cold2.step(0)[4]["hard_braking"] for _ in range(5)) >= 1
+
+
+def test_learned_policies_are_evaluated_deterministically():
+    # an untrained PPO samples from a wide action distribution; run_episode uses its mode, so
+    # the same seed gives the same episode whatever torch's generator did in between
+    import torch
+    from stable_baselines3 import PPO
+
+    env = gym.make(nw.ENV_ID).unwrapped
+    model = PPO("MlpPolicy", env, seed=0, device="cpu")
+    first = nw.run_episode(env, model, seed=11)
+    torch.manual_seed(123)
+    second = nw.run_episode(env, model, seed=11)
+    assert first == second
+    obs, _ = env.reset(seed=11)
+    want = model.predict(obs, deterministic=True)[0]
+    assert all(model.predict(obs, deterministic=True)[0] == want for _ in range(5))

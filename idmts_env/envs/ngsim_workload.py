@@ -138,7 +138,7 @@ from ..sim.perception import (
     perceive,
 )
 from ..stats import lognormal_params
-from ..traffic import Baseline, ConstantPolicy
+from ..traffic import Baseline, ConstantPolicy, as_policy
 
 ENV_ID = "idmts/workload-v0"
 """The Gymnasium id ``register`` registers."""
@@ -1411,12 +1411,6 @@ class NGSIMWorkloadEnv(gym.Env):
         return out
 
 
-def _act_of(policy: Any, obs: np.ndarray) -> Any:
-    if hasattr(policy, "predict"):
-        return policy.predict(obs)[0]
-    return policy(obs)
-
-
 def run_episode(env: NGSIMWorkloadEnv, policy: Any, seed: int) -> dict[str, Any]:
     """Run one episode of ``policy`` (a callable or an object with ``predict``).
 
@@ -1425,7 +1419,8 @@ def run_episode(env: NGSIMWorkloadEnv, policy: Any, seed: int) -> dict[str, Any]
     env : NGSIMWorkloadEnv
         The environment (unwrapped).
     policy : Any
-        ``obs -> action`` or SB3-like ``predict``.
+        ``obs -> action`` or SB3-like ``predict`` (called deterministically,
+        ``idmts_env.traffic.as_policy``).
     seed : int
         Reset seed.
 
@@ -1434,10 +1429,11 @@ def run_episode(env: NGSIMWorkloadEnv, policy: Any, seed: int) -> dict[str, Any]
     dict
         The last step's ``info`` (its ``episode_*`` totals), with ``steps``.
     """
+    act = as_policy(policy)
     obs, info = env.reset(seed=seed)
     steps = 0
     while True:
-        obs, _, term, trunc, info = env.step(_act_of(policy, obs))
+        obs, _, term, trunc, info = env.step(act(obs))
         steps += 1
         if term or trunc:
             return {**info, "steps": steps}

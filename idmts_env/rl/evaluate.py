@@ -22,7 +22,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from ..traffic import SHARE_KEYS, Policy
+from ..traffic import SHARE_KEYS, Policy, as_policy
 
 EXTRA_SUM_KEYS: tuple[str, ...] = ("delivered", "expired")
 """Per-step counters summed over the episode when an env reports them."""
@@ -195,34 +195,6 @@ def model_policy(model: Any, deterministic: bool = True) -> Policy:
     def act(obs: Any) -> Any:
         return model.predict(obs, deterministic=deterministic)[0]
     return act
-
-
-def as_policy(p: Any) -> Policy:
-    """A callable ``obs -> action`` from a callable or an object with ``predict(obs)``.
-
-    Parameters
-    ----------
-    p : Any
-        The policy.
-
-    Returns
-    -------
-    Callable
-        ``obs -> action``.
-
-    Raises
-    ------
-    TypeError
-        If ``p`` is neither callable nor has ``predict``.
-    """
-    if hasattr(p, "predict"):
-        def act(obs: Any) -> Any:
-            out = p.predict(obs)
-            return out[0] if isinstance(out, tuple) else out
-        return act
-    if callable(p):
-        return p
-    raise TypeError(f"baseline policy {p!r} is neither callable nor has predict()")
 
 
 def baselines(env_id: str, env_config: Mapping[str, Any] | None = None
