@@ -484,7 +484,7 @@ class SumoEnv(gym.Env):
             # inside the step lands on the exact stopping point with v_prev = 2 d / dt - v_new
             d, v_new = ballistic(0.0, v_before, acc, self.dt)
             ts.vehicle.setSpeed(EGO, v_new)
-            v_prev = 2.0 * d / self.dt - v_new
+            v_prev = max(2.0 * d / self.dt - v_new, 0.0)   # round-off near a standstill
             if v_prev != v_before:
                 ts.vehicle.setPreviousSpeed(EGO, v_prev)
         self.sim.step()
