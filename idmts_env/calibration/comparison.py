@@ -32,15 +32,16 @@ errors as independent and give far too narrow intervals.
 Information criteria
 --------------------
 With Gaussian errors of variance sigma^2 profiled out (sigma^2 = RMSE^2) and the effective
-sample size n_eff = n / tau_int of ``idmts_env.calibration.uncertainty.effective_sample_size``
-(Geyer's initial monotone sequence), -2 ln L = n_eff (ln(2 pi RMSE^2) + 1); AIC = -2 ln L +
-2 q and BIC = -2 ln L + q ln(n_eff), with q the model's free parameters plus one for sigma^2
-(``information_criteria``). With n_eff of the order of q, AIC's asymptotics do not hold and
-the small-sample AICc = AIC + 2 q (q + 1) / (n_eff - q - 1) is reported too (``aicc``;
+sample size n_eff = n / tau_int of
+``idmts_env.calibration.uncertainty.pair_effective_sample_size`` (an AR(p) model of the
+residuals, corrected for what the fit absorbed), -2 ln L = n_eff (ln(2 pi RMSE^2) + 1); AIC =
+-2 ln L + 2 q and BIC = -2 ln L + q ln(n_eff), with q the model's free parameters plus one for
+sigma^2 (``information_criteria``). With n_eff of the order of q, AIC's asymptotics do not hold
+and the small-sample AICc = AIC + 2 q (q + 1) / (n_eff - q - 1) is reported too (``aicc``;
 undefined, and the pair left out of that comparison, where n_eff <= q + 1 for a model). To
-compare models on a pair with one likelihood scale, the pair's n_eff is the smallest over
-the models compared (the most conservative); n_eff = n (independent errors) is given beside
-it for contrast.
+compare models on a pair with one likelihood scale, the pair's n_eff is the smallest over the
+models compared (the most conservative); n_eff = n (independent errors) is given beside it for
+contrast.
 
 Goodness of fit (``goodness_of_fit``), each per pair, all from the same simulation: RMSE of
 the gap (m, the calibration objective); normalised RMSE of the gap, RMSE / sqrt(mean(s_obs^2))
@@ -850,8 +851,9 @@ def comparison_markdown(table: pd.DataFrame, per_pair: pd.DataFrame | None = Non
                      f"{(g['value'] < LOW_N_EFF).mean():.0%} of the pairs"
                      for m, g in ne.groupby("model", sort=False)]
             n_aicc = ic[ic["measure"] == "aicc"]["n_pairs"]
-            lines += ["", "Effective sample size n / tau_int (Geyer's initial monotone "
-                      "sequence) of the calibration residuals: " + "; ".join(parts)
+            lines += ["", "Effective sample size n / tau_int (an AR(p) model of the residuals, "
+                      "corrected for what the fit absorbed) of the calibration residuals: "
+                      + "; ".join(parts)
                       + ". The criteria use the smallest per pair; AICc is defined on "
                       + (f"{int(n_aicc.iloc[0])}" if len(n_aicc) else "none")
                       + " of the pairs (n_eff above the parameters plus 2 for every model)."]

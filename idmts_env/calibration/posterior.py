@@ -5,8 +5,8 @@ Posterior
 The likelihood is the error model of the profile intervals
 (``idmts_env.calibration.uncertainty``): Gaussian gap errors on a pair's calibration part
 whose correlation is carried by the effective sample size ``n_eff = n / tau_int``
-(``uncertainty.effective_sample_size`` of the residuals at the calibrated optimum,
-``uncertainty.residuals``; Geyer's initial monotone sequence). The error standard deviation sigma is
+(``uncertainty.pair_effective_sample_size`` of the residuals at the calibrated optimum: an
+AR(p) model of them, corrected for what the fit absorbed). The error standard deviation sigma is
 *marginalised analytically* under the scale-invariant prior p(sigma) ~ 1/sigma, which gives
 the same form as profiling it out:
 
@@ -480,7 +480,7 @@ def sample_posterior(batch: PairBatch, model: str, X: np.ndarray,
         sampler's ``mcmc_walkers``, ``mcmc_steps``, ``mcmc_burn``, ``mcmc_thin``.
     n_eff : numpy.ndarray or None
         (P,) effective sample sizes to use instead of the estimated ones (for checks of the
-        error model; None: ``effective_sample_size`` of the residuals at ``X``).
+        error model; None: ``pair_effective_sample_size`` of the residuals at ``X``).
 
     Returns
     -------
