@@ -27,10 +27,10 @@ estimated in two steps (``pair_effective_sample_size``):
 
 On synthetic pairs with AR(1) errors (lag-1 correlation 0.9, true n_eff about 24) Geyer's
 (1992) initial monotone sum over the residuals' autocorrelations
-(``integrated_autocorrelation_time``) gave a median n_eff of 39, the uncorrected AR model
-30 and the corrected one 23; the identified 90 % intervals' coverage went from 80 % to 88 %
-(with the true n_eff: 93 %). The guide on uncertainty has the recovery study behind the
-choice.
+(``integrated_autocorrelation_time``) gave a median n_eff of 41 and the uncorrected AR model
+30; the corrected one gives 25.5, and the identified 90 % intervals of the recovery study
+(``idmts recovery``) cover the truth in 84-94 % of the cases under AR(1), white, smooth and
+real-residual errors (64-93 % before). The guide on uncertainty has the evidence.
 n_eff is kept within [1, n] and a pair whose n_eff is below ``LOW_N_EFF`` is flagged
 (``low_n_eff``): its intervals rest on very few independent errors. With the error variance
 profiled out, the log-likelihood of the parameters theta is

@@ -5,20 +5,20 @@ source: idmts calibrate on ngsim_i80_pairs.csv.gz (paper_filter pairs, 115 pairs
 notes: '115 calibrated drivers (one per pair), bootstrapped as whole rows (the dependence between parameters
   kept); summary, SI units:
 
-  a: mean 1.59, std 1.126, min 0.5, max 4; identified (90 % profile interval) on 15% of the pairs
+  a: mean 1.59, std 1.126, min 0.5, max 4; identified (90 % profile interval) on 17% of the pairs
 
-  b: mean 1.629, std 1.562, min 0.5, max 4.5; identified (90 % profile interval) on 2% of the pairs
+  b: mean 1.629, std 1.562, min 0.5, max 4.5; identified (90 % profile interval) on 5% of the pairs
 
-  s0: mean 3.328, std 2.24, min 1, max 10; identified (90 % profile interval) on 21% of the pairs
+  s0: mean 3.328, std 2.24, min 1, max 10; identified (90 % profile interval) on 29% of the pairs
 
-  v0: mean 16.79, std 8.136, min 10, max 33.33; identified (90 % profile interval) on 4% of the pairs
+  v0: mean 16.79, std 8.136, min 10, max 33.33; identified (90 % profile interval) on 7% of the pairs
 
-  T: mean 1.126, std 0.605, min 0.2, max 2.73; identified (90 % profile interval) on 43% of the pairs
+  T: mean 1.126, std 0.605, min 0.2, max 2.73; identified (90 % profile interval) on 40% of the pairs
 
   a parameter identified on few pairs varies across the rows by estimation error as much as by drivers''
   differences: its spread is an upper bound on the drivers'' heterogeneity, not a measurement of it
 
-  pairs with an effective sample size below 10: 61%
+  pairs with an effective sample size below 10: 60%
 
   pair ids: 0, 1, 2, 3, 4, 11, 15, 16, 18, 22, 23, 24, 35, 36, 38, 44, 45, 46, 47, 48, 50, 55, 59, 60,
   62, 64, 66, 67, 68, 69, 70, 71, 72, 73, 74, 77, 80, 81, 82, 83, 84, 85, 89, 91, 92, 94, 96, 99, 100,

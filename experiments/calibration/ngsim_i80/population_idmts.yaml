@@ -5,17 +5,17 @@ source: idmts calibrate on ngsim_i80_pairs.csv.gz (paper_filter pairs, 115 pairs
 notes: '115 calibrated drivers (one per pair), bootstrapped as whole rows (the dependence between parameters
   kept); summary, SI units:
 
-  a: mean 1.87, std 1.296, min 0.5, max 4; identified (90 % profile interval) on 13% of the pairs
+  a: mean 1.87, std 1.296, min 0.5, max 4; identified (90 % profile interval) on 14% of the pairs
 
-  b: mean 1.343, std 1.405, min 0.5, max 4.5; identified (90 % profile interval) on 2% of the pairs
+  b: mean 1.343, std 1.405, min 0.5, max 4.5; identified (90 % profile interval) on 5% of the pairs
 
-  s0: mean 3.693, std 2.167, min 1, max 10; identified (90 % profile interval) on 21% of the pairs
+  s0: mean 3.693, std 2.167, min 1, max 10; identified (90 % profile interval) on 24% of the pairs
 
   v0: mean 17.73, std 7.635, min 10, max 33.33; identified (90 % profile interval) on 3% of the pairs
 
-  T: mean 0.9443, std 0.5404, min 0.2, max 2.331; identified (90 % profile interval) on 28% of the pairs
+  T: mean 0.9443, std 0.5404, min 0.2, max 2.331; identified (90 % profile interval) on 25% of the pairs
 
-  delta: mean 0.3937, std 0.3445, min 0, max 0.9; identified (90 % profile interval) on 1% of the pairs
+  delta: mean 0.3937, std 0.3445, min 0, max 0.9; identified (90 % profile interval) on 3% of the pairs
 
   gamma: mean 2.496, std 1.231, min 1, max 4, counts 1: 35, 2: 25, 3: 18, 4: 37; identified (90 % profile
   interval) on 0% of the pairs
@@ -25,7 +25,7 @@ notes: '115 calibrated drivers (one per pair), bootstrapped as whole rows (the d
   a parameter identified on few pairs varies across the rows by estimation error as much as by drivers''
   differences: its spread is an upper bound on the drivers'' heterogeneity, not a measurement of it
 
-  pairs with an effective sample size below 10: 59%
+  pairs with an effective sample size below 10: 67%
 
   pair ids: 0, 1, 2, 3, 4, 11, 15, 16, 18, 22, 23, 24, 35, 36, 38, 44, 45, 46, 47, 48, 50, 55, 59, 60,
   62, 64, 66, 67, 68, 69, 70, 71, 72, 73, 74, 77, 80, 81, 82, 83, 84, 85, 89, 91, 92, 94, 96, 99, 100,
