@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .distraction import DistractionSchedule, make_schedule
-from .models import DriverParams
+from .models import FIELDS, DriverParams
 from .population import DriverPopulation, check_population, load_population
 
 
@@ -142,6 +142,47 @@ def hard_braking_threshold(config: Mapping[str, Any], key: str = "hard_braking")
         raise ValueError(f"config[{key!r}]={config[key]!r}: the hard-braking threshold is an "
                          f"acceleration (m/s2, <= 0), e.g. {-val!r}")
     return val
+
+
+def driver_overrides(value: Any, where: str) -> dict[str, float]:
+    """Read DriverParams fields that override a driver (a config's ``driver``, ``ego_driver``,
+    ``driver_overrides``).
+
+    Parameters
+    ----------
+    value : Mapping or None
+        Field -> value (SI); None: no override.
+    where : str
+        The config key, for error messages (e.g. ``"config['ego_driver']"``).
+
+    Returns
+    -------
+    dict of str to float
+        The overrides (empty for None).
+
+    Raises
+    ------
+    ValueError
+        For a value that is not a mapping, an unknown field (all named) or a value that is not
+        a finite number.
+    """
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise ValueError(f"{where} must be a mapping of DriverParams fields, got {value!r}")
+    bad = sorted(set(value) - set(FIELDS))
+    if bad:
+        raise ValueError(f"{where}: unknown field(s) {bad}; expected some of {list(FIELDS)}")
+    out = {}
+    for key, raw in value.items():
+        try:
+            val = float(raw)
+        except (TypeError, ValueError):
+            raise ValueError(f"{where}[{key!r}] must be a number, got {raw!r}") from None
+        if isinstance(raw, bool) or not math.isfinite(val):
+            raise ValueError(f"{where}[{key!r}] must be a finite number, got {raw!r}")
+        out[str(key)] = val
+    return out
 
 
 def integer(config: Mapping[str, Any], key: str, low: int) -> int:
@@ -339,7 +380,8 @@ def paired_drivers(normal: DriverPopulation | DriverParams,
     return draw(normal), (None if distracted is None else draw(distracted))
 
 
-__all__ = ["CheckedConfig", "check_keys", "check_traffic_config", "hard_braking_threshold",
+__all__ = ["CheckedConfig", "check_keys", "check_traffic_config", "driver_overrides",
+           "hard_braking_threshold",
            "integer", "number",
            "paired_drivers", "population_from_config", "resolve_population",
            "schedule_from_config"]

@@ -36,7 +36,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .config import hard_braking_threshold, number, paired_drivers, resolve_population
+from .config import (
+    driver_overrides,
+    hard_braking_threshold,
+    number,
+    paired_drivers,
+    resolve_population,
+)
 from .distraction import (
     DEFAULT_TASKS,
     MODES,
@@ -47,7 +53,7 @@ from .distraction import (
     parse_tasks,
 )
 from .impairment import Impairment, TaskImpairments, impairment_from_config
-from .models import FIELDS, IDMTS, DriverParams, model_name
+from .models import IDMTS, DriverParams, model_name
 from .population import DriverPopulation
 from .traffic import SafetyMetrics, TrafficDistraction, ttc_to_front
 from .vehicles import DriverVehicle, IDMTSVehicle, population_class
@@ -597,12 +603,8 @@ class WorkloadControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
                                              idmts) if mode != "additive" else None)
         self._ego_pop = resolve_population(ego_population, "ego_population", idmts) \
             if self._ego else None
+        ego_driver = driver_overrides(ego_driver, "ego_driver") or None
         if ego_driver is not None:
-            if not isinstance(ego_driver, Mapping):
-                raise ValueError("ego_driver must be a mapping of DriverParams fields")
-            bad = sorted(set(ego_driver) - set(FIELDS))
-            if bad:
-                raise ValueError(f"ego_driver: unknown field(s) {bad}")
             if self._ego_pop is not None:
                 probe = self._ego_pop.sample(1, np.random.default_rng(0))[0].to_dict()
                 try:

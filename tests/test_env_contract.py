@@ -141,3 +141,15 @@ def test_runs_in_subprocess_workers(env_id):
         assert np.all(np.isfinite(rew)) and len(infos) == 2
     finally:
         venv.close()
+
+
+@pytest.mark.parametrize("env_id, key", [
+    ("idmts/distraction-v0", "ego_driver"), ("idmts/platoon-v0", "driver_overrides"),
+    ("idmts/workload-v0", "driver"), ("idmts/sumo-v0", "ego_driver"),
+])
+def test_driver_overrides_are_checked_alike(env_id, key):
+    # one reader of DriverParams overrides: an unknown field and a non-number are named
+    with pytest.raises(ValueError, match=rf"{key}.*unknown field\(s\) \['tau'\]"):
+        make(env_id, **{key: {"tau": 1.0}})
+    with pytest.raises(ValueError, match=rf"{key}.*'T'.*must be a number"):
+        make(env_id, **{key: {"T": "slow"}})

@@ -121,7 +121,14 @@ from gymnasium.vector.utils import batch_space
 from numba.core.cpu import CPUTargetOptions
 from numpy.typing import ArrayLike
 
-from ..config import check_keys, hard_braking_threshold, integer, number, resolve_population
+from ..config import (
+    check_keys,
+    driver_overrides,
+    hard_braking_threshold,
+    integer,
+    number,
+    resolve_population,
+)
 from ..distraction import DEFAULT_TASKS, Task, parse_tasks
 from ..impairment import impairment_from_config
 from ..models import FIELDS, DriverParams
@@ -1011,12 +1018,8 @@ class _Setup:
         npool = integer(cfg, "driver_pool", 1)
         integer(cfg, "driver_pool_seed", 0)
         params = pop.sample(npool, np.random.default_rng(cfg["driver_pool_seed"]))
-        drv = cfg["driver"]
-        if drv is not None:
-            if not isinstance(drv, Mapping) or set(drv) - set(FIELDS):
-                bad = sorted(set(drv) - set(FIELDS)) if isinstance(drv, Mapping) else drv
-                raise ValueError(f"config['driver'] must be a mapping of DriverParams fields; "
-                                 f"unknown {bad!r}")
+        drv = driver_overrides(cfg["driver"], "config['driver']")
+        if drv:
             try:
                 params = params.replace(**drv)
             except ValueError as exc:

@@ -59,6 +59,7 @@ from gymnasium import spaces
 
 from ..config import (
     check_keys,
+    driver_overrides,
     hard_braking_threshold,
     integer,
     number,
@@ -322,14 +323,7 @@ class PlatoonEnv(gym.Env):
         self._safe = SAFETY[cfg["safety"]]
         self.max_steps = max(1, int(round(self.duration / (self.dt * self.action_repeat))))
         self._warmup_steps = int(round(self.warmup / self.dt))
-        overrides = cfg["driver_overrides"] or {}
-        if not isinstance(overrides, Mapping):
-            raise ValueError("config['driver_overrides'] must be a dict of DriverParams fields")
-        bad = sorted(set(overrides) - set(FIELDS))
-        if bad:
-            raise ValueError(f"config['driver_overrides'] has unknown field(s) {bad}; "
-                             f"expected some of {list(FIELDS)}")
-        self._overrides = dict(overrides)
+        self._overrides = driver_overrides(cfg["driver_overrides"], "config['driver_overrides']")
         self._population = self._drivers(cfg["population"], "config['population']")
         self._schedule = (None if cfg["distraction"] is None
                           else schedule_from_config(cfg, "distraction"))

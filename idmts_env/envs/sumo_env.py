@@ -81,7 +81,14 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..config import check_keys, hard_braking_threshold, integer, number, resolve_population
+from ..config import (
+    check_keys,
+    driver_overrides,
+    hard_braking_threshold,
+    integer,
+    number,
+    resolve_population,
+)
 from ..models import FIELDS, DriverParams, model_name
 from ..models.laws import REGIME_NAMES, kernel_model_id
 from ..sim.integrator import ballistic
@@ -339,13 +346,9 @@ class SumoEnv(gym.Env):
             if sched.switches:
                 raise ValueError("config['distraction']: only 'additive' schedules run under "
                                  "SUMO")
-        drv = cfg["ego_driver"]
+        drv = driver_overrides(cfg["ego_driver"], "config['ego_driver']")
         self._ego_fixed: DriverParams | None = None
-        if drv is not None:
-            if not isinstance(drv, Mapping) or set(drv) - set(FIELDS):
-                bad = sorted(set(drv) - set(FIELDS)) if isinstance(drv, Mapping) else drv
-                raise ValueError(f"config['ego_driver'] must be a mapping of DriverParams "
-                                 f"fields; unknown {bad!r}")
+        if drv:
             missing = [f for f in ("a", "b", "s0", "v0", "T") if f not in drv]
             if missing:
                 raise ValueError(f"config['ego_driver']: missing field(s) {missing}")

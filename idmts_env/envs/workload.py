@@ -36,7 +36,6 @@ threshold), with an SB3-like ``predict(obs)``.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -45,10 +44,16 @@ from highway_env import utils
 from highway_env.envs.highway_env import HighwayEnv
 from numpy.typing import ArrayLike
 
-from ..config import check_traffic_config, hard_braking_threshold, number, population_from_config
+from ..config import (
+    check_traffic_config,
+    driver_overrides,
+    hard_braking_threshold,
+    number,
+    population_from_config,
+)
 from ..distraction import DEFAULT_TASKS, MODES, parse_tasks
 from ..impairment import impairment_from_config
-from ..models import FIELDS, IDMTS, DriverParams, model_name
+from ..models import IDMTS, DriverParams, model_name
 from ..traffic import Baseline, ConstantPolicy, SaturationGate
 from ..wrappers import WORKLOAD_OBS_NAMES
 from .highway import ComposedHighwayEnv
@@ -151,13 +156,8 @@ class DistractionEnv(ComposedHighwayEnv):
         self._distracted_population = (
             population_from_config(cfg, "distracted_population", model=model_name(IDMTS))
             if cfg["mode"] != "additive" else None)
-        ego = cfg["ego_driver"]
-        if ego is not None:
-            if not isinstance(ego, Mapping):
-                raise ValueError("config['ego_driver'] must be a mapping of DriverParams fields")
-            bad = sorted(set(ego) - set(FIELDS))
-            if bad:
-                raise ValueError(f"config['ego_driver']: unknown field(s) {bad}")
+        ego = driver_overrides(cfg["ego_driver"], "config['ego_driver']")
+        if ego:
             probe = DriverParams(**{**self._ego_population.sample(1, np.random.default_rng(0))[0]
                                     .to_dict(), **ego})
             del probe
