@@ -672,6 +672,99 @@ def parse_tasks(tasks: Sequence[Mapping[str, Any]], where: str = "tasks"
     return out, np.array(shares) / total
 
 
+class TaskQueue:
+    """One driver's secondary tasks: pending ones waiting for delivery, active ones under way.
+
+    Tasks arrive as a Bernoulli draw per step (probability ``1 - exp(-rate dt)``), of a kind
+    drawn by ``shares`` with a lognormal duration (``Task.lognormal``); at most ``max_pending``
+    wait (an arrival at a full queue is lost), a task waiting ``max_wait`` expires, and
+    ``deliver`` starts the oldest. The workload managers of highway-env (``WorkloadControl``)
+    and SUMO (``idmts/sumo-workload-v0``) share it; ``idmts/workload-v0`` compiles the same
+    rules.
+
+    Parameters
+    ----------
+    tasks : sequence of Task
+        The task kinds (``parse_tasks``).
+    shares : numpy.ndarray
+        Their shares of the arrivals, summing to 1.
+    max_pending : int
+        Tasks that can wait at once (>= 1).
+    max_wait : float
+        Time after which a waiting task expires (s, > 0).
+    """
+
+    def __init__(self, tasks: Sequence[Task], shares: ArrayLike, max_pending: int,
+                 max_wait: float) -> None:
+        self.tasks = list(tasks)
+        self.shares = np.asarray(shares, float)
+        self.max_pending = int(max_pending)
+        self.max_wait = float(max_wait)
+        self.pending: list[tuple[float, int, float]] = []   # (arrival s, kind, duration s)
+        self.active: list[tuple[float, int]] = []           # (end s, kind)
+
+    def clear(self) -> None:
+        """Drop every pending and active task."""
+        self.pending = []
+        self.active = []
+
+    def deliver(self, t: float) -> bool:
+        """Start the oldest pending task at time ``t`` (s); False when none waits."""
+        if not self.pending:
+            return False
+        _, kind, duration = self.pending.pop(0)
+        self.active.append((t + duration, kind))
+        return True
+
+    def finish(self, t: float) -> None:
+        """Drop the active tasks that have ended by ``t`` (s)."""
+        self.active = [(end, k) for end, k in self.active if end > t]
+
+    def expire(self, t: float) -> int:
+        """Drop the tasks that have waited ``max_wait`` by ``t`` (s); returns how many."""
+        n = len(self.pending)
+        self.pending = [p for p in self.pending if t - p[0] < self.max_wait]
+        return n - len(self.pending)
+
+    def arrive(self, t: float, p_arrive: float, rng: np.random.Generator) -> tuple[int, int]:
+        """One step's arrival: with probability ``p_arrive`` a task arrives at ``t`` (s).
+
+        Draws nothing when ``p_arrive`` is 0; otherwise one uniform, then, when the queue has
+        room, the kind and the duration.
+
+        Returns
+        -------
+        tuple of int
+            (arrived, lost): 1 or 0 each; an arrival at a full queue is lost.
+        """
+        if not p_arrive > 0 or not rng.random() < p_arrive:
+            return 0, 0
+        if len(self.pending) >= self.max_pending:
+            return 1, 1
+        k = int(rng.choice(len(self.tasks), p=self.shares))
+        mu, sigma = self.tasks[k].lognormal
+        self.pending.append((t, k, float(rng.lognormal(mu, sigma))))
+        return 1, 0
+
+    def demand(self, t: float | None = None) -> float:
+        """Demand of the active tasks (units of nominal task capacity), of those still under
+        way at ``t`` (s) when given."""
+        return float(sum(self.tasks[k].demand for end, k in self.active
+                         if t is None or end > t))
+
+    def features(self, t: float) -> list[float]:
+        """The queue's observation entries at ``t`` (s): queue fill (pending / max_pending),
+        the oldest pending task's demand and its waiting time / ``max_wait``, and the active
+        tasks' longest remaining time / 60 s (at most 2)."""
+        remaining = max((end - t for end, _ in self.active), default=0.0)
+        if self.pending:
+            arrival, kind, _ = self.pending[0]
+            pdem, pwait = self.tasks[kind].demand, (t - arrival) / self.max_wait
+        else:
+            pdem = pwait = 0.0
+        return [len(self.pending) / self.max_pending, pdem, pwait, min(remaining / 60.0, 2.0)]
+
+
 __all__ = ["DEFAULT_TASKS", "MODES", "NATURALISTIC_TASKS", "SCHEDULES", "TASK_KEYS",
            "AgentControlled", "DistractionSchedule", "FixedIntervals", "NoDistraction",
-           "StochasticEpisodes", "Task", "make_schedule", "parse_tasks"]
+           "StochasticEpisodes", "Task", "TaskQueue", "make_schedule", "parse_tasks"]

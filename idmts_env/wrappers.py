@@ -49,6 +49,7 @@ from .distraction import (
     TASK_KEYS,
     DistractionSchedule,
     NoDistraction,
+    TaskQueue,
     make_schedule,
     parse_tasks,
 )
@@ -455,12 +456,12 @@ class IDMTSTraffic(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
 
 # -- workload -----------------------------------------------------------------------------------
-class _Queue:
-    """One controlled driver's pending and active tasks."""
+class _Queue(TaskQueue):
+    """One controlled driver's task queue, with the values the frame's other writers set
+    (the base its tasks add to)."""
 
-    def __init__(self) -> None:
-        self.pending: list[tuple[float, int, float]] = []  # (arrival s, task, duration s)
-        self.active: list[tuple[float, int]] = []  # (end s, task)
+    def __init__(self, *args: Any) -> None:
+        super().__init__(*args)
         self.base_demand = 0.0
         self.base_distracted = False
         self.base_impairment: Impairment | None = None
@@ -693,7 +694,8 @@ class WorkloadControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
             for v, child in zip(self.drivers, rng.spawn(len(self.drivers)), strict=True):
                 if "impairment" not in self._hooks.written.get(id(v), ()):
                     v.enable_impairment(child)
-        self._queues = [_Queue() for _ in self.drivers]
+        self._queues = [_Queue(self.tasks, self.shares, self.max_pending, self.max_wait)
+                        for _ in self.drivers]
         self._metrics = [SafetyMetrics(self.hard_braking) for _ in self.drivers]
         self._ep = {"delivered": 0, "expired": 0, "arrived": 0}
         self._frame_counts = {"expired": 0, "arrived": 0}
@@ -701,12 +703,6 @@ class WorkloadControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._apply(0.0, fresh=True)
 
     # -- tasks --------------------------------------------------------------------------------
-    def _draw_task(self, q: _Queue, t: float) -> None:
-        rng = self._base.np_random
-        k = int(rng.choice(len(self.tasks), p=self.shares))
-        mu, sigma = self.tasks[k].lognormal
-        q.pending.append((t, k, float(rng.lognormal(mu, sigma))))
-
     def _apply(self, t: float, fresh: bool) -> None:
         """Expire finished tasks and set each driver's demand, parameter set and impairment.
 
@@ -714,14 +710,13 @@ class WorkloadControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
         so their current values are the base the tasks add to.
         """
         for v, q in zip(self.drivers, self._queues, strict=True):
-            q.active = [(end, k) for end, k in q.active if end > t]
+            q.finish(t)
             written = self._hooks.written.get(id(v), ())
             if fresh:
                 q.base_demand = float(v.demand) if "demand" in written else 0.0
                 q.base_distracted = bool(v.distracted) if "distracted" in written else False
                 q.base_impairment = v.impairment if "impairment" in written else None
-            own = sum(self.tasks[k].demand for _, k in q.active)
-            v.demand = q.base_demand + (float(own) if self.mode != "switch" else 0.0)
+            v.demand = q.base_demand + (q.demand() if self.mode != "switch" else 0.0)
             if self.mode != "additive":
                 v.set_distracted(q.base_distracted or bool(q.active))
             if self.impairment is not None:
@@ -741,15 +736,10 @@ class WorkloadControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
         p_arrive = 1.0 - math.exp(-self.task_rate * dt)
         for v, q, m in zip(self.drivers, self._queues, self._metrics, strict=True):
             m.frame([v])
-            n_before = len(q.pending)
-            q.pending = [p for p in q.pending if t - p[0] < self.max_wait]
-            self._frame_counts["expired"] += n_before - len(q.pending)
-            if self.task_rate > 0 and rng.random() < p_arrive:
-                self._frame_counts["arrived"] += 1
-                if len(q.pending) < self.max_pending:
-                    self._draw_task(q, t)
-                else:
-                    self._frame_counts["expired"] += 1
+            self._frame_counts["expired"] += q.expire(t)
+            arrived, lost = q.arrive(t, p_arrive if self.task_rate > 0 else 0.0, rng)
+            self._frame_counts["arrived"] += arrived
+            self._frame_counts["expired"] += lost
 
     def current_demand(self, i: int = 0) -> float:
         """Demand of the delivered tasks driver ``i`` is doing now.
@@ -764,7 +754,7 @@ class WorkloadControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
         float
             Units of nominal task capacity.
         """
-        return float(sum(self.tasks[k].demand for _, k in self._queues[i].active))
+        return self._queues[i].demand()
 
     def pending(self, i: int = 0) -> int:
         """Tasks waiting for driver ``i`` (count).
@@ -845,9 +835,7 @@ class WorkloadControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
         t0 = base.steps * (1.0 / base.config["simulation_frequency"])
         delivered = 0
         for q, d in zip(self._queues, dec, strict=True):
-            if d == 1 and q.pending:
-                _, k, dur = q.pending.pop(0)
-                q.active.append((t0 + dur, k))
+            if d == 1 and q.deliver(t0):
                 delivered += 1
         self._frame_counts = {"expired": 0, "arrived": 0}
         for m in self._metrics:
@@ -891,14 +879,9 @@ class WorkloadControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
             gap = v.gap if math.isfinite(v.gap) else 200.0
             dv = v.gap / v.ttc if math.isfinite(v.ttc) and v.ttc > 0 else 0.0
             inv_ttc = 0.0 if not math.isfinite(v.ttc) else (5.0 if v.ttc <= 0.2 else 1 / v.ttc)
-            oldest = q.pending[0] if q.pending else None
-            remaining = max((end - t for end, _ in q.active), default=0.0)
             rows.append([
                 v.speed / 30.0, min(gap / 100.0, 2.0), dv / 10.0, min(v.task_saturation, 5.0),
-                inv_ttc, self.current_demand(i), len(q.pending) / self.max_pending,
-                self.tasks[oldest[1]].demand if oldest else 0.0,
-                (t - oldest[0]) / self.max_wait if oldest else 0.0,
-                min(remaining / 60.0, 2.0)])
+                inv_ttc, self.current_demand(i), *q.features(t)])
         obs = np.array(rows, dtype=np.float64).reshape(self.workload_space.shape)
         obs = np.nan_to_num(obs, nan=0.0, posinf=10.0, neginf=-10.0)
         return np.clip(obs, -10.0, 10.0).astype(np.float32)

@@ -128,3 +128,32 @@ def test_switch_mode_has_no_additive_demand():
 def test_bad_configs_name_the_key(cfg, word):
     with pytest.raises(ValueError, match=word):
         make_schedule(cfg)
+
+
+def test_task_queue_rules():
+    from idmts_env.distraction import DEFAULT_TASKS, TaskQueue, parse_tasks
+
+    tasks, shares = parse_tasks(DEFAULT_TASKS)
+    q = TaskQueue(tasks, shares, max_pending=2, max_wait=10.0)
+    rng = np.random.default_rng(0)
+    assert q.arrive(0.0, 0.0, rng) == (0, 0)               # rate 0 draws nothing
+    assert q.arrive(0.0, 1.0, rng) == (1, 0) and q.arrive(1.0, 1.0, rng) == (1, 0)
+    assert q.arrive(2.0, 1.0, rng) == (1, 1)               # full: the arrival is lost
+    first = q.pending[0]
+    assert q.features(4.0)[:3] == [1.0, tasks[first[1]].demand, 0.4]
+    assert q.deliver(5.0) and q.active == [(5.0 + first[2], first[1])]
+    assert q.demand() == tasks[first[1]].demand
+    assert q.demand(5.0 + first[2]) == 0.0                  # ended exactly then
+    assert q.expire(10.999) == 0 and q.expire(11.0) == 1    # waited max_wait
+    assert not q.deliver(12.0)
+    q.finish(5.0 + first[2])
+    assert q.active == [] and q.features(20.0) == [0.0, 0.0, 0.0, 0.0]
+    # arrivals are Bernoulli(p) per step; kinds follow the shares; durations lognormal with
+    # the kinds' mean
+    q = TaskQueue(tasks, shares, max_pending=10**6, max_wait=1e9)
+    hits = sum(q.arrive(float(k), 0.3, rng)[0] for k in range(20_000))
+    assert hits == pytest.approx(6000, abs=4 * (20_000 * 0.21) ** 0.5)
+    kinds = np.array([k for _, k, _ in q.pending])
+    assert np.mean(kinds == 0) == pytest.approx(shares[0], abs=0.02)
+    dur = np.array([d for _, k, d in q.pending if k == 1])
+    assert dur.mean() == pytest.approx(tasks[1].mean_duration, rel=0.05)

@@ -89,6 +89,7 @@ from ..config import (
     number,
     resolve_population,
 )
+from ..distraction import TaskQueue
 from ..models import FIELDS, DriverParams, model_name
 from ..models.laws import REGIME_NAMES, kernel_model_id
 from ..sim.integrator import ballistic
@@ -916,8 +917,7 @@ class SumoWorkloadEnv(SumoEnv):
 
     def _reset_state(self) -> None:
         super()._reset_state()
-        self._pending: list[tuple[float, int, float]] = []  # (arrival s, kind, duration s)
-        self._active: list[tuple[float, int]] = []  # (end s, kind)
+        self._queue = TaskQueue(self.tasks, self.shares, self.max_pending, self.max_wait)
         self._wep = {"delivered": 0, "expired": 0, "arrived": 0}
 
     def _empty_stats(self) -> dict[str, Any]:
@@ -932,34 +932,25 @@ class SumoWorkloadEnv(SumoEnv):
         a = np.asarray(action).reshape(-1)
         if a.size != 1 or a[0] not in (0, 1):
             raise ValueError(f"action must be 0 (hold) or 1 (deliver), got {action!r}")
-        if int(a[0]) == 1 and self._pending:
-            _, kind, duration = self._pending.pop(0)
-            self._active.append((self._now() + duration, kind))
+        if int(a[0]) == 1 and self._queue.deliver(self._now()):
             self._stats["delivered"] += 1
         return None
 
     def _ego_demand(self) -> float:
-        t = self._now()
-        return float(sum(self.tasks[k].demand for end, k in self._active if end > t))
+        return self._queue.demand(self._now())
 
     def _after_substep(self) -> None:
         if not self._in_control:
             return
         t = self._now()
         st = self._stats
-        self._active = [(end, k) for end, k in self._active if end > t]
-        n = len(self._pending)
-        self._pending = [p for p in self._pending if t - p[0] < self.max_wait]
-        st["expired"] += n - len(self._pending)
-        rng = self.np_random
-        if self.task_rate > 0 and rng.random() < 1.0 - math.exp(-self.task_rate * self.dt):
-            st["arrived"] += 1
-            if len(self._pending) < self.max_pending:
-                k = int(rng.choice(len(self.tasks), p=self.shares))
-                mu, sigma = self.tasks[k].lognormal
-                self._pending.append((t, k, float(rng.lognormal(mu, sigma))))
-            else:
-                st["expired"] += 1
+        q = self._queue
+        q.finish(t)
+        st["expired"] += q.expire(t)
+        p_arrive = 1.0 - math.exp(-self.task_rate * self.dt) if self.task_rate > 0 else 0.0
+        arrived, lost = q.arrive(t, p_arrive, self.np_random)
+        st["arrived"] += arrived
+        st["expired"] += lost
 
     def _reward_terms(self, terminated: bool) -> dict[str, float]:
         cfg, st = self.config, self._stats
@@ -975,22 +966,14 @@ class SumoWorkloadEnv(SumoEnv):
         return _ACC
 
     def _extra_obs(self) -> list[float]:
-        t = self._now()
-        remaining = max((end - t for end, _ in self._active), default=0.0)
-        if self._pending:
-            arrival, kind, _ = self._pending[0]
-            pdem, pwait = self.tasks[kind].demand, (t - arrival) / self.max_wait
-        else:
-            pdem = pwait = 0.0
-        return [self._ego_demand(), len(self._pending) / self.max_pending, pdem, pwait,
-                min(remaining / 60.0, 2.0)]
+        return [self._ego_demand(), *self._queue.features(self._now())]
 
     def _workload_info(self) -> dict[str, Any]:
         st = self._stats
         return {"delivered": int(st["delivered"]), "expired": int(st["expired"]),
                 "arrived": int(st["arrived"]),
                 **{f"episode_{k}": int(v) for k, v in self._wep.items()},
-                "pending": len(self._pending), "demand": self._ego_demand()}
+                "pending": len(self._queue.pending), "demand": self._ego_demand()}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
