@@ -153,3 +153,36 @@ def test_driver_overrides_are_checked_alike(env_id, key):
         make(env_id, **{key: {"tau": 1.0}})
     with pytest.raises(ValueError, match=rf"{key}.*'T'.*must be a number"):
         make(env_id, **{key: {"T": "slow"}})
+
+
+YAML = {"idmts/highway-v0": "highway.yaml", "idmts/distraction-v0": "distraction.yaml",
+        "idmts/platoon-v0": "platoon.yaml", "idmts/workload-v0": "workload_ngsim.yaml"}
+"""The defaults file of each env that has one (configs/envs/)."""
+
+
+@pytest.mark.parametrize("env_id", list(ENV_IDS))
+def test_defaults_yaml_and_docs_agree_with_the_code(env_id):
+    # every key of the package's own (highway-env's keys are documented by highway-env):
+    # the same default in configs/envs/*.yaml, and a row in the guides
+    import yaml
+    from highway_env.envs.highway_env import HighwayEnv
+
+    from idmts_env.paths import repo_file
+
+    env = make(env_id)
+    defaults = type(env.unwrapped).default_config()
+    env.close()
+    own = set(defaults) - set(HighwayEnv.default_config())
+    if env_id == "idmts/workload-v0":
+        docs = repo_file("docs/guide/workload.md").read_text()
+    else:                                  # the env's own section of the environments guide
+        text = repo_file("docs/guide/environments.md").read_text()
+        start = next(i for i, part in enumerate(text.split("\n## ")) if f"`{env_id}`" in
+                     part.splitlines()[0])
+        docs = text.split("\n## ")[start]
+    missing = sorted(k for k in own if f"`{k}`" not in docs)
+    assert not missing, f"keys missing from the {env_id} section of the guide: {missing}"
+    if env_id in YAML:
+        data = yaml.safe_load(repo_file(f"configs/envs/{YAML[env_id]}").read_text())
+        assert sorted(own - set(data)) == [] and sorted(set(data) - set(defaults)) == []
+        assert {k: v for k, v in data.items() if defaults[k] != v} == {}

@@ -9,6 +9,7 @@ population: null            # null = default driver (a 1.0, b 1.5, s0 2, v0 30, 
                             # or a population name (configs/populations), or a dict of DriverParams fields
 driver_overrides: null      # e.g. {delta: 0.8}: set on every sampled driver
 distraction: null           # make_schedule config, e.g. {type: fixed, intervals: [[60, 120]], demand: 0.3}
+impairment: null            # how the schedule's tasks impair the drivers (idmts_env.impairment; needs a distraction)
 controlled_vehicle: 0       # null = all-human ring (actions ignored)
 dt: 0.1                     # s, integration step
 action_repeat: 5            # integration steps per agent step (agent acts every 0.5 s)
@@ -37,4 +38,4 @@ terminate_on_collision: true
 # the reward before the headway/TTC terms: headway_penalty 0, ttc_penalty 0, accel_penalty 0,
 # collision_time_penalty 0 (PPO then damps waves by tailgating and crashes)
 safety: null                # "human": cap the command by the driver's own law; "gipps": by Gipps' safe speed
-screen_size: 400
+screen_size: 400            # pixels, render_mode="rgb_array"
