@@ -23,7 +23,7 @@ from idmts_env.sumo import (  # noqa: E402
     straight_road,
     sumo_args,
 )
-from idmts_env.sumo.scenarios import _netconvert, example  # noqa: E402
+from idmts_env.sumo.scenarios import _netconvert, example, ring_road  # noqa: E402
 
 IDM_P = DriverParams(a=1.5, b=2.0, s0=2.0, v0=30.0, T=1.2)
 DT = 0.1
@@ -320,3 +320,23 @@ def test_cli_merge_with_impairment(tmp_path, capsys):
         assert main(["sumo", "--example", "merge", "--end", "2", *argv]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and word in err, err
+
+
+def test_safety_counts_and_teleporting_vehicles_in_the_summary(tmp_path):
+    # SUMO's own collision, teleport and emergency-stop counts are reported (0 on the ring),
+    # and a teleporting vehicle (SUMO reports about -1e9 m/s) leaves the mean speed alone
+    from idmts_env.sumo.control import _Metrics
+    from idmts_env.sumo.sweep import SUMMARY_COLUMNS
+
+    sc = ring_road(tmp_path / "ring")
+    with SumoSimulation(sumo_args(sc.net, sc.routes), [parse_control("car=idmts:ngsim_i80")],
+                        record=True) as sim:
+        s = sim.run(10.0)
+    for key in ("collisions", "teleports", "emergency_stops", "teleporting_steps"):
+        assert isinstance(s[key], int) and s[key] == 0, key
+    assert {"collisions", "teleports", "emergency_stops"} <= set(SUMMARY_COLUMNS)
+    m = _Metrics()
+    v = np.array([10.0, -1.07e9, 14.0])
+    m.add(0.0, ["a", "b", "c"], v, np.full(3, 20.0), np.full(3, 12.0), np.zeros(3), {})
+    assert m.summary()["mean_speed"] == pytest.approx(12.0)
+    assert m.summary()["vehicles"] == 3

@@ -341,6 +341,9 @@ def sumo_args(net: str | Path | None = None,
               end: float | None = None, extra: Iterable[str] = ()) -> list[str]:
     """Command line of a headless SUMO run with the ballistic position update.
 
+    SUMO's warnings (emergency braking, collisions, teleports) are not silenced: they go to
+    the standard error, or to a file with ``extra=["--error-log", PATH]``.
+
     Parameters
     ----------
     net : str or Path, optional
@@ -381,7 +384,7 @@ def sumo_args(net: str | Path | None = None,
         files = [routes] if isinstance(routes, (str, Path)) else list(routes)
         args += ["-r", ",".join(_existing(f, "--routes") for f in files)]
     args += ["--step-length", f"{step_length:g}", "--step-method.ballistic", "true",
-             "--no-step-log", "true", "--no-warnings", "true", "--seed", "42"]
+             "--no-step-log", "true", "--seed", "42"]
     if end is not None:
         args += ["--end", f"{end:g}"]
     return args + list(extra)
@@ -784,6 +787,15 @@ class SumoSimulation:
             else:
                 slot = np.fromiter(map(self.driver.__getitem__, ids), np.int64, len(ids))
                 prow = np.fromiter(map(self._prow_of.get, ids, repeat(-1)), np.int64, len(ids))
+        off = v < 0.0                # teleporting: SUMO reports a speed of about -1e9
+        if off.any():
+            keep = np.flatnonzero(~off)
+            ids = [ids[i] for i in keep.tolist()]
+            v, li, dist, vx, mg, slot, prow = (a[keep] for a in (v, li, dist, vx, mg, slot, prow))
+            new = np.full(len(off), NO_LEADER, np.int64)   # a teleporting leader: none
+            new[keep] = np.arange(len(keep))
+            li = np.where(li >= 0, new[np.maximum(li, 0)], li)
+            self.metrics.skipped += int(off.sum())
         n = len(ids)
         if n:
             if self.record:
@@ -828,6 +840,10 @@ class SumoSimulation:
         ts.simulationStep()
         self.sumo_seconds += self._clock() - t0
         self.time = float(ts.simulation.getTime())
+        sim = ts.simulation
+        self.metrics.collisions += int(sim.getCollidingVehiclesNumber())
+        self.metrics.teleports += int(sim.getStartingTeleportNumber())
+        self.metrics.emergency_stops += int(sim.getEmergencyStoppingVehiclesNumber())
         self._leave(ts.simulation.getArrivedIDList())
         self._enter(ts.simulation.getDepartedIDList())
 
@@ -899,10 +915,13 @@ class SumoSimulation:
         lane = []
         for i, vid in enumerate(ids):
             r = res[vid]
+            lane.append(r[LA])
+            if r[SP] < 0.0:               # teleporting: no position, speed or acceleration
+                x[i] = v[i] = acc[i] = np.nan
+                continue
             x[i] = self.x0.get(vid, 0.0) + r[DI]
             v[i] = r[SP]
             acc[i] = r[AC]
-            lane.append(r[LA])
             lid, dist = r[LD] or ("", -1.0)
             if lid and lid in res:
                 gap[i] = dist + self.min_gap.get(vid, 0.0)
@@ -944,7 +963,11 @@ class SumoSimulation:
             vehicle-steps), ``clipped`` (share of controlled vehicle-steps whose commanded speed
             SUMO's speed-mode checks changed), ``share_impaired`` / ``share_glancing`` (of
             controlled vehicle-steps: a task impairs the driver / the driver looks away),
-            ``controlled`` (vehicles driven by the laws, count).
+            ``collisions``, ``teleports`` and ``emergency_stops`` (SUMO's own counts, summed
+            over the steps: colliding vehicles, teleports started, vehicles stopping with an
+            emergency stop), ``teleporting_steps`` (controlled vehicle-steps skipped by the
+            law while SUMO teleported the vehicle), ``controlled`` (vehicles driven by the
+            laws, count).
         """
         out = self.metrics.summary()
         out["controlled"] = self.n_drivers
@@ -988,6 +1011,10 @@ class _Metrics:
         self.clipped = 0
         self.impaired = 0
         self.glancing = 0
+        self.collisions = 0
+        self.teleports = 0
+        self.emergency_stops = 0
+        self.skipped = 0
 
     def add(self, t: float, ids: list[str], v: np.ndarray, gap: np.ndarray, vl: np.ndarray,
             acc: np.ndarray, acc_prev: dict[str, float]) -> None:
@@ -998,8 +1025,9 @@ class _Metrics:
         self.arrived += len(self.prev_ids - now)
         self.prev_ids = now
         self.seen |= now
-        self.speed_sum += float(v.sum())
-        self.samples += len(ids)
+        on = v >= 0.0                      # a teleporting vehicle reports about -1e9 m/s
+        self.speed_sum += float(v[on].sum())
+        self.samples += int(on.sum())
         closing = (v - vl) > 1e-9
         if np.any(closing):
             self.min_ttc = min(self.min_ttc, float(np.min(gap[closing] / (v - vl)[closing])))
@@ -1025,6 +1053,8 @@ class _Metrics:
             "clipped": self.clipped / self.commanded if self.commanded else 0.0,
             "share_impaired": self.impaired / tot if tot else 0.0,
             "share_glancing": self.glancing / tot if tot else 0.0,
+            "collisions": self.collisions, "teleports": self.teleports,
+            "emergency_stops": self.emergency_stops, "teleporting_steps": self.skipped,
         }
         for k, name in enumerate(REGIME_NAMES):
             out[f"share_{name.lower()}"] = float(self.regimes[k] / tot) if tot else 0.0
