@@ -410,8 +410,7 @@ class SumoEnv(gym.Env):
         cfg = self.config
         end = self.warmup + self.duration + 120.0
         args = seeded_args(sumo_args(self.net, self.routes, step_length=self.dt, end=end,
-                                     extra=["--collision.action", "warn",
-                                            "--collision.mingap-factor", "0"]), seed)
+                                     extra=["--collision.action", "warn"]), seed)
         self.sim = SumoSimulation(args, {self._vtype: self._traffic},
                                   distraction=cfg["distraction"], seed=seed,
                                   speed_mode=cfg["traffic_speed_mode"],

@@ -342,7 +342,10 @@ def sumo_args(net: str | Path | None = None,
     """Command line of a headless SUMO run with the ballistic position update.
 
     SUMO's warnings (emergency braking, collisions, teleports) are not silenced: they go to
-    the standard error, or to a file with ``extra=["--error-log", PATH]``.
+    the standard error, or to a file with ``extra=["--error-log", PATH]``. A collision is a
+    physical overlap (``--collision.mingap-factor 0``): SUMO's default counts any gap below
+    the follower type's ``minGap`` as one and removes the vehicle, although the package's
+    drivers keep their own ``s0``, which may be smaller.
 
     Parameters
     ----------
@@ -384,7 +387,7 @@ def sumo_args(net: str | Path | None = None,
         files = [routes] if isinstance(routes, (str, Path)) else list(routes)
         args += ["-r", ",".join(_existing(f, "--routes") for f in files)]
     args += ["--step-length", f"{step_length:g}", "--step-method.ballistic", "true",
-             "--no-step-log", "true", "--seed", "42"]
+             "--no-step-log", "true", "--collision.mingap-factor", "0", "--seed", "42"]
     if end is not None:
         args += ["--end", f"{end:g}"]
     return args + list(extra)
