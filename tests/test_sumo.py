@@ -340,3 +340,28 @@ def test_safety_counts_and_teleporting_vehicles_in_the_summary(tmp_path):
     m.add(0.0, ["a", "b", "c"], v, np.full(3, 20.0), np.full(3, 12.0), np.zeros(3), {})
     assert m.summary()["mean_speed"] == pytest.approx(12.0)
     assert m.summary()["vehicles"] == 3
+
+
+def test_braking_is_held_within_the_types_emergency_decel(line_net):
+    # a tailgater (T 0.5 s, s0 1 m) closes up behind the replayed leader, which then stops
+    # dead from 15 m/s in one step: stopping within the gap needs about 15 m/s2, more than
+    # the follower type's emergencyDecel (9 m/s2); the follower brakes at 9 m/s2 instead,
+    # every such step counted, and nothing rewrites SUMO's previous speed beyond it
+    d, net = line_net
+    p = DriverParams(a=1.8, b=2.2, s0=1.0, v0=30.0, T=0.5, delta=0.0, gamma=2.0)
+    lv = np.r_[np.full(300, 15.0), np.zeros(60)]
+    args = sumo_args(net, _routes(d, p, "car"), extra=["--collision.action", "warn"])
+    with SumoSimulation(args, {"car": Control("car", "idmts", params=p)}, speed_mode=0,
+                        record=True) as sim:
+        got = _replay(sim, lv)
+        s = sim.summary()
+    assert s["collisions"] >= 1              # 9 m/s2 from 15 m/s needs 12.5 m: it hits
+    v = got[:, 4]
+    decel = -np.diff(v) / DT
+    assert s["decel_capped"] >= 3
+    assert decel.max() <= 9.0 + 1e-9 and decel.max() > 8.9       # braked at, not beyond
+    # the positions imply no harder braking either: a step moves at least the distance of
+    # braking at 9 m/s2 (its full length, or to the stop inside it)
+    dx = np.diff(got[:, 3])
+    least = np.where(v[:-1] > 9.0 * DT, v[:-1] * DT - 0.5 * 9.0 * DT**2, v[:-1] ** 2 / 18.0)
+    assert np.all(dx >= least - 1e-6)

@@ -238,7 +238,7 @@ def run_sumo(args: argparse.Namespace) -> int:
     summary["controls"] = controls_text
     summary["step_length"] = args.step_length
     keys = ["flow", "mean_speed", "hard_braking", "min_ttc", "share_fdr", "share_cfr",
-            "share_bar", "clipped", "collisions", "teleports", "emergency_stops"]
+            "share_bar", "clipped", "collisions", "teleports", "emergency_stops", "decel_capped"]
     if impairment is not None or any(c.impairment not in (None, False) for c in controls):
         keys += ["share_impaired", "share_glancing"]
     for k in keys:

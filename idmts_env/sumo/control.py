@@ -502,6 +502,7 @@ class SumoSimulation:
         self.driver: dict[str, int] = {}     # controlled vehicle id -> driver slot
         self.vehicle_type: dict[str, str] = {}
         self.min_gap: dict[str, float] = {}
+        self.emergency_decel: dict[str, float] = {}   # the types' emergencyDecel (m/s2)
         self.x0: dict[str, float] = {}       # route position at entry (m)
         self.controlled: list[str] = []
         self._acc_prev: dict[str, float] = {}
@@ -614,6 +615,7 @@ class SumoSimulation:
                 veh.subscribe(vid, self._vars, parameters=lead)
             self.vehicle_type[vid] = vt
             self.min_gap[vid] = veh.getMinGap(vid)
+            self.emergency_decel[vid] = veh.getEmergencyDecel(vid)
             self.x0[vid] = veh.getLanePosition(vid) - veh.getDistance(vid)
             if vt in self.controls:
                 j = self._new_driver(self.controls[vt])
@@ -635,6 +637,7 @@ class SumoSimulation:
                 self._stale = True
             self.vehicle_type.pop(vid, None)
             self.min_gap.pop(vid, None)
+            self.emergency_decel.pop(vid, None)
             self.x0.pop(vid, None)
             self._acc_prev.pop(vid, None)
             r = self._prow_of.pop(vid, None)
@@ -820,6 +823,7 @@ class SumoSimulation:
                         P["T"], P["delta"], P["gamma"], P["capacity"], dem, self.dt,
                         prow, self._pk, self._pin, self._glance, self._xi, self._hist,
                         self._mem, s, vl, acc, reg, tsat, v_new, v_prev)
+            self._cap_deceleration(ids, v, acc, v_new, v_prev)
             deque(map(self._set_speed, ids, v_new.tolist()), maxlen=0)
             if self.exact_stop:
                 for i in np.flatnonzero(v_prev != v).tolist():
@@ -849,6 +853,29 @@ class SumoSimulation:
         self.metrics.emergency_stops += int(sim.getEmergencyStoppingVehiclesNumber())
         self._leave(ts.simulation.getArrivedIDList())
         self._enter(ts.simulation.getDepartedIDList())
+
+    def _cap_deceleration(self, ids: list[str], v: np.ndarray, acc: np.ndarray,
+                          v_new: np.ndarray, v_prev: np.ndarray) -> None:
+        """Hold each command within the vehicle type's ``emergencyDecel`` (in place).
+
+        Where the law asks for harder braking (after a close cut-in, say), the vehicle brakes
+        at its emergency deceleration instead, stopping at the exact point that deceleration
+        reaches if it stops inside the step, and the step is counted
+        (``summary()["decel_capped"]``): no exact stop rewrites SUMO's previous speed into a
+        physically impossible deceleration, and a collision that follows is SUMO's to report.
+        """
+        ed = np.fromiter(map(self.emergency_decel.__getitem__, ids), float, len(ids))
+        over = acc < -ed
+        if not over.any():
+            return
+        e, vv, dt = ed[over], v[over], self.dt
+        stops = vv < e * dt
+        d = np.where(stops, vv * vv / (2.0 * e), vv * dt - 0.5 * e * dt * dt)
+        vn = np.where(stops, 0.0, vv - e * dt)
+        acc[over] = -e
+        v_new[over] = vn
+        v_prev[over] = np.maximum(2.0 * d / dt - vn, 0.0)
+        self.metrics.decel_capped += int(over.sum())
 
     def run(self, end: float, fcd: Any = None) -> dict[str, Any]:
         """Step until ``end`` (or until no vehicle is left or expected).
@@ -969,8 +996,9 @@ class SumoSimulation:
             ``collisions``, ``teleports`` and ``emergency_stops`` (SUMO's own counts, summed
             over the steps: colliding vehicles, teleports started, vehicles stopping with an
             emergency stop), ``teleporting_steps`` (controlled vehicle-steps skipped by the
-            law while SUMO teleported the vehicle), ``controlled`` (vehicles driven by the
-            laws, count).
+            law while SUMO teleported the vehicle), ``decel_capped`` (controlled vehicle-steps
+            whose law asked for more than the type's ``emergencyDecel``, braked at it instead),
+            ``controlled`` (vehicles driven by the laws, count).
         """
         out = self.metrics.summary()
         out["controlled"] = self.n_drivers
@@ -1018,6 +1046,7 @@ class _Metrics:
         self.teleports = 0
         self.emergency_stops = 0
         self.skipped = 0
+        self.decel_capped = 0
 
     def add(self, t: float, ids: list[str], v: np.ndarray, gap: np.ndarray, vl: np.ndarray,
             acc: np.ndarray, acc_prev: dict[str, float]) -> None:
@@ -1058,6 +1087,7 @@ class _Metrics:
             "share_glancing": self.glancing / tot if tot else 0.0,
             "collisions": self.collisions, "teleports": self.teleports,
             "emergency_stops": self.emergency_stops, "teleporting_steps": self.skipped,
+            "decel_capped": self.decel_capped,
         }
         for k, name in enumerate(REGIME_NAMES):
             out[f"share_{name.lower()}"] = float(self.regimes[k] / tot) if tot else 0.0

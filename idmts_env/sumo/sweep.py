@@ -54,13 +54,13 @@ plain SUMO), demand scale (SUMO ``--scale``, dimensionless) and distraction sche
 SUMMARY_COLUMNS: tuple[str, ...] = (
     "duration", "vehicles", "arrived", "controlled", "flow", "mean_speed", "hard_braking",
     "min_ttc", "share_fdr", "share_cfr", "share_bar", "clipped", "collisions", "teleports",
-    "emergency_stops")
+    "emergency_stops", "decel_capped")
 """Columns from the run's summary (``SumoSimulation.summary``): recorded time (s), vehicles
 entered, arrived and driven by the laws (counts), flow (arrivals per hour, veh/h), mean speed
 over vehicle-steps (m/s), hard-braking events (count), minimum TTC (s; ``inf`` when nobody
 closed in), regime shares of the controlled vehicle-steps, the share of them clipped by SUMO's
-speed-mode checks (dimensionless), and SUMO's own collision, teleport and emergency-stop
-counts."""
+speed-mode checks (dimensionless), SUMO's own collision, teleport and emergency-stop counts,
+and the controlled vehicle-steps braked at ``emergencyDecel`` instead of the law's command."""
 
 COLUMNS: tuple[str, ...] = (*KEY_COLUMNS, *SUMMARY_COLUMNS)
 """Columns of the sweep CSV, in order: one row per run."""
