@@ -503,6 +503,7 @@ class SumoSimulation:
         self.vehicle_type: dict[str, str] = {}
         self.min_gap: dict[str, float] = {}
         self.emergency_decel: dict[str, float] = {}   # the types' emergencyDecel (m/s2)
+        self._ed_min = math.inf                        # the smallest of them seen
         self.x0: dict[str, float] = {}       # route position at entry (m)
         self.controlled: list[str] = []
         self._acc_prev: dict[str, float] = {}
@@ -615,7 +616,8 @@ class SumoSimulation:
                 veh.subscribe(vid, self._vars, parameters=lead)
             self.vehicle_type[vid] = vt
             self.min_gap[vid] = veh.getMinGap(vid)
-            self.emergency_decel[vid] = veh.getEmergencyDecel(vid)
+            ed = self.emergency_decel[vid] = veh.getEmergencyDecel(vid)
+            self._ed_min = min(self._ed_min, ed)
             self.x0[vid] = veh.getLanePosition(vid) - veh.getDistance(vid)
             if vt in self.controls:
                 j = self._new_driver(self.controls[vt])
@@ -864,6 +866,8 @@ class SumoSimulation:
         (``summary()["decel_capped"]``): no exact stop rewrites SUMO's previous speed into a
         physically impossible deceleration, and a collision that follows is SUMO's to report.
         """
+        if not len(acc) or acc.min() >= -self._ed_min:      # the usual step: nothing to do
+            return
         ed = np.fromiter(map(self.emergency_decel.__getitem__, ids), float, len(ids))
         over = acc < -ed
         if not over.any():
