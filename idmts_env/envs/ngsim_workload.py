@@ -100,8 +100,9 @@ durations and glances), simulates both actions followed by each of the four simp
 until the episode ends (or for ``horizon`` agent steps) with the compiled kernel, and takes
 the action of the best simulated return. The system is deterministic given the copied state,
 so with the full horizon its return is at least that of every one of the rules on every
-episode (the rollout's sequential-improvement property); it is an upper-bound-style
-reference, not a realisable policy.
+episode (the rollout's sequential-improvement property). It is a *clairvoyant* reference,
+neither realisable (it knows the future arrivals, durations and glances, which a manager
+cannot) nor optimal nor a bound: a deeper lookahead or more base rules beat it.
 """
 
 from __future__ import annotations
