@@ -102,7 +102,7 @@ the action of the best simulated return. The system is deterministic given the c
 so with the full horizon its return is at least that of every one of the rules on every
 episode (the rollout's sequential-improvement property). It is a *clairvoyant* reference,
 neither realisable (it knows the future arrivals, durations and glances, which a manager
-cannot) nor optimal nor a bound: a deeper lookahead or more base rules beat it.
+cannot) nor optimal nor a bound: a rollout improves on its base rules, nothing more.
 """
 
 from __future__ import annotations
