@@ -365,3 +365,33 @@ def test_braking_is_held_within_the_types_emergency_decel(line_net):
     dx = np.diff(got[:, 3])
     least = np.where(v[:-1] > 9.0 * DT, v[:-1] * DT - 0.5 * 9.0 * DT**2, v[:-1] ** 2 / 18.0)
     assert np.all(dx >= least - 1e-6)
+
+
+def test_the_lanes_speed_limit_caps_the_desired_speed(tmp_path):
+    # a 15 m/s road, drivers wishing 30 m/s, SUMO's checks off (speed mode 0): the law's v0
+    # is the speed the lane allows (limit x speedFactor 1), so they settle at 15 m/s; without
+    # the cap they would pass it
+    net = tmp_path / "slow.net.xml"
+    _netconvert(tmp_path, '<nodes><node id="A" x="0" y="0"/><node id="B" x="5000" y="0"/>'
+                '</nodes>', '<edges><edge id="E" from="A" to="B" numLanes="1" speed="15"/>'
+                '</edges>', net)
+    p = DriverParams(a=1.5, b=2.0, s0=2.0, v0=30.0, T=1.2, delta=0.5, gamma=2.0)
+    routes = tmp_path / "r.rou.xml"
+    routes.write_text("""<routes>
+<vType id="car" length="5" minGap="2" accel="3" decel="9" emergencyDecel="9" sigma="0"
+       speedDev="0" maxSpeed="40"/>
+<route id="r" edges="E"/>
+<vehicle id="F" type="car" route="r" depart="0" departPos="10" departSpeed="10"/>
+</routes>""")
+    top = {}
+    for limits in (True, False):
+        with SumoSimulation(sumo_args(net, routes), {"car": Control("car", "idmts", params=p)},
+                            speed_mode=0, speed_limits=limits) as sim:
+            speeds = []
+            for _ in range(600):
+                sim.step()
+                speeds.append(sim.ts.vehicle.getSpeed("F"))
+        top[limits] = max(speeds)
+        assert speeds[-1] == pytest.approx(top[limits], abs=0.5)       # settled
+    assert 14.9 < top[True] <= 15.0 + 1e-9
+    assert top[False] > 20.0

@@ -428,6 +428,10 @@ class SumoSimulation:
         Collect every vehicle's state after each step in ``frame`` (needed for FCD and the
         summary).
     backend : {"libsumo", "traci"}, default "libsumo"
+    speed_limits : bool, default True
+        Cap each driver's desired speed v0 by the speed its lane allows it
+        (``vehicle.getAllowedSpeed``: the lane's limit times the vehicle's ``speedFactor``),
+        so that the law itself obeys speed limits whatever the speed mode.
     impairment : optional
         How the schedule's tasks impair the controlled drivers while they last
         (``idmts_env.impairment.impairment_from_config``: ``"default"``, a task kind or a
@@ -449,7 +453,7 @@ class SumoSimulation:
                  | None = None, distraction: Any = None, seed: int = 0,
                  speed_mode: int | None = None, lookahead: float = 250.0,
                  exact_stop: bool = True, record: bool = False, backend: str = "libsumo",
-                 impairment: Any = None) -> None:
+                 impairment: Any = None, speed_limits: bool = True) -> None:
         if controls is None:
             controls = {}
         if not isinstance(controls, Mapping):
@@ -478,6 +482,7 @@ class SumoSimulation:
         self.speed_mode = speed_mode
         self.lookahead = float(lookahead)
         self.exact_stop = bool(exact_stop)
+        self.speed_limits = bool(speed_limits)
         self.record = bool(record)
         self.ts = backend_module(backend)
         self.ts.start(list(args))
@@ -485,6 +490,8 @@ class SumoSimulation:
         self.dt = float(self.ts.simulation.getDeltaT())
         raw = getattr(self.ts, "_libsumo", None)  # libsumo's SWIG functions: no wrapper call
         self._get_speed = getattr(raw, "vehicle_getSpeed", self.ts.vehicle.getSpeed)
+        self._get_allowed = getattr(raw, "vehicle_getAllowedSpeed",
+                                    self.ts.vehicle.getAllowedSpeed)
         if raw is not None:
             self._get_leader = raw.vehicle_getLeader
         else:  # TraCI answers None where libsumo answers ("", -1)
@@ -821,7 +828,12 @@ class SumoSimulation:
             v_new = np.empty(n)
             v_prev = np.empty(n)
             P = self._P
-            couple_step(slot, li, dist, mg, vx, v, self._M, P["a"], P["b"], P["s0"], P["v0"],
+            v0 = P["v0"]
+            if self.speed_limits:        # the lane's limit caps the desired speed
+                allowed = np.fromiter(map(self._get_allowed, ids), float, n)
+                v0 = v0.copy()
+                v0[slot] = np.minimum(v0[slot], allowed)
+            couple_step(slot, li, dist, mg, vx, v, self._M, P["a"], P["b"], P["s0"], v0,
                         P["T"], P["delta"], P["gamma"], P["capacity"], dem, self.dt,
                         prow, self._pk, self._pin, self._glance, self._xi, self._hist,
                         self._mem, s, vl, acc, reg, tsat, v_new, v_prev)
