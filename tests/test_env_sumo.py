@@ -313,3 +313,19 @@ def test_workload_baselines_and_keys():
                       ({"max_pending": 0}, "max_pending"), ({"max_wait": 0}, "max_wait")):
         with pytest.raises(ValueError, match=word):
             SumoWorkloadEnv(config=cfg)
+
+
+def test_the_ego_drivers_v0_is_capped_by_the_lane_speed_limit():
+    # the ego's own IDMTS driver wishes 60 m/s; on a free road at the lane's allowed speed
+    # its law asks for no more acceleration (the cap holds v0 at the limit)
+    env = SumoEnv(duration=5.0, warmup=2.0,
+                  ego_driver={"a": 1.5, "b": 2.0, "s0": 2.0, "v0": 60.0, "T": 1.2})
+    try:
+        env.reset(seed=0)
+        allowed = env.ts.vehicle.getAllowedSpeed(EGO)
+        assert allowed < 60.0
+        at_limit, _ = env._ego_law(1e9, allowed, allowed)
+        below, _ = env._ego_law(1e9, 0.5 * allowed, 0.5 * allowed)
+        assert at_limit == pytest.approx(0.0, abs=1e-9) and below > 0.5
+    finally:
+        env.close()

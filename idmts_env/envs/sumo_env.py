@@ -463,12 +463,14 @@ class SumoEnv(gym.Env):
 
     def _ego_law(self, gap: float, v: float, vl: float, demand: float = 0.0
                  ) -> tuple[float, float]:
-        """Acceleration (m/s2) and task saturation of the ego's own IDMTS driver."""
+        """Acceleration (m/s2) and task saturation of the ego's own IDMTS driver (its v0
+        capped by the speed its lane allows it, as the traffic's)."""
         from ..sumo import control_step
 
         P, M = self._ego_arrays
         acc, reg, ts, v_new, v_prev = self._out
-        control_step(np.zeros(1, np.int64), M, P["a"], P["b"], P["s0"], P["v0"], P["T"],
+        v0 = np.minimum(P["v0"], self.ts.vehicle.getAllowedSpeed(EGO))
+        control_step(np.zeros(1, np.int64), M, P["a"], P["b"], P["s0"], v0, P["T"],
                      P["delta"], P["gamma"], P["capacity"], np.array([gap]), np.array([v]),
                      np.array([vl]), np.array([demand]), self.dt, acc, reg, ts, v_new, v_prev)
         return float(acc[0]), float(ts[0])
