@@ -1,4 +1,4 @@
-"""Throughput of idmts/platoon-v0 and of the ring integrator behind it (printed, not a test).
+"""Throughput of idmts/platoon-v1 and of the ring integrator behind it (printed, not a test).
 
 Targets: >= 10,000 env steps/s with 22 vehicles on one core; >= 10 million vehicle-steps/s
 with 2,000 vehicles on a long ring.  Run: ``python benchmarks/bench_platoon.py``.
@@ -39,7 +39,7 @@ def main() -> None:
           "(single-threaded run)")
     long = {"duration": 1e6, "warmup": 0.0}
     for repeat in (1, 5):
-        env = gym.make("idmts/platoon-v0", config={**long, "action_repeat": repeat})
+        env = gym.make("idmts/platoon-v1", config={**long, "action_repeat": repeat})
         rate = _env_rate(env, 20000)
         print(f"platoon-v0 via gym.make, 22 vehicles, action_repeat {repeat}: "
               f"{rate:,.0f} env steps/s = {rate * 22 * repeat:,.0f} vehicle-steps/s")

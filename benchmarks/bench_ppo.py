@@ -1,4 +1,4 @@
-"""PPO training throughput on idmts/platoon-v0 (22 vehicles, 4 envs), DummyVecEnv against
+"""PPO training throughput on idmts/platoon-v1 (22 vehicles, 4 envs), DummyVecEnv against
 SubprocVecEnv (printed, not a test). Target: >= 1,000 env steps/s on this machine.
 
 Run: ``python benchmarks/bench_ppo.py [timesteps]``. Uses the hyperparameters of

@@ -1,12 +1,12 @@
 """Gymnasium registration of the package's environment ids, idempotent.
 
 Gymnasium 1.x does not load plugin entry points, so ids are registered when ``idmts_env`` is
-imported; ``gym.make("idmts_env:idmts/highway-v0")`` imports the package first and therefore
+imported; ``gym.make("idmts_env:idmts/highway-v1")`` imports the package first and therefore
 works in fresh ``SubprocVecEnv`` workers too. Importing ``idmts_env`` also imports highway-env,
 which registers its stock ids, so ``gym.make("highway-v0", ...)`` works after
 ``import idmts_env`` alone.
 
-``idmts/highway-v0`` and ``idmts/distraction-v0`` are compositions of the wrappers of
+``idmts/highway-v1`` and ``idmts/distraction-v1`` are compositions of the wrappers of
 ``idmts_env.wrappers`` over highway-env's ``HighwayEnv``; for other highway-env scenes wrap
 them directly (``idmts_env.wrappers.make_wrapped("merge-v1", ...)``).
 """
@@ -16,12 +16,12 @@ from __future__ import annotations
 import gymnasium as gym
 
 ENV_IDS: dict[str, str] = {
-    "idmts/highway-v0": "idmts_env.envs.highway:IDMTSHighwayEnv",
-    "idmts/distraction-v0": "idmts_env.envs.workload:DistractionEnv",
-    "idmts/platoon-v0": "idmts_env.envs.platoon:PlatoonEnv",
+    "idmts/highway-v1": "idmts_env.envs.highway:IDMTSHighwayEnv",
+    "idmts/distraction-v1": "idmts_env.envs.workload:DistractionEnv",
+    "idmts/platoon-v1": "idmts_env.envs.platoon:PlatoonEnv",
     "idmts/workload-v0": "idmts_env.envs.ngsim_workload:NGSIMWorkloadEnv",
-    "idmts/sumo-v0": "idmts_env.envs.sumo_env:SumoEnv",
-    "idmts/sumo-workload-v0": "idmts_env.envs.sumo_env:SumoWorkloadEnv",
+    "idmts/sumo-v1": "idmts_env.envs.sumo_env:SumoEnv",
+    "idmts/sumo-workload-v1": "idmts_env.envs.sumo_env:SumoWorkloadEnv",
 }
 """Environment id -> entry point of its single environment."""
 

@@ -44,7 +44,7 @@ INFO_KEYS: dict[str, str] = {
 }
 """The ``info`` keys every environment of the package reports after ``reset`` and ``step``,
 with their meaning and unit. The tracked vehicles are the whole traffic in
-``idmts/highway-v0`` and ``idmts/platoon-v0`` and the ego vehicle in ``idmts/distraction-v0``;
+``idmts/highway-v1`` and ``idmts/platoon-v1`` and the ego vehicle in ``idmts/distraction-v1``;
 each environment adds its own extras (documented in its module)."""
 
 Policy = Callable[[Any], Any]

@@ -10,7 +10,7 @@
 - ``make_wrapped`` builds a wrapped stock environment from plain arguments (picklable, for
   ``SubprocVecEnv`` workers).
 
-``idmts/highway-v0`` is ``IDMTSTraffic`` over ``highway-v0``; ``idmts/distraction-v0`` is
+``idmts/highway-v1`` is ``IDMTSTraffic`` over ``highway-v0``; ``idmts/distraction-v1`` is
 ``WorkloadControl`` (the ego alone, driving by its own IDMTS law) over it.
 
 How the frame loop is hooked

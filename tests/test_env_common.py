@@ -11,16 +11,16 @@ from idmts_env.envs import Baseline
 from idmts_env.rl.evaluate import baselines, make_eval_env, run_episode
 
 SMALL = {
-    "idmts/platoon-v0": {"duration": 5.0, "warmup": 5.0},
-    "idmts/highway-v0": {"duration": 3, "vehicles_count": 6},
-    "idmts/distraction-v0": {"duration": 3, "vehicles_count": 5, "task_rate": 0.5},
+    "idmts/platoon-v1": {"duration": 5.0, "warmup": 5.0},
+    "idmts/highway-v1": {"duration": 3, "vehicles_count": 6},
+    "idmts/distraction-v1": {"duration": 3, "vehicles_count": 5, "task_rate": 0.5},
 }
 
 
 @pytest.mark.parametrize("env_id, names", [
-    ("idmts/platoon-v0", ["all-human ring"]),
-    ("idmts/highway-v0", ["keep lane (IDLE)"]),
-    ("idmts/distraction-v0", ["never deliver", "always deliver", "TS threshold 0.8"]),
+    ("idmts/platoon-v1", ["all-human ring"]),
+    ("idmts/highway-v1", ["keep lane (IDLE)"]),
+    ("idmts/distraction-v1", ["never deliver", "always deliver", "TS threshold 0.8"]),
 ])
 def test_baselines_hook_drives_evaluate(env_id, names):
     env = make_eval_env(env_id, SMALL[env_id])

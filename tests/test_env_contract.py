@@ -21,12 +21,12 @@ from idmts_env.registration import ENV_IDS
 from idmts_env.traffic import INFO_KEYS, SHARE_KEYS
 
 SMALL: dict[str, dict] = {
-    "idmts/highway-v0": {"duration": 3, "vehicles_count": 6},
-    "idmts/distraction-v0": {"duration": 3, "vehicles_count": 5, "task_rate": 0.5},
-    "idmts/platoon-v0": {"duration": 5.0, "warmup": 5.0},
+    "idmts/highway-v1": {"duration": 3, "vehicles_count": 6},
+    "idmts/distraction-v1": {"duration": 3, "vehicles_count": 5, "task_rate": 0.5},
+    "idmts/platoon-v1": {"duration": 5.0, "warmup": 5.0},
     "idmts/workload-v0": {},
-    "idmts/sumo-v0": {"duration": 5.0, "warmup": 2.0},
-    "idmts/sumo-workload-v0": {"duration": 5.0, "warmup": 2.0, "task_rate": 0.5},
+    "idmts/sumo-v1": {"duration": 5.0, "warmup": 2.0},
+    "idmts/sumo-workload-v1": {"duration": 5.0, "warmup": 2.0, "task_rate": 0.5},
 }
 
 
@@ -144,8 +144,8 @@ def test_runs_in_subprocess_workers(env_id):
 
 
 @pytest.mark.parametrize("env_id, key", [
-    ("idmts/distraction-v0", "ego_driver"), ("idmts/platoon-v0", "driver_overrides"),
-    ("idmts/workload-v0", "driver"), ("idmts/sumo-v0", "ego_driver"),
+    ("idmts/distraction-v1", "ego_driver"), ("idmts/platoon-v1", "driver_overrides"),
+    ("idmts/workload-v0", "driver"), ("idmts/sumo-v1", "ego_driver"),
 ])
 def test_driver_overrides_are_checked_alike(env_id, key):
     # one reader of DriverParams overrides: an unknown field and a non-number are named
@@ -155,34 +155,84 @@ def test_driver_overrides_are_checked_alike(env_id, key):
         make(env_id, **{key: {"T": "slow"}})
 
 
-YAML = {"idmts/highway-v0": "highway.yaml", "idmts/distraction-v0": "distraction.yaml",
-        "idmts/platoon-v0": "platoon.yaml", "idmts/workload-v0": "workload_ngsim.yaml"}
-"""The defaults file of each env that has one (configs/envs/)."""
+@pytest.mark.parametrize("env_id", list(ENV_IDS))
+def test_the_spec_is_the_config(env_id):
+    # the env's spec declares its id, and its defaults are what the env runs with
+    env = make(env_id)
+    cls = type(env.unwrapped)
+    spec = cls.config_spec
+    env.close()
+    assert spec.env_id == env_id
+    assert cls.default_config() == spec.defaults()
+    assert {k.name for k in spec.keys} <= set(cls.default_config())
 
 
 @pytest.mark.parametrize("env_id", list(ENV_IDS))
-def test_defaults_yaml_and_docs_agree_with_the_code(env_id):
-    # every key of the package's own (highway-env's keys are documented by highway-env):
-    # the same default in configs/envs/*.yaml, and a row in the guides
+def test_every_bounded_key_rejects_a_value_outside_its_range_by_name(env_id):
+    # derived from the spec's declared ranges, not from the env's own messages: a value just
+    # outside each bound, a wrong type for a bool, a value outside a choice
+    spec = _cls(env_id).config_spec
+    bad: list[tuple[str, object]] = []
+    for k in spec.keys:
+        if k.kind in ("float", "int"):
+            step = 1 if k.kind == "int" else 1e-3
+            if k.low is not None:
+                bad.append((k.name, k.low if k.strict else k.low - step))
+            if k.high is not None:
+                bad.append((k.name, k.high + step))
+            bad.append((k.name, "x"))
+        elif k.kind == "bool":
+            bad.append((k.name, "yes"))
+        elif k.kind == "choice":
+            bad.append((k.name, "no-such-choice"))
+    assert bad
+    for name, value in bad:
+        with pytest.raises(ValueError, match=name):
+            make(env_id, **{name: value})
+
+
+def _cls(env_id: str) -> type:
+    import importlib
+
+    module, name = ENV_IDS[env_id].split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def test_docstrings_guides_and_defaults_files_are_written_from_the_specs():
+    # the key list of every env's docstring, the key table of its guide page and its
+    # configs/envs file equal what the spec gives (python -m idmts_env.envs.spec --write)
+    from idmts_env.envs.spec import stale_texts
+    from idmts_env.paths import repo_file
+
+    assert stale_texts(repo_file("docs").parent) == []
+
+
+@pytest.mark.parametrize("env_id", list(ENV_IDS))
+def test_the_defaults_file_reads_back_as_the_defaults(env_id):
+    # YAML written from the spec loads back to the spec's defaults (and so does the file)
     import yaml
-    from highway_env.envs.highway_env import HighwayEnv
 
     from idmts_env.paths import repo_file
 
-    env = make(env_id)
-    defaults = type(env.unwrapped).default_config()
-    env.close()
-    own = set(defaults) - set(HighwayEnv.default_config())
-    if env_id == "idmts/workload-v0":
-        docs = repo_file("docs/guide/workload.md").read_text()
-    else:                                  # the env's own section of the environments guide
-        text = repo_file("docs/guide/environments.md").read_text()
-        start = next(i for i, part in enumerate(text.split("\n## ")) if f"`{env_id}`" in
-                     part.splitlines()[0])
-        docs = text.split("\n## ")[start]
-    missing = sorted(k for k in own if f"`{k}`" not in docs)
-    assert not missing, f"keys missing from the {env_id} section of the guide: {missing}"
-    if env_id in YAML:
-        data = yaml.safe_load(repo_file(f"configs/envs/{YAML[env_id]}").read_text())
-        assert sorted(own - set(data)) == [] and sorted(set(data) - set(defaults)) == []
-        assert {k: v for k, v in data.items() if defaults[k] != v} == {}
+    spec = _cls(env_id).config_spec
+    own = {k.name: k.default for k in spec.keys}
+    assert yaml.safe_load(spec.yaml_text()) == own
+    assert yaml.safe_load(repo_file(f"configs/envs/{spec.yaml_name}").read_text()) == own
+
+
+@pytest.mark.parametrize("env_id", list(ENV_IDS))
+def test_the_docstring_follows_gymnasiums_sections(env_id):
+    doc = _cls(env_id).__doc__
+    heads = [line.strip()[3:] for line in doc.splitlines() if line.strip().startswith("## ")]
+    want = ["Description", "Action Space", "Observation Space", "Rewards", "Starting State",
+            "Episode End", "Arguments", "Version History"]
+    assert [h for h in heads if h in want] == want
+    assert ">>> env = gym.make(" in doc and env_id.split("/")[1] in doc
+
+
+def test_an_old_version_points_to_the_new_one():
+    old = [i.replace("-v1", "-v0") for i in ENV_IDS if i.endswith("-v1")]
+    assert old
+    for env_id in old:
+        with pytest.raises(gym.error.DeprecatedEnv, match=env_id.replace("-v0", "-v1")):
+            gym.make(env_id)

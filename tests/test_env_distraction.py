@@ -1,4 +1,4 @@
-"""idmts/distraction-v0: checker, task queue mechanics, reward terms, baselines, seeds."""
+"""idmts/distraction-v1: checker, task queue mechanics, reward terms, baselines, seeds."""
 
 import math
 import warnings
@@ -36,13 +36,13 @@ def _episode(env, policy, seed):
 
 
 def test_check_env():
-    env = gym.make("idmts/distraction-v0", config=FAST)
+    env = gym.make("idmts/distraction-v1", config=FAST)
     check_env(env.unwrapped, skip_render_check=True)
     assert env.action_space == gym.spaces.Discrete(2)
 
 
 def test_reward_is_deliveries_minus_risk_terms():
-    env = gym.make("idmts/distraction-v0", config={**FAST, "delivery_reward": 2.0,
+    env = gym.make("idmts/distraction-v1", config={**FAST, "delivery_reward": 2.0,
                                                    "ttc_penalty": 0.5})
     obs, _ = env.reset(seed=1)
     for _ in range(15):
@@ -56,7 +56,7 @@ def test_reward_is_deliveries_minus_risk_terms():
 
 
 def test_holding_never_delivers_and_tasks_expire():
-    env = gym.make("idmts/distraction-v0", config={**FAST, "max_wait": 3.0, "task_rate": 1.0})
+    env = gym.make("idmts/distraction-v1", config={**FAST, "max_wait": 3.0, "task_rate": 1.0})
     env.reset(seed=0)
     for _ in range(15):
         obs, r, term, trunc, info = env.step(0)
@@ -68,7 +68,7 @@ def test_holding_never_delivers_and_tasks_expire():
 
 
 def test_delivered_task_adds_demand_to_driver():
-    env = gym.make("idmts/distraction-v0", config={
+    env = gym.make("idmts/distraction-v1", config={
         **FAST, "tasks": [{"name": "call", "demand": 0.4, "mean_duration": 100.0,
                            "sd_duration": 1.0}], "task_rate": 5.0})
     env.reset(seed=0)
@@ -82,7 +82,7 @@ def test_delivered_task_adds_demand_to_driver():
 
 
 def test_switch_mode_changes_parameters_not_demand():
-    env = gym.make("idmts/distraction-v0", config={
+    env = gym.make("idmts/distraction-v1", config={
         **FAST, "mode": "switch", "task_rate": 5.0,
         "tasks": [{"demand": 0.4, "mean_duration": 100.0, "sd_duration": 1.0}]})
     env.reset(seed=0)
@@ -95,7 +95,7 @@ def test_switch_mode_changes_parameters_not_demand():
 
 
 def test_baselines_and_seeds():
-    env = gym.make("idmts/distraction-v0", config=FAST)
+    env = gym.make("idmts/distraction-v1", config=FAST)
     r1, info1, _ = _episode(env, AlwaysDeliver(), seed=3)
     r2, info2, _ = _episode(env, AlwaysDeliver(), seed=3)
     assert r1 == r2 and info1["episode_delivered"] == info2["episode_delivered"]
@@ -113,7 +113,7 @@ def test_baselines_and_seeds():
 
 
 def test_extreme_driver_stays_finite():
-    env = gym.make("idmts/distraction-v0", config={
+    env = gym.make("idmts/distraction-v1", config={
         **FAST, "ego_driver": {"a": 4.0, "b": 0.5, "T": 0.2, "delta": 0.9, "gamma": 1.0},
         "tasks": [{"demand": 5.0, "mean_duration": 50.0}], "vehicles_density": 3})
     _episode(env, AlwaysDeliver(), seed=0)
@@ -131,14 +131,14 @@ def test_extreme_driver_stays_finite():
 ])
 def test_bad_config_names_key(cfg, word):
     with pytest.raises(ValueError, match=word):
-        gym.make("idmts/distraction-v0", config=cfg)
+        gym.make("idmts/distraction-v1", config=cfg)
 
 
 def test_subproc_vec_env():
     pytest.importorskip("stable_baselines3")
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
-    venv = make_vec_env("idmts_env:idmts/distraction-v0", n_envs=2, seed=0,
+    venv = make_vec_env("idmts_env:idmts/distraction-v1", n_envs=2, seed=0,
                         vec_env_cls=SubprocVecEnv, env_kwargs={"config": FAST})
     try:
         venv.reset()
@@ -150,7 +150,7 @@ def test_subproc_vec_env():
 
 def test_is_workload_control_and_impairment_by_task_kind():
     from idmts_env.wrappers import IDMTSTraffic, WorkloadControl
-    env = gym.make("idmts/distraction-v0", config={
+    env = gym.make("idmts/distraction-v1", config={
         **FAST, "task_rate": 5.0, "impairment": "default",
         "tasks": [{"name": "message", "demand": 0.5, "mean_duration": 100.0,
                    "sd_duration": 1.0}]})

@@ -1,4 +1,4 @@
-"""idmts/highway-v0: checker, configs, determinism, the paper's Fig. 1 phone-call scenario."""
+"""idmts/highway-v1: checker, configs, determinism, the paper's Fig. 1 phone-call scenario."""
 
 import warnings
 
@@ -17,7 +17,7 @@ FAST = {"vehicles_count": 6, "simulation_frequency": 5, "duration": 5}
 
 
 def test_check_env_and_info():
-    env = gym.make("idmts/highway-v0", config={**FAST, "distraction": {"type": "stochastic"}})
+    env = gym.make("idmts/highway-v1", config={**FAST, "distraction": {"type": "stochastic"}})
     check_env(env.unwrapped, skip_render_check=True)
     obs, info = env.reset(seed=0)
     obs, r, term, trunc, info = env.step(1)
@@ -30,7 +30,7 @@ def test_check_env_and_info():
 
 def test_seeds_reproduce():
     def run(seed):
-        env = gym.make("idmts/highway-v0", config={**FAST, "distraction": {"type": "stochastic"}})
+        env = gym.make("idmts/highway-v1", config={**FAST, "distraction": {"type": "stochastic"}})
         obs, _ = env.reset(seed=seed)
         out = [obs]
         for a in [1, 3, 1, 0, 4]:
@@ -45,7 +45,7 @@ def test_seeds_reproduce():
 
 
 def test_population_drives_traffic_and_idm_plus_population():
-    env = gym.make("idmts/highway-v0", config={**FAST, "population": "simulator_normal_idmplus"})
+    env = gym.make("idmts/highway-v1", config={**FAST, "population": "simulator_normal_idmplus"})
     env.reset(seed=0)
     traffic = env.unwrapped.distraction.vehicles
     assert len(traffic) == 6 and all(v.MODEL == "idm+" for v in traffic)
@@ -54,7 +54,7 @@ def test_population_drives_traffic_and_idm_plus_population():
 
 
 def test_stock_traffic_type_still_allowed():
-    env = gym.make("idmts/highway-v0", config={
+    env = gym.make("idmts/highway-v1", config={
         **FAST, "other_vehicles_type": "highway_env.vehicle.behavior.IDMVehicle"})
     env.reset(seed=0)
     obs, *_ = env.step(1)
@@ -72,14 +72,14 @@ def test_stock_traffic_type_still_allowed():
 ])
 def test_bad_config_names_key(cfg, word):
     with pytest.raises(ValueError, match=word):
-        gym.make("idmts/highway-v0", config=cfg)
+        gym.make("idmts/highway-v1", config=cfg)
 
 
 def test_finite_at_standstill_and_after_collisions():
     # extreme but valid drivers (max a, min b and T, delta 0.9) crowd one lane; the ego stops
     pop = {"name": "x", "model": "idmts", "parameters": {
         "a": 4.0, "b": 0.5, "s0": 1.0, "v0": 33.3, "T": 0.2, "delta": 0.9, "gamma": 1}}
-    env = gym.make("idmts/highway-v0", config={
+    env = gym.make("idmts/highway-v1", config={
         "population": pop, "lanes_count": 1, "vehicles_count": 5, "simulation_frequency": 5,
         "duration": 20, "vehicles_density": 3, "distraction": {"type": "fixed",
                                                                "intervals": [[0, 20]],
@@ -105,7 +105,7 @@ def _phone_call(delta, seed=0):
     pop = {"name": f"delta{delta}", "model": "idmts", "parameters": {
         "a": 1.0, "b": 1.5, "s0": 2.0, "v0": {"dist": "uniform", "min": 18.0, "max": 28.0},
         "T": 1.2, "delta": delta, "gamma": 3}}
-    env = gym.make("idmts/highway-v0", config={
+    env = gym.make("idmts/highway-v1", config={
         "population": pop, "lanes_count": 1, "vehicles_count": 6, "duration": END,
         "simulation_frequency": 5,
         "distraction": {"type": "fixed", "intervals": [[T2, T4]], "demand": 0.3},
@@ -158,7 +158,7 @@ def test_phone_call_risk_averse_adapts_more_and_both_recover():
 def test_parameter_switching_during_call():
     dist_pop = {"name": "slow", "model": "idmts", "parameters": {
         "a": 1.0, "b": 1.5, "s0": 2.0, "v0": 20.0, "T": 2.5, "delta": 0.2, "gamma": 3}}
-    env = gym.make("idmts/highway-v0", config={
+    env = gym.make("idmts/highway-v1", config={
         **FAST, "duration": 10,
         "distraction": {"type": "fixed", "intervals": [[2, 4]], "mode": "switch",
                         "distracted": dist_pop}})
@@ -178,7 +178,7 @@ def test_subproc_vec_env():
     pytest.importorskip("stable_baselines3")
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
-    venv = make_vec_env("idmts_env:idmts/highway-v0", n_envs=2, seed=0,
+    venv = make_vec_env("idmts_env:idmts/highway-v1", n_envs=2, seed=0,
                         vec_env_cls=SubprocVecEnv, env_kwargs={"config": FAST})
     try:
         obs = venv.reset()
@@ -192,7 +192,7 @@ def test_is_idmts_traffic_over_highway_v0_and_impairment_key():
     from highway_env.envs.highway_env import HighwayEnv
 
     from idmts_env.wrappers import IDMTSTraffic
-    env = gym.make("idmts/highway-v0", config={
+    env = gym.make("idmts/highway-v1", config={
         **FAST, "distraction": {"type": "fixed", "intervals": [[1, 3]]}, "impairment": "default"})
     assert isinstance(env.unwrapped.wrapped, IDMTSTraffic)
     assert type(env.unwrapped.highway) is HighwayEnv
@@ -200,4 +200,4 @@ def test_is_idmts_traffic_over_highway_v0_and_impairment_key():
     impaired = [info["impaired"]] + [env.step(1)[4]["impaired"] for _ in range(4)]
     assert impaired == [0, 0, 6, 6, 0]
     with pytest.raises(ValueError, match="impairment"):
-        gym.make("idmts/highway-v0", config={"impairment": {"delay": -1}})
+        gym.make("idmts/highway-v1", config={"impairment": {"delay": -1}})

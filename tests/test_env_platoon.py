@@ -1,4 +1,4 @@
-"""idmts/platoon-v0: API conformity, determinism, agreement with the core ring simulator, the
+"""idmts/platoon-v1: API conformity, determinism, agreement with the core ring simulator, the
 phone-call adaptation of paper Fig. 1 against closed-form equilibria, robustness."""
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ def _rollout(env: gym.Env, actions: np.ndarray, seed: int) -> tuple[np.ndarray, 
 
 
 def test_check_env_and_spaces():
-    env = gym.make("idmts/platoon-v0", render_mode="rgb_array")
+    env = gym.make("idmts/platoon-v1", render_mode="rgb_array")
     check_env(env.unwrapped)
     obs, info = env.reset(seed=1)
     assert obs.shape == (len(OBS_NAMES),) and obs.dtype == np.float32
@@ -41,7 +41,7 @@ def test_check_env_and_spaces():
 
 
 def test_seeds_reproduce_and_differ():
-    env = gym.make("idmts/platoon-v0", duration=20.0, warmup=10.0)
+    env = gym.make("idmts/platoon-v1", duration=20.0, warmup=10.0)
     rng = np.random.default_rng(5)
     actions = rng.uniform(-1, 1, (40, 1)).astype(np.float32)
     o1, r1 = _rollout(env, actions, seed=3)
@@ -122,7 +122,7 @@ def _phone_call(delta: float) -> dict[str, float]:
     """A stable, homogeneous ring (10 drivers, 400 m, no jitter); everybody takes a phone call
     (additive demand 0.3) from t2 = 60 s to t4 = 160 s."""
     t2, t4 = 60.0, 160.0
-    env = gym.make("idmts/platoon-v0", config={
+    env = gym.make("idmts/platoon-v1", config={
         "n_vehicles": 10, "ring_length": 400.0, "controlled_vehicle": None, "warmup": 0.0,
         "duration": 300.0, "initial_jitter": 0.0,
         "population": {"delta": delta, "T": 1.2, "v0": 30.0, "gamma": 3.0},
@@ -323,7 +323,7 @@ def test_population_name_and_driver_overrides():
 ])
 def test_invalid_config_names_the_key(config, key):
     with pytest.raises(ValueError, match=key):
-        gym.make("idmts/platoon-v0", config=config)
+        gym.make("idmts/platoon-v1", config=config)
 
 
 def test_all_human_baseline_ignores_actions():
@@ -337,7 +337,7 @@ def test_subproc_vec_env():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    venv = make_vec_env("idmts_env:idmts/platoon-v0", n_envs=2, seed=0,
+    venv = make_vec_env("idmts_env:idmts/platoon-v1", n_envs=2, seed=0,
                         vec_env_cls=SubprocVecEnv, env_kwargs={"config": {"duration": 5.0}})
     try:
         obs = venv.reset()

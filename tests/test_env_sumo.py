@@ -1,4 +1,4 @@
-"""idmts/sumo-v0: API conformity, determinism per seed, the IDMTS ego against follow_leader,
+"""idmts/sumo-v1: API conformity, determinism per seed, the IDMTS ego against follow_leader,
 the action's kinematics in closed form, collisions, backends and bad configs."""
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def _rollout(env, actions, seed):
 
 
 def test_check_env_spaces_and_info():
-    env = gym.make("idmts/sumo-v0", duration=5.0, warmup=2.0)
+    env = gym.make("idmts/sumo-v1", duration=5.0, warmup=2.0)
     check_env(env.unwrapped)
     obs, info = env.reset(seed=1)
     assert obs.shape == (len(OBS_NAMES),) and obs.dtype == np.float32
@@ -202,7 +202,7 @@ def test_baselines_hook():
     ({"model": "krauss"}, "model"),
     ({"population": "no_such_population"}, "population"),
     ({"ego_driver": {"a": 1.0, "q": 2.0}}, "'q'"),
-    ({"ego_driver": {"a": 1.0}}, "missing"),
+    ({"ego_driver": {"a": -1.0}}, "ego_driver"),
     ({"distraction": {"type": "switch"}}, "unknown schedule"),
     ({"distraction": {"type": "fixed", "mode": "switch", "intervals": [[0, 10]],
                       "distracted": "simulator_distracted_idmts"}}, "additive"),
@@ -213,11 +213,11 @@ def test_bad_config_names_the_key(cfg, word):
         SumoEnv(config=cfg)
 
 
-# -- idmts/sumo-workload-v0 ---------------------------------------------------------------------
+# -- idmts/sumo-workload-v1 ---------------------------------------------------------------------
 def test_workload_check_env_and_task_accounting():
     from idmts_env.envs.sumo_env import WORKLOAD_KEYS, WORKLOAD_OBS_NAMES
 
-    env = gym.make("idmts/sumo-workload-v0", duration=5.0, warmup=2.0, task_rate=0.5)
+    env = gym.make("idmts/sumo-workload-v1", duration=5.0, warmup=2.0, task_rate=0.5)
     check_env(env.unwrapped)
     for action in (0, 1):
         obs, info = env.reset(seed=4)
@@ -329,3 +329,19 @@ def test_the_ego_drivers_v0_is_capped_by_the_lane_speed_limit():
         assert at_limit == pytest.approx(0.0, abs=1e-9) and below > 0.5
     finally:
         env.close()
+
+
+def test_ego_driver_overrides_fields_of_the_ego_draw_as_in_the_other_envs():
+    # one meaning of ego_driver everywhere: fields set on the ego's draw from population
+    plain, fixed = SumoEnv(duration=1.0, warmup=2.0), SumoEnv(duration=1.0, warmup=2.0,
+                                                              ego_driver={"delta": 0.8})
+    try:
+        plain.reset(seed=3)
+        fixed.reset(seed=3)
+        a, b = plain.ego_params.to_dict(), fixed.ego_params.to_dict()
+        assert b["delta"] == 0.8 and a["delta"] != 0.8
+        assert {k: v for k, v in a.items() if k != "delta"} == \
+            {k: v for k, v in b.items() if k != "delta"}
+    finally:
+        plain.close()
+        fixed.close()

@@ -264,7 +264,7 @@ def _ring(impairment, start=60.0, seed=0, steps=60):
 
     import idmts_env  # noqa: F401 - registers the ids
 
-    env = gym.make("idmts/platoon-v0", config={
+    env = gym.make("idmts/platoon-v1", config={
         "n_vehicles": 12, "ring_length": 200.0, "warmup": 0.0, "duration": 60.0,
         "distraction": {"type": "fixed", "intervals": [[start, 1e9]], "demand": 0.3,
                         "task": "message"}, "impairment": impairment})
@@ -289,14 +289,14 @@ def test_ring_environment_with_impaired_drivers():
     assert not np.allclose(hit, calm)
     again, _ = _ring("default", start=20.0)
     assert np.array_equal(hit, again)
-    env = gym.make("idmts/platoon-v0", config={
+    env = gym.make("idmts/platoon-v1", config={
         "distraction": phone_call(1.0, 50.0),
         "impairment": {"reaction_delay": 0.3, "noise": "default"}})
     check_env(env.unwrapped, skip_render_check=True)
     with pytest.raises(ValueError, match="needs a config\\['distraction'\\]"):
-        gym.make("idmts/platoon-v0", config={"impairment": "default"})
+        gym.make("idmts/platoon-v1", config={"impairment": "default"})
     with pytest.raises(ValueError, match=r"config\['impairment'\]: unknown key"):
-        gym.make("idmts/platoon-v0", config={"distraction": "none",
+        gym.make("idmts/platoon-v1", config={"distraction": "none",
                                              "impairment": {"delay": 0.3}})
 
 
@@ -319,7 +319,7 @@ def test_a_population_carries_its_own_impairment(tmp_path):
         DriverPopulation.from_dict(bad)
 
     def ring(population, impairment=None):
-        env = gym.make("idmts/platoon-v0", config={
+        env = gym.make("idmts/platoon-v1", config={
             "n_vehicles": 8, "ring_length": 160.0, "warmup": 0.0, "duration": 20.0,
             "population": population, "impairment": impairment,
             "distraction": phone_call(2.0, 1e9)})

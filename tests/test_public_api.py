@@ -24,7 +24,7 @@ from idmts_env.sim import follow_leader
 def test_registration_is_idempotent_and_ids_exist():
     idmts_env.register_envs()
     idmts_env.register_envs()
-    for env_id in ("idmts/highway-v0", "idmts/distraction-v0", "idmts/platoon-v0"):
+    for env_id in ("idmts/highway-v1", "idmts/distraction-v1", "idmts/platoon-v1"):
         assert env_id in gym.registry
 
 

@@ -22,9 +22,9 @@ AGENTS = Path(__file__).resolve().parents[1] / "configs" / "agents"
 RECIPES = sorted(p.stem for p in AGENTS.glob("*.yaml"))
 
 TINY_ENV = {
-    "idmts/platoon-v0": {"duration": 20.0, "warmup": 5.0},
-    "idmts/highway-v0": {"vehicles_count": 4, "duration": 8, "lanes_count": 2},
-    "idmts/distraction-v0": {"vehicles_count": 4, "duration": 10, "lanes_count": 2},
+    "idmts/platoon-v1": {"duration": 20.0, "warmup": 5.0},
+    "idmts/highway-v1": {"vehicles_count": 4, "duration": 8, "lanes_count": 2},
+    "idmts/distraction-v1": {"vehicles_count": 4, "duration": 10, "lanes_count": 2},
 }
 
 
@@ -45,8 +45,8 @@ def _tiny(recipe: Recipe, steps: int = 128) -> Recipe:
 
 
 def _env_available(env_id: str) -> bool:
-    module = {"idmts/highway-v0": "idmts_env.envs.highway",
-              "idmts/distraction-v0": "idmts_env.envs.workload"}.get(env_id)
+    module = {"idmts/highway-v1": "idmts_env.envs.highway",
+              "idmts/distraction-v1": "idmts_env.envs.workload"}.get(env_id)
     return module is None or importlib.util.find_spec(module) is not None
 
 
@@ -71,7 +71,7 @@ def test_recipe_trains_saves_loads_and_evaluates(name, tmp_path):
 
 def _small_sac(tmp_path: Path, steps: int) -> Recipe:
     return Recipe.from_dict({
-        "algo": "sac", "env": "idmts/platoon-v0", "total_timesteps": steps,
+        "algo": "sac", "env": "idmts/platoon-v1", "total_timesteps": steps,
         "env_config": {"duration": 10.0, "warmup": 0.0},
         "hyperparams": {"learning_starts": 20, "batch_size": 16, "buffer_size": 1000,
                         "policy_kwargs": {"net_arch": [16, 16]}},
@@ -118,8 +118,8 @@ def test_cli_train_and_evaluate_print_table(tmp_path, capsys):
 
 def test_evaluation_numbers_match_a_manual_rollout():
     cfg = {"duration": 15.0, "warmup": 5.0, "controlled_vehicle": None}
-    stats = evaluate(lambda obs: np.zeros(1, np.float32), "idmts/platoon-v0", cfg, 2, seed=3)
-    env = make_eval_env("idmts/platoon-v0", cfg)
+    stats = evaluate(lambda obs: np.zeros(1, np.float32), "idmts/platoon-v1", cfg, 2, seed=3)
+    env = make_eval_env("idmts/platoon-v1", cfg)
     for k, st in enumerate(stats):
         env.reset(seed=3 + k)
         ret, speeds, hb, ttc = 0.0, [], 0, np.inf
@@ -143,7 +143,7 @@ def test_evaluation_numbers_match_a_manual_rollout():
 
 
 def test_platoon_baseline_is_the_all_human_ring():
-    base = baselines("idmts/platoon-v0", {})
+    base = baselines("idmts/platoon-v1", {})
     assert list(base) == ["all-human ring"]
     policy, overrides = base["all-human ring"]
     assert overrides == {"controlled_vehicle": None}
@@ -151,16 +151,16 @@ def test_platoon_baseline_is_the_all_human_ring():
 
 def test_bad_config_keys_are_named(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
-    bad.write_text("algo: ppo\nenv: idmts/platoon-v0\ntotal_timestep: 10\n")
+    bad.write_text("algo: ppo\nenv: idmts/platoon-v1\ntotal_timestep: 10\n")
     assert main(["train", "--config", str(bad), "--out", str(tmp_path / "o")]) == 2
     assert "total_timestep" in capsys.readouterr().err
-    bad.write_text("algo: ppo\nenv: idmts/platoon-v0\nhyperparams: {n_step: 64}\n")
+    bad.write_text("algo: ppo\nenv: idmts/platoon-v1\nhyperparams: {n_step: 64}\n")
     assert main(["train", "--config", str(bad), "--out", str(tmp_path / "o")]) == 2
     assert "n_step" in capsys.readouterr().err
     assert main(["train", "--env", "platoon", "--algo", "ppo", "--env-config",
                  '{"ring_lenght": 300}', "--out", str(tmp_path / "o")]) == 2
     assert "ring_lenght" in capsys.readouterr().err
-    bad.write_text("algo: ppo\nenv: idmts/platoon-v0\neval: {every: 5}\n")
+    bad.write_text("algo: ppo\nenv: idmts/platoon-v1\neval: {every: 5}\n")
     with pytest.raises(ValueError, match="every"):
         Recipe.from_yaml(bad)
     with pytest.raises(ValueError, match="algo"):

@@ -103,4 +103,4 @@ def test_native_recipe_trains_ppo_and_dqn(tmp_path) -> None:
 
 def test_native_needs_a_vector_entry_point() -> None:
     with pytest.raises(ValueError, match="no native vector environment"):
-        make_native_vec_env("idmts/platoon-v0", 2)
+        make_native_vec_env("idmts/platoon-v1", 2)

@@ -1,6 +1,6 @@
 name: dqn_distraction
 algo: dqn
-env: idmts/distraction-v0
+env: idmts/distraction-v1
 env_config: {}
 n_envs: 1
 vec_env: dummy

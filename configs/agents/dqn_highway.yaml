@@ -1,6 +1,6 @@
 name: dqn_highway
 algo: dqn
-env: idmts/highway-v0
+env: idmts/highway-v1
 env_config: {}              # 3 lanes, 20 IDMTS vehicles from ngsim_i80, 40 s episodes
 n_envs: 1
 vec_env: dummy

@@ -1,6 +1,6 @@
 name: ppo_distraction
 algo: ppo
-env: idmts/distraction-v0
+env: idmts/distraction-v1
 env_config: {}
 n_envs: 2
 vec_env: subproc

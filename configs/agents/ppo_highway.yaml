@@ -1,6 +1,6 @@
 name: ppo_highway
 algo: ppo
-env: idmts/highway-v0
+env: idmts/highway-v1
 env_config: {}
 n_envs: 2
 vec_env: subproc            # slow env steps: two processes on two cores pay off

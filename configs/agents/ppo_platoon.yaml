@@ -1,6 +1,6 @@
 name: ppo_platoon
 algo: ppo
-env: idmts/platoon-v0
+env: idmts/platoon-v1
 env_config: {}              # the ring defaults: 22 IDMTS drivers on 230 m, vehicle 0 controlled,
                             # reward with headway/TTC terms (configs/envs/platoon.yaml)
 n_envs: 4

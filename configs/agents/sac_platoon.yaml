@@ -1,6 +1,6 @@
 name: sac_platoon
 algo: sac
-env: idmts/platoon-v0
+env: idmts/platoon-v1
 env_config: {}              # ring defaults and reward of configs/envs/platoon.yaml
 n_envs: 1
 vec_env: dummy

@@ -24,12 +24,12 @@ OUT = Path(__file__).resolve().parents[2] / "docs" / "assets" / "envs"
 
 SCENES: dict[str, tuple[dict, object, int]] = {
     # id: (config, action, agent steps before the picture)
-    "idmts/highway-v0": ({"vehicles_count": 20}, 1, 4),
-    "idmts/distraction-v0": ({"vehicles_count": 20}, 1, 4),
-    "idmts/platoon-v0": ({"warmup": 60.0}, [0.0], 20),
+    "idmts/highway-v1": ({"vehicles_count": 20}, 1, 4),
+    "idmts/distraction-v1": ({"vehicles_count": 20}, 1, 4),
+    "idmts/platoon-v1": ({"warmup": 60.0}, [0.0], 20),
     "idmts/workload-v0": ({}, 1, 30),
-    "idmts/sumo-v0": ({"warmup": 20.0}, [0.0], 10),
-    "idmts/sumo-workload-v0": ({"warmup": 20.0, "task_rate": 0.5}, 1, 10),
+    "idmts/sumo-v1": ({"warmup": 20.0}, [0.0], 10),
+    "idmts/sumo-workload-v1": ({"warmup": 20.0, "task_rate": 0.5}, 1, 10),
 }
 
 

@@ -2,7 +2,7 @@
 waves better than the all-human ring, safely, and how does that depend on the drivers' risk
 sensitivity delta?
 
-For each delta, PPO (recipe configs/agents/ppo_platoon.yaml) is trained on idmts/platoon-v0
+For each delta, PPO (recipe configs/agents/ppo_platoon.yaml) is trained on idmts/platoon-v1
 with every driver's delta set to that value, with three controller variants: the default
 reward of the env (throughput, wave size, smoothness, headway and TTC penalties, a crash ends
 the episode with a penalty proportional to the control time left), the same with Gipps' safe
@@ -77,7 +77,7 @@ def _evaluate(policy: Any, env_cfg: dict[str, Any], episodes: int) -> list[dict[
     """Per-episode statistics of traced roll-outs on evaluation seeds SEEDS, SEEDS + 1, ..."""
     from idmts_env.rl.evaluate import make_eval_env, run_episode
 
-    env = make_eval_env("idmts/platoon-v0", env_cfg)
+    env = make_eval_env("idmts/platoon-v1", env_cfg)
     eps = []
     try:
         for k in range(episodes):

@@ -2,7 +2,7 @@
 IDMTS driver than the task-saturation threshold baseline, at equal or lower risk?
 
 Trains PPO and DQN (recipes configs/agents/ppo_distraction.yaml, dqn_distraction.yaml) on
-idmts/distraction-v0 with ``--seeds`` training seeds (0, 1, ...), then runs every trained model
+idmts/distraction-v1 with ``--seeds`` training seeds (0, 1, ...), then runs every trained model
 and the baselines (never deliver, always deliver, deliver while TS <= 0.8) on the same
 evaluation episodes. A learned row reports, per column, the mean over seeds of the per-seed
 episode average with its 95 % Student-t interval over the seeds (``idmts_env.stats``);
@@ -37,7 +37,7 @@ from idmts_env.rl.train import train
 from idmts_env.stats import per_seed, seed_cell
 
 HERE = Path(__file__).resolve().parent
-ENV = "idmts/distraction-v0"
+ENV = "idmts/distraction-v1"
 FIRST_SEED = 20_000  # first evaluation episode seed
 LIBS = ("torch", "stable-baselines3", "gymnasium", "highway-env")  # versions in the header
 COLUMNS = ("policy", "delivered / ep", "expired / ep", "risky steps / ep", "hard-brake events / ep",
@@ -189,7 +189,7 @@ def _report(args: argparse.Namespace, results: dict[str, dict[int, list[dict[str
         "Question: does a learned manager deliver more secondary tasks to an IDMTS driver than "
         "the threshold baseline (deliver while task saturation TS <= 0.8), at equal or lower "
         "risk?",
-        f"Set-up: `idmts/distraction-v0` defaults (`configs/envs/distraction.yaml`: "
+        f"Set-up: `idmts/distraction-v1` defaults (`configs/envs/distraction.yaml`: "
         f"{env_cfg['lanes_count']} lanes, {env_cfg['duration']} s episodes, agent step "
         f"{1 / env_cfg['policy_frequency']:g} s, tasks arrive at {env_cfg['task_rate']}/s: "
         f"{tasks}; {env_cfg['mode']} demand; ego and traffic drivers from "
@@ -216,7 +216,7 @@ def _report(args: argparse.Namespace, results: dict[str, dict[int, list[dict[str
         f"adaptation; return = episode reward.",
     ]
     head = ("# Learned workload manager against the task-saturation threshold "
-            "(idmts/distraction-v0)\n\n"
+            "(idmts/distraction-v1)\n\n"
             + "\n\n".join(textwrap.fill(p, 95, break_on_hyphens=False) for p in paragraphs)
             + "\n\n<!-- table -->\n")
     table = _header(COLUMNS) + "\n".join(lines) + "\n"

@@ -1,13 +1,13 @@
 """Gymnasium environments (ids registered by ``idmts_env.registration``).
 
-- ``idmts/highway-v0`` (``idmts_env.envs.highway``): drive amid IDMTS traffic
+- ``idmts/highway-v1`` (``idmts_env.envs.highway``): drive amid IDMTS traffic
   (``idmts_env.wrappers.IDMTSTraffic`` over highway-env's ``highway-v0``);
-- ``idmts/distraction-v0`` (``idmts_env.envs.workload``): manage an IDMTS driver's
+- ``idmts/distraction-v1`` (``idmts_env.envs.workload``): manage an IDMTS driver's
   secondary tasks (``idmts_env.wrappers.WorkloadControl`` over the same);
-- ``idmts/platoon-v0`` (``idmts_env.envs.platoon``): damp waves on a ring of IDMTS drivers;
+- ``idmts/platoon-v1`` (``idmts_env.envs.platoon``): damp waves on a ring of IDMTS drivers;
 - ``idmts/workload-v0`` (``idmts_env.envs.ngsim_workload``): manage an IDMTS driver's tasks
   behind a replayed NGSIM I-80 leader, compiled, with a native vector env;
-- ``idmts/sumo-v0`` and ``idmts/sumo-workload-v0`` (``idmts_env.envs.sumo_env``): drive one
+- ``idmts/sumo-v1`` and ``idmts/sumo-workload-v1`` (``idmts_env.envs.sumo_env``): drive one
   vehicle, or manage its driver's tasks, inside a SUMO scenario amid IDMTS drivers.
 
 The names below are imported on first use, so that importing one environment does not import

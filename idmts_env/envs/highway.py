@@ -1,25 +1,9 @@
-"""``idmts/highway-v0``: highway-env's multi-lane highway with IDMTS traffic.
+"""``idmts/highway-v1``: highway-env's multi-lane highway with IDMTS traffic.
 
 A thin composition: highway-env's ``HighwayEnv`` (``highway-v0``) wrapped in
-``idmts_env.wrappers.IDMTSTraffic``. The agent drives the ego vehicle exactly as in
-``highway-v0`` (any highway-env action and observation type; default DiscreteMetaAction and
-Kinematics; highway-env's reward). The other vehicles are ``IDMTSVehicle`` drivers (IDM+
-drivers for an ``idm+`` population) drawn from ``config["population"]`` (a name under
-``configs/populations``, a path or a mapping of the population layout), with the distraction
-schedule ``config["distraction"]`` (see ``idmts_env.distraction.make_schedule``; schedule
-index i = the i-th traffic vehicle in spawn order) and the task impairment
-``config["impairment"]`` (see ``idmts_env.impairment.impairment_from_config``) applied at every
-simulation frame.
-
-``info`` (after ``reset`` and ``step``) holds highway-env's keys and the keys of
-``idmts_env.traffic.INFO_KEYS``, over the simulation frames of the step and all vehicles
-(``min_ttc`` includes the ego; the hard-braking threshold is ``config["hard_braking"]``, m/s2), plus
-``mean_task_saturation`` (dimensionless), ``hard_braking_frames`` (vehicle-frames below the
-threshold), ``episode_min_ttc`` (s), ``distracted``, ``impaired`` and ``glancing`` (traffic
-drivers on a secondary task, with impaired perception, glancing away now; counts).
-
-Defaults differ from ``highway-v0`` to keep it fast: 3 lanes, 20 vehicles, 10 Hz simulation.
-Unknown config keys raise ``ValueError`` naming them.
+``idmts_env.wrappers.IDMTSTraffic``; ``IDMTSHighwayEnv`` holds the description in
+Gymnasium's sections. ``ComposedHighwayEnv`` is the base of the envs composed of wrappers
+over ``HighwayEnv``.
 """
 
 from __future__ import annotations
@@ -30,11 +14,9 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from highway_env import utils
 from highway_env.envs.highway_env import HighwayEnv
 
 from ..config import (
-    check_keys,
     check_traffic_config,
     hard_braking_threshold,
     population_from_config,
@@ -42,6 +24,55 @@ from ..config import (
 )
 from ..impairment import impairment_from_config
 from ..traffic import Baseline, ConstantPolicy, TrafficDistraction
+from .spec import HARD_BRAKING_KEY, EnvSpec, Key
+
+POPULATION_KEY = Key("population", "ngsim_i80", "the traffic's drivers: a population name "
+                     "(configs/populations), a path, or a mapping of that layout", kind="any",
+                     values="name, path or mapping")
+"""The traffic's population, of both composed highway envs."""
+TRAFFIC_CLASS_KEY = Key("other_vehicles_type", None, "null: the IDMTS (or IDM+) class bound to "
+                        "population; else any dotted vehicle class path", kind="any",
+                        values="null or dotted path")
+"""The traffic's vehicle class, of both composed highway envs."""
+
+
+def highway_keys(vehicles: int, duration: int) -> tuple[Key, ...]:
+    """highway-env keys whose defaults the composed envs change (smaller, to keep them fast).
+
+    Parameters
+    ----------
+    vehicles : int
+        Default ``vehicles_count``.
+    duration : int
+        Default ``duration`` (s).
+
+    Returns
+    -------
+    tuple of Key
+    """
+    return (
+        Key("lanes_count", 3, "lanes (highway-v0: 4)", kind="int", low=1),
+        Key("vehicles_count", vehicles, "traffic vehicles (highway-v0: 50)", kind="int", low=0),
+        Key("simulation_frequency", 10, "simulation frames per s (highway-v0: 15)", "Hz",
+            kind="int", low=1),
+        Key("policy_frequency", 1, "agent steps per s", "Hz", kind="int", low=1),
+        Key("duration", duration, "episode length (highway-v0: 40)", "s", low=0.0, strict=True),
+    )
+
+
+SPEC = EnvSpec("idmts/highway-v1", "highway-env's highway with IDMTS traffic; the agent drives "
+               "the ego as in highway-v0.", (
+    POPULATION_KEY, TRAFFIC_CLASS_KEY,
+    Key("distraction", None, "the traffic's schedule: a make_schedule config (e.g. {type: "
+        "fixed, intervals: [[20, 60]], demand: 0.3}, {type: stochastic}) or a "
+        "DistractionSchedule; index i is the i-th traffic vehicle in spawn order", kind="any",
+        values="null, mapping or DistractionSchedule"),
+    Key("impairment", None, "how the schedule's task kinds impair perception "
+        "(impairment_from_config): null off, \"default\" per task kind, or a mapping",
+        kind="any", values="null, \"default\" or mapping"),
+    HARD_BRAKING_KEY, *highway_keys(20, 40)),
+    base=HighwayEnv.default_config, yaml_name="highway.yaml")
+"""The config keys of ``idmts/highway-v1`` (and every key of highway-env's ``highway-v0``)."""
 
 
 def keep_lane(env: Any) -> ConstantPolicy:
@@ -91,11 +122,10 @@ class ComposedHighwayEnv(gym.Env):
 
     metadata: ClassVar[dict[str, Any]] = dict(HighwayEnv.metadata)
 
+    config_spec: ClassVar[EnvSpec]
+
     def __init__(self, config: dict | None = None, render_mode: str | None = None) -> None:
-        check_keys(config, self.default_config(), type(self).__name__)
-        self.config = self.default_config()
-        if config:
-            self.config.update(config)
+        self.config = self.config_spec.merge(type(self).__name__, config)
         self.render_mode = render_mode
         self._validate()
         inner = {key: self.config[key] for key in HighwayEnv.default_config()}
@@ -106,9 +136,15 @@ class ComposedHighwayEnv(gym.Env):
         self.action_space = self.wrapped.action_space
 
     @classmethod
-    def default_config(cls) -> dict:  # pragma: no cover - overridden
-        """The default configuration (a fresh dict)."""
-        return HighwayEnv.default_config()
+    def default_config(cls) -> dict:
+        """The default configuration: highway-v0's, with the spec's keys and defaults.
+
+        Returns
+        -------
+        dict
+            A fresh dict.
+        """
+        return cls.config_spec.defaults()
 
     def _validate(self) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
@@ -169,13 +205,76 @@ class ComposedHighwayEnv(gym.Env):
 class IDMTSHighwayEnv(ComposedHighwayEnv):
     """Multi-lane highway whose traffic are IDMTS drivers from a population, optionally distracted.
 
-    ``IDMTSTraffic`` over highway-env's ``HighwayEnv``. Constructed as highway-env's
-    environments (``config``, a dict or None, and ``render_mode``), e.g.
-    ``gym.make("idmts/highway-v0", config={...})``; ``config`` is merged over
-    ``default_config``: highway-v0's keys plus ``population``, ``distraction`` (a
-    ``make_schedule`` config, a ``DistractionSchedule`` or None), ``impairment`` (an
-    ``impairment_from_config`` value, None: off) and ``hard_braking`` (m/s2, negative);
-    ``other_vehicles_type`` None binds the IDMTS (or IDM+) class to ``population``.
+    ## Description
+
+    highway-env's ``highway-v0`` with ``IDMTSTraffic`` over its ``HighwayEnv``: the other
+    vehicles are ``IDMTSVehicle`` drivers (IDM+ drivers for an ``idm+`` population) drawn
+    from ``population``, with the distraction schedule ``distraction`` (schedule index i =
+    the i-th traffic vehicle in spawn order) and the task impairment ``impairment`` applied
+    at every simulation frame. Defaults differ from ``highway-v0`` to keep it fast: 3 lanes,
+    20 vehicles, 10 Hz simulation.
+
+    ## Action Space
+
+    highway-env's (``action`` config; default ``DiscreteMetaAction``: ``Discrete(5)``,
+    LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER).
+
+    ## Observation Space
+
+    highway-env's (``observation`` config; default ``Kinematics``, ``Box(5, 5)``).
+
+    ``info`` holds highway-env's keys and those of ``idmts_env.traffic.INFO_KEYS``, over the
+    simulation frames of the step and all vehicles (``min_ttc`` includes the ego), plus
+    ``mean_task_saturation``, ``hard_braking_frames`` (vehicle-frames below ``hard_braking``),
+    ``episode_min_ttc`` (s), ``distracted``, ``impaired`` and ``glancing`` (traffic drivers
+    on a task, with impaired perception, glancing away now; counts).
+
+    ## Rewards
+
+    highway-env's ``highway-v0`` reward (``collision_reward``, ``right_lane_reward``,
+    ``high_speed_reward``, ``reward_speed_range``, ``normalize_reward``).
+
+    ## Starting State
+
+    highway-env's: ``vehicles_count`` vehicles spawned ahead of and behind the ego at
+    ``vehicles_density``; each traffic driver drawn from ``population`` as it is spawned.
+
+    ## Episode End
+
+    Terminated when the ego crashes; truncated after ``duration`` s (highway-env's rules).
+
+    ## Arguments
+
+    ``gym.make("idmts/highway-v1", config={...})``, merged over ``default_config()``
+    (highway-v0's keys and these); unknown keys are rejected by name. Keys (default, unit;
+    allowed):
+
+    <!-- keys idmts/highway-v1 -->
+    - `population` (ngsim_i80; name, path or mapping): the traffic's drivers: a population name
+      (configs/populations), a path, or a mapping of that layout
+    - `other_vehicles_type` (null; null or dotted path): null: the IDMTS (or IDM+) class bound
+      to population; else any dotted vehicle class path
+    - `distraction` (null; null, mapping or DistractionSchedule): the traffic's schedule: a
+      make_schedule config (e.g. {type: fixed, intervals: [[20, 60]], demand: 0.3}, {type:
+      stochastic}) or a DistractionSchedule; index i is the i-th traffic vehicle in spawn order
+    - `impairment` (null; null, "default" or mapping): how the schedule's task kinds impair
+      perception (impairment_from_config): null off, "default" per task kind, or a mapping
+    - `hard_braking` (-3.0 m/s2; <= 0): an applied acceleration below this is a hard-braking
+      event
+    - `lanes_count` (3; integer >= 1): lanes (highway-v0: 4)
+    - `vehicles_count` (20; integer >= 0): traffic vehicles (highway-v0: 50)
+    - `simulation_frequency` (10 Hz; integer >= 1): simulation frames per s (highway-v0: 15)
+    - `policy_frequency` (1 Hz; integer >= 1): agent steps per s
+    - `duration` (40 s; > 0): episode length (highway-v0: 40)
+    - every other key of highway-env's `highway-v0`, with its default.
+    <!-- /keys -->
+
+    ## Version History
+
+    - v1: the IDMTS law's corrected demand floor (a task never makes a driver brake less);
+      perception errors start stationary at a driver's first task. Without ``distraction``
+      the traffic equals v0's.
+    - v0: first version.
 
     Raises
     ------
@@ -186,12 +285,14 @@ class IDMTSHighwayEnv(ComposedHighwayEnv):
     --------
     >>> import gymnasium as gym
     >>> import idmts_env
-    >>> env = gym.make("idmts/highway-v0", config={"duration": 2, "vehicles_count": 5})
+    >>> env = gym.make("idmts/highway-v1", config={"duration": 2, "vehicles_count": 5})
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape == env.observation_space.shape and env.action_space == gym.spaces.Discrete(5)
     True
     >>> env.close()
     """
+
+    config_spec = SPEC
 
     @classmethod
     def baselines(cls) -> dict[str, Baseline]:
@@ -204,31 +305,9 @@ class IDMTSHighwayEnv(ComposedHighwayEnv):
         """
         return {"keep lane (IDLE)": Baseline(keep_lane)}
 
-    @classmethod
-    def default_config(cls) -> dict:
-        """The default configuration: highway-v0's, with this module's keys and defaults.
-
-        Returns
-        -------
-        dict
-            A fresh dict.
-        """
-        config = HighwayEnv.default_config()
-        utils.update_config(config, {
-            "population": "ngsim_i80",
-            "distraction": None,
-            "impairment": None,
-            "hard_braking": -3.0,  # m/s2
-            "other_vehicles_type": None,  # None: IDMTS/IDM+ class bound to "population"
-            "lanes_count": 3,
-            "vehicles_count": 20,
-            "simulation_frequency": 10,
-            "duration": 40,
-        })
-        return config
-
     def _validate(self) -> None:
         cfg = self.config
+        self.config_spec.check(cfg)
         self._population = population_from_config(cfg)
         self._schedule = schedule_from_config(cfg)
         self._impairment = impairment_from_config(cfg["impairment"], "config['impairment']")

@@ -1,37 +1,8 @@
 """``idmts/workload-v0``: a fast in-vehicle workload manager behind real NGSIM I-80 leaders.
 
-A single lane. Vehicle 0 is a recorded NGSIM I-80 leader, replayed from the pairs data
-(``data/ngsim_i80_pairs.csv.gz``, loaded by ``idmts_env.calibration.load_pairs``); vehicle 1
-is the *managed* IDMTS driver, starting where the recorded follower was; vehicles 2 ..
-``n_followers + 1`` are IDMTS drivers behind it, starting at their equilibrium gaps at the
-managed driver's speed. Every driver's parameters come from ``population`` (NGSIM I-80, the
-paper's Table 5, by default). Each episode samples a pair of the ``split`` and a start time
-uniformly among those that leave ``warmup`` + ``duration`` seconds of record (shorter pairs
-give shorter episodes). During the ``warmup`` (5 s by default) the drivers follow the record
-undistracted, with no task arriving and nothing measured; the episode starts from the state
-they reach. Without it the placement (the managed driver at the recorded follower's gap and
-speed, with parameters of its own) is braked off in the episode's first two seconds: with
-never a task delivered it caused 0.6 hard-braking onsets per episode, 0.015 with the
-warm-up (200 train episodes). Pairs are split into train and test sets *by follower vehicle*
-(``PairBatch.driver_keys``): a shuffle by ``split_seed`` puts ``test_fraction`` of the
-vehicles in the test set, so no recorded driver's trajectories appear in both.
-
-Secondary tasks arrive, queue and expire as in ``idmts/distraction-v0``: arrivals are Poisson
-(``task_rate`` per s, one draw per 0.1 s integration step), a task kind is drawn by ``share``
-with a lognormal duration (``mean_duration``, ``sd_duration``), at most ``max_pending`` wait
-(an arrival at a full queue is lost and counted as expired) and a task not delivered within
-``max_wait`` s expires. Each agent step (``action_repeat`` = 5 integration steps = 0.5 s) the
-agent delivers the oldest pending task (1) or holds (0) (``Discrete(2)``). A delivered task is
-active for its duration: its demand adds to the managed driver's task demand (compensation,
-through ``idmts_env.models.laws.law``) and its kind's impairment (``impairment``, read by
-``idmts_env.impairment.impairment_from_config``; ``"default"``:
-``idmts_env.impairment.TASK_IMPAIRMENTS``) acts through
-``idmts_env.sim.perception.perceive``: the reaction delay, glances away with lognormal
-durations (a task starts with a glance away; off- and on-road glances then alternate) and the
-HDM perception noise. Concurrent tasks combine as ``Impairment.combine``: the longest delay,
-the glances of the first kind (in ``tasks`` order) that has them, the larger noise. Up to
-``MAX_ACTIVE`` tasks can be active at once (a delivery beyond that is a no-op). The followers
-are never distracted.
+``NGSIMWorkloadEnv`` holds the description in Gymnasium's sections, ``NGSIMWorkloadVectorEnv``
+is its native vector environment, and the guide (``docs/guide/workload.md``) says how the
+defaults were chosen.
 
 Everything that moves is compiled: one numba call advances the platoon of every environment
 of a batch by one agent step (``law``, ``ballistic``, ``perceive``), draws the arrivals,
@@ -47,62 +18,6 @@ draws is the same as the single environment's.
 Drivers are drawn per episode from a pool of ``driver_pool`` parameter sets sampled once from
 the population with ``driver_pool_seed`` (``population.sample(n, rng)``), which keeps resets
 compiled; the pool is part of the environment's definition, like the pairs data.
-
-Reward per agent step (surrogate safety measures over the managed driver and its followers,
-evaluated after every integration step of length dt = 0.1 s):
-
-```text
-    delivery_reward * delivered
-  - tet_penalty * TET          sum over vehicles and steps of dt [0 <= TTC <= ttc_threshold] (s)
-  - tit_penalty * TIT          sum of dt (ttc_threshold - TTC) over the same (s^2)
-  - drac_penalty * DRAC_exp    sum of dt [DRAC > drac_threshold] (s)
-  - hard_braking_penalty * hard-braking onsets (a driver's acceleration falls below
-                               hard_braking)
-  - collision_penalty * collisions (vehicles whose gap reaches 0)
-  - expiry_penalty * expired
-```
-
-TTC = s / dv while closing in (dv = v - v_leader > 0; s the bumper-to-bumper gap, 0 at
-contact), TET and TIT as Minderhoud & Bovy (2001), DRAC = dv^2 / (2 s) (Almqvist et al.
-1991; the threshold 3.35 m/s2 of Archer 2005).
-
-How the defaults were chosen. NGSIM I-80 in these periods is congested and slow (leader speeds
-0-18 m/s, mean 6 m/s), so TTCs are long even for an impaired driver. We probed the simple rules
-on 20 seeds of the train split (``NGSIMWorkloadEnv.probe``): with every task delivered the
-median episode's minimum TTC in the platoon is 2.6 s (5.5 s delivering none), with no
-collision. A 2 s TTC* would hardly ever be reached (0.1 vehicle-s of TET per episode
-delivering everything), so the TTC threshold is 4 s (Minderhoud & Bovy used 1.5-4 s;
-congested-motorway studies use up to 4 s): at 4 s delivering everything costs 3.9 vehicle-s
-of TET per minute against 1.4 s for delivering nothing, and the oracle
-delivers as many tasks as "always deliver" at the TET of "never deliver", so *when* a task is
-delivered matters. Pairs are those of the paper's filter (passenger-car leaders, at least
-60 s), episodes last 60 s. The task kinds are those of ``idmts/distraction-v0`` (a phone
-call, demand 0.3, 20 s, cognitive: +0.25 s reaction time; a message, demand 0.5, 5 s,
-visual-manual: glances away of 1.2 s mean); ``task_rate`` 0.2 per s keeps a task pending
-most of the time, so the decision is when, not whether, to deliver; a collision (50) costs
-more than a whole episode of deliveries (about 13).
-
-Observation (float32, ``OBS_NAMES``, clipped to [-10, 10], finite in every state): own speed /
-30 m/s, gap / 100 m (at most 2), approach rate / 10 m/s, task saturation (at most 5), inverse
-TTC (1/s, at most 5, 0 when not closing in), the leader's recorded acceleration / 3 m/s2, the
-leader's speed / 30 m/s, current demand, queue fill, the oldest pending task's demand and
-waiting time / max_wait, the active tasks' remaining time / 60 s (at most 2), whether the
-driver glances away now, the largest inverse TTC among the followers, the first follower's
-gap / 100 m and the share of the episode left.
-
-Baselines (``NGSIMWorkloadEnv.baselines``): never deliver, always deliver, a task-saturation
-threshold (deliver while TS <= 0.8), a calm-traffic rule (hold while the leader decelerates
-harder than 0.5 m/s2 or any TTC in the platoon is below 8 s) and a foresight oracle
-(``ForesightOracle``). The oracle is a parallel rollout (Bertsekas' rollout algorithm with
-several base heuristics): at every decision with a task pending it copies the environment's
-full state (the recorded leader's future, the generator state and hence the future arrivals,
-durations and glances), simulates both actions followed by each of the four simple rules
-until the episode ends (or for ``horizon`` agent steps) with the compiled kernel, and takes
-the action of the best simulated return. The system is deterministic given the copied state,
-so with the full horizon its return is at least that of every one of the rules on every
-episode (the rollout's sequential-improvement property). It is a *clairvoyant* reference,
-neither realisable (it knows the future arrivals, durations and glances, which a manager
-cannot) nor optimal nor a bound: a rollout improves on its base rules, nothing more.
 """
 
 from __future__ import annotations
@@ -123,11 +38,7 @@ from numba.core.cpu import CPUTargetOptions
 from numpy.typing import ArrayLike
 
 from ..config import (
-    check_keys,
     driver_overrides,
-    hard_braking_threshold,
-    integer,
-    number,
     resolve_population,
 )
 from ..distraction import DEFAULT_TASKS, Task, parse_tasks
@@ -147,6 +58,7 @@ from ..sim.perception import (
 )
 from ..stats import lognormal_params
 from ..traffic import Baseline, ConstantPolicy, as_policy
+from .spec import HARD_BRAKING_KEY, EnvSpec, Key, task_keys
 
 ENV_ID = "idmts/workload-v0"
 """The Gymnasium id ``register`` registers."""
@@ -932,50 +844,71 @@ def split_pairs(keys: Sequence[str], split: str, seed: int = 0,
     return idx[in_test] if split == "test" else idx[~in_test]
 
 
+SPEC = EnvSpec("idmts/workload-v0", "deliver (1) or hold (0) the oldest pending secondary task "
+               "of an IDMTS driver behind a recorded NGSIM I-80 leader, with IDMTS followers "
+               "behind it.", (
+    Key("data", None, "pairs CSV; null: data/ngsim_i80_pairs.csv.gz (else the bundled sample)",
+        kind="any", values="null or path"),
+    Key("paper_filter", True, "keep the pairs of the paper's filter (passenger-car leader, >= "
+        "60 s)", kind="bool"),
+    Key("split", "train", "pairs split by follower vehicle", kind="choice",
+        choices=("train", "test", "all")),
+    Key("split_seed", 0, "seed of the split", kind="int", low=0),
+    Key("test_fraction", 0.3, "share of the follower vehicles in the test set", low=0.0,
+        high=1.0, strict=True),
+    Key("duration", 60.0, "episode length (less where the pair's record is shorter)", "s",
+        low=0.0, strict=True),
+    Key("action_repeat", 5, "integration steps of 0.1 s per agent step", kind="int", low=1),
+    Key("n_followers", 3, "IDMTS drivers behind the managed driver", kind="int", low=0,
+        high=MAX_FOLLOWERS),
+    Key("vehicle_length", 5.0, "length of the simulated vehicles (the leader's is recorded)",
+        "m", low=0.0, strict=True),
+    Key("population", "ngsim_i80", "the drivers (managed and followers)", kind="any",
+        values="name, path or mapping"),
+    Key("driver", None, "DriverParams fields set on every driver, e.g. {delta: 0.8}",
+        kind="any", values="null or mapping"),
+    Key("driver_pool", 4096, "parameter sets drawn once from the population ...", kind="int",
+        low=1),
+    Key("driver_pool_seed", 0, "... with this seed; each episode draws its drivers from them",
+        kind="int", low=0),
+    *task_keys(0.2, MAX_PENDING),
+    Key("impairment", "default", "how each task kind impairs perception "
+        "(impairment_from_config): \"default\" the per-kind defaults, null none", kind="any",
+        values="null, \"default\" or mapping"),
+    Key("delivery_reward", 1.0, "reward per delivered task", low=0.0),
+    Key("ttc_threshold", 4.0, "TTC* of TET and TIT", "s", low=0.0, strict=True),
+    Key("tet_penalty", 1.0, "reward weight of the time exposed to TTC <= TTC* (vehicle-s)",
+        low=0.0),
+    Key("tit_penalty", 1.0, "reward weight of the time-integrated TTC deficit (s2)", low=0.0),
+    Key("drac_threshold", 3.35, "DRAC above which braking counts as a conflict", "m/s2",
+        low=0.0, strict=True),
+    Key("drac_penalty", 1.0, "reward weight of the DRAC conflict time (vehicle-s)", low=0.0),
+    HARD_BRAKING_KEY,
+    Key("hard_braking_penalty", 1.0, "reward weight per hard-braking event", low=0.0),
+    Key("collision_penalty", 50.0, "reward weight per collision", low=0.0),
+    Key("expiry_penalty", 0.0, "reward weight per expired task", low=0.0),
+    Key("terminate_on_collision", True, "end the episode at a collision", kind="bool"),
+    Key("ts_threshold", 0.8, "task saturation of the threshold rules", low=0.0, strict=True),
+    Key("calm_decel", 0.5, "deceleration of the leader below which traffic counts as calm "
+        "(calm-traffic rule)", "m/s2", low=0.0),
+    Key("calm_ttc", 8.0, "TTC above which traffic counts as calm (calm-traffic rule)", "s",
+        low=0.0),
+    Key("oracle_horizon", 0, "look-ahead of the clairvoyant oracle in agent steps (0: to the "
+        "end of the longest task)", kind="int", low=0),
+    Key("warmup", 5.0, "driving before the agent acts, without tasks", "s", low=0.0),
+), yaml_name="workload_ngsim.yaml")
+"""The config keys of ``idmts/workload-v0``."""
+
+
 def default_config() -> dict[str, Any]:
-    """The default configuration of ``idmts/workload-v0`` (``configs/envs/workload_ngsim.yaml``).
+    """The default configuration of ``idmts/workload-v0`` (``SPEC``).
 
     Returns
     -------
     dict
         A fresh dict of every key and its default.
     """
-    return {
-        "data": None,
-        "paper_filter": True,
-        "split": "train",
-        "split_seed": 0,
-        "test_fraction": 0.3,
-        "duration": 60.0,
-        "action_repeat": 5,
-        "n_followers": 3,
-        "vehicle_length": 5.0,
-        "population": "ngsim_i80",
-        "driver": None,
-        "driver_pool": 4096,
-        "driver_pool_seed": 0,
-        "tasks": [dict(t) for t in DEFAULT_TASKS],
-        "task_rate": 0.2,
-        "max_pending": 3,
-        "max_wait": 30.0,
-        "impairment": "default",
-        "delivery_reward": 1.0,
-        "ttc_threshold": 4.0,
-        "tet_penalty": 1.0,
-        "tit_penalty": 1.0,
-        "drac_threshold": 3.35,
-        "drac_penalty": 1.0,
-        "hard_braking": -3.0,
-        "hard_braking_penalty": 1.0,
-        "collision_penalty": 50.0,
-        "expiry_penalty": 0.0,
-        "terminate_on_collision": True,
-        "ts_threshold": 0.8,
-        "calm_decel": 0.5,
-        "calm_ttc": 8.0,
-        "oracle_horizon": 0,
-        "warmup": 5.0,
-    }
+    return SPEC.defaults()
 
 
 class _Setup:
@@ -983,11 +916,9 @@ class _Setup:
 
     def __init__(self, config: Mapping[str, Any] | None, kwargs: Mapping[str, Any],
                  owner: str) -> None:
-        cfg = default_config()
-        for source in (config or {}), kwargs:
-            check_keys(source, cfg, owner)
-            cfg.update(source)
+        cfg = SPEC.merge(owner, config, kwargs)
         self.config = cfg
+        v = SPEC.check(cfg)
         path = cfg["data"]
         if path is None:
             from ..calibration.data import SAMPLE_PATH
@@ -995,29 +926,17 @@ class _Setup:
             path = DATA_PATH if DATA_PATH.exists() else SAMPLE_PATH
         if not Path(path).exists():
             raise ValueError(f"config['data']: no such file {str(path)!r}")
-        if not isinstance(cfg["paper_filter"], bool):
-            raise ValueError(f"config['paper_filter'] must be a bool, got "
-                             f"{cfg['paper_filter']!r}")
         self.data = _load_data(str(path), cfg["paper_filter"])
-        if cfg["split"] not in ("train", "test", "all"):
-            raise ValueError(f"config['split'] must be 'train', 'test' or 'all', got "
-                             f"{cfg['split']!r}")
-        integer(cfg, "split_seed", 0)
-        frac = number(cfg, "test_fraction", low=0.0, strict=True)
+        frac = v["test_fraction"]
         if frac >= 1.0:
             raise ValueError(f"config['test_fraction'] must be < 1, got {frac!r}")
         self.split = split_pairs(self.data["keys"], cfg["split"], cfg["split_seed"], frac)
         if not len(self.split):
             raise ValueError("the split has no pairs")
-        duration = number(cfg, "duration", low=0.0, strict=True)
-        sub = integer(cfg, "action_repeat", 1)
-        nf = integer(cfg, "n_followers", 0)
-        if nf > MAX_FOLLOWERS:
-            raise ValueError(f"config['n_followers'] must be at most {MAX_FOLLOWERS}, got {nf}")
-        length = number(cfg, "vehicle_length", low=0.0, strict=True)
+        duration, sub, nf = v["duration"], v["action_repeat"], v["n_followers"]
+        length = v["vehicle_length"]
         pop = resolve_population(cfg["population"], "config['population']", model="idmts")
-        npool = integer(cfg, "driver_pool", 1)
-        integer(cfg, "driver_pool_seed", 0)
+        npool = v["driver_pool"]
         params = pop.sample(npool, np.random.default_rng(cfg["driver_pool_seed"]))
         drv = driver_overrides(cfg["driver"], "config['driver']")
         if drv:
@@ -1031,24 +950,10 @@ class _Setup:
                       for f in FIELDS]))
         model = kernel_model_id("idmts", self.pool[FIELDS.index("gamma")])
         self.tasks, self.tk = self._tasks(cfg)
-        rate = number(cfg, "task_rate", low=0.0)
-        mp = integer(cfg, "max_pending", 1)
-        if mp > MAX_PENDING:
-            raise ValueError(f"config['max_pending'] must be at most {MAX_PENDING}, got {mp}")
-        max_wait = number(cfg, "max_wait", low=0.0, strict=True)
-        for key in ("delivery_reward", "tet_penalty", "tit_penalty", "drac_penalty",
-                    "hard_braking_penalty", "collision_penalty", "expiry_penalty"):
-            number(cfg, key, low=0.0)
-        ttc = number(cfg, "ttc_threshold", low=0.0, strict=True)
-        drac = number(cfg, "drac_threshold", low=0.0, strict=True)
-        hb = hard_braking_threshold(cfg)
-        if not isinstance(cfg["terminate_on_collision"], bool):
-            raise ValueError("config['terminate_on_collision'] must be a bool")
-        self.pf = np.array([number(cfg, "ts_threshold", low=0.0, strict=True),
-                            number(cfg, "calm_decel", low=0.0),
-                            number(cfg, "calm_ttc", low=0.0)])
-        integer(cfg, "oracle_horizon", 0)
-        warmup = int(round(number(cfg, "warmup", low=0.0) / DT))
+        rate, mp, max_wait = v["task_rate"], v["max_pending"], v["max_wait"]
+        ttc, drac, hb = v["ttc_threshold"], v["drac_threshold"], v["hard_braking"]
+        self.pf = np.array([v["ts_threshold"], v["calm_decel"], v["calm_ttc"]])
+        warmup = int(round(v["warmup"] / DT))
         self.max_steps = max(1, int(round(duration / (DT * sub))))
         self.cf = np.zeros(N_CF)
         self.cf[[CF_RATE, CF_MAX_WAIT, CF_TTC, CF_DRAC, CF_HB, CF_LEN, CF_DURATION,
@@ -1166,22 +1071,160 @@ def _check_action(action: Any) -> int:
 class NGSIMWorkloadEnv(gym.Env):
     """Deliver or hold secondary tasks of an IDMTS driver behind a real NGSIM I-80 leader.
 
-    Configuration: ``gym.make("idmts/workload-v0", config={...})`` or keyword arguments,
-    merged over ``default_config()`` (``configs/envs/workload_ngsim.yaml``): ``data`` (pairs
-    CSV; None: the checkout's 228 pairs), ``paper_filter`` (True: the paper's filter),
-    ``split`` ("train" | "test" | "all"), ``split_seed`` (0), ``test_fraction`` (0.3 of the
-    follower vehicles), ``duration`` (s, 60), ``action_repeat`` (integration steps of 0.1 s
-    per agent step, 5), ``n_followers`` (3), ``vehicle_length`` (m, 5; the leader's is
-    recorded), ``population`` ("ngsim_i80"), ``driver`` (DriverParams fields set on every
-    driver), ``driver_pool`` (4096), ``driver_pool_seed`` (0), ``tasks``
-    (``DEFAULT_TASKS``), ``task_rate`` (1/s, 0.2), ``max_pending`` (3), ``max_wait`` (s, 30),
-    ``impairment`` ("default"), reward weights and thresholds (module docstring:
-    ``delivery_reward`` 1, ``ttc_threshold`` 4 s, ``tet_penalty`` 1 per s, ``tit_penalty``
-    1 per s^2, ``drac_threshold`` 3.35 m/s2, ``drac_penalty`` 1 per s, ``hard_braking``
-    -3 m/s2, ``hard_braking_penalty`` 1, ``collision_penalty`` 50, ``expiry_penalty`` 0),
-    ``terminate_on_collision`` (True), and the baselines' ``ts_threshold`` (0.8),
-    ``calm_decel`` (m/s2, 0.5), ``calm_ttc`` (s, 8) and ``oracle_horizon`` (agent steps; 0:
-    to the episode's end).
+    ## Description
+
+    A single lane. Vehicle 0 is a recorded NGSIM I-80 leader, replayed from the pairs data
+    (``data/ngsim_i80_pairs.csv.gz``, loaded by ``idmts_env.calibration.load_pairs``); vehicle 1
+    is the *managed* IDMTS driver, starting where the recorded follower was; vehicles 2 ..
+    ``n_followers + 1`` are IDMTS drivers behind it, starting at their equilibrium gaps at the
+    managed driver's speed. Every driver's parameters come from ``population`` (NGSIM I-80, the
+    paper's Table 5, by default). Each episode samples a pair of the ``split`` and a start time
+    uniformly among those that leave ``warmup`` + ``duration`` seconds of record (shorter pairs
+    give shorter episodes). During the ``warmup`` (5 s by default) the drivers follow the record
+    undistracted, with no task arriving and nothing measured; the episode starts from the state
+    they reach. Without it the placement (the managed driver at the recorded follower's gap and
+    speed, with parameters of its own) is braked off in the episode's first two seconds: with
+    never a task delivered it caused 0.6 hard-braking onsets per episode, 0.015 with the
+    warm-up (200 train episodes). Pairs are split into train and test sets *by follower vehicle*
+    (``PairBatch.driver_keys``): a shuffle by ``split_seed`` puts ``test_fraction`` of the
+    vehicles in the test set, so no recorded driver's trajectories appear in both.
+
+    Secondary tasks arrive, queue and expire as in ``idmts/distraction-v1``: arrivals are Poisson
+    (``task_rate`` per s, one draw per 0.1 s integration step), a task kind is drawn by ``share``
+    with a lognormal duration (``mean_duration``, ``sd_duration``), at most ``max_pending`` wait
+    (an arrival at a full queue is lost and counted as expired) and a task not delivered within
+    ``max_wait`` s expires. A delivered task is
+    active for its duration: its demand adds to the managed driver's task demand (compensation,
+    through ``idmts_env.models.laws.law``) and its kind's impairment (``impairment``, read by
+    ``idmts_env.impairment.impairment_from_config``; ``"default"``:
+    ``idmts_env.impairment.TASK_IMPAIRMENTS``) acts through
+    ``idmts_env.sim.perception.perceive``: the reaction delay, glances away with lognormal
+    durations (a task starts with a glance away; off- and on-road glances then alternate) and the
+    HDM perception noise. Concurrent tasks combine as ``Impairment.combine``: the longest delay,
+    the glances of the first kind (in ``tasks`` order) that has them, the larger noise. Up to
+    ``MAX_ACTIVE`` tasks can be active at once (a delivery beyond that is a no-op). The followers
+    are never distracted.
+
+    ## Action Space
+
+    Each agent step (``action_repeat`` = 5 integration steps = 0.5 s) the
+    agent delivers the oldest pending task (1) or holds (0) (``Discrete(2)``).
+
+    ## Observation Space
+
+    ``Box(-10, 10, (16,), float32)`` (``OBS_NAMES``), finite in every state: own speed /
+    30 m/s, gap / 100 m (at most 2), approach rate / 10 m/s, task saturation (at most 5), inverse
+    TTC (1/s, at most 5, 0 when not closing in), the leader's recorded acceleration / 3 m/s2, the
+    leader's speed / 30 m/s, current demand, queue fill, the oldest pending task's demand and
+    waiting time / max_wait, the active tasks' remaining time / 60 s (at most 2), whether the
+    driver glances away now, the largest inverse TTC among the followers, the first follower's
+    gap / 100 m and the share of the episode left.
+
+    ## Rewards
+
+    Reward per agent step (surrogate safety measures over the managed driver and its followers,
+    evaluated after every integration step of length dt = 0.1 s):
+
+    ```text
+        delivery_reward * delivered
+      - tet_penalty * TET          sum over vehicles and steps of dt [0 <= TTC <= ttc_threshold] (s)
+      - tit_penalty * TIT          sum of dt (ttc_threshold - TTC) over the same (s^2)
+      - drac_penalty * DRAC_exp    sum of dt [DRAC > drac_threshold] (s)
+      - hard_braking_penalty * hard-braking onsets (a driver's acceleration falls below
+                                   hard_braking)
+      - collision_penalty * collisions (vehicles whose gap reaches 0)
+      - expiry_penalty * expired
+    ```
+
+    TTC = s / dv while closing in (dv = v - v_leader > 0; s the bumper-to-bumper gap, 0 at
+    contact), TET and TIT as Minderhoud & Bovy (2001), DRAC = dv^2 / (2 s) (Almqvist et al.
+    1991; the threshold 3.35 m/s2 of Archer 2005).
+
+    ## Starting State
+
+    A pair of the ``split`` and a start time drawn uniformly among those leaving ``warmup`` +
+    ``duration`` s of record; drivers drawn from the pool; the state reached after the
+    undistracted ``warmup``, with an empty task queue.
+
+    ## Episode End
+
+    Truncated after ``duration`` s (or at the end of a shorter record); terminated at a
+    collision when ``terminate_on_collision``.
+
+    ## Arguments
+
+    ``gym.make("idmts/workload-v0", config={...})`` or keyword arguments, merged over
+    ``default_config()``; unknown keys are rejected by name. Keys (default, unit; allowed):
+
+    <!-- keys idmts/workload-v0 -->
+    - `data` (null; null or path): pairs CSV; null: data/ngsim_i80_pairs.csv.gz (else the
+      bundled sample)
+    - `paper_filter` (true; true | false): keep the pairs of the paper's filter (passenger-car
+      leader, >= 60 s)
+    - `split` (train; train | test | all): pairs split by follower vehicle
+    - `split_seed` (0; integer >= 0): seed of the split
+    - `test_fraction` (0.3; (0, 1]): share of the follower vehicles in the test set
+    - `duration` (60.0 s; > 0): episode length (less where the pair's record is shorter)
+    - `action_repeat` (5; integer >= 1): integration steps of 0.1 s per agent step
+    - `n_followers` (3; integer in [0, 8]): IDMTS drivers behind the managed driver
+    - `vehicle_length` (5.0 m; > 0): length of the simulated vehicles (the leader's is recorded)
+    - `population` (ngsim_i80; name, path or mapping): the drivers (managed and followers)
+    - `driver` (null; null or mapping): DriverParams fields set on every driver, e.g. {delta:
+      0.8}
+    - `driver_pool` (4096; integer >= 1): parameter sets drawn once from the population ...
+    - `driver_pool_seed` (0; integer >= 0): ... with this seed; each episode draws its drivers
+      from them
+    - `tasks` (see default_config(); list of mappings): task kinds (name, demand in units of
+      task capacity, mean_duration and sd_duration in s of a lognormal, share of the arrivals);
+      default a phone call (0.3, 20 +- 10 s) and a message (0.5, 5 +- 2 s), half each
+    - `task_rate` (0.2 1/s; >= 0): Poisson arrival rate of tasks
+    - `max_pending` (3; integer in [1, 16]): tasks waiting at most (an arrival at a full queue
+      expires)
+    - `max_wait` (30.0 s; > 0): waiting time after which a pending task expires
+    - `impairment` (default; null, "default" or mapping): how each task kind impairs perception
+      (impairment_from_config): "default" the per-kind defaults, null none
+    - `delivery_reward` (1.0; >= 0): reward per delivered task
+    - `ttc_threshold` (4.0 s; > 0): TTC* of TET and TIT
+    - `tet_penalty` (1.0; >= 0): reward weight of the time exposed to TTC <= TTC* (vehicle-s)
+    - `tit_penalty` (1.0; >= 0): reward weight of the time-integrated TTC deficit (s2)
+    - `drac_threshold` (3.35 m/s2; > 0): DRAC above which braking counts as a conflict
+    - `drac_penalty` (1.0; >= 0): reward weight of the DRAC conflict time (vehicle-s)
+    - `hard_braking` (-3.0 m/s2; <= 0): an applied acceleration below this is a hard-braking
+      event
+    - `hard_braking_penalty` (1.0; >= 0): reward weight per hard-braking event
+    - `collision_penalty` (50.0; >= 0): reward weight per collision
+    - `expiry_penalty` (0.0; >= 0): reward weight per expired task
+    - `terminate_on_collision` (true; true | false): end the episode at a collision
+    - `ts_threshold` (0.8; > 0): task saturation of the threshold rules
+    - `calm_decel` (0.5 m/s2; >= 0): deceleration of the leader below which traffic counts as
+      calm (calm-traffic rule)
+    - `calm_ttc` (8.0 s; >= 0): TTC above which traffic counts as calm (calm-traffic rule)
+    - `oracle_horizon` (0; integer >= 0): look-ahead of the clairvoyant oracle in agent steps
+      (0: to the end of the longest task)
+    - `warmup` (5.0 s; >= 0): driving before the agent acts, without tasks
+    <!-- /keys -->
+
+    ## Baselines
+
+    Baselines (``NGSIMWorkloadEnv.baselines``): never deliver, always deliver, a task-saturation
+    threshold (deliver while TS <= 0.8), a calm-traffic rule (hold while the leader decelerates
+    harder than 0.5 m/s2 or any TTC in the platoon is below 8 s) and a foresight oracle
+    (``ForesightOracle``). The oracle is a parallel rollout (Bertsekas' rollout algorithm with
+    several base heuristics): at every decision with a task pending it copies the environment's
+    full state (the recorded leader's future, the generator state and hence the future arrivals,
+    durations and glances), simulates both actions followed by each of the four simple rules
+    until the episode ends (or for ``horizon`` agent steps) with the compiled kernel, and takes
+    the action of the best simulated return. The system is deterministic given the copied state,
+    so with the full horizon its return is at least that of every one of the rules on every
+    episode (the rollout's sequential-improvement property). It is a *clairvoyant* reference,
+    neither realisable (it knows the future arrivals, durations and glances, which a manager
+    cannot) nor optimal nor a bound: a rollout improves on its base rules, nothing more.
+
+    ## Version History
+
+    - v0: first version. Its committed results were computed with the IDMTS law before its
+      demand floor was corrected and before perception errors started stationary; the
+      benchmark is re-run with its next version.
 
     Parameters
     ----------
@@ -1209,6 +1252,7 @@ class NGSIMWorkloadEnv(gym.Env):
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2}
+    config_spec = SPEC
 
     def __init__(self, config: Mapping[str, Any] | None = None, render_mode: str | None = None,
                  **kwargs: Any) -> None:

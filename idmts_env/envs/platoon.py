@@ -1,50 +1,8 @@
-"""``idmts/platoon-v0``: a ring road of IDMTS drivers on which an agent damps stop-and-go waves.
+"""``idmts/platoon-v1``: a ring road of IDMTS drivers on which an agent damps stop-and-go waves.
 
-A single-lane ring (Sugiyama et al. 2008); the agent drives one of its vehicles. The ring is
-simulated with the vectorised chain integrator of ``idmts_env.sim`` (the same law
-and ballistic update as everywhere in the package), not with highway-env objects. The agent's
-action replaces the controlled vehicle's acceleration; every other vehicle follows its own
-IDMTS parameters, task demand (distraction schedule) and its leader.
-
-Time: the integration step is ``dt`` (default 0.1 s, the step of the NGSIM data and of the
-calibration); the agent acts every ``action_repeat`` integration steps (default 5, i.e. every
-0.5 s), and the demand of the distraction schedule is sampled at the start of each agent step.
-An episode runs ``warmup`` seconds of all-human driving (so that waves can form) and then
-``duration`` seconds under control; it is truncated at the end and terminated on a collision
-(``terminate_on_collision``).
-
-Observation (float32, clipped to [-10, 10], always finite), see ``OBS_NAMES``: own speed,
-gap to the leader, leader speed, gap of the follower, mean and standard deviation of all
-speeds, own last acceleration, own headway margin ``gap - (min_gap + speed * min_time_headway)``
-and own closing rate ``max(speed - leader_speed, 0) / gap`` (1/s, the inverse time-to-collision).
-Speeds are divided by ``speed_scale`` (m/s), gaps and the headway margin by the mean gap
-``ring_length / n_vehicles - vehicle_length``, the acceleration by ``max_accel``.
-
-Reward per agent step (``PlatoonEnv.reward_terms``; every weight is a config key):
-
-```text
-    speed_reward * mean_speed / speed_scale                  throughput
-  - speed_std_penalty * speed_std / speed_scale              wave size
-  - accel_penalty * (ego_acc / max_decel)**2                 smoothness
-  - jerk_penalty * ((ego_acc - last_acc) / (max_accel + max_decel))**2
-  - headway_penalty * clip((s_safe - gap) / s_safe, 0, 1)    s_safe = min_gap + v min_time_headway
-  - ttc_penalty * clip(1 - ttc / ttc_threshold, 0, 1)        ttc = gap / (v - v_leader), closing
-  - hard_braking_penalty * hard_braking_events
-  - collision_penalty * new_collisions
-  - collision_time_penalty * remaining_s                     once, when a collision ends it
-```
-
-mean_speed and speed_std (the spread of speeds across all vehicles) are averaged over the
-integration steps of the agent step; gap, v, v_leader and ego_acc are those of the controlled
-vehicle at the end of the agent step (ttc = 0 in contact, inf when not closing); remaining_s
-is the control time left (s) when a collision terminates the episode: the default 2 per s
-(1 per agent step of 0.5 s) makes a crash cost more than driving on with any per-step reward
-above -1 (the throughput term alone is about +0.35 on the default ring), so ending the
-episode early never pays. The headway and TTC terms (defaults: 1 s and 2 m, the human
-drivers' T and s0; 3 s) stop the controller from damping waves by tailgating, which the
-throughput term alone rewards: a vehicle that keeps a short gap hands its space to the
-others. Setting ``headway_penalty``, ``ttc_penalty``, ``accel_penalty`` and
-``collision_time_penalty`` to 0 gives the earlier reward.
+``PlatoonEnv`` holds the description in Gymnasium's sections. The ring is simulated with the
+vectorised chain integrator of ``idmts_env.sim`` (the same law and ballistic update as
+everywhere in the package), not with highway-env objects.
 """
 
 from __future__ import annotations
@@ -58,11 +16,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..config import (
-    check_keys,
     driver_overrides,
-    hard_braking_threshold,
-    integer,
-    number,
     paired_drivers,
     resolve_population,
     schedule_from_config,
@@ -88,6 +42,7 @@ from ..sim.chain import (
 )
 from ..sim.perception import PerceptionPlan, new_state
 from ..traffic import SHARE_KEYS, Baseline, ConstantPolicy
+from .spec import HARD_BRAKING_KEY, EnvSpec, Key
 
 OBS_NAMES: tuple[str, ...] = ("speed", "gap", "leader_speed", "follower_gap", "mean_speed",
                               "speed_std", "last_acc", "headway_margin", "closing_rate")
@@ -100,6 +55,64 @@ with IDMTS delta 0.5 and gamma 3. 22 such drivers on 230 m form stop-and-go wave
 SAFETY: dict[Any, int] = {None: 0, "none": 0, "human": 1, "gipps": 2}
 """Safety filters of the commanded acceleration (config key ``safety``)."""
 
+SPEC = EnvSpec("idmts/platoon-v1", "a Sugiyama-style ring road of IDMTS drivers; the agent "
+               "drives vehicle 0 (continuous acceleration).", (
+    Key("n_vehicles", 22, "vehicles on the ring", kind="int", low=2),
+    Key("ring_length", 230.0, "ring circumference (Sugiyama et al. 2008)", "m", low=0.0,
+        strict=True),
+    Key("vehicle_length", 5.0, "length of every vehicle", "m", low=0.0, strict=True),
+    Key("model", model_name(IDMTS), "the drivers' law (model_id)", kind="any",
+        values="idmts \\| idm+ \\| idm"),
+    Key("population", None, "null: every driver DEFAULT_DRIVER; a population name, path or "
+        "mapping (sampled per episode); a DriverParams of one or n_vehicles drivers; or a "
+        "mapping of DriverParams fields overriding DEFAULT_DRIVER", kind="any",
+        values="null, name, path, mapping or DriverParams"),
+    Key("driver_overrides", None, "DriverParams fields set on every sampled driver, e.g. "
+        "{delta: 0.8}", kind="any", values="null or mapping"),
+    Key("distraction", None, "a make_schedule config or DistractionSchedule (additive demand; "
+        "switch/both modes swap in the distracted parameter set)", kind="any",
+        values="null, mapping or DistractionSchedule"),
+    Key("impairment", None, "how the schedule's tasks impair the drivers while they last "
+        "(impairment_from_config; needs a distraction)", kind="any",
+        values="null, \"default\" or mapping"),
+    Key("controlled_vehicle", 0, "index of the agent's vehicle; null: an all-human ring whose "
+        "actions are ignored", kind="int", low=0, nullable=True),
+    Key("dt", 0.1, "integration step", "s", low=0.0, strict=True),
+    Key("action_repeat", 5, "integration steps per agent step", kind="int", low=1),
+    Key("duration", 300.0, "control time per episode", "s", low=0.0, strict=True),
+    Key("warmup", 60.0, "all-human driving after reset, in which waves form", "s", low=0.0),
+    Key("initial_jitter", 1.0, "uniform noise on the start positions (below half the mean "
+        "gap)", "m", low=0.0),
+    Key("initial_speed", None, "start speed; null: each driver's equilibrium speed at the "
+        "mean gap", "m/s", low=0.0, nullable=True),
+    Key("max_accel", 1.5, "acceleration of action +1", "m/s2", low=0.0, strict=True),
+    Key("max_decel", 3.0, "deceleration of action -1", "m/s2", low=0.0, strict=True),
+    HARD_BRAKING_KEY,
+    Key("speed_scale", 10.0, "speed normalisation of observation and reward", "m/s", low=0.0,
+        strict=True),
+    Key("speed_reward", 1.0, "reward weight of the mean speed (throughput)"),
+    Key("speed_std_penalty", 1.0, "reward weight of the speed spread (wave size)"),
+    Key("accel_penalty", 0.05, "reward weight of the squared ego acceleration"),
+    Key("jerk_penalty", 0.1, "reward weight of the squared change of ego acceleration"),
+    Key("headway_penalty", 1.0, "reward weight of a gap below min_gap + v min_time_headway"),
+    Key("min_time_headway", 1.0, "time headway of the headway penalty", "s", low=0.0),
+    Key("min_gap", 2.0, "standstill gap of the headway penalty", "m", low=0.0, strict=True),
+    Key("ttc_penalty", 1.0, "reward weight of a TTC below ttc_threshold"),
+    Key("ttc_threshold", 3.0, "TTC below which the TTC penalty applies", "s", low=0.0,
+        strict=True),
+    Key("hard_braking_penalty", 0.1, "reward weight per hard-braking event"),
+    Key("collision_penalty", 10.0, "reward weight per new collision"),
+    Key("collision_time_penalty", 2.0, "reward weight per s of control time a collision ends "
+        "early", "1/s"),
+    Key("terminate_on_collision", True, "end the episode at a collision", kind="bool"),
+    Key("safety", None, "cap of the commanded acceleration: null none; \"human\" the "
+        "vehicle's own driver law; \"gipps\" Gipps' (1981) safe speed with b = max_decel",
+        kind="choice", choices=tuple(SAFETY)),
+    Key("screen_size", 400, "side of the rgb_array picture", "px", kind="int", low=16),
+), yaml_name="platoon.yaml")
+"""The config keys of ``idmts/platoon-v1``."""
+
+
 def _zero_action(env: gym.Env) -> ConstantPolicy:
     """A policy commanding zero acceleration (ignored on an all-human ring)."""
     space = env.action_space
@@ -109,33 +122,137 @@ def _zero_action(env: gym.Env) -> ConstantPolicy:
 class PlatoonEnv(gym.Env):
     """Ring road of IDMTS drivers; the agent drives one vehicle (continuous acceleration).
 
-    Configuration: ``gym.make("idmts/platoon-v0", config={...})`` or keyword arguments (both merge
-    over ``default_config``). Keys: ``n_vehicles`` (22), ``ring_length`` (m, 230),
-    ``vehicle_length`` (m, 5), ``model`` ("idmts" | "idm+" | "idm"), ``population`` (None =
-    ``DEFAULT_DRIVER``; a ``DriverParams`` of one driver or of ``n_vehicles`` drivers; a dict of
-    DriverParams fields overriding the default driver; a population name, YAML path, dict with
-    ``parameters`` or ``DriverPopulation``, sampled per episode), ``driver_overrides`` (dict of
-    fields set on every driver after sampling, e.g. ``{"delta": 0.8}``), ``distraction`` (None, a
-    ``make_schedule`` config dict or a ``DistractionSchedule``; additive demand, and in
-    "switch"/"both" mode distracted drivers take the schedule's distracted parameter set),
-    ``impairment`` (None; ``"default"`` or a config that
-    ``idmts_env.impairment.impairment_from_config`` reads: how the schedule's tasks impair the
-    drivers while they last), ``controlled_vehicle`` (index or None for an all-human ring whose
-    actions are ignored), ``dt``
-    (s, 0.1), ``action_repeat`` (5), ``duration`` (s under control, 300), ``warmup`` (s, 60),
-    ``initial_jitter`` (m, uniform position noise, 1), ``initial_speed`` (m/s; None = equilibrium
-    speed of each driver at the mean gap), ``max_accel`` / ``max_decel`` (m/s2, action range, 1.5 /
-    3), ``hard_braking`` (m/s2, acceleration of a hard-braking event, -3), ``speed_scale``
-    (m/s, 10), reward weights (module docstring) ``speed_reward`` (1), ``speed_std_penalty`` (1),
-    ``accel_penalty`` (0.05), ``jerk_penalty`` (0.1), ``headway_penalty`` (1), ``min_time_headway``
-    (s, 1), ``min_gap`` (m, 2), ``ttc_penalty`` (1), ``ttc_threshold`` (s, 3),
-    ``hard_braking_penalty`` (0.1), ``collision_penalty`` (10), ``collision_time_penalty`` (per s
-    of control time left, 2), ``terminate_on_collision`` (True), ``safety`` (None; "human": the
-    commanded acceleration is capped by what the controlled vehicle's own driver law would do, so
-    the agent can be more cautious than its driver but never more aggressive; "gipps": capped so
-    that the speed stays below Gipps' (1981) safe speed -b dt + sqrt((b dt)^2 + v_l^2 + 2 b (s -
-    s0)) with b = ``max_decel``, i.e. the vehicle can always stop behind a leader braking at b; the
-    cap may brake harder than ``max_decel``), ``screen_size`` (px, 400).
+    ## Description
+
+    A single-lane ring (Sugiyama et al. 2008: 22 vehicles on 230 m); the agent drives one of
+    its vehicles, every other vehicle follows its own IDMTS parameters, task demand
+    (``distraction`` schedule, sampled at the start of each agent step) and its leader. Waves
+    form during an all-human warm-up; the agent's task is to damp them without tailgating.
+
+    ## Action Space
+
+    ``Box(-1, 1, (1,), float32)``: the controlled vehicle's acceleration, scaled by
+    ``max_accel`` above 0 and ``max_decel`` below, held for ``action_repeat`` integration
+    steps of ``dt`` (default 5 x 0.1 s); optionally capped by a ``safety`` filter. On an
+    all-human ring (``controlled_vehicle: null``) the action is ignored.
+
+    ## Observation Space
+
+    ``Box(-10, 10, (9,), float32)``, always finite, see ``OBS_NAMES``: own speed,
+    gap to the leader, leader speed, gap of the follower, mean and standard deviation of all
+    speeds, own last acceleration, own headway margin
+    ``gap - (min_gap + speed * min_time_headway)`` and own closing rate
+    ``max(speed - leader_speed, 0) / gap`` (1/s, the inverse time-to-collision).
+    Speeds are divided by ``speed_scale`` (m/s), gaps and the headway margin by the mean gap
+    ``ring_length / n_vehicles - vehicle_length``, the acceleration by ``max_accel``.
+
+    ## Rewards
+
+    Reward per agent step (``PlatoonEnv.reward_terms``; every weight is a config key):
+
+    ```text
+        speed_reward * mean_speed / speed_scale                  throughput
+      - speed_std_penalty * speed_std / speed_scale              wave size
+      - accel_penalty * (ego_acc / max_decel)**2                 smoothness
+      - jerk_penalty * ((ego_acc - last_acc) / (max_accel + max_decel))**2
+      - headway_penalty * clip((s_safe - gap) / s_safe, 0, 1)    s_safe = min_gap + v T_min
+      - ttc_penalty * clip(1 - ttc / ttc_threshold, 0, 1)        ttc = gap / (v - v_leader), closing
+      - hard_braking_penalty * hard_braking_events
+      - collision_penalty * new_collisions
+      - collision_time_penalty * remaining_s                     once, when a collision ends it
+    ```
+
+    with T_min = ``min_time_headway``.
+
+    mean_speed and speed_std (the spread of speeds across all vehicles) are averaged over the
+    integration steps of the agent step; gap, v, v_leader and ego_acc are those of the controlled
+    vehicle at the end of the agent step (ttc = 0 in contact, inf when not closing); remaining_s
+    is the control time left (s) when a collision terminates the episode: the default 2 per s
+    (1 per agent step of 0.5 s) makes a crash cost more than driving on with any per-step reward
+    above -1 (the throughput term alone is about +0.35 on the default ring), so ending the
+    episode early never pays. The headway and TTC terms (defaults: 1 s and 2 m, the human
+    drivers' T and s0; 3 s) stop the controller from damping waves by tailgating, which the
+    throughput term alone rewards: a vehicle that keeps a short gap hands its space to the
+    others. Setting ``headway_penalty``, ``ttc_penalty``, ``accel_penalty`` and
+    ``collision_time_penalty`` to 0 gives the earlier reward.
+
+    ## Starting State
+
+    Vehicles evenly spaced on the ring with uniform position noise of ``initial_jitter`` m,
+    at ``initial_speed`` (default: each driver's equilibrium speed at the mean gap); drivers
+    drawn from ``population`` per episode; then ``warmup`` s of all-human driving.
+
+    ## Episode End
+
+    Truncated after ``duration`` s under control; terminated at a collision when
+    ``terminate_on_collision``.
+
+    ## Arguments
+
+    ``gym.make("idmts/platoon-v1", config={...})`` or keyword arguments, merged over
+    ``default_config()``; unknown keys are rejected by name. Keys (default, unit; allowed):
+
+    <!-- keys idmts/platoon-v1 -->
+    - `n_vehicles` (22; integer >= 2): vehicles on the ring
+    - `ring_length` (230.0 m; > 0): ring circumference (Sugiyama et al. 2008)
+    - `vehicle_length` (5.0 m; > 0): length of every vehicle
+    - `model` (idmts; idmts | idm+ | idm): the drivers' law (model_id)
+    - `population` (null; null, name, path, mapping or DriverParams): null: every driver
+      DEFAULT_DRIVER; a population name, path or mapping (sampled per episode); a DriverParams
+      of one or n_vehicles drivers; or a mapping of DriverParams fields overriding
+      DEFAULT_DRIVER
+    - `driver_overrides` (null; null or mapping): DriverParams fields set on every sampled
+      driver, e.g. {delta: 0.8}
+    - `distraction` (null; null, mapping or DistractionSchedule): a make_schedule config or
+      DistractionSchedule (additive demand; switch/both modes swap in the distracted parameter
+      set)
+    - `impairment` (null; null, "default" or mapping): how the schedule's tasks impair the
+      drivers while they last (impairment_from_config; needs a distraction)
+    - `controlled_vehicle` (0; integer >= 0 or null): index of the agent's vehicle; null: an
+      all-human ring whose actions are ignored
+    - `dt` (0.1 s; > 0): integration step
+    - `action_repeat` (5; integer >= 1): integration steps per agent step
+    - `duration` (300.0 s; > 0): control time per episode
+    - `warmup` (60.0 s; >= 0): all-human driving after reset, in which waves form
+    - `initial_jitter` (1.0 m; >= 0): uniform noise on the start positions (below half the mean
+      gap)
+    - `initial_speed` (null m/s; >= 0 or null): start speed; null: each driver's equilibrium
+      speed at the mean gap
+    - `max_accel` (1.5 m/s2; > 0): acceleration of action +1
+    - `max_decel` (3.0 m/s2; > 0): deceleration of action -1
+    - `hard_braking` (-3.0 m/s2; <= 0): an applied acceleration below this is a hard-braking
+      event
+    - `speed_scale` (10.0 m/s; > 0): speed normalisation of observation and reward
+    - `speed_reward` (1.0; any finite): reward weight of the mean speed (throughput)
+    - `speed_std_penalty` (1.0; any finite): reward weight of the speed spread (wave size)
+    - `accel_penalty` (0.05; any finite): reward weight of the squared ego acceleration
+    - `jerk_penalty` (0.1; any finite): reward weight of the squared change of ego acceleration
+    - `headway_penalty` (1.0; any finite): reward weight of a gap below min_gap + v
+      min_time_headway
+    - `min_time_headway` (1.0 s; >= 0): time headway of the headway penalty
+    - `min_gap` (2.0 m; > 0): standstill gap of the headway penalty
+    - `ttc_penalty` (1.0; any finite): reward weight of a TTC below ttc_threshold
+    - `ttc_threshold` (3.0 s; > 0): TTC below which the TTC penalty applies
+    - `hard_braking_penalty` (0.1; any finite): reward weight per hard-braking event
+    - `collision_penalty` (10.0; any finite): reward weight per new collision
+    - `collision_time_penalty` (2.0 1/s; any finite): reward weight per s of control time a
+      collision ends early
+    - `terminate_on_collision` (true; true | false): end the episode at a collision
+    - `safety` (null; null | none | human | gipps): cap of the commanded acceleration: null
+      none; "human" the vehicle's own driver law; "gipps" Gipps' (1981) safe speed with b =
+      max_decel
+    - `screen_size` (400 px; integer >= 16): side of the rgb_array picture
+    <!-- /keys -->
+
+    ## Version History
+
+    - v1: a task never makes a driver brake less (the law's demand floor acts on the braking
+      a task adds, `idmts_env.models.laws`), perception errors start stationary at a
+      driver's first task; `hard_braking` is an acceleration (-3.0 m/s2, was +3.0).
+      Without `distraction` and `impairment` the dynamics and reward equal v0's.
+    - v0: first version; its reward gained the headway, TTC and collision-time terms
+      during v0 (set `headway_penalty`, `ttc_penalty`, `accel_penalty` and
+      `collision_time_penalty` to 0 for the first reward).
 
     Parameters
     ----------
@@ -169,7 +286,7 @@ class PlatoonEnv(gym.Env):
     --------
     >>> import gymnasium as gym
     >>> import idmts_env
-    >>> env = gym.make("idmts/platoon-v0", config={"duration": 5.0, "warmup": 5.0})
+    >>> env = gym.make("idmts/platoon-v1", config={"duration": 5.0, "warmup": 5.0})
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape == env.observation_space.shape and env.action_space.shape == (1,)
     True
@@ -177,6 +294,7 @@ class PlatoonEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    config_spec = SPEC
 
     @classmethod
     def baselines(cls) -> dict[str, Baseline]:
@@ -198,50 +316,12 @@ class PlatoonEnv(gym.Env):
         dict
             A fresh dict of every key and its default (see the class docstring).
         """
-        return {
-            "n_vehicles": 22,
-            "ring_length": 230.0,
-            "vehicle_length": 5.0,
-            "model": model_name(IDMTS),
-            "population": None,
-            "driver_overrides": None,
-            "distraction": None,
-            "impairment": None,
-            "controlled_vehicle": 0,
-            "dt": 0.1,
-            "action_repeat": 5,
-            "duration": 300.0,
-            "warmup": 60.0,
-            "initial_jitter": 1.0,
-            "initial_speed": None,
-            "max_accel": 1.5,
-            "max_decel": 3.0,
-            "hard_braking": -3.0,
-            "speed_scale": 10.0,
-            "speed_reward": 1.0,
-            "speed_std_penalty": 1.0,
-            "accel_penalty": 0.05,
-            "jerk_penalty": 0.1,
-            "headway_penalty": 1.0,
-            "min_time_headway": 1.0,
-            "min_gap": 2.0,
-            "ttc_penalty": 1.0,
-            "ttc_threshold": 3.0,
-            "hard_braking_penalty": 0.1,
-            "collision_penalty": 10.0,
-            "collision_time_penalty": 2.0,
-            "terminate_on_collision": True,
-            "safety": None,
-            "screen_size": 400,
-        }
+        return SPEC.defaults()
 
     def __init__(self, config: Mapping[str, Any] | None = None, render_mode: str | None = None,
                  **kwargs: Any) -> None:
         super().__init__()
-        cfg = self.default_config()
-        for source in (config or {}), kwargs:
-            check_keys(source, cfg, type(self).__name__)
-            cfg.update(source)
+        cfg = SPEC.merge(type(self).__name__, config, kwargs)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
@@ -278,9 +358,9 @@ class PlatoonEnv(gym.Env):
     # -- configuration ------------------------------------------------------------------------
     def _validate(self) -> None:
         cfg = self.config
-        self.n = integer(cfg, "n_vehicles", 2)
-        self.ring_length = number(cfg, "ring_length", low=0.0, strict=True)
-        self._veh_len = number(cfg, "vehicle_length", low=0.0, strict=True)
+        v = SPEC.check(cfg)
+        self.n = v["n_vehicles"]
+        self.ring_length, self._veh_len = v["ring_length"], v["vehicle_length"]
         if self.ring_length <= self.n * self._veh_len:
             raise ValueError(f"config['ring_length']={self.ring_length} m leaves no gap for "
                              f"{self.n} vehicles of {self._veh_len} m")
@@ -288,38 +368,17 @@ class PlatoonEnv(gym.Env):
             self._model = model_id(cfg["model"])
         except ValueError as exc:
             raise ValueError(f"config['model']: {exc}") from None
-        self.dt = number(cfg, "dt", low=0.0, strict=True)
-        self.action_repeat = integer(cfg, "action_repeat", 1)
-        self.duration = number(cfg, "duration", low=0.0, strict=True)
-        self.warmup = number(cfg, "warmup", low=0.0)
-        self._jitter = number(cfg, "initial_jitter", low=0.0)
+        self.dt, self.action_repeat = v["dt"], v["action_repeat"]
+        self.duration, self.warmup, self._jitter = v["duration"], v["warmup"], v["initial_jitter"]
         self.mean_gap = self.ring_length / self.n - self._veh_len
         if self._jitter >= 0.5 * self.mean_gap:
             raise ValueError(f"config['initial_jitter']={self._jitter} m must be below half the "
                              f"mean gap ({0.5 * self.mean_gap:.3g} m)")
-        if cfg["initial_speed"] is not None:
-            number(cfg, "initial_speed", low=0.0)
-        for key in ("max_accel", "max_decel", "speed_scale", "min_gap", "ttc_threshold"):
-            number(cfg, key, low=0.0, strict=True)
-        hard_braking_threshold(cfg)
-        number(cfg, "min_time_headway", low=0.0)
-        for key in ("speed_reward", "speed_std_penalty", "accel_penalty", "jerk_penalty",
-                    "headway_penalty", "ttc_penalty", "hard_braking_penalty",
-                    "collision_penalty", "collision_time_penalty"):
-            number(cfg, key)
-        ctrl = cfg["controlled_vehicle"]
-        if ctrl is None:
-            self.controlled = -1
-        else:
-            if isinstance(ctrl, bool) or not isinstance(ctrl, (int, np.integer)) \
-                    or not 0 <= ctrl < self.n:
-                raise ValueError(f"config['controlled_vehicle'] must be None or an index in "
-                                 f"[0, {self.n}), got {ctrl!r}")
-            self.controlled = int(ctrl)
-        integer(cfg, "screen_size", 16)
-        if cfg["safety"] not in SAFETY:
-            raise ValueError(f"config['safety'] must be one of {list(SAFETY)}, got "
-                             f"{cfg['safety']!r}")
+        ctrl = v["controlled_vehicle"]
+        if ctrl is not None and ctrl >= self.n:
+            raise ValueError(f"config['controlled_vehicle'] must be None or an index in "
+                             f"[0, {self.n}), got {ctrl!r}")
+        self.controlled = -1 if ctrl is None else ctrl
         self._safe = SAFETY[cfg["safety"]]
         self.max_steps = max(1, int(round(self.duration / (self.dt * self.action_repeat))))
         self._warmup_steps = int(round(self.warmup / self.dt))

@@ -1,71 +1,8 @@
-"""``idmts/sumo-v0``: drive one vehicle inside a SUMO scenario amid IDMTS drivers.
+"""``idmts/sumo-v1`` and ``idmts/sumo-workload-v1``: one vehicle inside a SUMO scenario amid
+IDMTS drivers.
 
-The scenario is one of the generated examples of ``idmts_env.sumo`` (``scenario``): the
-``ring`` (22 cars on a ~270 m one-lane ring, Sugiyama et al. 2008 scale) or the ``road`` (a
-2-lane 2 km road fed at 2,000 veh/h), written once per environment into a temporary folder
-with one vehicle turned into the *ego* (SUMO vehicle type ``ego``, a copy of the type
-``car``): on the ring the first car, on the road a vehicle that departs on the right lane at
-``warmup`` seconds. Every vehicle of type ``car`` is an IDMTS driver (``model``) whose
-parameters are drawn from ``population`` as it enters, driven through libsumo by
-``idmts_env.sumo.SumoSimulation`` (with ``distraction``, a schedule of secondary-task demand
-of those drivers); SUMO keeps insertion, lane changes and its speed-mode checks for them.
-
-The agent sets the ego's acceleration (``Box(-1, 1, (1,))``: the fraction of ``max_accel``
-when positive, of ``max_decel`` when negative; a non-finite action reads as 0), held for
-``action_repeat`` SUMO steps of ``step_length`` seconds. The ego's speed at t_k+1 is
-max(v + acc dt, 0), set with ``vehicle.setSpeed`` under the speed mode ``ego_speed_mode``
-(default 0: none of SUMO's checks, so the agent can collide); with SUMO's ballistic update
-(always on) the ego then moves v dt + acc dt^2 / 2, as the package's integrator
-(``idmts_env.sim.integrator.ballistic``), and a stop inside a step lands on the exact
-stopping point v^2 / (2 |acc|) (its speed at t_k is reset with ``setPreviousSpeed``, as
-``SumoSimulation`` does for its drivers). The ego
-keeps its lane (lane-change mode 0). During the first ``warmup`` seconds, and throughout
-with ``ego_control="idmts"`` (the baseline), the ego follows its own IDMTS driver
-(``ego_driver``, or a draw from ``population`` per episode) through the same compiled step
-as the traffic (``idmts_env.sumo.control_step``); the agent's actions are then ignored.
-
-An episode lasts ``duration`` seconds after the warm-up. It is terminated when the ego
-collides (SUMO's collision detection at zero gap, ``--collision.action warn``; or a gap to
-its leader that reaches 0) with ``terminate_on_collision``, and truncated at the end of
-``duration``, when the ego leaves the network (the road's end) or when SUMO has nothing left
-to simulate. Each reset restarts SUMO with a seed drawn from the episode's generator (as
-are the traffic's draws and the ego's driver), so the same seed gives the same trajectory.
-
-libsumo runs one simulation per process: with ``backend="auto"`` an environment uses libsumo
-unless another libsumo simulation is open in the process, then TraCI (a SUMO subprocess; one
-TraCI connection per process); a third simulation in one process is refused with a
-``RuntimeError``. Vectorise with subprocesses (``SubprocVecEnv``, ``AsyncVectorEnv``).
-
-Observation (float32, ``OBS_NAMES``, clipped to [-10, 10], finite in every state): ego speed
-/ 30 m/s, bumper-to-bumper gap to the leader within ``lookahead`` / 100 m (at most 2; 2
-without a leader), approach rate v - v_leader / 10 m/s (0 without a leader), leader speed /
-30 m/s (the ego's own without a leader), inverse TTC max(v - v_leader, 0) / gap (1/s, at most
-5), the ego driver's task saturation (paper Eq. 3 with demand 0, at most 5), the ego's last
-acceleration / ``max_accel``, the follower's gap / 100 m (at most 2; 2 without one), its
-approach rate v_follower - v / 10 m/s (0 without one) and the share of the episode left.
-
-Reward per agent step: the terms of ``idmts/platoon-v0`` (``PlatoonEnv.reward_terms``, same
-keys and defaults), over the ego and the IDMTS drivers on the road:
-
-```text
-    speed_reward * mean_speed / speed_scale                    (all drivers, over the step)
-  - speed_std_penalty * speed_std / speed_scale                (spread of their speeds)
-  - accel_penalty * (ego_acc / max_decel)**2
-  - jerk_penalty * ((ego_acc - last_acc) / (max_accel + max_decel))**2
-  - headway_penalty * clip((s_safe - gap) / s_safe, 0, 1)      s_safe = min_gap + v min_time_headway
-  - ttc_penalty * clip(1 - ttc / ttc_threshold, 0, 1)          the ego's TTC at the step's end
-  - hard_braking_penalty * hard-braking onsets (ego and IDMTS drivers, acceleration
-                           below hard_braking)
-  - collision_penalty * ego collisions - collision_time_penalty * control time lost (s)
-```
-
-``info``: the keys of ``idmts_env.envs.INFO_KEYS`` (tracked vehicles for ``min_ttc``: the
-ego and its follower; ``mean_speed`` and the regime shares over the IDMTS drivers and, for the
-speed, the ego) and ``STEP_KEYS``.
-
-``idmts/sumo-workload-v0`` (``SumoWorkloadEnv``) is the same scene with the ego always driven
-by its IDMTS driver and the agent as its in-vehicle workload manager (deliver or hold
-secondary tasks, as ``idmts/distraction-v0``).
+``SumoEnv`` (the agent drives the ego) and ``SumoWorkloadEnv`` (the agent manages the ego
+driver's secondary tasks) hold the descriptions in Gymnasium's sections.
 """
 
 from __future__ import annotations
@@ -82,20 +19,17 @@ import numpy as np
 from gymnasium import spaces
 
 from ..config import (
-    check_keys,
     driver_overrides,
-    hard_braking_threshold,
-    integer,
-    number,
     resolve_population,
 )
-from ..distraction import TaskQueue
+from ..distraction import TaskQueue, parse_tasks
 from ..models import FIELDS, DriverParams, model_name
 from ..models.laws import REGIME_NAMES, kernel_model_id
 from ..sim.integrator import ballistic
 from ..traffic import SHARE_KEYS, Baseline, ConstantPolicy, SaturationGate
+from .spec import HARD_BRAKING_KEY, EnvSpec, Key, task_keys
 
-ENV_ID = "idmts/sumo-v0"
+ENV_ID = "idmts/sumo-v1"
 """The Gymnasium id ``idmts_env.registration`` registers."""
 
 EGO = "ego"
@@ -180,25 +114,220 @@ def _traci_open() -> bool:
     return bool(traci.isLoaded())
 
 
-class SumoEnv(gym.Env):
-    """One ego vehicle amid IDMTS drivers in a SUMO scenario (module docstring).
+_COMMON_KEYS: tuple[Key, ...] = (
+    Key("scenario", "ring", "the SUMO scenario written for each env", kind="choice",
+        choices=SCENARIOS),
+    Key("step_length", 0.1, "SUMO's step", "s", low=0.0, strict=True),
+    Key("action_repeat", 5, "SUMO steps per agent step", kind="int", low=1),
+    Key("warmup", 20.0, "SUMO time before the agent acts (the ego follows its IDMTS driver)",
+        "s", low=0.0),
+    Key("duration", 60.0, "control time per episode", "s", low=0.0, strict=True),
+    Key("model", "idmts", "the traffic's law (model_name)", kind="any",
+        values="idmts \\| idm+ \\| idm"),
+    Key("population", "ngsim_i80", "the traffic's drivers and the ego's draw: a population "
+        "name, path or mapping", kind="any", values="name, path or mapping"),
+    Key("distraction", None, "the traffic's schedule (a make_schedule config; additive only)",
+        kind="any", values="null or mapping"),
+    Key("ego_driver", None, "DriverParams fields overriding the ego's draw from population, "
+        "e.g. {delta: 0.8}", kind="any", values="null or mapping"),
+)
+_DRIVE_KEYS: tuple[Key, ...] = (
+    Key("ego_control", "agent", "who drives the ego: the agent's action or its own IDMTS "
+        "driver", kind="choice", choices=EGO_CONTROLS),
+)
+_SPEED_KEYS: tuple[Key, ...] = (
+    Key("ego_speed_mode", 0, "SUMO speed mode of the ego (0: no SUMO check)", kind="int",
+        low=0),
+    Key("traffic_speed_mode", None, "SUMO speed mode of the IDMTS drivers (null: SUMO's 31)",
+        kind="int", low=0, nullable=True),
+    Key("lookahead", 250.0, "leader and follower search distance", "m", low=0.0, strict=True),
+)
+_DRIVE_REWARD_KEYS: tuple[Key, ...] = (
+    Key("max_accel", 1.5, "acceleration of action +1", "m/s2", low=0.0, strict=True),
+    Key("max_decel", 3.0, "deceleration of action -1", "m/s2", low=0.0, strict=True),
+)
+_PLATOON_REWARD_KEYS: tuple[Key, ...] = (
+    Key("speed_scale", 10.0, "speed normalisation of observation and reward", "m/s", low=0.0,
+        strict=True),
+    Key("speed_reward", 1.0, "reward weight of the mean speed around the ego"),
+    Key("speed_std_penalty", 1.0, "reward weight of the speed spread"),
+    Key("accel_penalty", 0.05, "reward weight of the squared ego acceleration"),
+    Key("jerk_penalty", 0.1, "reward weight of the squared change of ego acceleration"),
+    Key("headway_penalty", 1.0, "reward weight of a gap below min_gap + v min_time_headway"),
+    Key("min_time_headway", 1.0, "time headway of the headway penalty", "s", low=0.0),
+    Key("min_gap", 2.0, "standstill gap of the headway penalty", "m", low=0.0, strict=True),
+)
+_SAFETY_REWARD_KEYS: tuple[Key, ...] = (
+    Key("ttc_penalty", 1.0, "reward weight of a TTC below ttc_threshold"),
+    Key("ttc_threshold", 3.0, "TTC below which the TTC penalty applies", "s", low=0.0,
+        strict=True),
+    Key("hard_braking_penalty", 0.1, "reward weight per hard-braking event"),
+    Key("collision_penalty", 10.0, "reward weight per collision"),
+)
+_END_KEYS: tuple[Key, ...] = (
+    Key("terminate_on_collision", True, "end the episode at a collision of the ego",
+        kind="bool"),
+    Key("backend", "auto", "libsumo, TraCI, or auto (libsumo when installed and free)",
+        kind="choice", choices=BACKENDS),
+)
+SPEC = EnvSpec("idmts/sumo-v1", "one ego vehicle's acceleration inside a SUMO scenario amid "
+               "IDMTS drivers.", (
+    *_COMMON_KEYS, *_DRIVE_KEYS, *_SPEED_KEYS, *_DRIVE_REWARD_KEYS, HARD_BRAKING_KEY,
+    *_PLATOON_REWARD_KEYS, *_SAFETY_REWARD_KEYS,
+    Key("collision_time_penalty", 2.0, "reward weight per s of control time a collision ends "
+        "early", "1/s"),
+    *_END_KEYS), yaml_name="sumo.yaml")
+"""The config keys of ``idmts/sumo-v1``."""
 
-    Configuration: ``gym.make("idmts/sumo-v0", config={...})`` or keyword arguments (both
-    merge over ``default_config``). Keys: ``scenario`` ("ring" | "road"), ``step_length``
-    (s, 0.1), ``action_repeat`` (5), ``warmup`` (s before the agent acts, 20), ``duration``
-    (s under control, 60), ``model`` (law of the traffic, "idmts"), ``population`` (the
-    traffic's drivers, "ngsim_i80"), ``distraction`` (None or a ``make_schedule`` config of
-    the traffic, additive), ``ego_driver`` (None: drawn from ``population`` per episode; or
-    a mapping of ``DriverParams`` fields, SI), ``ego_control`` ("agent" | "idmts"),
-    ``ego_speed_mode`` (SUMO speed mode of the ego, 0), ``traffic_speed_mode`` (of the IDMTS
-    drivers; None: SUMO's 31), ``lookahead`` (m, 250), ``max_accel`` / ``max_decel``
-    (m/s2, 1.5 / 3), ``hard_braking`` (m/s2, acceleration of a hard-braking event, -3), the
-    reward weights of ``idmts/platoon-v0`` (``speed_scale`` 10 m/s, ``speed_reward`` 1,
-    ``speed_std_penalty`` 1, ``accel_penalty`` 0.05, ``jerk_penalty`` 0.1,
-    ``headway_penalty`` 1, ``min_time_headway`` 1 s, ``min_gap`` 2 m, ``ttc_penalty`` 1,
-    ``ttc_threshold`` 3 s, ``hard_braking_penalty`` 0.1, ``collision_penalty`` 10,
-    ``collision_time_penalty`` 2 per s), ``terminate_on_collision`` (True) and ``backend``
-    ("auto" | "libsumo" | "traci").
+WORKLOAD_SPEC = EnvSpec("idmts/sumo-workload-v1", "deliver (1) or hold (0) the oldest pending "
+                        "secondary task of the ego's IDMTS driver in a SUMO scenario.", (
+    *_COMMON_KEYS, *_SPEED_KEYS, HARD_BRAKING_KEY, *_SAFETY_REWARD_KEYS, *task_keys(0.1),
+    Key("delivery_reward", 1.0, "reward per delivered task"),
+    Key("expiry_penalty", 0.0, "reward weight per expired task"),
+    Key("ts_threshold", 0.8, "task saturation of the SaturationGate baseline"),
+    *_END_KEYS), yaml_name="sumo_workload.yaml")
+"""The config keys of ``idmts/sumo-workload-v1``."""
+
+
+class SumoEnv(gym.Env):
+    """One ego vehicle amid IDMTS drivers in a SUMO scenario; the agent sets its acceleration.
+
+    ## Description
+
+    The scenario is one of the generated examples of ``idmts_env.sumo`` (``scenario``): the
+    ``ring`` (22 cars on a ~270 m one-lane ring, Sugiyama et al. 2008 scale) or the ``road`` (a
+    2-lane 2 km road fed at 2,000 veh/h), written once per environment into a temporary folder
+    with one vehicle turned into the *ego* (SUMO vehicle type ``ego``, a copy of the type
+    ``car``): on the ring the first car, on the road a vehicle that departs on the right lane at
+    ``warmup`` seconds. Every vehicle of type ``car`` is an IDMTS driver (``model``) whose
+    parameters are drawn from ``population`` as it enters, driven through libsumo by
+    ``idmts_env.sumo.SumoSimulation`` (with ``distraction``, a schedule of secondary-task demand
+    of those drivers); SUMO keeps insertion, lane changes and its speed-mode checks for them.
+
+    libsumo runs one simulation per process: with ``backend="auto"`` an environment uses libsumo
+    unless another libsumo simulation is open in the process, then TraCI (a SUMO subprocess; one
+    TraCI connection per process); a third simulation in one process is refused with a
+    ``RuntimeError``. Vectorise with subprocesses (``SubprocVecEnv``, ``AsyncVectorEnv``).
+
+    ## Action Space
+
+    The agent sets the ego's acceleration (``Box(-1, 1, (1,))``: the fraction of ``max_accel``
+    when positive, of ``max_decel`` when negative; a non-finite action reads as 0), held for
+    ``action_repeat`` SUMO steps of ``step_length`` seconds. The ego's speed at t_k+1 is
+    max(v + acc dt, 0), set with ``vehicle.setSpeed`` under the speed mode ``ego_speed_mode``
+    (default 0: none of SUMO's checks, so the agent can collide); with SUMO's ballistic update
+    (always on) the ego then moves v dt + acc dt^2 / 2, as the package's integrator
+    (``idmts_env.sim.integrator.ballistic``), and a stop inside a step lands on the exact
+    stopping point v^2 / (2 |acc|) (its speed at t_k is reset with ``setPreviousSpeed``, as
+    ``SumoSimulation`` does for its drivers). The ego keeps its lane (lane-change mode 0).
+    During the first ``warmup`` seconds, and throughout with ``ego_control="idmts"`` (the
+    baseline), the ego follows its own IDMTS driver (a draw from ``population`` per episode
+    with the ``ego_driver`` fields set) through the same compiled step as the traffic
+    (``idmts_env.sumo.control_step``); the agent's actions are then ignored.
+
+    ## Observation Space
+
+    ``Box(-10, 10, (10,), float32)`` (``OBS_NAMES``), finite in every state: ego speed
+    / 30 m/s, bumper-to-bumper gap to the leader within ``lookahead`` / 100 m (at most 2; 2
+    without a leader), approach rate v - v_leader / 10 m/s (0 without a leader), leader speed /
+    30 m/s (the ego's own without a leader), inverse TTC max(v - v_leader, 0) / gap (1/s, at most
+    5), the ego driver's task saturation (paper Eq. 3 with demand 0, at most 5), the ego's last
+    acceleration / ``max_accel``, the follower's gap / 100 m (at most 2; 2 without one), its
+    approach rate v_follower - v / 10 m/s (0 without one) and the share of the episode left.
+
+    ``info``: the keys of ``idmts_env.envs.INFO_KEYS`` (tracked vehicles for ``min_ttc``: the
+    ego and its follower; ``mean_speed`` and the regime shares over the IDMTS drivers and, for the
+    speed, the ego) and ``STEP_KEYS``.
+
+    ## Rewards
+
+    Reward per agent step: the terms of ``idmts/platoon-v1`` (``PlatoonEnv.reward_terms``, same
+    keys and defaults), over the ego and the IDMTS drivers on the road:
+
+    ```text
+        speed_reward * mean_speed / speed_scale                    (all drivers, over the step)
+      - speed_std_penalty * speed_std / speed_scale                (spread of their speeds)
+      - accel_penalty * (ego_acc / max_decel)**2
+      - jerk_penalty * ((ego_acc - last_acc) / (max_accel + max_decel))**2
+      - headway_penalty * clip((s_safe - gap) / s_safe, 0, 1)      s_safe = min_gap + v T_min
+      - ttc_penalty * clip(1 - ttc / ttc_threshold, 0, 1)          the ego's TTC at the step's end
+      - hard_braking_penalty * hard-braking onsets (ego and IDMTS drivers, acceleration
+                               below hard_braking)
+      - collision_penalty * ego collisions - collision_time_penalty * control time lost (s)
+    ```
+
+    with T_min = ``min_time_headway``.
+
+    ## Starting State
+
+    SUMO restarted with a seed drawn from the episode's generator; the ego and the traffic
+    drive by their IDMTS drivers for ``warmup`` s (on the road, from the ego's departure).
+
+    ## Episode End
+
+    An episode lasts ``duration`` seconds after the warm-up. It is terminated when the ego
+    collides (SUMO's collision detection at zero gap, ``--collision.action warn``; or a gap to
+    its leader that reaches 0) with ``terminate_on_collision``, and truncated at the end of
+    ``duration``, when the ego leaves the network (the road's end) or when SUMO has nothing left
+    to simulate. Each reset restarts SUMO with a seed drawn from the episode's generator (as
+    are the traffic's draws and the ego's driver), so the same seed gives the same trajectory.
+
+    ## Arguments
+
+    ``gym.make("idmts/sumo-v1", config={...})`` or keyword arguments, merged over
+    ``default_config()``; unknown keys are rejected by name. Keys (default, unit; allowed):
+
+    <!-- keys idmts/sumo-v1 -->
+    - `scenario` (ring; ring | road): the SUMO scenario written for each env
+    - `step_length` (0.1 s; > 0): SUMO's step
+    - `action_repeat` (5; integer >= 1): SUMO steps per agent step
+    - `warmup` (20.0 s; >= 0): SUMO time before the agent acts (the ego follows its IDMTS
+      driver)
+    - `duration` (60.0 s; > 0): control time per episode
+    - `model` (idmts; idmts | idm+ | idm): the traffic's law (model_name)
+    - `population` (ngsim_i80; name, path or mapping): the traffic's drivers and the ego's draw:
+      a population name, path or mapping
+    - `distraction` (null; null or mapping): the traffic's schedule (a make_schedule config;
+      additive only)
+    - `ego_driver` (null; null or mapping): DriverParams fields overriding the ego's draw from
+      population, e.g. {delta: 0.8}
+    - `ego_control` (agent; agent | idmts): who drives the ego: the agent's action or its own
+      IDMTS driver
+    - `ego_speed_mode` (0; integer >= 0): SUMO speed mode of the ego (0: no SUMO check)
+    - `traffic_speed_mode` (null; integer >= 0 or null): SUMO speed mode of the IDMTS drivers
+      (null: SUMO's 31)
+    - `lookahead` (250.0 m; > 0): leader and follower search distance
+    - `max_accel` (1.5 m/s2; > 0): acceleration of action +1
+    - `max_decel` (3.0 m/s2; > 0): deceleration of action -1
+    - `hard_braking` (-3.0 m/s2; <= 0): an applied acceleration below this is a hard-braking
+      event
+    - `speed_scale` (10.0 m/s; > 0): speed normalisation of observation and reward
+    - `speed_reward` (1.0; any finite): reward weight of the mean speed around the ego
+    - `speed_std_penalty` (1.0; any finite): reward weight of the speed spread
+    - `accel_penalty` (0.05; any finite): reward weight of the squared ego acceleration
+    - `jerk_penalty` (0.1; any finite): reward weight of the squared change of ego acceleration
+    - `headway_penalty` (1.0; any finite): reward weight of a gap below min_gap + v
+      min_time_headway
+    - `min_time_headway` (1.0 s; >= 0): time headway of the headway penalty
+    - `min_gap` (2.0 m; > 0): standstill gap of the headway penalty
+    - `ttc_penalty` (1.0; any finite): reward weight of a TTC below ttc_threshold
+    - `ttc_threshold` (3.0 s; > 0): TTC below which the TTC penalty applies
+    - `hard_braking_penalty` (0.1; any finite): reward weight per hard-braking event
+    - `collision_penalty` (10.0; any finite): reward weight per collision
+    - `collision_time_penalty` (2.0 1/s; any finite): reward weight per s of control time a
+      collision ends early
+    - `terminate_on_collision` (true; true | false): end the episode at a collision of the ego
+    - `backend` (auto; auto | libsumo | traci): libsumo, TraCI, or auto (libsumo when installed
+      and free)
+    <!-- /keys -->
+
+    ## Version History
+
+    - v1: the IDMTS law's corrected demand floor; SUMO's warnings shown and collisions,
+      teleports and emergency stops counted; speed limits cap every driver's v0; decelerations
+      capped at the vehicle type's emergencyDecel; `hard_braking` is an acceleration (-3.0
+      m/s2, was +3.0); `ego_driver` sets fields of the ego's draw (v0: a whole parameter set).
+    - v0: first version.
 
     Parameters
     ----------
@@ -219,7 +348,7 @@ class SumoEnv(gym.Env):
     --------
     >>> import gymnasium as gym
     >>> import idmts_env
-    >>> env = gym.make("idmts/sumo-v0", config={"duration": 5.0, "warmup": 2.0})
+    >>> env = gym.make("idmts/sumo-v1", config={"duration": 5.0, "warmup": 2.0})
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape == env.observation_space.shape and env.action_space.shape == (1,)
     True
@@ -227,6 +356,7 @@ class SumoEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+    config_spec: EnvSpec = SPEC
 
     @classmethod
     def baselines(cls) -> dict[str, Baseline]:
@@ -250,26 +380,12 @@ class SumoEnv(gym.Env):
         dict
             A fresh dict of every key and its default (see the class docstring).
         """
-        return {
-            "scenario": "ring", "step_length": 0.1, "action_repeat": 5, "warmup": 20.0,
-            "duration": 60.0, "model": "idmts", "population": "ngsim_i80",
-            "distraction": None, "ego_driver": None, "ego_control": "agent",
-            "ego_speed_mode": 0, "traffic_speed_mode": None, "lookahead": 250.0,
-            "max_accel": 1.5, "max_decel": 3.0, "hard_braking": -3.0, "speed_scale": 10.0,
-            "speed_reward": 1.0, "speed_std_penalty": 1.0, "accel_penalty": 0.05,
-            "jerk_penalty": 0.1, "headway_penalty": 1.0, "min_time_headway": 1.0,
-            "min_gap": 2.0, "ttc_penalty": 1.0, "ttc_threshold": 3.0,
-            "hard_braking_penalty": 0.1, "collision_penalty": 10.0,
-            "collision_time_penalty": 2.0, "terminate_on_collision": True, "backend": "auto",
-        }
+        return cls.config_spec.defaults()
 
     def __init__(self, config: Mapping[str, Any] | None = None, render_mode: str | None = None,
                  **kwargs: Any) -> None:
         super().__init__()
-        cfg = self.default_config()
-        for source in (config or {}), kwargs:
-            check_keys(source, cfg, type(self).__name__)
-            cfg.update(source)
+        cfg = self.config_spec.merge(type(self).__name__, config, kwargs)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
@@ -294,42 +410,16 @@ class SumoEnv(gym.Env):
     # -- configuration ------------------------------------------------------------------------
     def _validate(self) -> None:
         self._validate_common()
-        cfg = self.config
-        if cfg["ego_control"] not in EGO_CONTROLS:
-            raise ValueError(f"config['ego_control'] must be one of {list(EGO_CONTROLS)}, got "
-                             f"{cfg['ego_control']!r}")
-        for key in ("max_accel", "max_decel", "speed_scale", "min_gap"):
-            number(cfg, key, low=0.0, strict=True)
-        number(cfg, "min_time_headway", low=0.0)
-        for key in ("speed_reward", "speed_std_penalty", "accel_penalty", "jerk_penalty",
-                    "headway_penalty", "collision_time_penalty"):
-            number(cfg, key)
 
     def _validate_common(self) -> None:
         """Check the keys both environments share."""
         from ..sumo import Control
 
         cfg = self.config
-        for key, allowed in (("scenario", SCENARIOS), ("backend", BACKENDS)):
-            if cfg[key] not in allowed:
-                raise ValueError(f"config[{key!r}] must be one of {list(allowed)}, got "
-                                 f"{cfg[key]!r}")
-        self.dt = number(cfg, "step_length", low=0.0, strict=True)
-        self.action_repeat = integer(cfg, "action_repeat", 1)
-        self.warmup = number(cfg, "warmup", low=0.0)
-        self.duration = number(cfg, "duration", low=0.0, strict=True)
+        v = self.config_spec.check(cfg)
+        self.dt, self.action_repeat = v["step_length"], v["action_repeat"]
+        self.warmup, self.duration = v["warmup"], v["duration"]
         self.max_steps = max(1, int(round(self.duration / (self.dt * self.action_repeat))))
-        for key in ("ttc_threshold", "lookahead"):
-            number(cfg, key, low=0.0, strict=True)
-        hard_braking_threshold(cfg)
-        for key in ("ttc_penalty", "hard_braking_penalty", "collision_penalty"):
-            number(cfg, key)
-        for key in ("ego_speed_mode", "traffic_speed_mode"):
-            if cfg[key] is not None or key == "ego_speed_mode":
-                integer(cfg, key, 0)
-        if not isinstance(cfg["terminate_on_collision"], bool):
-            raise ValueError(f"config['terminate_on_collision'] must be a bool, got "
-                             f"{cfg['terminate_on_collision']!r}")
         try:
             self._model = model_name(cfg["model"])
         except ValueError as exc:
@@ -347,15 +437,12 @@ class SumoEnv(gym.Env):
             if sched.switches:
                 raise ValueError("config['distraction']: only 'additive' schedules run under "
                                  "SUMO")
-        drv = driver_overrides(cfg["ego_driver"], "config['ego_driver']")
-        self._ego_fixed: DriverParams | None = None
-        if drv:
-            missing = [f for f in ("a", "b", "s0", "v0", "T") if f not in drv]
-            if missing:
-                raise ValueError(f"config['ego_driver']: missing field(s) {missing}")
+        self._ego_overrides = driver_overrides(cfg["ego_driver"], "config['ego_driver']")
+        if self._ego_overrides:
             try:
-                self._ego_fixed = DriverParams(**{k: float(v) for k, v in drv.items()})
-            except (TypeError, ValueError) as exc:
+                self._population.sample_one(np.random.default_rng(0)).replace(
+                    **self._ego_overrides)
+            except ValueError as exc:
                 raise ValueError(f"config['ego_driver']: {exc}") from None
 
     # -- state --------------------------------------------------------------------------------
@@ -386,19 +473,19 @@ class SumoEnv(gym.Env):
 
             if importlib.util.find_spec("libsumo") is None:
                 if importlib.util.find_spec("traci") is None:
-                    raise RuntimeError("idmts/sumo-v0 needs libsumo or traci; pip install "
+                    raise RuntimeError("idmts/sumo-v1 needs libsumo or traci; pip install "
                                        "'idmts-env[sumo]'")
                 lib = True  # no libsumo: TraCI
             if not lib:
                 return "libsumo"
             if not tra:
                 return "traci"
-            raise RuntimeError("idmts/sumo-v0: a libsumo and a TraCI simulation are already "
+            raise RuntimeError("idmts/sumo-v1: a libsumo and a TraCI simulation are already "
                                "open in this process (libsumo allows one per process, the "
                                "TraCI backend one connection); close one or run the "
                                "environments in subprocesses (SubprocVecEnv, AsyncVectorEnv)")
         if (want == "libsumo" and lib) or (want == "traci" and tra):
-            raise RuntimeError(f"idmts/sumo-v0: a {want} simulation is already open in this "
+            raise RuntimeError(f"idmts/sumo-v1: a {want} simulation is already open in this "
                                "process (one per process); use backend='auto' or run the "
                                "environments in subprocesses")
         return want
@@ -555,8 +642,7 @@ class SumoEnv(gym.Env):
         self._close_sim()
         rng = self.np_random
         sumo_seed = int(rng.integers(0, 2**31 - 1))
-        self.ego_params = (self._ego_fixed if self._ego_fixed is not None
-                           else self._population.sample_one(rng))
+        self.ego_params = self._population.sample_one(rng).replace(**self._ego_overrides)
         self._reset_state()
         self._start(sumo_seed)
         limit = self.warmup + 120.0  # the ego must have entered by then
@@ -568,7 +654,7 @@ class SumoEnv(gym.Env):
             if self.sim.time > limit or self.ts.simulation.getMinExpectedNumber() <= 0:
                 self._close_sim()
                 name = self.config["scenario"]
-                raise RuntimeError(f"idmts/sumo-v0: the ego did not enter the {name} "
+                raise RuntimeError(f"idmts/sumo-v1: the ego did not enter the {name} "
                                    f"scenario within {limit:g} s")
         self._ep = {"collisions": 0, "hard_braking": 0}
         self._last_acc = self._acc
@@ -598,7 +684,7 @@ class SumoEnv(gym.Env):
             ``INFO_KEYS``, ``STEP_KEYS`` and ``reward_terms`` over the step.
         """
         if self.sim is None:
-            raise RuntimeError("idmts/sumo-v0: call reset() before step()")
+            raise RuntimeError("idmts/sumo-v1: call reset() before step()")
         cfg = self.config
         self._stats = self._empty_stats()
         cmd = self._command(action)
@@ -770,7 +856,7 @@ class SumoEnv(gym.Env):
 
 
 # -- the workload manager ----------------------------------------------------------------------
-WORKLOAD_ENV_ID = "idmts/sumo-workload-v0"
+WORKLOAD_ENV_ID = "idmts/sumo-workload-v1"
 """The Gymnasium id of ``SumoWorkloadEnv``."""
 
 DRIVE_KEYS: tuple[str, ...] = (
@@ -815,11 +901,13 @@ def _gate(env: gym.Env) -> SaturationGate:
 class SumoWorkloadEnv(SumoEnv):
     """The ego's in-vehicle workload manager in a SUMO scenario amid IDMTS drivers.
 
+    ## Description
+
     The scenario, the traffic and the ego are those of ``SumoEnv``; the ego is always driven
-    by its own IDMTS driver (``ego_driver`` or a draw from ``population``). Secondary tasks
-    arrive as in ``idmts/distraction-v0`` and ``idmts/workload-v0``: Poisson arrivals
-    (``task_rate`` per s, one draw per SUMO step with probability 1 - exp(-rate dt)), a kind
-    drawn by ``share`` from ``tasks`` with a lognormal duration (``mean_duration``,
+    by its own IDMTS driver (a draw from ``population`` with the ``ego_driver`` fields set).
+    Secondary tasks arrive as in ``idmts/distraction-v1`` and ``idmts/workload-v0``: Poisson
+    arrivals (``task_rate`` per s, one draw per SUMO step with probability 1 - exp(-rate dt)),
+    a kind drawn by ``share`` from ``tasks`` with a lognormal duration (``mean_duration``,
     ``sd_duration``), at most ``max_pending`` waiting (an arrival at a full queue is lost and
     counted as expired), and a task not delivered within ``max_wait`` s expires. Every agent
     step (``Discrete(2)``) the agent delivers the oldest pending task (1) or holds (0); a
@@ -827,6 +915,19 @@ class SumoWorkloadEnv(SumoEnv):
     in the IDMTS law (compensation: task saturation and behaviour adaptation). Impairment of
     perception (reaction delay, glances away) is not modelled here. Tasks arrive only after
     the warm-up.
+
+    ## Action Space
+
+    ``Discrete(2)``: every agent step deliver the oldest pending task (1) or hold (0).
+
+    ## Observation Space
+
+    ``Box(-10, 10, (15,), float32)`` (``WORKLOAD_OBS_NAMES``): those of ``SumoEnv`` (the last
+    acceleration / 3 m/s2) and the current demand, the queue fill (pending / ``max_pending``),
+    the oldest pending task's demand and waiting time / ``max_wait``, and the active tasks' longest
+    remaining time / 60 s (at most 2).
+
+    ## Rewards
 
     Reward per agent step:
 
@@ -838,23 +939,69 @@ class SumoWorkloadEnv(SumoEnv):
     - expiry_penalty * expired
     ```
 
-    Observation: ``WORKLOAD_OBS_NAMES``, those of ``SumoEnv`` (the last acceleration / 3
-    m/s2) and the current demand, the queue fill (pending / ``max_pending``), the oldest
-    pending task's demand and waiting time / ``max_wait``, and the active tasks' longest
-    remaining time / 60 s (at most 2).
+    ## Starting State
 
-    Keys: those of ``SumoEnv`` but ``DRIVE_KEYS``, and ``tasks`` (``DEFAULT_TASKS`` of
-    ``idmts_env.wrappers``: a phone call, demand 0.3, 20 +- 10 s, and a message, 0.5, 5 +- 2
-    s, half of the arrivals each), ``task_rate`` (0.1 per s), ``max_pending`` (3),
-    ``max_wait`` (30 s), ``delivery_reward`` (1), ``expiry_penalty`` (0) and
-    ``ts_threshold`` (0.8, the threshold of the ``SaturationGate`` baseline).
+    As ``SumoEnv``, with an empty task queue; tasks arrive after the warm-up.
+
+    ## Episode End
+
+    As ``SumoEnv``.
+
+    ## Arguments
+
+    ``gym.make("idmts/sumo-workload-v1", config={...})`` or keyword arguments, merged over
+    ``default_config()``; unknown keys are rejected by name. Keys (default, unit; allowed):
+
+    <!-- keys idmts/sumo-workload-v1 -->
+    - `scenario` (ring; ring | road): the SUMO scenario written for each env
+    - `step_length` (0.1 s; > 0): SUMO's step
+    - `action_repeat` (5; integer >= 1): SUMO steps per agent step
+    - `warmup` (20.0 s; >= 0): SUMO time before the agent acts (the ego follows its IDMTS
+      driver)
+    - `duration` (60.0 s; > 0): control time per episode
+    - `model` (idmts; idmts | idm+ | idm): the traffic's law (model_name)
+    - `population` (ngsim_i80; name, path or mapping): the traffic's drivers and the ego's draw:
+      a population name, path or mapping
+    - `distraction` (null; null or mapping): the traffic's schedule (a make_schedule config;
+      additive only)
+    - `ego_driver` (null; null or mapping): DriverParams fields overriding the ego's draw from
+      population, e.g. {delta: 0.8}
+    - `ego_speed_mode` (0; integer >= 0): SUMO speed mode of the ego (0: no SUMO check)
+    - `traffic_speed_mode` (null; integer >= 0 or null): SUMO speed mode of the IDMTS drivers
+      (null: SUMO's 31)
+    - `lookahead` (250.0 m; > 0): leader and follower search distance
+    - `hard_braking` (-3.0 m/s2; <= 0): an applied acceleration below this is a hard-braking
+      event
+    - `ttc_penalty` (1.0; any finite): reward weight of a TTC below ttc_threshold
+    - `ttc_threshold` (3.0 s; > 0): TTC below which the TTC penalty applies
+    - `hard_braking_penalty` (0.1; any finite): reward weight per hard-braking event
+    - `collision_penalty` (10.0; any finite): reward weight per collision
+    - `tasks` (see default_config(); list of mappings): task kinds (name, demand in units of
+      task capacity, mean_duration and sd_duration in s of a lognormal, share of the arrivals);
+      default a phone call (0.3, 20 +- 10 s) and a message (0.5, 5 +- 2 s), half each
+    - `task_rate` (0.1 1/s; >= 0): Poisson arrival rate of tasks
+    - `max_pending` (3; integer >= 1): tasks waiting at most (an arrival at a full queue
+      expires)
+    - `max_wait` (30.0 s; > 0): waiting time after which a pending task expires
+    - `delivery_reward` (1.0; any finite): reward per delivered task
+    - `expiry_penalty` (0.0; any finite): reward weight per expired task
+    - `ts_threshold` (0.8; any finite): task saturation of the SaturationGate baseline
+    - `terminate_on_collision` (true; true | false): end the episode at a collision of the ego
+    - `backend` (auto; auto | libsumo | traci): libsumo, TraCI, or auto (libsumo when installed
+      and free)
+    <!-- /keys -->
+
+    ## Version History
+
+    - v1: as ``idmts/sumo-v1``'s.
+    - v0: first version.
 
     Parameters
     ----------
     config : Mapping or None
         Configuration keys overriding the defaults.
-    render_mode : None
-        No rendering.
+    render_mode : {None, "rgb_array"}
+        ``"rgb_array"``: ``render`` returns a top view around the ego.
     **kwargs : Any
         More configuration keys, applied after ``config``.
 
@@ -862,7 +1009,7 @@ class SumoWorkloadEnv(SumoEnv):
     --------
     >>> import gymnasium as gym
     >>> import idmts_env
-    >>> env = gym.make("idmts/sumo-workload-v0", config={"duration": 5.0, "warmup": 2.0})
+    >>> env = gym.make("idmts/sumo-workload-v1", config={"duration": 5.0, "warmup": 2.0})
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape == env.observation_space.shape and env.action_space == gym.spaces.Discrete(2)
     True
@@ -870,6 +1017,7 @@ class SumoWorkloadEnv(SumoEnv):
     """
 
     obs_names = WORKLOAD_OBS_NAMES
+    config_spec = WORKLOAD_SPEC
 
     @classmethod
     def baselines(cls) -> dict[str, Baseline]:
@@ -893,28 +1041,17 @@ class SumoWorkloadEnv(SumoEnv):
         dict
             A fresh dict of every key and its default (see the class docstring).
         """
-        from ..distraction import DEFAULT_TASKS
-
-        cfg = {k: v for k, v in super().default_config().items() if k not in DRIVE_KEYS}
-        cfg.update({"tasks": [dict(t) for t in DEFAULT_TASKS], "task_rate": 0.1,
-                    "max_pending": 3, "max_wait": 30.0, "delivery_reward": 1.0,
-                    "expiry_penalty": 0.0, "ts_threshold": 0.8})
-        return cfg
+        return cls.config_spec.defaults()
 
     def _action_space(self) -> spaces.Space:
         return spaces.Discrete(2)
 
     def _validate(self) -> None:
-        from ..distraction import parse_tasks
-
         self._validate_common()
         cfg = self.config
         self.tasks, self.shares = parse_tasks(cfg["tasks"], "config['tasks']")
-        self.task_rate = number(cfg, "task_rate", low=0.0)
-        self.max_pending = integer(cfg, "max_pending", 1)
-        self.max_wait = number(cfg, "max_wait", low=0.0, strict=True)
-        for key in ("delivery_reward", "expiry_penalty", "ts_threshold"):
-            number(cfg, key)
+        self.task_rate, self.max_pending = cfg["task_rate"], cfg["max_pending"]
+        self.max_wait = cfg["max_wait"]
 
     def _reset_state(self) -> None:
         super()._reset_state()

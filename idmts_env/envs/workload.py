@@ -1,37 +1,8 @@
-"""``idmts/distraction-v0``: an in-vehicle workload manager for an IDMTS driver.
+"""``idmts/distraction-v1``: an in-vehicle workload manager for an IDMTS driver.
 
-A thin composition: ``idmts_env.wrappers.WorkloadControl`` (the ego alone, observation
-replaced) over ``idmts_env.wrappers.IDMTSTraffic`` (metrics over the ego) over highway-env's
-``HighwayEnv``. The ego vehicle is an ``IDMTSVehicle`` (its own IDMTS longitudinal law
-and MOBIL lane changes) in highway-env traffic on a multi-lane highway. Secondary tasks (phone
-calls, messages) arrive at random (Poisson, ``task_rate`` per s) and wait in a queue of at most
-``max_pending`` tasks; a task not delivered within ``max_wait`` s expires. At every agent step
-the agent chooses (``Discrete(2)``) whether to deliver the oldest pending task to the driver
-now (1) or hold (0). A delivered task occupies the driver for its duration (drawn at arrival,
-lognormal with the task's mean and sd): its demand adds to the driver's task demand
-(``mode: additive``, Table 1 / Eq. 1 of the paper) and/or the driver switches to a distracted
-parameter set (``mode: switch``; ``distracted_population``, quantile-coupled to the driver's
-own draw); with ``impairment`` the task's kind (phone call, message) also impairs the
-driver's perception.
-
-Reward per agent step (``[c]`` is 1 where ``c`` holds during the step, else 0):
-
-```text
-    delivery_reward * delivered
-  - ttc_penalty * [min TTC < ttc_threshold]
-  - hard_braking_penalty * [a frame with applied acceleration < hard_braking]
-  - collision_penalty * [ego crashed]
-  - expiry_penalty * expired
-```
-
-Observation (float32, 10 values, clipped to [-10, 10], always finite), see ``OBS_NAMES``:
-speed / 30 m/s, gap / 100 m (at most 2; 2 without a leader), approach rate / 10 m/s, task
-saturation TS (at most 5), 1 / TTC in 1/s (at most 5; 0 when not closing in), current
-secondary-task demand, queue fill (pending / max_pending), demand of the oldest pending task,
-its waiting time / max_wait, remaining time of the current task / 60 s (at most 2).
-
-Baselines: ``AlwaysDeliver`` and ``SaturationThreshold`` (deliver only while TS is at most a
-threshold), with an SB3-like ``predict(obs)``.
+A thin composition of ``idmts_env.wrappers.WorkloadControl`` over
+``idmts_env.wrappers.IDMTSTraffic`` over highway-env's ``HighwayEnv``; ``DistractionEnv``
+holds the description in Gymnasium's sections.
 """
 
 from __future__ import annotations
@@ -40,23 +11,21 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from highway_env import utils
 from highway_env.envs.highway_env import HighwayEnv
 from numpy.typing import ArrayLike
 
 from ..config import (
     check_traffic_config,
     driver_overrides,
-    hard_braking_threshold,
-    number,
     population_from_config,
 )
-from ..distraction import DEFAULT_TASKS, MODES, parse_tasks
+from ..distraction import MODES, parse_tasks
 from ..impairment import impairment_from_config
 from ..models import IDMTS, DriverParams, model_name
 from ..traffic import Baseline, ConstantPolicy, SaturationGate
 from ..wrappers import WORKLOAD_OBS_NAMES
-from .highway import ComposedHighwayEnv
+from .highway import POPULATION_KEY, TRAFFIC_CLASS_KEY, ComposedHighwayEnv, highway_keys
+from .spec import HARD_BRAKING_KEY, EnvSpec, Key, task_keys
 
 OBS_NAMES: tuple[str, ...] = WORKLOAD_OBS_NAMES
 """Components of the observation, in order (``idmts_env.wrappers.WORKLOAD_OBS_NAMES``)."""
@@ -64,18 +33,144 @@ TS_INDEX = OBS_NAMES.index("task_saturation")
 QUEUE_INDEX = OBS_NAMES.index("queue_fill")
 
 
+SPEC = EnvSpec("idmts/distraction-v1", "deliver (1) or hold (0) the oldest pending secondary "
+               "task of an IDMTS ego driver in highway traffic.", (
+    POPULATION_KEY, TRAFFIC_CLASS_KEY,
+    Key("ego_population", "ngsim_i80", "the ego driver is drawn from this population ...",
+        kind="any", values="name, path or mapping"),
+    Key("ego_driver", None, "... then these DriverParams fields override the draw, e.g. "
+        "{delta: 0.8}", kind="any", values="null or mapping"),
+    *task_keys(0.1),
+    Key("mode", "additive", "how a task acts: its demand adds to the driver's (additive), the "
+        "driver takes a distracted parameter set (switch), or both", kind="choice",
+        choices=MODES),
+    Key("distracted_population", "simulator_distracted_idmts", "the distracted parameter sets "
+        "of switch and both (quantile-coupled to the ego's draw)", kind="any",
+        values="name, path or mapping"),
+    Key("impairment", None, "how a delivered task's kind impairs the driver's perception "
+        "(impairment_from_config): null off, \"default\" per task kind, or a mapping",
+        kind="any", values="null, \"default\" or mapping"),
+    Key("delivery_reward", 1.0, "reward per delivered task", low=0.0),
+    Key("ttc_threshold", 2.0, "TTC below which the TTC penalty applies", "s", low=0.0),
+    Key("ttc_penalty", 1.0, "reward weight of a step with a TTC below ttc_threshold", low=0.0),
+    HARD_BRAKING_KEY,
+    Key("hard_braking_penalty", 1.0, "reward weight of a step with hard braking", low=0.0),
+    Key("collision_penalty", 10.0, "reward weight of the ego's crash", low=0.0),
+    Key("expiry_penalty", 0.0, "reward weight per expired task", low=0.0),
+    Key("terminate_on_collision", True, "end the episode when the ego crashes", kind="bool"),
+    *highway_keys(15, 60)), base=HighwayEnv.default_config, yaml_name="distraction.yaml")
+"""The config keys of ``idmts/distraction-v1`` (and every key of highway-env's ``highway-v0``)."""
+
+
 class DistractionEnv(ComposedHighwayEnv):
     """Decide when to deliver secondary tasks to an IDMTS driver in highway traffic.
 
-    ``WorkloadControl`` over ``IDMTSTraffic`` over highway-env's ``HighwayEnv``. Constructed as
-    highway-env's environments (``config``, a dict or None, and ``render_mode``),
-    e.g. ``gym.make("idmts/distraction-v0", config={...})``; ``config`` is merged over
-    ``default_config``: highway-v0's keys plus ``population`` (traffic drivers),
-    ``ego_population``, ``ego_driver`` (DriverParams fields overriding the ego's draw),
-    ``tasks`` (like ``DEFAULT_TASKS``), ``task_rate`` (1/s), ``max_pending``, ``max_wait`` (s),
-    ``mode`` ("additive" | "switch" | "both"), ``distracted_population``, ``impairment``, the
-    reward weights (module docstring), ``ttc_threshold`` (s), ``hard_braking`` (m/s2,
-    negative) and ``terminate_on_collision``.
+    ## Description
+
+    A thin composition: ``idmts_env.wrappers.WorkloadControl`` (the ego alone, observation
+    replaced) over ``idmts_env.wrappers.IDMTSTraffic`` (metrics over the ego) over highway-env's
+    ``HighwayEnv``. The ego vehicle is an ``IDMTSVehicle`` (its own IDMTS longitudinal law and
+    MOBIL lane changes) in highway-env traffic on a multi-lane highway. Secondary tasks (phone
+    calls, messages) arrive at random (Poisson, ``task_rate`` per s) and wait in a queue of at
+    most ``max_pending`` tasks; a task not delivered within ``max_wait`` s expires. A delivered
+    task occupies the driver for its duration (drawn at arrival, lognormal with the task's mean
+    and sd): its demand adds to the driver's task demand (``mode: additive``, Table 1 / Eq. 1 of
+    the paper) and/or the driver switches to a distracted parameter set (``mode: switch``;
+    ``distracted_population``, quantile-coupled to the driver's own draw); with ``impairment``
+    the task's kind (phone call, message) also impairs the driver's perception.
+
+    ## Action Space
+
+    At every agent step
+    the agent chooses (``Discrete(2)``) whether to deliver the oldest pending task to the driver
+    now (1) or hold (0).
+
+    ## Observation Space
+
+    ``Box(-10, 10, (10,), float32)``, always finite, see ``OBS_NAMES``:
+    speed / 30 m/s, gap / 100 m (at most 2; 2 without a leader), approach rate / 10 m/s, task
+    saturation TS (at most 5), 1 / TTC in 1/s (at most 5; 0 when not closing in), current
+    secondary-task demand, queue fill (pending / max_pending), demand of the oldest pending task,
+    its waiting time / max_wait, remaining time of the current task / 60 s (at most 2).
+
+    ## Rewards
+
+    Reward per agent step (``[c]`` is 1 where ``c`` holds during the step, else 0):
+
+    ```text
+        delivery_reward * delivered
+      - ttc_penalty * [min TTC < ttc_threshold]
+      - hard_braking_penalty * [a frame with applied acceleration < hard_braking]
+      - collision_penalty * [ego crashed]
+      - expiry_penalty * expired
+    ```
+
+    ## Starting State
+
+    highway-env's traffic (``vehicles_count``, 3 lanes) with the ego's driver drawn from
+    ``ego_population`` (``ego_driver`` fields set) and an empty task queue.
+
+    ## Episode End
+
+    Terminated when the ego crashes (with ``terminate_on_collision``); truncated after
+    ``duration`` s.
+
+    ## Arguments
+
+    ``gym.make("idmts/distraction-v1", config={...})``, merged over ``default_config()``
+    (highway-v0's keys and these); unknown keys are rejected by name. Keys (default, unit;
+    allowed):
+
+    <!-- keys idmts/distraction-v1 -->
+    - `population` (ngsim_i80; name, path or mapping): the traffic's drivers: a population name
+      (configs/populations), a path, or a mapping of that layout
+    - `other_vehicles_type` (null; null or dotted path): null: the IDMTS (or IDM+) class bound
+      to population; else any dotted vehicle class path
+    - `ego_population` (ngsim_i80; name, path or mapping): the ego driver is drawn from this
+      population ...
+    - `ego_driver` (null; null or mapping): ... then these DriverParams fields override the
+      draw, e.g. {delta: 0.8}
+    - `tasks` (see default_config(); list of mappings): task kinds (name, demand in units of
+      task capacity, mean_duration and sd_duration in s of a lognormal, share of the arrivals);
+      default a phone call (0.3, 20 +- 10 s) and a message (0.5, 5 +- 2 s), half each
+    - `task_rate` (0.1 1/s; >= 0): Poisson arrival rate of tasks
+    - `max_pending` (3; integer >= 1): tasks waiting at most (an arrival at a full queue
+      expires)
+    - `max_wait` (30.0 s; > 0): waiting time after which a pending task expires
+    - `mode` (additive; additive | switch | both): how a task acts: its demand adds to the
+      driver's (additive), the driver takes a distracted parameter set (switch), or both
+    - `distracted_population` (simulator_distracted_idmts; name, path or mapping): the
+      distracted parameter sets of switch and both (quantile-coupled to the ego's draw)
+    - `impairment` (null; null, "default" or mapping): how a delivered task's kind impairs the
+      driver's perception (impairment_from_config): null off, "default" per task kind, or a
+      mapping
+    - `delivery_reward` (1.0; >= 0): reward per delivered task
+    - `ttc_threshold` (2.0 s; >= 0): TTC below which the TTC penalty applies
+    - `ttc_penalty` (1.0; >= 0): reward weight of a step with a TTC below ttc_threshold
+    - `hard_braking` (-3.0 m/s2; <= 0): an applied acceleration below this is a hard-braking
+      event
+    - `hard_braking_penalty` (1.0; >= 0): reward weight of a step with hard braking
+    - `collision_penalty` (10.0; >= 0): reward weight of the ego's crash
+    - `expiry_penalty` (0.0; >= 0): reward weight per expired task
+    - `terminate_on_collision` (true; true | false): end the episode when the ego crashes
+    - `lanes_count` (3; integer >= 1): lanes (highway-v0: 4)
+    - `vehicles_count` (15; integer >= 0): traffic vehicles (highway-v0: 50)
+    - `simulation_frequency` (10 Hz; integer >= 1): simulation frames per s (highway-v0: 15)
+    - `policy_frequency` (1 Hz; integer >= 1): agent steps per s
+    - `duration` (60 s; > 0): episode length (highway-v0: 40)
+    - every other key of highway-env's `highway-v0`, with its default.
+    <!-- /keys -->
+
+    ## Baselines
+
+    Baselines: ``AlwaysDeliver`` and ``SaturationThreshold`` (deliver only while TS is at most a
+    threshold), with an SB3-like ``predict(obs)``.
+
+    ## Version History
+
+    - v1: the IDMTS law's corrected demand floor (a task never makes a close follower brake
+      less); perception errors start stationary at a driver's first task.
+    - v0: first version.
 
     Raises
     ------
@@ -86,12 +181,14 @@ class DistractionEnv(ComposedHighwayEnv):
     --------
     >>> import gymnasium as gym
     >>> import idmts_env
-    >>> env = gym.make("idmts/distraction-v0", config={"duration": 2, "vehicles_count": 5})
+    >>> env = gym.make("idmts/distraction-v1", config={"duration": 2, "vehicles_count": 5})
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape == env.observation_space.shape and env.action_space == gym.spaces.Discrete(2)
     True
     >>> env.close()
     """
+
+    config_spec = SPEC
 
     @classmethod
     def baselines(cls) -> dict[str, Baseline]:
@@ -108,51 +205,12 @@ class DistractionEnv(ComposedHighwayEnv):
                 "always deliver": Baseline(lambda env: AlwaysDeliver()),
                 "TS threshold 0.8": Baseline(lambda env: SaturationThreshold(0.8))}
 
-    @classmethod
-    def default_config(cls) -> dict:
-        """The default configuration: highway-v0's, with this module's keys and defaults.
-
-        Returns
-        -------
-        dict
-            A fresh dict.
-        """
-        config = HighwayEnv.default_config()
-        utils.update_config(config, {
-            "population": "ngsim_i80",        # traffic drivers
-            "other_vehicles_type": None,      # None: IDMTS class bound to "population"
-            "ego_population": "ngsim_i80",    # the ego driver is drawn from it ...
-            "ego_driver": None,               # ... then these DriverParams fields override
-            "tasks": [dict(t) for t in DEFAULT_TASKS],
-            "task_rate": 0.1,                 # arrivals per s
-            "max_pending": 3,
-            "max_wait": 30.0,                 # s
-            "mode": "additive",               # additive | switch | both
-            "distracted_population": "simulator_distracted_idmts",
-            "impairment": None,               # impairment_from_config value; None: off
-            "delivery_reward": 1.0,
-            "ttc_threshold": 2.0,             # s
-            "ttc_penalty": 1.0,
-            "hard_braking": -3.0,             # m/s2
-            "hard_braking_penalty": 1.0,
-            "collision_penalty": 10.0,
-            "expiry_penalty": 0.0,
-            "terminate_on_collision": True,
-            "lanes_count": 3,
-            "vehicles_count": 15,
-            "simulation_frequency": 10,
-            "policy_frequency": 1,
-            "duration": 60,
-        })
-        return config
-
     def _validate(self) -> None:
         cfg = self.config
+        v = self.config_spec.check(cfg)
         self._population = population_from_config(cfg, "population")
         self._ego_population = population_from_config(cfg, "ego_population",
                                                       model=model_name(IDMTS))
-        if cfg["mode"] not in MODES:
-            raise ValueError(f"config['mode'] must be one of {list(MODES)}, got {cfg['mode']!r}")
         self._distracted_population = (
             population_from_config(cfg, "distracted_population", model=model_name(IDMTS))
             if cfg["mode"] != "additive" else None)
@@ -163,16 +221,8 @@ class DistractionEnv(ComposedHighwayEnv):
             del probe
         self._tasks, self._shares = parse_tasks(cfg["tasks"], "config['tasks']")
         self._impairment = impairment_from_config(cfg["impairment"], "config['impairment']")
-        self._rate = number(cfg, "task_rate", low=0.0)
-        mp = cfg["max_pending"]
-        if isinstance(mp, bool) or not isinstance(mp, int) or mp < 1:
-            raise ValueError(f"config['max_pending'] must be an integer >= 1, got {mp!r}")
-        self._max_wait = number(cfg, "max_wait", low=0.0, strict=True)
-        for key in ("delivery_reward", "ttc_penalty", "hard_braking_penalty",
-                    "collision_penalty", "expiry_penalty"):
-            number(cfg, key, low=0.0)
-        self._ttc_threshold = number(cfg, "ttc_threshold", low=0.0)
-        self._hard_braking = hard_braking_threshold(cfg)
+        self._rate, self._max_wait = v["task_rate"], v["max_wait"]
+        self._ttc_threshold, self._hard_braking = v["ttc_threshold"], v["hard_braking"]
         if cfg["controlled_vehicles"] != 1:
             raise ValueError("config['controlled_vehicles'] must be 1 (one ego driver)")
         self._traffic_path = check_traffic_config(

@@ -1,7 +1,7 @@
 """``idmts train`` and ``idmts evaluate``.
 
     idmts train --config configs/agents/ppo_platoon.yaml [--out DIR] [--timesteps N]
-    idmts train --env idmts/platoon-v0 --algo ppo --timesteps 50000 --out runs/ppo
+    idmts train --env idmts/platoon-v1 --algo ppo --timesteps 50000 --out runs/ppo
     idmts train --resume runs/ppo [--timesteps N]          # continue from the last checkpoint
     idmts evaluate --model runs/ppo/model.zip --episodes 5 [--env ID] [--video run.gif]
                    [--plot episode.png]
@@ -44,7 +44,7 @@ def configure_train(parser: argparse.ArgumentParser) -> None:
         The sub-command's parser.
     """
     parser.add_argument("--config", help="recipe name (configs/agents/<name>.yaml) or YAML path")
-    parser.add_argument("--env", help="env id (idmts/platoon-v0, idmts/highway-v0, idmts/"
+    parser.add_argument("--env", help="env id (idmts/platoon-v1, idmts/highway-v1, idmts/"
                                       "distraction-v0) or platoon | highway | distraction")
     parser.add_argument("--algo", choices=ALGOS, help="algorithm")
     parser.add_argument("--timesteps", type=int, help="budget: total env steps (overrides the "

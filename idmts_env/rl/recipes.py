@@ -6,7 +6,7 @@ Layout of ``configs/agents/<name>.yaml``::
 
     name: ppo_platoon
     algo: ppo                    # ppo | sac | dqn
-    env: idmts/platoon-v0        # a registered id
+    env: idmts/platoon-v1        # a registered id
     env_config: {duration: 300}  # passed as gym.make(env, config=env_config)
     n_envs: 4
     vec_env: auto                # auto (subproc if n_envs > 1) | subproc | dummy | native
@@ -58,9 +58,9 @@ _RESERVED = ("policy", "env", "seed", "tensorboard_log", "verbose", "device",
 
 # shorthand env names accepted by --env
 ENV_ALIASES: dict[str, str] = {
-    "platoon": "idmts/platoon-v0",
-    "highway": "idmts/highway-v0",
-    "distraction": "idmts/distraction-v0",
+    "platoon": "idmts/platoon-v1",
+    "highway": "idmts/highway-v1",
+    "distraction": "idmts/distraction-v1",
     "workload": "idmts/workload-v0",
 }
 
