@@ -20,6 +20,7 @@ ENV_IDS: dict[str, str] = {
     "idmts/distraction-v1": "idmts_env.envs.workload:DistractionEnv",
     "idmts/platoon-v1": "idmts_env.envs.platoon:PlatoonEnv",
     "idmts/workload-v0": "idmts_env.envs.ngsim_workload:NGSIMWorkloadEnv",
+    "idmts/workload-v1": "idmts_env.envs.ngsim_workload:WorkloadV1Env",
     "idmts/sumo-v1": "idmts_env.envs.sumo_env:SumoEnv",
     "idmts/sumo-workload-v1": "idmts_env.envs.sumo_env:SumoWorkloadEnv",
 }
@@ -27,6 +28,7 @@ ENV_IDS: dict[str, str] = {
 
 VECTOR_ENTRY_POINTS: dict[str, str] = {
     "idmts/workload-v0": "idmts_env.envs.ngsim_workload:NGSIMWorkloadVectorEnv",
+    "idmts/workload-v1": "idmts_env.envs.ngsim_workload:WorkloadV1VectorEnv",
 }
 """Environment id -> native vector environment, for
 ``gym.make_vec(id, num_envs, vectorization_mode="vector_entry_point")``."""

@@ -25,6 +25,7 @@ SMALL: dict[str, dict] = {
     "idmts/distraction-v1": {"duration": 3, "vehicles_count": 5, "task_rate": 0.5},
     "idmts/platoon-v1": {"duration": 5.0, "warmup": 5.0},
     "idmts/workload-v0": {},
+    "idmts/workload-v1": {},
     "idmts/sumo-v1": {"duration": 5.0, "warmup": 2.0},
     "idmts/sumo-workload-v1": {"duration": 5.0, "warmup": 2.0, "task_rate": 0.5},
 }
@@ -231,7 +232,9 @@ def test_the_docstring_follows_gymnasiums_sections(env_id):
 
 
 def test_an_old_version_points_to_the_new_one():
-    old = [i.replace("-v1", "-v0") for i in ENV_IDS if i.endswith("-v1")]
+    # ids whose v0 was removed (workload-v0 is kept beside its v1)
+    old = [i.replace("-v1", "-v0") for i in ENV_IDS
+           if i.endswith("-v1") and i.replace("-v1", "-v0") not in ENV_IDS]
     assert old
     for env_id in old:
         with pytest.raises(gym.error.DeprecatedEnv, match=env_id.replace("-v0", "-v1")):

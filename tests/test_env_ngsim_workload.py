@@ -143,17 +143,18 @@ def test_delivery_raises_demand_and_impairment_changes_trajectory() -> None:
     assert not np.allclose(xa, xc, rtol=0, atol=1e-9)
 
 
+@pytest.mark.parametrize("env_id", [nw.ENV_ID, "idmts/workload-v1"])
 @pytest.mark.parametrize("n", [3, nw._BLOCK + 3])  # within one block, across two
-def test_vector_env_autoreset_and_equals_single_envs(n: int) -> None:
+def test_vector_env_autoreset_and_equals_single_envs(n: int, env_id: str) -> None:
     idmts_env.register_envs()
     idmts_env.register_envs()  # idempotent
     seed = 11
     cfg = {"duration": 2.0}   # 4 agent steps per episode
-    venv = gym.make_vec(nw.ENV_ID, num_envs=n, vectorization_mode="vector_entry_point",
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
                         config=cfg)
     assert isinstance(venv, gym.vector.VectorEnv)
     assert venv.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
-    singles = [gym.make(nw.ENV_ID, config=cfg).unwrapped for _ in range(n)]
+    singles = [gym.make(env_id, config=cfg).unwrapped for _ in range(n)]
     vobs, _ = venv.reset(seed=seed)
     sobs = [s.reset(seed=seed + i)[0] for i, s in enumerate(singles)]
     np.testing.assert_array_equal(vobs, np.stack(sobs))

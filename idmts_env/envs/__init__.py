@@ -5,8 +5,8 @@
 - ``idmts/distraction-v1`` (``idmts_env.envs.workload``): manage an IDMTS driver's
   secondary tasks (``idmts_env.wrappers.WorkloadControl`` over the same);
 - ``idmts/platoon-v1`` (``idmts_env.envs.platoon``): damp waves on a ring of IDMTS drivers;
-- ``idmts/workload-v0`` (``idmts_env.envs.ngsim_workload``): manage an IDMTS driver's tasks
-  behind a replayed NGSIM I-80 leader, compiled, with a native vector env;
+- ``idmts/workload-v1`` and ``-v0`` (``idmts_env.envs.ngsim_workload``): manage an IDMTS
+  driver's tasks behind a replayed NGSIM I-80 leader, compiled, with native vector envs;
 - ``idmts/sumo-v1`` and ``idmts/sumo-workload-v1`` (``idmts_env.envs.sumo_env``): drive one
   vehicle, or manage its driver's tasks, inside a SUMO scenario amid IDMTS drivers.
 
@@ -24,8 +24,14 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:  # pragma: no cover
     from ..traffic import INFO_KEYS, SHARE_KEYS, Baseline, ConstantPolicy
     from .highway import ComposedHighwayEnv, IDMTSHighwayEnv, keep_lane
-    from .ngsim_workload import NGSIMWorkloadEnv, NGSIMWorkloadVectorEnv
+    from .ngsim_workload import (
+        NGSIMWorkloadEnv,
+        NGSIMWorkloadVectorEnv,
+        WorkloadV1Env,
+        WorkloadV1VectorEnv,
+    )
     from .platoon import DEFAULT_DRIVER, PlatoonEnv
+    from .spec import EnvSpec, Key
     from .sumo_env import SumoEnv, SumoWorkloadEnv
     from .workload import AlwaysDeliver, DistractionEnv, SaturationThreshold
 
@@ -34,6 +40,8 @@ _HOME: dict[str, str] = {
     "ConstantPolicy": "..traffic", "ComposedHighwayEnv": ".highway",
     "IDMTSHighwayEnv": ".highway", "keep_lane": ".highway",
     "NGSIMWorkloadEnv": ".ngsim_workload", "NGSIMWorkloadVectorEnv": ".ngsim_workload",
+    "WorkloadV1Env": ".ngsim_workload", "WorkloadV1VectorEnv": ".ngsim_workload",
+    "EnvSpec": ".spec", "Key": ".spec",
     "DEFAULT_DRIVER": ".platoon", "PlatoonEnv": ".platoon", "SumoEnv": ".sumo_env",
     "SumoWorkloadEnv": ".sumo_env", "AlwaysDeliver": ".workload",
     "DistractionEnv": ".workload", "SaturationThreshold": ".workload",
@@ -48,6 +56,7 @@ def __getattr__(name: str) -> Any:
 
 
 __all__ = ["DEFAULT_DRIVER", "INFO_KEYS", "SHARE_KEYS", "AlwaysDeliver", "Baseline",
-           "ComposedHighwayEnv", "ConstantPolicy", "DistractionEnv", "IDMTSHighwayEnv",
-           "NGSIMWorkloadEnv", "NGSIMWorkloadVectorEnv", "PlatoonEnv", "SaturationThreshold",
-           "SumoEnv", "SumoWorkloadEnv", "keep_lane"]
+           "ComposedHighwayEnv", "ConstantPolicy", "DistractionEnv", "EnvSpec",
+           "IDMTSHighwayEnv", "Key", "NGSIMWorkloadEnv", "NGSIMWorkloadVectorEnv", "PlatoonEnv",
+           "SaturationThreshold", "SumoEnv", "SumoWorkloadEnv", "WorkloadV1Env",
+           "WorkloadV1VectorEnv", "keep_lane"]

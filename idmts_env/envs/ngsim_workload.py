@@ -75,19 +75,30 @@ MAX_FOLLOWERS = 8
 MAX_PENDING = 16
 """Largest ``max_pending``."""
 MAX_ACTIVE = 8
-"""Most tasks active at once; a delivery beyond is a no-op."""
+"""Most tasks active at once (``max_active`` of v1 at most; v0: always); a delivery beyond is
+a no-op."""
+STREAMS = 4
+"""Generator streams per environment: episode draws (pair, start, drivers; in v0 every draw),
+and in v1 arrivals (time, kind, duration), glances and perception noise, so that every policy
+sees the same arrivals on the same seed."""
+ST_EPISODE, ST_ARRIVAL, ST_GLANCE, ST_NOISE = range(STREAMS)
 
 OBS_NAMES: tuple[str, ...] = (
     "speed", "gap", "approach_rate", "task_saturation", "inv_ttc", "leader_accel",
     "leader_speed", "demand", "queue_fill", "pending_demand", "pending_wait", "task_remaining",
     "glancing", "platoon_inv_ttc", "follower_gap", "time_left")
-"""Components of the observation, in order (module docstring)."""
+"""Components of the observation of v0, in order (``NGSIMWorkloadEnv``)."""
+OBS_NAMES_V1: tuple[str, ...] = tuple("task_expected_left" if n == "task_remaining" else n
+                                      for n in OBS_NAMES)
+"""Components of the observation of v1: the active task's expected time left (its kind's mean
+duration less its elapsed time) replaces the drawn time left, which no manager could know."""
 _O_TS, _O_INV_TTC, _O_LACC, _O_QUEUE, _O_PLATOON = 3, 4, 5, 8, 13
 
 STEP_KEYS: dict[str, str] = {
     "delivered": "tasks delivered this step (count)",
     "expired": "tasks expired or lost at a full queue this step (count)",
     "arrived": "tasks that arrived this step (count)",
+    "completed": "delivered tasks that ended this step (count)",
     "tet": "time exposed TTC: vehicle-seconds with 0 <= TTC <= ttc_threshold (s)",
     "tit": "time integrated TTC: sum of dt (ttc_threshold - TTC) over those (s^2)",
     "drac_max": "largest DRAC = dv^2 / (2 s) in the platoon (m/s2)",
@@ -107,8 +118,9 @@ STEP_KEYS: dict[str, str] = {
 }
 """Per-step ``info`` keys, with meaning and unit."""
 STEP_NAMES: tuple[str, ...] = tuple(STEP_KEYS)
-(S_DELIV, S_EXP, S_ARR, S_TET, S_TIT, S_DRAC_MAX, S_DRAC_EXP, S_HB, S_COLL, S_MIN_TTC,
- S_MIN_TTC_M, S_SPEED, S_TS, S_DEMAND, S_GLANCE, S_IMPAIRED, S_FDR, S_CFR, S_BAR) = range(19)
+(S_DELIV, S_EXP, S_ARR, S_COMPL, S_TET, S_TIT, S_DRAC_MAX, S_DRAC_EXP, S_HB, S_COLL,
+ S_MIN_TTC, S_MIN_TTC_M, S_SPEED, S_TS, S_DEMAND, S_GLANCE, S_IMPAIRED, S_FDR, S_CFR,
+ S_BAR) = range(20)
 N_STEP = len(STEP_NAMES)
 
 TERM_NAMES: tuple[str, ...] = ("delivery", "tet", "tit", "drac", "hard_braking", "collision",
@@ -119,7 +131,7 @@ N_TERMS = len(TERM_NAMES)
 EPISODE_NAMES: tuple[str, ...] = (
     "episode_delivered", "episode_expired", "episode_arrived", "episode_tet", "episode_tit",
     "episode_drac_exposure", "episode_drac_max", "episode_hard_braking", "episode_collisions",
-    "episode_min_ttc", "episode_return")
+    "episode_min_ttc", "episode_return", "episode_completed")
 """Episode totals in ``info`` (units as the step keys; ``episode_min_ttc`` a minimum,
 ``episode_drac_max`` a maximum)."""
 N_EP = len(EPISODE_NAMES)
@@ -132,7 +144,8 @@ OP = 4 * _V                                             # params: OP + field * _
 OPT = OP + _NFLD * _V                                   # pending arrival times (s)
 OPD = OPT + MAX_PENDING                                 # pending durations (s)
 OAE = OPD + MAX_PENDING                                 # active tasks' end times (s)
-OGL = OAE + MAX_ACTIVE                                  # glance time left (s)
+OAS = OAE + MAX_ACTIVE                                  # active tasks' start times (s)
+OGL = OAS + MAX_ACTIVE                                  # glance time left (s)
 OEP = OGL + 1                                           # episode totals (EPISODE_NAMES)
 NF = OEP + N_EP
 IPAIR, ISTART, IK, ISTEP, IEND, INP, INA, IOFF, IDONE = range(9)
@@ -147,15 +160,16 @@ _DL_F, _G_F, _C_F = (FIELDS.index(f) for f in ("delta", "gamma", "capacity"))
 
 # task table columns
 (TK_DEMAND, TK_MU, TK_SIG, TK_CUM, TK_DELAY, TK_GLANCE, TK_OFF_MU, TK_OFF_SIG, TK_ON_MU,
- TK_ON_SIG, TK_NOISE, TK_GAPCV, TK_RATESD, TK_TAU) = range(14)
-N_TK = 14
+ TK_ON_SIG, TK_NOISE, TK_GAPCV, TK_RATESD, TK_TAU, TK_MEAN) = range(15)
+N_TK = 15
 # float config
 (CF_RATE, CF_MAX_WAIT, CF_TTC, CF_DRAC, CF_HB, CF_W_DELIV, CF_W_TET, CF_W_TIT, CF_W_DRAC,
  CF_W_HB, CF_W_COLL, CF_W_EXP, CF_LEN, CF_DURATION, CF_P_ARRIVE) = range(15)
 N_CF = 15
 # int config
-CI_V, CI_Q, CI_SUB, CI_MAXSTEPS, CI_MODEL, CI_TERM, CI_NPOOL, CI_WARMUP = range(8)
-N_CI = 8
+(CI_V, CI_Q, CI_SUB, CI_MAXSTEPS, CI_MODEL, CI_TERM, CI_NPOOL, CI_WARMUP, CI_VERSION,
+ CI_MAXACT) = range(10)
+N_CI = 10
 # policies (compiled heuristics; the oracle's base policies)
 P_NEVER, P_ALWAYS, P_TS, P_CALM = range(4)
 PF_TS, PF_CALM_DECEL, PF_CALM_TTC = range(3)
@@ -230,6 +244,29 @@ def _perceive(e, k, s, v, dv, lag, glancing, xs, xr, rho, gcv, rsd, H, MEM, PIN,
     return perceive(e, k, s, v, dv, PIN, GLA, XI, H, MEM)
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _rs(e, stream, CI):  # pragma: no cover - compiled
+    """Index in ``R`` of environment e's generator ``stream`` (v0: one stream for all)."""
+    return STREAMS * e + (stream if CI[CI_VERSION] >= 1 else ST_EPISODE)
+
+
+def seed_states(seed: int) -> np.ndarray:
+    """Generator states of an environment seeded with ``seed``, one per stream.
+
+    Parameters
+    ----------
+    seed : int
+        Any non-negative integer.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``STREAMS`` splitmix64 states (uint64, from ``numpy.random.SeedSequence``); the first
+        is ``seed_state(seed)``.
+    """
+    return np.random.SeedSequence(int(seed)).generate_state(STREAMS, np.uint64)
+
+
 def seed_state(seed: int) -> np.uint64:
     """Generator state of an environment seeded with ``seed``.
 
@@ -259,15 +296,17 @@ def _eq_gap(F, e, j, v):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _prune(e, t, F, I):  # pragma: no cover - compiled
-    """Drop the active tasks that ended by time t (s)."""
+def _prune(e, t, F, I, stats):  # pragma: no cover - compiled
+    """Drop the active tasks that ended by time t (s), counting them as completed."""
     n = I[e, INA]
     m = 0
     for a in range(n):
         if F[e, OAE + a] > t:
             F[e, OAE + m] = F[e, OAE + a]
+            F[e, OAS + m] = F[e, OAS + a]
             I[e, IAK + m] = I[e, IAK + a]
             m += 1
+    stats[e, S_COMPL] += n - m
     I[e, INA] = m
 
 
@@ -283,9 +322,13 @@ def _observe(e, F, I, obs, LA, NP, TK, CF, CI):  # pragma: no cover - compiled
     t = I[e, IK] * 0.1
     demand = 0.0
     remaining = 0.0
+    v1 = CI[CI_VERSION] >= 1
     for a in range(I[e, INA]):
-        demand += TK[I[e, IAK + a], TK_DEMAND]
-        remaining = max(remaining, F[e, OAE + a] - t)
+        kd = I[e, IAK + a]
+        demand += TK[kd, TK_DEMAND]
+        left = (max(TK[kd, TK_MEAN] - (t - F[e, OAS + a]), 0.0) if v1
+                else F[e, OAE + a] - t)
+        remaining = max(remaining, left)
     sp = max(s, S_MIN)
     ts = task_saturation_scalar(sp, v, F[e, OP + _T_F * _V + 1], demand,
                                 F[e, OP + _C_F * _V + 1])
@@ -319,11 +362,12 @@ def _reset_env(e, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, 
     """Start a new episode of environment e from its generator state ``R[e]``."""
     nv = CI[CI_V]
     sub = CI[CI_SUB]
-    pair = SPLIT[_randint(R, e, SPLIT.shape[0])]
+    re = _rs(e, ST_EPISODE, CI)
+    pair = SPLIT[_randint(R, re, SPLIT.shape[0])]
     avail = NP[pair] - 1
     span = CI[CI_MAXSTEPS] * sub
     warm = min(CI[CI_WARMUP], max(avail - sub, 0) // 2)
-    start = _randint(R, e, max(avail - span - warm, 0) + 1)
+    start = _randint(R, re, max(avail - span - warm, 0) + 1)
     F[e, :] = 0.0
     I[e, :] = 0
     I[e, IPAIR] = pair
@@ -331,7 +375,7 @@ def _reset_env(e, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, 
     I[e, IEND] = max(min(span, avail - start - warm) // sub, 1)
     npool = CI[CI_NPOOL]
     for j in range(1, nv):
-        idx = _randint(R, e, npool)
+        idx = _randint(R, re, npool)
         for f in range(_NFLD):
             F[e, OP + f * _V + j] = POOL[f, idx]
     F[e, OX] = LX[pair, start]
@@ -423,19 +467,20 @@ def surrogate_measures(s, dv, thr, drac_thr, dt):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _begin_step(e, action, F, I, stats):  # pragma: no cover - compiled
+def _begin_step(e, action, F, I, stats, CI):  # pragma: no cover - compiled
     """Start an agent step of environment e: clear its step statistics and deliver the
-    oldest pending task if ``action`` == 1 (and one is pending and fewer than ``MAX_ACTIVE``
-    are active)."""
+    oldest pending task if ``action`` == 1 (and one is pending and fewer than
+    ``CI[CI_MAXACT]`` are active)."""
     for c in range(N_STEP):
         stats[e, c] = 0.0
     stats[e, S_MIN_TTC] = math.inf
     stats[e, S_MIN_TTC_M] = math.inf
     if action == 1 and I[e, INP] > 0:
-        _prune(e, I[e, IK] * DT, F, I)
-        if I[e, INA] < MAX_ACTIVE:
+        _prune(e, I[e, IK] * DT, F, I, stats)
+        if I[e, INA] < CI[CI_MAXACT]:
             na = I[e, INA]
             F[e, OAE + na] = I[e, IK] * DT + F[e, OPD]
+            F[e, OAS + na] = I[e, IK] * DT
             I[e, IAK + na] = I[e, IPK]
             I[e, INA] = na + 1
             n = I[e, INP]
@@ -468,7 +513,7 @@ def _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF,
     p_arr = CF[CF_P_ARRIVE]
     k = I[e, IK]
     t = k * DT
-    _prune(e, t, F, I)
+    _prune(e, t, F, I, stats)
     # demand and combined impairment of the active tasks
     demand = 0.0
     delay = 0.0
@@ -492,17 +537,19 @@ def _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF,
     xi_r = 0.0
     rho = 1.0
     if noisy:
-        xi_s = _normal(R, e)
-        xi_r = _normal(R, e)
+        rn = _rs(e, ST_NOISE, CI)
+        xi_s = _normal(R, rn)
+        xi_r = _normal(R, rn)
         rho = math.exp(-DT / tau)
     if gl >= 0:
         if F[e, OGL] <= 0.0:
             off = 1 - I[e, IOFF]
             I[e, IOFF] = off
+            rg = _rs(e, ST_GLANCE, CI)
             if off == 1:
-                dur = math.exp(TK[gl, TK_OFF_MU] + TK[gl, TK_OFF_SIG] * _normal(R, e))
+                dur = math.exp(TK[gl, TK_OFF_MU] + TK[gl, TK_OFF_SIG] * _normal(R, rg))
             else:
-                dur = math.exp(TK[gl, TK_ON_MU] + TK[gl, TK_ON_SIG] * _normal(R, e))
+                dur = math.exp(TK[gl, TK_ON_MU] + TK[gl, TK_ON_SIG] * _normal(R, rg))
             F[e, OGL] += dur
         F[e, OGL] -= DT
     else:
@@ -585,17 +632,22 @@ def _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF,
             m += 1
     stats[e, S_EXP] += n - m
     I[e, INP] = m
-    if rate > 0.0 and _uniform(R, e) < p_arr:
+    ra = _rs(e, ST_ARRIVAL, CI)
+    kd = 0
+    dur = 0.0
+    if rate > 0.0 and _uniform(R, ra) < p_arr:
         stats[e, S_ARR] += 1.0
-        if m < q:
-            u = _uniform(R, e)
+        if m < q or CI[CI_VERSION] >= 1:  # v1 draws kind and duration always (fixed arrivals)
+            u = _uniform(R, ra)
             kd = ntk - 1
             for c in range(ntk):
                 if u < TK[c, TK_CUM]:
                     kd = c
                     break
+            dur = math.exp(TK[kd, TK_MU] + TK[kd, TK_SIG] * _normal(R, ra))
+        if m < q:
             F[e, OPT + m] = t
-            F[e, OPD + m] = math.exp(TK[kd, TK_MU] + TK[kd, TK_SIG] * _normal(R, e))
+            F[e, OPD + m] = dur
             I[e, IPK + m] = kd
             I[e, INP] = m + 1
         else:
@@ -609,7 +661,7 @@ def _finish_step(e, F, I, obs, stats, terms, rew, LA, NP, TK, CF,
     the episode totals, termination / truncation (``I[e, IDONE]``) and the observation."""
     nv = CI[CI_V]
     sub = CI[CI_SUB]
-    _prune(e, I[e, IK] * DT, F, I)
+    _prune(e, I[e, IK] * DT, F, I, stats)
     nd = max((nv - 1) * sub, 1)
     stats[e, S_SPEED] /= nd
     stats[e, S_TS] /= sub
@@ -623,7 +675,8 @@ def _finish_step(e, F, I, obs, stats, terms, rew, LA, NP, TK, CF,
     expired = stats[e, S_EXP]
     n_hb = stats[e, S_HB]
     n_coll = stats[e, S_COLL]
-    terms[e, 0] = CF[CF_W_DELIV] * delivered
+    v1 = CI[CI_VERSION] >= 1
+    terms[e, 0] = CF[CF_W_DELIV] * (stats[e, S_COMPL] if v1 else delivered)
     terms[e, 1] = -CF[CF_W_TET] * stats[e, S_TET]
     terms[e, 2] = -CF[CF_W_TIT] * stats[e, S_TIT]
     terms[e, 3] = -CF[CF_W_DRAC] * stats[e, S_DRAC_EXP]
@@ -645,9 +698,12 @@ def _finish_step(e, F, I, obs, stats, terms, rew, LA, NP, TK, CF,
     F[e, OEP + 8] += n_coll
     F[e, OEP + 9] = min(F[e, OEP + 9], stats[e, S_MIN_TTC])
     F[e, OEP + 10] += total
+    F[e, OEP + 11] += stats[e, S_COMPL]
     I[e, ISTEP] += 1
     term = CI[CI_TERM] == 1 and F[e, OEP + 8] > 0
     trunc = I[e, ISTEP] >= I[e, IEND]
+    if v1 and trunc:  # v1: a finite horizon, observed (time_left), ends in a terminal state
+        term, trunc = True, False
     I[e, IDONE] = 1 if term else (2 if trunc else 0)
     _observe(e, F, I, obs, LA, NP, TK, CF, CI)
 
@@ -656,7 +712,7 @@ def _finish_step(e, F, I, obs, stats, terms, rew, LA, NP, TK, CF,
 def _agent_step(e, action, F, I, R, H, MEM, PIN, GLA, XI, obs, stats, terms, rew, LX, LV, LA,
                 NP, TK, CF, CI):  # pragma: no cover - compiled
     """Advance environment e by one agent step (deliver if ``action`` == 1, else hold)."""
-    _begin_step(e, action, F, I, stats)
+    _begin_step(e, action, F, I, stats, CI)
     for _ in range(CI[CI_SUB]):
         _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF, CI)
     _finish_step(e, F, I, obs, stats, terms, rew, LA, NP, TK, CF, CI)
@@ -711,7 +767,7 @@ def _step_batch(actions, autoreset, F, I, R, H, MEM, PIN, GLA, XI, obs, stats, t
             term[e] = False
             trunc[e] = False
         else:
-            _begin_step(e, actions[e], F, I, stats)
+            _begin_step(e, actions[e], F, I, stats, CI)
     for e0 in range(0, n, _BLOCK):
         e1 = min(e0 + _BLOCK, n)
         for _ in range(CI[CI_SUB]):
@@ -743,7 +799,8 @@ def _copy_env(e, d, F, I, R, H, MEM, F2, I2, R2, H2,
         F2[d, c] = F[e, c]
     for c in range(I.shape[1]):
         I2[d, c] = I[e, c]
-    R2[d] = R[e]
+    for c in range(STREAMS):
+        R2[STREAMS * d + c] = R[STREAMS * e + c]
     for m in range(H.shape[1]):
         for c in range(H.shape[2]):
             H2[d, m, c] = H[e, m, c]
@@ -899,6 +956,15 @@ SPEC = EnvSpec("idmts/workload-v0", "deliver (1) or hold (0) the oldest pending 
 ), yaml_name="workload_ngsim.yaml")
 """The config keys of ``idmts/workload-v0``."""
 
+SPEC_V1 = EnvSpec("idmts/workload-v1", SPEC.summary + " Fixed arrivals per seed, a delivery "
+                  "credited when its task ends, one task at a time.", (
+    *SPEC.keys,
+    Key("max_active", 1, "tasks active at once (a delivery beyond is a no-op; concurrent "
+        "tasks' impairments combine as Impairment.combine)", kind="int", low=1,
+        high=MAX_ACTIVE),
+), yaml_name="workload_v1.yaml")
+"""The config keys of ``idmts/workload-v1``."""
+
 
 def default_config() -> dict[str, Any]:
     """The default configuration of ``idmts/workload-v0`` (``SPEC``).
@@ -915,11 +981,17 @@ class _Setup:
     """The validated configuration, compiled-kernel tables and data of an environment."""
 
     def __init__(self, config: Mapping[str, Any] | None, kwargs: Mapping[str, Any],
-                 owner: str) -> None:
-        cfg = SPEC.merge(owner, config, kwargs)
+                 owner: str, spec: EnvSpec = SPEC, version: int = 0) -> None:
+        cfg = spec.merge(owner, config, kwargs)
         self.config = cfg
-        v = SPEC.check(cfg)
+        self.version = version
+        v = spec.check(cfg)
         path = cfg["data"]
+        if path is None and version >= 1 and not DATA_PATH.exists():
+            raise ValueError(f"{spec.env_id} needs the NGSIM I-80 pairs {str(DATA_PATH)!r} "
+                             "(in a checkout of the repository), or config['data'] = a pairs "
+                             "CSV written by `idmts data`; the bundled 24-pair sample is not "
+                             "a benchmark")
         if path is None:
             from ..calibration.data import SAMPLE_PATH
 
@@ -937,7 +1009,10 @@ class _Setup:
         length = v["vehicle_length"]
         pop = resolve_population(cfg["population"], "config['population']", model="idmts")
         npool = v["driver_pool"]
-        params = pop.sample(npool, np.random.default_rng(cfg["driver_pool_seed"]))
+        # v1: the train and test splits draw their drivers from pools of their own
+        pool_seed = (cfg["driver_pool_seed"] if version == 0 else
+                     [cfg["driver_pool_seed"], ("train", "test", "all").index(cfg["split"])])
+        params = pop.sample(npool, np.random.default_rng(pool_seed))
         drv = driver_overrides(cfg["driver"], "config['driver']")
         if drv:
             try:
@@ -964,9 +1039,10 @@ class _Setup:
                                     "drac_penalty", "hard_braking_penalty",
                                     "collision_penalty", "expiry_penalty")]
         self.ci = np.zeros(N_CI, np.int64)
-        self.ci[[CI_V, CI_Q, CI_SUB, CI_MAXSTEPS, CI_MODEL, CI_TERM, CI_NPOOL, CI_WARMUP]] = (
+        self.ci[[CI_V, CI_Q, CI_SUB, CI_MAXSTEPS, CI_MODEL, CI_TERM, CI_NPOOL, CI_WARMUP,
+                 CI_VERSION, CI_MAXACT]] = (
             nf + 2, mp, sub, self.max_steps, model, int(cfg["terminate_on_collision"]), npool,
-            warmup)
+            warmup, version, v.get("max_active", MAX_ACTIVE))
         d = self.data
         self.tables = (d["LX"], d["LV"], d["LA"], d["FX"], d["FV"], d["LLEN"], d["NP"],
                        self.split, self.pool, self.tk, self.cf, self.ci)
@@ -981,6 +1057,7 @@ class _Setup:
         for k, task in enumerate(out):
             tk[k, TK_DEMAND] = task.demand
             tk[k, TK_MU], tk[k, TK_SIG] = task.lognormal
+            tk[k, TK_MEAN] = task.mean_duration
             tk[k, TK_CUM] = cum[k]
             imp = imps.of(task.name) if imps is not None else None
             if imp is None:
@@ -1009,7 +1086,7 @@ class _Batch:
         self.n = n
         self.F = np.zeros((n, NF))
         self.I = np.zeros((n, NI), np.int64)
-        self.R = np.zeros(n, np.uint64)
+        self.R = np.zeros(n * STREAMS, np.uint64)
         self.H = np.zeros((n, history_length(DT), 3))
         self.MEM = np.zeros((n, MEM_WIDTH))
         self.PIN = np.zeros((n, 4))
@@ -1252,7 +1329,11 @@ class NGSIMWorkloadEnv(gym.Env):
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2}
-    config_spec = SPEC
+    config_spec: EnvSpec = SPEC
+    version: int = 0
+    """The env's version: the semantics of its kernel (``CI_VERSION``)."""
+    obs_names: tuple[str, ...] = OBS_NAMES
+    """Components of the observation, in order."""
 
     def __init__(self, config: Mapping[str, Any] | None = None, render_mode: str | None = None,
                  **kwargs: Any) -> None:
@@ -1260,9 +1341,9 @@ class NGSIMWorkloadEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
-        self.setup = _Setup(config, kwargs, type(self).__name__)
+        self.setup = _Setup(config, kwargs, type(self).__name__, self.config_spec, self.version)
         self.config = self.setup.config
-        self.observation_space = spaces.Box(-10.0, 10.0, (len(OBS_NAMES),), np.float32)
+        self.observation_space = spaces.Box(-10.0, 10.0, (len(self.obs_names),), np.float32)
         self.action_space = spaces.Discrete(2)
         self._b = _Batch(self.setup, 1)
         self._act = np.zeros(1, np.int64)
@@ -1308,9 +1389,9 @@ class NGSIMWorkloadEnv(gym.Env):
         """
         super().reset(seed=seed)
         if seed is not None:
-            self._b.R[0] = seed_state(seed)
+            self._b.R[:STREAMS] = seed_states(seed)
         elif not self._seeded:
-            self._b.R[0] = seed_state(int(self.np_random.integers(0, 2**63 - 1)))
+            self._b.R[:STREAMS] = seed_states(int(self.np_random.integers(0, 2**63 - 1)))
         self._seeded = True
         self._b.reset(np.ones(1, np.bool_))
         return self._b.obs[0].copy(), self._b.info(0)
@@ -1620,6 +1701,8 @@ class NGSIMWorkloadVectorEnv(VectorEnv):
 
     metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
     _MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
+    single_env_class: type[NGSIMWorkloadEnv] = NGSIMWorkloadEnv
+    """The single environment this one batches (its spec and version)."""
 
     def __init__(self, num_envs: int = 1, config: Mapping[str, Any] | None = None,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
@@ -1642,10 +1725,12 @@ class NGSIMWorkloadVectorEnv(VectorEnv):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) \
                 or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        self.setup = _Setup(config, kwargs, "NGSIMWorkloadEnv")
+        single = self.single_env_class
+        self.setup = _Setup(config, kwargs, single.__name__, single.config_spec, single.version)
         self.config = self.setup.config
         self.num_envs = int(num_envs)
-        self.single_observation_space = spaces.Box(-10.0, 10.0, (len(OBS_NAMES),), np.float32)
+        self.single_observation_space = spaces.Box(-10.0, 10.0, (len(single.obs_names),),
+                                                   np.float32)
         self.single_action_space = spaces.Discrete(2)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -1694,9 +1779,10 @@ class NGSIMWorkloadVectorEnv(VectorEnv):
         fresh = np.random.SeedSequence()
         for i, s in enumerate(seeds):
             if s is not None:
-                self._b.R[i] = seed_state(s)
+                self._b.R[STREAMS * i:STREAMS * (i + 1)] = seed_states(s)
             elif not self._seeded:
-                self._b.R[i] = fresh.spawn(1)[0].generate_state(1, np.uint64)[0]
+                self._b.R[STREAMS * i:STREAMS * (i + 1)] = \
+                    fresh.spawn(1)[0].generate_state(STREAMS, np.uint64)
         self._seeded = True
         self._b.reset(self._all)
         self._b.I[:, IDONE] = 0
@@ -1781,7 +1867,167 @@ class NGSIMWorkloadVectorEnv(VectorEnv):
         return out
 
 
+class WorkloadV1Env(NGSIMWorkloadEnv):
+    """``idmts/workload-v1``: v0's scene with common random numbers, one objective, one task at
+    a time.
+
+    ## Description
+
+    The scene, drivers, tasks and impairment of ``NGSIMWorkloadEnv`` (``idmts/workload-v0``),
+    with three changes that make its numbers comparable across policies. Arrivals (times,
+    kinds and durations), glances and perception noise come from separate generator streams
+    per environment (``STREAMS``), and an arrival's kind and duration are drawn even when the
+    queue is full: every policy meets the same arrivals on the same seed. At most
+    ``max_active`` tasks are active (default 1). The train and test splits draw their
+    drivers from pools of their own, and the full NGSIM pairs are required.
+
+    ## Action Space
+
+    ``Discrete(2)``: deliver the oldest pending task (1; a no-op while ``max_active`` tasks
+    are active) or hold (0), every ``action_repeat`` integration steps of 0.1 s.
+
+    ## Observation Space
+
+    ``Box(-10, 10, (16,), float32)`` (``OBS_NAMES_V1``): v0's, with the active task's
+    expected time left (its kind's mean duration less its elapsed time, / 60 s) in place of
+    the drawn time left, which a manager cannot know.
+
+    ## Rewards
+
+    v0's terms, with a delivery credited when its task ends (``delivery_reward`` per
+    completed task): a task still running when the episode ends earns nothing, so delivering
+    whatever is queued just before the end does not pay.
+
+    ## Starting State
+
+    As v0.
+
+    ## Episode End
+
+    The horizon (``duration`` s, or a shorter record) is observed (``time_left``) and ends
+    the episode as a terminal state (``terminated``), so learners, rules and references
+    optimise one finite-horizon objective; a collision terminates it too (with
+    ``terminate_on_collision``). ``truncated`` is always False.
+
+    ## Arguments
+
+    ``gym.make("idmts/workload-v1", config={...})`` or keyword arguments, merged over
+    ``default_config()``; unknown keys are rejected by name. Keys (default, unit; allowed):
+
+    <!-- keys idmts/workload-v1 -->
+    - `data` (null; null or path): pairs CSV; null: data/ngsim_i80_pairs.csv.gz (else the
+      bundled sample)
+    - `paper_filter` (true; true | false): keep the pairs of the paper's filter (passenger-car
+      leader, >= 60 s)
+    - `split` (train; train | test | all): pairs split by follower vehicle
+    - `split_seed` (0; integer >= 0): seed of the split
+    - `test_fraction` (0.3; (0, 1]): share of the follower vehicles in the test set
+    - `duration` (60.0 s; > 0): episode length (less where the pair's record is shorter)
+    - `action_repeat` (5; integer >= 1): integration steps of 0.1 s per agent step
+    - `n_followers` (3; integer in [0, 8]): IDMTS drivers behind the managed driver
+    - `vehicle_length` (5.0 m; > 0): length of the simulated vehicles (the leader's is recorded)
+    - `population` (ngsim_i80; name, path or mapping): the drivers (managed and followers)
+    - `driver` (null; null or mapping): DriverParams fields set on every driver, e.g. {delta:
+      0.8}
+    - `driver_pool` (4096; integer >= 1): parameter sets drawn once from the population ...
+    - `driver_pool_seed` (0; integer >= 0): ... with this seed; each episode draws its drivers
+      from them
+    - `tasks` (see default_config(); list of mappings): task kinds (name, demand in units of
+      task capacity, mean_duration and sd_duration in s of a lognormal, share of the arrivals);
+      default a phone call (0.3, 20 +- 10 s) and a message (0.5, 5 +- 2 s), half each
+    - `task_rate` (0.2 1/s; >= 0): Poisson arrival rate of tasks
+    - `max_pending` (3; integer in [1, 16]): tasks waiting at most (an arrival at a full queue
+      expires)
+    - `max_wait` (30.0 s; > 0): waiting time after which a pending task expires
+    - `impairment` (default; null, "default" or mapping): how each task kind impairs perception
+      (impairment_from_config): "default" the per-kind defaults, null none
+    - `delivery_reward` (1.0; >= 0): reward per delivered task
+    - `ttc_threshold` (4.0 s; > 0): TTC* of TET and TIT
+    - `tet_penalty` (1.0; >= 0): reward weight of the time exposed to TTC <= TTC* (vehicle-s)
+    - `tit_penalty` (1.0; >= 0): reward weight of the time-integrated TTC deficit (s2)
+    - `drac_threshold` (3.35 m/s2; > 0): DRAC above which braking counts as a conflict
+    - `drac_penalty` (1.0; >= 0): reward weight of the DRAC conflict time (vehicle-s)
+    - `hard_braking` (-3.0 m/s2; <= 0): an applied acceleration below this is a hard-braking
+      event
+    - `hard_braking_penalty` (1.0; >= 0): reward weight per hard-braking event
+    - `collision_penalty` (50.0; >= 0): reward weight per collision
+    - `expiry_penalty` (0.0; >= 0): reward weight per expired task
+    - `terminate_on_collision` (true; true | false): end the episode at a collision
+    - `ts_threshold` (0.8; > 0): task saturation of the threshold rules
+    - `calm_decel` (0.5 m/s2; >= 0): deceleration of the leader below which traffic counts as
+      calm (calm-traffic rule)
+    - `calm_ttc` (8.0 s; >= 0): TTC above which traffic counts as calm (calm-traffic rule)
+    - `oracle_horizon` (0; integer >= 0): look-ahead of the clairvoyant oracle in agent steps
+      (0: to the end of the longest task)
+    - `warmup` (5.0 s; >= 0): driving before the agent acts, without tasks
+    - `max_active` (1; integer in [1, 8]): tasks active at once (a delivery beyond is a no-op;
+      concurrent tasks' impairments combine as Impairment.combine)
+    <!-- /keys -->
+
+    ## Version History
+
+    - v1: common random numbers, delivery credited at completion, a terminal horizon, one
+      active task by default, the expected time left observed, pools per split, the full data
+      required.
+    - v0: ``NGSIMWorkloadEnv``.
+
+    Parameters
+    ----------
+    config : Mapping or None
+        Configuration keys overriding the defaults.
+    render_mode : {None, "rgb_array"}
+        ``"rgb_array"``: ``render`` returns a picture of the lane.
+    **kwargs : Any
+        More configuration keys, applied after ``config``.
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> import idmts_env
+    >>> env = gym.make("idmts/workload-v1")
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape == env.observation_space.shape and env.action_space == gym.spaces.Discrete(2)
+    True
+    >>> env.close()
+    """
+
+    config_spec = SPEC_V1
+    version = 1
+    obs_names = OBS_NAMES_V1
+
+    @staticmethod
+    def default_config() -> dict[str, Any]:
+        """The default configuration of ``idmts/workload-v1`` (``SPEC_V1``).
+
+        Returns
+        -------
+        dict
+            A fresh dict of every key and its default.
+        """
+        return SPEC_V1.defaults()
+
+
+class WorkloadV1VectorEnv(NGSIMWorkloadVectorEnv):
+    """The native vector environment of ``idmts/workload-v1`` (as ``NGSIMWorkloadVectorEnv``).
+
+    Parameters
+    ----------
+    num_envs : int
+        Number of environments.
+    config : Mapping or None
+        Configuration (as ``WorkloadV1Env``).
+    autoreset_mode : AutoresetMode or str, default "next_step"
+        ``"next_step"`` or ``"same_step"``.
+    **kwargs : Any
+        More configuration keys.
+    """
+
+    single_env_class = WorkloadV1Env
+
+
 __all__ = ["DEFAULT_TASKS", "ENV_ID", "EPISODE_NAMES", "OBS_NAMES", "STEP_KEYS", "TERM_NAMES",
            "ForesightOracle", "HeuristicPolicy", "NGSIMWorkloadEnv", "NGSIMWorkloadVectorEnv",
+           "OBS_NAMES_V1", "SPEC", "SPEC_V1", "STREAMS", "WorkloadV1Env", "WorkloadV1VectorEnv",
+           "seed_states",
            "default_config", "oracle_action", "policy_actions", "run_episode",
            "seed_state", "split_pairs", "surrogate_measures"]

@@ -333,7 +333,8 @@ def task_keys(task_rate: float, max_pending_high: int | None = None) -> tuple[Ke
 
 
 # -- writing and checking the derived texts ------------------------------------------------------
-GUIDES: dict[str, str] = {"idmts/workload-v0": "docs/guide/workload.md"}
+GUIDES: dict[str, str] = {"idmts/workload-v0": "docs/guide/workload.md",
+                          "idmts/workload-v1": "docs/guide/workload.md"}
 """Guide page of an env when it is not ``docs/guide/environments.md``."""
 
 

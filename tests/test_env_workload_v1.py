@@ -1,0 +1,163 @@
+"""Tests of ``idmts/workload-v1``: common random numbers, one objective, one task at a time.
+
+Each property is checked on v1 and, where v0 lacked it, shown to fail on v0, so that the
+tests can tell the versions apart.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import idmts_env  # noqa: F401  (registers the ids)
+from idmts_env.envs import ngsim_workload as nw
+
+V0, V1 = "idmts/workload-v0", "idmts/workload-v1"
+
+
+def _arrivals(env_id: str, policy: str, seed: int) -> tuple[list[int], dict[float, tuple]]:
+    """Per-step arrival counts, and (kind, duration) of every arrival that entered the queue,
+    by arrival time (s), under a policy "never", "always" or "ts" (deliver while TS <= 0.8)."""
+    env = gym.make(env_id).unwrapped
+    obs, _ = env.reset(seed=seed)
+    counts, seen = [], {}
+    done = False
+    while not done:
+        act = {"never": 0, "always": 1}.get(policy, int(obs[3] <= 0.8))
+        obs, _, term, trunc, info = env.step(act)
+        counts.append(info["arrived"])
+        F, i = env.batch.F[0], env.batch.I[0]
+        for p in range(i[nw.INP]):
+            t = round(float(F[nw.OPT + p]), 1)
+            seen[t] = (int(i[nw.IPK + p]), float(F[nw.OPD + p]))
+        done = term or trunc
+    env.close()
+    return counts, seen
+
+
+def _same_arrivals(env_id: str, seed: int) -> bool:
+    runs = [_arrivals(env_id, pol, seed) for pol in ("never", "always", "ts")]
+    counts = [c for c, _ in runs]
+    n = min(len(c) for c in counts)  # an episode ends early only at a collision
+    if any(c[:n] != counts[0][:n] for c in counts):
+        return False
+    for _, seen in runs[1:]:
+        common = set(seen) & set(runs[0][1])
+        if not common or any(seen[t] != runs[0][1][t] for t in common):
+            return False
+    return True
+
+
+def test_every_policy_meets_the_same_arrivals_on_the_same_seed():
+    # times (per step), kinds and durations of the arrivals do not depend on the policy
+    assert all(_same_arrivals(V1, seed) for seed in range(4))
+    # v0 drew noise and glances from the arrivals' stream: the policy moved the arrivals
+    assert not all(_same_arrivals(V0, seed) for seed in range(4))
+
+
+def _returns(env_id: str, last_s: float, seeds: range) -> np.ndarray:
+    """Episode returns of "never deliver, but deliver whatever is queued in the last
+    ``last_s`` seconds" (``last_s`` 0: never deliver)."""
+    env = gym.make(env_id).unwrapped
+    out = []
+    for seed in seeds:
+        env.reset(seed=seed)
+        ret, done = 0.0, False
+        while not done:
+            left = (env.batch.I[0, nw.IEND] - env.batch.I[0, nw.ISTEP]) * 0.5  # s
+            _, r, term, trunc, _ = env.step(int(left <= last_s))
+            ret += r
+            done = term or trunc
+        out.append(ret)
+    env.close()
+    return np.array(out)
+
+
+def test_delivering_just_before_the_end_gains_nothing():
+    # v0 paid a delivery at once and its costs later: the exploit gained about 2 per episode
+    seeds = range(30)
+    gain_v0 = _returns(V0, 2.0, seeds) - _returns(V0, 0.0, seeds)
+    assert gain_v0.mean() > 1.0
+    # v1 credits a delivery when its task ends: a task cut off by the horizon earns nothing
+    gain_v1 = _returns(V1, 2.0, seeds) - _returns(V1, 0.0, seeds)
+    assert gain_v1.mean() <= 0.02
+
+
+def test_the_horizon_is_a_terminal_state():
+    env = gym.make(V1, config={"duration": 3.0})
+    env.reset(seed=0)
+    flags = []
+    done = False
+    while not done:
+        _, _, term, trunc, info = env.step(0)
+        flags.append((term, trunc))
+        done = term or trunc
+    assert flags[-1] == (True, False) and all(f == (False, False) for f in flags[:-1])
+    assert len(flags) == 6
+    env.close()
+
+
+@pytest.mark.parametrize("max_active, most", [(None, 1), (3, 3)])
+def test_one_task_at_a_time_unless_configured(max_active, most):
+    cfg = {"task_rate": 0.5} if max_active is None else {"task_rate": 0.5,
+                                                         "max_active": max_active}
+    env = gym.make(V1, config=cfg)
+    seen = 0
+    for seed in range(3):
+        env.reset(seed=seed)
+        done = False
+        while not done:
+            _, _, term, trunc, info = env.step(1)
+            seen = max(seen, info["active_tasks"])
+            done = term or trunc
+    assert seen == most
+    env.close()
+
+
+def test_the_manager_observes_the_kinds_mean_not_the_drawn_duration():
+    env = gym.make(V1).unwrapped
+    means = {k: t.mean_duration for k, t in enumerate(env.setup.tasks)}
+    k_obs = nw.OBS_NAMES_V1.index("task_expected_left")
+    checked = 0
+    for seed in range(5):
+        obs, _ = env.reset(seed=seed)
+        done = False
+        while not done and checked < 8:
+            had = env.batch.I[0, nw.INA]
+            obs, _, term, trunc, info = env.step(1)
+            done = term or trunc
+            if had == 0 and info["delivered"] == 1 and info["active_tasks"] == 1:
+                kind = int(env.batch.I[0, nw.IAK])
+                drawn = env.batch.F[0, nw.OAE] - env.batch.F[0, nw.OAS]
+                want = max(means[kind] - 0.5, 0.0) / 60.0   # delivered 0.5 s ago
+                assert obs[k_obs] == pytest.approx(want, abs=1e-6)
+                assert abs(drawn - means[kind]) > 1e-3     # the draw is not what it sees
+                checked += 1
+    assert checked >= 4
+    env.close()
+
+
+def test_delivery_reward_is_paid_per_completed_task():
+    env = gym.make(V1).unwrapped
+    env.reset(seed=2)
+    paid = completed = 0.0
+    done = False
+    while not done:
+        _, _, term, trunc, info = env.step(1)
+        paid += info["reward_terms"]["delivery"]
+        completed += info["completed"]
+        done = term or trunc
+    w = env.config["delivery_reward"]
+    assert completed == info["episode_completed"] > 0
+    assert paid == pytest.approx(w * completed)
+    assert info["episode_delivered"] >= completed
+    env.close()
+
+
+def test_train_and_test_draw_drivers_from_pools_of_their_own():
+    train = gym.make(V1, config={"split": "train"}).unwrapped
+    test = gym.make(V1, config={"split": "test"}).unwrapped
+    assert not np.array_equal(train.setup.pool, test.setup.pool)
+    v0 = [gym.make(V0, config={"split": s}).unwrapped for s in ("train", "test")]
+    np.testing.assert_array_equal(v0[0].setup.pool, v0[1].setup.pool)
