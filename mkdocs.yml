@@ -97,7 +97,7 @@ nav:
       - idmts_env.impairment: reference/impairment.md
       - idmts_env.envs: reference/envs.md
       - idmts_env.wrappers: reference/wrappers.md
-      - idmts_env.traffic and config: reference/traffic.md
+      - idmts_env.traffic, config, episodes: reference/traffic.md
       - idmts_env.sumo: reference/sumo.md
       - idmts_env.calibration: reference/calibration.md
       - idmts_env.rl: reference/rl.md

@@ -18,10 +18,10 @@ from idmts_env.envs.ngsim_workload import (
     NGSIMWorkloadEnv,
     NGSIMWorkloadVectorEnv,
     default_config,
-    run_episode,
     split_pairs,
     surrogate_measures,
 )
+from idmts_env.episodes import run_episode
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = {"duration": 10.0}
@@ -243,7 +243,7 @@ def test_baselines_and_oracle() -> None:
         rets = {}
         for name, base in names.items():
             pol = base.factory(env)
-            rets[name] = run_episode(env, pol, seed)["episode_return"]
+            rets[name] = run_episode(env, pol, seed).info["episode_return"]
         assert rets["never deliver"] <= 0.0
         for ret in rets.values():
             assert rets["oracle"] >= ret - 1e-9, (seed, rets)
@@ -291,9 +291,9 @@ def test_learned_policies_are_evaluated_deterministically():
 
     env = gym.make(nw.ENV_ID).unwrapped
     model = PPO("MlpPolicy", env, seed=0, device="cpu")
-    first = nw.run_episode(env, model, seed=11)
+    first = run_episode(env, model, seed=11)
     torch.manual_seed(123)
-    second = nw.run_episode(env, model, seed=11)
+    second = run_episode(env, model, seed=11)
     assert first == second
     obs, _ = env.reset(seed=11)
     want = model.predict(obs, deterministic=True)[0]

@@ -186,9 +186,10 @@ def test_state_reading_baselines_act_in_the_evaluated_env():
     held = evaluate(never, "idmts/workload-v0", cfg, 3, seed=5)
     assert sum(s.extra["delivered"] for s in got) > 0
     assert sum(s.extra["delivered"] for s in held) == 0
-    # and it is the env's own oracle: the same episodes as NGSIMWorkloadEnv's run_episode
-    from idmts_env.envs.ngsim_workload import ForesightOracle, NGSIMWorkloadEnv, run_episode
+    # and it is the env's own oracle: the same episodes as the oracle run directly
+    from idmts_env.envs.ngsim_workload import ForesightOracle, NGSIMWorkloadEnv
 
     env = NGSIMWorkloadEnv(cfg)
-    ref = [run_episode(env, ForesightOracle(env), 5 + k)["episode_delivered"] for k in range(3)]
+    ref = [run_episode(env, ForesightOracle(env), 5 + k).info["episode_delivered"]
+           for k in range(3)]
     assert [s.extra["delivered"] for s in got] == ref

@@ -35,7 +35,8 @@ from typing import Any
 
 import numpy as np
 
-from idmts_env.envs.ngsim_workload import NGSIMWorkloadEnv, run_episode
+from idmts_env.envs.ngsim_workload import NGSIMWorkloadEnv
+from idmts_env.episodes import run_episode
 from idmts_env.provenance import machine_line
 from idmts_env.rl.recipes import Recipe
 from idmts_env.stats import format_interval
@@ -67,7 +68,7 @@ def _episodes(policy: Any, cfg: dict[str, Any], episodes: int) -> dict[str, list
     pol = policy(env) if callable(policy) and not hasattr(policy, "predict") else policy
     out: dict[str, list[float]] = {m: [] for m in METRICS}
     for k in range(episodes):
-        info = run_episode(env, pol, EVAL_SEED + k)
+        info = run_episode(env, pol, EVAL_SEED + k).info
         for m in METRICS:
             x = float(info[m])
             out[m].append(x if math.isfinite(x) else 60.0)  # no closing-in: TTC beyond 60 s

@@ -16,7 +16,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from idmts_env.envs.ngsim_workload import NGSIMWorkloadEnv, run_episode
+from idmts_env.envs.ngsim_workload import NGSIMWorkloadEnv
+from idmts_env.episodes import run_episode
 from idmts_env.stats import t_interval
 
 COLUMNS = ("split", "policy", "return (95 % CI)", "delivered / ep", "TET / ep (s)",
@@ -45,7 +46,7 @@ def evaluate(split: str, seeds: int, duration: float) -> list[dict[str, float | 
     rows: list[dict[str, float | str]] = []
     for name, base in NGSIMWorkloadEnv.baselines().items():
         pol = base.factory(env)
-        eps = [run_episode(env, pol, seed) for seed in range(seeds)]
+        eps = [run_episode(env, pol, seed).info for seed in range(seeds)]
         mean, half = t_interval([e["episode_return"] for e in eps])
         rows.append({"split": split, "policy": name, "ret": mean, "ret_ci": half,
                      "delivered": float(np.mean([e["episode_delivered"] for e in eps])),

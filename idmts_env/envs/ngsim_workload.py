@@ -57,7 +57,7 @@ from ..sim.perception import (
     perceive,
 )
 from ..stats import lognormal_params
-from ..traffic import Baseline, ConstantPolicy, as_policy
+from ..traffic import Baseline, ConstantPolicy
 from .spec import HARD_BRAKING_KEY, EnvSpec, Key, task_keys
 
 ENV_ID = "idmts/workload-v0"
@@ -1526,46 +1526,20 @@ class NGSIMWorkloadEnv(gym.Env):
             Baseline name -> mean ``episode_return``, ``episode_tet``, ``episode_tit``,
             ``episode_min_ttc`` (median), ``episode_delivered``.
         """
+        from ..episodes import run_episode
+
         out = {}
         env = NGSIMWorkloadEnv(config)
         for name, base in NGSIMWorkloadEnv.baselines().items():
             if name == "oracle":
                 continue
             pol = base.factory(env)
-            rows = [run_episode(env, pol, seed + k) for k in range(episodes)]
+            rows = [run_episode(env, pol, seed + k).info for k in range(episodes)]
             out[name] = {k: float(np.mean([r[k] for r in rows])) for k in (
                 "episode_return", "episode_tet", "episode_tit", "episode_delivered")}
             out[name]["episode_min_ttc"] = float(np.median([r["episode_min_ttc"]
                                                             for r in rows]))
         return out
-
-
-def run_episode(env: NGSIMWorkloadEnv, policy: Any, seed: int) -> dict[str, Any]:
-    """Run one episode of ``policy`` (a callable or an object with ``predict``).
-
-    Parameters
-    ----------
-    env : NGSIMWorkloadEnv
-        The environment (unwrapped).
-    policy : Any
-        ``obs -> action`` or SB3-like ``predict`` (called deterministically,
-        ``idmts_env.traffic.as_policy``).
-    seed : int
-        Reset seed.
-
-    Returns
-    -------
-    dict
-        The last step's ``info`` (its ``episode_*`` totals), with ``steps``.
-    """
-    act = as_policy(policy)
-    obs, info = env.reset(seed=seed)
-    steps = 0
-    while True:
-        obs, _, term, trunc, info = env.step(act(obs))
-        steps += 1
-        if term or trunc:
-            return {**info, "steps": steps}
 
 
 class HeuristicPolicy:
@@ -2029,5 +2003,5 @@ __all__ = ["DEFAULT_TASKS", "ENV_ID", "EPISODE_NAMES", "OBS_NAMES", "STEP_KEYS",
            "ForesightOracle", "HeuristicPolicy", "NGSIMWorkloadEnv", "NGSIMWorkloadVectorEnv",
            "OBS_NAMES_V1", "SPEC", "SPEC_V1", "STREAMS", "WorkloadV1Env", "WorkloadV1VectorEnv",
            "seed_states",
-           "default_config", "oracle_action", "policy_actions", "run_episode",
+           "default_config", "oracle_action", "policy_actions",
            "seed_state", "split_pairs", "surrogate_measures"]
