@@ -161,3 +161,62 @@ def test_train_and_test_draw_drivers_from_pools_of_their_own():
     assert not np.array_equal(train.setup.pool, test.setup.pool)
     v0 = [gym.make(V0, config={"split": s}).unwrapped for s in ("train", "test")]
     np.testing.assert_array_equal(v0[0].setup.pool, v0[1].setup.pool)
+
+
+class _Script:
+    """A generator double that replays one step's arrival (TaskQueue.arrive's three draws)."""
+
+    def __init__(self, arrival: tuple[int, float] | None, arrived: bool) -> None:
+        self.arrival, self.arrived = arrival, arrived
+
+    def random(self) -> float:
+        return 0.0 if self.arrived else 1.0
+
+    def choice(self, n: int, p=None) -> int:
+        return self.arrival[0]
+
+    def lognormal(self, mu: float, sigma: float) -> float:
+        return self.arrival[1]
+
+
+@pytest.mark.parametrize("env_id", [V0, V1])
+def test_the_compiled_queue_is_the_twin_of_task_queue(env_id):
+    # the kernel's queue and idmts_env.distraction.TaskQueue, fed the same arrivals and
+    # actions, deliver, expire, lose and finish the same tasks at every step
+    from idmts_env.distraction import TaskQueue
+
+    cfg = {"action_repeat": 1, "task_rate": 0.6, "max_pending": 2, "max_wait": 3.0,
+           "duration": 30.0}
+    if env_id == V1:
+        cfg["max_active"] = nw.MAX_ACTIVE
+    env = gym.make(env_id, config=cfg).unwrapped
+    rng = np.random.default_rng(0)
+    steps = 0
+    for seed in range(3):
+        env.reset(seed=seed)
+        q = TaskQueue(env.setup.tasks, np.ones(len(env.setup.tasks)), cfg["max_pending"],
+                      cfg["max_wait"])
+        p_arrive = 1.0 - np.exp(-cfg["task_rate"] * nw.DT)
+        done = False
+        while not done:
+            k = env.batch.I[0, nw.IK]
+            t0, t1 = k * nw.DT, (k + 1) * nw.DT
+            act = int(rng.random() < 0.4)
+            _, _, term, trunc, info = env.step(act)
+            done = term or trunc
+            F, i = env.batch.F[0], env.batch.I[0]
+            new = [(int(i[nw.IPK + p]), float(F[nw.OPD + p])) for p in range(i[nw.INP])
+                   if abs(F[nw.OPT + p] - t1) < 1e-9]
+            q.finish(t0)
+            delivered = int(act == 1 and len(q.active) < nw.MAX_ACTIVE and q.deliver(t0))
+            expired = q.expire(t1)
+            arrived, lost = q.arrive(t1, p_arrive, _Script(new[0] if new else None,
+                                                           info["arrived"] == 1))
+            q.finish(t1)
+            assert (delivered, expired + lost, arrived) == (
+                info["delivered"], info["expired"], info["arrived"])
+            assert (len(q.pending), len(q.active)) == (info["pending"], info["active_tasks"])
+            assert q.demand() == pytest.approx(env.demand)
+            steps += 1
+    assert steps > 100
+    env.close()
