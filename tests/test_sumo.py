@@ -395,3 +395,47 @@ def test_the_lanes_speed_limit_caps_the_desired_speed(tmp_path):
         assert speeds[-1] == pytest.approx(top[limits], abs=0.5)       # settled
     assert 14.9 < top[True] <= 15.0 + 1e-9
     assert top[False] > 20.0
+
+
+def test_bad_cli_input_is_one_line_before_the_run(tmp_path, capsys):
+    # each mistake a SUMO user can make on the command line exits 2 with one line naming it
+    sc = straight_road(tmp_path / "road", length=300.0, lanes=1, flow=900.0, end=20.0)
+    base = ["--net", str(sc.net), "--routes", str(sc.routes)]
+    a_file = tmp_path / "taken"
+    a_file.write_text("keep me")
+    cases = [
+        ([*base, "--end", "0"], "--end"),
+        ([*base, "--speed-mode", "999"], "--speed-mode"),
+        ([*base, "--control", "car=idm:a=1,b=2,s0=2,v0=30,T=1,T=5"], "'T' given twice"),
+        ([*base, "--control", "car=idm:a=1,b=2,s0=2,v0=30,T=1,delta=0.5"], "'delta'"),
+        ([*base, "--control", "car=idm:ngsim_i80", "--control", "car=idmts:ngsim_i80"],
+         "controlled twice"),
+        (["--example", "ring", "--net", str(sc.net)], "--example"),
+        ([*base, "--plain", "--control", "car=idm:ngsim_i80"], "--plain"),
+        ([*base, "--fcd", "/proc/nope/x.csv"], "--fcd"),
+        ([*base, "--out", str(a_file)], "--out"),
+    ]
+    for argv, word in cases:
+        capsys.readouterr()
+        code = main(["sumo", *argv] + ([] if "--end" in argv else ["--end", "5"]))
+        err = capsys.readouterr().err.strip()
+        assert code == 2 and len(err.splitlines()) == 1 and word in err, (argv, err)
+    assert a_file.read_text() == "keep me"   # nothing already written is lost
+
+
+def test_a_type_distribution_is_controlled_through_its_members(tmp_path):
+    # <vTypeDistribution id="mix"> as SUMO's docs write it: --control mix=... drives every
+    # member type (it used to control nothing)
+    sc = straight_road(tmp_path / "road", length=300.0, lanes=1, flow=900.0, end=20.0)
+    text = sc.routes.read_text()
+    vtype = next(line for line in text.splitlines() if "<vType" in line).strip()
+    second = vtype.replace('id="car"', 'id="van"').replace('length="5"', 'length="6"')
+    text = text.replace(vtype, f'<vTypeDistribution id="mix">{vtype}{second}'
+                               f'</vTypeDistribution>').replace('type="car"', 'type="mix"')
+    routes = tmp_path / "mix.rou.xml"
+    routes.write_text(text)
+    out = tmp_path / "out"
+    assert main(["sumo", "--net", str(sc.net), "--routes", str(routes), "--control",
+                 "mix=idm:a=1.4,b=2,s0=2,v0=30,T=1.2", "--end", "20", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["controlled"] == s["vehicles"] > 0

@@ -6,6 +6,7 @@ import argparse
 import csv
 import json
 import math
+import os
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
@@ -103,6 +104,79 @@ def _check_xml(path: str | None, what: str) -> None:
                                                     f"in {p!r} does not exist")
 
 
+SPEED_MODE_BITS = 7
+"""SUMO's speed mode (TraCI ``vehicle.setSpeedMode``, command 0xb3) is a set of seven bits:
+safe speed, maximum acceleration, maximum deceleration, right of way at intersections,
+braking hard for a red light, disregarding right of way within intersections, disregarding
+the speed limit; so 0 ... 127."""
+
+
+def _route_files(routes: str | None, cfg: str | None) -> list[Path]:
+    """The route files of the scenario: ``--routes`` and those a ``--sumocfg`` names."""
+    files = [Path(p) for p in routes.split(",")] if routes else []
+    if cfg is not None:
+        root = ET.parse(cfg).getroot()
+        for el in root.iter("route-files"):
+            files += [Path(cfg).parent / n.strip() for n in (el.get("value") or "").split(",")
+                      if n.strip()]
+    return files
+
+
+def type_distributions(files: list[Path]) -> dict[str, list[str]]:
+    """The ``vTypeDistribution`` ids of route files and their member types.
+
+    Parameters
+    ----------
+    files : list of Path
+        Route files (.rou.xml).
+
+    Returns
+    -------
+    dict
+        Distribution id -> the ids of its ``vType`` children or of its ``vTypes`` attribute.
+    """
+    out: dict[str, list[str]] = {}
+    for f in files:
+        for d in ET.parse(f).getroot().iter("vTypeDistribution"):
+            members = [v.get("id") for v in d.iter("vType") if v.get("id")]
+            members += (d.get("vTypes") or "").split()
+            out[d.get("id", "")] = members
+    return out
+
+
+def _expand(controls: list[Any], dists: dict[str, list[str]]) -> list[Any]:
+    """Controls with a distribution's id replaced by one control per member type; two controls
+    of one type are refused by name."""
+    import dataclasses
+
+    out = []
+    for c in controls:
+        if c.vtype in dists:
+            if not dists[c.vtype]:
+                raise ValueError(f"--control: vTypeDistribution {c.vtype!r} has no member "
+                                 "types")
+            out += [dataclasses.replace(c, vtype=m) for m in dists[c.vtype]]
+        else:
+            out.append(c)
+    seen: set[str] = set()
+    for c in out:
+        if c.vtype in seen:
+            raise ValueError(f"--control: vehicle type {c.vtype!r} is controlled twice")
+        seen.add(c.vtype)
+    return out
+
+
+def _writable(path: Path, what: str) -> None:
+    """Refuse an output path that cannot be written, before the run."""
+    if path.exists() and path.is_dir():
+        raise ValueError(f"{what}: {str(path)!r} is a folder")
+    parent = path.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise ValueError(f"{what}: cannot write {str(path)!r}")
+
+
 class _FcdWriter:
     def __init__(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -176,6 +250,31 @@ def run_sumo(args: argparse.Namespace) -> int:
     tmp = None
     controls_text = list(args.control)
     net, routes, cfg = args.net, args.routes, args.sumocfg
+    if args.example and (net or routes or cfg):
+        return _fail("--example writes its own scenario: give it without --net, --routes and "
+                     "--sumocfg")
+    if args.plain and controls_text:
+        return _fail("--plain runs SUMO's own drivers: give it without --control")
+    if not (args.end > args.step_length) or not math.isfinite(args.end):
+        return _fail(f"--end must be a time after the first step (> --step-length "
+                     f"{args.step_length}), got {args.end}")
+    if args.speed_mode is not None and not 0 <= args.speed_mode < 2 ** SPEED_MODE_BITS:
+        return _fail(f"--speed-mode must be a SUMO speed mode in [0, "
+                     f"{2 ** SPEED_MODE_BITS - 1}], got {args.speed_mode}")
+    out = Path(args.out) if args.out else None
+    fpath = None
+    try:
+        if out is not None and out.exists() and not out.is_dir():
+            raise ValueError(f"--out: {str(out)!r} is a file, not a folder")
+        if out is not None:
+            _writable(out / "summary.json", "--out")
+        if args.fcd:
+            fpath = Path(args.fcd)
+            if out is not None and fpath.parent == Path("."):
+                fpath = out / fpath
+            _writable(fpath, "--fcd")
+    except ValueError as exc:
+        return _fail(str(exc))
     try:
         if args.example:
             tmp = tempfile.TemporaryDirectory(prefix=f"idmts_sumo_{args.example}_")
@@ -190,7 +289,8 @@ def run_sumo(args: argparse.Namespace) -> int:
         _check_xml(cfg, "--sumocfg")
         if args.step_length <= 0 or not math.isfinite(args.step_length):
             return _fail(f"--step-length must be > 0, got {args.step_length}")
-        controls = [ctl.parse_control(c) for c in controls_text]
+        controls = _expand([ctl.parse_control(c) for c in controls_text],
+                           type_distributions(_route_files(routes, cfg)))
         distraction = _config_value(args.distraction, "--distraction")
         impairment = _config_value(args.impairment, "--impairment")
         if impairment is not None and distraction is None:
@@ -210,13 +310,15 @@ def run_sumo(args: argparse.Namespace) -> int:
         if tmp is not None:
             tmp.cleanup()
         return _fail(str(exc).splitlines()[0])
-    out = Path(args.out) if args.out else None
     fcd = None
-    if args.fcd:
-        fpath = Path(args.fcd)
-        if out is not None and fpath.parent == Path("."):
-            fpath = out / fpath
-        fcd = _FcdWriter(fpath)
+    if fpath is not None:
+        try:
+            fcd = _FcdWriter(fpath)
+        except OSError as exc:
+            sim.close()
+            if tmp is not None:
+                tmp.cleanup()
+            return _fail(f"--fcd: cannot write {str(fpath)!r} ({exc.strerror})")
     ts_points: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     every = max(1, int(round(1.0 / args.step_length)))  # one sample per second
 
@@ -229,6 +331,10 @@ def run_sumo(args: argparse.Namespace) -> int:
 
     try:
         summary = sim.run(args.end, fcd=on_frame)
+    except Exception as exc:  # SUMO stopped mid-run (e.g. a route with an unknown edge)
+        msg = str(exc).strip().splitlines()
+        kept = f"; the FCD written so far is kept in {str(fpath)!r}" if fpath else ""
+        return _fail(f"SUMO stopped at t = {sim.time:g} s: {msg[0] if msg else exc!r}{kept}")
     finally:
         sim.close()
         if fcd is not None:

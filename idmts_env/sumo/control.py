@@ -154,6 +154,10 @@ class Control:
         return self.population.sample_one(rng)  # type: ignore[union-attr]
 
 
+IDMTS_ONLY: tuple[str, ...] = ("delta", "gamma", "capacity")
+"""Parameters only the IDMTS law reads (``--control`` rejects them for idm and idm+)."""
+
+
 def parse_control(text: str) -> Control:
     """Parse ``VTYPE=MODEL:SOURCE``: a population (``car=idmts:ngsim_i80``, a name under
     ``configs/populations`` or a YAML path) or parameters (``car=idm:a=1.5,b=2,s0=2,v0=30,T=1.2``,
@@ -191,6 +195,11 @@ def parse_control(text: str) -> Control:
             if not eq or key not in FIELDS:
                 raise ValueError(f"--control {text!r}: bad parameter {item!r}; expected "
                                  f"NAME=VALUE with NAME in {list(FIELDS)}")
+            if key in kw:
+                raise ValueError(f"--control {text!r}: parameter {key!r} given twice")
+            if key in IDMTS_ONLY and model != "idmts":
+                raise ValueError(f"--control {text!r}: {key!r} is a parameter of idmts; "
+                                 f"model {model!r} does not use it")
             try:
                 kw[key] = float(value)
             except ValueError:
@@ -865,7 +874,9 @@ class SumoSimulation:
         self.metrics.collisions += int(sim.getCollidingVehiclesNumber())
         self.metrics.teleports += int(sim.getStartingTeleportNumber())
         self.metrics.emergency_stops += int(sim.getEmergencyStoppingVehiclesNumber())
-        self._leave(ts.simulation.getArrivedIDList())
+        arrived = ts.simulation.getArrivedIDList()
+        self.metrics.arrived += len(arrived)  # every vehicle, the last step's included
+        self._leave(arrived)
         self._enter(ts.simulation.getDepartedIDList())
 
     def _cap_deceleration(self, ids: list[str], v: np.ndarray, acc: np.ndarray,
@@ -1052,7 +1063,6 @@ class _Metrics:
         self.hard = 0
         self.min_ttc = math.inf
         self.regimes = np.zeros(len(REGIME_NAMES), dtype=np.int64)
-        self.prev_ids: set[str] = set()
         self.arrived = 0
         self.commanded = 0
         self.clipped = 0
@@ -1069,10 +1079,7 @@ class _Metrics:
         if self.t0 is None:
             self.t0 = t
         self.t1 = t
-        now = set(ids)
-        self.arrived += len(self.prev_ids - now)
-        self.prev_ids = now
-        self.seen |= now
+        self.seen |= set(ids)
         on = v >= 0.0                      # a teleporting vehicle reports about -1e9 m/s
         self.speed_sum += float(v[on].sum())
         self.samples += int(on.sum())
