@@ -439,3 +439,54 @@ def test_a_type_distribution_is_controlled_through_its_members(tmp_path):
                  "mix=idm:a=1.4,b=2,s0=2,v0=30,T=1.2", "--end", "20", "--out", str(out)]) == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["controlled"] == s["vehicles"] > 0
+
+
+def test_in_a_signalised_grid_the_package_idm_is_sumos_idm(tmp_path):
+    # a 3 x 3 grid of traffic lights, a user-style IDM vType; with the defaults (speed mode 24,
+    # lights in the law) the package's IDM has no collision, teleport, emergency stop or
+    # overridden command, and SUMO's own IDM's arrivals, mean speed and travel time
+    from idmts_env.sumo import city_grid
+
+    a, b, s0, v0, T = 2.6, 4.5, 2.5, 33.0, 1.0
+    vt = (f'<vType id="car" carFollowModel="IDM" length="5" minGap="{s0}" accel="{a}" '
+          f'decel="{b}" emergencyDecel="9" tau="{T}" sigma="0" speedFactor="1" speedDev="0" '
+          f'maxSpeed="{v0}"/>')
+    sc = city_grid(tmp_path / "grid", size=3, flow=120.0, end=200.0, vtype_xml=vt)
+    out = {}
+    for name, controls in (("sumo", []), ("law", [parse_control(
+            f"car=idm:a={a},b={b},s0={s0},v0={v0},T={T}")])):
+        with SumoSimulation(sumo_args(sc.net, sc.routes, end=500.0), controls,
+                            record=True) as sim:
+            out[name] = sim.run(500.0)
+    ref, got = out["sumo"], out["law"]
+    assert got["controlled"] == got["vehicles"] == ref["vehicles"] > 100
+    assert got["arrived"] == ref["arrived"] == ref["vehicles"]
+    for key in ("collisions", "teleports", "emergency_stops"):
+        assert got[key] == 0, key
+    assert got["clipped"] == 0.0 and got["red_light_stops"] > 0
+    assert got["mean_speed"] == pytest.approx(ref["mean_speed"], rel=0.03)
+    assert got["mean_travel_time"] == pytest.approx(ref["mean_travel_time"], rel=0.03)
+    # without the lights in the law, SUMO's red-light backstop has to brake for it
+    with SumoSimulation(sumo_args(sc.net, sc.routes, end=500.0), [parse_control(
+            f"car=idm:a={a},b={b},s0={s0},v0={v0},T={T}")], record=True,
+            traffic_lights=False) as sim:
+        blind = sim.run(500.0)
+    assert blind["emergency_stops"] > 0 and blind["clipped"] > 0.0
+
+
+def test_the_merge_example_is_safe_under_the_default_speed_mode(tmp_path):
+    # ramp vehicles stop before the end of the acceleration lane by the law (lane ends are
+    # standing leaders) instead of by SUMO's emergency stop
+    from idmts_env.sumo import merge_road
+
+    sc = merge_road(tmp_path / "merge", end=120.0)
+    runs = {}
+    for ends in (True, False):
+        with SumoSimulation(sumo_args(sc.net, sc.routes, end=150.0),
+                            [parse_control("car=idmts:ngsim_i80")], record=True,
+                            lane_ends=ends) as sim:
+            runs[ends] = sim.run(150.0)
+    s = runs[True]
+    assert s["collisions"] == s["teleports"] == s["emergency_stops"] == 0
+    assert s["clipped"] == 0.0
+    assert runs[False]["emergency_stops"] > 0

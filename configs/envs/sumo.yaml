@@ -15,7 +15,8 @@ ego_driver: null              # DriverParams fields overriding the ego's draw fr
                               # {delta: 0.8}
 ego_control: agent            # who drives the ego: the agent's action or its own IDMTS driver
 ego_speed_mode: 0             # SUMO speed mode of the ego (0: no SUMO check)
-traffic_speed_mode: null      # SUMO speed mode of the IDMTS drivers (null: SUMO's 31)
+traffic_speed_mode: null      # SUMO speed mode of the IDMTS drivers (null: LAW_SPEED_MODE 24, right
+                              # of way and the red-light backstop only)
 lookahead: 250.0              # m; leader and follower search distance
 max_accel: 1.5                # m/s2; acceleration of action +1
 max_decel: 3.0                # m/s2; deceleration of action -1

@@ -15,7 +15,8 @@ distraction: null             # the traffic's schedule (a make_schedule config; 
 ego_driver: null              # DriverParams fields overriding the ego's draw from population, e.g.
                               # {delta: 0.8}
 ego_speed_mode: 0             # SUMO speed mode of the ego (0: no SUMO check)
-traffic_speed_mode: null      # SUMO speed mode of the IDMTS drivers (null: SUMO's 31)
+traffic_speed_mode: null      # SUMO speed mode of the IDMTS drivers (null: LAW_SPEED_MODE 24, right
+                              # of way and the red-light backstop only)
 lookahead: 250.0              # m; leader and follower search distance
 hard_braking: -3.0            # m/s2; an applied acceleration below this is a hard-braking event
 ttc_penalty: 1.0              # reward weight of a TTC below ttc_threshold

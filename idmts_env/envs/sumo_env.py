@@ -138,8 +138,9 @@ _DRIVE_KEYS: tuple[Key, ...] = (
 _SPEED_KEYS: tuple[Key, ...] = (
     Key("ego_speed_mode", 0, "SUMO speed mode of the ego (0: no SUMO check)", kind="int",
         low=0),
-    Key("traffic_speed_mode", None, "SUMO speed mode of the IDMTS drivers (null: SUMO's 31)",
-        kind="int", low=0, nullable=True),
+    Key("traffic_speed_mode", None, "SUMO speed mode of the IDMTS drivers (null: "
+        "LAW_SPEED_MODE 24, right of way and the red-light backstop only)", kind="int",
+        low=0, high=127, nullable=True),
     Key("lookahead", 250.0, "leader and follower search distance", "m", low=0.0, strict=True),
 )
 _DRIVE_REWARD_KEYS: tuple[Key, ...] = (
@@ -294,8 +295,8 @@ class SumoEnv(gym.Env):
     - `ego_control` (agent; agent | idmts): who drives the ego: the agent's action or its own
       IDMTS driver
     - `ego_speed_mode` (0; integer >= 0): SUMO speed mode of the ego (0: no SUMO check)
-    - `traffic_speed_mode` (null; integer >= 0 or null): SUMO speed mode of the IDMTS drivers
-      (null: SUMO's 31)
+    - `traffic_speed_mode` (null; integer in [0, 127] or null): SUMO speed mode of the IDMTS
+      drivers (null: LAW_SPEED_MODE 24, right of way and the red-light backstop only)
     - `lookahead` (250.0 m; > 0): leader and follower search distance
     - `max_accel` (1.5 m/s2; > 0): acceleration of action +1
     - `max_decel` (3.0 m/s2; > 0): deceleration of action -1
@@ -326,7 +327,9 @@ class SumoEnv(gym.Env):
     - v1: the IDMTS law's corrected demand floor; SUMO's warnings shown and collisions,
       teleports and emergency stops counted; speed limits cap every driver's v0; decelerations
       capped at the vehicle type's emergencyDecel; `hard_braking` is an acceleration (-3.0
-      m/s2, was +3.0); `ego_driver` sets fields of the ego's draw (v0: a whole parameter set).
+      m/s2, was +3.0); `ego_driver` sets fields of the ego's draw (v0: a whole parameter set);
+      the traffic runs under speed mode 24 with red lights and lane ends in the law (v0:
+      SUMO's 31, whose own car-following model capped the law).
     - v0: first version.
 
     Parameters
@@ -967,8 +970,8 @@ class SumoWorkloadEnv(SumoEnv):
     - `ego_driver` (null; null or mapping): DriverParams fields overriding the ego's draw from
       population, e.g. {delta: 0.8}
     - `ego_speed_mode` (0; integer >= 0): SUMO speed mode of the ego (0: no SUMO check)
-    - `traffic_speed_mode` (null; integer >= 0 or null): SUMO speed mode of the IDMTS drivers
-      (null: SUMO's 31)
+    - `traffic_speed_mode` (null; integer in [0, 127] or null): SUMO speed mode of the IDMTS
+      drivers (null: LAW_SPEED_MODE 24, right of way and the red-light backstop only)
     - `lookahead` (250.0 m; > 0): leader and follower search distance
     - `hard_braking` (-3.0 m/s2; <= 0): an applied acceleration below this is a hard-braking
       event

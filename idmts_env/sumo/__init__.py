@@ -9,6 +9,7 @@ from .control import (
     DRAW_BATCH,
     DRIVER_BLOCK,
     HARD_BRAKING,
+    LAW_SPEED_MODE,
     PERCEPTION_STREAM,
     Control,
     SumoSimulation,
@@ -21,6 +22,7 @@ from .control import (
 from .scenarios import (
     EXAMPLES,
     Scenario,
+    city_grid,
     example,
     merge_road,
     ring_road,
@@ -31,7 +33,8 @@ from .scenarios import (
 
 __all__ = [
     "DRAW_BATCH", "DRIVER_BLOCK", "EXAMPLES", "HARD_BRAKING", "PERCEPTION_STREAM", "Control",
-    "Scenario", "SumoSimulation", "backend_module", "control_step", "couple_step", "example",
+    "LAW_SPEED_MODE", "Scenario", "SumoSimulation", "backend_module", "city_grid",
+    "control_step", "couple_step", "example",
     "merge_road", "parse_control", "ring_road", "straight_road", "sumo_args", "sumo_binary",
     "write_sumocfg",
 ]

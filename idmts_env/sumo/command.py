@@ -45,8 +45,9 @@ def configure_sumo(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plain", action="store_true",
                         help="with --example: plain SUMO, no vehicle type controlled")
     parser.add_argument("--speed-mode", type=int, default=None,
-                        help="SUMO speed mode of the controlled vehicles (default: SUMO's, 31; "
-                             "30 drops the safe-speed ceiling of the type's own model)")
+                        help="SUMO speed mode of the controlled vehicles (default 24: right of "
+                             "way and the red-light backstop only, so the law decides; SUMO's "
+                             "own default, 31, lets the type's car-following model cap it)")
     parser.add_argument("--distraction", default=None,
                         help="distraction schedule: a type (fixed, stochastic) with its "
                              "defaults, or a YAML/JSON mapping such as '{type: fixed, "

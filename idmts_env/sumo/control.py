@@ -19,9 +19,12 @@ Each step (``SumoSimulation.step``):
    ``vehicle.setPreviousSpeed`` before the step, so that SUMO's mean-speed update lands there;
 4. ``simulationStep``.
 
-Lane changes stay SUMO's (LC2013 or SL2015, with the vehicle type's own car-following model in
-its gap checks), and so do SUMO's speed-mode safety checks: ``setSpeed`` is bounded by the
-type's safe speed, accel and decel unless the speed mode (``speed_mode``) turns them off.
+The law decides: the controlled vehicles run under ``LAW_SPEED_MODE`` (SUMO's right of way
+and red-light backstop, none of the checks of the type's own car-following model), and what
+SUMO's safe speed did enters the law itself: the lane's speed limit caps v0, a light the driver
+must stop for and the end of a lane it must leave are standing virtual leaders, and braking
+is capped at the type's ``emergencyDecel``. Lane changes stay SUMO's (LC2013 or SL2015, with
+the vehicle type's own car-following model in its gap checks).
 """
 
 from __future__ import annotations
@@ -263,6 +266,14 @@ def control_step(slot, MODEL, A, B, S0, V0, TT, DL, GM, CAP, s, v, vl, dem, dt,
 
 
 _FIRST, _SECOND = itemgetter(0), itemgetter(1)
+LAW_SPEED_MODE = 24
+"""Default SUMO speed mode of the controlled vehicles: right of way at intersections (bit 3)
+and the hard brake for a red light (bit 4) kept, SUMO's safe speed, acceleration and
+deceleration checks off (bits 0-2), so that the law decides and SUMO's own car-following model
+never overrides it; the red light enters the law itself (``traffic_lights``)."""
+STOP_STATES = "rRuyY"
+"""Signal states a driver stops for (red, red-yellow; yellow when it can stop at b)."""
+
 NO_LEADER = -2
 """Leader index of a vehicle without a leader within the lookahead (``couple_step``)."""
 OTHER_LEADER = -1
@@ -426,8 +437,10 @@ class SumoSimulation:
     seed : int, default 0
         Seed of the parameter draws, of the schedule and of the impairments.
     speed_mode : int, optional
-        SUMO speed mode of the controlled vehicles (``vehicle.setSpeedMode``); None keeps
-        SUMO's (31: safe speed, accel, decel, right of way and red lights respected).
+        SUMO speed mode of the controlled vehicles (``vehicle.setSpeedMode``); None:
+        ``LAW_SPEED_MODE`` (24: right of way and the red-light backstop, no check of SUMO's
+        own car-following model). SUMO's default, 31, lets the vehicle type's own model cap
+        every command.
     lookahead : float, default 250
         Leader search distance (m); no leader within it is an infinite gap.
     exact_stop : bool, default True
@@ -437,6 +450,15 @@ class SumoSimulation:
         Collect every vehicle's state after each step in ``frame`` (needed for FCD and the
         summary).
     backend : {"libsumo", "traci"}, default "libsumo"
+    traffic_lights : bool, default True
+        A red or red-yellow light ahead within ``lookahead``, or a yellow one the driver can
+        stop for at its b, is a standing virtual leader at the stop line
+        (``vehicle.getNextTLS``), so that the law itself stops for it (Treiber & Kesting
+        2013, ch. 11) whatever the speed mode.
+    lane_ends : bool, default True
+        The end of a lane without a successor, on a vehicle's way when its route goes on
+        (an acceleration lane), is a standing virtual leader, so that the law stops before
+        it while the lane-change model looks for a gap.
     speed_limits : bool, default True
         Cap each driver's desired speed v0 by the speed its lane allows it
         (``vehicle.getAllowedSpeed``: the lane's limit times the vehicle's ``speedFactor``),
@@ -462,7 +484,8 @@ class SumoSimulation:
                  | None = None, distraction: Any = None, seed: int = 0,
                  speed_mode: int | None = None, lookahead: float = 250.0,
                  exact_stop: bool = True, record: bool = False, backend: str = "libsumo",
-                 impairment: Any = None, speed_limits: bool = True) -> None:
+                 impairment: Any = None, speed_limits: bool = True,
+                 traffic_lights: bool = True, lane_ends: bool = True) -> None:
         if controls is None:
             controls = {}
         if not isinstance(controls, Mapping):
@@ -492,6 +515,8 @@ class SumoSimulation:
         self.lookahead = float(lookahead)
         self.exact_stop = bool(exact_stop)
         self.speed_limits = bool(speed_limits)
+        self.traffic_lights = bool(traffic_lights)
+        self.lane_ends = bool(lane_ends)
         self.record = bool(record)
         self.ts = backend_module(backend)
         self.ts.start(list(args))
@@ -507,6 +532,20 @@ class SumoSimulation:
             get = self.ts.vehicle.getLeader
             self._get_leader = lambda vid, dist: get(vid, dist) or ("", -1.0)
         self._set_speed = getattr(raw, "vehicle_setSpeed", self.ts.vehicle.setSpeed)
+        self._get_tls = self.ts.vehicle.getNextTLS
+        self._get_lane = getattr(raw, "vehicle_getLaneID", self.ts.vehicle.getLaneID)
+        # lanes without a successor on edges that go on by other lanes (an acceleration
+        # lane): a vehicle on one whose route goes on must leave it
+        lane = self.ts.lane
+        ends: dict[str, list[tuple[str, bool]]] = {}
+        for ln in lane.getIDList():
+            if not ln.startswith(":"):
+                ends.setdefault(lane.getEdgeID(ln), []).append((ln, bool(lane.getLinks(ln))))
+        self._dead_ends = {ln: lane.getLength(ln) for lanes in ends.values()
+                           if any(linked for _, linked in lanes)
+                           for ln, linked in lanes if not linked}
+        self._has_lights = self.ts.trafficlight.getIDCount() > 0
+        self._through: dict[str, str] = {}  # vehicle -> the light it committed to pass
         self.sumo_seconds = 0.0
         self._clock = _time.process_time if raw is not None else _time.perf_counter
         self._check_types()
@@ -643,8 +682,8 @@ class SumoSimulation:
                 timp = self._impair.get(vt)
                 if timp is not None:
                     self._new_row(vid, j, timp)
-                if self.speed_mode is not None:
-                    veh.setSpeedMode(vid, int(self.speed_mode))
+                veh.setSpeedMode(vid, LAW_SPEED_MODE if self.speed_mode is None
+                                 else int(self.speed_mode))
 
     def _leave(self, ids: Iterable[str]) -> None:
         gone = set(ids)
@@ -658,6 +697,7 @@ class SumoSimulation:
             self.emergency_decel.pop(vid, None)
             self.x0.pop(vid, None)
             self._acc_prev.pop(vid, None)
+            self._through.pop(vid, None)
             r = self._prow_of.pop(vid, None)
             if r is not None:
                 del self._plans[r]
@@ -842,6 +882,10 @@ class SumoSimulation:
                 allowed = np.fromiter(map(self._get_allowed, ids), float, n)
                 v0 = v0.copy()
                 v0[slot] = np.minimum(v0[slot], allowed)
+            if self.traffic_lights and self._has_lights:
+                self._red_lights(ids, v, slot, li, dist, vx, mg)
+            if self.lane_ends and self._dead_ends:
+                self._lane_ends(ids, li, dist, vx, mg)
             couple_step(slot, li, dist, mg, vx, v, self._M, P["a"], P["b"], P["s0"], v0,
                         P["T"], P["delta"], P["gamma"], P["capacity"], dem, self.dt,
                         prow, self._pk, self._pin, self._glance, self._xi, self._hist,
@@ -875,9 +919,58 @@ class SumoSimulation:
         self.metrics.teleports += int(sim.getStartingTeleportNumber())
         self.metrics.emergency_stops += int(sim.getEmergencyStoppingVehiclesNumber())
         arrived = ts.simulation.getArrivedIDList()
-        self.metrics.arrived += len(arrived)  # every vehicle, the last step's included
+        departed = ts.simulation.getDepartedIDList()
+        self.metrics.trips(self.time, departed, arrived)
         self._leave(arrived)
-        self._enter(ts.simulation.getDepartedIDList())
+        self._enter(departed)
+
+    def _red_lights(self, ids: list[str], v: np.ndarray, slot: np.ndarray, li: np.ndarray,
+                    dist: np.ndarray, vx: np.ndarray, mg: np.ndarray) -> None:
+        """Make a light the driver must stop for a standing leader at its stop line where it
+        is nearer than the vehicle ahead (in place on ``li``, ``dist``, ``vx``)."""
+        b = self._P["b"]
+        look = self.lookahead
+        go = self._through
+        for i, tls in enumerate(map(self._get_tls, ids)):
+            if not tls:
+                continue
+            tl, _, d, state = tls[0]
+            passed = go.get(ids[i])
+            if passed is not None and passed != tl:
+                del go[ids[i]]        # past the light it committed to: decide afresh
+            elif passed == tl:
+                continue
+            if d > look or state not in STOP_STATES:
+                continue
+            if state in "yY" and v[i] * v[i] > 2.0 * b[slot[i]] * d:
+                go[ids[i]] = tl       # too near to stop at b: it drives through, committed
+                continue
+            g = d - mg[i]             # as vehicle.getLeader reports: gap less minGap
+            if li[i] == NO_LEADER or g < dist[i]:
+                li[i] = OTHER_LEADER
+                dist[i] = g
+                vx[i] = 0.0
+                self.metrics.red_light_stops += 1
+
+    def _lane_ends(self, ids: list[str], li: np.ndarray, dist: np.ndarray, vx: np.ndarray,
+                   mg: np.ndarray) -> None:
+        """Make the end of a lane the vehicle must leave (it has no successor and the route
+        goes on) a standing leader where it is nearer than the vehicle ahead."""
+        veh = self.ts.vehicle
+        ends = self._dead_ends
+        for i, ln in enumerate(map(self._get_lane, ids)):
+            length = ends.get(ln)
+            if length is None:
+                continue
+            vid = ids[i]
+            if veh.getRouteIndex(vid) >= len(veh.getRoute(vid)) - 1:
+                continue              # its route ends here: it arrives, no change needed
+            g = length - veh.getLanePosition(vid) - mg[i]
+            if li[i] == NO_LEADER or g < dist[i]:
+                li[i] = OTHER_LEADER
+                dist[i] = g
+                vx[i] = 0.0
+                self.metrics.lane_end_stops += 1
 
     def _cap_deceleration(self, ids: list[str], v: np.ndarray, acc: np.ndarray,
                           v_new: np.ndarray, v_prev: np.ndarray) -> None:
@@ -1025,6 +1118,10 @@ class SumoSimulation:
             emergency stop), ``teleporting_steps`` (controlled vehicle-steps skipped by the
             law while SUMO teleported the vehicle), ``decel_capped`` (controlled vehicle-steps
             whose law asked for more than the type's ``emergencyDecel``, braked at it instead),
+            ``red_light_stops`` (controlled vehicle-steps whose nearest obstacle was a light
+            they stopped for), ``lane_end_stops`` (the same for the end of a lane they must
+            leave), ``mean_travel_time`` (s, over the vehicles that departed and
+            arrived during the run),
             ``controlled`` (vehicles driven by the laws, count).
         """
         out = self.metrics.summary()
@@ -1073,6 +1170,23 @@ class _Metrics:
         self.emergency_stops = 0
         self.skipped = 0
         self.decel_capped = 0
+        self.red_light_stops = 0
+        self.lane_end_stops = 0
+        self.departs: dict[str, float] = {}
+        self.travel_time = 0.0
+        self.trips_done = 0
+
+    def trips(self, t: float, departed: Iterable[str], arrived: Iterable[str]) -> None:
+        """Count the arrivals of a step (every vehicle, the last step's included) and the
+        travel times of those whose departure was seen."""
+        for vid in departed:
+            self.departs[vid] = t
+        for vid in arrived:
+            self.arrived += 1
+            t0 = self.departs.pop(vid, None)
+            if t0 is not None:
+                self.travel_time += t - t0
+                self.trips_done += 1
 
     def add(self, t: float, ids: list[str], v: np.ndarray, gap: np.ndarray, vl: np.ndarray,
             acc: np.ndarray, acc_prev: dict[str, float]) -> None:
@@ -1110,7 +1224,10 @@ class _Metrics:
             "share_glancing": self.glancing / tot if tot else 0.0,
             "collisions": self.collisions, "teleports": self.teleports,
             "emergency_stops": self.emergency_stops, "teleporting_steps": self.skipped,
-            "decel_capped": self.decel_capped,
+            "decel_capped": self.decel_capped, "red_light_stops": self.red_light_stops,
+            "lane_end_stops": self.lane_end_stops,
+            "mean_travel_time": (self.travel_time / self.trips_done if self.trips_done
+                                 else float("nan")),
         }
         for k, name in enumerate(REGIME_NAMES):
             out[f"share_{name.lower()}"] = float(self.regimes[k] / tot) if tot else 0.0

@@ -336,6 +336,90 @@ def merge_road(folder: str | Path, main_flow: float = 2400.0, ramp_flow: float =
     return Scenario(net, routes, cfg)
 
 
+def city_grid(folder: str | Path, size: int = 3, block: float = 200.0,
+              speed_limit: float = 13.89, flow: float = 120.0, end: float = 300.0,
+              vtype: str = "car", vtype_xml: str | None = None,
+              step_length: float = 0.1) -> Scenario:
+    """A city grid of signalised junctions (SUMO's ``netgenerate --grid``, one lane each way).
+
+    ``size`` x ``size`` junctions ``block`` m apart, each with a traffic light of
+    ``netgenerate``'s default programme, and 100 m fringe edges at the border. Every fringe
+    edge feeds one flow to the fringe edge across the grid, straight on (ids ``f<K>``), and
+    one to the fringe edge on its right, turning (ids ``t<K>``); SUMO routes them.
+
+    Parameters
+    ----------
+    folder : str or Path
+        Where to write (created).
+    size : int, default 3
+        Junctions per side (>= 2).
+    block : float, default 200
+        Distance between junctions (m).
+    speed_limit : float, default 13.89
+        Lane speed limit (m/s; 50 km/h).
+    flow : float, default 120
+        Inflow of each flow (veh/h).
+    end : float, default 300
+        End of the inflows and of the run (s).
+    vtype : str, default "car"
+        Vehicle-type id.
+    vtype_xml : str or None
+        The ``<vType .../>`` element to write (its id must be ``vtype``); None: the examples'
+        type.
+    step_length : float, default 0.1
+        Step written into the .sumocfg (s).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ValueError
+        For fewer than two junctions per side or a non-positive length, limit or flow.
+    """
+    if int(size) != size or size < 2:
+        raise ValueError(f"city_grid: size must be an integer >= 2, got {size!r}")
+    for name, value in (("block", block), ("speed_limit", speed_limit), ("flow", flow)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"city_grid: {name} must be finite and > 0, got {value!r}")
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    net = folder / "grid.net.xml"
+    cmd = [sumo_binary("netgenerate"), "--grid", "--grid.number", str(int(size)),
+           "--grid.length", f"{block:g}", "--grid.attach-length", "100",
+           "--default.lanenumber", "1", "--default.speed", f"{speed_limit:g}",
+           "--default-junction-type", "traffic_light", "--no-turnarounds", "true",
+           "--no-warnings", "-o", str(net)]
+    res = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if res.returncode != 0:
+        raise RuntimeError(f"netgenerate failed: {res.stderr.strip()}")
+    n = int(size)
+    cols = [chr(ord("A") + i) for i in range(n)]
+    # fringe edges into and out of the grid, by side and index along it
+    into = {("left", k): f"left{k}{cols[0]}{k}" for k in range(n)}
+    into |= {("right", k): f"right{k}{cols[-1]}{k}" for k in range(n)}
+    into |= {("bottom", k): f"bottom{k}{cols[k]}0" for k in range(n)}
+    into |= {("top", k): f"top{k}{cols[k]}{n - 1}" for k in range(n)}
+    out = {("left", k): f"{cols[0]}{k}left{k}" for k in range(n)}
+    out |= {("right", k): f"{cols[-1]}{k}right{k}" for k in range(n)}
+    out |= {("bottom", k): f"{cols[k]}0bottom{k}" for k in range(n)}
+    out |= {("top", k): f"{cols[k]}{n - 1}top{k}" for k in range(n)}
+    across = {"left": "right", "right": "left", "bottom": "top", "top": "bottom"}
+    turn = {"left": "bottom", "bottom": "right", "right": "top", "top": "left"}
+    flows = []
+    for i, (side, k) in enumerate(sorted(into)):
+        for tag, to in (("f", out[(across[side], k)]), ("t", out[(turn[side], k)])):
+            flows.append(f'  <flow id="{tag}{i}" type="{vtype}" from="{into[(side, k)]}" '
+                         f'to="{to}" begin="0" end="{end:g}" vehsPerHour="{flow:g}" '
+                         'departLane="best" departSpeed="max"/>')
+    vt = vtype_xml or VTYPE.format(id=vtype, accel=2.6, decel=4.5, vmax=33.0, extra="")
+    routes = folder / "grid.rou.xml"
+    routes.write_text("<routes>\n  " + vt + "\n" + "\n".join(flows) + "\n</routes>\n")
+    cfg = write_sumocfg(folder / "grid.sumocfg", net, routes, step_length, end)
+    return Scenario(net, routes, cfg)
+
+
 def example(name: str, folder: str | Path) -> Scenario:
     """Generate one of ``EXAMPLES`` into ``folder``.
 
