@@ -220,3 +220,49 @@ def test_the_compiled_queue_is_the_twin_of_task_queue(env_id):
             steps += 1
     assert steps > 100
     env.close()
+
+
+def test_the_compiled_combination_of_impairments_is_impairment_combine():
+    # four task kinds with different delays, glances and noise; every set of them active at
+    # once: the kernel's combination equals Impairment.combine over the kinds in tasks order
+    import functools
+    import itertools
+
+    from idmts_env.impairment import impairment_from_config
+    from idmts_env.stats import lognormal_params
+
+    tasks = [{"name": n, "demand": d, "mean_duration": 5.0, "sd_duration": 1.0, "share": 0.25}
+             for n, d in (("a", 0.1), ("b", 0.2), ("c", 0.3), ("d", 0.4))]
+    imp = {"a": {"reaction_delay": 0.3},
+           "b": {"reaction_delay": 0.1, "glances": {"off_mean": 0.9, "off_sd": 0.3,
+                                                     "on_mean": 2.0, "on_sd": 0.5}},
+           "c": {"reaction_delay": 0.2, "noise": {"gap_cv": 0.2, "rate_sd": 0.005,
+                                                   "correlation_time": 30.0}},
+           "d": {"reaction_delay": 0.0, "glances": "default",
+                 "noise": {"gap_cv": 0.05, "rate_sd": 0.02, "correlation_time": 10.0}}}
+    env = gym.make(V1, config={"tasks": tasks, "impairment": imp}).unwrapped
+    TK, names = env.setup.tk, [t["name"] for t in tasks]
+    imps = impairment_from_config(imp)
+    checked = 0
+    for r in range(1, 5):
+        for kinds in itertools.permutations(range(4), r):
+            want = functools.reduce(lambda x, y: x.combine(y),
+                                    [imps.of(names[k]) for k in sorted(kinds)])
+            dem, delay, gl, noisy, gcv, rsd, tau = nw.combined_impairment(
+                np.array(kinds, np.int64), TK)
+            assert dem == pytest.approx(sum(tasks[k]["demand"] for k in kinds))
+            assert delay == pytest.approx(want.reaction_delay)
+            assert (gl >= 0) == (want.glances is not None)
+            if gl >= 0:
+                g = want.glances
+                assert (TK[gl, nw.TK_OFF_MU], TK[gl, nw.TK_OFF_SIG]) == pytest.approx(
+                    lognormal_params(g.off_mean, g.off_sd))
+                assert (TK[gl, nw.TK_ON_MU], TK[gl, nw.TK_ON_SIG]) == pytest.approx(
+                    lognormal_params(g.on_mean, g.on_sd))
+            assert noisy == (want.noise is not None)
+            if noisy:
+                assert (gcv, rsd, tau) == pytest.approx(
+                    (want.noise.gap_cv, want.noise.rate_sd, want.noise.correlation_time))
+            checked += 1
+    assert checked == 64
+    env.close()

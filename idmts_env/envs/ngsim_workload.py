@@ -417,6 +417,54 @@ def _reset_env(e, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, 
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
+def _combine(kinds, TK):  # pragma: no cover - compiled
+    """Demand and combined impairment of the active task kinds ``kinds``: the summed demand,
+    the longest delay (s), the glances of the first kind in ``tasks`` order that has them
+    (its index; -1: none), whether any perception noise acts, the larger V_s and sigma_r and
+    the shorter correlation time; ``Impairment.combine`` over the kinds in ``tasks`` order,
+    compiled."""
+    demand = 0.0
+    delay = 0.0
+    gl = -1
+    noisy = False
+    gcv = 0.0
+    rsd = 0.0
+    tau = math.inf
+    for a in range(kinds.shape[0]):
+        kd = kinds[a]
+        demand += TK[kd, TK_DEMAND]
+        delay = max(delay, TK[kd, TK_DELAY])
+        if TK[kd, TK_GLANCE] > 0.0 and (gl < 0 or kd < gl):
+            gl = kd
+        if TK[kd, TK_NOISE] > 0.0:
+            noisy = True
+            gcv = max(gcv, TK[kd, TK_GAPCV])
+            rsd = max(rsd, TK[kd, TK_RATESD])
+            tau = min(tau, TK[kd, TK_TAU])
+    return demand, delay, gl, noisy, gcv, rsd, tau
+
+
+@nb.njit(cache=True, error_model="numpy")
+def combined_impairment(kinds, TK):  # pragma: no cover - compiled
+    """``_combine`` callable from Python (the tests hold it against ``Impairment.combine``).
+
+    Parameters
+    ----------
+    kinds : numpy.ndarray
+        Active task kinds (int64 indices into ``TK``'s rows).
+    TK : numpy.ndarray
+        The task table (``_Setup.tk``).
+
+    Returns
+    -------
+    tuple
+        Demand, delay (s), glancing kind (-1: none), noisy, V_s, sigma_r (1/s), correlation
+        time (s; inf without noise).
+    """
+    return _combine(kinds, TK)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _surrogate(s, dv, thr, drac_thr, dt):  # pragma: no cover - compiled
     """Surrogate safety measures of one vehicle at one instant, over a step of ``dt`` (s).
 
@@ -515,24 +563,7 @@ def _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF,
     t = k * DT
     _prune(e, t, F, I, stats)
     # demand and combined impairment of the active tasks
-    demand = 0.0
-    delay = 0.0
-    gl = -1
-    noisy = False
-    gcv = 0.0
-    rsd = 0.0
-    tau = math.inf
-    for a in range(I[e, INA]):
-        kd = I[e, IAK + a]
-        demand += TK[kd, TK_DEMAND]
-        delay = max(delay, TK[kd, TK_DELAY])
-        if TK[kd, TK_GLANCE] > 0.0 and (gl < 0 or kd < gl):
-            gl = kd
-        if TK[kd, TK_NOISE] > 0.0:
-            noisy = True
-            gcv = max(gcv, TK[kd, TK_GAPCV])
-            rsd = max(rsd, TK[kd, TK_RATESD])
-            tau = min(tau, TK[kd, TK_TAU])
+    demand, delay, gl, noisy, gcv, rsd, tau = _combine(I[e, IAK:IAK + I[e, INA]], TK)
     xi_s = 0.0
     xi_r = 0.0
     rho = 1.0
@@ -1999,9 +2030,8 @@ class WorkloadV1VectorEnv(NGSIMWorkloadVectorEnv):
     single_env_class = WorkloadV1Env
 
 
-__all__ = ["DEFAULT_TASKS", "ENV_ID", "EPISODE_NAMES", "OBS_NAMES", "STEP_KEYS", "TERM_NAMES",
-           "ForesightOracle", "HeuristicPolicy", "NGSIMWorkloadEnv", "NGSIMWorkloadVectorEnv",
-           "OBS_NAMES_V1", "SPEC", "SPEC_V1", "STREAMS", "WorkloadV1Env", "WorkloadV1VectorEnv",
-           "seed_states",
-           "default_config", "oracle_action", "policy_actions",
-           "seed_state", "split_pairs", "surrogate_measures"]
+__all__ = ["DEFAULT_TASKS", "ENV_ID", "EPISODE_NAMES", "OBS_NAMES", "OBS_NAMES_V1", "SPEC",
+           "SPEC_V1", "STEP_KEYS", "STREAMS", "TERM_NAMES", "ForesightOracle", "HeuristicPolicy",
+           "NGSIMWorkloadEnv", "NGSIMWorkloadVectorEnv", "WorkloadV1Env", "WorkloadV1VectorEnv",
+           "combined_impairment", "default_config", "oracle_action", "policy_actions",
+           "seed_state", "seed_states", "split_pairs", "surrogate_measures"]
