@@ -1,4 +1,5 @@
-"""Throughput of ``idmts/workload-v0``: a single env and the native vector env, side by side.
+"""Throughput of ``idmts/workload-v1`` and ``-v0``: single envs and native vector envs, side by
+side.
 
 Run ``python benchmarks/bench_workload.py`` (``--steps``, ``--num-envs``, ``--vector-steps``);
 the first run compiles the kernels (cached afterwards). Actions are random (0/1); episodes
@@ -20,23 +21,28 @@ import numba
 import numpy as np
 from machine import cpu_name  # noqa: E402 - benchmarks/machine.py
 
-from idmts_env.envs import ngsim_workload as nw
+import idmts_env  # noqa: F401 - registers the ids
+
+IDS = ("idmts/workload-v1", "idmts/workload-v0")
+"""The ids measured, in the order printed."""
 
 
-def bench_single(steps: int) -> float:
+def bench_single(steps: int, env_id: str = IDS[0]) -> float:
     """Env steps per second of one ``NGSIMWorkloadEnv`` driven from Python.
 
     Parameters
     ----------
     steps : int
         Timed steps (random actions; ``reset()`` as episodes end).
+    env_id : str
+        The id.
 
     Returns
     -------
     float
         Env steps per second.
     """
-    env = gym.make(nw.ENV_ID).unwrapped
+    env = gym.make(env_id).unwrapped
     acts = np.random.default_rng(0).integers(0, 2, steps)
     env.reset(seed=0)
     for a in acts[:200]:  # warm-up (compilation, caches)
@@ -51,7 +57,7 @@ def bench_single(steps: int) -> float:
     return steps / (time.perf_counter() - t)
 
 
-def bench_vector(num_envs: int, steps: int, repeat: int = 1) -> float:
+def bench_vector(num_envs: int, steps: int, repeat: int = 1, env_id: str = IDS[0]) -> float:
     """Env steps per second of the vector env (``num_envs`` envs, one compiled call a step).
 
     Parameters
@@ -62,13 +68,15 @@ def bench_vector(num_envs: int, steps: int, repeat: int = 1) -> float:
         Vector steps per timed run.
     repeat : int, default 1
         Timed runs; the median is returned.
+    env_id : str
+        The id.
 
     Returns
     -------
     float
         Env steps per second (``num_envs`` per vector step).
     """
-    venv = gym.make_vec(nw.ENV_ID, num_envs=num_envs, vectorization_mode="vector_entry_point")
+    venv = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point")
     acts = np.random.default_rng(0).integers(0, 2, (steps, num_envs))
     venv.reset(seed=0)
     for a in acts[:200]:
@@ -94,11 +102,13 @@ def main() -> None:
     print(f"python {platform.python_version()}, numpy {np.__version__}, numba "
           f"{numba.__version__}, gymnasium {gym.__version__}, {platform.machine()}, "
           f"{cpu_name()}")
-    single = statistics.median(bench_single(args.steps) for _ in range(args.repeat))
-    vector = bench_vector(args.num_envs, args.vector_steps, args.repeat)
-    print(f"{'single env':<28s} {single:>14,.0f} env steps/s  (target >= 20,000)")
-    print(f"{f'vector env x {args.num_envs}':<28s} {vector:>14,.0f} env steps/s  "
-          f"(target >= 1,000,000)")
+    for env_id in IDS:
+        single = statistics.median(bench_single(args.steps, env_id) for _ in range(args.repeat))
+        vector = bench_vector(args.num_envs, args.vector_steps, args.repeat, env_id)
+        print(f"{env_id + ' single env':<40s} {single:>14,.0f} env steps/s  "
+              "(target >= 20,000)")
+        print(f"{f'{env_id} vector env x {args.num_envs}':<40s} {vector:>14,.0f} env steps/s  "
+              f"(target >= 1,000,000)")
 
 
 if __name__ == "__main__":
