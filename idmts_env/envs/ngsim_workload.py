@@ -2000,6 +2000,21 @@ class WorkloadV1Env(NGSIMWorkloadEnv):
     version = 1
     obs_names = OBS_NAMES_V1
 
+    @classmethod
+    def baselines(cls) -> dict[str, Baseline]:
+        """The non-learning baselines and the clairvoyant rollout reference.
+
+        Returns
+        -------
+        dict
+            Baseline name -> ``Baseline``: v0's rules, and "clairvoyant rollout"
+            (``ForesightOracle``: it knows the future arrivals, durations and glances, so it
+            is a reference no manager can realise, not a bound).
+        """
+        out = dict(super().baselines())
+        out["clairvoyant rollout"] = out.pop("oracle")
+        return out
+
     @staticmethod
     def default_config() -> dict[str, Any]:
         """The default configuration of ``idmts/workload-v1`` (``SPEC_V1``).
