@@ -490,3 +490,22 @@ def test_the_merge_example_is_safe_under_the_default_speed_mode(tmp_path):
     assert s["collisions"] == s["teleports"] == s["emergency_stops"] == 0
     assert s["clipped"] == 0.0
     assert runs[False]["emergency_stops"] > 0
+
+
+def test_sumo_judges_each_controlled_vehicle_by_its_driver(tmp_path):
+    # SUMO's lane-change gap checks and spacing read accel, decel, tau and minGap: each
+    # controlled vehicle gets its own driver's a, b, T and s0 (the type's stay the type's)
+    sc = straight_road(tmp_path / "road", length=300.0, lanes=2, flow=1800.0, end=20.0)
+    with SumoSimulation(sumo_args(sc.net, sc.routes),
+                        [parse_control("car=idmts:ngsim_i80")]) as sim:
+        for _ in range(100):
+            sim.step()
+        veh = sim.ts.vehicle
+        ids = list(sim.driver)
+        assert len(ids) > 3
+        for vid in ids:
+            p = sim.params_of(vid)
+            got = (veh.getAccel(vid), veh.getDecel(vid), veh.getTau(vid), veh.getMinGap(vid))
+            assert got == pytest.approx((p.a, p.b, p.T, p.s0))
+        taus = {round(veh.getTau(v), 6) for v in ids}
+        assert len(taus) > 1 and sim.ts.vehicletype.getTau("car") not in taus

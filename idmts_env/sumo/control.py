@@ -459,6 +459,11 @@ class SumoSimulation:
         The end of a lane without a successor, on a vehicle's way when its route goes on
         (an acceleration lane), is a standing virtual leader, so that the law stops before
         it while the lane-change model looks for a gap.
+    driver_to_sumo : bool, default True
+        Give each controlled vehicle its driver's a, b, T and s0 as SUMO's ``accel``,
+        ``decel``, ``tau`` and ``minGap``, so that SUMO's lane-change gap checks and spacing
+        judge the vehicle by its driver rather than by its type (``accel`` and ``decel`` stay
+        the type's under a speed mode that bounds the command by them, bits 1 and 2).
     speed_limits : bool, default True
         Cap each driver's desired speed v0 by the speed its lane allows it
         (``vehicle.getAllowedSpeed``: the lane's limit times the vehicle's ``speedFactor``),
@@ -485,7 +490,8 @@ class SumoSimulation:
                  speed_mode: int | None = None, lookahead: float = 250.0,
                  exact_stop: bool = True, record: bool = False, backend: str = "libsumo",
                  impairment: Any = None, speed_limits: bool = True,
-                 traffic_lights: bool = True, lane_ends: bool = True) -> None:
+                 traffic_lights: bool = True, lane_ends: bool = True,
+                 driver_to_sumo: bool = True) -> None:
         if controls is None:
             controls = {}
         if not isinstance(controls, Mapping):
@@ -517,6 +523,7 @@ class SumoSimulation:
         self.speed_limits = bool(speed_limits)
         self.traffic_lights = bool(traffic_lights)
         self.lane_ends = bool(lane_ends)
+        self.driver_to_sumo = bool(driver_to_sumo)
         self.record = bool(record)
         self.ts = backend_module(backend)
         self.ts.start(list(args))
@@ -682,8 +689,17 @@ class SumoSimulation:
                 timp = self._impair.get(vt)
                 if timp is not None:
                     self._new_row(vid, j, timp)
-                veh.setSpeedMode(vid, LAW_SPEED_MODE if self.speed_mode is None
-                                 else int(self.speed_mode))
+                mode = LAW_SPEED_MODE if self.speed_mode is None else int(self.speed_mode)
+                veh.setSpeedMode(vid, mode)
+                if self.driver_to_sumo:  # SUMO's own gap checks see the driver, not the type
+                    P = self._P
+                    if not mode & 2:      # a speed mode that bounds by accel keeps the type's
+                        veh.setAccel(vid, float(P["a"][j]))
+                    if not mode & 4:      # ... and one that bounds by decel keeps the type's
+                        veh.setDecel(vid, float(P["b"][j]))
+                    veh.setTau(vid, float(P["T"][j]))
+                    veh.setMinGap(vid, float(P["s0"][j]))
+                    self.min_gap[vid] = float(P["s0"][j])
 
     def _leave(self, ids: Iterable[str]) -> None:
         gone = set(ids)
