@@ -509,3 +509,18 @@ def test_sumo_judges_each_controlled_vehicle_by_its_driver(tmp_path):
             assert got == pytest.approx((p.a, p.b, p.T, p.s0))
         taus = {round(veh.getTau(v), 6) for v in ids}
         assert len(taus) > 1 and sim.ts.vehicletype.getTau("car") not in taus
+
+
+def test_idmts_drivers_in_the_grid_example_stop_for_red_by_their_law(tmp_path):
+    # the ngsim_i80 population includes drivers with a small b: on yellow such a driver
+    # drives on only if it can also pass before the red, so SUMO's red-light backstop never
+    # has to stop anyone (it did 1,584 times when every driver unable to stop at b drove on)
+    from idmts_env.sumo import example
+
+    sc = example("grid", tmp_path / "grid")
+    with SumoSimulation(sumo_args(sc.net, sc.routes, end=300.0),
+                        [parse_control("car=idmts:ngsim_i80")], record=True) as sim:
+        s = sim.run(300.0)
+    assert s["controlled"] > 100 and s["red_light_stops"] > 0
+    assert s["collisions"] == s["teleports"] == s["emergency_stops"] == 0
+    assert s["clipped"] == 0.0

@@ -31,11 +31,12 @@ def configure_sumo(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--routes", help="route file(s) (.rou.xml), comma-separated")
     parser.add_argument("--sumocfg", help="SUMO configuration (.sumocfg); --net/--routes "
                                           "override its files")
-    parser.add_argument("--example", choices=("ring", "road", "merge"),
+    parser.add_argument("--example", choices=("ring", "road", "merge", "grid"),
                         help="run a generated example (ring: 22 cars on 260 m; road: 2 lanes, "
                              "2 km, 2,000 veh/h; merge: a 2-lane motorway at 2,400 veh/h with "
-                             "an on-ramp at 600 veh/h); controls 'car' as IDMTS from ngsim_i80 "
-                             "unless --control is given")
+                             "an on-ramp at 600 veh/h; grid: a 3 x 3 city grid of traffic "
+                             "lights); drives its type 'car' as IDMTS from ngsim_i80 unless "
+                             "--control or --plain")
     parser.add_argument("--step-length", type=float, default=0.1, help="step (s)")
     parser.add_argument("--end", type=float, default=300.0, help="end time (s)")
     parser.add_argument("--control", action="append", default=[], metavar="VTYPE=MODEL:SOURCE",

@@ -452,7 +452,8 @@ class SumoSimulation:
     backend : {"libsumo", "traci"}, default "libsumo"
     traffic_lights : bool, default True
         A red or red-yellow light ahead within ``lookahead``, or a yellow one the driver can
-        stop for at its b, is a standing virtual leader at the stop line
+        stop for at its b or cannot pass before it turns red, is a standing virtual leader
+        at the stop line
         (``vehicle.getNextTLS``), so that the law itself stops for it (Treiber & Kesting
         2013, ch. 11) whatever the speed mode.
     lane_ends : bool, default True
@@ -553,6 +554,7 @@ class SumoSimulation:
                            for ln, linked in lanes if not linked}
         self._has_lights = self.ts.trafficlight.getIDCount() > 0
         self._through: dict[str, str] = {}  # vehicle -> the light it committed to pass
+        self._next_switch = self.ts.trafficlight.getNextSwitch
         self.sumo_seconds = 0.0
         self._clock = _time.process_time if raw is not None else _time.perf_counter
         self._check_types()
@@ -958,9 +960,10 @@ class SumoSimulation:
                 continue
             if d > look or state not in STOP_STATES:
                 continue
-            if state in "yY" and v[i] * v[i] > 2.0 * b[slot[i]] * d:
-                go[ids[i]] = tl       # too near to stop at b: it drives through, committed
-                continue
+            if state in "yY" and v[i] * v[i] > 2.0 * b[slot[i]] * d and \
+                    d <= v[i] * (self._next_switch(tl) - self.time):
+                go[ids[i]] = tl       # too near to stop at b, and through before the red:
+                continue              # it drives on, committed
             g = d - mg[i]             # as vehicle.getLeader reports: gap less minGap
             if li[i] == NO_LEADER or g < dist[i]:
                 li[i] = OTHER_LEADER

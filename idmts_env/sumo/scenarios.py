@@ -14,7 +14,7 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-EXAMPLES: tuple[str, ...] = ("ring", "road", "merge")
+EXAMPLES: tuple[str, ...] = ("ring", "road", "merge", "grid")
 """Names of the generated examples (``idmts sumo --example NAME``)."""
 
 
@@ -425,9 +425,10 @@ def example(name: str, folder: str | Path) -> Scenario:
 
     Parameters
     ----------
-    name : {"ring", "road", "merge"}
+    name : {"ring", "road", "merge", "grid"}
         "ring": 22 cars on a 260 m ring; "road": a 2-lane 2 km road at 2,000 veh/h; "merge":
-        a 2-lane motorway at 2,400 veh/h with an on-ramp at 600 veh/h (``merge_road``).
+        a 2-lane motorway at 2,400 veh/h with an on-ramp at 600 veh/h (``merge_road``);
+        "grid": a 3 x 3 city grid of traffic lights, 24 flows of 120 veh/h (``city_grid``).
     folder : str or Path
         Where to write.
 
@@ -441,4 +442,6 @@ def example(name: str, folder: str | Path) -> Scenario:
         return straight_road(folder, length=2000.0, lanes=2, flow=2000.0, end=300.0)
     if name == "merge":
         return merge_road(folder)
+    if name == "grid":
+        return city_grid(folder)
     raise ValueError(f"unknown example {name!r}; expected one of {list(EXAMPLES)}")
