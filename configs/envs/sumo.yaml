@@ -22,8 +22,8 @@ max_accel: 1.5                # m/s2; acceleration of action +1
 max_decel: 3.0                # m/s2; deceleration of action -1
 hard_braking: -3.0            # m/s2; an applied acceleration below this is a hard-braking event
 speed_scale: 10.0             # m/s; speed normalisation of observation and reward
-speed_reward: 1.0             # reward weight of the mean speed around the ego
-speed_std_penalty: 1.0        # reward weight of the speed spread
+speed_reward: 1.0             # reward weight of the mean speed (throughput)
+speed_std_penalty: 1.0        # reward weight of the speed spread (wave size)
 accel_penalty: 0.05           # reward weight of the squared ego acceleration
 jerk_penalty: 0.1             # reward weight of the squared change of ego acceleration
 headway_penalty: 1.0          # reward weight of a gap below min_gap + v min_time_headway
@@ -32,7 +32,7 @@ min_gap: 2.0                  # m; standstill gap of the headway penalty
 ttc_penalty: 1.0              # reward weight of a TTC below ttc_threshold
 ttc_threshold: 3.0            # s; TTC below which the TTC penalty applies
 hard_braking_penalty: 0.1     # reward weight per hard-braking event
-collision_penalty: 10.0       # reward weight per collision
+collision_penalty: 10.0       # reward weight per new collision
 collision_time_penalty: 2.0   # 1/s; reward weight per s of control time a collision ends early
 terminate_on_collision: true  # end the episode at a collision of the ego
 backend: auto                 # libsumo, TraCI, or auto (libsumo when installed and free)

@@ -22,7 +22,7 @@ hard_braking: -3.0            # m/s2; an applied acceleration below this is a ha
 ttc_penalty: 1.0              # reward weight of a TTC below ttc_threshold
 ttc_threshold: 3.0            # s; TTC below which the TTC penalty applies
 hard_braking_penalty: 0.1     # reward weight per hard-braking event
-collision_penalty: 10.0       # reward weight per collision
+collision_penalty: 10.0       # reward weight per new collision
 # tasks: task kinds (name, demand in units of task capacity, mean_duration and sd_duration in s of a lognormal, share of the arrivals); default a phone call (0.3, 20 +- 10 s) and a message (0.5, 5 +- 2 s), half each
 tasks: [{name: phone_call, demand: 0.3, mean_duration: 20.0, sd_duration: 10.0, share: 0.5}, {name: message, demand: 0.5, mean_duration: 5.0, sd_duration: 2.0, share: 0.5}]
 task_rate: 0.1                # 1/s; Poisson arrival rate of tasks

@@ -55,6 +55,29 @@ with IDMTS delta 0.5 and gamma 3. 22 such drivers on 230 m form stop-and-go wave
 SAFETY: dict[Any, int] = {None: 0, "none": 0, "human": 1, "gipps": 2}
 """Safety filters of the commanded acceleration (config key ``safety``)."""
 
+REWARD_KEYS: tuple[Key, ...] = (
+    Key("max_accel", 1.5, "acceleration of action +1", "m/s2", low=0.0, strict=True),
+    Key("max_decel", 3.0, "deceleration of action -1", "m/s2", low=0.0, strict=True),
+    HARD_BRAKING_KEY,
+    Key("speed_scale", 10.0, "speed normalisation of observation and reward", "m/s", low=0.0,
+        strict=True),
+    Key("speed_reward", 1.0, "reward weight of the mean speed (throughput)"),
+    Key("speed_std_penalty", 1.0, "reward weight of the speed spread (wave size)"),
+    Key("accel_penalty", 0.05, "reward weight of the squared ego acceleration"),
+    Key("jerk_penalty", 0.1, "reward weight of the squared change of ego acceleration"),
+    Key("headway_penalty", 1.0, "reward weight of a gap below min_gap + v min_time_headway"),
+    Key("min_time_headway", 1.0, "time headway of the headway penalty", "s", low=0.0),
+    Key("min_gap", 2.0, "standstill gap of the headway penalty", "m", low=0.0, strict=True),
+    Key("ttc_penalty", 1.0, "reward weight of a TTC below ttc_threshold"),
+    Key("ttc_threshold", 3.0, "TTC below which the TTC penalty applies", "s", low=0.0,
+        strict=True),
+    Key("hard_braking_penalty", 0.1, "reward weight per hard-braking event"),
+    Key("collision_penalty", 10.0, "reward weight per new collision"),
+    Key("collision_time_penalty", 2.0, "reward weight per s of control time a collision ends "
+        "early", "1/s"),
+)
+"""The keys ``PlatoonEnv.reward_terms`` reads (the SUMO env's reward reads them too)."""
+
 SPEC = EnvSpec("idmts/platoon-v1", "a Sugiyama-style ring road of IDMTS drivers; the agent "
                "drives vehicle 0 (continuous acceleration).", (
     Key("n_vehicles", 22, "vehicles on the ring", kind="int", low=2),
@@ -85,25 +108,7 @@ SPEC = EnvSpec("idmts/platoon-v1", "a Sugiyama-style ring road of IDMTS drivers;
         "gap)", "m", low=0.0),
     Key("initial_speed", None, "start speed; null: each driver's equilibrium speed at the "
         "mean gap", "m/s", low=0.0, nullable=True),
-    Key("max_accel", 1.5, "acceleration of action +1", "m/s2", low=0.0, strict=True),
-    Key("max_decel", 3.0, "deceleration of action -1", "m/s2", low=0.0, strict=True),
-    HARD_BRAKING_KEY,
-    Key("speed_scale", 10.0, "speed normalisation of observation and reward", "m/s", low=0.0,
-        strict=True),
-    Key("speed_reward", 1.0, "reward weight of the mean speed (throughput)"),
-    Key("speed_std_penalty", 1.0, "reward weight of the speed spread (wave size)"),
-    Key("accel_penalty", 0.05, "reward weight of the squared ego acceleration"),
-    Key("jerk_penalty", 0.1, "reward weight of the squared change of ego acceleration"),
-    Key("headway_penalty", 1.0, "reward weight of a gap below min_gap + v min_time_headway"),
-    Key("min_time_headway", 1.0, "time headway of the headway penalty", "s", low=0.0),
-    Key("min_gap", 2.0, "standstill gap of the headway penalty", "m", low=0.0, strict=True),
-    Key("ttc_penalty", 1.0, "reward weight of a TTC below ttc_threshold"),
-    Key("ttc_threshold", 3.0, "TTC below which the TTC penalty applies", "s", low=0.0,
-        strict=True),
-    Key("hard_braking_penalty", 0.1, "reward weight per hard-braking event"),
-    Key("collision_penalty", 10.0, "reward weight per new collision"),
-    Key("collision_time_penalty", 2.0, "reward weight per s of control time a collision ends "
-        "early", "1/s"),
+    *REWARD_KEYS,
     Key("terminate_on_collision", True, "end the episode at a collision", kind="bool"),
     Key("safety", None, "cap of the commanded acceleration: null none; \"human\" the "
         "vehicle's own driver law; \"gipps\" Gipps' (1981) safe speed with b = max_decel",

@@ -27,6 +27,7 @@ from ..models import FIELDS, DriverParams, model_name
 from ..models.laws import REGIME_NAMES, kernel_model_id
 from ..sim.integrator import ballistic
 from ..traffic import SHARE_KEYS, Baseline, ConstantPolicy, SaturationGate
+from .platoon import REWARD_KEYS
 from .spec import HARD_BRAKING_KEY, EnvSpec, Key, task_keys
 
 ENV_ID = "idmts/sumo-v1"
@@ -143,46 +144,22 @@ _SPEED_KEYS: tuple[Key, ...] = (
         low=0, high=127, nullable=True),
     Key("lookahead", 250.0, "leader and follower search distance", "m", low=0.0, strict=True),
 )
-_DRIVE_REWARD_KEYS: tuple[Key, ...] = (
-    Key("max_accel", 1.5, "acceleration of action +1", "m/s2", low=0.0, strict=True),
-    Key("max_decel", 3.0, "deceleration of action -1", "m/s2", low=0.0, strict=True),
-)
-_PLATOON_REWARD_KEYS: tuple[Key, ...] = (
-    Key("speed_scale", 10.0, "speed normalisation of observation and reward", "m/s", low=0.0,
-        strict=True),
-    Key("speed_reward", 1.0, "reward weight of the mean speed around the ego"),
-    Key("speed_std_penalty", 1.0, "reward weight of the speed spread"),
-    Key("accel_penalty", 0.05, "reward weight of the squared ego acceleration"),
-    Key("jerk_penalty", 0.1, "reward weight of the squared change of ego acceleration"),
-    Key("headway_penalty", 1.0, "reward weight of a gap below min_gap + v min_time_headway"),
-    Key("min_time_headway", 1.0, "time headway of the headway penalty", "s", low=0.0),
-    Key("min_gap", 2.0, "standstill gap of the headway penalty", "m", low=0.0, strict=True),
-)
-_SAFETY_REWARD_KEYS: tuple[Key, ...] = (
-    Key("ttc_penalty", 1.0, "reward weight of a TTC below ttc_threshold"),
-    Key("ttc_threshold", 3.0, "TTC below which the TTC penalty applies", "s", low=0.0,
-        strict=True),
-    Key("hard_braking_penalty", 0.1, "reward weight per hard-braking event"),
-    Key("collision_penalty", 10.0, "reward weight per collision"),
-)
 _END_KEYS: tuple[Key, ...] = (
     Key("terminate_on_collision", True, "end the episode at a collision of the ego",
         kind="bool"),
     Key("backend", "auto", "libsumo, TraCI, or auto (libsumo when installed and free)",
         kind="choice", choices=BACKENDS),
 )
+_SAFETY_REWARD = ("ttc_penalty", "ttc_threshold", "hard_braking_penalty", "collision_penalty")
 SPEC = EnvSpec("idmts/sumo-v1", "one ego vehicle's acceleration inside a SUMO scenario amid "
-               "IDMTS drivers.", (
-    *_COMMON_KEYS, *_DRIVE_KEYS, *_SPEED_KEYS, *_DRIVE_REWARD_KEYS, HARD_BRAKING_KEY,
-    *_PLATOON_REWARD_KEYS, *_SAFETY_REWARD_KEYS,
-    Key("collision_time_penalty", 2.0, "reward weight per s of control time a collision ends "
-        "early", "1/s"),
-    *_END_KEYS), yaml_name="sumo.yaml")
+               "IDMTS drivers.", (*_COMMON_KEYS, *_DRIVE_KEYS, *_SPEED_KEYS, *REWARD_KEYS,
+                                  *_END_KEYS), yaml_name="sumo.yaml")
 """The config keys of ``idmts/sumo-v1``."""
 
 WORKLOAD_SPEC = EnvSpec("idmts/sumo-workload-v1", "deliver (1) or hold (0) the oldest pending "
                         "secondary task of the ego's IDMTS driver in a SUMO scenario.", (
-    *_COMMON_KEYS, *_SPEED_KEYS, HARD_BRAKING_KEY, *_SAFETY_REWARD_KEYS, *task_keys(0.1),
+    *_COMMON_KEYS, *_SPEED_KEYS, HARD_BRAKING_KEY,
+    *(k for k in REWARD_KEYS if k.name in _SAFETY_REWARD), *task_keys(0.1),
     Key("delivery_reward", 1.0, "reward per delivered task"),
     Key("expiry_penalty", 0.0, "reward weight per expired task"),
     Key("ts_threshold", 0.8, "task saturation of the SaturationGate baseline"),
@@ -303,8 +280,8 @@ class SumoEnv(gym.Env):
     - `hard_braking` (-3.0 m/s2; <= 0): an applied acceleration below this is a hard-braking
       event
     - `speed_scale` (10.0 m/s; > 0): speed normalisation of observation and reward
-    - `speed_reward` (1.0; any finite): reward weight of the mean speed around the ego
-    - `speed_std_penalty` (1.0; any finite): reward weight of the speed spread
+    - `speed_reward` (1.0; any finite): reward weight of the mean speed (throughput)
+    - `speed_std_penalty` (1.0; any finite): reward weight of the speed spread (wave size)
     - `accel_penalty` (0.05; any finite): reward weight of the squared ego acceleration
     - `jerk_penalty` (0.1; any finite): reward weight of the squared change of ego acceleration
     - `headway_penalty` (1.0; any finite): reward weight of a gap below min_gap + v
@@ -314,7 +291,7 @@ class SumoEnv(gym.Env):
     - `ttc_penalty` (1.0; any finite): reward weight of a TTC below ttc_threshold
     - `ttc_threshold` (3.0 s; > 0): TTC below which the TTC penalty applies
     - `hard_braking_penalty` (0.1; any finite): reward weight per hard-braking event
-    - `collision_penalty` (10.0; any finite): reward weight per collision
+    - `collision_penalty` (10.0; any finite): reward weight per new collision
     - `collision_time_penalty` (2.0 1/s; any finite): reward weight per s of control time a
       collision ends early
     - `terminate_on_collision` (true; true | false): end the episode at a collision of the ego
@@ -978,7 +955,7 @@ class SumoWorkloadEnv(SumoEnv):
     - `ttc_penalty` (1.0; any finite): reward weight of a TTC below ttc_threshold
     - `ttc_threshold` (3.0 s; > 0): TTC below which the TTC penalty applies
     - `hard_braking_penalty` (0.1; any finite): reward weight per hard-braking event
-    - `collision_penalty` (10.0; any finite): reward weight per collision
+    - `collision_penalty` (10.0; any finite): reward weight per new collision
     - `tasks` (see default_config(); list of mappings): task kinds (name, demand in units of
       task capacity, mean_duration and sd_duration in s of a lognormal, share of the arrivals);
       default a phone call (0.3, 20 +- 10 s) and a message (0.5, 5 +- 2 s), half each
