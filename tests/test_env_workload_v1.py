@@ -266,3 +266,22 @@ def test_the_compiled_combination_of_impairments_is_impairment_combine():
             checked += 1
     assert checked == 64
     env.close()
+
+
+def test_v1_splits_by_recording_time_with_no_vehicle_on_both_sides():
+    # the test pairs are the last part of each recording period, and no leader or follower of
+    # a test pair is seen in training (v0's split by follower let test leaders be train
+    # followers)
+    envs = {s: gym.make(V1, config={"split": s}).unwrapped for s in ("train", "test")}
+    d = envs["train"].setup.data
+    idx = {s: e.setup.split for s, e in envs.items()}
+    assert len(idx["train"]) > 40 and len(idx["test"]) > 20
+    veh = {s: set(d["leaders"][i]) | set(d["followers"][i]) for s, i in idx.items()}
+    assert not veh["train"] & veh["test"]
+    for per in np.unique(d["period"]):
+        tr = d["start"][idx["train"]][d["period"][idx["train"]] == per]
+        te = d["start"][idx["test"]][d["period"][idx["test"]] == per]
+        assert len(te) and tr.max() < te.min()
+    # v0's split by follower does put some test leaders among the train followers
+    v0 = {s: gym.make(V0, config={"split": s}).unwrapped.setup.split for s in ("train", "test")}
+    assert set(d["leaders"][v0["test"]]) & set(d["followers"][v0["train"]])

@@ -44,3 +44,6 @@ oracle_horizon: 0             # look-ahead of the clairvoyant oracle in agent st
 warmup: 5.0                   # s; driving before the agent acts, without tasks
 max_active: 1                 # tasks active at once (a delivery beyond is a no-op; concurrent
                               # tasks' impairments combine as Impairment.combine)
+split_by: time                # time: the test set is the last test_fraction of each recording
+                              # period and no vehicle (leader or follower) is on both sides;
+                              # follower: v0's split by follower vehicle

@@ -894,9 +894,23 @@ def _load_data(path: str, paper_filter: bool) -> dict[str, Any]:
     la[:, 0] = la[:, 1]
     for p in range(la.shape[0]):
         la[p, n[p]:] = 0.0
-    return {"LX": filled(b.leader_x), "LV": lv, "LA": la, "FX": filled(b.follower_x),
-            "FV": filled(b.follower_v), "LLEN": np.asarray(b.leader_length, float),
-            "NP": n, "keys": b.driver_keys(), "pair_id": np.asarray(b.pair_id, np.int64)}
+    out = {"LX": filled(b.leader_x), "LV": lv, "LA": la, "FX": filled(b.follower_x),
+           "FV": filled(b.follower_v), "LLEN": np.asarray(b.leader_length, float),
+           "NP": n, "keys": b.driver_keys(), "pair_id": np.asarray(b.pair_id, np.int64)}
+    # what a split by recording time needs: each pair's period, vehicles and start time
+    import pandas as pd
+
+    head = pd.read_csv(path, nrows=0).columns
+    if {"period", "leader_id", "follower_id", "t_src"} <= set(head) and len(b.meta):
+        start = pd.read_csv(path, usecols=["pair_id", "t_src"]).groupby("pair_id")["t_src"].min()
+        per = b.meta["period"].astype(str).to_numpy()
+        out["start"] = start.reindex(b.pair_id).to_numpy(float)
+        out["leaders"] = np.char.add(np.char.add(per, ":"),
+                                     b.meta["leader_id"].astype(str).to_numpy())
+        out["followers"] = np.char.add(np.char.add(per, ":"),
+                                       b.meta["follower_id"].astype(str).to_numpy())
+        out["period"] = per
+    return out
 
 
 def split_pairs(keys: Sequence[str], split: str, seed: int = 0,
@@ -993,8 +1007,56 @@ SPEC_V1 = EnvSpec("idmts/workload-v1", SPEC.summary + " Fixed arrivals per seed,
     Key("max_active", 1, "tasks active at once (a delivery beyond is a no-op; concurrent "
         "tasks' impairments combine as Impairment.combine)", kind="int", low=1,
         high=MAX_ACTIVE),
+    Key("split_by", "time", "time: the test set is the last test_fraction of each recording "
+        "period and no vehicle (leader or follower) is on both sides; follower: v0's split "
+        "by follower vehicle", kind="choice", choices=("time", "follower")),
 ), yaml_name="workload_v1.yaml")
 """The config keys of ``idmts/workload-v1``."""
+
+
+def split_pairs_by_time(period: Sequence[str], leaders: Sequence[str],
+                        followers: Sequence[str], start: ArrayLike, split: str,
+                        test_fraction: float = 0.3) -> np.ndarray:
+    """Indices of the pairs of a split by recording time: the test set is the last
+    ``test_fraction`` of each period's time window, and no vehicle is on both sides.
+
+    A pair is in the test set when its record starts in the last ``test_fraction`` of the
+    span of its period's start times; a pair of the rest joins the train set only if neither
+    its leader nor its follower appears in a test pair (as leader or follower), so that no
+    recorded vehicle is seen in training and testing.
+
+    Parameters
+    ----------
+    period : sequence of str
+        Recording period of each pair.
+    leaders, followers : sequence of str
+        Vehicle keys of each pair's leader and follower (unique across periods).
+    start : ArrayLike
+        Start time of each pair's record within its period (s).
+    split : {"train", "test", "all"}
+        Which pairs.
+    test_fraction : float, default 0.3
+        Share of each period's time window in the test set (dimensionless).
+
+    Returns
+    -------
+    numpy.ndarray
+        Sorted pair indices (int64).
+    """
+    period = np.asarray(period).astype(str)
+    start = np.asarray(start, float)
+    idx = np.arange(len(period), dtype=np.int64)
+    if split == "all":
+        return idx
+    test = np.zeros(len(period), bool)
+    for per in np.unique(period):
+        m = period == per
+        lo, hi = np.nanmin(start[m]), np.nanmax(start[m])
+        test |= m & (start >= lo + (1.0 - test_fraction) * (hi - lo))
+    seen = set(np.asarray(leaders)[test].tolist()) | set(np.asarray(followers)[test].tolist())
+    train = ~test & np.array([a not in seen and b not in seen
+                              for a, b in zip(leaders, followers, strict=True)], bool)
+    return idx[test] if split == "test" else idx[train]
 
 
 def default_config() -> dict[str, Any]:
@@ -1033,7 +1095,16 @@ class _Setup:
         frac = v["test_fraction"]
         if frac >= 1.0:
             raise ValueError(f"config['test_fraction'] must be < 1, got {frac!r}")
-        self.split = split_pairs(self.data["keys"], cfg["split"], cfg["split_seed"], frac)
+        if cfg.get("split_by", "follower") == "time":
+            d = self.data
+            if "start" not in d:
+                raise ValueError(f"config['split_by']='time' needs the columns period, "
+                                 f"leader_id, follower_id and t_src in {str(path)!r}; use "
+                                 "split_by 'follower'")
+            self.split = split_pairs_by_time(d["period"], d["leaders"], d["followers"],
+                                             d["start"], cfg["split"], frac)
+        else:
+            self.split = split_pairs(self.data["keys"], cfg["split"], cfg["split_seed"], frac)
         if not len(self.split):
             raise ValueError("the split has no pairs")
         duration, sub, nf = v["duration"], v["action_repeat"], v["n_followers"]
@@ -1967,6 +2038,9 @@ class WorkloadV1Env(NGSIMWorkloadEnv):
     - `warmup` (5.0 s; >= 0): driving before the agent acts, without tasks
     - `max_active` (1; integer in [1, 8]): tasks active at once (a delivery beyond is a no-op;
       concurrent tasks' impairments combine as Impairment.combine)
+    - `split_by` (time; time | follower): time: the test set is the last test_fraction of each
+      recording period and no vehicle (leader or follower) is on both sides; follower: v0's
+      split by follower vehicle
     <!-- /keys -->
 
     ## Version History
@@ -2049,4 +2123,5 @@ __all__ = ["DEFAULT_TASKS", "ENV_ID", "EPISODE_NAMES", "OBS_NAMES", "OBS_NAMES_V
            "SPEC_V1", "STEP_KEYS", "STREAMS", "TERM_NAMES", "ForesightOracle", "HeuristicPolicy",
            "NGSIMWorkloadEnv", "NGSIMWorkloadVectorEnv", "WorkloadV1Env", "WorkloadV1VectorEnv",
            "combined_impairment", "default_config", "oracle_action", "policy_actions",
-           "seed_state", "seed_states", "split_pairs", "surrogate_measures"]
+           "seed_state", "seed_states", "split_pairs", "split_pairs_by_time",
+           "surrogate_measures"]
