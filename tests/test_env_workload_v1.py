@@ -285,3 +285,19 @@ def test_v1_splits_by_recording_time_with_no_vehicle_on_both_sides():
     # v0's split by follower does put some test leaders among the train followers
     v0 = {s: gym.make(V0, config={"split": s}).unwrapped.setup.split for s in ("train", "test")}
     assert set(d["leaders"][v0["test"]]) & set(d["followers"][v0["train"]])
+
+
+def test_an_episode_can_run_on_a_chosen_pair_from_its_record_start():
+    env = gym.make(V1, config={"split": "test"}).unwrapped
+    n = len(env.setup.split)
+    for k in (0, n - 1):
+        _, info = env.reset(seed=5, options={"pair": k})
+        pid = int(env.setup.data["pair_id"][env.setup.split[k]])
+        warm = env.batch.I[0, nw.ISTART] * nw.DT     # the warm-up is all that precedes it
+        assert info["pair_id"] == pid and warm == pytest.approx(env.config["warmup"])
+    for bad in (n, -1, "0", True):
+        with pytest.raises(ValueError, match="pair"):
+            env.reset(seed=0, options={"pair": bad})
+    with pytest.raises(ValueError, match="unknown reset option"):
+        env.reset(seed=0, options={"pairs": 0})
+    env.close()

@@ -357,17 +357,19 @@ def _observe(e, F, I, obs, LA, NP, TK, CF, CI):  # pragma: no cover - compiled
 
 
 @nb.njit(**_KERNEL)
-def _reset_env(e, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
+def _reset_env(e, at, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
                CI):  # pragma: no cover - compiled
-    """Start a new episode of environment e from its generator state ``R[e]``."""
+    """Start a new episode of environment e from its generator state ``R[e]``: on a pair of
+    the split drawn at random from a random start, or (``at`` >= 0) on pair ``SPLIT[at]``
+    from the start of its record."""
     nv = CI[CI_V]
     sub = CI[CI_SUB]
     re = _rs(e, ST_EPISODE, CI)
-    pair = SPLIT[_randint(R, re, SPLIT.shape[0])]
+    pair = SPLIT[at] if at >= 0 else SPLIT[_randint(R, re, SPLIT.shape[0])]
     avail = NP[pair] - 1
     span = CI[CI_MAXSTEPS] * sub
     warm = min(CI[CI_WARMUP], max(avail - sub, 0) // 2)
-    start = _randint(R, re, max(avail - span - warm, 0) + 1)
+    start = 0 if at >= 0 else _randint(R, re, max(avail - span - warm, 0) + 1)
     F[e, :] = 0.0
     I[e, :] = 0
     I[e, IPAIR] = pair
@@ -786,8 +788,8 @@ def _step_batch(actions, autoreset, F, I, R, H, MEM, PIN, GLA, XI, obs, stats, t
     for e in range(n):
         reset_mask[e] = autoreset and I[e, IDONE] != 0
         if reset_mask[e]:
-            _reset_env(e, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
-                       CI)
+            _reset_env(e, -1, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK,
+                       CF, CI)
             for c in range(N_STEP):
                 stats[e, c] = 0.0
             stats[e, S_MIN_TTC] = math.inf
@@ -813,12 +815,12 @@ def _step_batch(actions, autoreset, F, I, R, H, MEM, PIN, GLA, XI, obs, stats, t
 
 
 @nb.njit(**_KERNEL)
-def _reset_batch(mask, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK, CF,
-                 CI):  # pragma: no cover - compiled
-    """Reset the environments where ``mask`` is true."""
+def _reset_batch(mask, at, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL, TK,
+                 CF, CI):  # pragma: no cover - compiled
+    """Reset the environments where ``mask`` is true (``at[e]``: see ``_reset_env``)."""
     for e in range(mask.shape[0]):
         if mask[e]:
-            _reset_env(e, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL,
+            _reset_env(e, at[e], F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, POOL,
                        TK, CF, CI)
 
 
@@ -1203,9 +1205,11 @@ class _Batch:
         self.reset_mask = np.zeros(n, np.bool_)
         self.stats[:, S_MIN_TTC:S_MIN_TTC_M + 1] = math.inf
 
-    def reset(self, mask: np.ndarray) -> None:
+    def reset(self, mask: np.ndarray, at: np.ndarray | None = None) -> None:
         s = self.setup.tables
-        _reset_batch(mask, self.F, self.I, self.R, self.MEM, self.obs, *s)
+        if at is None:
+            at = np.full(self.n, -1, np.int64)
+        _reset_batch(mask, at, self.F, self.I, self.R, self.MEM, self.obs, *s)
         self.stats[mask] = 0.0
         self.stats[mask, S_MIN_TTC:S_MIN_TTC_M + 1] = math.inf
         self.terms[mask] = 0.0
@@ -1480,7 +1484,8 @@ class NGSIMWorkloadEnv(gym.Env):
             Seed of the episode's generator; None continues the current stream (a fresh
             environment draws one from ``np_random``).
         options : dict or None
-            Unused.
+            ``{"pair": k}``: run on the split's k-th pair (``setup.split[k]``) from the start
+            of its record, for an evaluation over every pair; else a random pair and start.
 
         Returns
         -------
@@ -1495,7 +1500,18 @@ class NGSIMWorkloadEnv(gym.Env):
         elif not self._seeded:
             self._b.R[:STREAMS] = seed_states(int(self.np_random.integers(0, 2**63 - 1)))
         self._seeded = True
-        self._b.reset(np.ones(1, np.bool_))
+        at = -1
+        if options and "pair" in options:
+            n = len(self.setup.split)
+            k = options["pair"]
+            if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < n:
+                raise ValueError(f"options['pair'] must be an index of the split's pairs in "
+                                 f"[0, {n}), got {k!r}")
+            at = int(k)
+        unknown = sorted(set(options or {}) - {"pair"})
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; expected 'pair'")
+        self._b.reset(np.ones(1, np.bool_), np.full(1, at, np.int64))
         return self._b.obs[0].copy(), self._b.info(0)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
