@@ -524,3 +524,29 @@ def test_idmts_drivers_in_the_grid_example_stop_for_red_by_their_law(tmp_path):
     assert s["controlled"] > 100 and s["red_light_stops"] > 0
     assert s["collisions"] == s["teleports"] == s["emergency_stops"] == 0
     assert s["clipped"] == 0.0
+
+
+def test_a_driver_is_not_made_to_brake_hard_by_where_sumo_inserts_it(tmp_path):
+    # departSpeed="max" is judged by the type's own model; lowering the entry speed to what
+    # each driver accepts (acceleration >= -b) cuts the hard braking right after entry
+    from idmts_env.sumo import example
+
+    sc = example("road", tmp_path / "road")
+    out = {}
+    for cap in (True, False):
+        with SumoSimulation(sumo_args(sc.net, sc.routes, end=150.0),
+                            [parse_control("car=idmts:ngsim_i80")], record=True,
+                            entry_speed=cap) as sim:
+            dep: dict = {}
+            early: set = set()
+            while sim.time < 150.0 - 1e-9:
+                for vid in sim.ts.simulation.getDepartedIDList():
+                    dep[vid] = sim.time
+                sim.step()
+                st = sim.driver_state()
+                early |= {vid for vid, a in zip(st["id"], st["acc"], strict=True)
+                          if a < -3.0 and sim.time - dep.get(vid, -1e9) <= 3.0}
+            out[cap] = (len(early), sim.summary())
+    assert out[True][1]["entry_capped"] > 0 and out[False][1]["entry_capped"] == 0
+    assert out[True][0] < 0.6 * out[False][0]
+    assert out[True][1]["collisions"] == out[True][1]["emergency_stops"] == 0

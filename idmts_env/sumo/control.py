@@ -456,6 +456,11 @@ class SumoSimulation:
         at the stop line
         (``vehicle.getNextTLS``), so that the law itself stops for it (Treiber & Kesting
         2013, ch. 11) whatever the speed mode.
+    entry_speed : bool, default True
+        Lower the speed SUMO inserts a controlled vehicle at (``departSpeed``, judged by the
+        vehicle type's own model) to the highest its own driver accepts behind its leader
+        (the law's acceleration at least -b), so that a driver is not made to brake hard by
+        where SUMO put it.
     lane_ends : bool, default True
         The end of a lane without a successor, on a vehicle's way when its route goes on
         (an acceleration lane), is a standing virtual leader, so that the law stops before
@@ -492,7 +497,7 @@ class SumoSimulation:
                  exact_stop: bool = True, record: bool = False, backend: str = "libsumo",
                  impairment: Any = None, speed_limits: bool = True,
                  traffic_lights: bool = True, lane_ends: bool = True,
-                 driver_to_sumo: bool = True) -> None:
+                 driver_to_sumo: bool = True, entry_speed: bool = True) -> None:
         if controls is None:
             controls = {}
         if not isinstance(controls, Mapping):
@@ -525,6 +530,7 @@ class SumoSimulation:
         self.traffic_lights = bool(traffic_lights)
         self.lane_ends = bool(lane_ends)
         self.driver_to_sumo = bool(driver_to_sumo)
+        self.entry_speed = bool(entry_speed)
         self.record = bool(record)
         self.ts = backend_module(backend)
         self.ts.start(list(args))
@@ -554,6 +560,7 @@ class SumoSimulation:
                            for ln, linked in lanes if not linked}
         self._has_lights = self.ts.trafficlight.getIDCount() > 0
         self._through: dict[str, str] = {}  # vehicle -> the light it committed to pass
+        self._entering: set[str] = set()     # controlled vehicles inserted at the last step
         self._next_switch = self.ts.trafficlight.getNextSwitch
         self.sumo_seconds = 0.0
         self._clock = _time.process_time if raw is not None else _time.perf_counter
@@ -687,6 +694,7 @@ class SumoSimulation:
                 j = self._new_driver(self.controls[vt])
                 self.driver[vid] = j
                 self.controlled.append(vid)
+                self._entering.add(vid)
                 self._stale = True
                 timp = self._impair.get(vt)
                 if timp is not None:
@@ -904,6 +912,8 @@ class SumoSimulation:
                 self._red_lights(ids, v, slot, li, dist, vx, mg)
             if self.lane_ends and self._dead_ends:
                 self._lane_ends(ids, li, dist, vx, mg)
+            if self._entering and self.entry_speed:
+                self._cap_entry_speed(ids, v, slot, li, dist, vx, mg)
             couple_step(slot, li, dist, mg, vx, v, self._M, P["a"], P["b"], P["s0"], v0,
                         P["T"], P["delta"], P["gamma"], P["capacity"], dem, self.dt,
                         prow, self._pk, self._pin, self._glance, self._xi, self._hist,
@@ -926,6 +936,7 @@ class SumoSimulation:
                          "glancing": glancing}
         else:
             self.last = self._empty()
+        self._entering.clear()
         if self.record:
             self._attach_regimes()
         t0 = self._clock()
@@ -970,6 +981,40 @@ class SumoSimulation:
                 dist[i] = g
                 vx[i] = 0.0
                 self.metrics.red_light_stops += 1
+
+    def _cap_entry_speed(self, ids: list[str], v: np.ndarray, slot: np.ndarray,
+                         li: np.ndarray, dist: np.ndarray, vx: np.ndarray,
+                         mg: np.ndarray) -> None:
+        """Lower the speed a controlled vehicle was inserted at (SUMO's ``departSpeed``,
+        judged by the type's own model) to the highest its own driver accepts behind its
+        leader: the law's acceleration at least -b. SUMO moves it from that speed
+        (``setPreviousSpeed``); counted as ``entry_capped``."""
+        P, M = self._P, self._M
+        pos = {vid: i for i, vid in enumerate(ids)}
+        for vid in self._entering:
+            i = pos.get(vid)
+            if i is None or li[i] == NO_LEADER:
+                continue
+            j = slot[i]
+            s = dist[i] + mg[i]
+            vl = v[li[i]] if li[i] >= 0 else vx[i]
+            par = (P["a"][j], P["b"][j], P["s0"][j], P["v0"][j], P["T"][j], P["delta"][j],
+                   P["gamma"][j], 0.0, P["capacity"][j])
+
+            def acc(u: float, m: int = M[j], s: float = max(s, 1e-3), vl: float = vl,
+                    par: tuple = par) -> float:
+                return law(m, s, u, u - vl, *par)[0]
+
+            b = P["b"][j]
+            if acc(v[i]) >= -b:
+                continue
+            lo, hi = 0.0, float(v[i])
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if acc(mid) >= -b else (lo, mid)
+            v[i] = lo
+            self.ts.vehicle.setPreviousSpeed(vid, lo)
+            self.metrics.entry_capped += 1
 
     def _lane_ends(self, ids: list[str], li: np.ndarray, dist: np.ndarray, vx: np.ndarray,
                    mg: np.ndarray) -> None:
@@ -1139,7 +1184,8 @@ class SumoSimulation:
             whose law asked for more than the type's ``emergencyDecel``, braked at it instead),
             ``red_light_stops`` (controlled vehicle-steps whose nearest obstacle was a light
             they stopped for), ``lane_end_stops`` (the same for the end of a lane they must
-            leave), ``mean_travel_time`` (s, over the vehicles that departed and
+            leave), ``entry_capped`` (controlled vehicles whose insertion speed was lowered to
+            what their driver accepts), ``mean_travel_time`` (s, over the vehicles that departed and
             arrived during the run),
             ``controlled`` (vehicles driven by the laws, count).
         """
@@ -1191,6 +1237,7 @@ class _Metrics:
         self.decel_capped = 0
         self.red_light_stops = 0
         self.lane_end_stops = 0
+        self.entry_capped = 0
         self.departs: dict[str, float] = {}
         self.travel_time = 0.0
         self.trips_done = 0
@@ -1244,7 +1291,7 @@ class _Metrics:
             "collisions": self.collisions, "teleports": self.teleports,
             "emergency_stops": self.emergency_stops, "teleporting_steps": self.skipped,
             "decel_capped": self.decel_capped, "red_light_stops": self.red_light_stops,
-            "lane_end_stops": self.lane_end_stops,
+            "lane_end_stops": self.lane_end_stops, "entry_capped": self.entry_capped,
             "mean_travel_time": (self.travel_time / self.trips_done if self.trips_done
                                  else float("nan")),
         }
