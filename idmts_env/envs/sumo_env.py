@@ -306,7 +306,9 @@ class SumoEnv(gym.Env):
       capped at the vehicle type's emergencyDecel; `hard_braking` is an acceleration (-3.0
       m/s2, was +3.0); `ego_driver` sets fields of the ego's draw (v0: a whole parameter set);
       the traffic runs under speed mode 24 with red lights and lane ends in the law (v0:
-      SUMO's 31, whose own car-following model capped the law).
+      SUMO's 31, whose own car-following model capped the law), each vehicle's SUMO
+      accel, decel, tau and minGap are its driver's, and an insertion speed its driver
+      would brake hard from is lowered.
     - v0: first version.
 
     Parameters
