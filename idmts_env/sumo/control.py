@@ -280,6 +280,17 @@ OTHER_LEADER = -1
 """Leader index of a vehicle whose leader is not a controlled vehicle (``couple_step``)."""
 
 
+def _stand(i: int, g: float, li: np.ndarray, dist: np.ndarray, vx: np.ndarray) -> bool:
+    """Make a standing obstacle at ``vehicle.getLeader`` distance ``g`` (m) vehicle i's leader
+    where it is nearer than the vehicle ahead (in place); whether it is."""
+    if li[i] != NO_LEADER and g >= dist[i]:
+        return False
+    li[i] = OTHER_LEADER
+    dist[i] = g
+    vx[i] = 0.0
+    return True
+
+
 @nb.njit(cache=True, error_model="numpy")
 def couple_step(slot, li, dist, mg, vx, v, MODEL, A, B, S0, V0, TT, DL, GM, CAP, dem, dt,
                 prow, pk, pin, glance, xi, hist, mem,
@@ -975,12 +986,8 @@ class SumoSimulation:
                     d <= v[i] * (self._next_switch(tl) - self.time):
                 go[ids[i]] = tl       # too near to stop at b, and through before the red:
                 continue              # it drives on, committed
-            g = d - mg[i]             # as vehicle.getLeader reports: gap less minGap
-            if li[i] == NO_LEADER or g < dist[i]:
-                li[i] = OTHER_LEADER
-                dist[i] = g
-                vx[i] = 0.0
-                self.metrics.red_light_stops += 1
+            # as vehicle.getLeader reports: the gap less minGap
+            self.metrics.red_light_stops += _stand(i, d - mg[i], li, dist, vx)
 
     def _cap_entry_speed(self, ids: list[str], v: np.ndarray, slot: np.ndarray,
                          li: np.ndarray, dist: np.ndarray, vx: np.ndarray,
@@ -1030,11 +1037,7 @@ class SumoSimulation:
             if veh.getRouteIndex(vid) >= len(veh.getRoute(vid)) - 1:
                 continue              # its route ends here: it arrives, no change needed
             g = length - veh.getLanePosition(vid) - mg[i]
-            if li[i] == NO_LEADER or g < dist[i]:
-                li[i] = OTHER_LEADER
-                dist[i] = g
-                vx[i] = 0.0
-                self.metrics.lane_end_stops += 1
+            self.metrics.lane_end_stops += _stand(i, g, li, dist, vx)
 
     def _cap_deceleration(self, ids: list[str], v: np.ndarray, acc: np.ndarray,
                           v_new: np.ndarray, v_prev: np.ndarray) -> None:
