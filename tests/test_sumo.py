@@ -225,6 +225,7 @@ def test_cli_example_and_errors(tmp_path, capsys):
         "FDR", "CFR", "BAR"}
     s = json.loads((out / "summary.json").read_text())
     assert s["controlled"] == 22 and "min_ttc" in s
+    assert (out / "sumo_warnings.log").exists() and s["sumo_warnings"] == 0
     assert (out / "time_space.png").stat().st_size > 1000
     assert main(["sumo", "--example", "ring", "--plain", "--end", "5"]) == 0
     sc = straight_road(tmp_path / "road", length=300.0, lanes=1, flow=900.0, end=20.0)

@@ -297,8 +297,12 @@ def run_sumo(args: argparse.Namespace) -> int:
         impairment = _config_value(args.impairment, "--impairment")
         if impairment is not None and distraction is None:
             return _fail("--impairment acts while a secondary task lasts: give --distraction")
+        log = out / "sumo_warnings.log" if out is not None else None
+        if log is not None:
+            out.mkdir(parents=True, exist_ok=True)
         sumo_cmd = ctl.sumo_args(net, routes.split(",") if routes else None, cfg,
-                                 args.step_length, args.end)
+                                 args.step_length, args.end,
+                                 extra=["--error-log", str(log)] if log is not None else ())
         try:
             sim = ctl.SumoSimulation(sumo_cmd, controls, distraction=distraction,
                                      seed=args.seed, speed_mode=args.speed_mode, record=True,
@@ -345,6 +349,8 @@ def run_sumo(args: argparse.Namespace) -> int:
             tmp.cleanup()
     summary["controls"] = controls_text
     summary["step_length"] = args.step_length
+    if log is not None and log.exists():  # SUMO's warnings, also on stderr
+        summary["sumo_warnings"] = sum(1 for line in log.open() if line.strip())
     keys = ["flow", "mean_speed", "hard_braking", "min_ttc", "share_fdr", "share_cfr",
             "share_bar", "clipped", "collisions", "teleports", "emergency_stops", "decel_capped"]
     if impairment is not None or any(c.impairment not in (None, False) for c in controls):
