@@ -8,11 +8,11 @@ import pandas as pd
 import pytest
 import yaml
 
-from idmts_env.calibration.command import DEFAULTS
 from idmts_env.calibration.data import load_pairs
 from idmts_env.calibration.pipeline import RESULT_COLUMNS, CalibrationSettings, calibrate
 from idmts_env.calibration.settings import RUN_DEFAULTS
 from idmts_env.cli import main
+from idmts_env.commands.calibrate import DEFAULTS
 from idmts_env.paths import config_path
 
 TINY = ["--pairs", "0,36,60,64,66", "--pop", "8", "--iters", "3", "--islands", "2",

@@ -407,21 +407,18 @@ def read_table(ours: dict[str, Any], table: str | None) -> str:
 
 # -- the report ---------------------------------------------------------------------------------
 def _calibrate(out: Path, data: str | None, pop: int, iters: int, log: Callable) -> Path:
-    """Run ``idmts calibrate`` into ``out/calibration``; returns that folder."""
-    import argparse
-
-    from ..calibration.command import configure_calibrate, run_calibrate
+    """Calibrate (``idmts calibrate``'s defaults otherwise) into ``out/calibration``; returns
+    that folder."""
+    from ..calibration.run import parse_models, run_calibration, select_pairs, settings_from
+    from ..calibration.settings import config_defaults
 
     cal = out / "calibration"
-    argv = ["--pop", str(pop), "--iters", str(iters), "--out", str(cal),
-            "--no-progress"]
-    if data:
-        argv += ["--data", str(data)]
+    d = config_defaults()
     log(f"calibrating ({'bundled sample' if not data else data}, pop {pop} x {iters} iters)")
-    parser = argparse.ArgumentParser(prog="idmts calibrate")
-    configure_calibrate(parser)
-    if run_calibrate(parser.parse_args(argv)) != 0:
-        raise RuntimeError("idmts calibrate failed")
+    run_calibration(select_pairs(data, filter=d["filter"]), parse_models(d["models"]),
+                    settings_from({"pop": pop, "iters": iters}), cal, workers=d["workers"],
+                    chunk_size=d["chunk_size"], population_from=d["population_from"],
+                    progress=False)
     return cal
 
 

@@ -33,6 +33,7 @@ if TYPE_CHECKING:
         SAMPLE_PATH,
         DataError,
         PairBatch,
+        describe_pairs,
         extract_ngsim_pairs,
         is_ngsim_raw,
         load_any,
@@ -41,7 +42,6 @@ if TYPE_CHECKING:
         numeric_columns,
         read_ngsim,
     )
-    from .data_command import describe_pairs
     from .paper import PAPER_TABLE5, PAPER_TABLES, paper_mean_params
     from .pipeline import (
         PARAM_COLUMNS,
@@ -79,6 +79,7 @@ if TYPE_CHECKING:
         write_atomic,
         write_population,
     )
+    from .run import PairSelection, parse_pairs, run_calibration, select_pairs, settings_from
     from .sensitivity import objective_sobol, sobol_indices
     from .settings import GAMMA_MODES, RUN_DEFAULTS, CalibrationSettings
     from .uncertainty import (
@@ -96,8 +97,8 @@ _HOMES: dict[str, tuple[str, ...]] = {
                    "goodness_of_fit", "information_criteria", "paired_bootstrap",
                    "runs_from_params"),
     "data": ("SAMPLE_PATH", "DataError", "PairBatch", "extract_ngsim_pairs", "is_ngsim_raw",
-             "load_any", "load_ngsim_pairs", "load_pairs", "numeric_columns", "read_ngsim"),
-    "data_command": ("describe_pairs",),
+             "load_any", "load_ngsim_pairs", "load_pairs", "numeric_columns", "read_ngsim",
+             "describe_pairs"),
     "paper": ("PAPER_TABLE5", "PAPER_TABLES", "paper_mean_params"),
     "pipeline": ("PARAM_COLUMNS", "RESULT_COLUMNS", "GapObjective", "bounds_for", "calibrate",
                  "calibrate_chunk", "model_fields", "pair_seeds", "params_matrix",
@@ -108,6 +109,7 @@ _HOMES: dict[str, tuple[str, ...]] = {
     "problem": ("OptimizeResult", "child_seeds"),
     "recovery": ("ar1_noise", "recovery_study", "synthetic_pairs"),
     "sensitivity": ("objective_sobol", "sobol_indices"),
+    "run": ("PairSelection", "parse_pairs", "run_calibration", "select_pairs", "settings_from"),
     "report": ("driver_split", "idmts_vs_idmplus", "population_dict", "population_transfer",
                "table5", "table5_markdown", "write_atomic", "write_population"),
     "settings": ("GAMMA_MODES", "RUN_DEFAULTS", "CalibrationSettings"),
@@ -133,6 +135,7 @@ __all__ = [
     "write_population",
     "DIAGNOSTIC_COLUMNS", "Posterior", "bulk_ess", "load_posterior", "population_posterior",
     "rank_rhat", "sample_posterior", "save_posterior",
+    "PairSelection", "parse_pairs", "run_calibration", "select_pairs", "settings_from",
     "ar1_noise", "objective_sobol", "recovery_study", "sobol_indices", "synthetic_pairs",
 ]
 

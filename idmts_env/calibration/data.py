@@ -31,6 +31,7 @@ import pandas as pd
 from numpy.typing import ArrayLike
 
 from ..paths import DATA_DIR
+from .paper import PAPER_MIN_DURATION
 
 FT = 0.3048
 """One foot in metres."""
@@ -670,3 +671,77 @@ def load_any(path: str | Path | None = None, **kwargs: Any) -> PairBatch:
         return batch
     keys = {"paper_filter", "pairs", "limit", "expect_units"}
     return load_pairs(path, **{k: v for k, v in kwargs.items() if k in keys})
+
+
+def _quantiles(x: np.ndarray) -> dict[str, float]:
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return {"min": float("nan"), "median": float("nan"), "mean": float("nan"),
+                "max": float("nan")}
+    return {"min": float(x.min()), "median": float(np.median(x)), "mean": float(x.mean()),
+            "max": float(x.max())}
+
+
+def _label(x: Any) -> str:
+    """A metadata value as text: integral floats without '.0', missing as 'unknown'."""
+    if x is None or (isinstance(x, float) and not np.isfinite(x)) or str(x).strip() == "":
+        return "unknown"
+    if isinstance(x, (float, np.floating)) and float(x).is_integer():
+        return str(int(x))
+    return str(x)
+
+
+def describe_pairs(batch: Any) -> dict[str, Any]:
+    """Figures that describe a pair batch.
+
+    Parameters
+    ----------
+    batch : PairBatch
+        Pairs as loaded by ``idmts_env.calibration.load_pairs``.
+
+    Returns
+    -------
+    dict
+        ``pairs``, ``samples``, ``hours``; ``followers`` and ``leaders`` (distinct vehicles,
+        when the file names them); ``dt`` (s); ``duration_s``, ``follower_speed_ms`` (per-pair
+        mean follower speed, m/s), ``gap_m`` (every observed gap, m), each as min, median,
+        mean and max; ``standstill_share`` (share of samples with a follower speed below
+        0.5 m/s); ``periods`` and ``lanes`` (pairs per value) and ``paper_filter`` (pairs
+        flagged), when present.
+    """
+    valid = np.isfinite(batch.t)
+    dur = batch.duration
+    steps = np.diff(batch.t, axis=1)
+    steps = steps[np.isfinite(steps)]
+    fv = np.where(valid, batch.follower_v, np.nan)
+    with np.errstate(invalid="ignore"):
+        mean_v = np.nanmean(fv, axis=1)
+    out: dict[str, Any] = {
+        "source": batch.source,
+        "pairs": len(batch),
+        "samples": int(batch.n.sum()),
+        "hours": float(dur.sum() / 3600.0),
+        "dt": float(np.median(steps)) if steps.size else float("nan"),
+        "duration_s": _quantiles(dur),
+        "follower_speed_ms": _quantiles(mean_v),
+        "gap_m": _quantiles(batch.gap[valid]),
+        "standstill_share": float(np.mean(fv[valid] < 0.5)) if valid.any() else 0.0,
+        "pairs_at_least_60s": int(np.sum(dur >= PAPER_MIN_DURATION - 1e-9)),
+    }
+    meta = batch.meta
+    periods = [_label(x) for x in meta["period"]] if "period" in meta else [""] * len(meta)
+    for col, key in (("follower_id", "followers"), ("leader_id", "leaders")):
+        if col in meta:  # NGSIM vehicle ids are unique within a period only
+            out[key] = len({(p, _label(x)) for p, x in zip(periods, meta[col], strict=True)})
+    for col in ("period", "lane"):
+        if col in meta:
+            labels = [_label(x) for x in meta[col]]
+            values, counts = np.unique(labels, return_counts=True)
+            out[col + "s"] = {str(k): int(c) for k, c in zip(values, counts, strict=True)}
+    if "paper_filter" in meta:
+        pf = meta["paper_filter"]
+        if pf.dtype != bool:
+            pf = pf.astype(str).str.lower().isin(["true", "1", "yes"])
+        out["paper_filter"] = int(pf.sum())
+    return out

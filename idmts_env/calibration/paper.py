@@ -8,6 +8,9 @@ from __future__ import annotations
 
 from ..models import IDMTS_FIELDS, KMH, model_name
 
+PAPER_MIN_DURATION = 60.0
+"""Shortest pair the paper calibrates on (s), section 5.1."""
+
 Stats = tuple[float, float, float, float]
 """mean, std, min, max of one row of a table."""
 

@@ -60,7 +60,7 @@ class CalibrationSettings:
     polish_finish : int
         Pattern polish: evaluations of the final lockstep BFGS (dimensionless; 0: none).
     uncertainty : str
-        One of ``idmts_env.calibration.command.UNCERTAINTY_METHODS``: ``"none"``,
+        One of ``idmts_env.calibration.run.UNCERTAINTY_METHODS``: ``"none"``,
         ``"profile"`` (90 % profile-likelihood intervals, ``intervals.csv``), ``"bootstrap"``
         (90 % moving-block residual-bootstrap intervals, ``intervals.csv``) or ``"mcmc"``
         (posterior draws, ``idmts_env.calibration.posterior``).
@@ -158,3 +158,30 @@ def auto_islands(pop: int, most: int = CalibrationSettings.islands) -> int:
     """
     pop, most = int(pop), max(int(most), 1)
     return next(i for i in range(min(most, pop // 2), 0, -1) if pop % i == 0) if pop >= 2 else 1
+
+
+def config_defaults(name: str = "default") -> dict[str, Any]:
+    """The defaults of ``idmts calibrate``, overridden by a calibration config if present.
+
+    Parameters
+    ----------
+    name : str
+        Config name or path (see ``idmts_env.paths.config_path``).
+
+    Returns
+    -------
+    dict of str to Any
+        ``default_options()`` updated with the config's entries (dashes read as underscores).
+    """
+    out = default_options()
+    try:
+        import yaml
+
+        from ..paths import config_path
+
+        with open(config_path("calibration", name)) as fh:
+            cfg = yaml.safe_load(fh) or {}
+        out.update({k.replace("-", "_"): v for k, v in cfg.items()})
+    except (FileNotFoundError, OSError):
+        pass
+    return out

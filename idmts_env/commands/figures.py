@@ -73,7 +73,7 @@ def run_figures(args: argparse.Namespace) -> int:
             return 2
         label, folder = item.split("=", 1)
         tables[label] = folder
-    from .report import build_report
+    from ..analysis.report import build_report
 
     try:
         build_report(args.out, calibration=args.calibration, data=args.data, tables=tables,

@@ -246,8 +246,8 @@ def run_sumo(args: argparse.Namespace) -> int:
         import libsumo  # noqa: F401
     except ImportError:
         return _fail("libsumo is not installed; pip install 'idmts-env[sumo]'")
-    from . import control as ctl
-    from .scenarios import example
+    from ..sumo import control as ctl
+    from ..sumo.scenarios import example
 
     tmp = None
     controls_text = list(args.control)

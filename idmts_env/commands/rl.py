@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .recipes import ALGOS
+from ..rl.recipes import ALGOS
 
 EXIT_CONFIG = 2
 """Exit status of configuration errors."""
@@ -63,7 +63,7 @@ def configure_train(parser: argparse.ArgumentParser) -> None:
 
 
 def _build_recipe(args: argparse.Namespace) -> tuple[Any, Path]:
-    from .recipes import Recipe, default_recipe
+    from ..rl.recipes import Recipe, default_recipe
 
     if args.resume:
         out = Path(args.resume)
@@ -122,7 +122,7 @@ def run_train(args: argparse.Namespace) -> int:
     except (ValueError, FileNotFoundError) as exc:
         print(f"idmts train: error: {exc}", file=sys.stderr)
         return EXIT_CONFIG
-    from .train import train
+    from ..rl.train import train
 
     try:
         res = train(recipe, out, resume=bool(args.resume), progress_bar=not args.no_progress,
@@ -140,7 +140,7 @@ def run_train(args: argparse.Namespace) -> int:
 
 def _check_env_config(env_id: str, env_config: dict[str, Any]) -> None:
     """Build the env once so that a bad env_config key fails before any worker starts."""
-    from .evaluate import make_eval_env
+    from ..rl.evaluate import make_eval_env
 
     try:
         env = make_eval_env(env_id, env_config)
@@ -255,7 +255,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     """
     if _rl_missing("evaluate"):
         return EXIT_CONFIG
-    from .recipes import Recipe, algo_class, resolve_env_id
+    from ..rl.recipes import Recipe, algo_class, resolve_env_id
 
     try:
         path = Path(args.model)
@@ -284,7 +284,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
     import torch
 
-    from .evaluate import (
+    from ..rl.evaluate import (
         baselines,
         evaluate,
         format_table,

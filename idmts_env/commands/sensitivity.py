@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .settings import GAMMA_MODES, CalibrationSettings
+from ..calibration.settings import GAMMA_MODES, CalibrationSettings
 
 FILTERS: tuple[str, ...] = ("auto", "paper", "all")
 """Pair selection: ``paper`` the rows with ``paper_filter`` true, ``auto`` paper if the column
@@ -168,7 +168,7 @@ def _pairs(text: str | None) -> list[int | str] | None:
 def _load(args: argparse.Namespace):
     import pandas as pd
 
-    from .data import SAMPLE_PATH, load_pairs
+    from ..calibration.data import SAMPLE_PATH, load_pairs
 
     path = Path(args.data) if args.data else SAMPLE_PATH
     if not path.is_file():
@@ -219,7 +219,7 @@ def _versions() -> dict[str, str]:
 
 
 def _run_guarded(cmd: str, fn: Any, args: argparse.Namespace) -> int:
-    from .data import DataError
+    from ..calibration.data import DataError
 
     try:
         return fn(args)
@@ -246,8 +246,8 @@ def run_sensitivity(args: argparse.Namespace) -> int:
 def _sensitivity(args: argparse.Namespace) -> int:
     import pandas as pd
 
-    from .report import write_atomic
-    from .sensitivity import (
+    from ..calibration.report import write_atomic
+    from ..calibration.sensitivity import (
         _check_n,
         aggregate,
         aggregate_markdown,
@@ -309,7 +309,7 @@ def _sensitivity(args: argparse.Namespace) -> int:
 
 
 def _fields(model: str) -> tuple[str, ...]:
-    from .pipeline import model_fields
+    from ..calibration.pipeline import model_fields
 
     return model_fields(model)
 
@@ -334,9 +334,15 @@ def _recovery(args: argparse.Namespace) -> int:
     import numpy as np
     import pandas as pd
 
-    from .recovery import gap_noise, plot_recovery, recovery_study, summarize, summary_markdown
-    from .report import write_atomic
-    from .settings import auto_islands
+    from ..calibration.recovery import (
+        gap_noise,
+        plot_recovery,
+        recovery_study,
+        summarize,
+        summary_markdown,
+    )
+    from ..calibration.report import write_atomic
+    from ..calibration.settings import auto_islands
 
     models = _models(args.models)
     seeds = _ints(args.seeds, "--seeds")

@@ -1,34 +1,26 @@
-"""``idmts calibrate``: fit IDM / IDM+ / IDMTS to leader-follower pairs and write the results.
+"""Run a calibration into a folder: chunks, resume, local or Dask workers, the output files.
 
 Pairs are calibrated in chunks; each finished chunk is written at once (``<out>/chunks/``), so
-an interrupted run loses at most the chunks in progress and ``--resume`` continues with the
-pairs still missing. Chunks run in this process, in local worker processes (``--workers N``)
-or on a Dask cluster (``--backend dask --scheduler ADDR``); every pair's random stream comes from
-(seed, pair_id, model), so all three give the same numbers. Output: ``params.csv`` (columns
-``idmts_env.calibration.pipeline.RESULT_COLUMNS``, described in the data README
-``data/README.md``), ``summary.md``, ``population_<model>.yaml``, each written atomically.
+an interrupted run loses at most the chunks in progress and a resumed run continues with the
+pairs still missing. Chunks run in this process, in local worker processes or on a Dask
+cluster; every pair's random stream comes from (seed, pair_id, model), so all three give the
+same numbers. Output: ``params.csv`` (columns ``idmts_env.calibration.pipeline.RESULT_COLUMNS``,
+described in the data README ``data/README.md``), ``summary.md``, ``population_<model>.yaml``,
+each written atomically. ``idmts calibrate`` (``idmts_env.commands.calibrate``) is this
+module's command line.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .polish import POLISH_METHODS
-from .settings import GAMMA_MODES, CalibrationSettings, auto_islands, default_options
-from .woa import METHODS
-
-UNCERTAINTY_METHODS: tuple[str, ...] = ("none", "profile", "bootstrap", "mcmc")
-"""Values of ``--uncertainty``: profile or moving-block bootstrap intervals
-(``idmts_env.calibration.uncertainty``) or posterior draws (``idmts_env.calibration.posterior``)."""
-
-POPULATION_SOURCES: tuple[str, ...] = ("point", "posterior")
-"""Values of ``--population-from``: the calibrated parameter sets or posterior draws."""
+from .settings import CalibrationSettings, auto_islands, config_defaults
 
 if TYPE_CHECKING:
     import numpy as np
@@ -36,169 +28,70 @@ if TYPE_CHECKING:
 
     from .data import PairBatch
 
-Task = tuple[str, "np.ndarray"]
-"""One chunk of work: a model name and the positions of its pairs in the batch."""
+UNCERTAINTY_METHODS: tuple[str, ...] = ("none", "profile", "bootstrap", "mcmc")
+"""Values of ``uncertainty``: profile or moving-block bootstrap intervals
+(``idmts_env.calibration.uncertainty``) or posterior draws (``idmts_env.calibration.posterior``)."""
 
-DEFAULTS: dict[str, Any] = default_options()
-"""Built-in defaults (``idmts_env.calibration.settings``); ``configs/calibration/default.yaml``
-repeats them and overrides them when edited."""
+POPULATION_SOURCES: tuple[str, ...] = ("point", "posterior")
+"""Values of ``population_from``: the calibrated parameter sets or posterior draws."""
 
 FILTERS: tuple[str, ...] = ("auto", "paper", "all")
-"""Pair selections of ``--filter``."""
+"""Pair selections of ``select_pairs``: rows with ``paper_filter`` true, all rows, or paper
+when the column exists."""
 
 BACKENDS: tuple[str, ...] = ("local", "dask")
-"""Where chunks run (``--backend``)."""
+"""Where chunks run."""
 
 SINGLE_THREAD_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 """Set to 1 for the worker processes: the polish calls BLAS on tiny arrays, and multithreaded
 BLAS makes that several times slower."""
 
 MANIFEST_KEYS = ("data", "selection", "pairs", "limit")
-"""Entries of ``run.json`` beside the settings that ``--resume`` compares."""
+"""Entries of ``run.json`` beside the settings that a resumed run compares."""
+
+Task = tuple[str, "np.ndarray"]
+"""One chunk of work: a model name and the positions of its pairs in the batch."""
 
 
-def config_defaults(name: str = "default") -> dict[str, Any]:
-    """The defaults of ``idmts calibrate``, overridden by a calibration config if present.
+@dataclass(frozen=True)
+class PairSelection:
+    """The pairs of a run and how they were chosen (stored in ``run.json``).
+
+    Attributes
+    ----------
+    batch : PairBatch
+        The pairs.
+    path : pathlib.Path
+        The data file.
+    used : str
+        How the pairs were selected (``"paper_filter pairs"``, ``"all pairs"``,
+        ``"raw NGSIM extraction"``).
+    pairs : str or None
+        The pair ids asked for, as given (``"0,3,10-20"``).
+    limit : int or None
+        Only the first ``limit`` pairs.
+    """
+
+    batch: PairBatch
+    path: Path
+    used: str
+    pairs: str | None = None
+    limit: int | None = None
+
+
+def parse_pairs(text: str | None) -> list[int | str] | None:
+    """Pair ids written as ``0,3,10-20`` (or names such as ``jiang_101``).
 
     Parameters
     ----------
-    name : str
-        Config name or path (see ``idmts_env.paths.config_path``).
+    text : str or None
+        Comma-separated ids and ranges.
 
     Returns
     -------
-    dict of str to Any
-        ``DEFAULTS`` updated with the config's entries (dashes read as underscores).
+    list of int or str, or None
+        The ids; None when ``text`` is None.
     """
-    out = dict(DEFAULTS)
-    try:
-        import yaml
-
-        from ..paths import config_path
-
-        with open(config_path("calibration", name)) as fh:
-            cfg = yaml.safe_load(fh) or {}
-        out.update({k.replace("-", "_"): v for k, v in cfg.items()})
-    except (FileNotFoundError, OSError):
-        pass
-    return out
-
-
-def configure_calibrate(parser: argparse.ArgumentParser) -> None:
-    """Add the flags of ``idmts calibrate`` to a parser.
-
-    Parameters
-    ----------
-    parser : argparse.ArgumentParser
-        The subcommand's parser; defaults come from ``config_defaults``.
-    """
-    d = config_defaults()
-    parser.add_argument("--data", default=None, metavar="CSV",
-                        help="pair CSV (gzip or not) or raw NGSIM trajectory file; default: the "
-                             "bundled NGSIM I-80 sample")
-    parser.add_argument("--models", default=d["models"],
-                        help="comma-separated: idm, idm+, idmts (default %(default)s)")
-    parser.add_argument("--pop", type=int, default=d["pop"], help="population (%(default)s)")
-    parser.add_argument("--iters", type=int, default=d["iters"],
-                        help="iterations (%(default)s; pop x iters evaluations per pair)")
-    parser.add_argument("--seed", type=int, default=d["seed"], help="seed (%(default)s)")
-    parser.add_argument("--method", default=d["method"], choices=METHODS,
-                        help="optimiser: Whale Optimization, optionally polished by a bounded "
-                             "local search, or differential evolution (default %(default)s)")
-    parser.add_argument("--islands", type=int, default=None,
-                        help="WOA pods searching independently in one population (1 = the "
-                             "original algorithm); default: the largest divisor of --pop not "
-                             f"above {d['islands']} with >= 2 whales per island")
-    parser.add_argument("--greedy", action=argparse.BooleanOptionalAction, default=d["greedy"],
-                        help="per-whale elitist WOA variant")
-    parser.add_argument("--polish-method", default=d["polish_method"],
-                        choices=POLISH_METHODS,
-                        help="pattern: bounded pattern search of all pairs and starts in "
-                             "lockstep (one batched call per iteration); L-BFGS-B, "
-                             "Nelder-Mead: scipy, one run per pair and start "
-                             "(default %(default)s)")
-    parser.add_argument("--polish-kicks", type=int, default=d["polish_kicks"],
-                        help="pattern polish: restart rounds from points drawn around each "
-                             "pair's best (%(default)s)")
-    parser.add_argument("--kick-size", type=float, default=d["kick_size"],
-                        help="pattern polish: scale of the restart draws, as a share of each "
-                             "bound's width (%(default)s)")
-    parser.add_argument("--polish-finish", type=int, default=d["polish_finish"],
-                        help="pattern polish: evaluations of a final L-BFGS-B refinement of "
-                             "each pair's best point (%(default)s; 0 = none)")
-    parser.add_argument("--polish-starts", type=int, default=d["polish_starts"],
-                        help="distinct starting points polished per pair (%(default)s)")
-    parser.add_argument("--polish-maxfev", type=int, default=d["polish_maxfev"],
-                        help="evaluations per polish start (%(default)s)")
-    parser.add_argument("--uncertainty", default=d["uncertainty"],
-                        choices=UNCERTAINTY_METHODS,
-                        help="profile: also 90 %% profile-likelihood intervals of every "
-                             "parameter (intervals.csv; effective sample size n / tau_int); "
-                             "bootstrap: 90 %% moving-block residual-bootstrap intervals "
-                             "(intervals.csv); mcmc: "
-                             "posterior draws (posterior_<model>.npz, mcmc_diagnostics.csv) "
-                             "(default %(default)s)")
-    parser.add_argument("--bootstrap-replicates", type=int, default=d["bootstrap_replicates"],
-                        help="bootstrap: re-calibrated moving-block replicates per pair "
-                             "(%(default)s)")
-    parser.add_argument("--mcmc-walkers", type=int, default=d["mcmc_walkers"],
-                        help="mcmc: ensemble walkers per pair, even and >= 2 x the "
-                             "parameters (%(default)s)")
-    parser.add_argument("--mcmc-steps", type=int, default=d["mcmc_steps"],
-                        help="mcmc: steps per walker, burn-in included (%(default)s)")
-    parser.add_argument("--mcmc-burn", type=int, default=d["mcmc_burn"],
-                        help="mcmc: first steps discarded (%(default)s)")
-    parser.add_argument("--mcmc-thin", type=int, default=d["mcmc_thin"],
-                        help="mcmc: every N-th step after burn-in stored (%(default)s)")
-    parser.add_argument("--population-from", default=d["population_from"],
-                        choices=POPULATION_SOURCES,
-                        help="population_<model>.yaml from the calibrated parameter sets "
-                             "(point) or from posterior draws of every pair (posterior; "
-                             "needs --uncertainty mcmc) (default %(default)s)")
-    parser.add_argument("--profile-points", type=int, default=d["profile_points"],
-                        help="profile grid points per continuous parameter (%(default)s)")
-    parser.add_argument("--profile-maxfev", type=int, default=d["profile_maxfev"],
-                        help="pattern-search evaluations per profile point's "
-                             "re-optimisation (%(default)s)")
-    parser.add_argument("--profile-finish", type=int, default=d["profile_finish"],
-                        help="then lockstep BFGS evaluations per profile point (%(default)s)")
-    parser.add_argument("--compare", action="store_true",
-                        help="also compare the models (by-driver 5-fold cross-validation, "
-                             "driver-bootstrap 95 %% intervals, AIC/BIC, other goodness-of-fit "
-                             "measures): comparison.csv and a section of summary.md")
-    parser.add_argument("--gamma", default=d["gamma"], choices=GAMMA_MODES,
-                        help="IDMTS gamma in {1..gamma-max}, in [1, gamma-max], or fixed: "
-                             "held at --gamma-max (the nested variant, e.g. --gamma-max 3)")
-    parser.add_argument("--gamma-max", type=float, default=d["gamma_max"],
-                        help="upper bound of gamma (Table 2: 4)")
-    parser.add_argument("--pairs", default=None,
-                        help="pair ids to calibrate, e.g. 0,3,10-20")
-    parser.add_argument("--limit", type=int, default=None, help="calibrate the first N pairs")
-    parser.add_argument("--filter", default=d["filter"], choices=FILTERS,
-                        help="'paper': rows with paper_filter true; 'auto': paper if the "
-                             "column exists (default %(default)s)")
-    parser.add_argument("--min-initial-dv", type=float, default=None,
-                        help="raw NGSIM input: minimum initial |speed difference| (m/s)")
-    parser.add_argument("--min-duration", type=float, default=60.0,
-                        help="raw NGSIM input: minimum pair duration (s)")
-    parser.add_argument("--workers", type=int, default=d["workers"],
-                        help="local worker processes (default %(default)s; 0 = in this "
-                             "process)")
-    parser.add_argument("--backend", default="local", choices=BACKENDS)
-    parser.add_argument("--scheduler", default=None, metavar="ADDR",
-                        help="Dask scheduler address (tcp://host:port); without it a local "
-                             "Dask cluster of --workers processes is started")
-    parser.add_argument("--chunk-size", type=int, default=d["chunk_size"],
-                        help="pairs per chunk (%(default)s)")
-    parser.add_argument("--out", default=d["out"], help="output folder (%(default)s)")
-    parser.add_argument("--resume", action="store_true",
-                        help="continue an interrupted run in --out")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def _parse_pairs(text: str | None) -> list[int | str] | None:
-    """Pair ids of ``--pairs`` (``0,3,10-20``, or names such as ``jiang_101``); None when not
-    given."""
     if text is None:
         return None
     out: list[int | str] = []
@@ -219,9 +112,18 @@ def _parse_pairs(text: str | None) -> list[int | str] | None:
             raise ValueError(f"--pairs: cannot read {part!r}; use ids like 0,3,10-20") from None
     return out
 
+def parse_models(text: str) -> list[str]:
+    """Canonical model names of a comma-separated list, without repeats.
 
-def _models(text: str) -> list[str]:
-    """Canonical model names of ``--models``, without repeats."""
+    Parameters
+    ----------
+    text : str
+        Names such as ``"idm+,idmts"``.
+
+    Returns
+    -------
+    list of str
+    """
     from ..models import MODEL_NAMES, model_name
 
     out = [model_name(m.strip()) for m in text.split(",") if m.strip()]
@@ -230,119 +132,112 @@ def _models(text: str) -> list[str]:
     return list(dict.fromkeys(out))
 
 
-def _fail(msg: str) -> int:
-    """Print a one-line error and return exit status 2."""
-    print(f"idmts calibrate: error: {msg}", file=sys.stderr)
-    return 2
+def settings_from(options: Mapping[str, Any]) -> CalibrationSettings:
+    """The settings of a run from the options of ``idmts calibrate`` (underscored names).
 
-
-def run_calibrate(args: argparse.Namespace) -> int:
-    """Run ``idmts calibrate``.
+    Options left out take ``config_defaults()``; ``islands`` None adapts to ``pop``
+    (``auto_islands``); the restarts and the finish belong to the pattern polish and are 0
+    with another polish.
 
     Parameters
     ----------
-    args : argparse.Namespace
-        Parsed flags (``configure_calibrate``).
+    options : mapping of str to Any
+        Option values, e.g. ``{"pop": 20, "iters": 10}``.
 
     Returns
     -------
-    int
-        Exit status: 0; 2 with a one-line message on bad input; 130 when interrupted.
+    CalibrationSettings
+
+    Raises
+    ------
+    ValueError
+        For an option out of range, named by its flag.
     """
-    import os
-    import warnings
-
-    for k in SINGLE_THREAD_ENV:
-        os.environ.setdefault(k, "1")
-
-    from .data import DataError
-
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("always")
-            return _run(args)
-    except DataError as exc:
-        return _fail(str(exc))
-    except (ValueError, FileNotFoundError) as exc:
-        return _fail(str(exc))
-    except KeyboardInterrupt:
-        print(f"\nidmts calibrate: interrupted; finished chunks are kept, continue with "
-              f"--resume --out {args.out}", file=sys.stderr)
-        return 130
-
-
-def _check_args(args: argparse.Namespace) -> None:
-    """Raise ValueError for flags out of range."""
-    if args.pop < 2 or args.iters < 1:
-        raise ValueError("--pop must be >= 2 and --iters >= 1")
-    if args.chunk_size < 1 or args.workers < 0:
-        raise ValueError("--chunk-size must be >= 1 and --workers >= 0")
-    if args.gamma_max < 1:
-        raise ValueError("--gamma-max must be >= 1")
-    if args.population_from == "posterior" and args.uncertainty != "mcmc":
-        raise ValueError("--population-from posterior needs --uncertainty mcmc")
-    if args.gamma == "fixed" and args.uncertainty != "none":
-        raise ValueError("--gamma fixed: --uncertainty is not available (the intervals "
-                         "profile gamma over its categories); leave --uncertainty out")
-
-
-def _settings(args: argparse.Namespace) -> CalibrationSettings:
-    """The run's settings from the flags (``cal_fraction`` from the calibration config)."""
-    if args.bootstrap_replicates < 2:
+    d = config_defaults()
+    o = {**d, "islands": None, **options}
+    if o["bootstrap_replicates"] < 2:
         raise ValueError("--bootstrap-replicates must be >= 2")
-    if args.profile_points < 3 or args.profile_maxfev < 1 or args.profile_finish < 0:
+    if o["profile_points"] < 3 or o["profile_maxfev"] < 1 or o["profile_finish"] < 0:
         raise ValueError("--profile-points must be >= 3, --profile-maxfev >= 1 and "
                          "--profile-finish >= 0")
-    if args.polish_kicks < 0 or args.kick_size <= 0:
+    if o["polish_kicks"] < 0 or o["kick_size"] <= 0:
         raise ValueError("--polish-kicks must be >= 0 and --kick-size > 0")
-    if args.islands is None:
-        islands = auto_islands(args.pop, int(config_defaults()["islands"]))
-    elif args.islands < 1 or args.pop % args.islands or args.pop // args.islands < 2:
-        raise ValueError(f"--islands {args.islands} does not fit --pop {args.pop}: the "
+    if o["islands"] is None:
+        islands = auto_islands(o["pop"], int(d["islands"]))
+    elif o["islands"] < 1 or o["pop"] % o["islands"] or o["pop"] // o["islands"] < 2:
+        raise ValueError(f"--islands {o['islands']} does not fit --pop {o['pop']}: the "
                          "population must be a multiple of the islands with >= 2 whales per "
                          "island (leave --islands out to adapt it to --pop)")
     else:
-        islands = args.islands
-    pattern = args.polish_method == "pattern"   # kicks and the finish belong to the pattern polish
+        islands = o["islands"]
+    pattern = o["polish_method"] == "pattern"  # kicks and the finish belong to the pattern polish
     return CalibrationSettings(
-        pop=args.pop, iters=args.iters, seed=args.seed, method=args.method, gamma=args.gamma,
-        gamma_max=args.gamma_max, cal_fraction=float(config_defaults()["cal_fraction"]),
-        polish_method=args.polish_method, polish_maxfev=args.polish_maxfev,
-        polish_starts=args.polish_starts, islands=islands, greedy=bool(args.greedy),
-        polish_kicks=args.polish_kicks if pattern else 0, kick_size=args.kick_size,
-        polish_finish=args.polish_finish if pattern else 0, uncertainty=args.uncertainty,
-        profile_points=args.profile_points, profile_maxfev=args.profile_maxfev,
-        profile_finish=args.profile_finish, mcmc_walkers=args.mcmc_walkers,
-        mcmc_steps=args.mcmc_steps, mcmc_burn=args.mcmc_burn, mcmc_thin=args.mcmc_thin,
-        bootstrap_replicates=args.bootstrap_replicates)
+        pop=o["pop"], iters=o["iters"], seed=o["seed"], method=o["method"], gamma=o["gamma"],
+        gamma_max=o["gamma_max"], cal_fraction=float(d["cal_fraction"]),
+        polish_method=o["polish_method"], polish_maxfev=o["polish_maxfev"],
+        polish_starts=o["polish_starts"], islands=islands, greedy=bool(o["greedy"]),
+        polish_kicks=o["polish_kicks"] if pattern else 0, kick_size=o["kick_size"],
+        polish_finish=o["polish_finish"] if pattern else 0, uncertainty=o["uncertainty"],
+        profile_points=o["profile_points"], profile_maxfev=o["profile_maxfev"],
+        profile_finish=o["profile_finish"], mcmc_walkers=o["mcmc_walkers"],
+        mcmc_steps=o["mcmc_steps"], mcmc_burn=o["mcmc_burn"], mcmc_thin=o["mcmc_thin"],
+        bootstrap_replicates=o["bootstrap_replicates"])
 
 
-def _load(args: argparse.Namespace) -> tuple[PairBatch, Path, str]:
-    """The pairs to calibrate, the data file and how the pairs were selected."""
+def select_pairs(data: str | Path | None = None, pairs: str | None = None,
+                 limit: int | None = None, filter: str = "auto", min_duration: float = 60.0,
+                 min_initial_dv: float | None = None) -> PairSelection:
+    """The pairs to calibrate.
+
+    Parameters
+    ----------
+    data : str, pathlib.Path or None
+        A pair CSV (gzip or not) or a raw NGSIM trajectory file; None: the bundled sample.
+    pairs : str or None
+        Pair ids (``parse_pairs``); None: all.
+    limit : int or None
+        Only the first ``limit`` pairs.
+    filter : str
+        One of ``FILTERS``.
+    min_duration : float
+        Raw NGSIM input: minimum pair duration (s).
+    min_initial_dv : float or None
+        Raw NGSIM input: minimum initial |speed difference| (m/s).
+
+    Returns
+    -------
+    PairSelection
+
+    Raises
+    ------
+    FileNotFoundError
+        When ``data`` does not exist.
+    """
     import pandas as pd
 
     from .data import SAMPLE_PATH, is_ngsim_raw, load_ngsim_pairs, load_pairs
 
-    pairs = _parse_pairs(args.pairs)
-    path = Path(args.data) if args.data else SAMPLE_PATH
+    ids = parse_pairs(pairs)
+    path = Path(data) if data else SAMPLE_PATH
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such file")
     if is_ngsim_raw(path):
-        batch = load_ngsim_pairs(path, min_duration=args.min_duration,
-                                 min_initial_dv=args.min_initial_dv)
-        if pairs is not None:
-            batch = batch.select(pairs)
+        batch = load_ngsim_pairs(path, min_duration=min_duration,
+                                 min_initial_dv=min_initial_dv)
+        if ids is not None:
+            batch = batch.select(ids)
         used = "raw NGSIM extraction"
     else:
-        flt = args.filter
+        flt = filter
         if flt == "auto":
             cols = pd.read_csv(path, nrows=0).columns
             flt = "paper" if "paper_filter" in cols else "all"
-        batch = load_pairs(path, paper_filter=flt == "paper", pairs=pairs)
+        batch = load_pairs(path, paper_filter=flt == "paper", pairs=ids)
         used = "paper_filter pairs" if flt == "paper" else "all pairs"
-    if args.limit is not None:
-        batch = batch.subset(slice(0, int(args.limit)))
-    return batch, path, used
+    if limit is not None:
+        batch = batch.subset(slice(0, int(limit)))
+    return PairSelection(batch, path, used, pairs, limit)
+
 
 
 def _resume(out: Path, manifest: dict[str, Any], resume: bool, text_ids: bool = False
@@ -451,17 +346,17 @@ class _ChunkSink:
         self.bar.set_postfix_str(", ".join(f"{m} best {v:.2f} m" for m, v in self.best.items()))
 
 
-def _execute(args: argparse.Namespace, batch: PairBatch, tasks: list[Task],
-             settings: CalibrationSettings, finish: _ChunkSink) -> None:
+def _execute(backend: str, workers: int, scheduler: str | None, batch: PairBatch,
+             tasks: list[Task], settings: CalibrationSettings, finish: _ChunkSink) -> None:
     """Run the chunks on the chosen backend, calling ``finish`` as each ends."""
     from .posterior import calibrate_chunk_uncertainty as calibrate_chunk
 
     sdict = settings.to_dict()
-    if args.backend == "dask":
-        _run_dask(args, batch, tasks, sdict, finish)
-    elif args.workers >= 1 and tasks:
+    if backend == "dask":
+        _run_dask(scheduler, workers, batch, tasks, sdict, finish)
+    elif workers >= 1 and tasks:
         # worker processes start with single-threaded BLAS (SINGLE_THREAD_ENV)
-        _run_processes(min(args.workers, len(tasks)), batch, tasks, sdict, finish)
+        _run_processes(min(workers, len(tasks)), batch, tasks, sdict, finish)
     else:
         for m, idx in tasks:
             finish(m, idx, calibrate_chunk(batch.subset(idx), m, sdict))
@@ -514,30 +409,72 @@ def _collect_intervals(intervals: list[pd.DataFrame], batch: PairBatch, models: 
     return iv[list(INTERVAL_COLUMNS)].reset_index(drop=True)
 
 
-def _run(args: argparse.Namespace) -> int:
-    """Check, load, resume, schedule, calibrate and write; exit status 0."""
+def run_calibration(selection: PairSelection, models: Sequence[str],
+                    settings: CalibrationSettings, out: str | Path, *, resume: bool = False,
+                    workers: int = 1, backend: str = "local", scheduler: str | None = None,
+                    chunk_size: int = 8, compare: bool = False, population_from: str = "point",
+                    progress: bool = True) -> list[Path]:
+    """Calibrate ``models`` on the selected pairs and write the results into ``out``.
+
+    Parameters
+    ----------
+    selection : PairSelection
+        The pairs (``select_pairs``).
+    models : sequence of str
+        Model names (``parse_models``).
+    settings : CalibrationSettings
+        What the run computes (``settings_from``).
+    out : str or pathlib.Path
+        Output folder.
+    resume : bool
+        Continue the run in ``out`` (same data and settings) with the pairs still missing.
+    workers : int
+        Local worker processes (0: this process), or the local Dask cluster's workers.
+    backend : str
+        One of ``BACKENDS``.
+    scheduler : str or None
+        Dask scheduler address; None starts a local cluster.
+    chunk_size : int
+        Pairs per chunk.
+    compare : bool
+        Also compare the models (``comparison.csv`` and a section of ``summary.md``).
+    population_from : str
+        One of ``POPULATION_SOURCES``.
+    progress : bool
+        Show a progress bar (stderr).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+
+    Raises
+    ------
+    ValueError
+        For settings that do not fit together, or a resumed run with other settings.
+    """
     from tqdm.auto import tqdm
 
     from ..models import IDM, model_id
     from .report import write_atomic
 
-    _check_args(args)
-    models = _models(args.models)
-    if getattr(args, "compare", False) and len(models) < 2:
+    models = list(models)
+    if population_from == "posterior" and settings.uncertainty != "mcmc":
+        raise ValueError("--population-from posterior needs --uncertainty mcmc")
+    if compare and len(models) < 2:
         raise ValueError("--compare needs at least two models in --models")
-    settings = _settings(args)
     if settings.uncertainty == "mcmc":
         from .posterior import check_mcmc_settings
 
         check_mcmc_settings(settings, models)
-    batch, path, used = _load(args)
-    out = Path(args.out)
-    manifest = {"data": str(path.resolve()), "selection": used, "pairs": args.pairs,
-                "limit": args.limit, "settings": settings.to_dict()}
-    done_rows, done_iv = _resume(out, manifest, args.resume, batch.text_ids)
+    batch, path, used = selection.batch, selection.path, selection.used
+    out = Path(out)
+    manifest = {"data": str(path.resolve()), "selection": used, "pairs": selection.pairs,
+                "limit": selection.limit, "settings": settings.to_dict()}
+    done_rows, done_iv = _resume(out, manifest, resume, batch.text_ids)
     wanted = {(p, m) for p in batch.keys() for m in models}
     done = _done_pairs(done_rows, wanted, batch.text_ids)
-    tasks = _chunks(batch, done, models, args.chunk_size)
+    tasks = _chunks(batch, done, models, chunk_size)
     n_total = len(wanted)
     print(f"calibrating {len(batch)} pairs ({used}) of {path.name} with "
           f"{', '.join(m.upper() for m in models)}: {settings.method}, pop {settings.pop} x "
@@ -550,10 +487,10 @@ def _run(args: argparse.Namespace) -> int:
         from .posterior import load_posterior
 
         posteriors = [load_posterior(f) for f in sorted((out / "chunks").glob("posterior-*.npz"))]
-    bar = tqdm(total=n_total, initial=len(done), unit="pair", disable=args.no_progress,
+    bar = tqdm(total=n_total, initial=len(done), unit="pair", disable=not progress,
                dynamic_ncols=True, file=sys.stderr)
     try:
-        _execute(args, batch, tasks, settings,
+        _execute(backend, workers, scheduler, batch, tasks, settings,
                  _ChunkSink(batch, out / "chunks", results, bar, intervals, posteriors))
     finally:
         bar.close()
@@ -589,7 +526,7 @@ def _run(args: argparse.Namespace) -> int:
         files, section = write_posterior_outputs(out, posteriors, batch, models)
         written += files
         text = text.replace("\n## Notes", "\n" + section + "\n\n## Notes", 1)
-    if getattr(args, "compare", False):
+    if compare:
         from .comparison import comparison_section, runs_from_params
 
         runs = runs_from_params(params, models, settings)
@@ -600,7 +537,7 @@ def _run(args: argparse.Namespace) -> int:
         written.append(out / "comparison.csv")
         text = text.replace("\n## Notes", "\n## Model comparison\n\n" + md + "\n\n## Notes", 1)
     write_atomic(out / "summary.md", text)
-    if args.population_from == "posterior":
+    if population_from == "posterior":
         from .posterior import write_posterior_populations
 
         write_posterior_populations(out, posteriors, batch, models, settings, path, used)
@@ -610,7 +547,8 @@ def _run(args: argparse.Namespace) -> int:
     print(text.split("\n## Notes")[0])
     print(f"wrote {', '.join(str(w) for w in written)} and "
           + ", ".join(str(out / f"population_{m}.yaml") for m in models if model_id(m) != IDM))
-    return 0
+    return written + [out / f"population_{m}.yaml" for m in models
+                      if model_id(m) != IDM]
 
 
 def _run_processes(workers: int, batch: PairBatch, tasks: list[Task], sdict: dict[str, Any],
@@ -636,14 +574,14 @@ def _run_processes(workers: int, batch: PairBatch, tasks: list[Task], sdict: dic
             raise
 
 
-def _run_dask(args: argparse.Namespace, batch: PairBatch, tasks: list[Task],
+def _run_dask(scheduler: str | None, workers: int, batch: PairBatch, tasks: list[Task],
               sdict: dict[str, Any], finish: Callable[[str, np.ndarray, pd.DataFrame], None]
               ) -> None:
     """Calibrate the chunks on a Dask cluster (``--scheduler``, else a local one)."""
     from ..parallel import dask_client
     from .posterior import calibrate_chunk_uncertainty as calibrate_chunk
 
-    with dask_client(args.scheduler, args.workers) as client:
+    with dask_client(scheduler, workers) as client:
         from distributed import as_completed
 
         futs, flist = {}, []

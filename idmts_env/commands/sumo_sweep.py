@@ -27,7 +27,7 @@ def configure_sumo_sweep(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--grid", help="YAML mapping of the sweep (keys: example, net, routes, "
                                        "sumocfg, end, step_length, speed_mode, seeds, controls, "
                                        "scales, distractions); options below override it")
-    from .scenarios import EXAMPLES
+    from ..sumo.scenarios import EXAMPLES
 
     parser.add_argument("--example", choices=EXAMPLES, default=None,
                         help="sweep a generated example (as idmts sumo --example)")
@@ -132,7 +132,7 @@ def run_sumo_sweep(args: argparse.Namespace) -> int:
         return _fail("libsumo is not installed; pip install 'idmts-env[sumo]'")
     from tqdm.auto import tqdm
 
-    from .sweep import expand, pending_runs, run_sweep, sweep_spec
+    from ..sumo.sweep import expand, pending_runs, run_sweep, sweep_spec
 
     try:
         spec = sweep_spec(sweep_mapping(args))

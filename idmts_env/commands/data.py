@@ -15,10 +15,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-PAPER_MIN_DURATION = 60.0
-"""Shortest pair the paper calibrates on (s), section 5.1."""
+from ..calibration.paper import PAPER_MIN_DURATION
 
 
 def configure_data(parser: argparse.ArgumentParser) -> None:
@@ -56,80 +53,6 @@ def configure_data(parser: argparse.ArgumentParser) -> None:
     ext.add_argument("--force", action="store_true", help="overwrite --out if it exists")
 
 
-def _quantiles(x: np.ndarray) -> dict[str, float]:
-    x = np.asarray(x, float)
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        return {"min": float("nan"), "median": float("nan"), "mean": float("nan"),
-                "max": float("nan")}
-    return {"min": float(x.min()), "median": float(np.median(x)), "mean": float(x.mean()),
-            "max": float(x.max())}
-
-
-def _label(x: Any) -> str:
-    """A metadata value as text: integral floats without '.0', missing as 'unknown'."""
-    if x is None or (isinstance(x, float) and not np.isfinite(x)) or str(x).strip() == "":
-        return "unknown"
-    if isinstance(x, (float, np.floating)) and float(x).is_integer():
-        return str(int(x))
-    return str(x)
-
-
-def describe_pairs(batch: Any) -> dict[str, Any]:
-    """Figures that describe a pair batch.
-
-    Parameters
-    ----------
-    batch : PairBatch
-        Pairs as loaded by ``idmts_env.calibration.load_pairs``.
-
-    Returns
-    -------
-    dict
-        ``pairs``, ``samples``, ``hours``; ``followers`` and ``leaders`` (distinct vehicles,
-        when the file names them); ``dt`` (s); ``duration_s``, ``follower_speed_ms`` (per-pair
-        mean follower speed, m/s), ``gap_m`` (every observed gap, m), each as min, median,
-        mean and max; ``standstill_share`` (share of samples with a follower speed below
-        0.5 m/s); ``periods`` and ``lanes`` (pairs per value) and ``paper_filter`` (pairs
-        flagged), when present.
-    """
-    valid = np.isfinite(batch.t)
-    dur = batch.duration
-    steps = np.diff(batch.t, axis=1)
-    steps = steps[np.isfinite(steps)]
-    fv = np.where(valid, batch.follower_v, np.nan)
-    with np.errstate(invalid="ignore"):
-        mean_v = np.nanmean(fv, axis=1)
-    out: dict[str, Any] = {
-        "source": batch.source,
-        "pairs": len(batch),
-        "samples": int(batch.n.sum()),
-        "hours": float(dur.sum() / 3600.0),
-        "dt": float(np.median(steps)) if steps.size else float("nan"),
-        "duration_s": _quantiles(dur),
-        "follower_speed_ms": _quantiles(mean_v),
-        "gap_m": _quantiles(batch.gap[valid]),
-        "standstill_share": float(np.mean(fv[valid] < 0.5)) if valid.any() else 0.0,
-        "pairs_at_least_60s": int(np.sum(dur >= PAPER_MIN_DURATION - 1e-9)),
-    }
-    meta = batch.meta
-    periods = [_label(x) for x in meta["period"]] if "period" in meta else [""] * len(meta)
-    for col, key in (("follower_id", "followers"), ("leader_id", "leaders")):
-        if col in meta:  # NGSIM vehicle ids are unique within a period only
-            out[key] = len({(p, _label(x)) for p, x in zip(periods, meta[col], strict=True)})
-    for col in ("period", "lane"):
-        if col in meta:
-            labels = [_label(x) for x in meta[col]]
-            values, counts = np.unique(labels, return_counts=True)
-            out[col + "s"] = {str(k): int(c) for k, c in zip(values, counts, strict=True)}
-    if "paper_filter" in meta:
-        pf = meta["paper_filter"]
-        if pf.dtype != bool:
-            pf = pf.astype(str).str.lower().isin(["true", "1", "yes"])
-        out["paper_filter"] = int(pf.sum())
-    return out
-
-
 def _format(d: dict[str, Any]) -> str:
     def q(name: str, unit: str, fmt: str = ".1f") -> str:
         v = d[name]
@@ -155,7 +78,7 @@ def _format(d: dict[str, Any]) -> str:
 
 
 def _info(args: argparse.Namespace) -> int:
-    from .data import load_any
+    from ..calibration.data import describe_pairs, load_any
 
     batch = load_any(args.file, paper_filter=args.filter == "paper")
     d = describe_pairs(batch)
@@ -164,7 +87,7 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _extract(args: argparse.Namespace) -> int:
-    from .data import DataError, extract_ngsim_pairs, load_pairs
+    from ..calibration.data import DataError, describe_pairs, extract_ngsim_pairs, load_pairs
 
     out = Path(args.out)
     if out.exists() and not args.force:
@@ -183,7 +106,7 @@ def _extract(args: argparse.Namespace) -> int:
     if not args.all_classes:
         dur = df.groupby("pair_id")["t"].transform("max")
         df["paper_filter"] = dur >= PAPER_MIN_DURATION - 1e-9
-    from .report import atomic_file
+    from ..calibration.report import atomic_file
 
     with atomic_file(out, "wb") as fh:  # a failed write leaves any previous file as it was
         df.to_csv(fh, index=False, compression="gzip" if out.name.endswith(".gz") else None)
@@ -204,7 +127,7 @@ def run_data(args: argparse.Namespace) -> int:
     int
         0, or 2 after bad input (one line on stderr).
     """
-    from .data import DataError
+    from ..calibration.data import DataError
 
     try:
         return _info(args) if args.data_command == "info" else _extract(args)
