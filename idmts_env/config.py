@@ -214,7 +214,7 @@ def integer(config: Mapping[str, Any], key: str, low: int) -> int:
 
 
 def check_traffic_config(config: Mapping[str, Any], population: DriverPopulation,
-                         integer_keys: Iterable[str]) -> str:
+                         integer_keys: Iterable[str]) -> type:
     """Check the highway-env keys that both highway-env based environments share.
 
     Parameters
@@ -228,9 +228,9 @@ def check_traffic_config(config: Mapping[str, Any], population: DriverPopulation
 
     Returns
     -------
-    str
-        Dotted path of the traffic's vehicle class: ``other_vehicles_type`` if given, else a
-        class bound to ``population``.
+    type
+        The traffic's vehicle class, resolved once: ``other_vehicles_type`` if given, else the
+        class bound to ``population`` (``idmts_env.vehicles.population_class``).
 
     Raises
     ------
@@ -249,13 +249,11 @@ def check_traffic_config(config: Mapping[str, Any], population: DriverPopulation
     number(config, "vehicles_density", low=0.0, strict=True)
     if config["other_vehicles_type"] is not None:
         try:
-            utils.class_from_path(config["other_vehicles_type"])
+            return utils.class_from_path(config["other_vehicles_type"])
         except (ImportError, AttributeError, ValueError) as exc:
             raise ValueError(f"config['other_vehicles_type']: {exc}") from None
-        return config["other_vehicles_type"]
-    cls = population_class(config["population"] if isinstance(config["population"], str)
-                           else population)
-    return f"{cls.__module__}.{cls.__name__}"
+    return population_class(config["population"] if isinstance(config["population"], str)
+                            else population)
 
 
 def resolve_population(value: Any, where: str, model: str | None = None) -> DriverPopulation:

@@ -426,6 +426,21 @@ _BASES: dict[str, type[DriverVehicle]] = {"idm+": IDMPlusVehicle, "idmts": IDMTS
 _BOUND: dict[Any, type[DriverVehicle]] = {}
 
 
+def class_path(cls: type) -> str:
+    """The dotted path of a class, as highway-env's ``other_vehicles_type`` takes it.
+
+    Parameters
+    ----------
+    cls : type
+
+    Returns
+    -------
+    str
+        ``module.QualifiedName``.
+    """
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
 def _ident(text: str) -> str:
     return re.sub(r"\W", "_", text)
 
@@ -526,5 +541,6 @@ def __getattr__(name: str) -> Any:
 __all__ = [
     "DriverVehicle", "IDMPlusVehicle", "IDMTSVehicle", "NGSIMIDMPlusVehicle",
     "NGSIMIDMTSVehicle", "SimulatorDistractedIDMPlusVehicle", "SimulatorDistractedIDMTSVehicle",
-    "SimulatorNormalIDMPlusVehicle", "SimulatorNormalIDMTSVehicle", "population_class",
+    "SimulatorNormalIDMPlusVehicle", "SimulatorNormalIDMTSVehicle", "class_path",
+    "population_class",
 ]

@@ -57,7 +57,7 @@ from .impairment import Impairment, TaskImpairments, impairment_from_config
 from .models import IDMTS, DriverParams, model_name
 from .population import DriverPopulation
 from .traffic import SafetyMetrics, TrafficDistraction, ttc_to_front
-from .vehicles import DriverVehicle, IDMTSVehicle, population_class
+from .vehicles import DriverVehicle, IDMTSVehicle, class_path, population_class
 
 WORKLOAD_OBS_NAMES: tuple[str, ...] = (
     "speed", "gap", "approach_rate", "task_saturation", "inv_ttc", "demand", "queue_fill",
@@ -235,9 +235,10 @@ class IDMTSTraffic(gym.Wrapper, gym.utils.RecordConstructorArgs):
         schedule impairs perception (None: no impairment).
     hard_braking : float, default -3.0
         Acceleration below which a frame is a hard-braking event (m/s2, <= 0).
-    other_vehicles_type : str or None
-        None: the class bound to ``population``; else a dotted class path given to the scene
-        as is (a ``DriverVehicle`` class also re-classes hard-coded traffic).
+    other_vehicles_type : str, type or None
+        None: the class bound to ``population``; else a vehicle class or its dotted path,
+        given to the scene as is (a ``DriverVehicle`` class also re-classes hard-coded
+        traffic).
     metrics : {"all", "ego"}, default "all"
         Vehicles the metrics cover: every vehicle on the road (``min_ttc`` includes the ego's
         TTC to its leader) or the ego vehicle alone.
@@ -251,7 +252,7 @@ class IDMTSTraffic(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def __init__(self, env: gym.Env, *, population: Any = "ngsim_i80",
                  distraction: Mapping[str, Any] | DistractionSchedule | str | None = None,
                  impairment: Any = None, hard_braking: float = -3.0,
-                 other_vehicles_type: str | None = None, metrics: str = "all",
+                 other_vehicles_type: str | type | None = None, metrics: str = "all",
                  **unknown: Any) -> None:
         _reject(unknown, "IDMTSTraffic")
         gym.utils.RecordConstructorArgs.__init__(
@@ -276,15 +277,16 @@ class IDMTSTraffic(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if other_vehicles_type is None:
             cls = population_class(population if isinstance(population, str)
                                    else self.population)
-            self._bound = True
-            self.traffic_path = f"{cls.__module__}.{cls.__name__}"
+        elif isinstance(other_vehicles_type, type):
+            cls = other_vehicles_type
         else:
             try:
                 cls = utils.class_from_path(other_vehicles_type)
             except (ImportError, AttributeError, ValueError) as exc:
                 raise ValueError(f"other_vehicles_type: {exc}") from None
-            self._bound = False
-            self.traffic_path = str(other_vehicles_type)
+        # a class bound to this population draws its drivers from it (the schedule's draws too)
+        self._bound = issubclass(cls, DriverVehicle) and cls.POPULATION is self.population
+        self.traffic_path = class_path(cls)
         self.traffic_class: type = cls
         self._law_driven = isinstance(cls, type) and issubclass(cls, DriverVehicle)
         self._distraction: TrafficDistraction | None = None

@@ -53,6 +53,37 @@ def test_population_drives_traffic_and_idm_plus_population():
     assert len(set(v0)) == 6
 
 
+@pytest.mark.parametrize("env_id", ["idmts/highway-v1", "idmts/distraction-v1"])
+def test_a_population_is_resolved_once_and_drives_every_vehicle(env_id, monkeypatch):
+    """A population given as a mapping is built once; its one object is what the traffic's
+    class and every spawned driver draw from (before, the env and the wrapper each built
+    their own)."""
+    import yaml
+
+    from idmts_env.paths import config_path
+    from idmts_env.population import DriverPopulation
+
+    with open(config_path("populations", "ngsim_i80")) as fh:
+        layout = yaml.safe_load(fh)
+    built = []
+    real = DriverPopulation.from_dict.__func__
+
+    def counting(cls, d):
+        if d is layout:        # not the YAML files of the env's other populations
+            built.append(d)
+        return real(cls, d)
+
+    monkeypatch.setattr(DriverPopulation, "from_dict", classmethod(counting))
+    env = gym.make(env_id, config={**FAST, "population": layout})
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    assert len(built) == 1
+    pop = env.unwrapped._population
+    classes = {type(v) for v in env.unwrapped.road.vehicles
+               if isinstance(v, DriverVehicle) and v is not env.unwrapped.vehicle}
+    assert classes and all(c.POPULATION is pop for c in classes)
+
+
 def test_stock_traffic_type_still_allowed():
     env = gym.make("idmts/highway-v1", config={
         **FAST, "other_vehicles_type": "highway_env.vehicle.behavior.IDMVehicle"})

@@ -24,6 +24,7 @@ from ..config import (
 )
 from ..impairment import impairment_from_config
 from ..traffic import Baseline, ConstantPolicy, TrafficDistraction
+from ..vehicles import class_path
 from .spec import HARD_BRAKING_KEY, EnvSpec, Key
 
 POPULATION_KEY = Key("population", "ngsim_i80", "the traffic's drivers: a population name "
@@ -129,7 +130,7 @@ class ComposedHighwayEnv(gym.Env):
         self.render_mode = render_mode
         self._validate()
         inner = {key: self.config[key] for key in HighwayEnv.default_config()}
-        inner["other_vehicles_type"] = self._traffic_path
+        inner["other_vehicles_type"] = class_path(self._traffic_class)
         self.highway = HighwayEnv(config=inner, render_mode=render_mode)
         self.wrapped = self._compose(self.highway)
         self.observation_space = self.wrapped.observation_space
@@ -312,17 +313,16 @@ class IDMTSHighwayEnv(ComposedHighwayEnv):
         self._schedule = schedule_from_config(cfg)
         self._impairment = impairment_from_config(cfg["impairment"], "config['impairment']")
         self._hard_braking = hard_braking_threshold(cfg)
-        self._traffic_path = check_traffic_config(
+        self._traffic_class = check_traffic_config(
             cfg, self._population, ("vehicles_count", "lanes_count", "controlled_vehicles",
                                     "simulation_frequency", "policy_frequency"))
 
     def _compose(self, env: gym.Env) -> gym.Env:
         from ..wrappers import IDMTSTraffic
 
-        cfg = self.config
-        return IDMTSTraffic(env, population=cfg["population"], distraction=self._schedule,
+        return IDMTSTraffic(env, population=self._population, distraction=self._schedule,
                             impairment=self._impairment, hard_braking=self._hard_braking,
-                            other_vehicles_type=cfg["other_vehicles_type"])
+                            other_vehicles_type=self._traffic_class)
 
     @property
     def distraction(self) -> TrafficDistraction:

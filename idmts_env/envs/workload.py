@@ -225,7 +225,7 @@ class DistractionEnv(ComposedHighwayEnv):
         self._ttc_threshold, self._hard_braking = v["ttc_threshold"], v["hard_braking"]
         if cfg["controlled_vehicles"] != 1:
             raise ValueError("config['controlled_vehicles'] must be 1 (one ego driver)")
-        self._traffic_path = check_traffic_config(
+        self._traffic_class = check_traffic_config(
             cfg, self._population, ("vehicles_count", "lanes_count", "simulation_frequency",
                                     "policy_frequency"))
 
@@ -233,8 +233,8 @@ class DistractionEnv(ComposedHighwayEnv):
         from ..wrappers import IDMTSTraffic, WorkloadControl
 
         cfg = self.config
-        traffic = IDMTSTraffic(env, population=cfg["population"], hard_braking=self._hard_braking,
-                               other_vehicles_type=cfg["other_vehicles_type"], metrics="ego")
+        traffic = IDMTSTraffic(env, population=self._population, hard_braking=self._hard_braking,
+                               other_vehicles_type=self._traffic_class, metrics="ego")
         return WorkloadControl(
             traffic, drivers="ego", tasks=cfg["tasks"], task_rate=self._rate,
             max_pending=cfg["max_pending"], max_wait=self._max_wait, mode=cfg["mode"],
