@@ -18,13 +18,10 @@ from .distraction import DistractionSchedule
 from .impairment import TaskImpairments
 from .models import REGIME_NAMES, DriverParams
 from .population import DriverPopulation, load_population
+from .safety import SHARE_KEYS, HardBrakingEvents, regime_shares
 
 if TYPE_CHECKING:  # pragma: no cover
     from .vehicles import DriverVehicle
-
-SHARE_KEYS: tuple[str, ...] = tuple(f"share_{name.lower()}" for name in REGIME_NAMES)
-"""``info`` keys of the regime shares, in regime-id order (``share_fdr``, ``share_cfr``,
-``share_bar``)."""
 
 INFO_KEYS: dict[str, str] = {
     "collisions": "vehicles that collided during the agent step (count)",
@@ -315,7 +312,7 @@ class SafetyMetrics:
         self.episode_collisions = 0
         self.episode_min_ttc = math.inf
         self._crashed: set[int] = set()
-        self._braking: set[int] = set()
+        self._events = HardBrakingEvents(hard_braking)
         self.begin()
 
     def begin(self) -> None:
@@ -352,13 +349,8 @@ class SafetyMetrics:
             self.speed_sum += float(v.speed)
             self.speed_n += 1
             acc = v.action.get("acceleration", 0.0) if isinstance(v.action, dict) else 0.0
-            if acc < self.hard_braking and not v.crashed:
-                self.hard_frames += 1
-                if id(v) not in self._braking:
-                    self._braking.add(id(v))
-                    self.hard += 1
-            else:
-                self._braking.discard(id(v))
+            self.hard += self._events.update(id(v), acc, counts=not v.crashed)
+            self.hard_frames += acc < self.hard_braking and not v.crashed
             if v.crashed and id(v) not in self._crashed:
                 self._crashed.add(id(v))
                 self.collisions += 1
@@ -383,14 +375,12 @@ class SafetyMetrics:
         """
         self.episode_hard_braking += self.hard
         self.episode_collisions += self.collisions
-        tot = max(int(self.regimes.sum()), 1)
         if self.speed_n:
             mean_speed = self.speed_sum / self.speed_n
         else:
             speeds = [float(v.speed) for v in vehicles]
             mean_speed = float(np.mean(speeds)) if speeds else 0.0
-        out: dict[str, float] = {key: float(self.regimes[r] / tot)
-                                 for r, key in enumerate(SHARE_KEYS)}
+        out: dict[str, float] = regime_shares(self.regimes)
         out.update({
             "mean_task_saturation": float(self.ts_sum / self.ts_n) if self.ts_n else 0.0,
             "mean_speed": float(mean_speed),

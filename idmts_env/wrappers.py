@@ -56,6 +56,7 @@ from .distraction import (
 from .impairment import Impairment, TaskImpairments, impairment_from_config
 from .models import IDMTS, DriverParams, model_name
 from .population import DriverPopulation
+from .safety import HARD_BRAKING
 from .traffic import SafetyMetrics, TrafficDistraction, ttc_to_front
 from .vehicles import DriverVehicle, IDMTSVehicle, class_path, population_class
 
@@ -251,7 +252,7 @@ class IDMTSTraffic(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def __init__(self, env: gym.Env, *, population: Any = "ngsim_i80",
                  distraction: Mapping[str, Any] | DistractionSchedule | str | None = None,
-                 impairment: Any = None, hard_braking: float = -3.0,
+                 impairment: Any = None, hard_braking: float = HARD_BRAKING,
                  other_vehicles_type: str | type | None = None, metrics: str = "all",
                  **unknown: Any) -> None:
         _reject(unknown, "IDMTSTraffic")
@@ -551,7 +552,7 @@ class WorkloadControl(gym.Wrapper, gym.utils.RecordConstructorArgs):
                  distracted_population: Any = "simulator_distracted_idmts",
                  ego_population: Any = "ngsim_i80", ego_driver: Mapping[str, float] | None = None,
                  impairment: Any = None, delivery_reward: float = 1.0, ttc_threshold: float = 2.0,
-                 ttc_penalty: float = 1.0, hard_braking: float = -3.0,
+                 ttc_penalty: float = 1.0, hard_braking: float = HARD_BRAKING,
                  hard_braking_penalty: float = 1.0, collision_penalty: float = 10.0,
                  expiry_penalty: float = 0.0, env_reward: float | None = None,
                  terminate_on_collision: bool | None = None, observation: str = "auto",

@@ -338,7 +338,7 @@ def test_safety_counts_and_teleporting_vehicles_in_the_summary(tmp_path):
     assert {"collisions", "teleports", "emergency_stops"} <= set(SUMMARY_COLUMNS)
     m = _Metrics()
     v = np.array([10.0, -1.07e9, 14.0])
-    m.add(0.0, ["a", "b", "c"], v, np.full(3, 20.0), np.full(3, 12.0), np.zeros(3), {})
+    m.add(0.0, ["a", "b", "c"], v, np.full(3, 20.0), np.full(3, 12.0), np.zeros(3))
     assert m.summary()["mean_speed"] == pytest.approx(12.0)
     assert m.summary()["vehicles"] == 3
 

@@ -27,6 +27,7 @@ from typing import Any
 
 from ..config import check_keys, hard_braking_threshold, integer, number
 from ..distraction import DEFAULT_TASKS
+from ..safety import HARD_BRAKING
 
 KINDS = ("float", "int", "bool", "choice", "any")
 """Kinds of key: a finite float, an integer, a bool, one of ``choices``, or any object."""
@@ -299,7 +300,7 @@ class EnvSpec:
         return "\n".join([f"# {h}" for h in head] + body) + "\n"
 
 
-HARD_BRAKING_KEY = Key("hard_braking", -3.0, "an applied acceleration below this is a "
+HARD_BRAKING_KEY = Key("hard_braking", HARD_BRAKING, "an applied acceleration below this is a "
                        "hard-braking event", "m/s2", high=0.0, reader=hard_braking_threshold)
 """The hard-braking threshold, one sign in every env (an acceleration <= 0)."""
 

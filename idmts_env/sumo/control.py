@@ -55,10 +55,9 @@ from ..models.laws import (
 )
 from ..models.params import FIELDS, DriverParams
 from ..population import DriverPopulation, check_population, load_population
+from ..safety import HARD_BRAKING, HardBrakingEvents, min_time_to_collision, regime_shares
 from ..sim.perception import MEM_WIDTH, PerceptionPlan, history_length, perceive
 
-HARD_BRAKING = -3.0
-"""Acceleration (m/s2) below which a vehicle's braking counts as a hard-braking event."""
 DRIVER_BLOCK = 256
 """Drivers per distraction schedule: driver ``i`` (the ``i``-th controlled vehicle to enter)
 belongs to schedule ``i // DRIVER_BLOCK``, drawn when its first driver enters."""
@@ -588,7 +587,6 @@ class SumoSimulation:
         self._ed_min = math.inf                        # the smallest of them seen
         self.x0: dict[str, float] = {}       # route position at entry (m)
         self.controlled: list[str] = []
-        self._acc_prev: dict[str, float] = {}
         self._cmd: dict[str, float] = {}
         # arrays aligned with ``controlled``, rebuilt when it changes
         self._stale = True
@@ -733,7 +731,7 @@ class SumoSimulation:
             self.min_gap.pop(vid, None)
             self.emergency_decel.pop(vid, None)
             self.x0.pop(vid, None)
-            self._acc_prev.pop(vid, None)
+            self.metrics.braking.forget(vid)
             self._through.pop(vid, None)
             r = self._prow_of.pop(vid, None)
             if r is not None:
@@ -1145,7 +1143,7 @@ class SumoSimulation:
                 vl[i] = res[lid][SP]
         self.frame = {"t": self.time, "id": ids, "x": x, "v": v, "gap": gap, "lane": lane,
                       "acc": acc, "leader_v": vl}
-        self.metrics.add(self.time, ids, v, gap, vl, acc, self._acc_prev)
+        self.metrics.add(self.time, ids, v, gap, vl, acc)
 
     def _attach_regimes(self) -> None:
         """Regime and task saturation of the frame's controlled vehicles (after the law)."""
@@ -1225,7 +1223,7 @@ class _Metrics:
         self.seen: set[str] = set()
         self.speed_sum = 0.0
         self.samples = 0
-        self.hard = 0
+        self.braking = HardBrakingEvents(HARD_BRAKING)
         self.min_ttc = math.inf
         self.regimes = np.zeros(len(REGIME_NAMES), dtype=np.int64)
         self.arrived = 0
@@ -1258,7 +1256,7 @@ class _Metrics:
                 self.trips_done += 1
 
     def add(self, t: float, ids: list[str], v: np.ndarray, gap: np.ndarray, vl: np.ndarray,
-            acc: np.ndarray, acc_prev: dict[str, float]) -> None:
+            acc: np.ndarray) -> None:
         if self.t0 is None:
             self.t0 = t
         self.t1 = t
@@ -1266,15 +1264,9 @@ class _Metrics:
         on = v >= 0.0                      # a teleporting vehicle reports about -1e9 m/s
         self.speed_sum += float(v[on].sum())
         self.samples += int(on.sum())
-        closing = (v - vl) > 1e-9
-        if np.any(closing):
-            self.min_ttc = min(self.min_ttc, float(np.min(gap[closing] / (v - vl)[closing])))
-        hard = acc < HARD_BRAKING
-        for vid, h in zip(ids, hard.tolist(), strict=True):
-            if h and acc_prev.get(vid, 0.0) >= HARD_BRAKING:
-                self.hard += 1
+        self.min_ttc = min(self.min_ttc, min_time_to_collision(gap, v - vl))
         for vid, a in zip(ids, acc.tolist(), strict=True):
-            acc_prev[vid] = a
+            self.braking.update(vid, a)
 
     def add_regimes(self, reg: np.ndarray) -> None:
         if len(reg):
@@ -1287,7 +1279,7 @@ class _Metrics:
             "duration": dur, "vehicles": len(self.seen), "arrived": self.arrived,
             "flow": self.arrived / dur * 3600.0 if dur > 0 else 0.0,
             "mean_speed": self.speed_sum / self.samples if self.samples else float("nan"),
-            "hard_braking": self.hard, "min_ttc": self.min_ttc,
+            "hard_braking": self.braking.events, "min_ttc": self.min_ttc,
             "clipped": self.clipped / self.commanded if self.commanded else 0.0,
             "share_impaired": self.impaired / tot if tot else 0.0,
             "share_glancing": self.glancing / tot if tot else 0.0,
@@ -1298,6 +1290,5 @@ class _Metrics:
             "mean_travel_time": (self.travel_time / self.trips_done if self.trips_done
                                  else float("nan")),
         }
-        for k, name in enumerate(REGIME_NAMES):
-            out[f"share_{name.lower()}"] = float(self.regimes[k] / tot) if tot else 0.0
+        out.update(regime_shares(self.regimes))
         return out
