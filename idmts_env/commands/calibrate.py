@@ -13,6 +13,7 @@ import argparse
 import sys
 from typing import Any
 
+from ..calibration.paper import PAPER_MIN_DURATION
 from ..calibration.polish import POLISH_METHODS
 from ..calibration.run import BACKENDS, FILTERS, POPULATION_SOURCES, UNCERTAINTY_METHODS
 from ..calibration.settings import GAMMA_MODES, config_defaults, default_options
@@ -118,7 +119,7 @@ def configure_calibrate(parser: argparse.ArgumentParser) -> None:
                              "column exists (default %(default)s)")
     parser.add_argument("--min-initial-dv", type=float, default=None,
                         help="raw NGSIM input: minimum initial |speed difference| (m/s)")
-    parser.add_argument("--min-duration", type=float, default=60.0,
+    parser.add_argument("--min-duration", type=float, default=PAPER_MIN_DURATION,
                         help="raw NGSIM input: minimum pair duration (s)")
     parser.add_argument("--workers", type=int, default=d["workers"],
                         help="local worker processes (default %(default)s; 0 = in this "
