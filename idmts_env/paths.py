@@ -11,6 +11,10 @@ DATA_DIR = PACKAGE_DIR / "data"
 REPO_DIR = PACKAGE_DIR.parent
 """The project's clone, where the package is installed from one (``pip install -e .``)."""
 
+NGSIM_PAIRS = REPO_DIR / "data" / "ngsim_i80_pairs.csv.gz"
+"""The 228 NGSIM I-80 leader-follower pairs of the project's clone (``data/README.md``); not
+part of the installed package."""
+
 _CONFIG_DIRS = (REPO_DIR / "configs", PACKAGE_DIR / "configs")
 
 

@@ -12,15 +12,16 @@ import yaml
 from gymnasium.utils.env_checker import check_env
 
 import idmts_env
-from idmts_env.envs import ngsim_workload as nw
 from idmts_env.envs.ngsim_workload import (
     OBS_NAMES,
+    HeuristicPolicy,
     NGSIMWorkloadEnv,
     NGSIMWorkloadVectorEnv,
     default_config,
     split_pairs,
     surrogate_measures,
 )
+from idmts_env.envs.ngsim_workload import kernel as nw
 from idmts_env.episodes import run_episode
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -247,7 +248,7 @@ def test_baselines_and_oracle() -> None:
         assert rets["never deliver"] <= 0.0
         for ret in rets.values():
             assert rets["oracle"] >= ret - 1e-9, (seed, rets)
-    pol = nw.HeuristicPolicy(nw.P_CALM, env)
+    pol = HeuristicPolicy(nw.P_CALM, env)
     obs = np.zeros((4, len(OBS_NAMES)), np.float32)
     obs[:, nw._O_QUEUE] = 1.0
     obs[1, nw._O_LACC] = -1.0  # leader braking at 3 m/s2

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import idmts_env  # noqa: F401  (registers the ids)
-from idmts_env.envs import ngsim_workload as nw
+from idmts_env.envs.ngsim_workload import kernel as nw
 
 V0, V1 = "idmts/workload-v0", "idmts/workload-v1"
 

@@ -8,7 +8,8 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import idmts_env
-from idmts_env.envs import ngsim_workload as nw
+from idmts_env.envs.ngsim_workload import NGSIMWorkloadEnv, NGSIMWorkloadVectorEnv
+from idmts_env.envs.ngsim_workload import kernel as nw
 from idmts_env.rl.recipes import Recipe
 from idmts_env.rl.vec_env import SB3VecEnv, make_native_vec_env
 
@@ -51,15 +52,15 @@ def test_same_step_autoreset_equals_single_envs(n: int) -> None:
 
 def test_bad_autoreset_mode_rejected() -> None:
     with pytest.raises(ValueError, match="autoreset_mode"):
-        nw.NGSIMWorkloadVectorEnv(2, CFG, autoreset_mode="disabled")
+        NGSIMWorkloadVectorEnv(2, CFG, autoreset_mode="disabled")
     with pytest.raises(ValueError, match="SAME_STEP"):
-        SB3VecEnv(nw.NGSIMWorkloadVectorEnv(2, CFG))
+        SB3VecEnv(NGSIMWorkloadVectorEnv(2, CFG))
 
 
 def test_sb3_adapter_hands_over_terminal_observations() -> None:
     n = 4
     vec = make_native_vec_env(nw.ENV_ID, n, seed=3, config=CFG)
-    ref = [nw.NGSIMWorkloadEnv(CFG) for _ in range(n)]
+    ref = [NGSIMWorkloadEnv(CFG) for _ in range(n)]
     obs = vec.reset()
     np.testing.assert_array_equal(obs, np.stack([e.reset(seed=3 + i)[0]
                                                  for i, e in enumerate(ref)]))
