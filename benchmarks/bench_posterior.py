@@ -2,9 +2,9 @@
 (115 paper_filter pairs, IDM+ and IDMTS) with the default sampler settings, in chunks on worker
 processes as ``idmts calibrate --uncertainty mcmc --workers 2`` computes them. Prints the wall
 time with the library versions, the share of pairs and parameters that reach the targets of
-``idmts_env.calibration.posterior`` (R-hat across the two ensembles <= 1.01, ESS >= 400 and a
-chain of at least 50 autocorrelation times), and the median 90 % credible-interval width;
-asserts nothing.
+``idmts_env.calibration.uncertainty.posterior`` (R-hat across the two ensembles <= 1.01, ESS
+>= 400 and a chain of at least 50 autocorrelation times), and the median 90 % credible-interval
+width; asserts nothing.
 
     .venv/bin/python benchmarks/bench_posterior.py [--workers 2] [--limit N] [--seeds 0,1]
         [--compare 8]
@@ -51,8 +51,8 @@ def versions() -> str:
 
 
 def _chunk(batch, X, model, sdict):
-    from idmts_env.calibration.posterior import sample_posterior
     from idmts_env.calibration.settings import CalibrationSettings
+    from idmts_env.calibration.uncertainty.posterior import sample_posterior
 
     post = sample_posterior(batch, model, X, CalibrationSettings(**sdict))
     ci = post.credible_intervals(0.9)
@@ -67,7 +67,7 @@ def _rows(params: pd.DataFrame, batch, model: str) -> np.ndarray:
 
 
 def _shares(diag: pd.DataFrame) -> pd.DataFrame:
-    from idmts_env.calibration.posterior import ESS_MIN, LENGTH_OVER_TAU_MIN, RHAT_MAX
+    from idmts_env.calibration.uncertainty.posterior import ESS_MIN, LENGTH_OVER_TAU_MIN, RHAT_MAX
 
     d = diag.assign(defined=diag.rhat.notna() & diag.ess.notna(),
                     rhat_ok=diag.rhat <= RHAT_MAX, ess_ok=diag.ess >= ESS_MIN,
@@ -97,13 +97,13 @@ def main() -> None:
 
     from idmts_env.calibration.data import load_pairs
     from idmts_env.calibration.pipeline import bounds_for, model_fields
-    from idmts_env.calibration.posterior import (
+    from idmts_env.calibration.settings import CalibrationSettings
+    from idmts_env.calibration.uncertainty.posterior import (
         ESS_MIN,
         LENGTH_OVER_TAU_MIN,
         RHAT_MAX,
         sample_posterior,
     )
-    from idmts_env.calibration.settings import CalibrationSettings
 
     batch = load_pairs(DATA, paper_filter=True)
     if args.limit:

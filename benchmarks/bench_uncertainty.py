@@ -43,7 +43,7 @@ def versions() -> str:
 
 def _chunk(batch, rows, model, sdict):
     from idmts_env.calibration.settings import CalibrationSettings
-    from idmts_env.calibration.uncertainty import intervals_for_rows
+    from idmts_env.calibration.uncertainty.intervals import intervals_for_rows
 
     return intervals_for_rows(batch, rows, model, CalibrationSettings(**sdict))
 
@@ -58,7 +58,7 @@ def main() -> None:
 
     from idmts_env.calibration.data import load_pairs
     from idmts_env.calibration.settings import CalibrationSettings
-    from idmts_env.calibration.uncertainty import profile_intervals
+    from idmts_env.calibration.uncertainty.intervals import profile_intervals
 
     batch = load_pairs(DATA, paper_filter=True)
     if args.limit:

@@ -19,7 +19,8 @@ import pytest
 from conftest import oscillating_leader
 from idmts_env.calibration.data import load_pairs
 from idmts_env.calibration.pipeline import bounds_for, calibrate, params_matrix, split_index
-from idmts_env.calibration.posterior import (
+from idmts_env.calibration.settings import CalibrationSettings
+from idmts_env.calibration.uncertainty.posterior import (
     DIAGNOSTIC_COLUMNS,
     Posterior,
     bulk_ess,
@@ -33,7 +34,6 @@ from idmts_env.calibration.posterior import (
     sample_posterior,
     save_posterior,
 )
-from idmts_env.calibration.settings import CalibrationSettings
 from idmts_env.cli import main
 from idmts_env.models import BAR, DriverParams
 from idmts_env.population import DriverPopulation
@@ -229,7 +229,7 @@ def test_draws_do_not_depend_on_the_chunk(fitted):
 def test_ensemble_diagnostics_against_known_chains():
     """Two ensembles of 16 independent AR(1) walkers (phi 0.9, tau 19): ESS = 2 S W / 19
     within 15 %, R-hat near 1; shifting one ensemble by half an sd puts R-hat above 1.01."""
-    from idmts_env.calibration.posterior import ensemble_diagnostics
+    from idmts_env.calibration.uncertainty.posterior import ensemble_diagnostics
 
     rng = np.random.default_rng(8)
     S, W, phi = 4000, 16, 0.9

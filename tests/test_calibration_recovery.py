@@ -110,8 +110,8 @@ def test_smooth_noise_has_the_closed_form_autocorrelation():
     """The smooth gap error (OU speed error integrated with feedback, tau 1.5 s) has
     autocorrelation (1 + t / tau) exp(-t / tau), its stated sd from the first sample on, and
     an integrated autocorrelation time of 4 tau (60 samples at 10 Hz)."""
-    from idmts_env.calibration.recovery import gap_noise, smooth_noise
-    from idmts_env.calibration.uncertainty import integrated_autocorrelation_time
+    from idmts_env.calibration.uncertainty.intervals import integrated_autocorrelation_time
+    from idmts_env.calibration.uncertainty.recovery import gap_noise, smooth_noise
 
     e = smooth_noise(np.random.default_rng(0), (400, 6000), 0.5, 1.5)
     assert e[:, 0].std() == pytest.approx(0.5, rel=0.1)            # stationary start
@@ -133,7 +133,7 @@ def test_model_residuals_are_the_real_misfit_of_a_second_model():
     real pair, recomputed here with follow_leader from the calibrated parameters; added to a
     synthetic follower's gap by ``recovery_study``."""
     from idmts_env.calibration.pipeline import CalibrationSettings, calibrate
-    from idmts_env.calibration.recovery import model_residuals, recovery_study
+    from idmts_env.calibration.uncertainty.recovery import model_residuals, recovery_study
 
     small = CalibrationSettings(pop=8, iters=2, islands=2, polish_maxfev=40, polish_starts=2,
                                 polish_kicks=0, polish_finish=0, profile_points=5,

@@ -1,4 +1,5 @@
-"""The synthetic recovery study (``idmts_env.calibration.recovery``) and ``idmts recovery``.
+"""The synthetic recovery study (``idmts_env.calibration.uncertainty.recovery``) and
+``idmts recovery``.
 
 Checked against independent derivations: the AR(1) noise against its stated moments; the
 synthetic gaps against a re-simulation of each true driver; the coverage, Wilson and median
@@ -17,7 +18,8 @@ import pytest
 
 from idmts_env.calibration.data import load_pairs
 from idmts_env.calibration.pipeline import bounds_for, model_fields
-from idmts_env.calibration.recovery import (
+from idmts_env.calibration.settings import CalibrationSettings
+from idmts_env.calibration.uncertainty.recovery import (
     RECOVERY_COLUMNS,
     SUMMARY_COLUMNS,
     ar1_noise,
@@ -28,7 +30,6 @@ from idmts_env.calibration.recovery import (
     summary_markdown,
     synthetic_pairs,
 )
-from idmts_env.calibration.settings import CalibrationSettings
 from idmts_env.cli import main
 from idmts_env.models import DriverParams
 from idmts_env.sim import follow_leader
@@ -179,7 +180,7 @@ def test_command_writes_results_and_names_bad_input(tmp_path, capsys):
 
 def test_figure_accepts_an_estimate_outside_its_interval(tmp_path):
     # a re-centred profile's interval need not contain the calibrated estimate
-    from idmts_env.calibration.recovery import plot_recovery
+    from idmts_env.calibration.uncertainty.recovery import plot_recovery
 
     rows = pd.DataFrame({"model": "idm+", "param": ["a", "T"], "truth": [1.0, 1.2],
                          "estimate": [1.5, 1.0], "lo": [1.0, 1.1], "hi": [1.4, 1.3],

@@ -1,5 +1,5 @@
-"""Sobol indices of the calibration objective (``idmts_env.calibration.sensitivity``) and the
-``idmts sensitivity`` command.
+"""Sobol indices of the calibration objective (``idmts_env.calibration.uncertainty.sensitivity``)
+and the ``idmts sensitivity`` command.
 
 The estimator is checked on functions with closed-form indices: the Ishigami function
 (Ishigami & Homma 1990; a = 7, b = 0.1, inputs uniform on [-pi, pi]) and a sum of a uniform
@@ -18,7 +18,7 @@ import pytest
 from conftest import oscillating_leader
 from idmts_env.calibration.data import load_pairs
 from idmts_env.calibration.pipeline import split_index
-from idmts_env.calibration.sensitivity import (
+from idmts_env.calibration.uncertainty.sensitivity import (
     AGGREGATE_COLUMNS,
     SOBOL_COLUMNS,
     aggregate,

@@ -18,7 +18,6 @@ import pytest
 from scipy.signal import lfilter
 
 from conftest import oscillating_leader
-from idmts_env.calibration import uncertainty as unc
 from idmts_env.calibration.data import load_pairs
 from idmts_env.calibration.pipeline import (
     CalibrationSettings,
@@ -28,7 +27,8 @@ from idmts_env.calibration.pipeline import (
     split_index,
 )
 from idmts_env.calibration.settings import auto_islands
-from idmts_env.calibration.uncertainty import (
+from idmts_env.calibration.uncertainty import intervals as unc
+from idmts_env.calibration.uncertainty.intervals import (
     INTERVAL_COLUMNS,
     THRESHOLD,
     ar_autocorrelation_time,
@@ -324,7 +324,7 @@ def test_effective_sample_size_corrects_for_what_the_fit_absorbed():
 
 
 def test_block_resample_keeps_blocks_of_consecutive_values():
-    from idmts_env.calibration.uncertainty import block_resample
+    from idmts_env.calibration.uncertainty.intervals import block_resample
 
     e = np.arange(50.0)
     out = block_resample(e, 7, 30, np.random.default_rng(0))
@@ -342,7 +342,7 @@ def test_bootstrap_intervals_cover_and_do_not_depend_on_the_chunk(switching):
     profile intervals, intervals around the estimate, coverage of the identified ones at
     least 60 % (a loose bound of 90 %, as for the profiles), and a pair's intervals the same
     alone as in its batch (per-pair random streams)."""
-    from idmts_env.calibration.uncertainty import bootstrap_intervals
+    from idmts_env.calibration.uncertainty.intervals import bootstrap_intervals
 
     batch, _ = switching
     df, _ = calibrate(batch, "idmts", SETTINGS)

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from idmts_env.calibration.baselines import differential_evolution
-from idmts_env.calibration.polish import pattern_polish, polish
-from idmts_env.calibration.problem import OptimizeResult
-from idmts_env.calibration.woa import minimize, woa
+from idmts_env.calibration.optimise.baselines import differential_evolution
+from idmts_env.calibration.optimise.polish import pattern_polish, polish
+from idmts_env.calibration.optimise.problem import OptimizeResult
+from idmts_env.calibration.optimise.woa import minimize, woa
 
 
 def sphere(X):

@@ -21,7 +21,7 @@ import pandas as pd
 from idmts_env.calibration.data import load_pairs
 from idmts_env.calibration.pipeline import bounds_for, model_fields
 from idmts_env.calibration.report import write_atomic
-from idmts_env.calibration.sensitivity import (
+from idmts_env.calibration.uncertainty.sensitivity import (
     aggregate,
     aggregate_markdown,
     objective_sobol,

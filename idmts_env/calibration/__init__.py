@@ -2,13 +2,13 @@
 
 Pairs are loaded into a ``PairBatch`` (``idmts_env.calibration.data``), calibrated per pair on the
 gap RMSE with the Whale Optimization Algorithm and a local polish
-(``idmts_env.calibration.pipeline``, ``idmts_env.calibration.woa``,
-``idmts_env.calibration.polish``; differential evolution as a baseline in
-``idmts_env.calibration.baselines``) and summarised beside the paper's Table 5
+(``idmts_env.calibration.pipeline``, ``idmts_env.calibration.optimise.woa``,
+``idmts_env.calibration.optimise.polish``; differential evolution as a baseline in
+``idmts_env.calibration.optimise.baselines``) and summarised beside the paper's Table 5
 (``idmts_env.calibration.report``, ``idmts_env.calibration.paper``). The names below are imported
 on first use, so that ``idmts`` starts without compiling the simulation kernels; the optimiser
 functions ``woa`` and ``polish`` share their modules' names and are imported from
-``idmts_env.calibration.woa`` and ``idmts_env.calibration.polish``.
+``idmts_env.calibration.optimise.woa`` and ``idmts_env.calibration.optimise.polish``.
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from .baselines import differential_evolution
     from .comparison import (
         ModelRun,
         aicc,
@@ -42,6 +41,10 @@ if TYPE_CHECKING:
         numeric_columns,
         read_ngsim,
     )
+    from .optimise.baselines import differential_evolution
+    from .optimise.polish import POLISH_METHODS, pattern_polish
+    from .optimise.problem import OptimizeResult, child_seeds
+    from .optimise.woa import METHODS, minimize
     from .paper import PAPER_TABLE5, PAPER_TABLES, paper_mean_params
     from .pipeline import (
         PARAM_COLUMNS,
@@ -56,19 +59,6 @@ if TYPE_CHECKING:
         simulate_rmse,
         split_index,
     )
-    from .polish import POLISH_METHODS, pattern_polish
-    from .posterior import (
-        DIAGNOSTIC_COLUMNS,
-        Posterior,
-        bulk_ess,
-        load_posterior,
-        population_posterior,
-        rank_rhat,
-        sample_posterior,
-        save_posterior,
-    )
-    from .problem import OptimizeResult, child_seeds
-    from .recovery import ar1_noise, recovery_study, synthetic_pairs
     from .report import (
         driver_split,
         idmts_vs_idmplus,
@@ -80,19 +70,29 @@ if TYPE_CHECKING:
         write_population,
     )
     from .run import PairSelection, parse_pairs, run_calibration, select_pairs, settings_from
-    from .sensitivity import objective_sobol, sobol_indices
     from .settings import GAMMA_MODES, RUN_DEFAULTS, CalibrationSettings
-    from .uncertainty import (
+    from .uncertainty.intervals import (
         LOW_N_EFF,
         effective_sample_size,
         identifiability_markdown,
         integrated_autocorrelation_time,
         profile_intervals,
     )
-    from .woa import METHODS, minimize
+    from .uncertainty.posterior import (
+        DIAGNOSTIC_COLUMNS,
+        Posterior,
+        bulk_ess,
+        load_posterior,
+        population_posterior,
+        rank_rhat,
+        sample_posterior,
+        save_posterior,
+    )
+    from .uncertainty.recovery import ar1_noise, recovery_study, synthetic_pairs
+    from .uncertainty.sensitivity import objective_sobol, sobol_indices
 
 _HOMES: dict[str, tuple[str, ...]] = {
-    "baselines": ("differential_evolution",),
+    "optimise.baselines": ("differential_evolution",),
     "comparison": ("ModelRun", "aicc", "comparison_section", "cv_by_driver", "driver_folds",
                    "goodness_of_fit", "information_criteria", "paired_bootstrap",
                    "runs_from_params"),
@@ -103,19 +103,19 @@ _HOMES: dict[str, tuple[str, ...]] = {
     "pipeline": ("PARAM_COLUMNS", "RESULT_COLUMNS", "GapObjective", "bounds_for", "calibrate",
                  "calibrate_chunk", "model_fields", "pair_seeds", "params_matrix",
                  "simulate_rmse", "split_index"),
-    "polish": ("POLISH_METHODS", "pattern_polish"),
-    "posterior": ("DIAGNOSTIC_COLUMNS", "Posterior", "bulk_ess", "load_posterior",
+    "optimise.polish": ("POLISH_METHODS", "pattern_polish"),
+    "uncertainty.posterior": ("DIAGNOSTIC_COLUMNS", "Posterior", "bulk_ess", "load_posterior",
                   "population_posterior", "rank_rhat", "sample_posterior", "save_posterior"),
-    "problem": ("OptimizeResult", "child_seeds"),
-    "recovery": ("ar1_noise", "recovery_study", "synthetic_pairs"),
-    "sensitivity": ("objective_sobol", "sobol_indices"),
+    "optimise.problem": ("OptimizeResult", "child_seeds"),
+    "uncertainty.recovery": ("ar1_noise", "recovery_study", "synthetic_pairs"),
+    "uncertainty.sensitivity": ("objective_sobol", "sobol_indices"),
     "run": ("PairSelection", "parse_pairs", "run_calibration", "select_pairs", "settings_from"),
     "report": ("driver_split", "idmts_vs_idmplus", "population_dict", "population_transfer",
                "table5", "table5_markdown", "write_atomic", "write_population"),
     "settings": ("GAMMA_MODES", "RUN_DEFAULTS", "CalibrationSettings"),
-    "uncertainty": ("LOW_N_EFF", "effective_sample_size", "identifiability_markdown",
+    "uncertainty.intervals": ("LOW_N_EFF", "effective_sample_size", "identifiability_markdown",
                     "integrated_autocorrelation_time", "profile_intervals"),
-    "woa": ("METHODS", "minimize"),
+    "optimise.woa": ("METHODS", "minimize"),
 }
 _MODULE_OF = {name: mod for mod, names in _HOMES.items() for name in names}
 

@@ -33,7 +33,7 @@ Information criteria
 --------------------
 With Gaussian errors of variance sigma^2 profiled out (sigma^2 = RMSE^2) and the effective
 sample size n_eff = n / tau_int of
-``idmts_env.calibration.uncertainty.pair_effective_sample_size`` (an AR(p) model of the
+``idmts_env.calibration.uncertainty.intervals.pair_effective_sample_size`` (an AR(p) model of the
 residuals, corrected for what the fit absorbed), -2 ln L = n_eff (ln(2 pi RMSE^2) + 1); AIC =
 -2 ln L + 2 q and BIC = -2 ln L + q ln(n_eff), with q the model's free parameters plus one for
 sigma^2 (``information_criteria``). With n_eff of the order of q, AIC's asymptotics do not hold
@@ -63,9 +63,9 @@ from numpy.typing import ArrayLike
 from ..models import DriverParams, model_id
 from ..sim import follow_leader
 from .data import PairBatch
+from .optimise.woa import minimize
 from .pipeline import bounds_for, model_fields, params_matrix, simulate_rmse, split_index
 from .settings import CalibrationSettings
-from .woa import minimize
 
 FOLDS: int = 5
 """Folds of the by-driver cross-validation (dimensionless)."""
@@ -605,7 +605,7 @@ def per_pair_measures(batch: PairBatch, runs: Sequence[ModelRun],
         ``n_eff``; evaluations ``cv_best_set``, ``cv_population`` and ``cv_pooled`` hold the
         held-out gap RMSE under the other ``CV_RULES`` (``cv_driver`` is ``median``).
     """
-    from .uncertainty import pair_effective_sample_size
+    from .uncertainty.intervals import pair_effective_sample_size
 
     s = settings or CalibrationSettings()
     kcal = split_index(batch.n, s.cal_fraction)
@@ -843,7 +843,7 @@ def comparison_markdown(table: pd.DataFrame, per_pair: pd.DataFrame | None = Non
                 lines.append(f"| {MEASURE_LABELS[meas]} | {r['model']} | {r['k'] + 1} | "
                              f"{r['mean'] * r['n_pairs']:.1f} | {diff} | {share} |")
         if per_pair is not None:
-            from .uncertainty import LOW_N_EFF
+            from .uncertainty.intervals import LOW_N_EFF
 
             ne = per_pair[per_pair["measure"] == "n_eff"]
             parts = [f"{m} median {g['value'].median():.1f} (IQR {g['value'].quantile(0.25):.1f}"

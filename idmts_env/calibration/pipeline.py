@@ -31,9 +31,9 @@ from numpy.typing import ArrayLike
 from ..models import IDM_FIELDS, IDMTS, IDMTS_FIELDS, TABLE2_BOUNDS, model_id
 from ..sim import batch_gap_sse
 from .data import PairBatch
-from .problem import OptimizeResult
+from .optimise.problem import OptimizeResult
+from .optimise.woa import minimize
 from .settings import GAMMA_MODES, CalibrationSettings
-from .woa import minimize
 
 PARAM_COLUMNS: tuple[str, ...] = IDMTS_FIELDS
 """Parameter columns of ``params.csv``: every model's parameters (IDMTS has them all)."""
@@ -296,7 +296,7 @@ def calibrate(batch: PairBatch, model: str, settings: CalibrationSettings | None
 
 def calibrate_chunk(batch: PairBatch, model: str, settings: dict[str, Any]) -> pd.DataFrame:
     """Calibrate one chunk of pairs (the workers' entry point,
-    ``idmts_env.calibration.posterior.calibrate_chunk_uncertainty``, starts here).
+    ``idmts_env.calibration.uncertainty.posterior.calibrate_chunk_uncertainty``, starts here).
 
     Parameters
     ----------

@@ -30,7 +30,8 @@ if TYPE_CHECKING:
 
 UNCERTAINTY_METHODS: tuple[str, ...] = ("none", "profile", "bootstrap", "mcmc")
 """Values of ``uncertainty``: profile or moving-block bootstrap intervals
-(``idmts_env.calibration.uncertainty``) or posterior draws (``idmts_env.calibration.posterior``)."""
+(``idmts_env.calibration.uncertainty.intervals``) or posterior draws
+(``idmts_env.calibration.uncertainty.posterior``)."""
 
 POPULATION_SOURCES: tuple[str, ...] = ("point", "posterior")
 """Values of ``population_from``: the calibrated parameter sets or posterior draws."""
@@ -335,7 +336,7 @@ class _ChunkSink:
             write_atomic(self.chunk_dir / f"intervals-{name}", iv.to_csv(index=False))
             self.intervals.append(iv)
         if post is not None:
-            from .posterior import save_posterior
+            from .uncertainty.posterior import save_posterior
 
             save_posterior(self.chunk_dir / f"posterior-{name[:-4]}.npz", post)
             self.posteriors.append(post)
@@ -349,7 +350,7 @@ class _ChunkSink:
 def _execute(backend: str, workers: int, scheduler: str | None, batch: PairBatch,
              tasks: list[Task], settings: CalibrationSettings, finish: _ChunkSink) -> None:
     """Run the chunks on the chosen backend, calling ``finish`` as each ends."""
-    from .posterior import calibrate_chunk_uncertainty as calibrate_chunk
+    from .uncertainty.posterior import calibrate_chunk_uncertainty as calibrate_chunk
 
     sdict = settings.to_dict()
     if backend == "dask":
@@ -391,7 +392,7 @@ def _collect_intervals(intervals: list[pd.DataFrame], batch: PairBatch, models: 
 
     from .data import pair_key
     from .pipeline import model_fields
-    from .uncertainty import INTERVAL_COLUMNS
+    from .uncertainty.intervals import INTERVAL_COLUMNS
 
     if not intervals:
         return pd.DataFrame(columns=list(INTERVAL_COLUMNS))
@@ -464,7 +465,7 @@ def run_calibration(selection: PairSelection, models: Sequence[str],
     if compare and len(models) < 2:
         raise ValueError("--compare needs at least two models in --models")
     if settings.uncertainty == "mcmc":
-        from .posterior import check_mcmc_settings
+        from .uncertainty.posterior import check_mcmc_settings
 
         check_mcmc_settings(settings, models)
     batch, path, used = selection.batch, selection.path, selection.used
@@ -484,7 +485,7 @@ def run_calibration(selection: PairSelection, models: Sequence[str],
     results, intervals = list(done_rows), list(done_iv)
     posteriors: list[Any] = []
     if settings.uncertainty == "mcmc" and done:
-        from .posterior import load_posterior
+        from .uncertainty.posterior import load_posterior
 
         posteriors = [load_posterior(f) for f in sorted((out / "chunks").glob("posterior-*.npz"))]
     bar = tqdm(total=n_total, initial=len(done), unit="pair", disable=not progress,
@@ -501,7 +502,7 @@ def run_calibration(selection: PairSelection, models: Sequence[str],
     written = [out / "params.csv", out / "summary.md"]
     with_intervals = settings.uncertainty in ("profile", "bootstrap")
     if with_intervals:
-        from .uncertainty import identifiability_markdown
+        from .uncertainty.intervals import identifiability_markdown
 
         iv = _collect_intervals(intervals, batch, models, wanted)
         write_atomic(out / "intervals.csv", iv.to_csv(index=False, float_format="%.6g"))
@@ -521,7 +522,7 @@ def run_calibration(selection: PairSelection, models: Sequence[str],
                             "\n\n" + identifiability_markdown(iv, settings.gamma_max)
                             + "\n\n## Notes", 1)
     if settings.uncertainty == "mcmc":
-        from .posterior import write_posterior_outputs
+        from .uncertainty.posterior import write_posterior_outputs
 
         files, section = write_posterior_outputs(out, posteriors, batch, models)
         written += files
@@ -538,7 +539,7 @@ def run_calibration(selection: PairSelection, models: Sequence[str],
         text = text.replace("\n## Notes", "\n## Model comparison\n\n" + md + "\n\n## Notes", 1)
     write_atomic(out / "summary.md", text)
     if population_from == "posterior":
-        from .posterior import write_posterior_populations
+        from .uncertainty.posterior import write_posterior_populations
 
         write_posterior_populations(out, posteriors, batch, models, settings, path, used)
     else:
@@ -557,10 +558,10 @@ def _run_processes(workers: int, batch: PairBatch, tasks: list[Task], sdict: dic
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    from .posterior import calibrate_chunk_uncertainty as calibrate_chunk
+    from .uncertainty.posterior import calibrate_chunk_uncertainty as calibrate_chunk
 
     ctx = mp.get_context("forkserver")
-    ctx.set_forkserver_preload(["idmts_env.calibration.posterior"])
+    ctx.set_forkserver_preload(["idmts_env.calibration.uncertainty.posterior"])
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
         futs = {ex.submit(calibrate_chunk, batch.subset(idx), m, sdict): (m, idx)
                 for m, idx in tasks}
@@ -579,7 +580,7 @@ def _run_dask(scheduler: str | None, workers: int, batch: PairBatch, tasks: list
               ) -> None:
     """Calibrate the chunks on a Dask cluster (``--scheduler``, else a local one)."""
     from ..parallel import dask_client
-    from .posterior import calibrate_chunk_uncertainty as calibrate_chunk
+    from .uncertainty.posterior import calibrate_chunk_uncertainty as calibrate_chunk
 
     with dask_client(scheduler, workers) as client:
         from distributed import as_completed

@@ -33,7 +33,7 @@ class CalibrationSettings:
     seed : int
         Base seed; each pair's stream derives from (seed, pair_id, model).
     method : str
-        One of ``idmts_env.calibration.woa.METHODS``.
+        One of ``idmts_env.calibration.optimise.woa.METHODS``.
     gamma : str
         One of ``GAMMA_MODES``.
     gamma_max : float
@@ -43,11 +43,11 @@ class CalibrationSettings:
         Share of each pair's samples used for calibration, the rest validates
         (dimensionless).
     polish_method : str
-        One of ``idmts_env.calibration.polish.POLISH_METHODS``.
+        One of ``idmts_env.calibration.optimise.polish.POLISH_METHODS``.
     polish_maxfev : int
         Objective evaluations per polish start (dimensionless).
     greedy : bool
-        Per-whale elitist WOA variant (``idmts_env.calibration.woa.woa``).
+        Per-whale elitist WOA variant (``idmts_env.calibration.optimise.woa.woa``).
     islands : int
         WOA pods searching independently (dimensionless; 1: the original algorithm).
     polish_starts : int
@@ -63,7 +63,7 @@ class CalibrationSettings:
         One of ``idmts_env.calibration.run.UNCERTAINTY_METHODS``: ``"none"``,
         ``"profile"`` (90 % profile-likelihood intervals, ``intervals.csv``), ``"bootstrap"``
         (90 % moving-block residual-bootstrap intervals, ``intervals.csv``) or ``"mcmc"``
-        (posterior draws, ``idmts_env.calibration.posterior``).
+        (posterior draws, ``idmts_env.calibration.uncertainty.posterior``).
     profile_points : int
         Profile grid points per continuous parameter, across its bounds (dimensionless).
     profile_maxfev : int

@@ -13,11 +13,11 @@ import argparse
 import sys
 from typing import Any
 
+from ..calibration.optimise.polish import POLISH_METHODS
+from ..calibration.optimise.woa import METHODS
 from ..calibration.paper import PAPER_MIN_DURATION
-from ..calibration.polish import POLISH_METHODS
 from ..calibration.run import BACKENDS, FILTERS, POPULATION_SOURCES, UNCERTAINTY_METHODS
 from ..calibration.settings import GAMMA_MODES, config_defaults, default_options
-from ..calibration.woa import METHODS
 
 DEFAULTS: dict[str, Any] = default_options()
 """Built-in defaults (``idmts_env.calibration.settings``); ``configs/calibration/default.yaml``

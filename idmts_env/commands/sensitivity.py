@@ -2,14 +2,14 @@
 
 ``idmts sensitivity`` computes variance-based (Sobol) indices of the calibration objective (gap
 RMSE on each pair's calibration part) per parameter over the calibration bounds
-(``idmts_env.calibration.sensitivity``) and writes ``indices.csv`` (per pair), ``aggregate.csv``
-and ``summary.md`` (over the pairs), ``sobol.png`` and ``run.json``.
+(``idmts_env.calibration.uncertainty.sensitivity``) and writes ``indices.csv`` (per pair),
+``aggregate.csv`` and ``summary.md`` (over the pairs), ``sobol.png`` and ``run.json``.
 
-``idmts recovery`` runs the synthetic recovery study (``idmts_env.calibration.recovery``):
-true parameters drawn across the bounds, followers simulated behind the real leaders of a pair
-file, AR(1) gap noise added, calibration and 90 % profile intervals as for data; it writes
-``recovery.csv`` (after every seed), ``summary.csv``, ``summary.md``,
-``recovery_<model>.png`` and ``run.json``.
+``idmts recovery`` runs the synthetic recovery study
+(``idmts_env.calibration.uncertainty.recovery``): true parameters drawn across the bounds,
+followers simulated behind the real leaders of a pair file, AR(1) gap noise added, calibration
+and 90 % profile intervals as for data; it writes ``recovery.csv`` (after every seed),
+``summary.csv``, ``summary.md``, ``recovery_<model>.png`` and ``run.json``.
 
 Every file is written atomically; bad input (an unknown parameter, N not a power of 2, a
 missing file) ends the command with exit status 2 and a one-line message naming it.
@@ -247,7 +247,7 @@ def _sensitivity(args: argparse.Namespace) -> int:
     import pandas as pd
 
     from ..calibration.report import write_atomic
-    from ..calibration.sensitivity import (
+    from ..calibration.uncertainty.sensitivity import (
         _check_n,
         aggregate,
         aggregate_markdown,
@@ -334,15 +334,15 @@ def _recovery(args: argparse.Namespace) -> int:
     import numpy as np
     import pandas as pd
 
-    from ..calibration.recovery import (
+    from ..calibration.report import write_atomic
+    from ..calibration.settings import auto_islands
+    from ..calibration.uncertainty.recovery import (
         gap_noise,
         plot_recovery,
         recovery_study,
         summarize,
         summary_markdown,
     )
-    from ..calibration.report import write_atomic
-    from ..calibration.settings import auto_islands
 
     models = _models(args.models)
     seeds = _ints(args.seeds, "--seeds")

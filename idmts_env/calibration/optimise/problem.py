@@ -45,7 +45,7 @@ class OptimizeResult:
         What ran: ``"woa"``, ``"de"``, ``"woa+polish"``, ...
     starts_x : numpy.ndarray or None
         (B, S, dim): further good points (best of each island, best at each value of a single
-        integer dimension), the starting points of ``idmts_env.calibration.polish.polish``.
+        integer dimension), the starting points of ``idmts_env.calibration.optimise.polish.polish``.
     starts_fun : numpy.ndarray or None
         (B, S): objective values of ``starts_x``.
     """

@@ -3,7 +3,7 @@
 Posterior
 ---------
 The likelihood is the error model of the profile intervals
-(``idmts_env.calibration.uncertainty``): Gaussian gap errors on a pair's calibration part
+(``idmts_env.calibration.uncertainty.intervals``): Gaussian gap errors on a pair's calibration part
 whose correlation is carried by the effective sample size ``n_eff = n / tau_int``
 (``uncertainty.pair_effective_sample_size`` of the residuals at the calibrated optimum: an
 AR(p) model of them, corrected for what the fit absorbed). The error standard deviation sigma is
@@ -69,9 +69,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..models import IDMTS, model_id
-from .data import PairBatch
-from .pipeline import (
+from ...models import IDMTS, model_id
+from ..data import PairBatch
+from ..optimise.problem import child_seeds
+from ..pipeline import (
     GapObjective,
     bounds_for,
     model_fields,
@@ -79,9 +80,8 @@ from .pipeline import (
     params_matrix,
     split_index,
 )
-from .problem import child_seeds
-from .settings import CalibrationSettings
-from .uncertainty import pair_effective_sample_size
+from ..settings import CalibrationSettings
+from .intervals import pair_effective_sample_size
 
 DIAGNOSTIC_COLUMNS: tuple[str, ...] = ("pair_id", "model", "param", "rhat", "ess",
                                        "length_over_tau", "acceptance")
@@ -716,7 +716,7 @@ def save_posterior(path: str | Path, post: Posterior) -> Path:
     text = any(isinstance(p, str) for p in post.pair_id)
     ids = np.array([str(p) for p in post.pair_id]) if text else np.array(
         post.pair_id, np.int64).reshape(len(post))
-    from .report import atomic_file
+    from ..report import atomic_file
 
     with atomic_file(path, "wb") as fh:
         np.savez_compressed(fh, model=np.array(post.model), params=np.array(post.params),
@@ -901,7 +901,7 @@ def population_posterior(post: Posterior, name: str, source: str, *,
     ValueError
         For ``draws_per_pair`` < 1.
     """
-    from .report import population_dict
+    from ..report import population_dict
 
     if draws_per_pair < 1:
         raise ValueError(f"draws_per_pair must be >= 1, got {draws_per_pair}")
@@ -951,8 +951,8 @@ def calibrate_chunk_uncertainty(batch: PairBatch, model: str, settings: dict[str
     posterior : Posterior or None
         Posterior draws with ``"mcmc"``.
     """
-    from .pipeline import calibrate
-    from .uncertainty import bootstrap_intervals, profile_intervals
+    from ..pipeline import calibrate
+    from .intervals import bootstrap_intervals, profile_intervals
 
     s = CalibrationSettings(**settings)
     rows, res = calibrate(batch, model, s)
@@ -999,7 +999,7 @@ def write_posterior_outputs(out: Path, posteriors: list[Posterior], batch: PairB
     section : str
         The markdown section of ``summary.md``: convergence shares per model and parameter.
     """
-    from .report import write_atomic
+    from ..report import write_atomic
 
     files = []
     per = _by_model(posteriors, batch, models)
@@ -1053,8 +1053,8 @@ def write_posterior_populations(out: Path, posteriors: list[Posterior], batch: P
     list of pathlib.Path
         The files written.
     """
-    from ..models import IDM
-    from .report import write_population
+    from ...models import IDM
+    from ..report import write_population
 
     written = []
     for m, post in _by_model(posteriors, batch, models).items():

@@ -50,7 +50,7 @@ def polish(
     Parameters
     ----------
     f : callable
-        Vectorised objective (see ``idmts_env.calibration.problem``).
+        Vectorised objective (see ``idmts_env.calibration.optimise.problem``).
     result : OptimizeResult
         The result to refine.
     bounds : array_like
@@ -214,7 +214,7 @@ def pattern_polish(
     Parameters
     ----------
     f : callable
-        Vectorised objective (see ``idmts_env.calibration.problem``).
+        Vectorised objective (see ``idmts_env.calibration.optimise.problem``).
     result : OptimizeResult
         The result to refine.
     bounds : array_like

@@ -12,7 +12,8 @@ and lag-1 correlation ``r1``,
 
     e_0 ~ N(0, sd^2),   e_k = r1 e_(k-1) + sqrt(1 - r1^2) sd u_k,   u_k ~ N(0, 1),
 
-the error structure assumed by the profile intervals (``idmts_env.calibration.uncertainty``).
+the error structure assumed by the profile intervals
+(``idmts_env.calibration.uncertainty.intervals``).
 The synthetic pairs are then calibrated exactly as data are (``calibrate``: WOA and polish on
 the first ``cal_fraction`` of each pair) and profiled (``profile_intervals``: 90 % intervals).
 
@@ -43,13 +44,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..models import BAR, CFR, IDMTS, DriverParams, model_id
-from ..sim import follow_leader
-from ..stats import median_interval, wilson_interval
-from .data import PairBatch
-from .pipeline import bounds_for, calibrate, model_fields, params_matrix, split_index
-from .settings import CalibrationSettings
-from .uncertainty import bootstrap_intervals, profile_intervals
+from ...models import BAR, CFR, IDMTS, DriverParams, model_id
+from ...sim import follow_leader
+from ...stats import median_interval, wilson_interval
+from ..data import PairBatch
+from ..pipeline import bounds_for, calibrate, model_fields, params_matrix, split_index
+from ..settings import CalibrationSettings
+from .intervals import bootstrap_intervals, profile_intervals
 
 RECOVERY_COLUMNS: tuple[str, ...] = (
     "seed", "pair_id", "model", "param", "truth", "estimate", "lo", "hi", "categories",

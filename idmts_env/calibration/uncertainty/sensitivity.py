@@ -35,10 +35,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..models import IDMTS, model_id
-from .data import PairBatch
-from .pipeline import GapObjective, bounds_for, model_fields, split_index
-from .settings import CalibrationSettings
+from ...models import IDMTS, model_id
+from ..data import PairBatch
+from ..pipeline import GapObjective, bounds_for, model_fields, split_index
+from ..settings import CalibrationSettings
 
 SOBOL_COLUMNS: tuple[str, ...] = ("pair_id", "model", "param", "S1", "S1_conf", "ST",
                                   "ST_conf", "rmse_mean", "rmse_std")
@@ -397,7 +397,7 @@ def aggregate(indices: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
     pandas.DataFrame
         One row per model and parameter, columns ``AGGREGATE_COLUMNS``.
     """
-    from ..stats import t_interval
+    from ...stats import t_interval
 
     rows = []
     for (m, prm), g in indices.groupby(["model", "param"], sort=False):
@@ -442,7 +442,7 @@ def save_figure(fig: object, path: str | Path) -> None:
     path : str or pathlib.Path
         The image file (its suffix gives the format); its folder is created if needed.
     """
-    from .report import atomic_file
+    from ..report import atomic_file
 
     path = Path(path)
     with atomic_file(path, "wb") as fh:

@@ -1,4 +1,4 @@
-"""Baseline optimisers behind the interface of ``idmts_env.calibration.woa.woa``.
+"""Baseline optimisers behind the interface of ``idmts_env.calibration.optimise.woa.woa``.
 
 ``differential_evolution`` wraps scipy's differential evolution (one run per problem of a
 batch) for comparisons with the Whale Optimization Algorithm.
@@ -35,7 +35,7 @@ def differential_evolution(
     Parameters
     ----------
     f : callable
-        Vectorised objective (see ``idmts_env.calibration.problem``).
+        Vectorised objective (see ``idmts_env.calibration.optimise.problem``).
     bounds : array_like
         (dim, 2) or (B, dim, 2) lower and upper bounds.
     n_pop : int

@@ -2,10 +2,10 @@
 
 ``woa`` advances a batch of independent problems in lockstep: calibration fits P
 leader-follower pairs at once, one ``idmts_env.sim.batch_gap_sse`` call per iteration (the
-calling conventions are those of ``idmts_env.calibration.problem``). Integer dimensions are
+calling conventions are those of ``idmts_env.calibration.optimise.problem``). Integer dimensions are
 searched as continuous positions in [lo - 0.5, hi + 0.5] and evaluated rounded. ``minimize``
-runs WOA or the differential-evolution baseline (``idmts_env.calibration.baselines``),
-optionally followed by the local polish of ``idmts_env.calibration.polish``.
+runs WOA or the differential-evolution baseline (``idmts_env.calibration.optimise.baselines``),
+optionally followed by the local polish of ``idmts_env.calibration.optimise.polish``.
 """
 
 from __future__ import annotations
@@ -51,12 +51,12 @@ def woa(
     whale where it was when its move made it worse (per-whale elitism); ``islands=I`` splits
     the population into I pods of ``n_pop // I`` whales that each follow their own X* and pick
     random whales among themselves (independent searches in the same vectorised call; every
-    pod's best is a starting point of ``idmts_env.calibration.polish.polish``).
+    pod's best is a starting point of ``idmts_env.calibration.optimise.polish.polish``).
 
     Parameters
     ----------
     f : callable
-        Vectorised objective (see ``idmts_env.calibration.problem``).
+        Vectorised objective (see ``idmts_env.calibration.optimise.problem``).
     bounds : array_like
         (dim, 2) or (B, dim, 2) lower and upper bounds.
     n_pop : int
@@ -210,14 +210,14 @@ def minimize(
     """Minimise ``f`` with one of ``METHODS``.
 
     ``"woa"`` is ``woa``, ``"de"`` the baseline
-    ``idmts_env.calibration.baselines.differential_evolution``; ``"+polish"`` adds
-    ``idmts_env.calibration.polish.polish`` (by default the lockstep pattern search), whose
+    ``idmts_env.calibration.optimise.baselines.differential_evolution``; ``"+polish"`` adds
+    ``idmts_env.calibration.optimise.polish.polish`` (by default the lockstep pattern search), whose
     random stream is a child of ``seed``.
 
     Parameters
     ----------
     f : callable
-        Vectorised objective (see ``idmts_env.calibration.problem``).
+        Vectorised objective (see ``idmts_env.calibration.optimise.problem``).
     bounds : array_like
         (dim, 2) or (B, dim, 2) lower and upper bounds.
     method : str
@@ -233,7 +233,7 @@ def minimize(
     batch : int or None
         Number of problems (None: ``f`` is one unbatched problem).
     polish_method : str
-        Local search of the polish (see ``idmts_env.calibration.polish.POLISH_METHODS``).
+        Local search of the polish (see ``idmts_env.calibration.optimise.polish.POLISH_METHODS``).
     polish_maxfev : int
         Evaluations per polish start (dimensionless).
     polish_starts : int

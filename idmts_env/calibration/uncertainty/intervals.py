@@ -54,7 +54,7 @@ Computation
 Each continuous parameter is fixed on ``points`` values spread evenly across its bounds plus
 ``NEAR`` values each side of the estimate; at each, the other parameters are re-optimised by
 the package's bounded lockstep pattern search followed by its lockstep projected BFGS
-(``idmts_env.calibration.polish.pattern_polish``), warm-started from the optimum, for all
+(``idmts_env.calibration.optimise.polish.pattern_polish``), warm-started from the optimum, for all
 pairs, parameters and points of a chunk at once (one compiled ``batch_gap_sse`` call per
 iteration and size class of pairs). A categorical gamma ({1, ..., gamma_max}) is profiled over
 its categories, from three starts each (the estimate's delta, delta 0 and halfway). Profile
@@ -90,19 +90,19 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..models import IDMTS, model_id
-from ..sim import follow_leader
-from .data import PairBatch
-from .pipeline import (
+from ...models import IDMTS, model_id
+from ...sim import follow_leader
+from ..data import PairBatch
+from ..optimise.polish import pattern_polish
+from ..optimise.problem import OptimizeResult, child_seeds
+from ..pipeline import (
     GapObjective,
     bounds_for,
     model_fields,
     pair_seeds,
     split_index,
 )
-from .polish import pattern_polish
-from .problem import OptimizeResult, child_seeds
-from .settings import CalibrationSettings
+from ..settings import CalibrationSettings
 
 THRESHOLD: float = 2.705543454095404
 """The chi-square(1) 90 % quantile: the profile deviance (``deviance``) that bounds a 90 %
@@ -454,7 +454,7 @@ def residuals(model: str, batch: PairBatch, X: np.ndarray, stop: np.ndarray) -> 
     """
     fields = model_fields(model)
     N = int(np.max(stop))
-    from ..models import DriverParams
+    from ...models import DriverParams
 
     p = DriverParams(**{f: X[:, i].copy() for i, f in enumerate(fields)})
     tr = follow_leader(model, p, batch.t[:, :N], batch.leader_x[:, :N], batch.leader_v[:, :N],
