@@ -551,3 +551,40 @@ def test_a_driver_is_not_made_to_brake_hard_by_where_sumo_inserts_it(tmp_path):
     assert out[True][1]["entry_capped"] > 0 and out[False][1]["entry_capped"] == 0
     assert out[True][0] < 0.6 * out[False][0]
     assert out[True][1]["collisions"] == out[True][1]["emergency_stops"] == 0
+
+
+@pytest.mark.parametrize("control", ["car=idm:a=1.4,b=1.8,s0=2,v0=30,T=1.3",
+                                     "car=idmts:ngsim_i80"])
+def test_a_controlled_vehicle_makes_the_stops_of_its_route(line_net, control):
+    """A <stop> written as in SUMO's docs: the law halts the front inside the stop's range,
+    SUMO holds it there for the duration and it drives on, with no emergency stop; with the
+    stops left out of the law it drives through the stop (the test can fail)."""
+    d, net = line_net
+    routes = d / "stops.rou.xml"
+    routes.write_text("""<routes>
+<vType id="car" accel="2.6" decel="4.5" sigma="0" length="5" minGap="2.5" maxSpeed="30"/>
+<route id="r" edges="E"/>
+<vehicle id="A" type="car" route="r" depart="0" departSpeed="10">
+    <stop lane="E_0" endPos="600" duration="10"/>
+</vehicle>
+<vehicle id="B" type="car" route="r" depart="4" departSpeed="10"/>
+</routes>""")
+    for stops in (True, False):
+        with SumoSimulation(sumo_args(net, routes), [parse_control(control)], record=True,
+                            stops=stops) as sim:
+            veh = sim.ts.vehicle
+            halted, furthest = [], 0.0
+            while sim.time < 90.0:
+                sim.step()
+                if "A" in veh.getIDList():
+                    furthest = max(furthest, veh.getLanePosition("A"))
+                    if veh.isStopped("A"):
+                        halted.append((sim.time, veh.getLanePosition("A")))
+            s = sim.summary()
+        if stops:
+            assert halted and all(599.8 - 1e-6 <= x <= 600.0 + 1e-6 for _, x in halted)
+            assert halted[-1][0] - halted[0][0] == pytest.approx(10.0 - DT, abs=2 * DT)
+            assert s["stop_leader_steps"] > 0
+            assert s["emergency_stops"] == s["collisions"] == s["teleports"] == 0
+        else:                  # through the stop without halting
+            assert not halted and furthest > 1000.0

@@ -475,6 +475,13 @@ class SumoSimulation:
         The end of a lane without a successor, on a vehicle's way when its route goes on
         (an acceleration lane), is a standing virtual leader, so that the law stops before
         it while the lane-change model looks for a gap.
+    stops : bool, default True
+        A ``<stop>`` of a controlled vehicle's route ahead within ``lookahead`` is a standing
+        virtual leader placed so that the law halts the vehicle's front inside the stop's
+        range (``vehicle.getStops``), where SUMO then holds it for the stop's duration;
+        without it the law, which commands every speed, drives through the stop (SUMO does
+        not stop a vehicle whose speed is set) and SUMO brakes it to an emergency stop at the
+        end of its route or lane.
     driver_to_sumo : bool, default True
         Give each controlled vehicle its driver's a, b, T and s0 as SUMO's ``accel``,
         ``decel``, ``tau`` and ``minGap``, so that SUMO's lane-change gap checks and spacing
@@ -507,7 +514,8 @@ class SumoSimulation:
                  exact_stop: bool = True, record: bool = False, backend: str = "libsumo",
                  impairment: Any = None, speed_limits: bool = True,
                  traffic_lights: bool = True, lane_ends: bool = True,
-                 driver_to_sumo: bool = True, entry_speed: bool = True) -> None:
+                 driver_to_sumo: bool = True, entry_speed: bool = True,
+                 stops: bool = True) -> None:
         if controls is None:
             controls = {}
         if not isinstance(controls, Mapping):
@@ -539,6 +547,8 @@ class SumoSimulation:
         self.speed_limits = bool(speed_limits)
         self.traffic_lights = bool(traffic_lights)
         self.lane_ends = bool(lane_ends)
+        self.stops = bool(stops)
+        self._stopping: set[str] = set()      # controlled vehicles with a <stop> ahead
         self.driver_to_sumo = bool(driver_to_sumo)
         self.entry_speed = bool(entry_speed)
         self.record = bool(record)
@@ -708,6 +718,8 @@ class SumoSimulation:
                 timp = self._impair.get(vt)
                 if timp is not None:
                     self._new_row(vid, j, timp)
+                if self.stops and veh.getStops(vid, 1):
+                    self._stopping.add(vid)
                 mode = LAW_SPEED_MODE if self.speed_mode is None else int(self.speed_mode)
                 veh.setSpeedMode(vid, mode)
                 if self.driver_to_sumo:  # SUMO's own gap checks see the driver, not the type
@@ -732,6 +744,7 @@ class SumoSimulation:
             self.emergency_decel.pop(vid, None)
             self.x0.pop(vid, None)
             self.metrics.braking.forget(vid)
+            self._stopping.discard(vid)
             self._through.pop(vid, None)
             r = self._prow_of.pop(vid, None)
             if r is not None:
@@ -921,6 +934,8 @@ class SumoSimulation:
                 self._red_lights(ids, v, slot, li, dist, vx, mg)
             if self.lane_ends and self._dead_ends:
                 self._lane_ends(ids, li, dist, vx, mg)
+            if self._stopping:
+                self._route_stops(ids, slot, li, dist, vx, mg)
             if self._entering and self.entry_speed:
                 self._cap_entry_speed(ids, v, slot, li, dist, vx, mg)
             couple_step(slot, li, dist, mg, vx, v, self._M, P["a"], P["b"], P["s0"], v0,
@@ -1036,6 +1051,35 @@ class SumoSimulation:
                 continue              # its route ends here: it arrives, no change needed
             g = length - veh.getLanePosition(vid) - mg[i]
             self.metrics.lane_end_stops += _stand(i, g, li, dist, vx)
+
+    def _route_stops(self, ids: list[str], slot: np.ndarray, li: np.ndarray, dist: np.ndarray,
+                     vx: np.ndarray, mg: np.ndarray) -> None:
+        """Make the next ``<stop>`` of a vehicle's route a standing leader where it is nearer
+        than the vehicle ahead: the driver's s0 beyond the middle of the stop's range
+        (``startPos`` to ``endPos``), so that the law halts the front inside it; a vehicle
+        halted at its stop stays until SUMO ends the stop."""
+        veh = self.ts.vehicle
+        s0 = self._P["s0"]
+        pos = {vid: i for i, vid in enumerate(ids)}
+        for vid in list(self._stopping):
+            i = pos.get(vid)
+            if i is None:
+                continue
+            nxt = veh.getStops(vid, 1)
+            if not nxt:
+                self._stopping.discard(vid)   # its last stop is done: no more look-ups
+                continue
+            st = nxt[0]
+            if veh.isStopped(vid):
+                g = 0.0
+            else:
+                edge, _, k = st.lane.rpartition("_")
+                target = 0.5 * (st.startPos + st.endPos)
+                d = veh.getDrivingDistance(vid, edge, target, int(k))
+                if not 0.0 <= d <= self.lookahead:
+                    continue                  # beyond the lookahead, or not on its way
+                g = d + s0[slot[i]] - mg[i]
+            self.metrics.stop_leader_steps += _stand(i, g, li, dist, vx)
 
     def _cap_deceleration(self, ids: list[str], v: np.ndarray, acc: np.ndarray,
                           v_new: np.ndarray, v_prev: np.ndarray) -> None:
@@ -1185,7 +1229,8 @@ class SumoSimulation:
             whose law asked for more than the type's ``emergencyDecel``, braked at it instead),
             ``red_light_stops`` (controlled vehicle-steps whose nearest obstacle was a light
             they stopped for), ``lane_end_stops`` (the same for the end of a lane they must
-            leave), ``entry_capped`` (controlled vehicles whose insertion speed was lowered to
+            leave), ``stop_leader_steps`` (the same for a ``<stop>`` of their route),
+            ``entry_capped`` (controlled vehicles whose insertion speed was lowered to
             what their driver accepts), ``mean_travel_time`` (s, over the vehicles that departed and
             arrived during the run),
             ``controlled`` (vehicles driven by the laws, count).
@@ -1238,6 +1283,7 @@ class _Metrics:
         self.decel_capped = 0
         self.red_light_stops = 0
         self.lane_end_stops = 0
+        self.stop_leader_steps = 0
         self.entry_capped = 0
         self.departs: dict[str, float] = {}
         self.travel_time = 0.0
@@ -1286,7 +1332,8 @@ class _Metrics:
             "collisions": self.collisions, "teleports": self.teleports,
             "emergency_stops": self.emergency_stops, "teleporting_steps": self.skipped,
             "decel_capped": self.decel_capped, "red_light_stops": self.red_light_stops,
-            "lane_end_stops": self.lane_end_stops, "entry_capped": self.entry_capped,
+            "lane_end_stops": self.lane_end_stops, "stop_leader_steps": self.stop_leader_steps,
+            "entry_capped": self.entry_capped,
             "mean_travel_time": (self.travel_time / self.trips_done if self.trips_done
                                  else float("nan")),
         }
