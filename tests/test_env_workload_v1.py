@@ -301,3 +301,51 @@ def test_an_episode_can_run_on_a_chosen_pair_from_its_record_start():
     with pytest.raises(ValueError, match="unknown reset option"):
         env.reset(seed=0, options={"pairs": 0})
     env.close()
+
+
+def _copy_batch(src, dst) -> None:
+    for name in ("F", "I", "R", "H", "MEM", "PIN", "GLA", "XI", "obs", "stats", "terms", "rew"):
+        np.copyto(getattr(dst, name), getattr(src, name))
+
+
+def test_the_present_state_planner_uses_no_future_information():
+    """Two envs in the same present state with other futures: another leader record ahead,
+    other generator streams, other drawn durations of the queued and active tasks. The
+    present-state planner acts the same in both; the clairvoyant rollout does not (which shows
+    that the futures differ enough to matter)."""
+    from idmts_env.envs.ngsim_workload.policies import ForesightOracle, PresentStatePlanner
+
+    a = gym.make("idmts/workload-v1", config={"split": "test", "duration": 30.0}).unwrapped
+    b = gym.make("idmts/workload-v1", config={"split": "test", "duration": 30.0}).unwrapped
+    lx, lv, la, *rest = a.setup.tables
+    lx2, lv2, la2 = lx.copy(), lv.copy(), la.copy()
+    b.setup.tables = (lx2, lv2, la2, *rest)
+    rng = np.random.default_rng(7)
+    plan_a, plan_b = PresentStatePlanner(a, samples=2), PresentStatePlanner(b, samples=2)
+    orc_a, orc_b = ForesightOracle(a), ForesightOracle(b)
+    decided = oracle_differs = 0
+    for seed in range(3):
+        obs, _ = a.reset(seed=seed)
+        b.reset(seed=seed)
+        done = False
+        while not done:
+            i, f = a.batch.I[0], a.batch.F[0]
+            if i[nw.INP]:
+                _copy_batch(a.batch, b.batch)
+                pair, r = i[nw.IPAIR], i[nw.ISTART] + i[nw.IK]
+                dv = np.cumsum(rng.normal(0.0, 0.3, lv.shape[1] - r - 1))
+                lv2[pair] = lv[pair]
+                lv2[pair, r + 1:] = np.maximum(lv[pair, r + 1:] + dv, 0.0)
+                lx2[pair] = lx[pair]
+                lx2[pair, r + 1:] = lx[pair, r] + np.cumsum(lv2[pair, r + 1:]) * nw.DT
+                la2[pair, r + 1:] = np.gradient(lv2[pair, r + 1:], nw.DT)
+                fb, ib = b.batch.F[0], b.batch.I[0]
+                b.batch.R[1:nw.STREAMS] = rng.integers(1, 2**63, nw.STREAMS - 1, dtype=np.uint64)
+                fb[nw.OPD:nw.OPD + ib[nw.INP]] *= rng.uniform(0.3, 3.0, ib[nw.INP])
+                fb[nw.OAE:nw.OAE + ib[nw.INA]] += rng.uniform(0.0, 20.0, ib[nw.INA])
+                assert plan_a.action() == plan_b.action()
+                decided += 1
+                oracle_differs += orc_a.action() != orc_b.action()
+            obs, _, term, trunc, _ = a.step(int(i[nw.INP] > 0 and f[nw.OV + 1] > 5.0))
+            done = term or trunc
+    assert decided >= 10 and oracle_differs >= 1

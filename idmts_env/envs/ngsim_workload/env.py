@@ -31,7 +31,7 @@ from .kernel import (
     TK_DEMAND,
     seed_states,
 )
-from .policies import ForesightOracle, HeuristicPolicy
+from .policies import ForesightOracle, HeuristicPolicy, PresentStatePlanner
 from .state import SPEC, SPEC_V1, _Batch, _check_action, _Setup, default_config
 
 
@@ -583,12 +583,16 @@ class WorkloadV1Env(NGSIMWorkloadEnv):
         Returns
         -------
         dict
-            Baseline name -> ``Baseline``: v0's rules, and "clairvoyant rollout"
+            Baseline name -> ``Baseline``: v0's rules; "present-state planner"
+            (``PresentStatePlanner``: the same rollout on a constant-speed leader forecast
+            and sampled task futures, a realisable reference); and "clairvoyant rollout"
             (``ForesightOracle``: it knows the future arrivals, durations and glances, so it
             is a reference no manager can realise, not a bound).
         """
         out = dict(super().baselines())
-        out["clairvoyant rollout"] = out.pop("oracle")
+        oracle = out.pop("oracle")
+        out["present-state planner"] = Baseline(lambda env: PresentStatePlanner(env))
+        out["clairvoyant rollout"] = oracle
         return out
 
     @staticmethod

@@ -812,6 +812,68 @@ def _copy_env(e, d, F, I, R, H, MEM, F2, I2, R2, H2,
         MEM2[d, c] = MEM[e, c]
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _resample_futures(d, seeds, m, F2, I2, R2, TK, CI):  # pragma: no cover - compiled
+    """Give the copy in slot d futures of its own: the generator streams of sample m
+    (``seeds[m]``), new durations of the pending tasks and new ends of the active ones (each
+    drawn from its kind's lognormal, an active task's given the time it has run, by
+    rejection; after 64 rejections it ends in the next step)."""
+    for c in range(STREAMS):
+        R2[STREAMS * d + c] = seeds[m, c]
+    rn = _rs(d, ST_NOISE, CI)
+    t = I2[d, IK] * DT
+    for p in range(I2[d, INP]):
+        kd = I2[d, IPK + p]
+        F2[d, OPD + p] = math.exp(TK[kd, TK_MU] + TK[kd, TK_SIG] * _normal(R2, rn))
+    for a in range(I2[d, INA]):
+        kd = I2[d, IAK + a]
+        ran = t - F2[d, OAS + a]
+        end = t + DT
+        for _ in range(64):
+            dur = math.exp(TK[kd, TK_MU] + TK[kd, TK_SIG] * _normal(R2, rn))
+            if dur > ran:
+                end = F2[d, OAS + a] + dur
+                break
+        F2[d, OAE + a] = end
+
+
+@nb.njit(**_KERNEL)
+def planner_action(e, horizon, seeds, heuristics, PF, F, I, R, H, MEM, F2, I2, R2, H2,
+                   MEM2, PIN2, GLA2, XI2, obs2, stats2, terms2, rew2, LX, LV, LA, NP, TK,
+                   CF, CI):  # pragma: no cover - compiled
+    """The present-state planner's action for environment e (``PresentStatePlanner``).
+
+    As ``oracle_action``, but each branch is simulated on ``seeds.shape[0]`` copies whose
+    futures are sampled (``_resample_futures``; the same samples for every branch) and on the
+    leader's forecast in ``LX``, ``LV``, ``LA`` (row 0, with ``NP[0]`` samples); the branch of
+    the best mean return is taken (hold on ties)."""
+    if I[e, INP] == 0:
+        return 0
+    best = -math.inf
+    best_a = 0
+    for a in range(2):
+        for hh in range(heuristics.shape[0]):
+            ret = 0.0
+            for m in range(seeds.shape[0]):
+                _copy_env(e, 0, F, I, R, H, MEM, F2, I2, R2, H2, MEM2)
+                I2[0, IPAIR] = 0
+                _resample_futures(0, seeds, m, F2, I2, R2, TK, CI)
+                act = a
+                n = 0
+                while True:
+                    _agent_step(0, act, F2, I2, R2, H2, MEM2, PIN2, GLA2, XI2, obs2,
+                                stats2, terms2, rew2, LX, LV, LA, NP, TK, CF, CI)
+                    ret += rew2[0]
+                    n += 1
+                    if I2[0, IDONE] != 0 or (horizon > 0 and n >= horizon):
+                        break
+                    act = _policy(heuristics[hh], obs2, 0, PF)
+            if ret > best:
+                best = ret
+                best_a = a
+    return best_a
+
+
 @nb.njit(**_KERNEL)
 def oracle_action(e, horizon, heuristics, PF, F, I, R, H, MEM, F2, I2, R2, H2,
                   MEM2, PIN2, GLA2, XI2, obs2, stats2, terms2, rew2, LX, LV, LA, NP, TK,

@@ -1,4 +1,5 @@
-"""The compiled rules and the clairvoyant rollout of the workload env's baselines."""
+"""The compiled rules, the clairvoyant rollout and the present-state planner of the workload
+env's baselines."""
 
 from __future__ import annotations
 
@@ -7,7 +8,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .kernel import P_ALWAYS, P_CALM, P_NEVER, P_TS, oracle_action, policy_actions
+from .kernel import (
+    DT,
+    IK,
+    IPAIR,
+    ISTART,
+    P_ALWAYS,
+    P_CALM,
+    P_NEVER,
+    P_TS,
+    STREAMS,
+    oracle_action,
+    planner_action,
+    policy_actions,
+)
 from .state import _Batch, default_config
 
 
@@ -99,6 +113,105 @@ class ForesightOracle:
     def predict(self, obs: ArrayLike, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[Any, Any]:
         """The oracle's action for the environment's current state (SB3 API).
+
+        Parameters
+        ----------
+        obs : ArrayLike
+            Ignored (the state is read from the environment).
+        state, episode_start, deterministic : Any
+            SB3 API; ``state`` is returned unchanged.
+
+        Returns
+        -------
+        action : numpy.int64
+        state : Any
+        """
+        return np.int64(self.action()), state
+
+
+class PresentStatePlanner:
+    """A planner that knows the present state, not the future: a realisable reference.
+
+    The same rollout as ``ForesightOracle`` (each first action followed by each of the four
+    rules until the episode ends or for ``horizon`` agent steps), with what a manager cannot
+    know replaced by forecasts: the leader drives on at its present speed, and the task
+    futures (arrivals, kinds and durations, the pending tasks' durations, the active tasks'
+    ends, glances and perception noise) are ``samples`` draws of the env's own processes,
+    shared by every branch (common random numbers); the branch of the best mean return wins.
+    What it does know is the model: the drivers' parameters and the state of the platoon, the
+    queue (kinds and arrival times) and the glance under way. It is realisable in the sense
+    that it uses no information from the future; a manager with a model of its drivers could
+    run it.
+
+    Parameters
+    ----------
+    env : NGSIMWorkloadEnv
+        The environment it acts in (its state is read, never changed).
+    samples : int
+        Sampled futures per branch (the cost grows in proportion; what more samples gain is
+        in ``experiments/rl/workload_planner.md``).
+    horizon : int or None
+        Agent steps simulated per branch; None: ``oracle_horizon`` (0: to the episode's end).
+    seed : int
+        Seed of the sampled futures. Each decision draws new ones from (seed, pair, start,
+        time), so a decision's samples do not depend on the episodes before it and owe
+        nothing to the env's own generator.
+    """
+
+    def __init__(self, env: Any, samples: int = 16, horizon: int | None = None,
+                 seed: int = 0) -> None:
+        if isinstance(samples, bool) or int(samples) < 1:
+            raise ValueError(f"samples must be an integer >= 1, got {samples!r}")
+        self.env = env.unwrapped
+        self.samples = int(samples)
+        self.horizon = int(self.env.config["oracle_horizon"] if horizon is None else horizon)
+        self.heuristics = np.array([P_NEVER, P_ALWAYS, P_TS, P_CALM], np.int64)
+        self.params = HeuristicPolicy(P_TS, self.env).params
+        self._scratch = _Batch(self.env.setup, 1)
+        self.seed = int(seed)
+
+    def _forecast(self, b: _Batch, e: int) -> tuple[np.ndarray, ...]:
+        """The leader's record up to now and a constant-speed drive after, as one row."""
+        lx, lv, la, _, _, _, npair, *_ = self.env.setup.tables
+        pair = int(b.I[e, IPAIR])
+        n = int(npair[pair])
+        r = min(int(b.I[e, ISTART] + b.I[e, IK]), n - 1)
+        x, v, a = lx[pair:pair + 1].copy(), lv[pair:pair + 1].copy(), la[pair:pair + 1].copy()
+        ahead = np.arange(1, n - r) * DT
+        x[0, r + 1:n] = x[0, r] + v[0, r] * ahead
+        v[0, r + 1:n] = v[0, r]
+        a[0, r + 1:n] = 0.0
+        return x, v, a, npair[pair:pair + 1].copy()
+
+    def action(self, e: int = 0, batch: _Batch | None = None) -> int:
+        """The planner's action for environment e of a batch (default: the env's own).
+
+        Parameters
+        ----------
+        e : int
+            Environment index in ``batch``.
+        batch : _Batch or None
+            The state arrays; None: the environment's.
+
+        Returns
+        -------
+        int
+            0 hold or 1 deliver.
+        """
+        b = self.env.batch if batch is None else batch
+        s = self._scratch
+        x, v, a, n = self._forecast(b, e)
+        key = [self.seed, int(b.I[e, IPAIR]), int(b.I[e, ISTART]), int(b.I[e, IK])]
+        seeds = np.random.SeedSequence(key).generate_state(self.samples * STREAMS, np.uint64)
+        *_, tk, cf, ci = self.env.setup.tables
+        return int(planner_action(e, self.horizon, seeds.reshape(self.samples, STREAMS),
+                                  self.heuristics, self.params, b.F, b.I, b.R, b.H, b.MEM,
+                                  s.F, s.I, s.R, s.H, s.MEM, s.PIN, s.GLA, s.XI, s.obs,
+                                  s.stats, s.terms, s.rew, x, v, a, n, tk, cf, ci))
+
+    def predict(self, obs: ArrayLike, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[Any, Any]:
+        """The planner's action for the environment's current state (SB3 API).
 
         Parameters
         ----------
