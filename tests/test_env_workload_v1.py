@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import idmts_env  # noqa: F401  (registers the ids)
+from idmts_env.envs.ngsim_workload import HeuristicPolicy
 from idmts_env.envs.ngsim_workload import kernel as nw
 
 V0, V1 = "idmts/workload-v0", "idmts/workload-v1"
@@ -349,3 +350,45 @@ def test_the_present_state_planner_uses_no_future_information():
             obs, _, term, trunc, _ = a.step(int(i[nw.INP] > 0 and f[nw.OV + 1] > 5.0))
             done = term or trunc
     assert decided >= 10 and oracle_differs >= 1
+
+
+def test_the_two_step_clairvoyant_rollout_is_a_brute_force_over_two_decisions():
+    """Depth 2 picks the first action of the best of: each first action, each second action,
+    then each rule to the end; here enumerated with the env's own step on saved states, at
+    the decisions where depth 1 and depth 2 disagree (seeds found to have some) and a few
+    others."""
+    from idmts_env.envs.ngsim_workload.policies import ForesightOracle
+
+    env = gym.make("idmts/workload-v1", config={"split": "test"}).unwrapped
+    scratch = gym.make("idmts/workload-v1", config={"split": "test"}).unwrapped
+    scratch.reset(seed=0)
+    rules = [HeuristicPolicy(p, env) for p in (nw.P_NEVER, nw.P_ALWAYS, nw.P_TS, nw.P_CALM)]
+    one, two = ForesightOracle(env), ForesightOracle(env, depth=2)
+
+    def branch(a1, a2, rule) -> float:
+        _copy_batch(env.batch, scratch.batch)
+        ret, act = 0.0, a1
+        for k in range(10_000):
+            obs, r, term, trunc, _ = scratch.step(act)
+            ret += r
+            if term or trunc:
+                return ret
+            act = a2 if k == 0 else int(rule.predict(obs)[0])
+        raise AssertionError("the episode did not end")
+
+    disagreed = ordinary = 0
+    for seed in (4, 7):
+        obs, _ = env.reset(seed=seed)
+        done = False
+        while not done:
+            if env.batch.I[0, nw.INP]:
+                a1, a2 = one.action(), two.action()
+                if a1 != a2 or ordinary < 3:
+                    best = {a: max(branch(a, b, rule) for b in (0, 1) for rule in rules)
+                            for a in (0, 1)}
+                    assert a2 == (1 if best[1] > best[0] else 0)
+                    disagreed += a1 != a2
+                    ordinary += a1 == a2
+            obs, _, term, trunc, _ = env.step(int(rules[2].predict(obs)[0]))
+            done = term or trunc
+    assert disagreed >= 2 and ordinary >= 3

@@ -812,6 +812,32 @@ def _copy_env(e, d, F, I, R, H, MEM, F2, I2, R2, H2,
         MEM2[d, c] = MEM[e, c]
 
 
+@nb.njit(**_KERNEL)
+def oracle_value(e, horizon, heuristics, PF, F, I, R, H, MEM, F2, I2, R2, H2, MEM2, PIN2,
+                 GLA2, XI2, obs2, stats2, terms2, rew2, LX, LV, LA, NP, TK, CF,
+                 CI):  # pragma: no cover - compiled
+    """The best return of ``oracle_action``'s branches from environment e's state (hold only
+    when nothing is pending: delivering is then holding): the value a deeper clairvoyant
+    lookahead compares."""
+    best = -math.inf
+    for a in range(2 if I[e, INP] > 0 else 1):
+        for hh in range(heuristics.shape[0]):
+            _copy_env(e, 0, F, I, R, H, MEM, F2, I2, R2, H2, MEM2)
+            ret = 0.0
+            act = a
+            n = 0
+            while True:
+                _agent_step(0, act, F2, I2, R2, H2, MEM2, PIN2, GLA2, XI2, obs2,
+                            stats2, terms2, rew2, LX, LV, LA, NP, TK, CF, CI)
+                ret += rew2[0]
+                n += 1
+                if I2[0, IDONE] != 0 or (horizon > 0 and n >= horizon):
+                    break
+                act = _policy(heuristics[hh], obs2, 0, PF)
+            best = max(best, ret)
+    return best
+
+
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def _resample_futures(d, seeds, m, F2, I2, R2, TK, CI):  # pragma: no cover - compiled
     """Give the copy in slot d futures of its own: the generator streams of sample m

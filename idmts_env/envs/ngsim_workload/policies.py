@@ -10,7 +10,9 @@ from numpy.typing import ArrayLike
 
 from .kernel import (
     DT,
+    IDONE,
     IK,
+    INP,
     IPAIR,
     ISTART,
     P_ALWAYS,
@@ -18,7 +20,10 @@ from .kernel import (
     P_NEVER,
     P_TS,
     STREAMS,
+    _agent_step,
+    _copy_env,
     oracle_action,
+    oracle_value,
     planner_action,
     policy_actions,
 )
@@ -78,14 +83,22 @@ class ForesightOracle:
         The environment it acts in (its state is read, never changed).
     horizon : int or None
         Agent steps simulated per branch; None: ``oracle_horizon`` (0: to the episode's end).
+    depth : int
+        Decisions enumerated before the rules take over: 1 is the rollout above; 2 also tries
+        both actions at the next decision (a check of how far the rollout is from better
+        clairvoyant play; ``experiments/rl/workload_planner.py --depth``).
     """
 
-    def __init__(self, env: Any, horizon: int | None = None) -> None:
+    def __init__(self, env: Any, horizon: int | None = None, depth: int = 1) -> None:
+        if depth not in (1, 2):
+            raise ValueError(f"depth must be 1 or 2, got {depth!r}")
         self.env = env.unwrapped
         self.horizon = int(self.env.config["oracle_horizon"] if horizon is None else horizon)
+        self.depth = depth
         self.heuristics = np.array([P_NEVER, P_ALWAYS, P_TS, P_CALM], np.int64)
         self.params = HeuristicPolicy(P_TS, self.env).params
         self._scratch = _Batch(self.env.setup, 1)
+        self._first = _Batch(self.env.setup, 1) if depth == 2 else None
 
     def action(self, e: int = 0, batch: _Batch | None = None) -> int:
         """Oracle action of environment e of a batch (default: the env's own).
@@ -105,10 +118,34 @@ class ForesightOracle:
         b = self.env.batch if batch is None else batch
         s = self._scratch
         lx, lv, la, _, _, _, npair, _, _, tk, cf, ci = self.env.setup.tables
+        if self.depth == 2:
+            return self._two_step(e, b, s, (lx, lv, la, npair, tk, cf, ci))
         return int(oracle_action(e, self.horizon, self.heuristics, self.params, b.F, b.I, b.R,
                                  b.H, b.MEM, s.F, s.I, s.R, s.H,
                                  s.MEM, s.PIN, s.GLA, s.XI, s.obs, s.stats, s.terms, s.rew, lx,
                                  lv, la, npair, tk, cf, ci))
+
+    def _two_step(self, e: int, b: _Batch, s: _Batch, tables: tuple) -> int:
+        """Each first action, then the best of the rollout's branches at the next decision."""
+        if b.I[e, INP] == 0:
+            return 0
+        lx, lv, la, npair, tk, cf, ci = tables
+        f = self._first
+        inner = self.horizon - 1 if self.horizon > 0 else 0
+        best, best_a = -np.inf, 0
+        for a in (0, 1):
+            _copy_env(e, 0, b.F, b.I, b.R, b.H, b.MEM, f.F, f.I, f.R, f.H, f.MEM)
+            _agent_step(0, a, f.F, f.I, f.R, f.H, f.MEM, f.PIN, f.GLA, f.XI, f.obs, f.stats,
+                        f.terms, f.rew, lx, lv, la, npair, tk, cf, ci)
+            ret = float(f.rew[0])
+            if f.I[0, IDONE] == 0 and not (self.horizon == 1):
+                ret += oracle_value(0, inner, self.heuristics, self.params, f.F, f.I, f.R, f.H,
+                                    f.MEM, s.F, s.I, s.R, s.H, s.MEM, s.PIN, s.GLA, s.XI,
+                                    s.obs, s.stats, s.terms, s.rew, lx, lv, la, npair, tk, cf,
+                                    ci)
+            if ret > best:
+                best, best_a = ret, a
+        return best_a
 
     def predict(self, obs: ArrayLike, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[Any, Any]:
