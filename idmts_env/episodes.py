@@ -125,6 +125,8 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, record_trace: bool = Fa
     """
     policy = policy.bind(env) if isinstance(policy, EnvPolicy) else as_policy(policy)
     obs, info = env.reset(seed=seed)
+    if callable(getattr(policy, "reset", None)):
+        policy.reset()                # a recurrent policy's state starts afresh
     st = EpisodeStats()
     speeds: list[float] = []
     shares: list[tuple[float, ...]] = []

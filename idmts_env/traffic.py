@@ -48,22 +48,61 @@ Policy = Callable[[Any], Any]
 """A policy: a callable ``obs -> action`` or an object with an SB3-like ``predict(obs)``."""
 
 
-def as_policy(p: Any) -> Policy:
+class Predictor:
+    """``obs -> action`` through an SB3-like ``predict``, carrying a recurrent policy's state.
+
+    The hidden state ``predict`` returns is passed back at the next call, and
+    ``episode_start`` is True at the first call after ``reset`` (``run_episode`` resets at
+    every episode), so a recurrent policy (``sb3_contrib.RecurrentPPO``) acts as it was
+    trained; for a feed-forward policy both are ignored.
+
+    Parameters
+    ----------
+    p : Any
+        An object with ``predict(obs, state, episode_start, deterministic)``.
+    deterministic : bool
+        Take the mode of the action distribution.
+    """
+
+    def __init__(self, p: Any, deterministic: bool = True) -> None:
+        self.p = p
+        self.deterministic = bool(deterministic)
+        self.reset()
+
+    def reset(self) -> None:
+        """Start an episode: no hidden state, ``episode_start`` True at the next call."""
+        self.state: Any = None
+        self._start = np.ones(1, dtype=bool)
+
+    def __call__(self, obs: Any) -> Any:
+        out = self.p.predict(obs, state=self.state, episode_start=self._start,
+                             deterministic=self.deterministic)
+        self._start = np.zeros(1, dtype=bool)
+        if isinstance(out, tuple):
+            self.state = out[1] if len(out) > 1 else None
+            return out[0]
+        return out
+
+
+def as_policy(p: Any, deterministic: bool = True) -> Policy:
     """A callable ``obs -> action`` from a callable or an object with an SB3-like ``predict``.
 
-    ``predict`` is called with ``deterministic=True``: a learned policy is evaluated by the
-    mode of its action distribution (SB3's own default samples), so that an evaluation is
-    reproducible and measures the policy rather than its exploration.
+    ``predict`` is called with ``deterministic=True`` by default: a learned policy is
+    evaluated by the mode of its action distribution (SB3's own default samples), so that an
+    evaluation is reproducible and measures the policy rather than its exploration. A
+    recurrent policy's state is carried between calls (``Predictor``).
 
     Parameters
     ----------
     p : Any
         The policy.
+    deterministic : bool
+        Passed to ``predict``.
 
     Returns
     -------
     Callable
-        ``obs -> action``.
+        ``obs -> action`` (a ``Predictor`` for an object with ``predict``).
 
     Raises
     ------
@@ -71,10 +110,7 @@ def as_policy(p: Any) -> Policy:
         If ``p`` is neither callable nor has ``predict``.
     """
     if hasattr(p, "predict"):
-        def act(obs: Any) -> Any:
-            out = p.predict(obs, deterministic=True)
-            return out[0] if isinstance(out, tuple) else out
-        return act
+        return Predictor(p, deterministic)
     if callable(p):
         return p
     raise TypeError(f"baseline policy {p!r} is neither callable nor has predict()")
@@ -420,5 +456,6 @@ def ttc_to_front(vehicle: Any) -> float:
     return max(s, 0.0) / dv
 
 
-__all__ = ["INFO_KEYS", "SHARE_KEYS", "Baseline", "ConstantPolicy", "Policy", "SafetyMetrics",
+__all__ = ["INFO_KEYS", "SHARE_KEYS", "Baseline", "ConstantPolicy", "Policy", "Predictor",
+           "SafetyMetrics",
            "SaturationGate", "TrafficDistraction", "as_policy", "ttc_to_front"]

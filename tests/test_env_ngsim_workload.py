@@ -76,7 +76,7 @@ def test_observations_finite_in_every_state() -> None:
     for gap in (-3.0, 0.0, 1e9):
         b.F[0, nw.OX + 1] = b.F[0, nw.OX] - b.F[0, nw.OL] - gap
         b.F[0, nw.OV + 1] = 0.0 if gap > 1 else 30.0
-        nw._observe(0, b.F, b.I, b.obs, *env.setup.tables[2:3], env.setup.tables[6],
+        nw._observe(0, b.F, b.I, b.obs, *env.setup.tables[1:3], env.setup.tables[6],
                     env.setup.tk, env.setup.cf, env.setup.ci)
         assert np.all(np.isfinite(b.obs[0])) and env.observation_space.contains(b.obs[0])
 

@@ -392,3 +392,43 @@ def test_the_two_step_clairvoyant_rollout_is_a_brute_force_over_two_decisions():
             obs, _, term, trunc, _ = env.step(int(rules[2].predict(obs)[0]))
             done = term or trunc
     assert disagreed >= 2 and ordinary >= 3
+
+
+def test_the_extended_observation_adds_the_past_and_changes_nothing_else():
+    """``observation: extended``: the first 16 components, the rewards and the dynamics are
+    the default env's; the leader's speed k s ago is what the default observation showed
+    k s earlier; follower 1's gap is the default's ``follower_gap``; the vector env agrees."""
+    cfg = {"split": "test", "duration": 30.0, "task_rate": 0.2}
+    base = gym.make("idmts/workload-v1", config=cfg).unwrapped
+    ext = gym.make("idmts/workload-v1", config={**cfg, "observation": "extended"}).unwrapped
+    names = ext.obs_names
+    assert ext.observation_space.shape == (len(nw.OBS_NAMES_V1) + len(nw.OBS_EXTENDED),)
+    per_s = round(1.0 / (ext.config["action_repeat"] * nw.DT))
+    i_speed, i_fgap = nw.OBS_NAMES_V1.index("leader_speed"), nw.OBS_NAMES_V1.index("follower_gap")
+    rng = np.random.default_rng(0)
+    checked = 0
+    for seed in range(3):
+        ob, _ = base.reset(seed=seed)
+        oe, _ = ext.reset(seed=seed)
+        past = [ob]
+        done = False
+        while not done:
+            assert np.array_equal(oe[:16], ob) and ext.observation_space.contains(oe)
+            assert oe[names.index("follower_1_gap")] == ob[i_fgap]
+            for k in range(1, nw.HISTORY_S + 1):
+                if len(past) > k * per_s:
+                    got = oe[names.index(f"leader_speed_{k}s_ago")]
+                    assert got == pytest.approx(past[-1 - k * per_s][i_speed], abs=1e-6)
+                    checked += 1
+            a = int(rng.integers(0, 2))
+            ob, rb, tb, _, _ = base.step(a)
+            oe, re, te, _, _ = ext.step(a)
+            assert rb == re and tb == te
+            past.append(ob)
+            done = tb
+    assert checked > 50
+    venv = gym.make_vec("idmts/workload-v1", num_envs=2, vectorization_mode="vector_entry_point",
+                        config={**cfg, "observation": "extended"})
+    vo, _ = venv.reset(seed=5)
+    so, _ = ext.reset(seed=5)
+    assert vo.shape == (2, len(names)) and np.array_equal(vo[0], so)

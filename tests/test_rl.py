@@ -7,6 +7,7 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
@@ -30,8 +31,10 @@ TINY_ENV = {
 
 def _tiny(recipe: Recipe, steps: int = 128) -> Recipe:
     hp: dict = {"policy_kwargs": {"net_arch": [16, 16]}}
-    if recipe.algo == "ppo":
+    if recipe.algo in ("ppo", "recurrentppo"):
         hp.update(n_steps=64 // min(recipe.n_envs, 2), batch_size=32, n_epochs=1)
+        if recipe.algo == "recurrentppo":
+            hp["policy_kwargs"]["lstm_hidden_size"] = 8
     else:
         hp.update(learning_starts=32, batch_size=16)
         if recipe.algo == "dqn":
@@ -193,3 +196,46 @@ def test_state_reading_baselines_act_in_the_evaluated_env():
     ref = [run_episode(env, ForesightOracle(env), 5 + k).info["episode_delivered"]
            for k in range(3)]
     assert [s.extra["delivered"] for s in got] == ref
+
+
+def test_a_recurrent_policy_keeps_its_state_through_an_episode_and_starts_afresh():
+    """``Predictor`` passes back the state ``predict`` returned and ``episode_start`` True only
+    at an episode's first call; ``run_episode`` starts every episode afresh."""
+    from idmts_env.episodes import run_episode
+
+    class Counting:                       # its state: steps since the episode started
+        def __init__(self):
+            self.calls = []
+
+        def predict(self, obs, state=None, episode_start=None, deterministic=False):
+            self.calls.append((state, bool(episode_start[0]), deterministic))
+            return 0, (0 if episode_start[0] else state + 1)
+
+    pol = Counting()
+    env = gym.make("idmts/workload-v1", config={"duration": 5.0})
+    lengths = [run_episode(env, pol, seed).length for seed in (0, 1)]
+    want = [(None, True, True)]
+    want += [(j - 1, False, True) for j in range(1, lengths[0])]
+    want += [(None, True, True)] + [(j - 1, False, True) for j in range(1, lengths[1])]
+    assert pol.calls == want
+
+
+def test_recurrent_ppo_evaluates_deterministically_with_its_state(tmp_path):
+    """A tiny RecurrentPPO (sb3-contrib) on workload-v1's extended observation: the same
+    seed gives the same episode, and ``idmts evaluate`` tells its algorithm from the zip."""
+    from idmts_env.commands.rl import detect_algo
+    from idmts_env.episodes import run_episode
+
+    recipe = Recipe.from_dict({
+        "algo": "recurrentppo", "env": "idmts/workload-v1", "total_timesteps": 64,
+        "env_config": {"duration": 10.0, "observation": "extended"},
+        "hyperparams": {"n_steps": 32, "batch_size": 32, "n_epochs": 1,
+                        "policy_kwargs": {"net_arch": [8], "lstm_hidden_size": 8}},
+        "eval": {"freq": 0, "episodes": 0}, "checkpoint": {"freq": 0}})
+    assert recipe.policy == "MlpLstmPolicy"
+    res = train(recipe, tmp_path, progress_bar=False, log=lambda s: None)
+    assert detect_algo(res.model_path) == "recurrentppo"
+    model = algo_class("recurrentppo").load(res.model_path, device="cpu")
+    env = gym.make("idmts/workload-v1", config=recipe.env_config)
+    a, b = (run_episode(env, model, 3) for _ in range(2))
+    assert a.ret == b.ret and a.length == b.length > 0

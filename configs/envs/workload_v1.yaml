@@ -47,3 +47,6 @@ max_active: 1                 # tasks active at once (a delivery beyond is a no-
 split_by: time                # time: the test set is the last test_fraction of each recording
                               # period and no vehicle (leader or follower) is on both sides;
                               # follower: v0's split by follower vehicle
+observation: default          # default: the 16 components of OBS_NAMES_V1; extended: also the
+                              # leader's last 5 s, every follower's gap and speed and the time into
+                              # the glance under way (OBS_EXTENDED, 43 in all)

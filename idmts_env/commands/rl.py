@@ -227,6 +227,8 @@ def detect_algo(model_path: Path) -> str:
     except (OSError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
         raise ValueError(f"--model {model_path}: not a Stable-Baselines3 model ({exc})") from None
     module = str(data.get("policy_class", {}).get("__module__", ""))
+    if "sb3_contrib.common.recurrent" in module:
+        return "recurrentppo"
     for algo in ALGOS:
         if f"stable_baselines3.{algo}." in module:
             return algo

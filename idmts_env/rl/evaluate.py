@@ -38,9 +38,7 @@ def model_policy(model: Any, deterministic: bool = True) -> Policy:
     Callable
         ``obs -> action``.
     """
-    def act(obs: Any) -> Any:
-        return model.predict(obs, deterministic=deterministic)[0]
-    return act
+    return as_policy(model, deterministic)
 
 
 def baselines(env_id: str, env_config: Mapping[str, Any] | None = None

@@ -35,8 +35,9 @@ import yaml
 
 from ..paths import config_path
 
-ALGOS: tuple[str, ...] = ("ppo", "sac", "dqn")
-"""Supported Stable-Baselines3 algorithms."""
+ALGOS: tuple[str, ...] = ("ppo", "sac", "dqn", "recurrentppo")
+"""Supported algorithms: Stable-Baselines3's PPO, SAC and DQN, and sb3-contrib's RecurrentPPO
+(an LSTM policy, ``policy: MlpLstmPolicy``)."""
 
 VEC_ENVS: tuple[str, ...] = ("auto", "subproc", "dummy", "native")
 """How a recipe's copies run: ``auto`` (subprocesses when more than one), ``subproc``,
@@ -83,11 +84,15 @@ def algo_class(algo: str) -> type:
     ValueError
         If ``algo`` is unknown.
     """
-    import stable_baselines3 as sb3
-
     key = str(algo).lower()
     if key not in ALGOS:
         raise ValueError(f"algo: unknown algorithm {algo!r}; expected one of {list(ALGOS)}")
+    if key == "recurrentppo":
+        from sb3_contrib import RecurrentPPO
+
+        return RecurrentPPO
+    import stable_baselines3 as sb3
+
     return getattr(sb3, key.upper())
 
 
@@ -160,6 +165,8 @@ class Recipe:
         base = cls(name=str(d.get("name") or f"{d['algo']}_{d['env']}".replace("/", "_")),
                    algo=str(d["algo"]).lower(), env=resolve_env_id(d["env"]))
         values = asdict(base)
+        if base.algo == "recurrentppo":
+            values["policy"] = "MlpLstmPolicy"      # its default: an LSTM before the heads
         for key in ("env_config", "hyperparams"):
             if d.get(key) is not None:
                 if not isinstance(d[key], Mapping):

@@ -20,8 +20,6 @@ from .kernel import (
     INA,
     INP,
     IOFF,
-    OBS_NAMES,
-    OBS_NAMES_V1,
     OL,
     OV,
     OX,
@@ -222,8 +220,9 @@ class NGSIMWorkloadEnv(gym.Env):
     config_spec: EnvSpec = SPEC
     version: int = 0
     """The env's version: the semantics of its kernel (``CI_VERSION``)."""
-    obs_names: tuple[str, ...] = OBS_NAMES
-    """Components of the observation, in order."""
+    obs_names: tuple[str, ...]
+    """Components of the observation, in order (the setup's: ``OBS_NAMES``, ``OBS_NAMES_V1``,
+    or with ``observation: extended`` also ``OBS_EXTENDED``)."""
 
     def __init__(self, config: Mapping[str, Any] | None = None, render_mode: str | None = None,
                  **kwargs: Any) -> None:
@@ -233,6 +232,7 @@ class NGSIMWorkloadEnv(gym.Env):
         self.render_mode = render_mode
         self.setup = _Setup(config, kwargs, type(self).__name__, self.config_spec, self.version)
         self.config = self.setup.config
+        self.obs_names = self.setup.obs_names
         self.observation_space = spaces.Box(-10.0, 10.0, (len(self.obs_names),), np.float32)
         self.action_space = spaces.Discrete(2)
         self._b = _Batch(self.setup, 1)
@@ -468,7 +468,10 @@ class WorkloadV1Env(NGSIMWorkloadEnv):
 
     ``Box(-10, 10, (16,), float32)`` (``OBS_NAMES_V1``): v0's, with the active task's
     expected time left (its kind's mean duration less its elapsed time, / 60 s) in place of
-    the drawn time left, which a manager cannot know.
+    the drawn time left, which a manager cannot know. With ``observation: extended``,
+    ``Box(-10, 10, (43,), float32)``: also the leader's speed and acceleration 1 to 5 s ago,
+    every follower's gap and speed, and the time into the glance under way
+    (``OBS_EXTENDED``); the rules read the first 16.
 
     ## Rewards
 
@@ -543,6 +546,9 @@ class WorkloadV1Env(NGSIMWorkloadEnv):
     - `split_by` (time; time | follower): time: the test set is the last test_fraction of each
       recording period and no vehicle (leader or follower) is on both sides; follower: v0's
       split by follower vehicle
+    - `observation` (default; default | extended): default: the 16 components of OBS_NAMES_V1;
+      extended: also the leader's last 5 s, every follower's gap and speed and the time into the
+      glance under way (OBS_EXTENDED, 43 in all)
     <!-- /keys -->
 
     ## Version History
@@ -574,7 +580,6 @@ class WorkloadV1Env(NGSIMWorkloadEnv):
 
     config_spec = SPEC_V1
     version = 1
-    obs_names = OBS_NAMES_V1
 
     @classmethod
     def baselines(cls) -> dict[str, Baseline]:

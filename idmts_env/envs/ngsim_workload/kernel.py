@@ -63,6 +63,16 @@ OBS_NAMES_V1: tuple[str, ...] = tuple("task_expected_left" if n == "task_remaini
                                       for n in OBS_NAMES)
 """Components of the observation of v1: the active task's expected time left (its kind's mean
 duration less its elapsed time) replaces the drawn time left, which no manager could know."""
+HISTORY_S = 5
+"""Seconds of the leader's past in the extended observation, one sample per second."""
+OBS_EXTENDED: tuple[str, ...] = (
+    *(f"leader_speed_{k}s_ago" for k in range(1, HISTORY_S + 1)),
+    *(f"leader_accel_{k}s_ago" for k in range(1, HISTORY_S + 1)),
+    *(f"follower_{j}_{q}" for j in range(1, MAX_FOLLOWERS + 1) for q in ("gap", "speed")),
+    "glance_elapsed")
+"""What ``observation: extended`` appends to ``OBS_NAMES_V1``: the leader's speed (/30 m/s) and
+acceleration (/3 m/s2) 1 .. 5 s ago, every follower's gap (/100 m, at most 2; 2 without one)
+and speed (/30 m/s; 0 without one) and the time since the glance under way began (/10 s)."""
 _O_TS, _O_INV_TTC, _O_LACC, _O_QUEUE, _O_PLATOON = 3, 4, 5, 8, 13
 
 STEP_KEYS: dict[str, str] = {
@@ -118,7 +128,8 @@ OAE = OPD + MAX_PENDING                                 # active tasks' end time
 OAS = OAE + MAX_ACTIVE                                  # active tasks' start times (s)
 OGL = OAS + MAX_ACTIVE                                  # glance time left (s)
 OEP = OGL + 1                                           # episode totals (EPISODE_NAMES)
-NF = OEP + N_EP
+OGE = OEP + N_EP                                        # time into the glance phase (s)
+NF = OGE + 1
 IPAIR, ISTART, IK, ISTEP, IEND, INP, INA, IOFF, IDONE = range(9)
 IPK = 9                                                 # pending kinds
 IAK = IPK + MAX_PENDING                                 # active kinds
@@ -139,8 +150,8 @@ N_TK = 15
 N_CF = 15
 # int config
 (CI_V, CI_Q, CI_SUB, CI_MAXSTEPS, CI_MODEL, CI_TERM, CI_NPOOL, CI_WARMUP, CI_VERSION,
- CI_MAXACT) = range(10)
-N_CI = 10
+ CI_MAXACT, CI_OBS) = range(11)
+N_CI = 11
 # policies (compiled heuristics; the oracle's base policies)
 P_NEVER, P_ALWAYS, P_TS, P_CALM = range(4)
 PF_TS, PF_CALM_DECEL, PF_CALM_TTC = range(3)
@@ -282,7 +293,7 @@ def _prune(e, t, F, I, stats):  # pragma: no cover - compiled
 
 
 @nb.njit(**_KERNEL)
-def _observe(e, F, I, obs, LA, NP, TK, CF, CI):  # pragma: no cover - compiled
+def _observe(e, F, I, obs, LV, LA, NP, TK, CF, CI):  # pragma: no cover - compiled
     """Write the observation of environment e (``OBS_NAMES``) into ``obs[e]``."""
     nv = CI[CI_V]
     s = F[e, OX] - F[e, OL] - F[e, OX + 1]
@@ -325,6 +336,24 @@ def _observe(e, F, I, obs, LA, NP, TK, CF, CI):  # pragma: no cover - compiled
             x = 0.0 if x != x else (10.0 if x > 0 else -10.0)
         obs[e, k] = min(max(x, -10.0), 10.0)
         k += 1
+    if CI[CI_OBS] == 1:
+        per_s = int(round(1.0 / DT))
+        for h in range(1, HISTORY_S + 1):          # the leader's record: its past is seen
+            rh = max(r - h * per_s, 0)
+            obs[e, k] = min(max(LV[pair, rh] / 30.0, -10.0), 10.0)
+            obs[e, k + HISTORY_S] = min(max(LA[pair, rh] / 3.0, -10.0), 10.0)
+            k += 1
+        k += HISTORY_S
+        for j in range(2, MAX_FOLLOWERS + 2):
+            if j < nv:
+                obs[e, k] = min((F[e, OX + j - 1] - F[e, OL + j - 1] - F[e, OX + j]) / 100.0,
+                                2.0)
+                obs[e, k + 1] = min(F[e, OV + j] / 30.0, 10.0)
+            else:
+                obs[e, k] = 2.0
+                obs[e, k + 1] = 0.0
+            k += 2
+        obs[e, k] = min(F[e, OGE] / 10.0, 10.0)
 
 
 @nb.njit(**_KERNEL)
@@ -386,7 +415,7 @@ def _reset_env(e, at, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, PO
     F[e, OEP + 9] = math.inf  # episode_min_ttc
     for c in range(MEM.shape[1]):
         MEM[e, c] = 0.0
-    _observe(e, F, I, obs, LA, NP, TK, CF, CI)
+    _observe(e, F, I, obs, LV, LA, NP, TK, CF, CI)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
@@ -555,10 +584,13 @@ def _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF,
             else:
                 dur = math.exp(TK[gl, TK_ON_MU] + TK[gl, TK_ON_SIG] * _normal(R, rg))
             F[e, OGL] += dur
+            F[e, OGE] = 0.0
         F[e, OGL] -= DT
+        F[e, OGE] += DT
     else:
         I[e, IOFF] = 0
         F[e, OGL] = 0.0
+        F[e, OGE] = 0.0
     glancing = I[e, IOFF] == 1
     stats[e, S_GLANCE] += glancing
     stats[e, S_IMPAIRED] += delay > 0.0 or gl >= 0 or noisy
@@ -659,7 +691,7 @@ def _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF,
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _finish_step(e, F, I, obs, stats, terms, rew, LA, NP, TK, CF,
+def _finish_step(e, F, I, obs, stats, terms, rew, LV, LA, NP, TK, CF,
                  CI):  # pragma: no cover - compiled
     """End an agent step of environment e: the step's means and shares, the reward terms,
     the episode totals, termination / truncation (``I[e, IDONE]``) and the observation."""
@@ -709,7 +741,7 @@ def _finish_step(e, F, I, obs, stats, terms, rew, LA, NP, TK, CF,
     if v1 and trunc:  # v1: a finite horizon, observed (time_left), ends in a terminal state
         term, trunc = True, False
     I[e, IDONE] = 1 if term else (2 if trunc else 0)
-    _observe(e, F, I, obs, LA, NP, TK, CF, CI)
+    _observe(e, F, I, obs, LV, LA, NP, TK, CF, CI)
 
 
 @nb.njit(**_KERNEL)
@@ -719,7 +751,7 @@ def _agent_step(e, action, F, I, R, H, MEM, PIN, GLA, XI, obs, stats, terms, rew
     _begin_step(e, action, F, I, stats, CI)
     for _ in range(CI[CI_SUB]):
         _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF, CI)
-    _finish_step(e, F, I, obs, stats, terms, rew, LA, NP, TK, CF, CI)
+    _finish_step(e, F, I, obs, stats, terms, rew, LV, LA, NP, TK, CF, CI)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
@@ -780,7 +812,7 @@ def _step_batch(actions, autoreset, F, I, R, H, MEM, PIN, GLA, XI, obs, stats, t
                     _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF, CI)
     for e in range(n):
         if not reset_mask[e]:
-            _finish_step(e, F, I, obs, stats, terms, rew, LA, NP, TK, CF, CI)
+            _finish_step(e, F, I, obs, stats, terms, rew, LV, LA, NP, TK, CF, CI)
             term[e] = I[e, IDONE] == 1
             trunc[e] = I[e, IDONE] == 2
 

@@ -50,6 +50,7 @@ from .kernel import (
     CI_MAXSTEPS,
     CI_MODEL,
     CI_NPOOL,
+    CI_OBS,
     CI_Q,
     CI_SUB,
     CI_TERM,
@@ -75,7 +76,9 @@ from .kernel import (
     N_TK,
     NF,
     NI,
+    OBS_EXTENDED,
     OBS_NAMES,
+    OBS_NAMES_V1,
     OEP,
     OV,
     S_MIN_TTC,
@@ -166,6 +169,10 @@ SPEC_V1 = EnvSpec("idmts/workload-v1", SPEC.summary + " Fixed arrivals per seed,
     Key("split_by", "time", "time: the test set is the last test_fraction of each recording "
         "period and no vehicle (leader or follower) is on both sides; follower: v0's split "
         "by follower vehicle", kind="choice", choices=("time", "follower")),
+    Key("observation", "default", "default: the 16 components of OBS_NAMES_V1; extended: "
+        "also the leader's last 5 s, every follower's gap and speed and the time into the "
+        "glance under way (OBS_EXTENDED, 43 in all)", kind="choice",
+        choices=("default", "extended")),
 ), yaml_name="workload_v1.yaml")
 """The config keys of ``idmts/workload-v1``."""
 
@@ -253,10 +260,14 @@ class _Setup:
                                     "drac_penalty", "hard_braking_penalty",
                                     "collision_penalty", "expiry_penalty")]
         self.ci = np.zeros(N_CI, np.int64)
+        extended = cfg.get("observation", "default") == "extended"
         self.ci[[CI_V, CI_Q, CI_SUB, CI_MAXSTEPS, CI_MODEL, CI_TERM, CI_NPOOL, CI_WARMUP,
-                 CI_VERSION, CI_MAXACT]] = (
+                 CI_VERSION, CI_MAXACT, CI_OBS]] = (
             nf + 2, mp, sub, self.max_steps, model, int(cfg["terminate_on_collision"]), npool,
-            warmup, version, v.get("max_active", MAX_ACTIVE))
+            warmup, version, v.get("max_active", MAX_ACTIVE), int(extended))
+        base = OBS_NAMES_V1 if version >= 1 else OBS_NAMES
+        self.obs_names: tuple[str, ...] = (*base, *OBS_EXTENDED) if extended else base
+        """The observation's components, in order."""
         d = self.data
         self.tables = (d["LX"], d["LV"], d["LA"], d["FX"], d["FV"], d["LLEN"], d["NP"],
                        self.split, self.pool, self.tk, self.cf, self.ci)
@@ -306,7 +317,7 @@ class _Batch:
         self.PIN = np.zeros((n, 4))
         self.GLA = np.zeros(n, np.bool_)
         self.XI = np.zeros((n, 2))
-        self.obs = np.zeros((n, len(OBS_NAMES)), np.float32)
+        self.obs = np.zeros((n, len(setup.obs_names)), np.float32)
         self.stats = np.zeros((n, N_STEP))
         self.terms = np.zeros((n, N_TERMS))
         self.rew = np.zeros(n)

@@ -84,7 +84,7 @@ class NGSIMWorkloadVectorEnv(VectorEnv):
         self.setup = _Setup(config, kwargs, single.__name__, single.config_spec, single.version)
         self.config = self.setup.config
         self.num_envs = int(num_envs)
-        self.single_observation_space = spaces.Box(-10.0, 10.0, (len(single.obs_names),),
+        self.single_observation_space = spaces.Box(-10.0, 10.0, (len(self.setup.obs_names),),
                                                    np.float32)
         self.single_action_space = spaces.Discrete(2)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
