@@ -33,13 +33,15 @@ COLUMNS = ("split", "policy", "return (95 % CI)", "delivered / ep", "completed /
 
 def _episodes(env: gym.Env, policy, seeds: int, pairs: bool) -> list[dict[str, float]]:
     """The last infos of a policy's episodes: reset seeds 0 .. seeds - 1, or (``pairs``)
-    every pair of the split from the start of its record, each with those seeds, with the
-    pair's index kept for clustering."""
+    every pair of the split from the start of its record, pair k with reset seeds
+    k * seeds .. (k + 1) * seeds - 1 (its own driver draws: with the same seeds for every
+    pair, draw j would put the same drivers behind every pair and the pairs would not be
+    independent), with the pair's index kept for clustering."""
     if not pairs:
         return [run_episode(env, policy, seed).info for seed in range(seeds)]
     out = []
     for k in range(len(env.setup.split)):
-        for seed in range(seeds):
+        for seed in range(k * seeds, (k + 1) * seeds):   # each pair its own driver draws
             obs, _ = env.reset(seed=seed, options={"pair": k})
             done = False
             while not done:
