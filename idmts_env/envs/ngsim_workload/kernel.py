@@ -844,6 +844,24 @@ def _copy_env(e, d, F, I, R, H, MEM, F2, I2, R2, H2,
         MEM2[d, c] = MEM[e, c]
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _branch(a, pid, horizon, PF, F2, I2, R2, H2, MEM2, PIN2, GLA2, XI2, obs2, stats2, terms2,
+            rew2, LX, LV, LA, NP, TK, CF, CI):  # pragma: no cover - compiled
+    """The return of one rollout branch from the state in slot 0: action ``a``, then rule
+    ``pid``, until the episode ends or for ``horizon`` agent steps (<= 0: to the end)."""
+    ret = 0.0
+    act = a
+    n = 0
+    while True:
+        _agent_step(0, act, F2, I2, R2, H2, MEM2, PIN2, GLA2, XI2, obs2, stats2, terms2, rew2,
+                    LX, LV, LA, NP, TK, CF, CI)
+        ret += rew2[0]
+        n += 1
+        if I2[0, IDONE] != 0 or (horizon > 0 and n >= horizon):
+            return ret
+        act = _policy(pid, obs2, 0, PF)
+
+
 @nb.njit(**_KERNEL)
 def oracle_value(e, horizon, heuristics, PF, F, I, R, H, MEM, F2, I2, R2, H2, MEM2, PIN2,
                  GLA2, XI2, obs2, stats2, terms2, rew2, LX, LV, LA, NP, TK, CF,
@@ -855,17 +873,8 @@ def oracle_value(e, horizon, heuristics, PF, F, I, R, H, MEM, F2, I2, R2, H2, ME
     for a in range(2 if I[e, INP] > 0 else 1):
         for hh in range(heuristics.shape[0]):
             _copy_env(e, 0, F, I, R, H, MEM, F2, I2, R2, H2, MEM2)
-            ret = 0.0
-            act = a
-            n = 0
-            while True:
-                _agent_step(0, act, F2, I2, R2, H2, MEM2, PIN2, GLA2, XI2, obs2,
-                            stats2, terms2, rew2, LX, LV, LA, NP, TK, CF, CI)
-                ret += rew2[0]
-                n += 1
-                if I2[0, IDONE] != 0 or (horizon > 0 and n >= horizon):
-                    break
-                act = _policy(heuristics[hh], obs2, 0, PF)
+            ret = _branch(a, heuristics[hh], horizon, PF, F2, I2, R2, H2, MEM2, PIN2, GLA2,
+                          XI2, obs2, stats2, terms2, rew2, LX, LV, LA, NP, TK, CF, CI)
             best = max(best, ret)
     return best
 
@@ -916,16 +925,9 @@ def planner_action(e, horizon, seeds, heuristics, PF, F, I, R, H, MEM, F2, I2, R
                 _copy_env(e, 0, F, I, R, H, MEM, F2, I2, R2, H2, MEM2)
                 I2[0, IPAIR] = 0
                 _resample_futures(0, seeds, m, F2, I2, R2, TK, CI)
-                act = a
-                n = 0
-                while True:
-                    _agent_step(0, act, F2, I2, R2, H2, MEM2, PIN2, GLA2, XI2, obs2,
-                                stats2, terms2, rew2, LX, LV, LA, NP, TK, CF, CI)
-                    ret += rew2[0]
-                    n += 1
-                    if I2[0, IDONE] != 0 or (horizon > 0 and n >= horizon):
-                        break
-                    act = _policy(heuristics[hh], obs2, 0, PF)
+                ret += _branch(a, heuristics[hh], horizon, PF, F2, I2, R2, H2, MEM2, PIN2,
+                               GLA2, XI2, obs2, stats2, terms2, rew2, LX, LV, LA, NP, TK, CF,
+                               CI)
             if ret > best:
                 best = ret
                 best_a = a
@@ -949,17 +951,8 @@ def oracle_action(e, horizon, heuristics, PF, F, I, R, H, MEM, F2, I2, R2, H2,
     for a in range(2):
         for hh in range(heuristics.shape[0]):
             _copy_env(e, 0, F, I, R, H, MEM, F2, I2, R2, H2, MEM2)
-            ret = 0.0
-            act = a
-            n = 0
-            while True:
-                _agent_step(0, act, F2, I2, R2, H2, MEM2, PIN2, GLA2, XI2, obs2,
-                            stats2, terms2, rew2, LX, LV, LA, NP, TK, CF, CI)
-                ret += rew2[0]
-                n += 1
-                if I2[0, IDONE] != 0 or (horizon > 0 and n >= horizon):
-                    break
-                act = _policy(heuristics[hh], obs2, 0, PF)
+            ret = _branch(a, heuristics[hh], horizon, PF, F2, I2, R2, H2, MEM2, PIN2, GLA2,
+                          XI2, obs2, stats2, terms2, rew2, LX, LV, LA, NP, TK, CF, CI)
             if ret > best:
                 best = ret
                 best_a = a
