@@ -70,7 +70,36 @@ class HeuristicPolicy:
         return (acts.reshape(o.shape[:-1]) if o.ndim > 1 else np.int64(acts[0])), state
 
 
-class ForesightOracle:
+class _StateRollout:
+    """A reference that reads the environment's state, not the observation, and simulates
+    branches on scratch copies of it (``ForesightOracle``, ``PresentStatePlanner``); call it
+    with the observation of the state the environment is in, as an evaluation loop does."""
+
+    env: Any
+
+    def action(self, e: int = 0, batch: _Batch | None = None) -> int:  # pragma: no cover
+        raise NotImplementedError
+
+    def predict(self, obs: ArrayLike, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[Any, Any]:
+        """The action for the environment's current state (SB3 API).
+
+        Parameters
+        ----------
+        obs : ArrayLike
+            Ignored (the state is read from the environment).
+        state, episode_start, deterministic : Any
+            SB3 API; ``state`` is returned unchanged.
+
+        Returns
+        -------
+        action : numpy.int64
+        state : Any
+        """
+        return np.int64(self.action()), state
+
+
+class ForesightOracle(_StateRollout):
     """The foresight oracle: parallel rollout over copies of the environment's state.
 
     At each call it returns ``oracle_action`` for the environment's current state (module
@@ -147,26 +176,9 @@ class ForesightOracle:
                 best, best_a = ret, a
         return best_a
 
-    def predict(self, obs: ArrayLike, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[Any, Any]:
-        """The oracle's action for the environment's current state (SB3 API).
-
-        Parameters
-        ----------
-        obs : ArrayLike
-            Ignored (the state is read from the environment).
-        state, episode_start, deterministic : Any
-            SB3 API; ``state`` is returned unchanged.
-
-        Returns
-        -------
-        action : numpy.int64
-        state : Any
-        """
-        return np.int64(self.action()), state
 
 
-class PresentStatePlanner:
+class PresentStatePlanner(_StateRollout):
     """A planner that knows the present state, not the future: a realisable reference.
 
     The same rollout as ``ForesightOracle`` (each first action followed by each of the four
@@ -246,20 +258,3 @@ class PresentStatePlanner:
                                   s.F, s.I, s.R, s.H, s.MEM, s.PIN, s.GLA, s.XI, s.obs,
                                   s.stats, s.terms, s.rew, x, v, a, n, tk, cf, ci))
 
-    def predict(self, obs: ArrayLike, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[Any, Any]:
-        """The planner's action for the environment's current state (SB3 API).
-
-        Parameters
-        ----------
-        obs : ArrayLike
-            Ignored (the state is read from the environment).
-        state, episode_start, deterministic : Any
-            SB3 API; ``state`` is returned unchanged.
-
-        Returns
-        -------
-        action : numpy.int64
-        state : Any
-        """
-        return np.int64(self.action()), state
