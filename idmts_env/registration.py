@@ -23,12 +23,14 @@ ENV_IDS: dict[str, str] = {
     "idmts/workload-v1": "idmts_env.envs.ngsim_workload:WorkloadV1Env",
     "idmts/sumo-v1": "idmts_env.envs.sumo_env:SumoEnv",
     "idmts/sumo-workload-v1": "idmts_env.envs.sumo_env:SumoWorkloadEnv",
+    "idmts/highway-fast-v0": "idmts_env.envs.highway_fast:HighwayFastEnv",
 }
 """Environment id -> entry point of its single environment."""
 
 VECTOR_ENTRY_POINTS: dict[str, str] = {
     "idmts/workload-v0": "idmts_env.envs.ngsim_workload:NGSIMWorkloadVectorEnv",
     "idmts/workload-v1": "idmts_env.envs.ngsim_workload:WorkloadV1VectorEnv",
+    "idmts/highway-fast-v0": "idmts_env.envs.highway_fast:HighwayFastVectorEnv",
 }
 """Environment id -> native vector environment, for
 ``gym.make_vec(id, num_envs, vectorization_mode="vector_entry_point")``."""

@@ -8,7 +8,9 @@
 - ``idmts/workload-v1`` and ``-v0`` (``idmts_env.envs.ngsim_workload``): manage an IDMTS
   driver's tasks behind a replayed NGSIM I-80 leader, compiled, with native vector envs;
 - ``idmts/sumo-v1`` and ``idmts/sumo-workload-v1`` (``idmts_env.envs.sumo_env``): drive one
-  vehicle, or manage its driver's tasks, inside a SUMO scenario amid IDMTS drivers.
+  vehicle, or manage its driver's tasks, inside a SUMO scenario amid IDMTS drivers;
+- ``idmts/highway-fast-v0`` (``idmts_env.envs.highway_fast``): ``idmts/highway-v1``'s scene
+  compiled, with a native vector env.
 
 The names below are imported on first use, so that importing one environment does not import
 the others (the ring does not need highway-env). Every environment reports the ``info`` keys
@@ -24,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:  # pragma: no cover
     from ..traffic import INFO_KEYS, SHARE_KEYS, Baseline, ConstantPolicy
     from .highway import ComposedHighwayEnv, IDMTSHighwayEnv, keep_lane
+    from .highway_fast import HighwayFastEnv, HighwayFastVectorEnv
     from .ngsim_workload import (
         NGSIMWorkloadEnv,
         NGSIMWorkloadVectorEnv,
@@ -39,6 +42,7 @@ _HOME: dict[str, str] = {
     "INFO_KEYS": "..traffic", "SHARE_KEYS": "..traffic", "Baseline": "..traffic",
     "ConstantPolicy": "..traffic", "ComposedHighwayEnv": ".highway",
     "IDMTSHighwayEnv": ".highway", "keep_lane": ".highway",
+    "HighwayFastEnv": ".highway_fast", "HighwayFastVectorEnv": ".highway_fast",
     "NGSIMWorkloadEnv": ".ngsim_workload", "NGSIMWorkloadVectorEnv": ".ngsim_workload",
     "WorkloadV1Env": ".ngsim_workload", "WorkloadV1VectorEnv": ".ngsim_workload",
     "EnvSpec": ".spec", "Key": ".spec",
@@ -57,6 +61,7 @@ def __getattr__(name: str) -> Any:
 
 __all__ = ["DEFAULT_DRIVER", "INFO_KEYS", "SHARE_KEYS", "AlwaysDeliver", "Baseline",
            "ComposedHighwayEnv", "ConstantPolicy", "DistractionEnv", "EnvSpec",
-           "IDMTSHighwayEnv", "Key", "NGSIMWorkloadEnv", "NGSIMWorkloadVectorEnv", "PlatoonEnv",
+           "HighwayFastEnv", "HighwayFastVectorEnv", "IDMTSHighwayEnv", "Key",
+           "NGSIMWorkloadEnv", "NGSIMWorkloadVectorEnv", "PlatoonEnv",
            "SaturationThreshold", "SumoEnv", "SumoWorkloadEnv", "WorkloadV1Env",
            "WorkloadV1VectorEnv", "keep_lane"]

@@ -1,0 +1,904 @@
+"""Compiled kernel of ``idmts/highway-fast-v0``: highway-env's straight highway, re-stated in numba.
+
+One call advances every environment of a batch by one agent step: all simulation frames, the
+ego's action, every traffic driver's lane change (MOBIL) and acceleration (the package's law,
+``idmts_env.models.laws.law``), the kinematic bicycle of every vehicle, the collisions, the
+safety metrics, the observation and the reward. The semantics are those of highway-env 1.12's
+``HighwayEnv`` with ``idmts_env.vehicles.DriverVehicle`` traffic (``idmts/highway-v1``); the
+constants below carry highway-env's names.
+
+State of a batch (``e`` environment, ``j`` vehicle, 0 the ego, 1.. the traffic in spawn order,
+which is highway-env's ``road.vehicles`` order):
+
+- ``VF[e, row, j]`` float64 rows ``X`` .. ``TSAT`` and the driver's parameters from ``PA``
+  (``FIELDS`` order: a, b, s0, v0, T, delta, gamma, capacity);
+- ``VI[e, row, j]`` int64 rows ``LANE`` .. ``COUNTED``;
+- ``EF[e, col]`` and ``EI[e, col]``: the env's clock, the ego's target speed, the step's and
+  episode's statistics and the reward terms;
+- ``R[e]``: a splitmix64 generator state per environment.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from ..models.laws import S_MIN, desired_gap_scalar, law, task_saturation_scalar
+
+# -- highway-env's constants (names as in highway-env) ------------------------------------------
+LENGTH = 5.0
+"""Vehicle length (m), ``Vehicle.LENGTH``."""
+WIDTH = 2.0
+"""Vehicle width (m), ``Vehicle.WIDTH``."""
+MAX_SPEED = 40.0
+"""``Vehicle.MAX_SPEED`` (m/s)."""
+MIN_SPEED = -40.0
+"""``Vehicle.MIN_SPEED`` (m/s)."""
+LANE_WIDTH = 4.0
+"""``AbstractLane.DEFAULT_WIDTH`` (m)."""
+LANE_LENGTH = 10000.0
+"""Length of ``RoadNetwork.straight_road_network``'s lanes (m)."""
+SPEED_LIMIT = 30.0
+"""Speed limit of highway-v0's lanes (m/s); caps the drivers' v0 as ``DriverVehicle`` does."""
+TAU_ACC = 0.6
+TAU_HEADING = 0.2
+TAU_LATERAL = 0.6
+TAU_PURSUIT = 0.5 * TAU_HEADING
+KP_A = 1.0 / TAU_ACC
+"""``ControlledVehicle.KP_A`` (1/s)."""
+KP_HEADING = 1.0 / TAU_HEADING
+"""``ControlledVehicle.KP_HEADING`` (1/s)."""
+KP_LATERAL = 1.0 / TAU_LATERAL
+"""``ControlledVehicle.KP_LATERAL`` (1/s)."""
+MAX_STEERING_ANGLE = math.pi / 3.0
+"""``ControlledVehicle.MAX_STEERING_ANGLE`` (rad)."""
+ACC_MAX = 6.0
+"""``IDMVehicle.ACC_MAX`` (m/s2): the traffic's largest acceleration command."""
+MAX_BRAKING = 9.0
+"""``DriverVehicle.MAX_BRAKING`` (m/s2): the traffic's largest deceleration command."""
+POLITENESS = 0.0
+"""``IDMVehicle.POLITENESS``: with 0 the followers' terms of MOBIL drop out."""
+LANE_CHANGE_MIN_ACC_GAIN = 0.2
+"""``IDMVehicle.LANE_CHANGE_MIN_ACC_GAIN`` (m/s2)."""
+LANE_CHANGE_MAX_BRAKING_IMPOSED = 2.0
+"""``IDMVehicle.LANE_CHANGE_MAX_BRAKING_IMPOSED`` (m/s2)."""
+LANE_CHANGE_DELAY = 1.0
+"""``IDMVehicle.LANE_CHANGE_DELAY`` (s)."""
+PERCEPTION_DISTANCE = 5.0 * MAX_SPEED
+"""``AbstractEnv.PERCEPTION_DISTANCE`` (m)."""
+_DIAGONAL = math.sqrt(LENGTH ** 2 + WIDTH ** 2)
+_EPS = 1e-2  # utils.not_zero
+_TWO_PI = 2.0 * math.pi
+
+# -- state layout --------------------------------------------------------------------------------
+X, Y, HD, SP, TIMER, STEER, ACC, IMPX, IMPY, TTC, TSAT, PA = range(12)
+NVF = PA + 8
+LANE, TLANE, CRASHED, HASIMP, REG, MID, BRAKING, COUNTED = range(8)
+NVI = 8
+(E_TIME, E_TSPD, S_FDR, S_CFR, S_BAR, S_MTS, S_MSPD, S_MTTC, S_HARD, S_HFR, S_COLL,
+ P_HARD, P_COLL, P_MTTC, W_COLL, W_RIGHT, W_SPEED, W_ONROAD) = range(18)
+NEF = 18
+I_SPIDX, I_DONE, I_RESET, I_STEPS = range(4)
+NEI = 4
+
+# config arrays
+(C_DT, C_DURATION, C_POLICY_DT, C_SPACING, C_EGO_SPACING, C_COLL_R, C_RIGHT_R, C_SPEED_R,
+ C_RANGE_LO, C_RANGE_HI, C_HARD, C_ACC_LO, C_ACC_HI, C_STEER_LO, C_STEER_HI, C_EGO_VMIN,
+ C_EGO_VMAX) = range(17)
+NCF = 17
+(K_N, K_LANES, K_FRAMES, K_ACTION, K_NTS, K_LONG, K_LAT, K_CLIP_ACT, K_OBS_VC, K_OBS_NF,
+ K_OBS_NORM, K_OBS_ABS, K_OBS_BEHIND, K_OBS_CLIP, K_OFFROAD, K_NORM_REW, K_INIT_LANE,
+ K_POOL) = range(18)
+NCI = 18
+
+DISCRETE, CONTINUOUS = 0, 1
+"""Action types: ``DiscreteMetaAction`` and ``ContinuousAction``."""
+LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
+"""Meta-action codes (``DiscreteMetaAction.ACTIONS_ALL`` order)."""
+FEATURES: tuple[str, ...] = ("presence", "x", "y", "vx", "vy", "heading", "cos_h", "sin_h",
+                             "cos_d", "sin_d", "long_off", "lat_off", "ang_off")
+"""Kinematics features (``Vehicle.to_dict``), indexed by their kernel code."""
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _uniform(R, e):  # pragma: no cover - compiled
+    """Uniform draw in [0, 1) of environment e's splitmix64 generator (top 53 bits)."""
+    z = R[e] + _GOLDEN
+    R[e] = z
+    z = (z ^ (z >> np.uint64(30))) * _MIX1
+    z = (z ^ (z >> np.uint64(27))) * _MIX2
+    z = z ^ (z >> np.uint64(31))
+    return np.float64(np.int64(z >> np.uint64(11))) * (1.0 / 9007199254740992.0)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _randint(R, e, n):  # pragma: no cover - compiled
+    return min(np.int64(_uniform(R, e) * n), n - 1)
+
+
+def seed_state(seed: int) -> np.uint64:
+    """Generator state of an environment reset with ``seed`` (``numpy.random.SeedSequence``).
+
+    Parameters
+    ----------
+    seed : int
+        Any non-negative integer.
+
+    Returns
+    -------
+    numpy.uint64
+        The splitmix64 state.
+    """
+    return np.random.SeedSequence(int(seed)).generate_state(1, np.uint64)[0]
+
+
+# -- highway-env's helpers -----------------------------------------------------------------------
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _not_zero(x):  # pragma: no cover - compiled
+    if abs(x) > _EPS:
+        return x
+    return _EPS if x >= 0.0 else -_EPS
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _wrap_to_pi(x):  # pragma: no cover - compiled
+    return ((x + math.pi) % _TWO_PI) - math.pi
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _clip(x, lo, hi):  # pragma: no cover - compiled
+    return min(max(x, lo), hi)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _closest_lane(y, lanes):  # pragma: no cover - compiled
+    """``RoadNetwork.get_closest_lane_index`` on parallel straight lanes: the lane whose centre
+    is nearest to y, the lower index on a tie."""
+    best = 0
+    bd = abs(y)
+    for i in range(1, lanes):
+        d = abs(y - LANE_WIDTH * i)
+        if d < bd:
+            best = i
+            bd = d
+    return best
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _reachable(x, y, lane):  # pragma: no cover - compiled
+    """``AbstractLane.is_reachable_from`` of a straight lane."""
+    return abs(y - LANE_WIDTH * lane) <= 2.0 * LANE_WIDTH and 0.0 <= x < LANE_LENGTH + LENGTH
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _on_road(x, y, lane):  # pragma: no cover - compiled
+    """``AbstractLane.on_lane`` (margin 0) of a straight lane."""
+    return abs(y - LANE_WIDTH * lane) <= LANE_WIDTH / 2.0 and -LENGTH <= x < LANE_LENGTH + LENGTH
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _round_half_even(x):  # pragma: no cover - compiled
+    f = math.floor(x)
+    d = x - f
+    if d > 0.5:
+        return f + 1.0
+    if d < 0.5:
+        return f
+    return f + 1.0 if f % 2.0 != 0.0 else f
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _speed_to_index(speed, TSP, nts):  # pragma: no cover - compiled
+    """``MDPVehicle.speed_to_index``."""
+    x = (speed - TSP[0]) / (TSP[nts - 1] - TSP[0])
+    return np.int64(_clip(_round_half_even(x * (nts - 1)), 0.0, nts - 1.0))
+
+
+# -- neighbours ----------------------------------------------------------------------------------
+@nb.njit(cache=True, error_model="numpy")
+def build_lanes(e, VF, n, lanes, LL, LC):  # pragma: no cover - compiled
+    """The vehicles on each lane as ``Road.neighbour_vehicles`` sees them (``on_lane`` with a
+    1 m margin), in road order: ``LL[lane, :LC[lane]]``."""
+    for ln in range(lanes):
+        c = 0
+        yc = LANE_WIDTH * ln
+        for k in range(n):
+            x = VF[e, X, k]
+            if abs(VF[e, Y, k] - yc) <= LANE_WIDTH / 2.0 + 1.0 and \
+                    -LENGTH <= x < LANE_LENGTH + LENGTH:
+                LL[ln, c] = k
+                c += 1
+        LC[ln] = c
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def neighbours(e, j, ln, VF, LL, LC):  # pragma: no cover - compiled
+    """``Road.neighbour_vehicles(vehicle j, lane ln)``: (front, rear), -1 for none."""
+    s = VF[e, X, j]
+    front = -1
+    rear = -1
+    sf = 0.0
+    sr = 0.0
+    for idx in range(LC[ln]):
+        k = LL[ln, idx]
+        if k == j:
+            continue
+        sv = VF[e, X, k]
+        if s <= sv and (front < 0 or sv <= sf):
+            front = k
+            sf = sv
+        if sv < s and (rear < 0 or sv > sr):
+            rear = k
+            sr = sv
+    return front, rear
+
+
+# -- the law of a driver -------------------------------------------------------------------------
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def law_of(e, asker, ego, front, VF, VI, EF, discrete):  # pragma: no cover - compiled
+    """``DriverVehicle._law``: (acceleration m/s2, regime, gap m, approach rate m/s) of vehicle
+    ``ego`` behind ``front`` as driver ``asker`` predicts it (-1: none; acceleration 0 without
+    ``ego``). A traffic vehicle is predicted with its own parameters; the ego with the asker's
+    parameters and the ego's target speed (``ControlledVehicle``) or the asker's v0."""
+    if ego < 0:
+        return 0.0, -1, math.inf, 0.0
+    p = asker if ego == 0 else ego
+    a = VF[e, PA, p]
+    b = VF[e, PA + 1, p]
+    s0 = VF[e, PA + 2, p]
+    v0 = VF[e, PA + 3, p]
+    T = VF[e, PA + 4, p]
+    delta = VF[e, PA + 5, p]
+    gamma = VF[e, PA + 6, p]
+    cap = VF[e, PA + 7, p]
+    mid = VI[e, MID, p]
+    if ego == 0 and discrete:
+        v0 = EF[e, E_TSPD]
+    if v0 > SPEED_LIMIT:
+        v0 = SPEED_LIMIT
+    if v0 < 0.01:
+        v0 = 0.01
+    v = VF[e, SP, ego]
+    if front >= 0:
+        s = (VF[e, X, front] - VF[e, X, ego]) - 0.5 * (LENGTH + LENGTH)
+        dv = v - VF[e, SP, front] * math.cos(VF[e, HD, front] - VF[e, HD, ego])
+    else:
+        s = math.inf
+        dv = 0.0
+    acc, reg = law(mid, s, v, dv, a, b, s0, v0, T, delta, gamma, 0.0, cap)
+    return acc, reg, s, dv
+
+
+@nb.njit(cache=True, error_model="numpy")
+def mobil(e, j, ln, VF, VI, EF, LL, LC, discrete):  # pragma: no cover - compiled
+    """``IDMVehicle.mobil(lane ln)`` of traffic vehicle j (no route, ``POLITENESS`` 0)."""
+    new_front, new_rear = neighbours(e, j, ln, VF, LL, LC)
+    new_following_pred_a = law_of(e, j, new_rear, j, VF, VI, EF, discrete)[0]
+    if new_following_pred_a < -LANE_CHANGE_MAX_BRAKING_IMPOSED:
+        return False
+    old_front, old_rear = neighbours(e, j, VI[e, LANE, j], VF, LL, LC)
+    self_pred_a = law_of(e, j, j, new_front, VF, VI, EF, discrete)[0]
+    self_a = law_of(e, j, j, old_front, VF, VI, EF, discrete)[0]
+    jerk = self_pred_a - self_a
+    if POLITENESS != 0.0:  # pragma: no cover - compiled out
+        new_following_a = law_of(e, j, new_rear, new_front, VF, VI, EF, discrete)[0]
+        old_following_a = law_of(e, j, old_rear, j, VF, VI, EF, discrete)[0]
+        old_following_pred_a = law_of(e, j, old_rear, old_front, VF, VI, EF, discrete)[0]
+        jerk += POLITENESS * (new_following_pred_a - new_following_a + old_following_pred_a
+                              - old_following_a)
+    return not jerk < LANE_CHANGE_MIN_ACC_GAIN
+
+
+@nb.njit(cache=True, error_model="numpy")
+def change_lane_policy(e, j, n, lanes, VF, VI, EF, LL, LC, discrete):  # pragma: no cover
+    """``IDMVehicle.change_lane_policy`` of traffic vehicle j."""
+    lane = VI[e, LANE, j]
+    tl = VI[e, TLANE, j]
+    if lane != tl:
+        # abort if someone else is already changing into the same lane close ahead
+        for k in range(n):
+            if k == j or VI[e, LANE, k] == tl or (k == 0 and not discrete):
+                continue
+            if VI[e, TLANE, k] == tl:
+                d = VF[e, X, k] - VF[e, X, j]
+                v = max(VF[e, SP, j], 0.0)
+                dv = v - VF[e, SP, k]
+                d_star = desired_gap_scalar(v, dv, VF[e, PA, j], VF[e, PA + 1, j],
+                                            VF[e, PA + 2, j], VF[e, PA + 4, j]) \
+                    + 0.5 * (LENGTH + LENGTH)
+                if 0.0 < d < d_star:
+                    VI[e, TLANE, j] = lane
+                    break
+        return
+    if not LANE_CHANGE_DELAY < VF[e, TIMER, j]:
+        return
+    VF[e, TIMER, j] = 0.0
+    for ln in (lane - 1, lane + 1):
+        if ln < 0 or ln >= lanes:
+            continue
+        if not _reachable(VF[e, X, j], VF[e, Y, j], ln):
+            continue
+        if abs(VF[e, SP, j]) < 1.0:
+            continue
+        if mobil(e, j, ln, VF, VI, EF, LL, LC, discrete):
+            VI[e, TLANE, j] = ln
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def steering_control(x, y, heading, speed, ln):  # pragma: no cover - compiled
+    """``ControlledVehicle.steering_control`` towards the centre of straight lane ln (rad)."""
+    lat = y - LANE_WIDTH * ln
+    if lat == 0.0 and heading == 0.0:
+        return 0.0  # the chain below gives exactly 0 here
+    lateral_speed_command = -KP_LATERAL * lat
+    heading_command = math.asin(_clip(lateral_speed_command / _not_zero(speed), -1.0, 1.0))
+    heading_ref = 0.0 + _clip(heading_command, -math.pi / 4.0, math.pi / 4.0)
+    heading_rate_command = KP_HEADING * _wrap_to_pi(heading_ref - heading)
+    slip_angle = math.asin(_clip(LENGTH / 2.0 / _not_zero(speed) * heading_rate_command,
+                                 -1.0, 1.0))
+    steering_angle = math.atan(2.0 * math.tan(slip_angle))
+    return _clip(steering_angle, -MAX_STEERING_ANGLE, MAX_STEERING_ANGLE)
+
+
+# -- collisions ----------------------------------------------------------------------------------
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _corners(x, y, h):  # pragma: no cover - compiled
+    """``RoadObject.polygon`` without the closing point: 4 corners (x0, y0, ..., x3, y3)."""
+    c = math.cos(h)
+    s = math.sin(h)
+    hl = LENGTH / 2.0
+    hw = WIDTH / 2.0
+    return (c * -hl - s * -hw + x, s * -hl + c * -hw + y,
+            c * -hl - s * hw + x, s * -hl + c * hw + y,
+            c * hl - s * hw + x, s * hl + c * hw + y,
+            c * hl - s * -hw + x, s * hl + c * -hw + y)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _project(P, nx, ny):  # pragma: no cover - compiled
+    lo = math.inf
+    hi = -math.inf
+    for i in range(4):
+        p = P[2 * i] * nx + P[2 * i + 1] * ny
+        lo = min(lo, p)
+        hi = max(hi, p)
+    return lo, hi
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _interval_distance(min_a, max_a, min_b, max_b):  # pragma: no cover - compiled
+    return min_b - max_a if min_a < min_b else min_a - max_b
+
+
+@nb.njit(cache=True, error_model="numpy")
+def polygons_intersecting(A, B, dax, day, dbx, dby):  # pragma: no cover - compiled
+    """``utils.are_polygons_intersecting`` of two rectangles (corner tuples of ``_corners``)
+    moving by (dax, day) and (dbx, dby): (intersecting, will intersect, translation x, y)."""
+    intersecting = True
+    will = True
+    min_distance = math.inf
+    tx = 0.0
+    ty = 0.0
+    cax = (A[0] + A[2] + A[4] + A[6]) / 4.0
+    cay = (A[1] + A[3] + A[5] + A[7]) / 4.0
+    cbx = (B[0] + B[2] + B[4] + B[6]) / 4.0
+    cby = (B[1] + B[3] + B[5] + B[7]) / 4.0
+    for poly in range(2):
+        P = A if poly == 0 else B
+        for i in range(4):
+            i2 = (i + 1) % 4
+            nx = -P[2 * i2 + 1] + P[2 * i + 1]
+            ny = P[2 * i2] - P[2 * i]
+            norm = math.sqrt(nx * nx + ny * ny)
+            nx /= norm
+            ny /= norm
+            min_a, max_a = _project(A, nx, ny)
+            min_b, max_b = _project(B, nx, ny)
+            if _interval_distance(min_a, max_a, min_b, max_b) > 0.0:
+                intersecting = False
+            vp = nx * (dax - dbx) + ny * (day - dby)
+            if vp < 0.0:
+                min_a += vp
+            else:
+                max_a += vp
+            distance = _interval_distance(min_a, max_a, min_b, max_b)
+            if distance > 0.0:
+                will = False
+            if not intersecting and not will:
+                return False, False, 0.0, 0.0
+            if abs(distance) < min_distance:
+                min_distance = abs(distance)
+                if (cax - cbx) * nx + (cay - cby) * ny > 0.0:
+                    tx, ty = nx, ny
+                else:
+                    tx, ty = -nx, -ny
+    return intersecting, will, min_distance * tx, min_distance * ty
+
+
+@nb.njit(cache=True, error_model="numpy")
+def handle_collisions(e, i, k, dt, VF, VI):  # pragma: no cover - compiled
+    """``RoadObject.handle_collisions`` of vehicles i and k (both solid, both checked)."""
+    dx = VF[e, X, k] - VF[e, X, i]
+    dy = VF[e, Y, k] - VF[e, Y, i]
+    thr = _DIAGONAL + VF[e, SP, i] * dt
+    if abs(dx) > thr or abs(dy) > thr or math.sqrt(dx * dx + dy * dy) > thr:
+        return
+    hi = VF[e, HD, i]
+    hk = VF[e, HD, k]
+    A = _corners(VF[e, X, i], VF[e, Y, i], hi)
+    B = _corners(VF[e, X, k], VF[e, Y, k], hk)
+    vi = VF[e, SP, i]
+    vk = VF[e, SP, k]
+    inter, will, tx, ty = polygons_intersecting(
+        A, B, vi * math.cos(hi) * dt, vi * math.sin(hi) * dt,
+        vk * math.cos(hk) * dt, vk * math.sin(hk) * dt)
+    if will:
+        VF[e, IMPX, i] = tx / 2.0
+        VF[e, IMPY, i] = ty / 2.0
+        VF[e, IMPX, k] = -tx / 2.0
+        VF[e, IMPY, k] = -ty / 2.0
+        VI[e, HASIMP, i] = 1
+        VI[e, HASIMP, k] = 1
+    if inter:
+        VI[e, CRASHED, i] = 1
+        VI[e, CRASHED, k] = 1
+
+
+# -- one vehicle's frame -------------------------------------------------------------------------
+@nb.njit(cache=True, error_model="numpy")
+def traffic_act(e, j, n, lanes, VF, VI, EF, LL, LC, discrete):  # pragma: no cover - compiled
+    """``DriverVehicle.act`` of traffic vehicle j: lane change, steering, law, clipping."""
+    if VI[e, CRASHED, j]:
+        return
+    change_lane_policy(e, j, n, lanes, VF, VI, EF, LL, LC, discrete)
+    tl = VI[e, TLANE, j]
+    steer = steering_control(VF[e, X, j], VF[e, Y, j], VF[e, HD, j], VF[e, SP, j], tl)
+    lane = VI[e, LANE, j]
+    front = neighbours(e, j, lane, VF, LL, LC)[0]
+    acc, reg, s, dv = law_of(e, j, j, front, VF, VI, EF, discrete)
+    if lane != tl:
+        front2 = neighbours(e, j, tl, VF, LL, LC)[0]
+        acc2, reg2, _, _ = law_of(e, j, j, front2, VF, VI, EF, discrete)
+        if acc2 < acc:
+            acc = acc2
+            reg = reg2
+    acc = min(max(acc, -MAX_BRAKING), ACC_MAX)
+    v = max(VF[e, SP, j], 0.0)
+    VI[e, REG, j] = reg
+    VF[e, TTC, j] = max(s, 0.0) / dv if (front >= 0 and dv > 0.0) else math.inf
+    VF[e, TSAT, j] = task_saturation_scalar(max(s, S_MIN), v, VF[e, PA + 4, j], 0.0,
+                                            VF[e, PA + 7, j])
+    VF[e, STEER, j] = steer
+    VF[e, ACC, j] = acc
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def vehicle_step(e, j, dt, vmin, vmax, lanes, VF, VI):  # pragma: no cover - compiled
+    """``Vehicle.step``: clip the action, integrate the kinematic bicycle, apply an impact."""
+    sp = VF[e, SP, j]
+    if VI[e, CRASHED, j]:
+        VF[e, STEER, j] = 0.0
+        VF[e, ACC, j] = -1.0 * sp
+    if sp > vmax:
+        VF[e, ACC, j] = min(VF[e, ACC, j], 1.0 * (vmax - sp))
+    elif sp < vmin:
+        VF[e, ACC, j] = max(VF[e, ACC, j], 1.0 * (vmin - sp))
+    delta_f = VF[e, STEER, j]
+    h = VF[e, HD, j]
+    if delta_f == 0.0:
+        beta = 0.0
+        sb = 0.0
+    else:
+        beta = math.atan(0.5 * math.tan(delta_f))
+        sb = math.sin(beta)
+    if h + beta == 0.0:
+        VF[e, X, j] += sp * dt
+    else:
+        VF[e, X, j] += sp * math.cos(h + beta) * dt
+        VF[e, Y, j] += sp * math.sin(h + beta) * dt
+    if VI[e, HASIMP, j]:
+        VF[e, X, j] += VF[e, IMPX, j]
+        VF[e, Y, j] += VF[e, IMPY, j]
+        VI[e, CRASHED, j] = 1
+        VI[e, HASIMP, j] = 0
+    if sb != 0.0:
+        VF[e, HD, j] = h + sp * sb / (LENGTH / 2.0) * dt
+    VF[e, SP, j] = sp + VF[e, ACC, j] * dt
+    VI[e, LANE, j] = _closest_lane(VF[e, Y, j], lanes)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def ego_ttc(e, VF, VI, LL, LC):  # pragma: no cover - compiled
+    """``idmts_env.traffic.ttc_to_front`` of the ego (s)."""
+    front = neighbours(e, 0, VI[e, LANE, 0], VF, LL, LC)[0]
+    if front < 0:
+        return math.inf
+    s = (VF[e, X, front] - VF[e, X, 0]) - 0.5 * (LENGTH + LENGTH)
+    dv = VF[e, SP, 0] - VF[e, SP, front] * math.cos(VF[e, HD, front] - VF[e, HD, 0])
+    if dv <= 0.0:
+        return math.inf
+    return max(s, 0.0) / dv
+
+
+# -- observation and reward ----------------------------------------------------------------------
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _feature(e, k, code, VF, VI):  # pragma: no cover - compiled
+    """``Vehicle.to_dict()[FEATURES[code]]`` of vehicle k (absolute; no route, so the
+    destination features are 0)."""
+    h = VF[e, HD, k]
+    if code == 0:
+        return 1.0
+    if code == 1:
+        return VF[e, X, k]
+    if code == 2:
+        return VF[e, Y, k]
+    if code == 3:
+        return VF[e, SP, k] * math.cos(h)
+    if code == 4:
+        return VF[e, SP, k] * math.sin(h)
+    if code == 5:
+        return h
+    if code == 6:
+        return math.cos(h)
+    if code == 7:
+        return math.sin(h)
+    if code == 10:
+        return VF[e, X, k]
+    if code == 11:
+        return VF[e, Y, k] - LANE_WIDTH * VI[e, LANE, k]
+    if code == 12:
+        return _wrap_to_pi(h)
+    return 0.0
+
+
+@nb.njit(cache=True, error_model="numpy")
+def observe(e, VF, VI, obs, CI, OFEAT, FRLO, FRHI, FRHAS, SEL):  # pragma: no cover
+    """``KinematicObservation.observe`` of the ego into ``obs[e]`` (float32)."""
+    n = CI[K_N]
+    vc = CI[K_OBS_VC]
+    nf = CI[K_OBS_NF]
+    absolute = CI[K_OBS_ABS] != 0
+    behind = CI[K_OBS_BEHIND] != 0
+    x0 = VF[e, X, 0]
+    y0 = VF[e, Y, 0]
+    # candidates: within PERCEPTION_DISTANCE, and not behind unless see_behind
+    nc = 0
+    for k in range(1, n):
+        dx = VF[e, X, k] - x0
+        dy = VF[e, Y, k] - y0
+        if math.sqrt(dx * dx + dy * dy) < PERCEPTION_DISTANCE and (behind or -2.0 * LENGTH < dx):
+            SEL[nc] = k
+            nc += 1
+    count = min(nc, vc - 1)
+    # stable selection of the `count` closest by |longitudinal distance|
+    for r in range(count):
+        best = r
+        bd = abs(VF[e, X, SEL[r]] - x0)
+        for q in range(r + 1, nc):
+            d = abs(VF[e, X, SEL[q]] - x0)
+            if d < bd or (d == bd and SEL[q] < SEL[best]):
+                best = q
+                bd = d
+        if best != r:
+            tmp = SEL[best]
+            for q in range(best, r, -1):  # keep the others' order (stable)
+                SEL[q] = SEL[q - 1]
+            SEL[r] = tmp
+    for row in range(vc):
+        for f in range(nf):
+            if row > count:
+                obs[e, row, f] = 0.0
+                continue
+            code = OFEAT[f]
+            k = 0 if row == 0 else SEL[row - 1]
+            val = _feature(e, k, code, VF, VI)
+            if row > 0 and not absolute and 1 <= code <= 4:
+                val -= _feature(e, 0, code, VF, VI)
+            if CI[K_OBS_NORM] and FRHAS[f]:
+                val = -1.0 + (val - FRLO[f]) * 2.0 / (FRHI[f] - FRLO[f])
+                if CI[K_OBS_CLIP]:
+                    val = _clip(val, -1.0, 1.0)
+            obs[e, row, f] = val
+
+
+@nb.njit(cache=True, error_model="numpy")
+def reward_terms(e, VF, VI, EF, CF, CI):  # pragma: no cover - compiled
+    """``HighwayEnv._rewards`` into ``EF[e, W_COLL:W_ONROAD + 1]``; returns ``_reward``."""
+    lanes = CI[K_LANES]
+    lane = VI[e, TLANE, 0] if CI[K_ACTION] == DISCRETE else VI[e, LANE, 0]
+    fwd = VF[e, SP, 0] * math.cos(VF[e, HD, 0])
+    lo = CF[C_RANGE_LO]
+    hi = CF[C_RANGE_HI]
+    scaled = 0.0 + (fwd - lo) * (1.0 - 0.0) / (hi - lo)
+    coll = 1.0 if VI[e, CRASHED, 0] else 0.0
+    right = lane / max(lanes - 1, 1)
+    speed = _clip(scaled, 0.0, 1.0)
+    onroad = 1.0 if _on_road(VF[e, X, 0], VF[e, Y, 0], VI[e, LANE, 0]) else 0.0
+    EF[e, W_COLL] = coll
+    EF[e, W_RIGHT] = right
+    EF[e, W_SPEED] = speed
+    EF[e, W_ONROAD] = onroad
+    r = 0.0 + CF[C_COLL_R] * coll
+    r = r + CF[C_RIGHT_R] * right
+    r = r + CF[C_SPEED_R] * speed
+    if CI[K_NORM_REW]:
+        lo = CF[C_COLL_R]
+        hi = CF[C_SPEED_R] + CF[C_RIGHT_R]
+        r = 0.0 + (r - lo) * (1.0 - 0.0) / (hi - lo)
+    return r * onroad
+
+
+# -- reset and step ------------------------------------------------------------------------------
+@nb.njit(cache=True, error_model="numpy")
+def reset_env(e, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL, PMID,
+              LL, LC, SEL):  # pragma: no cover - compiled
+    """Place the ego and the traffic as ``HighwayEnv._create_vehicles`` does."""
+    n = CI[K_N]
+    lanes = CI[K_LANES]
+    shrink = math.exp(-5.0 / 40.0 * lanes)
+    for j in range(n):
+        VF[e, HD, j] = 0.0
+        VF[e, STEER, j] = 0.0
+        VF[e, ACC, j] = 0.0
+        VF[e, IMPX, j] = 0.0
+        VF[e, IMPY, j] = 0.0
+        VF[e, TTC, j] = math.inf
+        VF[e, TSAT, j] = 0.0
+        VI[e, CRASHED, j] = 0
+        VI[e, HASIMP, j] = 0
+        VI[e, REG, j] = -1
+        VI[e, BRAKING, j] = 0
+        VI[e, COUNTED, j] = 0
+    # the ego: Vehicle.create_random(speed=25, lane_id=initial_lane_id, spacing=ego_spacing)
+    lane = CI[K_INIT_LANE] if CI[K_INIT_LANE] >= 0 else _randint(R, e, lanes)
+    speed = 25.0
+    offset = CF[C_EGO_SPACING] * (12.0 + 1.0 * speed) * shrink
+    x0 = 3.0 * offset + offset * (0.9 + 0.2 * _uniform(R, e))
+    VF[e, X, 0] = x0
+    VF[e, Y, 0] = LANE_WIDTH * lane
+    VF[e, SP, 0] = speed
+    VF[e, TIMER, 0] = 0.0
+    VI[e, LANE, 0] = lane
+    VI[e, TLANE, 0] = lane
+    for f in range(8):
+        VF[e, PA + f, 0] = POOL[0, f]  # unused: the ego has no driver
+    VI[e, MID, 0] = PMID[0]
+    if CI[K_ACTION] == DISCRETE:
+        idx = _speed_to_index(speed, TSP, CI[K_NTS])
+        EI[e, I_SPIDX] = idx
+        EF[e, E_TSPD] = TSP[idx]
+    else:
+        EI[e, I_SPIDX] = 0
+        EF[e, E_TSPD] = speed
+    xmax = x0
+    # the traffic: create_random(spacing=1 / vehicles_density), then a driver
+    for j in range(1, n):
+        lane = _randint(R, e, lanes)
+        speed = 0.7 * SPEED_LIMIT + (0.8 * SPEED_LIMIT - 0.7 * SPEED_LIMIT) * _uniform(R, e)
+        offset = CF[C_SPACING] * (12.0 + 1.0 * speed) * shrink
+        x = xmax + offset * (0.9 + 0.2 * _uniform(R, e))
+        xmax = max(xmax, x)
+        y = LANE_WIDTH * lane
+        VF[e, X, j] = x
+        VF[e, Y, j] = y
+        VF[e, SP, j] = speed
+        VF[e, TIMER, j] = ((x + y) * math.pi) % LANE_CHANGE_DELAY
+        VI[e, LANE, j] = lane
+        VI[e, TLANE, j] = lane
+        d = _randint(R, e, CI[K_POOL])
+        for f in range(8):
+            VF[e, PA + f, j] = POOL[d, f]
+        VI[e, MID, j] = PMID[d]
+    EF[e, E_TIME] = 0.0
+    for c in range(S_FDR, P_MTTC + 1):
+        EF[e, c] = 0.0
+    EF[e, S_MTTC] = math.inf
+    EF[e, P_MTTC] = math.inf
+    tot = 0.0
+    for j in range(n):
+        tot += VF[e, SP, j]
+    EF[e, S_MSPD] = tot / n
+    EI[e, I_DONE] = 0
+    EI[e, I_STEPS] = 0
+    build_lanes(e, VF, n, lanes, LL, LC)
+    observe(e, VF, VI, obs, CI, OFEAT, FRLO, FRHI, FRHAS, SEL)
+    reward_terms(e, VF, VI, EF, CF, CI)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _apply_action(e, act, VF, VI, EF, EI, CF, CI, TSP, ACODES):  # pragma: no cover
+    """``action_type.act(action)`` of the ego at the first frame of a step."""
+    if CI[K_ACTION] == DISCRETE:
+        code = ACODES[np.int64(act[0])]
+        nts = CI[K_NTS]
+        if code == FASTER or code == SLOWER:
+            idx = _speed_to_index(VF[e, SP, 0], TSP, nts) + (1 if code == FASTER else -1)
+            idx = min(max(idx, 0), nts - 1)
+            EI[e, I_SPIDX] = idx
+            EF[e, E_TSPD] = TSP[idx]
+        elif code == LANE_LEFT or code == LANE_RIGHT:
+            tl = VI[e, TLANE, 0] + (-1 if code == LANE_LEFT else 1)
+            tl = min(max(tl, 0), CI[K_LANES] - 1)
+            if _reachable(VF[e, X, 0], VF[e, Y, 0], tl):
+                VI[e, TLANE, 0] = tl
+        return
+    a0 = act[0]
+    a1 = act[1]
+    if CI[K_CLIP_ACT]:
+        a0 = _clip(a0, -1.0, 1.0)
+        a1 = _clip(a1, -1.0, 1.0)
+    acc = 0.0
+    steer = 0.0
+    if CI[K_LONG] and CI[K_LAT]:
+        acc = CF[C_ACC_LO] + (a0 + 1.0) * (CF[C_ACC_HI] - CF[C_ACC_LO]) / 2.0
+        steer = CF[C_STEER_LO] + (a1 + 1.0) * (CF[C_STEER_HI] - CF[C_STEER_LO]) / 2.0
+    elif CI[K_LONG]:
+        acc = CF[C_ACC_LO] + (a0 + 1.0) * (CF[C_ACC_HI] - CF[C_ACC_LO]) / 2.0
+    else:
+        steer = CF[C_STEER_LO] + (a0 + 1.0) * (CF[C_STEER_HI] - CF[C_STEER_LO]) / 2.0
+    VF[e, ACC, 0] = acc
+    VF[e, STEER, 0] = steer
+
+
+@nb.njit(cache=True, error_model="numpy")
+def step_env(e, act, VF, VI, EF, EI, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, ACODES,
+             LL, LC, SEL):  # pragma: no cover - compiled
+    """One agent step of environment e (``AbstractEnv.step``); returns (reward, terminated,
+    truncated)."""
+    n = CI[K_N]
+    lanes = CI[K_LANES]
+    dt = CF[C_DT]
+    discrete = CI[K_ACTION] == DISCRETE
+    thr = CF[C_HARD]
+    build_lanes(e, VF, n, lanes, LL, LC)
+    n_reg0 = 0
+    n_reg1 = 0
+    n_reg2 = 0
+    ts_sum = 0.0
+    ts_n = 0
+    sp_sum = 0.0
+    sp_n = 0
+    min_ttc = math.inf
+    hard = 0
+    hard_frames = 0
+    coll = 0
+    for frame in range(CI[K_FRAMES]):
+        if frame == 0:
+            _apply_action(e, act, VF, VI, EF, EI, CF, CI, TSP, ACODES)
+        # road.act()
+        if discrete:
+            VF[e, STEER, 0] = steering_control(VF[e, X, 0], VF[e, Y, 0], VF[e, HD, 0],
+                                               VF[e, SP, 0], VI[e, TLANE, 0])
+            VF[e, ACC, 0] = KP_A * (EF[e, E_TSPD] - VF[e, SP, 0])
+        for j in range(1, n):
+            traffic_act(e, j, n, lanes, VF, VI, EF, LL, LC, discrete)
+        # road.step(dt)
+        for j in range(n):
+            if j > 0:
+                if not VI[e, CRASHED, j]:
+                    floor = -max(VF[e, SP, j], 0.0) / dt
+                    if VF[e, ACC, j] < floor:
+                        VF[e, ACC, j] = floor
+                VF[e, TIMER, j] += dt
+                vehicle_step(e, j, dt, MIN_SPEED, MAX_SPEED, lanes, VF, VI)
+            else:
+                vehicle_step(e, j, dt, CF[C_EGO_VMIN], CF[C_EGO_VMAX], lanes, VF, VI)
+        for i in range(n):
+            for k in range(i + 1, n):
+                handle_collisions(e, i, k, dt, VF, VI)
+        build_lanes(e, VF, n, lanes, LL, LC)
+        # the frame's metrics (idmts_env.traffic.SafetyMetrics.frame over all vehicles)
+        mt = ego_ttc(e, VF, VI, LL, LC)
+        for j in range(n):
+            if j > 0:
+                reg = VI[e, REG, j]
+                if reg >= 0:
+                    if reg == 0:
+                        n_reg0 += 1
+                    elif reg == 1:
+                        n_reg1 += 1
+                    else:
+                        n_reg2 += 1
+                    ts_sum += VF[e, TSAT, j]
+                    ts_n += 1
+                if VF[e, TTC, j] < mt:
+                    mt = VF[e, TTC, j]
+            sp_sum += VF[e, SP, j]
+            sp_n += 1
+            if VF[e, ACC, j] < thr and not VI[e, CRASHED, j]:
+                hard_frames += 1
+                if not VI[e, BRAKING, j]:
+                    VI[e, BRAKING, j] = 1
+                    hard += 1
+            else:
+                VI[e, BRAKING, j] = 0
+            if VI[e, CRASHED, j] and not VI[e, COUNTED, j]:
+                VI[e, COUNTED, j] = 1
+                coll += 1
+        min_ttc = min(min_ttc, mt)
+    EI[e, I_STEPS] += CI[K_FRAMES]
+    EF[e, E_TIME] += CF[C_POLICY_DT]
+    tot = max(n_reg0 + n_reg1 + n_reg2, 1)
+    EF[e, S_FDR] = n_reg0 / tot
+    EF[e, S_CFR] = n_reg1 / tot
+    EF[e, S_BAR] = n_reg2 / tot
+    EF[e, S_MTS] = ts_sum / ts_n if ts_n else 0.0
+    EF[e, S_MSPD] = sp_sum / sp_n if sp_n else 0.0
+    EF[e, S_MTTC] = min_ttc
+    EF[e, S_HARD] = hard
+    EF[e, S_HFR] = hard_frames
+    EF[e, S_COLL] = coll
+    EF[e, P_HARD] += hard
+    EF[e, P_COLL] += coll
+    EF[e, P_MTTC] = min(EF[e, P_MTTC], min_ttc)
+    observe(e, VF, VI, obs, CI, OFEAT, FRLO, FRHI, FRHAS, SEL)
+    rew = reward_terms(e, VF, VI, EF, CF, CI)
+    term = VI[e, CRASHED, 0] != 0 or (CI[K_OFFROAD] != 0 and EF[e, W_ONROAD] == 0.0)
+    trunc = EF[e, E_TIME] >= CF[C_DURATION]
+    return rew, term, trunc
+
+
+@nb.njit(cache=True, error_model="numpy")
+def step_batch(actions, autoreset, VF, VI, EF, EI, R, obs, rew, term, trunc, CF, CI, TSP,
+               OFEAT, FRLO, FRHI, FRHAS, ACODES, POOL, PMID):  # pragma: no cover - compiled
+    """One agent step of every environment; with ``autoreset`` an environment that ended on the
+    previous call is reset instead (reward 0, not terminated or truncated; ``EI[e, I_RESET]``)."""
+    LL = np.empty((CI[K_LANES], CI[K_N]), np.int64)
+    LC = np.empty(CI[K_LANES], np.int64)
+    SEL = np.empty(CI[K_N], np.int64)
+    for e in range(VF.shape[0]):
+        if autoreset and EI[e, I_DONE]:
+            reset_env(e, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL,
+                      PMID, LL, LC, SEL)
+            EI[e, I_RESET] = 1
+            rew[e] = 0.0
+            term[e] = False
+            trunc[e] = False
+            continue
+        EI[e, I_RESET] = 0
+        r, te, tr = step_env(e, actions[e], VF, VI, EF, EI, obs, CF, CI, TSP, OFEAT, FRLO,
+                             FRHI, FRHAS, ACODES, LL, LC, SEL)
+        rew[e] = r
+        term[e] = te
+        trunc[e] = tr
+        EI[e, I_DONE] = 1 if (te or tr) else 0
+
+
+@nb.njit(cache=True, error_model="numpy")
+def reset_batch(mask, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL,
+                PMID):  # pragma: no cover - compiled
+    """Reset the environments of ``mask``."""
+    LL = np.empty((CI[K_LANES], CI[K_N]), np.int64)
+    LC = np.empty(CI[K_LANES], np.int64)
+    SEL = np.empty(CI[K_N], np.int64)
+    for e in range(VF.shape[0]):
+        if mask[e]:
+            reset_env(e, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL,
+                      PMID, LL, LC, SEL)
+            EI[e, I_RESET] = 1
+
+
+@nb.njit(cache=True, error_model="numpy")
+def traffic_frame(VF, VI, EF, CI, dt, discrete):  # pragma: no cover - compiled
+    """One frame of ``road.act()`` and ``road.step(dt)`` for environment 0 without the ego's
+    controller and without collisions: for tests that place vehicles themselves."""
+    n = CI[K_N]
+    lanes = CI[K_LANES]
+    LL = np.empty((lanes, n), np.int64)
+    LC = np.empty(lanes, np.int64)
+    build_lanes(0, VF, n, lanes, LL, LC)
+    for j in range(1, n):
+        traffic_act(0, j, n, lanes, VF, VI, EF, LL, LC, discrete)
+    for j in range(1, n):
+        if not VI[0, CRASHED, j]:
+            floor = -max(VF[0, SP, j], 0.0) / dt
+            if VF[0, ACC, j] < floor:
+                VF[0, ACC, j] = floor
+        VF[0, TIMER, j] += dt
+        vehicle_step(0, j, dt, MIN_SPEED, MAX_SPEED, lanes, VF, VI)
