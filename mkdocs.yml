@@ -78,6 +78,7 @@ nav:
       - Vehicles in highway-env: guide/vehicles.md
       - Distraction: guide/distraction.md
       - Environments: guide/environments.md
+      - Compiled highway: guide/highway_fast.md
       - Workload manager on NGSIM leaders: guide/workload.md
       - Wrappers for any scene: guide/wrappers.md
       - SUMO: guide/sumo.md

@@ -28,6 +28,7 @@ SMALL: dict[str, dict] = {
     "idmts/workload-v1": {},
     "idmts/sumo-v1": {"duration": 5.0, "warmup": 2.0},
     "idmts/sumo-workload-v1": {"duration": 5.0, "warmup": 2.0, "task_rate": 0.5},
+    "idmts/highway-fast-v0": {"duration": 3, "vehicles_count": 6},
 }
 
 

@@ -536,6 +536,46 @@ class HighwayFastEnv(gym.Env):
     ``rewards``, and ``time`` (s). Keys (default, unit; allowed):
 
     <!-- keys idmts/highway-fast-v0 -->
+    - `population` (ngsim_i80; name, path or mapping): the traffic's drivers: a population name
+      (configs/populations), a path, or a mapping of that layout
+    - `driver_pool` (4096; integer >= 1): parameter sets drawn once from the population ...
+    - `driver_pool_seed` (0; integer >= 0): ... with this seed; each vehicle draws its driver
+      from them
+    - `hard_braking` (-3.0 m/s2; <= 0): an applied acceleration below this is a hard-braking
+      event
+    - `lanes_count` (3; integer >= 1): lanes (highway-v0: 4, as idmts/highway-v1)
+    - `vehicles_count` (20; integer >= 0): traffic vehicles (highway-v0: 50, as
+      idmts/highway-v1)
+    - `vehicles_density` (1.0; > 0): traffic density: spacing at spawn 1 / density times
+      highway-env's default
+    - `ego_spacing` (2.0; > 0): the ego's spawn spacing ratio
+    - `initial_lane_id` (null; integer >= 0 or null): the ego's lane at spawn (0 leftmost); null
+      random
+    - `duration` (40.0 s; > 0): episode length
+    - `simulation_frequency` (10 Hz; integer >= 1): simulation frames per s (highway-v0: 15, as
+      idmts/highway-v1)
+    - `policy_frequency` (1 Hz; integer >= 1): agent steps per s (at most simulation_frequency)
+    - `collision_reward` (-1.0; any finite): reward weight of a collision
+    - `right_lane_reward` (0.1; any finite): reward weight of the (target) lane index / (lanes -
+      1)
+    - `high_speed_reward` (0.4; any finite): reward weight of the forward speed mapped from
+      reward_speed_range to [0, 1]
+    - `lane_change_reward` (0.0; any finite): kept for highway-v0 configs: as in highway-v0 it
+      is not part of the reward
+    - `reward_speed_range` ([20.0, 30.0] m/s; [low, high], low < high): forward speeds mapped to
+      0 and 1
+    - `normalize_reward` (true; true | false): map the reward from [collision_reward,
+      high_speed_reward + right_lane_reward] to [0, 1]
+    - `offroad_terminal` (false; true | false): terminate when the ego leaves the road
+    - `observation` ({type: Kinematics}; mapping): highway-env's observation config: type
+      Kinematics with its keys (vehicles_count, features, features_range, absolute, order
+      sorted, normalize, clip, see_behind)
+    - `action` ({type: DiscreteMetaAction}; mapping): highway-env's action config:
+      DiscreteMetaAction (longitudinal, lateral, target_speeds) or ContinuousAction
+      (acceleration_range, steering_range, speed_range, longitudinal, lateral, clip)
+    - `screen_width` (600 px; integer >= 100): rendered picture width
+    - `screen_height` (150 px; integer >= 100): rendered picture height
+    - `scaling` (5.5 px/m; > 0): rendered pixels per metre
     <!-- /keys -->
 
     ## Version History

@@ -334,7 +334,8 @@ def task_keys(task_rate: float, max_pending_high: int | None = None) -> tuple[Ke
 
 # -- writing and checking the derived texts ------------------------------------------------------
 GUIDES: dict[str, str] = {"idmts/workload-v0": "docs/guide/workload.md",
-                          "idmts/workload-v1": "docs/guide/workload.md"}
+                          "idmts/workload-v1": "docs/guide/workload.md",
+                          "idmts/highway-fast-v0": "docs/guide/highway_fast.md"}
 """Guide page of an env when it is not ``docs/guide/environments.md``."""
 
 
