@@ -325,6 +325,9 @@ class _Batch:
         self.term = np.zeros(n, np.bool_)
         self.trunc = np.zeros(n, np.bool_)
         self.actions = np.zeros((n, 2))
+        lanes = int(setup.ci[k.K_LANES])
+        self.scratch = (np.zeros((lanes, nv), np.int64), np.zeros(lanes, np.int64),
+                        np.zeros(nv, np.int64))
         self.EF[:, k.S_MTTC] = math.inf
         self.EF[:, k.P_MTTC] = math.inf
 
@@ -332,13 +335,13 @@ class _Batch:
         s = self.setup
         cf, ci, tsp, ofeat, frlo, frhi, frhas, _ = s.tables
         k.reset_batch(mask, self.VF, self.VI, self.EF, self.EI, self.R, self.obs, cf, ci, tsp,
-                      ofeat, frlo, frhi, frhas, s.pool, s.pool_model)
+                      ofeat, frlo, frhi, frhas, s.pool, s.pool_model, *self.scratch)
 
     def step(self, autoreset: bool) -> None:
         s = self.setup
         k.step_batch(self.actions, autoreset, self.VF, self.VI, self.EF, self.EI, self.R,
                      self.obs, self.rew, self.term, self.trunc, *s.tables, s.pool,
-                     s.pool_model)
+                     s.pool_model, *self.scratch)
 
     def set_action(self, e: int, action: Any) -> None:
         self.actions[e, :] = 0.0

@@ -24,6 +24,7 @@ import math
 
 import numba as nb
 import numpy as np
+from numba.core.cpu import CPUTargetOptions
 
 from ..models.laws import S_MIN, desired_gap_scalar, law, task_saturation_scalar
 
@@ -100,6 +101,11 @@ LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
 FEATURES: tuple[str, ...] = ("presence", "x", "y", "vx", "vy", "heading", "cos_h", "sin_h",
                              "cos_d", "sin_d", "long_off", "lat_off", "ang_off")
 """Kinematics features (``Vehicle.to_dict``), indexed by their kernel code."""
+
+_NO_NRT: dict[str, bool] = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
+_KERNEL: dict = {"cache": True, "error_model": "numpy", **_NO_NRT}
+"""Options of the kernel's called functions: without numba's reference counting, a call with
+array arguments costs no atomic increments (the batch's scratch arrays come from Python)."""
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -201,7 +207,7 @@ def _speed_to_index(speed, TSP, nts):  # pragma: no cover - compiled
 
 
 # -- neighbours ----------------------------------------------------------------------------------
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_KERNEL)
 def build_lanes(e, VF, n, lanes, LL, LC):  # pragma: no cover - compiled
     """The vehicles on each lane as ``Road.neighbour_vehicles`` sees them (``on_lane`` with a
     1 m margin), in road order: ``LL[lane, :LC[lane]]``."""
@@ -275,7 +281,7 @@ def law_of(e, asker, ego, front, VF, VI, EF, discrete):  # pragma: no cover - co
     return acc, reg, s, dv
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_KERNEL)
 def mobil(e, j, ln, VF, VI, EF, LL, LC, discrete):  # pragma: no cover - compiled
     """``IDMVehicle.mobil(lane ln)`` of traffic vehicle j (no route, ``POLITENESS`` 0)."""
     new_front, new_rear = neighbours(e, j, ln, VF, LL, LC)
@@ -295,7 +301,7 @@ def mobil(e, j, ln, VF, VI, EF, LL, LC, discrete):  # pragma: no cover - compile
     return not jerk < LANE_CHANGE_MIN_ACC_GAIN
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_KERNEL)
 def change_lane_policy(e, j, n, lanes, VF, VI, EF, LL, LC, discrete):  # pragma: no cover
     """``IDMVehicle.change_lane_policy`` of traffic vehicle j."""
     lane = VI[e, LANE, j]
@@ -376,7 +382,7 @@ def _interval_distance(min_a, max_a, min_b, max_b):  # pragma: no cover - compil
     return min_b - max_a if min_a < min_b else min_a - max_b
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_KERNEL)
 def polygons_intersecting(A, B, dax, day, dbx, dby):  # pragma: no cover - compiled
     """``utils.are_polygons_intersecting`` of two rectangles (corner tuples of ``_corners``)
     moving by (dax, day) and (dbx, dby): (intersecting, will intersect, translation x, y)."""
@@ -421,7 +427,7 @@ def polygons_intersecting(A, B, dax, day, dbx, dby):  # pragma: no cover - compi
     return intersecting, will, min_distance * tx, min_distance * ty
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_KERNEL)
 def handle_collisions(e, i, k, dt, VF, VI):  # pragma: no cover - compiled
     """``RoadObject.handle_collisions`` of vehicles i and k (both solid, both checked)."""
     dx = VF[e, X, k] - VF[e, X, i]
@@ -451,7 +457,7 @@ def handle_collisions(e, i, k, dt, VF, VI):  # pragma: no cover - compiled
 
 
 # -- one vehicle's frame -------------------------------------------------------------------------
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_KERNEL)
 def traffic_act(e, j, n, lanes, VF, VI, EF, LL, LC, discrete):  # pragma: no cover - compiled
     """``DriverVehicle.act`` of traffic vehicle j: lane change, steering, law, clipping."""
     if VI[e, CRASHED, j]:
@@ -513,7 +519,7 @@ def vehicle_step(e, j, dt, vmin, vmax, lanes, VF, VI):  # pragma: no cover - com
     VI[e, LANE, j] = _closest_lane(VF[e, Y, j], lanes)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_KERNEL)
 def ego_ttc(e, VF, VI, LL, LC):  # pragma: no cover - compiled
     """``idmts_env.traffic.ttc_to_front`` of the ego (s)."""
     front = neighbours(e, 0, VI[e, LANE, 0], VF, LL, LC)[0]
@@ -557,7 +563,7 @@ def _feature(e, k, code, VF, VI):  # pragma: no cover - compiled
     return 0.0
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_KERNEL)
 def observe(e, VF, VI, obs, CI, OFEAT, FRLO, FRHI, FRHAS, SEL):  # pragma: no cover
     """``KinematicObservation.observe`` of the ego into ``obs[e]`` (float32)."""
     n = CI[K_N]
@@ -607,7 +613,7 @@ def observe(e, VF, VI, obs, CI, OFEAT, FRLO, FRHI, FRHAS, SEL):  # pragma: no co
             obs[e, row, f] = val
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_KERNEL)
 def reward_terms(e, VF, VI, EF, CF, CI):  # pragma: no cover - compiled
     """``HighwayEnv._rewards`` into ``EF[e, W_COLL:W_ONROAD + 1]``; returns ``_reward``."""
     lanes = CI[K_LANES]
@@ -635,7 +641,7 @@ def reward_terms(e, VF, VI, EF, CF, CI):  # pragma: no cover - compiled
 
 
 # -- reset and step ------------------------------------------------------------------------------
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_KERNEL)
 def reset_env(e, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL, PMID,
               LL, LC, SEL):  # pragma: no cover - compiled
     """Place the ego and the traffic as ``HighwayEnv._create_vehicles`` does."""
@@ -711,7 +717,7 @@ def reset_env(e, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, 
     reward_terms(e, VF, VI, EF, CF, CI)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_KERNEL)
 def _apply_action(e, act, VF, VI, EF, EI, CF, CI, TSP, ACODES):  # pragma: no cover
     """``action_type.act(action)`` of the ego at the first frame of a step."""
     if CI[K_ACTION] == DISCRETE:
@@ -746,7 +752,7 @@ def _apply_action(e, act, VF, VI, EF, EI, CF, CI, TSP, ACODES):  # pragma: no co
     VF[e, STEER, 0] = steer
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_KERNEL)
 def step_env(e, act, VF, VI, EF, EI, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, ACODES,
              LL, LC, SEL):  # pragma: no cover - compiled
     """One agent step of environment e (``AbstractEnv.step``); returns (reward, terminated,
@@ -790,8 +796,12 @@ def step_env(e, act, VF, VI, EF, EI, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS,
             else:
                 vehicle_step(e, j, dt, CF[C_EGO_VMIN], CF[C_EGO_VMAX], lanes, VF, VI)
         for i in range(n):
+            xi = VF[e, X, i]
+            yi = VF[e, Y, i]
+            reach = _DIAGONAL + VF[e, SP, i] * dt
             for k in range(i + 1, n):
-                handle_collisions(e, i, k, dt, VF, VI)
+                if abs(VF[e, X, k] - xi) <= reach and abs(VF[e, Y, k] - yi) <= reach:
+                    handle_collisions(e, i, k, dt, VF, VI)
         build_lanes(e, VF, n, lanes, LL, LC)
         # the frame's metrics (idmts_env.traffic.SafetyMetrics.frame over all vehicles)
         mt = ego_ttc(e, VF, VI, LL, LC)
@@ -844,14 +854,13 @@ def step_env(e, act, VF, VI, EF, EI, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS,
     return rew, term, trunc
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_KERNEL)
 def step_batch(actions, autoreset, VF, VI, EF, EI, R, obs, rew, term, trunc, CF, CI, TSP,
-               OFEAT, FRLO, FRHI, FRHAS, ACODES, POOL, PMID):  # pragma: no cover - compiled
+               OFEAT, FRLO, FRHI, FRHAS, ACODES, POOL, PMID, LL, LC,
+               SEL):  # pragma: no cover - compiled
     """One agent step of every environment; with ``autoreset`` an environment that ended on the
-    previous call is reset instead (reward 0, not terminated or truncated; ``EI[e, I_RESET]``)."""
-    LL = np.empty((CI[K_LANES], CI[K_N]), np.int64)
-    LC = np.empty(CI[K_LANES], np.int64)
-    SEL = np.empty(CI[K_N], np.int64)
+    previous call is reset instead (reward 0, not terminated or truncated; ``EI[e, I_RESET]``).
+    ``LL`` (lanes, vehicles), ``LC`` (lanes,) and ``SEL`` (vehicles,) are int64 scratch."""
     for e in range(VF.shape[0]):
         if autoreset and EI[e, I_DONE]:
             reset_env(e, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL,
@@ -870,35 +879,12 @@ def step_batch(actions, autoreset, VF, VI, EF, EI, R, obs, rew, term, trunc, CF,
         EI[e, I_DONE] = 1 if (te or tr) else 0
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_KERNEL)
 def reset_batch(mask, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL,
-                PMID):  # pragma: no cover - compiled
-    """Reset the environments of ``mask``."""
-    LL = np.empty((CI[K_LANES], CI[K_N]), np.int64)
-    LC = np.empty(CI[K_LANES], np.int64)
-    SEL = np.empty(CI[K_N], np.int64)
+                PMID, LL, LC, SEL):  # pragma: no cover - compiled
+    """Reset the environments of ``mask`` (scratch as ``step_batch``)."""
     for e in range(VF.shape[0]):
         if mask[e]:
             reset_env(e, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL,
                       PMID, LL, LC, SEL)
             EI[e, I_RESET] = 1
-
-
-@nb.njit(cache=True, error_model="numpy")
-def traffic_frame(VF, VI, EF, CI, dt, discrete):  # pragma: no cover - compiled
-    """One frame of ``road.act()`` and ``road.step(dt)`` for environment 0 without the ego's
-    controller and without collisions: for tests that place vehicles themselves."""
-    n = CI[K_N]
-    lanes = CI[K_LANES]
-    LL = np.empty((lanes, n), np.int64)
-    LC = np.empty(lanes, np.int64)
-    build_lanes(0, VF, n, lanes, LL, LC)
-    for j in range(1, n):
-        traffic_act(0, j, n, lanes, VF, VI, EF, LL, LC, discrete)
-    for j in range(1, n):
-        if not VI[0, CRASHED, j]:
-            floor = -max(VF[0, SP, j], 0.0) / dt
-            if VF[0, ACC, j] < floor:
-                VF[0, ACC, j] = floor
-        VF[0, TIMER, j] += dt
-        vehicle_step(0, j, dt, MIN_SPEED, MAX_SPEED, lanes, VF, VI)
