@@ -90,8 +90,7 @@ def _kernel(road, config=None, mid=None):
 
 
 def _scratch(b):
-    nv, lanes = int(b.setup.ci[k.K_N]), int(b.setup.ci[k.K_LANES])
-    return (np.zeros((lanes, nv), np.int64), np.zeros(lanes, np.int64), np.zeros(nv, np.int64))
+    return b.scratch
 
 
 def _frame(b, action=1):

@@ -327,7 +327,7 @@ class _Batch:
         self.actions = np.zeros((n, 2))
         lanes = int(setup.ci[k.K_LANES])
         self.scratch = (np.zeros((lanes, nv), np.int64), np.zeros(lanes, np.int64),
-                        np.zeros(nv, np.int64))
+                        np.zeros(nv * (nv + 1) // 2 + 1, np.int64))
         self.EF[:, k.S_MTTC] = math.inf
         self.EF[:, k.P_MTTC] = math.inf
 

@@ -456,6 +456,49 @@ def handle_collisions(e, i, k, dt, VF, VI):  # pragma: no cover - compiled
         VI[e, CRASHED, k] = 1
 
 
+@nb.njit(**_KERNEL)
+def collisions(e, n, dt, VF, VI, SEL):  # pragma: no cover - compiled
+    """``Road.step``'s collision checks: ``handle_collisions(i, k)`` for every pair i < k, in
+    that order, of the pairs that can touch. A sweep along x (vehicles sorted by x in ``SEL``,
+    mostly in spawn order already) finds the candidates; ``SEL[n:]`` holds their keys i n + k,
+    sorted, so the checks run in highway-env's order."""
+    top = 0.0
+    for j in range(n):
+        SEL[j] = j
+        top = max(top, VF[e, SP, j])
+    for a in range(1, n):  # insertion sort by x
+        j = SEL[a]
+        x = VF[e, X, j]
+        b = a - 1
+        while b >= 0 and VF[e, X, SEL[b]] > x:
+            SEL[b + 1] = SEL[b]
+            b -= 1
+        SEL[b + 1] = j
+    reach_max = _DIAGONAL + max(top, 0.0) * dt
+    m = 0
+    for a in range(n):
+        i = SEL[a]
+        xi = VF[e, X, i]
+        for b in range(a + 1, n):
+            kk = SEL[b]
+            if VF[e, X, kk] - xi > reach_max:
+                break
+            lo = min(i, kk)
+            hi = max(i, kk)
+            reach = _DIAGONAL + VF[e, SP, lo] * dt
+            if abs(VF[e, X, hi] - VF[e, X, lo]) <= reach and \
+                    abs(VF[e, Y, hi] - VF[e, Y, lo]) <= reach:
+                key = lo * n + hi
+                c = n + m
+                while c > n and SEL[c - 1] > key:
+                    SEL[c] = SEL[c - 1]
+                    c -= 1
+                SEL[c] = key
+                m += 1
+    for c in range(n, n + m):
+        handle_collisions(e, SEL[c] // n, SEL[c] % n, dt, VF, VI)
+
+
 # -- one vehicle's frame -------------------------------------------------------------------------
 @nb.njit(**_KERNEL)
 def traffic_act(e, j, n, lanes, VF, VI, EF, LL, LC, discrete):  # pragma: no cover - compiled
@@ -795,13 +838,7 @@ def step_env(e, act, VF, VI, EF, EI, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS,
                 vehicle_step(e, j, dt, MIN_SPEED, MAX_SPEED, lanes, VF, VI)
             else:
                 vehicle_step(e, j, dt, CF[C_EGO_VMIN], CF[C_EGO_VMAX], lanes, VF, VI)
-        for i in range(n):
-            xi = VF[e, X, i]
-            yi = VF[e, Y, i]
-            reach = _DIAGONAL + VF[e, SP, i] * dt
-            for k in range(i + 1, n):
-                if abs(VF[e, X, k] - xi) <= reach and abs(VF[e, Y, k] - yi) <= reach:
-                    handle_collisions(e, i, k, dt, VF, VI)
+        collisions(e, n, dt, VF, VI, SEL)
         build_lanes(e, VF, n, lanes, LL, LC)
         # the frame's metrics (idmts_env.traffic.SafetyMetrics.frame over all vehicles)
         mt = ego_ttc(e, VF, VI, LL, LC)
@@ -860,7 +897,8 @@ def step_batch(actions, autoreset, VF, VI, EF, EI, R, obs, rew, term, trunc, CF,
                SEL):  # pragma: no cover - compiled
     """One agent step of every environment; with ``autoreset`` an environment that ended on the
     previous call is reset instead (reward 0, not terminated or truncated; ``EI[e, I_RESET]``).
-    ``LL`` (lanes, vehicles), ``LC`` (lanes,) and ``SEL`` (vehicles,) are int64 scratch."""
+    ``LL`` (lanes, vehicles), ``LC`` (lanes,) and ``SEL`` (vehicles (vehicles + 1) / 2,) are
+    int64 scratch."""
     for e in range(VF.shape[0]):
         if autoreset and EI[e, I_DONE]:
             reset_env(e, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL,
