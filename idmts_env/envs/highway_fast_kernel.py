@@ -163,6 +163,12 @@ def _clip(x, lo, hi):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
+def _cos(x):  # pragma: no cover - compiled
+    """cos x, without the library call for x = 0 (lane-keeping vehicles), where it is 1."""
+    return 1.0 if x == 0.0 else math.cos(x)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _closest_lane(y, lanes):  # pragma: no cover - compiled
     """``RoadNetwork.get_closest_lane_index`` on parallel straight lanes: the lane whose centre
     is nearest to y, the lower index on a tie."""
@@ -273,7 +279,7 @@ def law_of(e, asker, ego, front, VF, VI, EF, discrete):  # pragma: no cover - co
     v = VF[e, SP, ego]
     if front >= 0:
         s = (VF[e, X, front] - VF[e, X, ego]) - 0.5 * (LENGTH + LENGTH)
-        dv = v - VF[e, SP, front] * math.cos(VF[e, HD, front] - VF[e, HD, ego])
+        dv = v - VF[e, SP, front] * _cos(VF[e, HD, front] - VF[e, HD, ego])
     else:
         s = math.inf
         dv = 0.0
@@ -301,7 +307,7 @@ def mobil(e, j, ln, VF, VI, EF, LL, LC, discrete):  # pragma: no cover - compile
     return not jerk < LANE_CHANGE_MIN_ACC_GAIN
 
 
-@nb.njit(**_KERNEL)
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def change_lane_policy(e, j, n, lanes, VF, VI, EF, LL, LC, discrete):  # pragma: no cover
     """``IDMVehicle.change_lane_policy`` of traffic vehicle j."""
     lane = VI[e, LANE, j]
@@ -500,7 +506,7 @@ def collisions(e, n, dt, VF, VI, SEL):  # pragma: no cover - compiled
 
 
 # -- one vehicle's frame -------------------------------------------------------------------------
-@nb.njit(**_KERNEL)
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def traffic_act(e, j, n, lanes, VF, VI, EF, LL, LC, discrete):  # pragma: no cover - compiled
     """``DriverVehicle.act`` of traffic vehicle j: lane change, steering, law, clipping."""
     if VI[e, CRASHED, j]:
@@ -569,7 +575,7 @@ def ego_ttc(e, VF, VI, LL, LC):  # pragma: no cover - compiled
     if front < 0:
         return math.inf
     s = (VF[e, X, front] - VF[e, X, 0]) - 0.5 * (LENGTH + LENGTH)
-    dv = VF[e, SP, 0] - VF[e, SP, front] * math.cos(VF[e, HD, front] - VF[e, HD, 0])
+    dv = VF[e, SP, 0] - VF[e, SP, front] * _cos(VF[e, HD, front] - VF[e, HD, 0])
     if dv <= 0.0:
         return math.inf
     return max(s, 0.0) / dv
