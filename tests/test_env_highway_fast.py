@@ -275,6 +275,42 @@ def test_collisions_and_impacts_are_highway_envs():
     assert states[-1][4][0] and states[-1][4][1]        # the ego and the standing car crashed
 
 
+def test_a_fixed_schedules_demand_acts_as_on_the_vehicle_classes():
+    # drivers 0, 2 and 5 (traffic in spawn order) on a 0.4 task from 2 s to 6 s, frame by frame
+    # against IDMTSVehicle with its demand set at each frame's start time (TrafficDistraction)
+    sched = {"type": "fixed", "intervals": [[2.0, 6.0]], "demand": 0.4, "drivers": [0, 2, 5]}
+    rng = np.random.default_rng(7)
+    m = 8
+    xs = 20.0 + np.cumsum(rng.uniform(12.0, 30.0, m))
+    traffic = [(float(x), int(rng.integers(3)), float(rng.uniform(18, 26)), 0.5) for x in xs]
+    road = _scene(3, (0.0, 1, 25.0), traffic, _drivers(m, 7))
+    b = _kernel(road, config={"distraction": sched})
+    b.VI[0, k.DSEL, [1, 3, 6]] = 1
+    for f in range(100):
+        t = f * 0.1
+        for i, v in enumerate(road.vehicles[1:]):
+            v.demand = 0.4 if i in (0, 2, 5) and 2.0 <= t < 6.0 else 0.0
+        road.act()
+        road.step(0.1)
+        _frame(b)
+        np.testing.assert_allclose(_kstate(b)[0], _state(road)[0], rtol=0, atol=1e-6)
+        np.testing.assert_allclose(b.VF[0, k.TSAT, 1:],
+                                   [v.task_saturation for v in road.vehicles[1:]],
+                                   rtol=1e-9, atol=1e-12)
+        assert b.EF[0, k.S_DIST] == (3 if 2.0 <= t < 6.0 else 0)
+    calm = _scene(3, (0.0, 1, 25.0), traffic, _drivers(m, 7))
+    for _ in range(100):
+        calm.act()
+        calm.step(0.1)
+    moved = np.abs(_state(calm)[0][[1, 3, 6]] - _kstate(b)[0][[1, 3, 6]]).max()
+    assert moved > 0.1                                  # the task changed the drivers' paths
+    env = HighwayFastEnv({"vehicles_count": 20, "distraction": {**sched, "drivers": 0.25}})
+    env.reset(seed=3)
+    assert env.batch.VI[0, k.DSEL, 1:].sum() == 5      # round(0.25 x 20) drivers at random
+    with pytest.raises(ValueError, match="stochastic"):
+        HighwayFastEnv({"distraction": {"type": "stochastic"}})
+
+
 # -- observation and reward ----------------------------------------------------------------------
 @pytest.mark.parametrize("obs_cfg", [
     {"type": "Kinematics"},

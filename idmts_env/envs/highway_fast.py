@@ -27,7 +27,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import ArrayLike
 
-from ..config import hard_braking_threshold, resolve_population
+from ..config import hard_braking_threshold, resolve_population, schedule_from_config
+from ..distraction import FixedIntervals, NoDistraction
 from ..models import FIELDS
 from ..models.laws import kernel_model_id
 from ..traffic import Baseline, ConstantPolicy
@@ -84,6 +85,10 @@ SPEC = EnvSpec(ENV_ID, "highway-env's highway-v0 with IDMTS traffic, compiled: t
         low=1),
     Key("driver_pool_seed", 0, "... with this seed; each vehicle draws its driver from them",
         kind="int", low=0),
+    Key("distraction", None, "the traffic's schedule (additive demand): null, or a "
+        "make_schedule config of type fixed (e.g. {type: fixed, intervals: [[20, 60]], demand: "
+        "0.3, drivers: all}); index i is the i-th traffic vehicle in spawn order", kind="any",
+        values="null or {type: fixed, ...}"),
     HARD_BRAKING_KEY,
     Key("lanes_count", 3, "lanes (highway-v0: 4, as idmts/highway-v1)", kind="int", low=1),
     Key("vehicles_count", 20, "traffic vehicles (highway-v0: 50, as idmts/highway-v1)",
@@ -178,6 +183,7 @@ class _Setup:
              for f in FIELDS], axis=1))
         self.pool_model = np.array([kernel_model_id(pop.model, [g]) for g in self.pool[:, 6]],
                                    np.int64)
+        self.schedule = self._schedule(cfg)
         self._observation(cfg["observation"], lanes)
         self._action(cfg["action"])
         ci = np.zeros(k.NCI, np.int64)
@@ -218,9 +224,41 @@ class _Setup:
             raise ValueError("normalize_reward needs high_speed_reward + right_lane_reward != "
                              "collision_reward")
         self.values = v
+        cf, ci = self._encode_schedule(cf, ci)
         self.cf, self.ci = cf, ci
         self.tables = (cf, ci, self.target_speeds, self.feature_codes, self.fr_lo, self.fr_hi,
                        self.fr_has, self.action_codes)
+
+    @staticmethod
+    def _schedule(cfg: Mapping[str, Any]) -> NoDistraction | FixedIntervals:
+        sched = schedule_from_config(cfg)
+        if type(sched) is NoDistraction:
+            return sched
+        if type(sched) is not FixedIntervals or sched.mode != "additive":
+            raise ValueError(f"config['distraction']: only null or an additive schedule of type "
+                             f"'fixed' is supported, got type {sched.kind!r}, mode "
+                             f"{sched.mode!r}")
+        return sched
+
+    def _encode_schedule(self, cf: np.ndarray, ci: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        sched = self.schedule
+        if not isinstance(sched, FixedIntervals):
+            return cf, ci
+        drivers = sched.drivers
+        idx = np.zeros(0, np.int64)
+        if isinstance(drivers, str):
+            ci[k.K_DSEL] = k.D_ALL
+        elif isinstance(drivers, (float, np.floating)):
+            ci[k.K_DSEL] = k.D_FRACTION
+            cf[k.C_DFRAC] = float(drivers)
+        else:
+            ci[k.K_DSEL] = k.D_LIST
+            idx = np.asarray(list(drivers), np.int64)
+        ci[k.K_NIV] = len(sched.intervals)
+        ci[k.K_NDRV] = len(idx)
+        cf[k.C_DLEVEL] = sched.level
+        ivs = np.asarray(sched.intervals, float).reshape(-1)
+        return np.concatenate([cf, ivs]), np.concatenate([ci, idx])
 
     def _observation(self, value: Any, lanes: int) -> None:
         if not isinstance(value, Mapping) or value.get("type") != "Kinematics":
@@ -357,6 +395,7 @@ class _Batch:
         out["speed"] = float(self.VF[e, k.SP, 0])
         out["rewards"] = {key: float(ef[k.W_COLL + c]) for c, key in enumerate(REWARD_NAMES)}
         out["time"] = float(ef[k.E_TIME])
+        out["distracted"] = int(ef[k.S_DIST])
         return out
 
 
@@ -488,12 +527,14 @@ class HighwayFastEnv(gym.Env):
       below zero speed. When a driver predicts the ego, it uses its own parameters with the
       ego's target speed.
 
-    Not modelled (first version): distraction schedules and impaired perception of the
-    traffic (``idmts/highway-v1``'s ``distraction`` and ``impairment``); the road's end at
+    Distraction: ``distraction`` takes a fixed schedule (``FixedIntervals``, additive mode) as
+    ``idmts/highway-v1`` does: its demand enters the drivers' law at every frame (the frame's
+    start time). Not modelled (first version): stochastic, agent-controlled and switching
+    schedules, impaired perception (``idmts/highway-v1``'s ``impairment``), the road's end at
     10 km (episodes end long before); observation types other than Kinematics and the
     ``shuffled`` order; ``BicycleVehicle`` (``dynamical``) actions. Random draws (spawn lanes,
-    speeds, positions, drivers) follow highway-env's distributions from the env's own
-    generator, so a seed gives another scene than in highway-env.
+    speeds, positions, drivers, the schedule's drivers) follow highway-env's distributions from
+    the env's own generator, so a seed gives another scene than in highway-env.
 
     ## Action Space
 
@@ -535,8 +576,9 @@ class HighwayFastEnv(gym.Env):
     unknown keys are rejected by name. ``info`` holds ``idmts_env.traffic.INFO_KEYS`` (over
     the step's frames and all vehicles; ``min_ttc`` includes the ego's TTC to its leader),
     ``mean_task_saturation``, ``hard_braking_frames``, ``episode_min_ttc`` (as
-    ``idmts/highway-v1``), highway-env's ``speed`` (m/s), ``crashed``, ``action`` and
-    ``rewards``, and ``time`` (s). Keys (default, unit; allowed):
+    ``idmts/highway-v1``), ``distracted`` (traffic drivers with demand at the step's last
+    frame), highway-env's ``speed`` (m/s), ``crashed``, ``action`` and ``rewards``, and
+    ``time`` (s). Keys (default, unit; allowed):
 
     <!-- keys idmts/highway-fast-v0 -->
     - `population` (ngsim_i80; name, path or mapping): the traffic's drivers: a population name
@@ -544,6 +586,10 @@ class HighwayFastEnv(gym.Env):
     - `driver_pool` (4096; integer >= 1): parameter sets drawn once from the population ...
     - `driver_pool_seed` (0; integer >= 0): ... with this seed; each vehicle draws its driver
       from them
+    - `distraction` (null; null or {type: fixed, ...}): the traffic's schedule (additive
+      demand): null, or a make_schedule config of type fixed (e.g. {type: fixed, intervals:
+      [[20, 60]], demand: 0.3, drivers: all}); index i is the i-th traffic vehicle in spawn
+      order
     - `hard_braking` (-3.0 m/s2; <= 0): an applied acceleration below this is a hard-braking
       event
     - `lanes_count` (3; integer >= 1): lanes (highway-v0: 4, as idmts/highway-v1)
@@ -922,7 +968,8 @@ class HighwayFastVectorEnv(VectorEnv):
         out["crashed"] = b.VI[:, k.CRASHED, 0] != 0
         out["speed"] = b.VF[:, k.SP, 0].copy()
         out["time"] = ef[:, k.E_TIME]
-        for key in ("crashed", "speed", "time"):
+        out["distracted"] = ef[:, k.S_DIST].astype(np.int64)
+        for key in ("crashed", "speed", "time", "distracted"):
             out["_" + key] = mask
         out["rewards"] = {key: ef[:, k.W_COLL + c] for c, key in enumerate(REWARD_NAMES)}
         out["rewards"].update({"_" + key: mask for key in REWARD_NAMES})

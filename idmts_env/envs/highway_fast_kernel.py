@@ -74,25 +74,30 @@ _EPS = 1e-2  # utils.not_zero
 _TWO_PI = 2.0 * math.pi
 
 # -- state layout --------------------------------------------------------------------------------
-X, Y, HD, SP, TIMER, STEER, ACC, IMPX, IMPY, TTC, TSAT, PA = range(12)
+X, Y, HD, SP, TIMER, STEER, ACC, IMPX, IMPY, TTC, TSAT, DEM, PA = range(13)
 NVF = PA + 8
-LANE, TLANE, CRASHED, HASIMP, REG, MID, BRAKING, COUNTED = range(8)
-NVI = 8
+LANE, TLANE, CRASHED, HASIMP, REG, MID, BRAKING, COUNTED, DSEL = range(9)
+NVI = 9
 (E_TIME, E_TSPD, S_FDR, S_CFR, S_BAR, S_MTS, S_MSPD, S_MTTC, S_HARD, S_HFR, S_COLL,
- P_HARD, P_COLL, P_MTTC, W_COLL, W_RIGHT, W_SPEED, W_ONROAD) = range(18)
-NEF = 18
+ P_HARD, P_COLL, P_MTTC, W_COLL, W_RIGHT, W_SPEED, W_ONROAD, S_DIST) = range(19)
+NEF = 19
 I_SPIDX, I_DONE, I_RESET, I_STEPS = range(4)
 NEI = 4
 
 # config arrays
 (C_DT, C_DURATION, C_POLICY_DT, C_SPACING, C_EGO_SPACING, C_COLL_R, C_RIGHT_R, C_SPEED_R,
  C_RANGE_LO, C_RANGE_HI, C_HARD, C_ACC_LO, C_ACC_HI, C_STEER_LO, C_STEER_HI, C_EGO_VMIN,
- C_EGO_VMAX) = range(17)
-NCF = 17
+ C_EGO_VMAX, C_DLEVEL, C_DFRAC) = range(19)
+NCF = 19
+"""Length of the fixed part of ``CF``; ``CF[NCF:]`` holds the schedule's intervals (t_start,
+t_end pairs, s)."""
 (K_N, K_LANES, K_FRAMES, K_ACTION, K_NTS, K_LONG, K_LAT, K_CLIP_ACT, K_OBS_VC, K_OBS_NF,
  K_OBS_NORM, K_OBS_ABS, K_OBS_BEHIND, K_OBS_CLIP, K_OFFROAD, K_NORM_REW, K_INIT_LANE,
- K_POOL) = range(18)
-NCI = 18
+ K_POOL, K_DSEL, K_NIV, K_NDRV) = range(21)
+NCI = 21
+"""Length of the fixed part of ``CI``; ``CI[NCI:]`` holds the schedule's driver indices."""
+D_NONE, D_ALL, D_LIST, D_FRACTION = range(4)
+"""How a fixed schedule picks its drivers (``CI[K_DSEL]``): none, all, listed, a fraction."""
 
 DISCRETE, CONTINUOUS = 0, 1
 """Action types: ``DiscreteMetaAction`` and ``ContinuousAction``."""
@@ -270,6 +275,7 @@ def law_of(e, asker, ego, front, VF, VI, EF, discrete):  # pragma: no cover - co
     gamma = VF[e, PA + 6, p]
     cap = VF[e, PA + 7, p]
     mid = VI[e, MID, p]
+    demand = VF[e, DEM, ego] if ego > 0 else 0.0
     if ego == 0 and discrete:
         v0 = EF[e, E_TSPD]
     if v0 > SPEED_LIMIT:
@@ -283,7 +289,7 @@ def law_of(e, asker, ego, front, VF, VI, EF, discrete):  # pragma: no cover - co
     else:
         s = math.inf
         dv = 0.0
-    acc, reg = law(mid, s, v, dv, a, b, s0, v0, T, delta, gamma, 0.0, cap)
+    acc, reg = law(mid, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, cap)
     return acc, reg, s, dv
 
 
@@ -527,8 +533,8 @@ def traffic_act(e, j, n, lanes, VF, VI, EF, LL, LC, discrete):  # pragma: no cov
     v = max(VF[e, SP, j], 0.0)
     VI[e, REG, j] = reg
     VF[e, TTC, j] = max(s, 0.0) / dv if (front >= 0 and dv > 0.0) else math.inf
-    VF[e, TSAT, j] = task_saturation_scalar(max(s, S_MIN), v, VF[e, PA + 4, j], 0.0,
-                                            VF[e, PA + 7, j])
+    VF[e, TSAT, j] = task_saturation_scalar(max(s, S_MIN), v, VF[e, PA + 4, j],
+                                            VF[e, DEM, j], VF[e, PA + 7, j])
     VF[e, STEER, j] = steer
     VF[e, ACC, j] = acc
 
@@ -689,6 +695,50 @@ def reward_terms(e, VF, VI, EF, CF, CI):  # pragma: no cover - compiled
     return r * onroad
 
 
+# -- the fixed distraction schedule ------------------------------------------------------------
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def select_drivers(e, n, VI, R, CF, CI, SEL):  # pragma: no cover - compiled
+    """The schedule's drivers (``DistractionSchedule.reset``): ``VI[e, DSEL, 1:]``; schedule
+    index i is traffic vehicle i + 1 (spawn order). A fraction picks round(fraction n) drivers
+    at random without replacement (a partial Fisher-Yates shuffle)."""
+    mode = CI[K_DSEL]
+    m = n - 1
+    if mode == D_ALL:
+        for j in range(1, n):
+            VI[e, DSEL, j] = 1
+    elif mode == D_LIST:
+        for q in range(CI[K_NDRV]):
+            i = CI[NCI + q]
+            if 0 <= i < m:
+                VI[e, DSEL, i + 1] = 1
+    elif mode == D_FRACTION:
+        kk = min(np.int64(_round_half_even(CF[C_DFRAC] * m)), m)
+        for i in range(m):
+            SEL[i] = i
+        for q in range(kk):
+            r = q + _randint(R, e, m - q)
+            tmp = SEL[q]
+            SEL[q] = SEL[r]
+            SEL[r] = tmp
+            VI[e, DSEL, SEL[q] + 1] = 1
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def set_demand(e, t, n, VF, VI, EF, CF, CI):  # pragma: no cover - compiled
+    """``TrafficDistraction.apply(t)`` of a ``FixedIntervals`` schedule (additive): the
+    level times the intervals holding t, for the schedule's drivers."""
+    d = 0.0
+    for q in range(CI[K_NIV]):
+        if CF[NCF + 2 * q] <= t < CF[NCF + 2 * q + 1]:
+            d += CF[C_DLEVEL]
+    c = 0
+    for j in range(1, n):
+        dj = d if VI[e, DSEL, j] else 0.0
+        VF[e, DEM, j] = dj
+        c += dj > 0.0
+    EF[e, S_DIST] = c
+
+
 # -- reset and step ------------------------------------------------------------------------------
 @nb.njit(**_KERNEL)
 def reset_env(e, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL, PMID,
@@ -710,6 +760,8 @@ def reset_env(e, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, 
         VI[e, REG, j] = -1
         VI[e, BRAKING, j] = 0
         VI[e, COUNTED, j] = 0
+        VF[e, DEM, j] = 0.0
+        VI[e, DSEL, j] = 0
     # the ego: Vehicle.create_random(speed=25, lane_id=initial_lane_id, spacing=ego_spacing)
     lane = CI[K_INIT_LANE] if CI[K_INIT_LANE] >= 0 else _randint(R, e, lanes)
     speed = 25.0
@@ -750,6 +802,8 @@ def reset_env(e, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, 
         for f in range(8):
             VF[e, PA + f, j] = POOL[d, f]
         VI[e, MID, j] = PMID[d]
+    select_drivers(e, n, VI, R, CF, CI, SEL)
+    set_demand(e, 0.0, n, VF, VI, EF, CF, CI)
     EF[e, E_TIME] = 0.0
     for c in range(S_FDR, P_MTTC + 1):
         EF[e, c] = 0.0
@@ -826,6 +880,8 @@ def step_env(e, act, VF, VI, EF, EI, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS,
     for frame in range(CI[K_FRAMES]):
         if frame == 0:
             _apply_action(e, act, VF, VI, EF, EI, CF, CI, TSP, ACODES)
+        if CI[K_DSEL] != D_NONE:
+            set_demand(e, (EI[e, I_STEPS] + frame) * dt, n, VF, VI, EF, CF, CI)
         # road.act()
         if discrete:
             VF[e, STEER, 0] = steering_control(VF[e, X, 0], VF[e, Y, 0], VF[e, HD, 0],
