@@ -34,7 +34,8 @@ _HOME: dict[str, str] = {
     "IDMTSTraffic": "wrappers", "WorkloadControl": "wrappers", "make_wrapped": "wrappers",
     "IDMTSHighwayEnv": "envs", "DistractionEnv": "envs", "PlatoonEnv": "envs",
     "NGSIMWorkloadEnv": "envs", "NGSIMWorkloadVectorEnv": "envs", "SumoEnv": "envs",
-    "SumoWorkloadEnv": "envs", "ENV_IDS": "registration", "INFO_KEYS": "traffic",
+    "SumoWorkloadEnv": "envs", "HighwayFastEnv": "envs", "HighwayFastVectorEnv": "envs",
+    "ENV_IDS": "registration", "INFO_KEYS": "traffic",
 }
 """Public name -> the module of the package that defines it."""
 
