@@ -97,8 +97,8 @@ def _frame(b, action=1):
     """One kernel step of one frame (policy_frequency = simulation_frequency)."""
     LL, LC, SEL = _scratch(b)
     cf, ci, tsp, ofeat, frlo, frhi, frhas, acodes = b.setup.tables
-    return k.step_env(0, np.array([float(action), 0.0]), b.VF, b.VI, b.EF, b.EI, b.obs, cf, ci,
-                      tsp, ofeat, frlo, frhi, frhas, acodes, LL, LC, SEL)
+    return k.step_env(0, np.array([float(action), 0.0]), b.VF, b.VI, b.EF, b.EI, b.R, b.DS,
+                      b.obs, cf, ci, tsp, ofeat, frlo, frhi, frhas, acodes, LL, LC, SEL)
 
 
 def _state(road):
@@ -307,8 +307,42 @@ def test_a_fixed_schedules_demand_acts_as_on_the_vehicle_classes():
     env = HighwayFastEnv({"vehicles_count": 20, "distraction": {**sched, "drivers": 0.25}})
     env.reset(seed=3)
     assert env.batch.VI[0, k.DSEL, 1:].sum() == 5      # round(0.25 x 20) drivers at random
-    with pytest.raises(ValueError, match="stochastic"):
-        HighwayFastEnv({"distraction": {"type": "stochastic"}})
+    with pytest.raises(ValueError, match="switch"):
+        HighwayFastEnv({"distraction": {**sched, "mode": "switch",
+                                        "distracted": "simulator_distracted_idmts"}})
+
+
+def test_a_stochastic_schedule_is_the_classes_renewal_process():
+    # StochasticEpisodes' on/off process per driver and task, compiled: over 4,000 drivers the
+    # mean demand over 20 min matches the Python class's (other draws), and at t = 0 both
+    # start stationary: sum(exposure x time share x demand)
+    from idmts_env.distraction import make_schedule
+
+    n = 4000
+    setup = _Setup({"vehicles_count": n, "distraction": {"type": "stochastic"}}, {}, "test")
+    b = _Batch(setup, 1)
+    b.R[0] = k.seed_state(0)
+    b.VI[0, k.DSEL, 1:] = 1
+    cf, ci = setup.cf, setup.ci
+    k.start_episodes(0, n + 1, b.VI, b.R, b.DS, cf, ci)
+    times = np.arange(0.0, 1200.0, 30.0)
+    got = []
+    for t in times:
+        k.set_demand(0, t, n + 1, b.VF, b.VI, b.EF, b.R, b.DS, cf, ci)
+        got.append(b.VF[0, k.DEM, 1:].copy())
+    got = np.array(got)
+    sched = make_schedule({"type": "stochastic"})
+    ref = []
+    for seed in range(2):
+        sched.reset(n, np.random.default_rng(seed))
+        ref.append(np.array([sched.demand(t) for t in times]))
+    ref = np.concatenate(ref, axis=1)
+    se = got.mean(axis=0).std() / math.sqrt(n)
+    assert abs(got.mean() - ref.mean()) < 5 * se * math.sqrt(1.5)
+    want = sum(t.exposure * t.time_share * t.demand for t in sched.tasks)
+    assert abs(got[0].mean() - want) < 5 * got[0].std() / math.sqrt(n)
+    assert abs(ref[:, :n][0].mean() - want) < 5 * ref[0].std() / math.sqrt(n)
+    assert b.EF[0, k.S_DIST] == np.count_nonzero(got[-1])
 
 
 # -- observation and reward ----------------------------------------------------------------------

@@ -8,7 +8,8 @@ driver_pool: 4096         # parameter sets drawn once from the population ...
 driver_pool_seed: 0       # ... with this seed; each vehicle draws its driver from them
 distraction: null         # the traffic's schedule (additive demand): null, or a make_schedule
                           # config of type fixed (e.g. {type: fixed, intervals: [[20, 60]], demand:
-                          # 0.3, drivers: all}); index i is the i-th traffic vehicle in spawn order
+                          # 0.3}) or stochastic (e.g. {type: stochastic}); index i is the i-th
+                          # traffic vehicle in spawn order
 hard_braking: -3.0        # m/s2; an applied acceleration below this is a hard-braking event
 lanes_count: 3            # lanes (highway-v0: 4, as idmts/highway-v1)
 vehicles_count: 20        # traffic vehicles (highway-v0: 50, as idmts/highway-v1)

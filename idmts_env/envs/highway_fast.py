@@ -28,7 +28,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import ArrayLike
 
 from ..config import hard_braking_threshold, resolve_population, schedule_from_config
-from ..distraction import FixedIntervals, NoDistraction
+from ..distraction import FixedIntervals, NoDistraction, StochasticEpisodes
 from ..models import FIELDS
 from ..models.laws import kernel_model_id
 from ..traffic import Baseline, ConstantPolicy
@@ -87,8 +87,8 @@ SPEC = EnvSpec(ENV_ID, "highway-env's highway-v0 with IDMTS traffic, compiled: t
         kind="int", low=0),
     Key("distraction", None, "the traffic's schedule (additive demand): null, or a "
         "make_schedule config of type fixed (e.g. {type: fixed, intervals: [[20, 60]], demand: "
-        "0.3, drivers: all}); index i is the i-th traffic vehicle in spawn order", kind="any",
-        values="null or {type: fixed, ...}"),
+        "0.3}) or stochastic (e.g. {type: stochastic}); index i is the i-th traffic vehicle in "
+        "spawn order", kind="any", values="null or {type: fixed | stochastic, ...}"),
     HARD_BRAKING_KEY,
     Key("lanes_count", 3, "lanes (highway-v0: 4, as idmts/highway-v1)", kind="int", low=1),
     Key("vehicles_count", 20, "traffic vehicles (highway-v0: 50, as idmts/highway-v1)",
@@ -230,19 +230,20 @@ class _Setup:
                        self.fr_has, self.action_codes)
 
     @staticmethod
-    def _schedule(cfg: Mapping[str, Any]) -> NoDistraction | FixedIntervals:
+    def _schedule(cfg: Mapping[str, Any]) -> NoDistraction | FixedIntervals | StochasticEpisodes:
         sched = schedule_from_config(cfg)
         if type(sched) is NoDistraction:
             return sched
-        if type(sched) is not FixedIntervals or sched.mode != "additive":
+        if type(sched) not in (FixedIntervals, StochasticEpisodes) or sched.mode != "additive":
             raise ValueError(f"config['distraction']: only null or an additive schedule of type "
-                             f"'fixed' is supported, got type {sched.kind!r}, mode "
-                             f"{sched.mode!r}")
+                             f"'fixed' or 'stochastic' is supported, got type {sched.kind!r}, "
+                             f"mode {sched.mode!r}")
         return sched
 
     def _encode_schedule(self, cf: np.ndarray, ci: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         sched = self.schedule
-        if not isinstance(sched, FixedIntervals):
+        self.n_tasks = 1
+        if isinstance(sched, NoDistraction):
             return cf, ci
         drivers = sched.drivers
         idx = np.zeros(0, np.int64)
@@ -254,11 +255,20 @@ class _Setup:
         else:
             ci[k.K_DSEL] = k.D_LIST
             idx = np.asarray(list(drivers), np.int64)
-        ci[k.K_NIV] = len(sched.intervals)
         ci[k.K_NDRV] = len(idx)
-        cf[k.C_DLEVEL] = sched.level
-        ivs = np.asarray(sched.intervals, float).reshape(-1)
-        return np.concatenate([cf, ivs]), np.concatenate([ci, idx])
+        if isinstance(sched, FixedIntervals):
+            ci[k.K_SCHED] = k.SCHED_FIXED
+            ci[k.K_NIV] = len(sched.intervals)
+            cf[k.C_DLEVEL] = sched.level
+            tail = np.asarray(sched.intervals, float).reshape(-1)
+        else:
+            ci[k.K_SCHED] = k.SCHED_STOCHASTIC
+            ci[k.K_NIV] = len(sched.tasks)
+            self.n_tasks = len(sched.tasks)
+            cf[k.C_DLEVEL] = sched.demand_scale
+            tail = np.array([[t.exposure, t.time_share, *t.lognormal, t.mean_off, t.demand]
+                             for t in sched.tasks], float).reshape(-1)
+        return np.concatenate([cf, tail]), np.concatenate([ci, idx])
 
     def _observation(self, value: Any, lanes: int) -> None:
         if not isinstance(value, Mapping) or value.get("type") != "Kinematics":
@@ -358,6 +368,7 @@ class _Batch:
         self.EF = np.zeros((n, k.NEF))
         self.EI = np.zeros((n, k.NEI), np.int64)
         self.R = np.zeros(n, np.uint64)
+        self.DS = np.zeros((n, nv, setup.n_tasks, 4))
         self.obs = np.zeros((n, *setup.observation_space.shape), np.float32)
         self.rew = np.zeros(n)
         self.term = np.zeros(n, np.bool_)
@@ -372,13 +383,13 @@ class _Batch:
     def reset(self, mask: np.ndarray) -> None:
         s = self.setup
         cf, ci, tsp, ofeat, frlo, frhi, frhas, _ = s.tables
-        k.reset_batch(mask, self.VF, self.VI, self.EF, self.EI, self.R, self.obs, cf, ci, tsp,
-                      ofeat, frlo, frhi, frhas, s.pool, s.pool_model, *self.scratch)
+        k.reset_batch(mask, self.VF, self.VI, self.EF, self.EI, self.R, self.DS, self.obs, cf,
+                      ci, tsp, ofeat, frlo, frhi, frhas, s.pool, s.pool_model, *self.scratch)
 
     def step(self, autoreset: bool) -> None:
         s = self.setup
         k.step_batch(self.actions, autoreset, self.VF, self.VI, self.EF, self.EI, self.R,
-                     self.obs, self.rew, self.term, self.trunc, *s.tables, s.pool,
+                     self.DS, self.obs, self.rew, self.term, self.trunc, *s.tables, s.pool,
                      s.pool_model, *self.scratch)
 
     def set_action(self, e: int, action: Any) -> None:
@@ -527,14 +538,16 @@ class HighwayFastEnv(gym.Env):
       below zero speed. When a driver predicts the ego, it uses its own parameters with the
       ego's target speed.
 
-    Distraction: ``distraction`` takes a fixed schedule (``FixedIntervals``, additive mode) as
-    ``idmts/highway-v1`` does: its demand enters the drivers' law at every frame (the frame's
-    start time). Not modelled (first version): stochastic, agent-controlled and switching
-    schedules, impaired perception (``idmts/highway-v1``'s ``impairment``), the road's end at
-    10 km (episodes end long before); observation types other than Kinematics and the
-    ``shuffled`` order; ``BicycleVehicle`` (``dynamical``) actions. Random draws (spawn lanes,
-    speeds, positions, drivers, the schedule's drivers) follow highway-env's distributions from
-    the env's own generator, so a seed gives another scene than in highway-env.
+    Distraction: ``distraction`` takes a fixed (``FixedIntervals``) or stochastic
+    (``StochasticEpisodes``: each driver's on/off renewal process per task, stationary at the
+    start) schedule in additive mode, as ``idmts/highway-v1`` does: its demand enters the
+    drivers' law at every frame (the frame's start time). Not modelled (first version):
+    agent-controlled and switching schedules, impaired perception (``idmts/highway-v1``'s
+    ``impairment``), the road's end at 10 km (episodes end long before); observation types
+    other than Kinematics and the ``shuffled`` order; ``BicycleVehicle`` (``dynamical``)
+    actions. Random draws (spawn lanes, speeds, positions, drivers, the schedule's drivers and
+    episodes) follow highway-env's and the package's distributions from the env's own
+    generator, so a seed gives another scene than in highway-env.
 
     ## Action Space
 
@@ -586,10 +599,10 @@ class HighwayFastEnv(gym.Env):
     - `driver_pool` (4096; integer >= 1): parameter sets drawn once from the population ...
     - `driver_pool_seed` (0; integer >= 0): ... with this seed; each vehicle draws its driver
       from them
-    - `distraction` (null; null or {type: fixed, ...}): the traffic's schedule (additive
-      demand): null, or a make_schedule config of type fixed (e.g. {type: fixed, intervals:
-      [[20, 60]], demand: 0.3, drivers: all}); index i is the i-th traffic vehicle in spawn
-      order
+    - `distraction` (null; null or {type: fixed | stochastic, ...}): the traffic's schedule
+      (additive demand): null, or a make_schedule config of type fixed (e.g. {type: fixed,
+      intervals: [[20, 60]], demand: 0.3}) or stochastic (e.g. {type: stochastic}); index i is
+      the i-th traffic vehicle in spawn order
     - `hard_braking` (-3.0 m/s2; <= 0): an applied acceleration below this is a hard-braking
       event
     - `lanes_count` (3; integer >= 1): lanes (highway-v0: 4, as idmts/highway-v1)

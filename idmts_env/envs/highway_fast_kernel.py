@@ -93,11 +93,20 @@ NCF = 19
 t_end pairs, s)."""
 (K_N, K_LANES, K_FRAMES, K_ACTION, K_NTS, K_LONG, K_LAT, K_CLIP_ACT, K_OBS_VC, K_OBS_NF,
  K_OBS_NORM, K_OBS_ABS, K_OBS_BEHIND, K_OBS_CLIP, K_OFFROAD, K_NORM_REW, K_INIT_LANE,
- K_POOL, K_DSEL, K_NIV, K_NDRV) = range(21)
-NCI = 21
+ K_POOL, K_DSEL, K_NIV, K_NDRV, K_SCHED) = range(22)
+NCI = 22
 """Length of the fixed part of ``CI``; ``CI[NCI:]`` holds the schedule's driver indices."""
 D_NONE, D_ALL, D_LIST, D_FRACTION = range(4)
-"""How a fixed schedule picks its drivers (``CI[K_DSEL]``): none, all, listed, a fraction."""
+"""How a schedule picks its drivers (``CI[K_DSEL]``): none, all, listed, a fraction."""
+SCHED_NONE, SCHED_FIXED, SCHED_STOCHASTIC = range(3)
+"""The schedule (``CI[K_SCHED]``): none, ``FixedIntervals``, ``StochasticEpisodes``; a fixed
+schedule's intervals, or a stochastic one's tasks (``NTK`` numbers each: exposure, time share,
+lognormal mu and sigma of the durations (s), mean gap (s), demand), follow ``NCF`` in ``CF``
+(``CI[K_NIV]`` of them)."""
+NTK = 6
+DS_EXPOSED, DS_START, DS_END, DS_HORIZON = range(4)
+"""Columns of ``DS[e, j, task]``, a driver's renewal process per task (``StochasticEpisodes``):
+exposed (1/0), start and end of the latest episode (s), start of the next (s)."""
 
 DISCRETE, CONTINUOUS = 0, 1
 """Action types: ``DiscreteMetaAction`` and ``ContinuousAction``."""
@@ -695,7 +704,47 @@ def reward_terms(e, VF, VI, EF, CF, CI):  # pragma: no cover - compiled
     return r * onroad
 
 
-# -- the fixed distraction schedule ------------------------------------------------------------
+# -- the distraction schedules ------------------------------------------------------------------
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _normal(R, e):  # pragma: no cover - compiled
+    """Standard normal draw (Box-Muller, one of the pair)."""
+    u1 = 1.0 - _uniform(R, e)
+    u2 = _uniform(R, e)
+    return math.sqrt(-2.0 * math.log(u1)) * math.cos(_TWO_PI * u2)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _push(e, j, q, start, R, DS, CF):  # pragma: no cover - compiled
+    """``StochasticEpisodes._push``: an episode of task q from ``start``, then the next start."""
+    o = NCF + NTK * q
+    end = start + math.exp(CF[o + 2] + CF[o + 3] * _normal(R, e))
+    DS[e, j, q, DS_START] = start
+    DS[e, j, q, DS_END] = end
+    DS[e, j, q, DS_HORIZON] = end + CF[o + 4] * -math.log(1.0 - _uniform(R, e))
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def start_episodes(e, n, VI, R, DS, CF, CI):  # pragma: no cover - compiled
+    """``StochasticEpisodes._reset`` for the schedule's drivers: exposure per task, and a
+    stationary start (in an episode with probability of the task's time share)."""
+    for j in range(1, n):
+        for q in range(CI[K_NIV]):
+            o = NCF + NTK * q
+            DS[e, j, q, DS_EXPOSED] = 0.0
+            DS[e, j, q, DS_START] = -math.inf
+            DS[e, j, q, DS_END] = -math.inf
+            DS[e, j, q, DS_HORIZON] = math.inf
+            if not VI[e, DSEL, j]:
+                continue
+            if _uniform(R, e) < CF[o]:
+                DS[e, j, q, DS_EXPOSED] = 1.0
+                if _uniform(R, e) < CF[o + 1]:
+                    _push(e, j, q, 0.0, R, DS, CF)
+                else:
+                    DS[e, j, q, DS_HORIZON] = CF[o + 4] * -math.log(1.0 - _uniform(R, e))
+
+
+# -- the schedules' drivers and demand ---------------------------------------------------------
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def select_drivers(e, n, VI, R, CF, CI, SEL):  # pragma: no cover - compiled
     """The schedule's drivers (``DistractionSchedule.reset``): ``VI[e, DSEL, 1:]``; schedule
@@ -724,16 +773,29 @@ def select_drivers(e, n, VI, R, CF, CI, SEL):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def set_demand(e, t, n, VF, VI, EF, CF, CI):  # pragma: no cover - compiled
-    """``TrafficDistraction.apply(t)`` of a ``FixedIntervals`` schedule (additive): the
-    level times the intervals holding t, for the schedule's drivers."""
+def set_demand(e, t, n, VF, VI, EF, R, DS, CF, CI):  # pragma: no cover - compiled
+    """``TrafficDistraction.apply(t)`` of the schedule (additive) for the schedule's drivers:
+    a fixed schedule's level times the intervals holding t; a stochastic one's demands of the
+    tasks in an episode at t (episodes drawn as time reaches them), times ``C_DLEVEL`` (its
+    ``demand_scale``)."""
     d = 0.0
-    for q in range(CI[K_NIV]):
-        if CF[NCF + 2 * q] <= t < CF[NCF + 2 * q + 1]:
-            d += CF[C_DLEVEL]
+    if CI[K_SCHED] == SCHED_FIXED:
+        for q in range(CI[K_NIV]):
+            if CF[NCF + 2 * q] <= t < CF[NCF + 2 * q + 1]:
+                d += CF[C_DLEVEL]
     c = 0
     for j in range(1, n):
         dj = d if VI[e, DSEL, j] else 0.0
+        if CI[K_SCHED] == SCHED_STOCHASTIC and VI[e, DSEL, j]:
+            dj = 0.0
+            for q in range(CI[K_NIV]):
+                if DS[e, j, q, DS_EXPOSED] == 0.0:
+                    continue
+                while DS[e, j, q, DS_HORIZON] <= t:
+                    _push(e, j, q, DS[e, j, q, DS_HORIZON], R, DS, CF)
+                if DS[e, j, q, DS_START] <= t < DS[e, j, q, DS_END]:
+                    dj += CF[NCF + NTK * q + 5]
+            dj *= CF[C_DLEVEL]
         VF[e, DEM, j] = dj
         c += dj > 0.0
     EF[e, S_DIST] = c
@@ -741,7 +803,7 @@ def set_demand(e, t, n, VF, VI, EF, CF, CI):  # pragma: no cover - compiled
 
 # -- reset and step ------------------------------------------------------------------------------
 @nb.njit(**_KERNEL)
-def reset_env(e, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL, PMID,
+def reset_env(e, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL, PMID,
               LL, LC, SEL):  # pragma: no cover - compiled
     """Place the ego and the traffic as ``HighwayEnv._create_vehicles`` does."""
     n = CI[K_N]
@@ -803,7 +865,9 @@ def reset_env(e, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, 
             VF[e, PA + f, j] = POOL[d, f]
         VI[e, MID, j] = PMID[d]
     select_drivers(e, n, VI, R, CF, CI, SEL)
-    set_demand(e, 0.0, n, VF, VI, EF, CF, CI)
+    if CI[K_SCHED] == SCHED_STOCHASTIC:
+        start_episodes(e, n, VI, R, DS, CF, CI)
+    set_demand(e, 0.0, n, VF, VI, EF, R, DS, CF, CI)
     EF[e, E_TIME] = 0.0
     for c in range(S_FDR, P_MTTC + 1):
         EF[e, c] = 0.0
@@ -856,7 +920,7 @@ def _apply_action(e, act, VF, VI, EF, EI, CF, CI, TSP, ACODES):  # pragma: no co
 
 
 @nb.njit(**_KERNEL)
-def step_env(e, act, VF, VI, EF, EI, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, ACODES,
+def step_env(e, act, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, ACODES,
              LL, LC, SEL):  # pragma: no cover - compiled
     """One agent step of environment e (``AbstractEnv.step``); returns (reward, terminated,
     truncated)."""
@@ -881,7 +945,7 @@ def step_env(e, act, VF, VI, EF, EI, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS,
         if frame == 0:
             _apply_action(e, act, VF, VI, EF, EI, CF, CI, TSP, ACODES)
         if CI[K_DSEL] != D_NONE:
-            set_demand(e, (EI[e, I_STEPS] + frame) * dt, n, VF, VI, EF, CF, CI)
+            set_demand(e, (EI[e, I_STEPS] + frame) * dt, n, VF, VI, EF, R, DS, CF, CI)
         # road.act()
         if discrete:
             VF[e, STEER, 0] = steering_control(VF[e, X, 0], VF[e, Y, 0], VF[e, HD, 0],
@@ -954,7 +1018,7 @@ def step_env(e, act, VF, VI, EF, EI, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS,
 
 
 @nb.njit(**_KERNEL)
-def step_batch(actions, autoreset, VF, VI, EF, EI, R, obs, rew, term, trunc, CF, CI, TSP,
+def step_batch(actions, autoreset, VF, VI, EF, EI, R, DS, obs, rew, term, trunc, CF, CI, TSP,
                OFEAT, FRLO, FRHI, FRHAS, ACODES, POOL, PMID, LL, LC,
                SEL):  # pragma: no cover - compiled
     """One agent step of every environment; with ``autoreset`` an environment that ended on the
@@ -963,7 +1027,7 @@ def step_batch(actions, autoreset, VF, VI, EF, EI, R, obs, rew, term, trunc, CF,
     int64 scratch."""
     for e in range(VF.shape[0]):
         if autoreset and EI[e, I_DONE]:
-            reset_env(e, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL,
+            reset_env(e, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL,
                       PMID, LL, LC, SEL)
             EI[e, I_RESET] = 1
             rew[e] = 0.0
@@ -971,7 +1035,7 @@ def step_batch(actions, autoreset, VF, VI, EF, EI, R, obs, rew, term, trunc, CF,
             trunc[e] = False
             continue
         EI[e, I_RESET] = 0
-        r, te, tr = step_env(e, actions[e], VF, VI, EF, EI, obs, CF, CI, TSP, OFEAT, FRLO,
+        r, te, tr = step_env(e, actions[e], VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO,
                              FRHI, FRHAS, ACODES, LL, LC, SEL)
         rew[e] = r
         term[e] = te
@@ -980,11 +1044,11 @@ def step_batch(actions, autoreset, VF, VI, EF, EI, R, obs, rew, term, trunc, CF,
 
 
 @nb.njit(**_KERNEL)
-def reset_batch(mask, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL,
+def reset_batch(mask, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL,
                 PMID, LL, LC, SEL):  # pragma: no cover - compiled
     """Reset the environments of ``mask`` (scratch as ``step_batch``)."""
     for e in range(VF.shape[0]):
         if mask[e]:
-            reset_env(e, VF, VI, EF, EI, R, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL,
+            reset_env(e, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL,
                       PMID, LL, LC, SEL)
             EI[e, I_RESET] = 1
