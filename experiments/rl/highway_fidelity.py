@@ -1,12 +1,14 @@
 """Does the compiled ``idmts/highway-fast-v0`` produce the traffic of ``idmts/highway-v1``?
 
 Both envs run the same scene (population ``ngsim_i80``, 3 lanes, 20 traffic vehicles, density
-1, 10 Hz, 40 s) with the ego on the keep-lane baseline (IDLE every step), over ``--episodes``
-seeds each (0, 1, ...; the two envs draw their scenes from generators of their own, so seed i
-is not the same scene in both: the comparison is between distributions). After every agent
-step (1 s) the traffic is sampled with one function for both envs (``sample``): speeds, lanes
-(a lane change is a lane index that differs from the previous sample), and each traffic
-vehicle's time headway to the leader in its lane (bumper gap / speed, for a leader within
+1, 10 Hz, 40 s), without distraction and with the naturalistic stochastic schedule
+(``{type: stochastic, demand_scale: 3}``: the package's naturalistic tasks at three times their
+demand, so that the tasks show), with the ego on the keep-lane baseline (IDLE every step), over
+``--episodes`` seeds each (0, 1, ...; the two envs draw their scenes from generators of their
+own, so seed i is not the same scene in both: the comparison is between distributions). After
+every agent step (1 s) the traffic is sampled with one function for both envs (``sample``):
+speeds, lanes (a lane change is a lane index that differs from the previous sample), and each
+traffic vehicle's time headway to the leader in its lane (bumper gap / speed, for a leader within
 200 m and a speed above 1 m/s). Per episode: mean traffic speed, lane changes per vehicle and
 minute, the median time headway, the BAR share (``info["share_bar"]``), the vehicles that
 collided (``info["episode_collisions"]``), whether the ego crashed, and the length (s). The
@@ -41,6 +43,9 @@ SCENE: dict[str, Any] = {"population": "ngsim_i80", "lanes_count": 3, "vehicles_
                          "policy_frequency": 1, "duration": 40}
 """The scene of both envs (idmts/highway-v1's defaults, spelled out)."""
 IDS = ("idmts/highway-v1", "idmts/highway-fast-v0")
+DISTRACTIONS: dict[str, Any] = {"none": None,
+                                "stochastic x3": {"type": "stochastic", "demand_scale": 3.0}}
+"""The schedules compared (``distraction`` of both envs)."""
 IDLE = 1
 
 
@@ -118,9 +123,10 @@ def episode(env: Any, seed: int, state: Any) -> tuple[dict[str, float], np.ndarr
             "length": float(steps)}, hw
 
 
-def run(env_id: str, episodes: int) -> tuple[list[dict[str, float]], np.ndarray, float]:
+def run(env_id: str, episodes: int, distraction: Any = None
+        ) -> tuple[list[dict[str, float]], np.ndarray, float]:
     """``episodes`` keep-lane episodes of ``env_id`` on seeds 0, 1, ..."""
-    env = gym.make(env_id, config=SCENE)
+    env = gym.make(env_id, config={**SCENE, "distraction": distraction})
     state = _state_fast if env_id.endswith("fast-v0") else _state_v1
     episode(env, 0, state)  # warm-up (compilation)
     t = time.perf_counter()
@@ -133,27 +139,29 @@ def run(env_id: str, episodes: int) -> tuple[list[dict[str, float]], np.ndarray,
     return rows, np.concatenate(hws), time.perf_counter() - t
 
 
-COLUMNS = ("env", "traffic speed (m/s)", "lane changes / veh / min", "median headway (s)",
-           "headway q10 / q50 / q90 (s)", "BAR %", "collided vehicles / ep", "ego crashed",
-           "length (s)")
+COLUMNS = ("env", "distraction", "traffic speed (m/s)", "lane changes / veh / min",
+           "median headway (s)", "headway q10 / q50 / q90 (s)", "BAR %",
+           "collided vehicles / ep", "ego crashed", "length (s)")
 
 
-def table(results: dict[str, tuple[list[dict[str, float]], np.ndarray, float]],
+def table(results: dict[tuple[str, str], tuple[list[dict[str, float]], np.ndarray, float]],
           episodes: int) -> str:
     """The Markdown table of both envs."""
     lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    for env_id, (rows, hw, _) in results.items():
+    for (env_id, dist), (rows, hw, _) in results.items():
         col = {key: [r[key] for r in rows] for key in rows[0]}
         crashes = int(sum(col["ego_crash"]))
         lo, hi = wilson_interval(crashes, len(rows))
         q = np.quantile(hw, [0.1, 0.5, 0.9]) if hw.size else [float("nan")] * 3
         lines.append(
-            f"| `{env_id}` | {format_interval(col['speed'])} | {format_interval(col['lc'])} | "
+            f"| `{env_id}` | {dist} | {format_interval(col['speed'])} | "
+            f"{format_interval(col['lc'])} | "
             f"{format_interval(col['headway'])} | {q[0]:.2f} / {q[1]:.2f} / {q[2]:.2f} | "
             f"{format_interval(col['bar'], 1)} | {format_interval(col['coll'])} | "
             f"{crashes}/{len(rows)} ({100 * lo:.0f}-{100 * hi:.0f} %) | "
             f"{format_interval(col['length'], 1)} |")
-    walls = ", ".join(f"`{env_id}` {wall:.1f} s" for env_id, (_, _, wall) in results.items())
+    walls = ", ".join(f"`{env_id}` ({dist}) {wall:.1f} s"
+                      for (env_id, dist), (_, _, wall) in results.items())
     return "\n".join(lines) + f"\n\n{episodes} episodes per env (seeds 0-{episodes - 1}); " \
         f"wall time of the episodes: {walls}. " \
         f"{machine_line(('numpy', 'numba', 'gymnasium', 'highway-env'))}.\n"
@@ -166,9 +174,11 @@ def main() -> None:
     args = ap.parse_args()
     warnings.filterwarnings("ignore")
     results = {}
-    for env_id in IDS:
-        results[env_id] = run(env_id, args.episodes)
-        print(f"{env_id}: {args.episodes} episodes in {results[env_id][2]:.1f} s")
+    for dist, schedule in DISTRACTIONS.items():
+        for env_id in IDS:
+            results[env_id, dist] = run(env_id, args.episodes, schedule)
+            print(f"{env_id} ({dist}): {args.episodes} episodes in "
+                  f"{results[env_id, dist][2]:.1f} s")
     text = table(results, args.episodes)
     print(text)
     md = HERE / "highway_fidelity.md"
