@@ -97,7 +97,9 @@ def _frame(b, action=1):
     """One kernel step of one frame (policy_frequency = simulation_frequency)."""
     LL, LC, SEL = _scratch(b)
     cf, ci, tsp, ofeat, frlo, frhi, frhas, acodes = b.setup.tables
-    return k.step_env(0, np.array([float(action), 0.0]), b.VF, b.VI, b.EF, b.EI, b.R, b.DS,
+    act = np.zeros(2)
+    act[:np.size(action)] = action
+    return k.step_env(0, act, b.VF, b.VI, b.EF, b.EI, b.R, b.DS,
                       b.obs, cf, ci, tsp, ofeat, frlo, frhi, frhas, acodes, LL, LC, SEL)
 
 
@@ -343,6 +345,37 @@ def test_a_stochastic_schedule_is_the_classes_renewal_process():
     assert abs(got[0].mean() - want) < 5 * got[0].std() / math.sqrt(n)
     assert abs(ref[:, :n][0].mean() - want) < 5 * ref[0].std() / math.sqrt(n)
     assert b.EF[0, k.S_DIST] == np.count_nonzero(got[-1])
+
+
+def test_a_continuous_ego_moves_as_highway_envs_vehicle_amid_the_traffic():
+    # ContinuousAction: the ego is a plain Vehicle (no controller); the drivers predict it with
+    # their own v0. Throttle and steering from highway-env's ContinuousAction mapping.
+    from highway_env.envs.common.action import ContinuousAction
+    from highway_env.vehicle.kinematics import Vehicle
+
+    rng = np.random.default_rng(5)
+    m = 8
+    xs = 20.0 + np.cumsum(rng.uniform(12.0, 30.0, m))
+    traffic = [(float(x), int(rng.integers(3)), float(rng.uniform(18, 26)), 0.9) for x in xs]
+    road = _scene(3, (0.0, 1, 25.0), traffic, _drivers(m, 5))
+    ego = Vehicle(road, [0.0, 4.0], 0.0, 25.0)
+    road.vehicles[0] = ego
+    b = _kernel(road, config={"action": {"type": "ContinuousAction"}})
+    mapping = ContinuousAction.__new__(ContinuousAction)
+    mapping.acceleration_range, mapping.steering_range = (-5.0, 5.0), (-np.pi / 4, np.pi / 4)
+    mapping.speed_range, mapping.clip = None, True
+    mapping.longitudinal = mapping.lateral = True
+    for f in range(60):
+        a = np.array([0.3, 0.02 if f < 10 else -0.02 if f < 20 else 0.0])
+        ego.act(ContinuousAction.get_action(mapping, a))
+        road.act()
+        road.step(0.1)
+        _frame(b, a)
+        ref, got = _state(road), _kstate(b)
+        np.testing.assert_allclose(got[0], ref[0], rtol=0, atol=1e-6, err_msg=f"frame {f}")
+        np.testing.assert_allclose(got[1], ref[1], rtol=0, atol=1e-6, err_msg=f"frame {f}")
+        assert got[2] == ref[2] and got[4] == ref[4]
+    assert abs(ego.heading) > 1e-3 or abs(ego.position[1] - 4.0) > 0.05   # it did steer
 
 
 # -- observation and reward ----------------------------------------------------------------------
