@@ -63,7 +63,7 @@ def _kernel(road, config=None, mid=None):
     n = len(road.vehicles) - 1
     lanes = len(road.network.graph["0"]["1"])
     cfg = {"vehicles_count": n, "lanes_count": lanes, "simulation_frequency": 10,
-           "policy_frequency": 10, "duration": 1000.0, **(config or {})}
+           "policy_frequency": 10, "duration": 1000.0, "driver_pool": 1, **(config or {})}
     setup = _Setup(cfg, {}, "test")
     b = _Batch(setup, 1)
     for j, v in enumerate(road.vehicles):
