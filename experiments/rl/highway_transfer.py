@@ -1,0 +1,154 @@
+"""Sim-to-sim transfer: a policy trained only in ``idmts/highway-fast-v0``, evaluated there and
+in ``idmts/highway-v1`` (highway-env with IDMTS traffic).
+
+Question: does a policy trained in the compiled highway keep its return and collision rate in
+the highway-env composition it re-states? For ``--seeds`` training seeds (0 .. seeds - 1)
+the recipe ``configs/agents/ppo_highway_fast.yaml`` (or ``--algo dqn``, its DQN variant)
+trains for ``--timesteps`` env steps in the compiled env. Each trained policy (deterministic
+actions) and the keep-lane baseline (IDLE) then run ``--episodes`` episodes in each env with
+the same config (both envs' defaults: 3 lanes, 20 IDMTS vehicles of ``ngsim_i80``, 40 s, 10 Hz
+simulation, 1 Hz agent; reset seeds EVAL_SEED ..). A learned row is the mean over its
+training seeds of the per-seed episode means, with a 95 % t-interval over the seeds; the
+baseline's interval is over episodes. The gap is (highway-v1 - fast) / fast per seed.
+
+Trainings and evaluations are cached under ``--runs``; writes the table between the
+``<!-- table -->`` markers of ``highway_transfer.md``. Run:
+``python experiments/rl/highway_transfer.py [--seeds 3] [--timesteps 200000]
+[--episodes 30]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import idmts_env  # noqa: F401 - registers the ids
+from idmts_env.episodes import run_episode
+from idmts_env.provenance import machine_line
+from idmts_env.rl.recipes import Recipe
+from idmts_env.stats import t_interval
+
+HERE = Path(__file__).resolve().parent
+EVAL_SEED = 100_000
+ENVS = ("idmts/highway-fast-v0", "idmts/highway-v1")
+LIBS = ("numpy", "numba", "torch", "stable-baselines3", "gymnasium", "highway-env")
+IDLE = 1
+"""DiscreteMetaAction's IDLE: keep the lane and the speed."""
+
+
+def _write(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _cached(path: Path, make: Any) -> Any:
+    if path.exists():
+        return json.loads(path.read_text())
+    res = make()
+    _write(path, json.dumps(res))
+    return res
+
+
+def episodes(policy: Any, env_id: str, n: int) -> dict[str, list[float]]:
+    """Return, crash and length of ``n`` episodes (reset seeds EVAL_SEED ..)."""
+    env = gym.make(env_id)
+    out: dict[str, list[float]] = {"return": [], "crashed": [], "length": []}
+    for k in range(n):
+        st = run_episode(env, policy, EVAL_SEED + k)
+        out["return"].append(float(st.ret))
+        out["crashed"].append(float(bool(st.info.get("crashed", False))))
+        out["length"].append(float(st.length))
+    env.close()
+    return out
+
+
+def train_and_evaluate(algo: str, seed: int, timesteps: int, n: int, runs: Path
+                       ) -> dict[str, dict[str, list[float]]]:
+    """Train one seed in the compiled env (unless its model exists); evaluate it in both."""
+    from idmts_env.rl.recipes import algo_class
+    from idmts_env.rl.train import train
+
+    run = runs / f"{algo}_s{seed}_{timesteps}"
+    if not (run / "model.zip").exists():
+        recipe = Recipe.from_yaml(f"{algo}_highway_fast").with_overrides(
+            seed=seed, total_timesteps=timesteps, eval={"freq": 0, "episodes": 0},
+            checkpoint={"freq": 0})
+        t0 = time.perf_counter()
+        res = train(recipe, run, progress_bar=False, log=lambda _m: None)
+        print(f"  trained {algo} seed {seed}: {res.timesteps:,} steps in "
+              f"{time.perf_counter() - t0:.0f} s", flush=True)
+
+    def evaluate() -> dict[str, dict[str, list[float]]]:
+        model = algo_class(algo).load(run / "model.zip", device="cpu")
+        return {env_id: episodes(model, env_id, n) for env_id in ENVS}
+
+    return _cached(run / f"eval_{n}.json", evaluate)
+
+
+def main() -> None:
+    """Train, evaluate and write the table (module docstring)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--algo", default="ppo", choices=("ppo",))
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--timesteps", type=int, default=200_000)
+    ap.add_argument("--episodes", type=int, default=30, help="evaluation episodes per env")
+    ap.add_argument("--runs", default=str(HERE / "runs" / "highway_transfer"))
+    ap.add_argument("--out", default=str(HERE / "highway_transfer.md"))
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    runs = Path(args.runs)
+    per_seed = [train_and_evaluate(args.algo, s, args.timesteps, args.episodes, runs)
+                for s in range(args.seeds)]
+    idle = _cached(runs / f"idle_{args.episodes}.json",
+                   lambda: {env_id: episodes(lambda obs: IDLE, env_id, args.episodes)
+                            for env_id in ENVS})
+
+    def cell(values: list[float], digits: int = 2) -> str:
+        m, h = t_interval(values)
+        return f"{m:.{digits}f} ± {h:.{digits}f}"
+
+    cols = ("policy", "env", "return / episode", "crashed episodes (share)",
+            "episode length (s)")
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    name = f"{args.algo.upper()} ({args.seeds} seeds, {args.timesteps:,} steps in the fast env)"
+    for env_id in ENVS:
+        lines.append(f"| {name} | `{env_id}` | "
+                     + " | ".join(cell([float(np.mean(r[env_id][m])) for r in per_seed])
+                                  for m in ("return", "crashed", "length")) + " |")
+    for env_id in ENVS:
+        lines.append(f"| keep lane (IDLE) | `{env_id}` | "
+                     + " | ".join(cell(idle[env_id][m]) for m in ("return", "crashed",
+                                                                   "length")) + " |")
+    fast, slow = ENVS
+
+    def gap(metric: str) -> str:
+        rel = [(float(np.mean(r[slow][metric])) - float(np.mean(r[fast][metric])))
+               / float(np.mean(r[fast][metric])) for r in per_seed
+               if float(np.mean(r[fast][metric])) != 0.0]
+        return cell([100.0 * x for x in rel], 1) + " %" if rel else "n/a"
+
+    head = (f"{args.episodes} evaluation episodes per env and policy (reset seeds "
+            f"{EVAL_SEED}..{EVAL_SEED + args.episodes - 1}); learned rows: mean ± 95 % "
+            f"t-interval over training seeds, IDLE: over episodes. Sim-to-sim gap of the learned "
+            f"policy, (highway-v1 - fast) / fast per seed: return {gap('return')}, crashed "
+            f"share {gap('crashed')}. Wall time {(time.perf_counter() - t0) / 60.0:.1f} min "
+            f"(cached parts not recomputed). {machine_line(LIBS)}.")
+    table = head + "\n\n" + "\n".join(lines) + "\n"
+    out = Path(args.out)
+    text = out.read_text() if out.exists() else "<!-- table -->\n<!-- /table -->\n"
+    a, b = text.index("<!-- table -->"), text.index("<!-- /table -->")
+    _write(out, text[:a] + "<!-- table -->\n" + table + text[b:])
+    print(table)
+
+
+if __name__ == "__main__":
+    main()
