@@ -35,6 +35,7 @@ _HOME: dict[str, str] = {
     "IDMTSHighwayEnv": "envs", "DistractionEnv": "envs", "PlatoonEnv": "envs",
     "NGSIMWorkloadEnv": "envs", "NGSIMWorkloadVectorEnv": "envs", "SumoEnv": "envs",
     "SumoWorkloadEnv": "envs", "HighwayFastEnv": "envs", "HighwayFastVectorEnv": "envs",
+    "WorkloadV1Env": "envs", "WorkloadV1VectorEnv": "envs",
     "ENV_IDS": "registration", "INFO_KEYS": "traffic",
 }
 """Public name -> the module of the package that defines it."""
