@@ -13,7 +13,7 @@ from pathlib import Path
 
 _ROOT = Path(__file__).resolve().parent
 _SOURCES = ("models/laws.py", "sim/integrator.py", "sim/perception.py", "sim/follow.py",
-            "sim/chain.py")
+            "sim/chain.py", "sim/random.py")
 _STAMP = _ROOT / "__pycache__" / "numba_sources.sha1"
 
 

@@ -27,6 +27,8 @@ import numpy as np
 from numba.core.cpu import CPUTargetOptions
 
 from ..models.laws import S_MIN, desired_gap_scalar, law, task_saturation_scalar
+from ..sim.random import normal, randint, uniform
+from ..sim.random import seed_state as seed_state
 
 # -- highway-env's constants (names as in highway-env) ------------------------------------------
 LENGTH = 5.0
@@ -120,43 +122,6 @@ _NO_NRT: dict[str, bool] = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") 
 _KERNEL: dict = {"cache": True, "error_model": "numpy", **_NO_NRT}
 """Options of the kernel's called functions: without numba's reference counting, a call with
 array arguments costs no atomic increments (the batch's scratch arrays come from Python)."""
-
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
-_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
-_MIX2 = np.uint64(0x94D049BB133111EB)
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy")
-def _uniform(R, e):  # pragma: no cover - compiled
-    """Uniform draw in [0, 1) of environment e's splitmix64 generator (top 53 bits)."""
-    z = R[e] + _GOLDEN
-    R[e] = z
-    z = (z ^ (z >> np.uint64(30))) * _MIX1
-    z = (z ^ (z >> np.uint64(27))) * _MIX2
-    z = z ^ (z >> np.uint64(31))
-    return np.float64(np.int64(z >> np.uint64(11))) * (1.0 / 9007199254740992.0)
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy")
-def _randint(R, e, n):  # pragma: no cover - compiled
-    return min(np.int64(_uniform(R, e) * n), n - 1)
-
-
-def seed_state(seed: int) -> np.uint64:
-    """Generator state of an environment reset with ``seed`` (``numpy.random.SeedSequence``).
-
-    Parameters
-    ----------
-    seed : int
-        Any non-negative integer.
-
-    Returns
-    -------
-    numpy.uint64
-        The splitmix64 state.
-    """
-    return np.random.SeedSequence(int(seed)).generate_state(1, np.uint64)[0]
-
 
 # -- highway-env's helpers -----------------------------------------------------------------------
 @nb.njit(cache=True, inline="always", error_model="numpy")
@@ -706,21 +671,13 @@ def reward_terms(e, VF, VI, EF, CF, CI):  # pragma: no cover - compiled
 
 # -- the distraction schedules ------------------------------------------------------------------
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _normal(R, e):  # pragma: no cover - compiled
-    """Standard normal draw (Box-Muller, one of the pair)."""
-    u1 = 1.0 - _uniform(R, e)
-    u2 = _uniform(R, e)
-    return math.sqrt(-2.0 * math.log(u1)) * math.cos(_TWO_PI * u2)
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy")
 def _push(e, j, q, start, R, DS, CF):  # pragma: no cover - compiled
     """``StochasticEpisodes._push``: an episode of task q from ``start``, then the next start."""
     o = NCF + NTK * q
-    end = start + math.exp(CF[o + 2] + CF[o + 3] * _normal(R, e))
+    end = start + math.exp(CF[o + 2] + CF[o + 3] * normal(R, e))
     DS[e, j, q, DS_START] = start
     DS[e, j, q, DS_END] = end
-    DS[e, j, q, DS_HORIZON] = end + CF[o + 4] * -math.log(1.0 - _uniform(R, e))
+    DS[e, j, q, DS_HORIZON] = end + CF[o + 4] * -math.log(1.0 - uniform(R, e))
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
@@ -736,12 +693,12 @@ def start_episodes(e, n, VI, R, DS, CF, CI):  # pragma: no cover - compiled
             DS[e, j, q, DS_HORIZON] = math.inf
             if not VI[e, DSEL, j]:
                 continue
-            if _uniform(R, e) < CF[o]:
+            if uniform(R, e) < CF[o]:
                 DS[e, j, q, DS_EXPOSED] = 1.0
-                if _uniform(R, e) < CF[o + 1]:
+                if uniform(R, e) < CF[o + 1]:
                     _push(e, j, q, 0.0, R, DS, CF)
                 else:
-                    DS[e, j, q, DS_HORIZON] = CF[o + 4] * -math.log(1.0 - _uniform(R, e))
+                    DS[e, j, q, DS_HORIZON] = CF[o + 4] * -math.log(1.0 - uniform(R, e))
 
 
 # -- the schedules' drivers and demand ---------------------------------------------------------
@@ -765,7 +722,7 @@ def select_drivers(e, n, VI, R, CF, CI, SEL):  # pragma: no cover - compiled
         for i in range(m):
             SEL[i] = i
         for q in range(kk):
-            r = q + _randint(R, e, m - q)
+            r = q + randint(R, e, m - q)
             tmp = SEL[q]
             SEL[q] = SEL[r]
             SEL[r] = tmp
@@ -825,10 +782,10 @@ def reset_env(e, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRH
         VF[e, DEM, j] = 0.0
         VI[e, DSEL, j] = 0
     # the ego: Vehicle.create_random(speed=25, lane_id=initial_lane_id, spacing=ego_spacing)
-    lane = CI[K_INIT_LANE] if CI[K_INIT_LANE] >= 0 else _randint(R, e, lanes)
+    lane = CI[K_INIT_LANE] if CI[K_INIT_LANE] >= 0 else randint(R, e, lanes)
     speed = 25.0
     offset = CF[C_EGO_SPACING] * (12.0 + 1.0 * speed) * shrink
-    x0 = 3.0 * offset + offset * (0.9 + 0.2 * _uniform(R, e))
+    x0 = 3.0 * offset + offset * (0.9 + 0.2 * uniform(R, e))
     VF[e, X, 0] = x0
     VF[e, Y, 0] = LANE_WIDTH * lane
     VF[e, SP, 0] = speed
@@ -848,10 +805,10 @@ def reset_env(e, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRH
     xmax = x0
     # the traffic: create_random(spacing=1 / vehicles_density), then a driver
     for j in range(1, n):
-        lane = _randint(R, e, lanes)
-        speed = 0.7 * SPEED_LIMIT + (0.8 * SPEED_LIMIT - 0.7 * SPEED_LIMIT) * _uniform(R, e)
+        lane = randint(R, e, lanes)
+        speed = 0.7 * SPEED_LIMIT + (0.8 * SPEED_LIMIT - 0.7 * SPEED_LIMIT) * uniform(R, e)
         offset = CF[C_SPACING] * (12.0 + 1.0 * speed) * shrink
-        x = xmax + offset * (0.9 + 0.2 * _uniform(R, e))
+        x = xmax + offset * (0.9 + 0.2 * uniform(R, e))
         xmax = max(xmax, x)
         y = LANE_WIDTH * lane
         VF[e, X, j] = x
@@ -860,7 +817,7 @@ def reset_env(e, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRH
         VF[e, TIMER, j] = ((x + y) * math.pi) % LANE_CHANGE_DELAY
         VI[e, LANE, j] = lane
         VI[e, TLANE, j] = lane
-        d = _randint(R, e, CI[K_POOL])
+        d = randint(R, e, CI[K_POOL])
         for f in range(8):
             VF[e, PA + f, j] = POOL[d, f]
         VI[e, MID, j] = PMID[d]

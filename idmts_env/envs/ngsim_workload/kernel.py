@@ -34,6 +34,9 @@ from ...sim.perception import (
     RHO,
     perceive,
 )
+from ...sim.random import normal, randint, uniform
+from ...sim.random import seed_state as seed_state
+from ...sim.random import seed_states as _seed_states
 
 ENV_ID = "idmts/workload-v0"
 """The Gymnasium id ``register`` registers."""
@@ -173,43 +176,7 @@ _BLOCK = 16
 the core's caches."""
 
 
-# -- generator -----------------------------------------------------------------------------
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
-_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
-_MIX2 = np.uint64(0x94D049BB133111EB)
-_TWO_PI = 2.0 * math.pi
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy")
-def _next_u64(rng, e):  # pragma: no cover - compiled
-    """splitmix64 (Steele, Lea & Flood 2014): advance ``rng[e]`` and return 64 random bits."""
-    z = rng[e] + _GOLDEN
-    rng[e] = z
-    z = (z ^ (z >> np.uint64(30))) * _MIX1
-    z = (z ^ (z >> np.uint64(27))) * _MIX2
-    return z ^ (z >> np.uint64(31))
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy")
-def _uniform(rng, e):  # pragma: no cover - compiled
-    """Uniform draw in [0, 1) from the top 53 bits."""
-    return np.float64(np.int64(_next_u64(rng, e) >> np.uint64(11))) * (1.0 / 9007199254740992.0)
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy")
-def _normal(rng, e):  # pragma: no cover - compiled
-    """Standard normal draw (Box-Muller, one of the pair)."""
-    u1 = 1.0 - _uniform(rng, e)
-    u2 = _uniform(rng, e)
-    return math.sqrt(-2.0 * math.log(u1)) * math.cos(_TWO_PI * u2)
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy")
-def _randint(rng, e, n):  # pragma: no cover - compiled
-    """Uniform integer in [0, n)."""
-    return min(np.int64(_uniform(rng, e) * n), n - 1)
-
-
+# -- generator: ``idmts_env.sim.random`` -----------------------------------------------------
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def _perceive(e, k, s, v, dv, lag, glancing, xs, xr, rho, gcv, rsd, H, MEM, PIN, GLA,
               XI):  # pragma: no cover - compiled
@@ -243,26 +210,10 @@ def seed_states(seed: int) -> np.ndarray:
     Returns
     -------
     numpy.ndarray
-        ``STREAMS`` splitmix64 states (uint64, from ``numpy.random.SeedSequence``); the first
-        is ``seed_state(seed)``.
+        ``STREAMS`` splitmix64 states (``idmts_env.sim.random.seed_states``); the first is
+        ``seed_state(seed)``.
     """
-    return np.random.SeedSequence(int(seed)).generate_state(STREAMS, np.uint64)
-
-
-def seed_state(seed: int) -> np.uint64:
-    """Generator state of an environment seeded with ``seed``.
-
-    Parameters
-    ----------
-    seed : int
-        Any non-negative integer.
-
-    Returns
-    -------
-    numpy.uint64
-        The splitmix64 state (from ``numpy.random.SeedSequence``).
-    """
-    return np.random.SeedSequence(int(seed)).generate_state(1, np.uint64)[0]
+    return _seed_states(seed, STREAMS)
 
 
 # -- kernel --------------------------------------------------------------------------------
@@ -365,11 +316,11 @@ def _reset_env(e, at, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, PO
     nv = CI[CI_V]
     sub = CI[CI_SUB]
     re = _rs(e, ST_EPISODE, CI)
-    pair = SPLIT[at] if at >= 0 else SPLIT[_randint(R, re, SPLIT.shape[0])]
+    pair = SPLIT[at] if at >= 0 else SPLIT[randint(R, re, SPLIT.shape[0])]
     avail = NP[pair] - 1
     span = CI[CI_MAXSTEPS] * sub
     warm = min(CI[CI_WARMUP], max(avail - sub, 0) // 2)
-    start = 0 if at >= 0 else _randint(R, re, max(avail - span - warm, 0) + 1)
+    start = 0 if at >= 0 else randint(R, re, max(avail - span - warm, 0) + 1)
     F[e, :] = 0.0
     I[e, :] = 0
     I[e, IPAIR] = pair
@@ -377,7 +328,7 @@ def _reset_env(e, at, F, I, R, MEM, obs, LX, LV, LA, FX, FV, LLEN, NP, SPLIT, PO
     I[e, IEND] = max(min(span, avail - start - warm) // sub, 1)
     npool = CI[CI_NPOOL]
     for j in range(1, nv):
-        idx = _randint(R, re, npool)
+        idx = randint(R, re, npool)
         for f in range(_NFLD):
             F[e, OP + f * _V + j] = POOL[f, idx]
     F[e, OX] = LX[pair, start]
@@ -571,8 +522,8 @@ def _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF,
     rho = 1.0
     if noisy:
         rn = _rs(e, ST_NOISE, CI)
-        xi_s = _normal(R, rn)
-        xi_r = _normal(R, rn)
+        xi_s = normal(R, rn)
+        xi_r = normal(R, rn)
         rho = math.exp(-DT / tau)
     if gl >= 0:
         if F[e, OGL] <= 0.0:
@@ -580,9 +531,9 @@ def _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF,
             I[e, IOFF] = off
             rg = _rs(e, ST_GLANCE, CI)
             if off == 1:
-                dur = math.exp(TK[gl, TK_OFF_MU] + TK[gl, TK_OFF_SIG] * _normal(R, rg))
+                dur = math.exp(TK[gl, TK_OFF_MU] + TK[gl, TK_OFF_SIG] * normal(R, rg))
             else:
-                dur = math.exp(TK[gl, TK_ON_MU] + TK[gl, TK_ON_SIG] * _normal(R, rg))
+                dur = math.exp(TK[gl, TK_ON_MU] + TK[gl, TK_ON_SIG] * normal(R, rg))
             F[e, OGL] += dur
             F[e, OGE] = 0.0
         F[e, OGL] -= DT
@@ -671,16 +622,16 @@ def _substep(e, F, I, R, H, MEM, PIN, GLA, XI, stats, LX, LV, TK, NP, CF,
     ra = _rs(e, ST_ARRIVAL, CI)
     kd = 0
     dur = 0.0
-    if rate > 0.0 and _uniform(R, ra) < p_arr:
+    if rate > 0.0 and uniform(R, ra) < p_arr:
         stats[e, S_ARR] += 1.0
         if m < q or CI[CI_VERSION] >= 1:  # v1 draws kind and duration always (fixed arrivals)
-            u = _uniform(R, ra)
+            u = uniform(R, ra)
             kd = ntk - 1
             for c in range(ntk):
                 if u < TK[c, TK_CUM]:
                     kd = c
                     break
-            dur = math.exp(TK[kd, TK_MU] + TK[kd, TK_SIG] * _normal(R, ra))
+            dur = math.exp(TK[kd, TK_MU] + TK[kd, TK_SIG] * normal(R, ra))
         if m < q:
             F[e, OPT + m] = t
             F[e, OPD + m] = dur
@@ -891,13 +842,13 @@ def _resample_futures(d, seeds, m, F2, I2, R2, TK, CI):  # pragma: no cover - co
     t = I2[d, IK] * DT
     for p in range(I2[d, INP]):
         kd = I2[d, IPK + p]
-        F2[d, OPD + p] = math.exp(TK[kd, TK_MU] + TK[kd, TK_SIG] * _normal(R2, rn))
+        F2[d, OPD + p] = math.exp(TK[kd, TK_MU] + TK[kd, TK_SIG] * normal(R2, rn))
     for a in range(I2[d, INA]):
         kd = I2[d, IAK + a]
         ran = t - F2[d, OAS + a]
         end = t + DT
         for _ in range(64):
-            dur = math.exp(TK[kd, TK_MU] + TK[kd, TK_SIG] * _normal(R2, rn))
+            dur = math.exp(TK[kd, TK_MU] + TK[kd, TK_SIG] * normal(R2, rn))
             if dur > ran:
                 end = F2[d, OAS + a] + dur
                 break
