@@ -432,3 +432,18 @@ def test_the_extended_observation_adds_the_past_and_changes_nothing_else():
     vo, _ = venv.reset(seed=5)
     so, _ = ext.reset(seed=5)
     assert vo.shape == (2, len(names)) and np.array_equal(vo[0], so)
+
+
+def test_the_vector_env_rejects_fractional_actions_and_marks_same_step_resets():
+    venv = gym.make_vec("idmts/workload-v1", num_envs=2, vectorization_mode="vector_entry_point",
+                        config={"duration": 2.0}, autoreset_mode="same_step")
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match="0 \\(hold\\) or 1"):
+        venv.step(np.array([0.7, 0.0]))
+    for _ in range(100):
+        _, _, term, trunc, info = venv.step(np.zeros(2, np.int64))
+        if (term | trunc).any():
+            break
+    done = term | trunc
+    assert done.all() and np.array_equal(info["_reset"], done)
+    assert np.array_equal(info["_final_obs"], done)

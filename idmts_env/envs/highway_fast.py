@@ -23,7 +23,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 from numpy.typing import ArrayLike
 
@@ -34,6 +34,7 @@ from ..models.laws import kernel_model_id
 from ..traffic import Baseline, ConstantPolicy
 from . import highway_fast_kernel as k
 from .spec import HARD_BRAKING_KEY, EnvSpec, Key
+from .vector import NativeVectorEnv
 
 ENV_ID = "idmts/highway-fast-v0"
 
@@ -790,19 +791,12 @@ class HighwayFastEnv(gym.Env):
                             v["screen_height"], v["scaling"])
 
 
-class HighwayFastVectorEnv(VectorEnv):
+class HighwayFastVectorEnv(NativeVectorEnv):
     """``num_envs`` copies of ``idmts/highway-fast-v0`` advanced in one compiled call per step.
 
-    Autoreset follows Gymnasium's ``AutoresetMode``. In next-step mode (the default) the step
-    after an environment terminates or truncates ignores its action and resets it, returning
-    the reset observation, reward 0 and terminated = truncated = False (``info["_reset"]``
-    marks it). In same-step mode (``autoreset_mode="same_step"``, what Stable-Baselines3's
-    vectorised environments expect; ``idmts_env.rl.vec_env.SB3VecEnv``) an environment that
-    ends is reset within the same step: the step returns its reward and termination flags with
-    the reset observation, and its last observation and infos go to ``info["final_obs"]``
-    and ``info["final_info"]`` (masked by ``info["_final_obs"]``, ``info["_final_info"]``).
-    Environment i reset with seed s + i (``reset(seed=s)``) follows exactly the single
-    environment reset with seed s + i, episode after episode, in either mode.
+    Autoreset in either of Gymnasium's modes, as ``idmts_env.envs.vector.NativeVectorEnv``
+    describes. Environment i reset with seed s + i (``reset(seed=s)``) follows exactly the
+    single environment reset with seed s + i, episode after episode, in either mode.
 
     Parameters
     ----------
@@ -817,41 +811,20 @@ class HighwayFastVectorEnv(VectorEnv):
         accepted for ``gym.make_vec``.
     """
 
-    metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
-    _MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
 
     def __init__(self, num_envs: int = 1, config: Mapping[str, Any] | None = None,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
                  **kwargs: Any) -> None:
-        names = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
-        try:
-            mode = names.get(autoreset_mode) if isinstance(autoreset_mode, str) \
-                and autoreset_mode in names else AutoresetMode(autoreset_mode)
-        except ValueError:
-            mode = None
-        if mode not in self._MODES:
-            raise ValueError(f"autoreset_mode must be 'next_step' or 'same_step', got "
-                             f"{autoreset_mode!r}")
-        self.autoreset_mode = mode
-        self.metadata = {**self.metadata, "autoreset_mode": mode}
-        kwargs = dict(kwargs)
-        kwargs.pop("max_episode_steps", None)
-        if kwargs.pop("render_mode", None) is not None:
-            raise ValueError("render_mode must be None")
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) \
-                or num_envs < 1:
-            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        kwargs = self._init_vector(num_envs, autoreset_mode, kwargs)
         self.setup = _Setup(config, kwargs, HighwayFastEnv.__name__)
         self.config = self.setup.config
-        self.num_envs = int(num_envs)
         self.single_observation_space = self.setup.observation_space
         self.single_action_space = self.setup.action_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.render_mode = None
         self._b = _Batch(self.setup, self.num_envs)
-        self._seeded = False
-        self._all = np.ones(self.num_envs, np.bool_)
+        b = self._b
+        self._obs, self._rew, self._term, self._trunc = b.obs, b.rew, b.term, b.trunc
 
     @property
     def batch(self) -> _Batch:
@@ -877,28 +850,10 @@ class HighwayFastVectorEnv(VectorEnv):
         infos : dict
             Vector infos (``_infos``).
         """
-        if seed is not None:
-            self._np_random, _ = gym.utils.seeding.np_random(
-                seed if isinstance(seed, (int, np.integer)) else None)
-        seeds: list[int | None]
-        if seed is None:
-            seeds = [None] * self.num_envs
-        elif isinstance(seed, (int, np.integer)):
-            seeds = [int(seed) + i for i in range(self.num_envs)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != self.num_envs:
-                raise ValueError(f"expected {self.num_envs} seeds, got {len(seeds)}")
-        fresh = np.random.SeedSequence()
-        for i, s in enumerate(seeds):
-            if s is not None:
-                self._b.R[i] = k.seed_state(s)
-            elif not self._seeded:
-                self._b.R[i] = fresh.spawn(1)[0].generate_state(1, np.uint64)[0]
-        self._seeded = True
+        self._seed_all(seed)
         self._b.reset(self._all)
         self._b.EI[:, k.I_DONE] = 0
-        return self._b.obs.copy(), self._infos()
+        return self._b.obs.copy(), self._infos(self._all.copy())
 
     def step(self, actions: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                  np.ndarray, dict[str, Any]]:
@@ -948,26 +903,21 @@ class HighwayFastVectorEnv(VectorEnv):
             if not np.all(np.isfinite(a)):
                 raise ValueError("continuous actions must only contain finite values")
             b.actions[:, :size] = a
-        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
-            b.step(True)
-            return (b.obs.copy(), b.rew.copy(), b.term.copy(), b.trunc.copy(),
-                    self._infos(b.EI[:, k.I_RESET] != 0))
-        b.step(False)
-        out = (b.rew.copy(), b.term.copy(), b.trunc.copy())
-        done = out[1] | out[2]
-        none = np.zeros(self.num_envs, np.bool_)
-        if not done.any():
-            return (b.obs.copy(), *out, self._infos(none))
-        final_obs = np.empty(self.num_envs, object)
-        final_obs[:] = None
-        for e in np.flatnonzero(done):
-            final_obs[e] = b.obs[e].copy()
-        final_info = self._infos(none)
-        b.reset(done)
-        infos = self._infos(done)
-        infos.update({"final_obs": final_obs, "_final_obs": done, "final_info": final_info,
-                      "_final_info": done})
-        return (b.obs.copy(), *out, infos)
+        return self._autoreset_step()
+
+    @property
+    def _reset_mask(self) -> np.ndarray:
+        return self._b.EI[:, k.I_RESET] != 0
+
+    def _seed_env(self, i: int, seed: int | None) -> None:
+        self._b.R[i] = (k.seed_state(seed) if seed is not None
+                        else np.random.SeedSequence().generate_state(1, np.uint64)[0])
+
+    def _reset_envs(self, mask: np.ndarray) -> None:
+        self._b.reset(mask)
+
+    def _step_envs(self, autoreset: bool) -> None:
+        self._b.step(autoreset)
 
     def _infos(self, reset: np.ndarray | None = None) -> dict[str, Any]:
         b = self._b
