@@ -31,6 +31,7 @@ SCENES: dict[str, tuple[dict, object, int]] = {
     "idmts/workload-v1": ({}, 1, 30),
     "idmts/sumo-v1": ({"warmup": 20.0}, [0.0], 10),
     "idmts/sumo-workload-v1": ({"warmup": 20.0, "task_rate": 0.5}, 1, 10),
+    "idmts/highway-fast-v0": ({"vehicles_count": 20}, 1, 4),
 }
 
 
