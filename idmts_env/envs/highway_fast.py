@@ -17,7 +17,7 @@ its reset seed.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -826,35 +826,6 @@ class HighwayFastVectorEnv(NativeVectorEnv):
         b = self._b
         self._obs, self._rew, self._term, self._trunc = b.obs, b.rew, b.term, b.trunc
 
-    @property
-    def batch(self) -> _Batch:
-        """The state arrays of the environments."""
-        return self._b
-
-    def reset(self, *, seed: int | Sequence[int | None] | None = None,
-              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-        """Reset every environment.
-
-        Parameters
-        ----------
-        seed : int, sequence or None
-            An int s seeds environment i with s + i; a sequence gives one seed (or None)
-            per environment; None continues each environment's stream.
-        options : dict or None
-            Unused.
-
-        Returns
-        -------
-        observations : numpy.ndarray
-            Float32, shape (num_envs, *single observation shape).
-        infos : dict
-            Vector infos (``_infos``).
-        """
-        self._seed_all(seed)
-        self._b.reset(self._all)
-        self._b.EI[:, k.I_DONE] = 0
-        return self._b.obs.copy(), self._infos(self._all.copy())
-
     def step(self, actions: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                  np.ndarray, dict[str, Any]]:
         """One agent step of every environment (autoreset as the class docstring).
@@ -912,6 +883,10 @@ class HighwayFastVectorEnv(NativeVectorEnv):
     def _seed_env(self, i: int, seed: int | None) -> None:
         self._b.R[i] = (k.seed_state(seed) if seed is not None
                         else np.random.SeedSequence().generate_state(1, np.uint64)[0])
+
+    def _reset_all(self) -> None:
+        self._b.reset(self._all)
+        self._b.EI[:, k.I_DONE] = 0
 
     def _reset_envs(self, mask: np.ndarray) -> None:
         self._b.reset(mask)

@@ -32,9 +32,10 @@ AUTORESET_NAMES: dict[str, AutoresetMode] = {"next_step": AutoresetMode.NEXT_STE
 class NativeVectorEnv(VectorEnv):
     """Base of the compiled vector environments (module docstring).
 
-    A subclass sets its spaces and state in ``__init__`` after ``_init_vector`` and provides
-    ``_seed_env(i, seed)`` (a generator state for environment i; None: a fresh one),
-    ``_reset_envs(mask)``, ``_step_envs(autoreset)`` (the kernel's step; its outputs in
+    A subclass sets its spaces and state (``self._b``) in ``__init__`` after ``_init_vector``
+    and provides ``_seed_env(i, seed)`` (a generator state for environment i; None: a fresh
+    one), ``_reset_all()`` (every environment, done flags cleared), ``_reset_envs(mask)``,
+    ``_step_envs(autoreset)`` (the kernel's step; its outputs in
     ``self._obs``, ``self._rew``, ``self._term``, ``self._trunc``, ``self._reset_mask``) and
     ``_infos(reset)``.
     """
@@ -88,7 +89,38 @@ class NativeVectorEnv(VectorEnv):
         self._all = np.ones(self.num_envs, np.bool_)
         return rest
 
+    @property
+    def batch(self) -> Any:
+        """The state arrays of the environments."""
+        return self._b
+
+    def reset(self, *, seed: int | Sequence[int | None] | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset every environment.
+
+        Parameters
+        ----------
+        seed : int, sequence or None
+            An int s seeds environment i with s + i; a sequence gives one seed (or None)
+            per environment; None continues each environment's stream.
+        options : dict or None
+            Unused.
+
+        Returns
+        -------
+        observations : numpy.ndarray
+            Float32, shape (num_envs, *single observation shape).
+        infos : dict
+            Vector infos (``_infos``).
+        """
+        self._seed_all(seed)
+        self._reset_all()
+        return self._obs.copy(), self._infos(self._all.copy())
+
     # -- what a subclass provides --------------------------------------------------------------
+    def _reset_all(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
     def _seed_env(self, i: int, seed: int | None) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -68,35 +68,6 @@ class NGSIMWorkloadVectorEnv(NativeVectorEnv):
         self._obs, self._rew, self._term, self._trunc = b.obs, b.rew, b.term, b.trunc
         self._reset_mask = b.reset_mask
 
-    @property
-    def batch(self) -> _Batch:
-        """The state arrays of the environments."""
-        return self._b
-
-    def reset(self, *, seed: int | Sequence[int | None] | None = None,
-              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-        """Reset every environment.
-
-        Parameters
-        ----------
-        seed : int, sequence or None
-            An int s seeds environment i with s + i; a sequence gives one seed (or None)
-            per environment; None continues each environment's stream.
-        options : dict or None
-            Unused.
-
-        Returns
-        -------
-        observations : numpy.ndarray
-            Float32, shape (num_envs, 16).
-        infos : dict
-            Vector infos (``_infos``).
-        """
-        self._seed_all(seed)
-        self._b.reset(self._all)
-        self._b.I[:, IDONE] = 0
-        return self._b.obs.copy(), self._infos(self._all.copy())
-
     def step(self, actions: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                  np.ndarray, dict[str, Any]]:
         """One agent step of every environment (autoreset as ``NativeVectorEnv``).
@@ -141,6 +112,10 @@ class NGSIMWorkloadVectorEnv(NativeVectorEnv):
         self._b.R[STREAMS * i:STREAMS * (i + 1)] = (
             seed_states(seed) if seed is not None
             else np.random.SeedSequence().generate_state(STREAMS, np.uint64))
+
+    def _reset_all(self) -> None:
+        self._b.reset(self._all)
+        self._b.I[:, IDONE] = 0
 
     def _reset_envs(self, mask: np.ndarray) -> None:
         self._b.reset(mask)
