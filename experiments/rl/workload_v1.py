@@ -21,8 +21,9 @@ rule) per training seed, towards the planner and towards the clairvoyant rollout
 
 Trainings and evaluations are cached under ``--runs`` (a trained seed is not trained again),
 so an interrupted run resumes. Writes the table between the ``<!-- table -->`` markers of
-``workload_v1.md``. Run: ``python experiments/rl/workload_v1.py [--algos ppo,dqn,recurrentppo]
-[--seeds 3] [--timesteps 2000000] [--draws 2]``.
+``workload_v1.md`` (``<!-- table extended -->`` with ``--observation extended``, the learners'
+observation). Run: ``python experiments/rl/workload_v1.py [--algos ppo,dqn,recurrentppo]
+[--seeds 3] [--timesteps 2000000] [--draws 2] [--observation extended]``.
 """
 
 from __future__ import annotations
@@ -69,11 +70,12 @@ def _cached(path: Path, make: Any) -> Any:
     return res
 
 
-def per_pair_returns(policy: Any, split: str, draws: int) -> list[list[float]]:
+def per_pair_returns(policy: Any, split: str, draws: int, observation: str = "default"
+                     ) -> list[list[float]]:
     """Episode returns of a policy on every pair of a split from its record's start: one list
     of ``draws`` returns per pair, pair k with reset seeds k * draws .. (k + 1) * draws - 1
     (each pair its own driver draws, so that the pairs are independent)."""
-    env = gym.make(ENV_ID, config={"split": split}).unwrapped
+    env = gym.make(ENV_ID, config={"split": split, "observation": observation}).unwrapped
     pol = as_policy(policy(env) if callable(policy) and not hasattr(policy, "predict")
                     else policy)
     out = []
@@ -93,18 +95,20 @@ def per_pair_returns(policy: Any, split: str, draws: int) -> list[list[float]]:
     return out
 
 
-def train_and_evaluate(algo: str, seed: int, timesteps: int, draws: int, runs: Path
-                       ) -> dict[str, list[list[float]]]:
+def train_and_evaluate(algo: str, seed: int, timesteps: int, draws: int, runs: Path,
+                       observation: str = "default") -> dict[str, list[list[float]]]:
     """Train one seed (unless its model exists) and evaluate its checkpoints on the test
     pairs; keys: the share of the budget."""
     from idmts_env.rl.recipes import algo_class
     from idmts_env.rl.train import train
 
-    run = runs / f"{algo}_s{seed}_{timesteps}"
+    run = runs / (f"{algo}_s{seed}_{timesteps}" if observation == "default"
+                  else f"{algo}_{observation}_s{seed}_{timesteps}")
     if not (run / "model.zip").exists():
         recipe = Recipe.from_yaml(f"{algo}_workload").with_overrides(
             env=ENV_ID, seed=seed, total_timesteps=timesteps,
-            env_config={"split": "train"}, checkpoint={"freq": timesteps // 4})
+            env_config={"split": "train", "observation": observation},
+            checkpoint={"freq": timesteps // 4})
         t0 = time.perf_counter()
         res = train(recipe, run, progress_bar=False, log=lambda _m: None)
         print(f"  trained {algo} seed {seed}: {res.timesteps:,} steps in "
@@ -123,7 +127,7 @@ def train_and_evaluate(algo: str, seed: int, timesteps: int, draws: int, runs: P
     def evaluate() -> dict[str, list[list[float]]]:
         cls = algo_class(algo)
         return {str(share): per_pair_returns(cls.load(model_at(share), device="cpu"), "test",
-                                             draws) for share in CURVE}
+                                             draws, observation) for share in CURVE}
 
     return _cached(run / f"eval_test_{draws}.json", evaluate)
 
@@ -140,6 +144,8 @@ def main() -> None:
     ap.add_argument("--timesteps", type=int, default=2_000_000)
     ap.add_argument("--draws", type=int, default=2, help="driver draws per test pair")
     ap.add_argument("--runs", default=str(HERE / "runs" / "workload_v1"))
+    ap.add_argument("--observation", default="default", choices=("default", "extended"),
+                    help="the learners' observation (the references read the state)")
     ap.add_argument("--out", default=str(HERE / "workload_v1.md"))
     args = ap.parse_args()
     t0 = time.perf_counter()
@@ -158,7 +164,7 @@ def main() -> None:
             for name in (*RULES, PLANNER, CLAIRVOYANT)}
     for seed in range(args.seeds):          # seed-major: an interrupted run has whole seeds
         for algo in algos:
-            train_and_evaluate(algo, seed, args.timesteps, args.draws, runs)
+            train_and_evaluate(algo, seed, args.timesteps, args.draws, runs, args.observation)
     rule = float(np.mean(refs[ref_rule]))
     span = {r: float(np.mean(refs[r])) - rule for r in (PLANNER, CLAIRVOYANT)}
     cols = ("policy", "test return (95 % CI)", "gap closed to the planner",
@@ -170,8 +176,8 @@ def main() -> None:
         return f"{m:.{digits}f} ± {h:.{digits}f}"
 
     for algo in algos:
-        per_seed = [train_and_evaluate(algo, s, args.timesteps, args.draws, runs)
-                    for s in range(args.seeds)]
+        per_seed = [train_and_evaluate(algo, s, args.timesteps, args.draws, runs,
+                                       args.observation) for s in range(args.seeds)]
         for share in CURVE:
             means = [float(np.mean(r[str(share)])) for r in per_seed]
             gaps = [fmt([(m - rule) / span[r] for m in means]) if span[r] > 0 else ""
@@ -185,7 +191,8 @@ def main() -> None:
              for r in (PLANNER, CLAIRVOYANT)]
         lines.append(f"| {name}{mark} | {m:.2f} ± {h:.2f} | {g[0]} | {g[1]} |")
     npairs = len(refs[ref_rule])
-    head = (f"{args.seeds} training seeds x {args.timesteps:,} env steps per algorithm on the "
+    head = (f"Observation {args.observation}. "
+            f"{args.seeds} training seeds x {args.timesteps:,} env steps per algorithm on the "
             f"train pairs; every one of the {npairs} test pairs from its record's start, "
             f"{args.draws} driver draws each (its own reset seeds), the same "
             f"episodes for every policy. Learned rows: mean ± 95 % t-interval over training "
@@ -195,9 +202,12 @@ def main() -> None:
             f"{machine_line(LIBS)}.")
     table = head + "\n\n" + "\n".join(lines) + "\n"
     out = Path(args.out)
-    text = out.read_text() if out.exists() else "<!-- table -->\n<!-- /table -->\n"
-    a, b = text.index("<!-- table -->"), text.index("<!-- /table -->")
-    _write(out, text[:a] + "<!-- table -->\n" + table + text[b:])
+    mark = "table" if args.observation == "default" else f"table {args.observation}"
+    text = out.read_text() if out.exists() else ""
+    if f"<!-- {mark} -->" not in text:
+        text += f"\n<!-- {mark} -->\n<!-- /{mark} -->\n"
+    a, b = text.index(f"<!-- {mark} -->"), text.index(f"<!-- /{mark} -->")
+    _write(out, text[:a] + f"<!-- {mark} -->\n" + table + text[b:])
     print(table)
 
 
