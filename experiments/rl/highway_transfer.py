@@ -12,7 +12,7 @@ training seeds of the per-seed episode means, with a 95 % t-interval over the se
 baseline's interval is over episodes. The gap is (highway-v1 - fast) / fast per seed.
 
 Trainings and evaluations are cached under ``--runs``; writes the table between the
-``<!-- table -->`` markers of ``highway_transfer.md``. Run:
+``<!-- table ALGO TIMESTEPS -->`` markers of ``highway_transfer.md`` (one per budget). Run:
 ``python experiments/rl/highway_transfer.py [--seeds 3] [--timesteps 200000]
 [--episodes 30]``.
 """
@@ -144,9 +144,12 @@ def main() -> None:
             f"(cached parts not recomputed). {machine_line(LIBS)}.")
     table = head + "\n\n" + "\n".join(lines) + "\n"
     out = Path(args.out)
-    text = out.read_text() if out.exists() else "<!-- table -->\n<!-- /table -->\n"
-    a, b = text.index("<!-- table -->"), text.index("<!-- /table -->")
-    _write(out, text[:a] + "<!-- table -->\n" + table + text[b:])
+    mark = f"table {args.algo} {args.timesteps}"       # one table per algorithm and budget
+    text = out.read_text() if out.exists() else ""
+    if f"<!-- {mark} -->" not in text:
+        text += f"\n<!-- {mark} -->\n<!-- /{mark} -->\n"
+    a, b = text.index(f"<!-- {mark} -->"), text.index(f"<!-- /{mark} -->")
+    _write(out, text[:a] + f"<!-- {mark} -->\n" + table + text[b:])
     print(table)
 
 
