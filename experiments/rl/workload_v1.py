@@ -22,8 +22,9 @@ rule) per training seed, towards the planner and towards the clairvoyant rollout
 Trainings and evaluations are cached under ``--runs`` (a trained seed is not trained again),
 so an interrupted run resumes. Writes the table between the ``<!-- table -->`` markers of
 ``workload_v1.md`` (``<!-- table extended -->`` with ``--observation extended``, the learners'
-observation). Run: ``python experiments/rl/workload_v1.py [--algos ppo,dqn,recurrentppo]
-[--seeds 3] [--timesteps 2000000] [--draws 2] [--observation extended]``.
+observation; ``<!-- table impairment off -->`` with ``--impairment off``). Run: ``python
+experiments/rl/workload_v1.py [--algos ppo,dqn,recurrentppo] [--seeds 3] [--timesteps
+2000000] [--draws 2] [--observation extended] [--impairment off]``.
 """
 
 from __future__ import annotations
@@ -70,12 +71,13 @@ def _cached(path: Path, make: Any) -> Any:
     return res
 
 
-def per_pair_returns(policy: Any, split: str, draws: int, observation: str = "default"
-                     ) -> list[list[float]]:
+def per_pair_returns(policy: Any, split: str, draws: int, observation: str = "default",
+                     impairment: Any = "default") -> list[list[float]]:
     """Episode returns of a policy on every pair of a split from its record's start: one list
     of ``draws`` returns per pair, pair k with reset seeds k * draws .. (k + 1) * draws - 1
     (each pair its own driver draws, so that the pairs are independent)."""
-    env = gym.make(ENV_ID, config={"split": split, "observation": observation}).unwrapped
+    env = gym.make(ENV_ID, config={"split": split, "observation": observation,
+                                   "impairment": impairment}).unwrapped
     pol = as_policy(policy(env) if callable(policy) and not hasattr(policy, "predict")
                     else policy)
     out = []
@@ -96,7 +98,8 @@ def per_pair_returns(policy: Any, split: str, draws: int, observation: str = "de
 
 
 def train_and_evaluate(algo: str, seed: int, timesteps: int, draws: int, runs: Path,
-                       observation: str = "default") -> dict[str, list[list[float]]]:
+                       observation: str = "default", impairment: Any = "default"
+                       ) -> dict[str, list[list[float]]]:
     """Train one seed (unless its model exists) and evaluate its checkpoints on the test
     pairs; keys: the share of the budget."""
     from idmts_env.rl.recipes import algo_class
@@ -107,7 +110,8 @@ def train_and_evaluate(algo: str, seed: int, timesteps: int, draws: int, runs: P
     if not (run / "model.zip").exists():
         recipe = Recipe.from_yaml(f"{algo}_workload").with_overrides(
             env=ENV_ID, seed=seed, total_timesteps=timesteps,
-            env_config={"split": "train", "observation": observation},
+            env_config={"split": "train", "observation": observation,
+                        "impairment": impairment},
             checkpoint={"freq": timesteps // 4})
         t0 = time.perf_counter()
         res = train(recipe, run, progress_bar=False, log=lambda _m: None)
@@ -127,7 +131,8 @@ def train_and_evaluate(algo: str, seed: int, timesteps: int, draws: int, runs: P
     def evaluate() -> dict[str, list[list[float]]]:
         cls = algo_class(algo)
         return {str(share): per_pair_returns(cls.load(model_at(share), device="cpu"), "test",
-                                             draws, observation) for share in CURVE}
+                                             draws, observation, impairment)
+                for share in CURVE}
 
     return _cached(run / f"eval_test_{draws}.json", evaluate)
 
@@ -146,25 +151,31 @@ def main() -> None:
     ap.add_argument("--runs", default=str(HERE / "runs" / "workload_v1"))
     ap.add_argument("--observation", default="default", choices=("default", "extended"),
                     help="the learners' observation (the references read the state)")
+    ap.add_argument("--impairment", default="on", choices=("on", "off"),
+                    help="the task impairment (glances away, reaction delay, perception "
+                         "errors) on, or off (demand only): the control")
     ap.add_argument("--out", default=str(HERE / "workload_v1.md"))
     args = ap.parse_args()
     t0 = time.perf_counter()
-    runs = Path(args.runs)
+    impairment = "default" if args.impairment == "on" else None
+    runs = Path(args.runs) / ("" if args.impairment == "on" else "impairment_off")
     algos = [a for a in args.algos.split(",") if a]
     # the reference rule, chosen on the train pairs before any test episode
     base = WorkloadV1Env.baselines()
     train_rules = {name: _cached(runs / f"train_{name.replace(' ', '_')}_{args.draws}.json",
-                                 lambda b=base[name]: per_pair_returns(b.factory, "train",
-                                                                       args.draws))
+                                 lambda b=base[name]: per_pair_returns(
+                                     b.factory, "train", args.draws, impairment=impairment))
                    for name in RULES}
     ref_rule = max(RULES, key=lambda n: float(np.mean(train_rules[n])))
     print(f"reference rule (best on train): {ref_rule}", flush=True)
     refs = {name: _cached(runs / f"test_{name.replace(' ', '_')}_{args.draws}.json",
-                          lambda b=base[name]: per_pair_returns(b.factory, "test", args.draws))
+                          lambda b=base[name]: per_pair_returns(b.factory, "test", args.draws,
+                                                                impairment=impairment))
             for name in (*RULES, PLANNER, CLAIRVOYANT)}
     for seed in range(args.seeds):          # seed-major: an interrupted run has whole seeds
         for algo in algos:
-            train_and_evaluate(algo, seed, args.timesteps, args.draws, runs, args.observation)
+            train_and_evaluate(algo, seed, args.timesteps, args.draws, runs, args.observation,
+                               impairment)
     rule = float(np.mean(refs[ref_rule]))
     span = {r: float(np.mean(refs[r])) - rule for r in (PLANNER, CLAIRVOYANT)}
     cols = ("policy", "test return (95 % CI)", "gap closed to the planner",
@@ -177,7 +188,8 @@ def main() -> None:
 
     for algo in algos:
         per_seed = [train_and_evaluate(algo, s, args.timesteps, args.draws, runs,
-                                       args.observation) for s in range(args.seeds)]
+                                       args.observation, impairment)
+                    for s in range(args.seeds)]
         for share in CURVE:
             means = [float(np.mean(r[str(share)])) for r in per_seed]
             gaps = [fmt([(m - rule) / span[r] for m in means]) if span[r] > 0 else ""
@@ -191,7 +203,7 @@ def main() -> None:
              for r in (PLANNER, CLAIRVOYANT)]
         lines.append(f"| {name}{mark} | {m:.2f} ± {h:.2f} | {g[0]} | {g[1]} |")
     npairs = len(refs[ref_rule])
-    head = (f"Observation {args.observation}. "
+    head = (f"Observation {args.observation}, impairment {args.impairment}. "
             f"{args.seeds} training seeds x {args.timesteps:,} env steps per algorithm on the "
             f"train pairs; every one of the {npairs} test pairs from its record's start, "
             f"{args.draws} driver draws each (its own reset seeds), the same "
@@ -202,7 +214,8 @@ def main() -> None:
             f"{machine_line(LIBS)}.")
     table = head + "\n\n" + "\n".join(lines) + "\n"
     out = Path(args.out)
-    mark = "table" if args.observation == "default" else f"table {args.observation}"
+    mark = " ".join(["table", *([args.observation] if args.observation != "default" else []),
+                     *(["impairment off"] if args.impairment == "off" else [])])
     text = out.read_text() if out.exists() else ""
     if f"<!-- {mark} -->" not in text:
         text += f"\n<!-- {mark} -->\n<!-- /{mark} -->\n"
