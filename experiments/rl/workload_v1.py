@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
 from pathlib import Path
 from typing import Any
@@ -40,6 +39,7 @@ import gymnasium as gym
 import numpy as np
 
 import idmts_env  # noqa: F401 - registers the ids
+from idmts_env.calibration.report import write_atomic
 from idmts_env.envs.ngsim_workload import WorkloadV1Env
 from idmts_env.provenance import machine_line
 from idmts_env.rl.recipes import Recipe
@@ -55,19 +55,11 @@ RULES = ("never deliver", "always deliver", "TS threshold", "calm traffic")
 PLANNER, CLAIRVOYANT = "present-state planner", "clairvoyant rollout"
 
 
-def _write(path: Path, text: str) -> None:
-    """Write a file atomically (temporary file, then rename)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def _cached(path: Path, make: Any) -> Any:
     if path.exists():
         return json.loads(path.read_text())
     res = make()
-    _write(path, json.dumps(res))
+    write_atomic(path, json.dumps(res))
     return res
 
 
@@ -220,7 +212,7 @@ def main() -> None:
     if f"<!-- {mark} -->" not in text:
         text += f"\n<!-- {mark} -->\n<!-- /{mark} -->\n"
     a, b = text.index(f"<!-- {mark} -->"), text.index(f"<!-- /{mark} -->")
-    _write(out, text[:a] + f"<!-- {mark} -->\n" + table + text[b:])
+    write_atomic(out, text[:a] + f"<!-- {mark} -->\n" + table + text[b:])
     print(table)
 
 
