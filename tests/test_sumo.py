@@ -338,9 +338,9 @@ def test_safety_counts_and_teleporting_vehicles_in_the_summary(tmp_path):
     assert {"collisions", "teleports", "emergency_stops"} <= set(SUMMARY_COLUMNS)
     m = _Metrics()
     v = np.array([10.0, -1.07e9, 14.0])
-    m.add(0.0, ["a", "b", "c"], v, np.full(3, 20.0), np.full(3, 12.0), np.zeros(3))
+    m.add(0.0, np.arange(3), v, np.full(3, 20.0), np.full(3, 12.0), np.array([0.0, -9.0, -4.0]))
     assert m.summary()["mean_speed"] == pytest.approx(12.0)
-    assert m.summary()["vehicles"] == 3
+    assert m.summary()["hard_braking"] == 1          # the teleporting vehicle's -9 not counted
 
 
 def test_braking_is_held_within_the_types_emergency_decel(line_net):
@@ -588,3 +588,37 @@ def test_a_controlled_vehicle_makes_the_stops_of_its_route(line_net, control):
             assert s["emergency_stops"] == s["collisions"] == s["teleports"] == 0
         else:                  # through the stop without halting
             assert not halted and furthest > 1000.0
+
+
+def test_the_summary_and_the_dynamics_do_not_depend_on_recording(tmp_path):
+    # recording FCD subscribes every vehicle, and a subscription answers only from the step
+    # after a vehicle entered; the law reads directly either way, so the accelerations are
+    # identical, and the summary (from the law's inputs) equals one computed independently
+    # from the FCD frames (SUMO's own speeds, gaps and accelerations)
+    from idmts_env.safety import HardBrakingEvents, min_time_to_collision
+
+    sc = example("road", tmp_path / "road")
+    runs = {}
+    for rec in (True, False):
+        frames: list = []
+        with SumoSimulation(sumo_args(sc.net, sc.routes, extra=["--no-warnings"]),
+                            [parse_control("car=idmts:ngsim_i80")], record=rec, seed=3) as sim:
+            accs = []
+            while sim.time < 80.0:
+                sim.step()
+                accs.append(dict(zip(sim.last["id"], sim.last["acc"].tolist(), strict=True)))
+                if rec and sim.frame is not None:
+                    frames.append(dict(sim.frame))
+            runs[rec] = (accs, sim.summary(), frames)
+    assert runs[True][0] == runs[False][0]
+    s, frames = runs[True][1], runs[True][2]
+    assert s == runs[False][1]
+    speeds = np.concatenate([f["v"] for f in frames])
+    assert s["mean_speed"] == pytest.approx(float(np.mean(speeds)), rel=1e-12)
+    assert s["min_ttc"] == pytest.approx(min(min_time_to_collision(f["gap"], f["v"] - f["leader_v"])
+                                             for f in frames), rel=1e-12)
+    ev = HardBrakingEvents()
+    for f in frames:
+        for vid, a in zip(f["id"], f["acc"], strict=True):
+            ev.update(vid, a)
+    assert s["hard_braking"] > 0 and abs(s["hard_braking"] - ev.events) <= 2

@@ -305,7 +305,8 @@ def run_sumo(args: argparse.Namespace) -> int:
                                  extra=["--error-log", str(log)] if log is not None else ())
         try:
             sim = ctl.SumoSimulation(sumo_cmd, controls, distraction=distraction,
-                                     seed=args.seed, speed_mode=args.speed_mode, record=True,
+                                     seed=args.seed, speed_mode=args.speed_mode,
+                                     record=fpath is not None,
                                      impairment=impairment)
         except ValueError:
             raise
@@ -335,8 +336,17 @@ def run_sumo(args: argparse.Namespace) -> int:
                                                         ) % every == 0:
             ts_points.append((np.full(len(frame["id"]), frame["t"]), frame["x"], frame["v"]))
 
+    def on_step(sim: ctl.SumoSimulation) -> None:   # without FCD: sample by direct reads
+        if int(round(sim.time / args.step_length)) % every == 0:
+            ids, x, v = sim.positions()
+            if ids:
+                ts_points.append((np.full(len(ids), sim.time), x, v))
+
     try:
-        summary = sim.run(args.end, fcd=on_frame)
+        if fcd is not None:
+            summary = sim.run(args.end, fcd=on_frame)
+        else:
+            summary = sim.run(args.end, on_step=on_step if out is not None else None)
     except Exception as exc:  # SUMO stopped mid-run (e.g. a route with an unknown edge)
         msg = str(exc).strip().splitlines()
         kept = f"; the FCD written so far is kept in {str(fpath)!r}" if fpath else ""

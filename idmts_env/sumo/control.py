@@ -2,12 +2,13 @@
 
 Each step (``SumoSimulation.step``):
 
-1. vehicles that entered get subscribed when recording (speed, odometer, acceleration, lane,
-   leader); those of a controlled type get a driver (``DriverParams`` from a population or
-   fixed parameters) and, if a task is to impair them, a perception state; those that left are
-   dropped;
-2. the controlled vehicles' speeds and leaders at t_k come from direct libsumo calls (the
-   subscription results when recording), and ONE compiled call (``couple_step``, a numba loop
+1. vehicles that entered get subscribed when recording FCD (speed, odometer, acceleration,
+   lane, leader); those of a controlled type get a driver (``DriverParams`` from a population
+   or fixed parameters) and, if a task is to impair them, a perception state; those that left
+   are dropped;
+2. the controlled vehicles' speeds and leaders at t_k come from direct libsumo calls (also
+   when recording: a subscription answers for a vehicle only from the step after it entered),
+   the summary takes them as they are, and ONE compiled call (``couple_step``, a numba loop
    over the vehicles) assembles gaps and leader speeds, lets impaired drivers perceive their
    stimulus (``idmts_env.sim.perception.perceive``) and calls ``idmts_env.models.law`` for
    every acceleration, regime and task saturation;
@@ -457,8 +458,9 @@ class SumoSimulation:
         Land a vehicle that stops inside a step at the exact stopping point (see the module
         docstring).
     record : bool, default False
-        Collect every vehicle's state after each step in ``frame`` (needed for FCD and the
-        summary).
+        Collect every vehicle's state after each step in ``frame`` (for FCD; subscribes every
+        vehicle). The summary is kept either way, from the law's inputs and direct reads, and
+        the dynamics do not depend on it.
     backend : {"libsumo", "traci"}, default "libsumo"
     traffic_lights : bool, default True
         A red or red-yellow light ahead within ``lookahead``, or a yellow one the driver can
@@ -588,7 +590,11 @@ class SumoSimulation:
         n0 = 64
         self._P = {f: np.zeros(n0) for f in FIELDS}
         self._M = np.zeros(n0, dtype=np.int64)
+        self._acc_last = np.zeros(n0)         # by slot: the acceleration last applied (m/s2)
+        self._cmd_last = np.full(n0, np.nan)  # by slot: the speed last commanded (m/s)
         self.n_drivers = 0
+        self._key: dict[str, int] = {}       # every vehicle on the road -> its metrics key
+        self._others: list[str] = []         # the vehicles SUMO drives, in entry order
         self._draws: dict[str, tuple[dict[str, np.ndarray], int]] = {}
         self.driver: dict[str, int] = {}     # controlled vehicle id -> driver slot
         self.vehicle_type: dict[str, str] = {}
@@ -597,12 +603,12 @@ class SumoSimulation:
         self._ed_min = math.inf                        # the smallest of them seen
         self.x0: dict[str, float] = {}       # route position at entry (m)
         self.controlled: list[str] = []
-        self._cmd: dict[str, float] = {}
         # arrays aligned with ``controlled``, rebuilt when it changes
         self._stale = True
         self._ids: list[str] = []
         self._pos: dict[str, int] = {}
         self._slot = np.zeros(0, dtype=np.int64)
+        self._keys = np.zeros(0, dtype=np.int64)
         self._mg = np.zeros(0)
         self._prow = np.zeros(0, dtype=np.int64)
         # perception rows of the impaired drivers (reused after a driver leaves)
@@ -653,6 +659,8 @@ class SumoSimulation:
             m = 2 * self._M.shape[0]
             self._M = np.resize(self._M, m)
             self._P = {f: np.resize(a, m) for f, a in self._P.items()}
+            self._acc_last = np.concatenate([self._acc_last, np.zeros(m - j)])
+            self._cmd_last = np.concatenate([self._cmd_last, np.full(m - j, np.nan)])
         if isinstance(control.population, DriverPopulation):
             # drawn DRAW_BATCH at a time: one population draw costs about as much for 64
             # drivers as for one
@@ -705,6 +713,8 @@ class SumoSimulation:
             if self.record:
                 veh.subscribe(vid, self._vars, parameters=lead)
             self.vehicle_type[vid] = vt
+            self._key[vid] = self.metrics.vehicles
+            self.metrics.vehicles += 1
             self.min_gap[vid] = veh.getMinGap(vid)
             ed = self.emergency_decel[vid] = veh.getEmergencyDecel(vid)
             self._ed_min = min(self._ed_min, ed)
@@ -731,6 +741,8 @@ class SumoSimulation:
                     veh.setTau(vid, float(P["T"][j]))
                     veh.setMinGap(vid, float(P["s0"][j]))
                     self.min_gap[vid] = float(P["s0"][j])
+            else:
+                self._others.append(vid)
 
     def _leave(self, ids: Iterable[str]) -> None:
         gone = set(ids)
@@ -740,10 +752,10 @@ class SumoSimulation:
             if self.driver.pop(vid, None) is not None:
                 self._stale = True
             self.vehicle_type.pop(vid, None)
+            self._key.pop(vid, None)
             self.min_gap.pop(vid, None)
             self.emergency_decel.pop(vid, None)
             self.x0.pop(vid, None)
-            self.metrics.braking.forget(vid)
             self._stopping.discard(vid)
             self._through.pop(vid, None)
             r = self._prow_of.pop(vid, None)
@@ -752,6 +764,8 @@ class SumoSimulation:
                 self._free_rows.append(r)
         if self._stale:
             self.controlled = [v for v in self.controlled if v not in gone]
+        if self._others:
+            self._others = [v for v in self._others if v not in gone]
 
     def _refresh(self) -> None:
         """Rebuild the arrays aligned with ``controlled``."""
@@ -762,6 +776,7 @@ class SumoSimulation:
         self._slot = np.fromiter(map(self.driver.__getitem__, ids), np.int64, n)
         self._mg = np.fromiter(map(self.min_gap.__getitem__, ids), float, n)
         self._prow = np.fromiter(map(self._prow_of.get, ids, repeat(-1)), np.int64, n)
+        self._keys = np.fromiter(map(self._key.__getitem__, ids), np.int64, n)
         self._stale = False
 
     # -- stepping -----------------------------------------------------------------------------
@@ -828,29 +843,6 @@ class SumoSimulation:
             impaired[rb] = [imps[q] is not None for q in local.tolist()]
         return impaired
 
-    def _read_subscribed(self, res: Mapping[str, Mapping[int, Any]]) -> tuple[
-            list[str], np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Controlled ids, speeds, leader indices, distances, other leaders' speeds and minimum
-        gaps from the subscription results."""
-        SP, LD = self._tc.VAR_SPEED, self._tc.VAR_LEADER
-        ids = [v for v in self.controlled if v in res]
-        n = len(ids)
-        pos = {vid: i for i, vid in enumerate(ids)}
-        v = np.empty(n)
-        li = np.full(n, NO_LEADER, dtype=np.int64)
-        dist = np.zeros(n)
-        vx = np.zeros(n)
-        for i, vid in enumerate(ids):
-            r = res[vid]
-            v[i] = r[SP]
-            lid, d = r[LD] or ("", -1.0)
-            if lid and lid in res:
-                li[i] = pos.get(lid, OTHER_LEADER)
-                dist[i] = d
-                vx[i] = res[lid][SP]
-        mg = np.fromiter(map(self.min_gap.__getitem__, ids), float, n)
-        return ids, v, li, dist, vx, mg
-
     def _read_direct(self) -> tuple[
             list[str], np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The same by direct calls (cheaper than subscriptions in libsumo: a subscription is
@@ -887,34 +879,31 @@ class SumoSimulation:
         """Drive the controlled vehicles from t_k to t_k+1 and advance SUMO one step."""
         ts = self.ts
         if self.record:
-            res = ts.vehicle.getAllSubscriptionResults()
-            self._record(res)
-            ids, v, li, dist, vx, mg = self._read_subscribed(res)
+            self._record(ts.vehicle.getAllSubscriptionResults())
+        ids, v, li, dist, vx, mg = self._read_direct()
+        if ids is self._ids:
+            slot, prow, keys = self._slot, self._prow, self._keys
+        else:
             slot = np.fromiter(map(self.driver.__getitem__, ids), np.int64, len(ids))
             prow = np.fromiter(map(self._prow_of.get, ids, repeat(-1)), np.int64, len(ids))
-        else:
-            ids, v, li, dist, vx, mg = self._read_direct()
-            if ids is self._ids:
-                slot, prow = self._slot, self._prow
-            else:
-                slot = np.fromiter(map(self.driver.__getitem__, ids), np.int64, len(ids))
-                prow = np.fromiter(map(self._prow_of.get, ids, repeat(-1)), np.int64, len(ids))
+            keys = np.fromiter(map(self._key.__getitem__, ids), np.int64, len(ids))
         off = v < 0.0                # teleporting: SUMO reports a speed of about -1e9
         if off.any():
             keep = np.flatnonzero(~off)
             ids = [ids[i] for i in keep.tolist()]
-            v, li, dist, vx, mg, slot, prow = (a[keep] for a in (v, li, dist, vx, mg, slot, prow))
+            v, li, dist, vx, mg, slot, prow, keys = (
+                a[keep] for a in (v, li, dist, vx, mg, slot, prow, keys))
             new = np.full(len(off), NO_LEADER, np.int64)   # a teleporting leader: none
             new[keep] = np.arange(len(keep))
             li = np.where(li >= 0, new[np.maximum(li, 0)], li)
             self.metrics.skipped += int(off.sum())
+        self._measure(ids, v, li, dist, vx, mg, slot, keys)
         n = len(ids)
         if n:
-            if self.record:
-                cmd = np.fromiter((self._cmd.get(vid, np.nan) for vid in ids), float, count=n)
-                known = ~np.isnan(cmd)
-                self.metrics.commanded += int(known.sum())
-                self.metrics.clipped += int(np.sum(np.abs(cmd[known] - v[known]) > 1e-9))
+            cmd = self._cmd_last[slot]
+            known = ~np.isnan(cmd)
+            self.metrics.commanded += int(known.sum())
+            self.metrics.clipped += int(np.sum(np.abs(cmd[known] - v[known]) > 1e-9))
             dem = self._demand(slot) if self.schedule is not None else np.zeros(n)
             impaired = self._perception_inputs(prow) if self._plans else None
             s = np.empty(n)
@@ -947,8 +936,8 @@ class SumoSimulation:
             if self.exact_stop:
                 for i in np.flatnonzero(v_prev != v).tolist():
                     ts.vehicle.setPreviousSpeed(ids[i], float(v_prev[i]))
-            if self.record:
-                self._cmd = dict(zip(ids, v_new.tolist(), strict=True))
+            self._cmd_last[slot] = v_new
+            self._acc_last[slot] = acc
             if impaired is None:
                 imp_now = glancing = np.zeros(n, dtype=bool)
             else:
@@ -958,6 +947,9 @@ class SumoSimulation:
             self.last = {"id": ids, "acc": acc, "regime": reg, "task_saturation": tsat,
                          "demand": dem, "gap": s, "speed": v, "impaired": imp_now,
                          "glancing": glancing}
+            self.metrics.add_regimes(reg)
+            self.metrics.impaired += int(np.count_nonzero(imp_now))
+            self.metrics.glancing += int(np.count_nonzero(glancing))
         else:
             self.last = self._empty()
         self._entering.clear()
@@ -976,6 +968,52 @@ class SumoSimulation:
         self.metrics.trips(self.time, departed, arrived)
         self._leave(arrived)
         self._enter(departed)
+
+    def _measure(self, ids: list[str], v: np.ndarray, li: np.ndarray, dist: np.ndarray,
+                 vx: np.ndarray, mg: np.ndarray, slot: np.ndarray, keys: np.ndarray) -> None:
+        """Add the state at t_k of every vehicle on the road to the summary: the controlled
+        ones from the law's inputs (their real leaders, before any virtual one, and the
+        acceleration last applied), those SUMO drives from direct libsumo reads."""
+        has = li != NO_LEADER
+        gap = np.where(has, dist + mg, np.nan)
+        vl = np.where(li >= 0, v[np.maximum(li, 0)] if len(v) else 0.0,
+                      np.where(has, vx, np.nan))
+        acc = self._acc_last[slot]
+        if self._others:
+            o_keys, o_v, o_gap, o_vl, o_acc = self._read_others(ids, v)
+            keys = np.concatenate([keys, o_keys])
+            v, gap, vl, acc = (np.concatenate(p) for p in ((v, o_v), (gap, o_gap),
+                                                           (vl, o_vl), (acc, o_acc)))
+        self.metrics.add(self.time, keys, v, gap, vl, acc)
+
+    def _read_others(self, ids: list[str], v_ctl: np.ndarray) -> tuple[
+            np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Keys, speeds, gaps, leader speeds and accelerations of the vehicles SUMO drives
+        (teleporting ones left out)."""
+        veh = self.ts.vehicle
+        gs = self._get_speed
+        on = set(veh.getIDList())
+        others = [vid for vid in self._others if vid in on]
+        n = len(others)
+        v = np.fromiter(map(gs, others), float, n)
+        keep = [i for i in range(n) if v[i] >= 0.0]
+        others = [others[i] for i in keep]
+        v = v[keep]
+        n = len(others)
+        leaders = list(map(self._get_leader, others, repeat(self.lookahead)))
+        acc = np.fromiter(map(veh.getAcceleration, others), float, n)
+        speed = dict(zip(ids, v_ctl.tolist(), strict=True))
+        gap = np.full(n, np.nan)
+        vl = np.full(n, np.nan)
+        for i, (lid, d) in enumerate(leaders):
+            if lid:
+                u = speed.get(lid)
+                u = gs(lid) if u is None else u
+                if u >= 0.0:
+                    gap[i] = d + self.min_gap[others[i]]
+                    vl[i] = u
+        keys = np.fromiter(map(self._key.__getitem__, others), np.int64, n)
+        return keys, v, gap, vl, acc
 
     def _red_lights(self, ids: list[str], v: np.ndarray, slot: np.ndarray, li: np.ndarray,
                     dist: np.ndarray, vx: np.ndarray, mg: np.ndarray) -> None:
@@ -1106,7 +1144,7 @@ class SumoSimulation:
         v_prev[over] = np.maximum(2.0 * d / dt - vn, 0.0)
         self.metrics.decel_capped += int(over.sum())
 
-    def run(self, end: float, fcd: Any = None) -> dict[str, Any]:
+    def run(self, end: float, fcd: Any = None, on_step: Any = None) -> dict[str, Any]:
         """Step until ``end`` (or until no vehicle is left or expected).
 
         Parameters
@@ -1115,6 +1153,8 @@ class SumoSimulation:
             End time (s).
         fcd : callable, optional
             Called with each recorded frame (needs ``record=True``).
+        on_step : callable, optional
+            Called with the simulation after each step.
 
         Returns
         -------
@@ -1129,7 +1169,30 @@ class SumoSimulation:
             self.step()
             if fcd is not None and self.frame is not None:
                 fcd(self.frame)
+            if on_step is not None:
+                on_step(self)
         return self.summary()
+
+    def positions(self) -> tuple[list[str], np.ndarray, np.ndarray]:
+        """Every vehicle on the road now (none teleporting), by direct reads.
+
+        Returns
+        -------
+        ids : list of str
+        x : ndarray
+            Position along the route since entry (m, SUMO's odometer from the entry position:
+            continuous over lane changes and teleports).
+        v : ndarray
+            Speed (m/s).
+        """
+        ids = list(self.vehicle_type)
+        n = len(ids)
+        v = np.fromiter(map(self._get_speed, ids), float, n)
+        on = [i for i in range(n) if v[i] >= 0.0]
+        ids = [ids[i] for i in on]
+        dist = np.fromiter(map(self.ts.vehicle.getDistance, ids), float, len(ids))
+        x0 = np.fromiter(map(self.x0.__getitem__, ids), float, len(ids))
+        return ids, x0 + dist, v[on]
 
     def driver_state(self) -> dict[str, Any]:
         """The controlled vehicles' state at the last step's t_k.
@@ -1187,7 +1250,6 @@ class SumoSimulation:
                 vl[i] = res[lid][SP]
         self.frame = {"t": self.time, "id": ids, "x": x, "v": v, "gap": gap, "lane": lane,
                       "acc": acc, "leader_v": vl}
-        self.metrics.add(self.time, ids, v, gap, vl, acc)
 
     def _attach_regimes(self) -> None:
         """Regime and task saturation of the frame's controlled vehicles (after the law)."""
@@ -1205,12 +1267,9 @@ class SumoSimulation:
                 tsat[i] = t
         self.frame["regime"] = reg
         self.frame["task_saturation"] = tsat
-        self.metrics.add_regimes(self.last["regime"])
-        self.metrics.impaired += int(np.count_nonzero(self.last["impaired"]))
-        self.metrics.glancing += int(np.count_nonzero(self.last["glancing"]))
 
     def summary(self) -> dict[str, Any]:
-        """Flow, mean speed, hard braking, minimum TTC and regime shares of the recorded steps.
+        """Flow, mean speed, hard braking, minimum TTC and regime shares of the steps so far.
 
         Returns
         -------
@@ -1265,7 +1324,7 @@ class _Metrics:
     def __init__(self) -> None:
         self.t0: float | None = None
         self.t1 = 0.0
-        self.seen: set[str] = set()
+        self.vehicles = 0
         self.speed_sum = 0.0
         self.samples = 0
         self.braking = HardBrakingEvents(HARD_BRAKING)
@@ -1301,18 +1360,21 @@ class _Metrics:
                 self.travel_time += t - t0
                 self.trips_done += 1
 
-    def add(self, t: float, ids: list[str], v: np.ndarray, gap: np.ndarray, vl: np.ndarray,
+    def add(self, t: float, keys: np.ndarray, v: np.ndarray, gap: np.ndarray, vl: np.ndarray,
             acc: np.ndarray) -> None:
+        """One step's state of the vehicles on the road: metrics keys, speeds (m/s), gaps (m;
+        NaN without a leader), leader speeds (m/s) and applied accelerations (m/s2); a
+        teleporting vehicle (a speed of about -1e9 m/s) is left out."""
         if self.t0 is None:
             self.t0 = t
         self.t1 = t
-        self.seen |= set(ids)
-        on = v >= 0.0                      # a teleporting vehicle reports about -1e9 m/s
-        self.speed_sum += float(v[on].sum())
-        self.samples += int(on.sum())
+        on = v >= 0.0
+        if not on.all():
+            keys, v, gap, vl, acc = keys[on], v[on], gap[on], vl[on], acc[on]
+        self.speed_sum += float(v.sum())
+        self.samples += len(v)
         self.min_ttc = min(self.min_ttc, min_time_to_collision(gap, v - vl))
-        for vid, a in zip(ids, acc.tolist(), strict=True):
-            self.braking.update(vid, a)
+        self.braking.update_many(keys, acc)
 
     def add_regimes(self, reg: np.ndarray) -> None:
         if len(reg):
@@ -1322,7 +1384,7 @@ class _Metrics:
         dur = 0.0 if self.t0 is None else self.t1 - self.t0
         tot = int(self.regimes.sum())
         out: dict[str, Any] = {
-            "duration": dur, "vehicles": len(self.seen), "arrived": self.arrived,
+            "duration": dur, "vehicles": self.vehicles, "arrived": self.arrived,
             "flow": self.arrived / dur * 3600.0 if dur > 0 else 0.0,
             "mean_speed": self.speed_sum / self.samples if self.samples else float("nan"),
             "hard_braking": self.braking.events, "min_ttc": self.min_ttc,
