@@ -502,7 +502,7 @@ def run_one(spec: Mapping[str, Any], run: Mapping[str, Any]) -> dict[str, str]:
     controls = [parse_control(s) for s in r.control_spec]
     try:
         with SumoSimulation(args, controls, distraction=r.distraction, seed=r.seed,
-                            speed_mode=sp.speed_mode, record=True) as sim:
+                            speed_mode=sp.speed_mode) as sim:
             summary = sim.run(sp.end)
     except ValueError:
         raise
