@@ -622,3 +622,25 @@ def test_the_summary_and_the_dynamics_do_not_depend_on_recording(tmp_path):
         for vid, a in zip(f["id"], f["acc"], strict=True):
             ev.update(vid, a)
     assert s["hard_braking"] > 0 and abs(s["hard_braking"] - ev.events) <= 2
+
+
+def test_controlled_vehicles_let_merging_vehicles_in_when_sumo_asks(tmp_path):
+    # at a busy on-ramp SUMO's lane-change model asks main-road vehicles to let ramp
+    # vehicles in (LCA_AMBLOCKINGFOLLOWER); honoured, the ramp vehicles wait less at the end
+    # of the acceleration lane and trips are shorter, with nothing unsafe
+    from idmts_env.sumo import merge_road
+
+    vt = ('<vType id="car" carFollowModel="IDM" length="5" minGap="2.5" accel="2.6" '
+          'decel="4.5" emergencyDecel="9" tau="1.0" sigma="0" speedDev="0" maxSpeed="33"/>')
+    sc = merge_road(tmp_path / "m", main_flow=3200.0, ramp_flow=700.0, end=200.0, vtype_xml=vt)
+    out = {}
+    for on in (True, False):
+        with SumoSimulation(sumo_args(sc.net, sc.routes, extra=["--no-warnings"]),
+                            [parse_control("car=idm:a=2.6,b=4.5,s0=2.5,v0=33,T=1.0")],
+                            lane_change_requests=on) as sim:
+            out[on] = sim.run(400.0)
+    yes, no = out[True], out[False]
+    assert no["lane_change_yields"] == 0 < yes["lane_change_yields"]
+    assert yes["lane_end_stops"] < no["lane_end_stops"]
+    assert yes["mean_travel_time"] < no["mean_travel_time"]
+    assert yes["collisions"] == yes["teleports"] == yes["emergency_stops"] == 0

@@ -280,14 +280,28 @@ OTHER_LEADER = -1
 """Leader index of a vehicle whose leader is not a controlled vehicle (``couple_step``)."""
 
 
-def _stand(i: int, g: float, li: np.ndarray, dist: np.ndarray, vx: np.ndarray) -> bool:
-    """Make a standing obstacle at ``vehicle.getLeader`` distance ``g`` (m) vehicle i's leader
-    where it is nearer than the vehicle ahead (in place); whether it is."""
+LCA_LEFT, LCA_RIGHT = 1 << 1, 1 << 2
+"""SUMO's lane-change state bits (``vehicle.getLaneChangeState``): wants to change left,
+right."""
+LCA_AMBLOCKINGFOLLOWER = 1 << 17
+"""SUMO's lane-change state bit of a vehicle asked by a neighbour that wants to change in front
+of it to let it in (LC2013 and SL2015 ``informFollower``)."""
+LANE_CHANGE_POLL = 0.5
+"""How often each controlled vehicle's lane-change state is read when it is not being asked
+to let a neighbour in (s): about a driver's reaction time, at a fifth of the cost of reading
+it every 0.1 s step; a vehicle being asked is read every step until the request ends."""
+
+
+def _stand(i: int, g: float, li: np.ndarray, dist: np.ndarray, vx: np.ndarray,
+           speed: float = 0.0) -> bool:
+    """Make an obstacle at ``vehicle.getLeader`` distance ``g`` (m), moving at ``speed`` (m/s;
+    standing by default), vehicle i's leader where it is nearer than the vehicle ahead (in
+    place); whether it is."""
     if li[i] != NO_LEADER and g >= dist[i]:
         return False
     li[i] = OTHER_LEADER
     dist[i] = g
-    vx[i] = 0.0
+    vx[i] = speed
     return True
 
 
@@ -477,6 +491,14 @@ class SumoSimulation:
         The end of a lane without a successor, on a vehicle's way when its route goes on
         (an acceleration lane), is a standing virtual leader, so that the law stops before
         it while the lane-change model looks for a gap.
+    lane_change_requests : bool, default True
+        Honour the requests of SUMO's lane-change model to let a neighbour in: a controlled
+        vehicle asked by a neighbour that wants to change in front of it
+        (``LCA_AMBLOCKINGFOLLOWER``) takes that neighbour as its leader, at its gap and speed,
+        where the driver can do so braking at most at b (its law's acceleration behind it at
+        least -b; else the neighbour waits for the next gap, as SUMO's own drivers decide);
+        each vehicle's state is read every ``LANE_CHANGE_POLL`` seconds, and every step while
+        it is asked. Counted as ``lane_change_yields``.
     stops : bool, default True
         A ``<stop>`` of a controlled vehicle's route ahead within ``lookahead`` is a standing
         virtual leader placed so that the law halts the vehicle's front inside the stop's
@@ -517,7 +539,7 @@ class SumoSimulation:
                  impairment: Any = None, speed_limits: bool = True,
                  traffic_lights: bool = True, lane_ends: bool = True,
                  driver_to_sumo: bool = True, entry_speed: bool = True,
-                 stops: bool = True) -> None:
+                 stops: bool = True, lane_change_requests: bool = True) -> None:
         if controls is None:
             controls = {}
         if not isinstance(controls, Mapping):
@@ -551,6 +573,9 @@ class SumoSimulation:
         self.lane_ends = bool(lane_ends)
         self.stops = bool(stops)
         self._stopping: set[str] = set()      # controlled vehicles with a <stop> ahead
+        self.lane_change_requests = bool(lane_change_requests)
+        self._asked: set[str] = set()         # controlled vehicles asked to let one in
+        self._steps = 0
         self.driver_to_sumo = bool(driver_to_sumo)
         self.entry_speed = bool(entry_speed)
         self.record = bool(record)
@@ -925,6 +950,8 @@ class SumoSimulation:
                 self._lane_ends(ids, li, dist, vx, mg)
             if self._stopping:
                 self._route_stops(ids, slot, li, dist, vx, mg)
+            if self.lane_change_requests:
+                self._let_in(ids, v, slot, li, dist, vx, mg, v0, dem)
             if self._entering and self.entry_speed:
                 self._cap_entry_speed(ids, v, slot, li, dist, vx, mg)
             couple_step(slot, li, dist, mg, vx, v, self._M, P["a"], P["b"], P["s0"], v0,
@@ -953,6 +980,7 @@ class SumoSimulation:
         else:
             self.last = self._empty()
         self._entering.clear()
+        self._steps += 1
         if self.record:
             self._attach_regimes()
         t0 = self._clock()
@@ -1118,6 +1146,39 @@ class SumoSimulation:
                     continue                  # beyond the lookahead, or not on its way
                 g = d + s0[slot[i]] - mg[i]
             self.metrics.stop_leader_steps += _stand(i, g, li, dist, vx)
+
+    def _let_in(self, ids: list[str], v: np.ndarray, slot: np.ndarray, li: np.ndarray,
+                dist: np.ndarray, vx: np.ndarray, mg: np.ndarray, v0: np.ndarray,
+                dem: np.ndarray) -> None:
+        """Make a neighbour that asks to change in front of a controlled vehicle its leader
+        where the driver can let it in braking at most at b (in place)."""
+        veh = self.ts.vehicle
+        state = veh.getLaneChangeState
+        poll = max(1, int(round(LANE_CHANGE_POLL / self.dt)))
+        pos = {vid: i for i, vid in enumerate(ids)}
+        cand = set(ids[self._steps % poll::poll]) | (self._asked & pos.keys())
+        self._asked &= pos.keys()
+        P, M = self._P, self._M
+        for vid in cand:
+            if not (state(vid, -1)[0] | state(vid, 1)[0]) & LCA_AMBLOCKINGFOLLOWER:
+                self._asked.discard(vid)
+                continue
+            self._asked.add(vid)
+            best = None                  # the nearest neighbour ahead changing into this lane
+            for mode, side, bit in ((2, 1, LCA_RIGHT), (3, -1, LCA_LEFT)):
+                for nid, d in veh.getNeighbors(vid, mode):   # 2: left leaders, 3: right
+                    if state(nid, -side)[0] & bit and (best is None or d < best[1]):
+                        best = (nid, d)
+            if best is None:
+                continue
+            i = pos[vid]
+            j = slot[i]
+            u = self._get_speed(best[0])
+            a, _ = law(M[j], max(best[1] + mg[i], 1e-3), v[i], v[i] - u, P["a"][j], P["b"][j],
+                       P["s0"][j], v0[j], P["T"][j], P["delta"][j], P["gamma"][j], dem[i],
+                       P["capacity"][j])
+            if a >= -P["b"][j]:
+                self.metrics.lane_change_yields += _stand(i, best[1], li, dist, vx, u)
 
     def _cap_deceleration(self, ids: list[str], v: np.ndarray, acc: np.ndarray,
                           v_new: np.ndarray, v_prev: np.ndarray) -> None:
@@ -1290,8 +1351,9 @@ class SumoSimulation:
             they stopped for), ``lane_end_stops`` (the same for the end of a lane they must
             leave), ``stop_leader_steps`` (the same for a ``<stop>`` of their route),
             ``entry_capped`` (controlled vehicles whose insertion speed was lowered to
-            what their driver accepts), ``mean_travel_time`` (s, over the vehicles that departed and
-            arrived during the run),
+            what their driver accepts), ``lane_change_yields`` (controlled vehicle-steps
+            whose leader was a neighbour they let in), ``mean_travel_time`` (s, over the
+            vehicles that departed and arrived during the run),
             ``controlled`` (vehicles driven by the laws, count).
         """
         out = self.metrics.summary()
@@ -1344,6 +1406,7 @@ class _Metrics:
         self.lane_end_stops = 0
         self.stop_leader_steps = 0
         self.entry_capped = 0
+        self.lane_change_yields = 0
         self.departs: dict[str, float] = {}
         self.travel_time = 0.0
         self.trips_done = 0
@@ -1395,7 +1458,7 @@ class _Metrics:
             "emergency_stops": self.emergency_stops, "teleporting_steps": self.skipped,
             "decel_capped": self.decel_capped, "red_light_stops": self.red_light_stops,
             "lane_end_stops": self.lane_end_stops, "stop_leader_steps": self.stop_leader_steps,
-            "entry_capped": self.entry_capped,
+            "entry_capped": self.entry_capped, "lane_change_yields": self.lane_change_yields,
             "mean_travel_time": (self.travel_time / self.trips_done if self.trips_done
                                  else float("nan")),
         }

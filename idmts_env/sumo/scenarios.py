@@ -252,7 +252,8 @@ def merge_road(folder: str | Path, main_flow: float = 2400.0, ramp_flow: float =
                main_lanes: int = 2, upstream: float = 600.0, merge_length: float = 200.0,
                downstream: float = 700.0, ramp_length: float = 300.0,
                speed_limit: float = 30.0, ramp_speed: float = 22.0, end: float = 300.0,
-               vtype: str = "car", step_length: float = 0.1) -> Scenario:
+               vtype: str = "car", vtype_xml: str | None = None,
+               step_length: float = 0.1) -> Scenario:
     """A motorway with an on-ramp: the ramp's lane becomes an acceleration lane that ends.
 
     Edges: ``main_in`` (``main_lanes`` lanes, ``upstream`` m) and ``ramp`` (1 lane,
@@ -279,6 +280,10 @@ def merge_road(folder: str | Path, main_flow: float = 2400.0, ramp_flow: float =
         End of the inflows and of the run (s).
     vtype : str, default "car"
         Vehicle-type id.
+    vtype_xml : str or None
+        The ``<vType .../>`` element to write (its id must be ``vtype``); None: the examples'
+        deterministic type (accel 4, decel 4.5, maxSpeed 33, SUMO's default car-following
+        model).
     step_length : float, default 0.1
         Step written into the .sumocfg (s).
 
@@ -324,7 +329,8 @@ def merge_road(folder: str | Path, main_flow: float = 2400.0, ramp_flow: float =
     _netconvert(folder, nodes, edges, net)
     routes = folder / "merge.rou.xml"
     routes.write_text(
-        "<routes>\n  " + VTYPE.format(id=vtype, accel=4.0, decel=4.5, vmax=33.0, extra="")
+        "<routes>\n  " + (vtype_xml or VTYPE.format(id=vtype, accel=4.0, decel=4.5, vmax=33.0,
+                                                    extra=""))
         + '\n  <route id="main" edges="main_in merge main_out"/>\n'
         '  <route id="ramp" edges="ramp merge main_out"/>\n'
         f'  <flow id="main" type="{vtype}" route="main" begin="0" end="{end:g}" '
