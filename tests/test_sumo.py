@@ -352,8 +352,10 @@ def test_braking_is_held_within_the_types_emergency_decel(line_net):
     p = DriverParams(a=1.8, b=2.2, s0=1.0, v0=30.0, T=0.5, delta=0.0, gamma=2.0)
     lv = np.r_[np.full(300, 15.0), np.zeros(60)]
     args = sumo_args(net, _routes(d, p, "car"), extra=["--collision.action", "warn"])
+    # driver_to_sumo off: with the driver's b as its decel, SUMO would (rightly) refuse to
+    # insert the follower at 15 m/s 35 m behind the leader
     with SumoSimulation(args, {"car": Control("car", "idmts", params=p)}, speed_mode=0,
-                        record=True) as sim:
+                        record=True, driver_to_sumo=False) as sim:
         got = _replay(sim, lv)
         s = sim.summary()
     assert s["collisions"] >= 1              # 9 m/s2 from 15 m/s needs 12.5 m: it hits
@@ -644,3 +646,27 @@ def test_controlled_vehicles_let_merging_vehicles_in_when_sumo_asks(tmp_path):
     assert yes["lane_end_stops"] < no["lane_end_stops"]
     assert yes["mean_travel_time"] < no["mean_travel_time"]
     assert yes["collisions"] == yes["teleports"] == yes["emergency_stops"] == 0
+
+
+def test_drivers_are_drawn_when_sumo_loads_the_vehicle(line_net):
+    # a vehicle of a route file is loaded before it departs: its driver's T, s0 and v0 are
+    # SUMO's tau, minGap and maxSpeed by then, so SUMO inserts it at departSpeed="max" at the
+    # driver's v0 (20 m/s), not at the type's maxSpeed (40, as fast as the lane allows)
+    d, net = line_net
+    path = d / "load.rou.xml"
+    path.write_text("""<routes>
+<vType id="car" length="5" minGap="2.5" accel="2" decel="4.5" sigma="0" speedDev="0"
+       maxSpeed="40"/>
+<route id="r" edges="E"/>
+<vehicle id="F" type="car" route="r" depart="3" departSpeed="max"/>
+</routes>""")
+    p = DriverParams(a=1.5, b=2.0, s0=1.5, v0=20.0, T=1.4, delta=0.6, gamma=2.0)
+    with SumoSimulation(sumo_args(net, path), [Control("car", "idmts", params=p)]) as sim:
+        veh = sim.ts.vehicle
+        sim.step()
+        assert "F" not in sim.vehicle_type and "F" in sim.driver      # loaded, not departed
+        assert (veh.getTau("F"), veh.getMinGap("F"), veh.getMaxSpeed("F")) == (1.4, 1.5, 20.0)
+        while "F" not in sim.vehicle_type:
+            sim.step()
+        assert veh.getSpeed("F") == pytest.approx(20.0)
+        assert sim.params_of("F") == p

@@ -60,7 +60,7 @@ from ..safety import HARD_BRAKING, HardBrakingEvents, min_time_to_collision, reg
 from ..sim.perception import MEM_WIDTH, PerceptionPlan, history_length, perceive
 
 DRIVER_BLOCK = 256
-"""Drivers per distraction schedule: driver ``i`` (the ``i``-th controlled vehicle to enter)
+"""Drivers per distraction schedule: driver ``i`` (the ``i``-th controlled vehicle SUMO loads)
 belongs to schedule ``i // DRIVER_BLOCK``, drawn when its first driver enters."""
 DRAW_BATCH = 64
 """Drivers of a population drawn at once (``numpy.random.default_rng(seed)``, in entry order)."""
@@ -456,7 +456,7 @@ class SumoSimulation:
         The driven vehicle types; none: plain SUMO (same outputs, regime -1).
     distraction : mapping, str or DistractionSchedule, optional
         Secondary-task demand of the controlled drivers (``make_schedule``; "additive" mode),
-        driver ``i`` being the ``i``-th controlled vehicle to enter; one copy of the schedule
+        driver ``i`` being the ``i``-th controlled vehicle SUMO loads; one copy of the schedule
         covers each block of ``DRIVER_BLOCK`` drivers (a fraction or "all" applies per block,
         indices count from the first driver).
     seed : int, default 0
@@ -507,10 +507,12 @@ class SumoSimulation:
         not stop a vehicle whose speed is set) and SUMO brakes it to an emergency stop at the
         end of its route or lane.
     driver_to_sumo : bool, default True
-        Give each controlled vehicle its driver's a, b, T and s0 as SUMO's ``accel``,
-        ``decel``, ``tau`` and ``minGap``, so that SUMO's lane-change gap checks and spacing
-        judge the vehicle by its driver rather than by its type (``accel`` and ``decel`` stay
-        the type's under a speed mode that bounds the command by them, bits 1 and 2).
+        Give each controlled vehicle its driver's a, b, T, s0 and v0 as SUMO's ``accel``,
+        ``decel``, ``tau``, ``minGap`` and ``maxSpeed`` when SUMO loads it (a vehicle of a
+        route file before it departs, a flow's in the step it departs), so that SUMO's
+        insertion, lane-change gap checks and spacing judge the vehicle by its driver rather
+        than by its type (``accel`` and ``decel`` stay the type's under a speed mode that
+        bounds the command by them, bits 1 and 2; ``emergencyDecel`` stays the type's).
     speed_limits : bool, default True
         Cap each driver's desired speed v0 by the speed its lane allows it
         (``vehicle.getAllowedSpeed``: the lane's limit times the vehicle's ``speedFactor``),
@@ -622,6 +624,7 @@ class SumoSimulation:
         self._others: list[str] = []         # the vehicles SUMO drives, in entry order
         self._draws: dict[str, tuple[dict[str, np.ndarray], int]] = {}
         self.driver: dict[str, int] = {}     # controlled vehicle id -> driver slot
+        self._loaded_type: dict[str, str] = {}   # loaded controlled vehicle -> its type
         self.vehicle_type: dict[str, str] = {}
         self.min_gap: dict[str, float] = {}
         self.emergency_decel: dict[str, float] = {}   # the types' emergencyDecel (m/s2)
@@ -657,6 +660,7 @@ class SumoSimulation:
         # controlled vehicles' states are read by direct calls
         self._vars = [self._tc.VAR_SPEED, self._tc.VAR_LEADER, self._tc.VAR_DISTANCE,
                       self._tc.VAR_ACCELERATION, self._tc.VAR_LANE_ID]
+        self._load(self.ts.simulation.getLoadedIDList())
         self._enter(self.ts.vehicle.getIDList())
 
     # -- setup --------------------------------------------------------------------------------
@@ -729,24 +733,57 @@ class SumoSimulation:
         self._prow_of[vid] = r
         self._plans[r] = (timp, j)
 
+    def _load(self, ids: Iterable[str]) -> None:
+        """Give each controlled vehicle SUMO has just loaded its driver, its speed mode and
+        (``driver_to_sumo``) its driver's parameters, so that SUMO's insertion checks judge it
+        by its driver: a vehicle of a route file is loaded before it departs (a flow's in the
+        step it departs)."""
+        veh = self.ts.vehicle
+        for vid in ids:
+            if vid in self.driver:
+                continue
+            try:
+                vt = veh.getTypeID(vid)
+            except self.ts.TraCIException:   # loaded, then dropped (``--scale`` below 1)
+                continue
+            self._known_types.add(vt)
+            if vt not in self.controls:
+                continue
+            j = self.driver[vid] = self._new_driver(self.controls[vt])
+            self._loaded_type[vid] = vt   # own parameters make SUMO report "car@<id>"
+            mode = LAW_SPEED_MODE if self.speed_mode is None else int(self.speed_mode)
+            veh.setSpeedMode(vid, mode)
+            if self.driver_to_sumo:  # SUMO's own checks see the driver, not the type
+                P = self._P
+                if not mode & 2:      # a speed mode that bounds by accel keeps the type's
+                    veh.setAccel(vid, float(P["a"][j]))
+                if not mode & 4:      # ... and one that bounds by decel keeps the type's
+                    veh.setDecel(vid, float(P["b"][j]))
+                veh.setTau(vid, float(P["T"][j]))
+                veh.setMinGap(vid, float(P["s0"][j]))
+                veh.setMaxSpeed(vid, float(P["v0"][j]))
+
     def _enter(self, ids: Iterable[str]) -> None:
         veh = self.ts.vehicle
         lead = {self._tc.VAR_LEADER: self.lookahead}
         for vid in ids:
-            vt = veh.getTypeID(vid)
-            self._known_types.add(vt)
+            vt = self._loaded_type.pop(vid, None)
+            if vt is None:
+                vt = veh.getTypeID(vid)
+                self._known_types.add(vt)
             if self.record:
                 veh.subscribe(vid, self._vars, parameters=lead)
             self.vehicle_type[vid] = vt
             self._key[vid] = self.metrics.vehicles
             self.metrics.vehicles += 1
+            if vt in self.controls and vid not in self.driver:
+                self._load([vid])         # on the road before the run: not reported loaded
             self.min_gap[vid] = veh.getMinGap(vid)
             ed = self.emergency_decel[vid] = veh.getEmergencyDecel(vid)
             self._ed_min = min(self._ed_min, ed)
             self.x0[vid] = veh.getLanePosition(vid) - veh.getDistance(vid)
             if vt in self.controls:
-                j = self._new_driver(self.controls[vt])
-                self.driver[vid] = j
+                j = self.driver[vid]
                 self.controlled.append(vid)
                 self._entering.add(vid)
                 self._stale = True
@@ -755,17 +792,6 @@ class SumoSimulation:
                     self._new_row(vid, j, timp)
                 if self.stops and veh.getStops(vid, 1):
                     self._stopping.add(vid)
-                mode = LAW_SPEED_MODE if self.speed_mode is None else int(self.speed_mode)
-                veh.setSpeedMode(vid, mode)
-                if self.driver_to_sumo:  # SUMO's own gap checks see the driver, not the type
-                    P = self._P
-                    if not mode & 2:      # a speed mode that bounds by accel keeps the type's
-                        veh.setAccel(vid, float(P["a"][j]))
-                    if not mode & 4:      # ... and one that bounds by decel keeps the type's
-                        veh.setDecel(vid, float(P["b"][j]))
-                    veh.setTau(vid, float(P["T"][j]))
-                    veh.setMinGap(vid, float(P["s0"][j]))
-                    self.min_gap[vid] = float(P["s0"][j])
             else:
                 self._others.append(vid)
 
@@ -953,7 +979,7 @@ class SumoSimulation:
             if self.lane_change_requests:
                 self._let_in(ids, v, slot, li, dist, vx, mg, v0, dem)
             if self._entering and self.entry_speed:
-                self._cap_entry_speed(ids, v, slot, li, dist, vx, mg)
+                self._cap_entry_speed(ids, v, slot, li, dist, vx, mg, v0)
             couple_step(slot, li, dist, mg, vx, v, self._M, P["a"], P["b"], P["s0"], v0,
                         P["T"], P["delta"], P["gamma"], P["capacity"], dem, self.dt,
                         prow, self._pk, self._pin, self._glance, self._xi, self._hist,
@@ -995,6 +1021,7 @@ class SumoSimulation:
         departed = ts.simulation.getDepartedIDList()
         self.metrics.trips(self.time, departed, arrived)
         self._leave(arrived)
+        self._load(ts.simulation.getLoadedIDList())
         self._enter(departed)
 
     def _measure(self, ids: list[str], v: np.ndarray, li: np.ndarray, dist: np.ndarray,
@@ -1070,21 +1097,25 @@ class SumoSimulation:
 
     def _cap_entry_speed(self, ids: list[str], v: np.ndarray, slot: np.ndarray,
                          li: np.ndarray, dist: np.ndarray, vx: np.ndarray,
-                         mg: np.ndarray) -> None:
+                         mg: np.ndarray, v0: np.ndarray) -> None:
         """Lower the speed a controlled vehicle was inserted at (SUMO's ``departSpeed``,
         judged by the type's own model) to the highest its own driver accepts behind its
-        leader: the law's acceleration at least -b. SUMO moves it from that speed
+        leader, or on a free road at its desired speed ``v0`` (capped by the lane's limit):
+        the law's acceleration at least -b. SUMO moves it from that speed
         (``setPreviousSpeed``); counted as ``entry_capped``."""
         P, M = self._P, self._M
         pos = {vid: i for i, vid in enumerate(ids)}
         for vid in self._entering:
             i = pos.get(vid)
-            if i is None or li[i] == NO_LEADER:
+            if i is None:
                 continue
             j = slot[i]
-            s = dist[i] + mg[i]
-            vl = v[li[i]] if li[i] >= 0 else vx[i]
-            par = (P["a"][j], P["b"][j], P["s0"][j], P["v0"][j], P["T"][j], P["delta"][j],
+            if li[i] == NO_LEADER:
+                s, vl = math.inf, float(v[i])
+            else:
+                s = dist[i] + mg[i]
+                vl = v[li[i]] if li[i] >= 0 else vx[i]
+            par = (P["a"][j], P["b"][j], P["s0"][j], v0[j], P["T"][j], P["delta"][j],
                    P["gamma"][j], 0.0, P["capacity"][j])
 
             def acc(u: float, m: int = M[j], s: float = max(s, 1e-3), vl: float = vl,
