@@ -15,7 +15,14 @@ microseconds per vehicle-step and the ratio to native, split into SUMO's own
 ``simulationStep`` and the coupling, and what the three libsumo calls per controlled vehicle
 (``getSpeed``, ``getLeader``, ``setSpeed``) cost measured alone.
 
-    python benchmarks/bench_sumo.py [--warmup 250] [--measure 100] [--repeats 3]
+Then the command a user runs against the ``sumo`` binary on the same files (the road's type
+being SUMO's default model, as a user's files would leave it): ``sumo -n ... -r ...`` and
+``idmts sumo --net ... --routes ... --control ...`` (IDMTS with ``ngsim_i80`` drivers, IDM with
+the native run's parameters) for ``--cli-end`` simulated seconds, in CPU seconds of the child
+process, best of the repeats; ``idmts sumo`` ending after one step gives its start-up cost
+(Python, the package, loading the scenario).
+
+    python benchmarks/bench_sumo.py [--warmup 250] [--measure 100] [--repeats 3] [--cli-end 600]
 """
 
 from __future__ import annotations
@@ -23,6 +30,9 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import resource
+import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -100,11 +110,45 @@ def run(folder: Path, control: str | None, warmup: float, measure: float,
     return out
 
 
+def _child_cpu(cmd: list[str]) -> float:
+    """CPU seconds (user + system) of one child process run to its end."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def cli_vs_binary(folder: Path, end: float, repeats: int) -> None:
+    """Print the ``sumo`` binary against ``idmts sumo`` on the same files."""
+    sc = straight_road(folder, length=5000.0, lanes=4, flow=4000.0, end=end + 10.0)
+    binary = sumo_args(sc.net, sc.routes, end=end, extra=["--no-warnings"])
+    idmts = [shutil.which("idmts") or "idmts", "sumo", "--net", str(sc.net), "--routes",
+             str(sc.routes)]
+    runs = {"sumo binary (the files' own model)": binary,
+            "idmts sumo, IDMTS (ngsim_i80)": idmts + ["--end", f"{end:g}", "--control",
+                                                      "car=idmts:ngsim_i80"],
+            "idmts sumo, IDM (native's params)": idmts + ["--end", f"{end:g}", "--control",
+                                                          IDM_SAME],
+            "idmts sumo, start-up only (one step)": idmts + ["--end", "0.2", "--plain"]}
+    best = {k: min(_child_cpu(cmd) for _ in range(repeats)) for k, cmd in runs.items()}
+    ref = best["sumo binary (the files' own model)"]
+    start = best["idmts sumo, start-up only (one step)"]
+    print(f"\nthe command against the sumo binary, {end:g} s simulated, CPU seconds of the "
+          f"child, best of {repeats}:")
+    print(f"{'run':>38} | CPU s | vs binary | less start-up, vs binary")
+    for name, sec in best.items():
+        rest = "" if name == "idmts sumo, start-up only (one step)" or sec is ref else \
+            f"{(sec - start) / ref:.2f}x"
+        print(f"{name:>38} | {sec:5.2f} | {sec / ref:8.2f}x | {rest}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--warmup", type=float, default=250.0, help="simulated seconds (s)")
     ap.add_argument("--measure", type=float, default=100.0, help="simulated seconds (s)")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--cli-end", type=float, default=600.0,
+                    help="simulated seconds of the command-line comparison (s)")
     args = ap.parse_args()
     from importlib.metadata import version
 
@@ -140,6 +184,8 @@ def main() -> None:
     print("CPU time of the process. SUMO step: inside simulationStep (per vehicle on the road); "
           "coupling: the rest of SumoSimulation.step; 3 calls alone: getSpeed + getLeader + "
           "setSpeed per controlled vehicle, timed by themselves after the run")
+    with tempfile.TemporaryDirectory() as tmp:
+        cli_vs_binary(Path(tmp), args.cli_end, args.repeats)
 
 
 if __name__ == "__main__":

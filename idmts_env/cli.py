@@ -35,8 +35,14 @@ COMMANDS: dict[str, tuple[str, str]] = {
 """Command name -> (module holding ``configure_<name>`` and ``run_<name>``, one-line help)."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """The ``idmts`` argument parser.
+
+    Parameters
+    ----------
+    only : str, optional
+        Configure this sub-command's options only (the others are listed, with their help
+        line), so that a command imports its own module and no other.
 
     Returns
     -------
@@ -46,10 +52,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="idmts", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
-        configure = getattr(importlib.import_module(module),
-                            f"configure_{name.replace('-', '_')}")
         p = sub.add_parser(name, help=help_text, description=help_text)
-        configure(p)
+        if only is None or name == only:
+            configure = getattr(importlib.import_module(module),
+                                f"configure_{name.replace('-', '_')}")
+            configure(p)
         p.set_defaults(_module=module, _name=name)
     return parser
 
@@ -67,7 +74,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         Exit status: 0 on success, 2 on bad input.
     """
-    args = build_parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser(argv[0] if argv and argv[0] in COMMANDS else None).parse_args(argv)
     run = getattr(importlib.import_module(args._module),
                   f"run_{args._name.replace('-', '_')}")
     try:

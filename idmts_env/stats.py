@@ -6,6 +6,9 @@ The RL experiments' convention: a learned policy's figure (return, collisions pe
 the independent replicates, and the interval is Student's t over them (the seeds' spread is
 what a reader needs to judge a difference between policies; Henderson et al. 2018, Agarwal
 et al. 2021).
+
+``scipy.stats`` is imported inside the functions that use it: it takes about 0.4 s to import,
+and the drivers' modules (``idmts_env.distraction``) import this one.
 """
 
 from __future__ import annotations
@@ -14,7 +17,6 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from scipy import stats
 
 
 def lognormal_params(mean: float, sd: float) -> tuple[float, float]:
@@ -68,6 +70,8 @@ def t_interval(x: Sequence[float], level: float = 0.95) -> tuple[float, float]:
         return math.nan, math.nan
     if a.size < 2:
         return float(a.mean()), math.nan
+    from scipy import stats
+
     half = stats.t.ppf(0.5 + level / 2.0, a.size - 1) * a.std(ddof=1) / math.sqrt(a.size)
     return float(a.mean()), float(half)
 
@@ -182,6 +186,8 @@ def wilson_interval(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
     """
     if n <= 0:
         return math.nan, math.nan
+    from scipy import stats
+
     z = float(stats.norm.ppf(0.5 + level / 2))
     p = k / n
     den = 1 + z * z / n
@@ -211,6 +217,8 @@ def median_interval(x: np.ndarray, level: float = 0.95) -> tuple[float, float, f
     n = len(a)
     if n == 0:
         return math.nan, math.nan, math.nan
+    from scipy import stats
+
     lrank = int(stats.binom.ppf((1 - level) / 2, n, 0.5))    # P(B <= l - 1) <= alpha/2
     if lrank >= 1 and stats.binom.cdf(lrank - 1, n, 0.5) > (1 - level) / 2:
         lrank -= 1

@@ -596,6 +596,8 @@ class SumoSimulation:
             self._get_leader = lambda vid, dist: get(vid, dist) or ("", -1.0)
         self._set_speed = getattr(raw, "vehicle_setSpeed", self.ts.vehicle.setSpeed)
         self._get_tls = self.ts.vehicle.getNextTLS
+        self._get_lc_state = getattr(raw, "vehicle_getLaneChangeState",
+                                     self.ts.vehicle.getLaneChangeState)
         self._get_lane = getattr(raw, "vehicle_getLaneID", self.ts.vehicle.getLaneID)
         # lanes without a successor on edges that go on by other lanes (an acceleration
         # lane): a vehicle on one whose route goes on must leave it
@@ -1184,17 +1186,22 @@ class SumoSimulation:
         """Make a neighbour that asks to change in front of a controlled vehicle its leader
         where the driver can let it in braking at most at b (in place)."""
         veh = self.ts.vehicle
-        state = veh.getLaneChangeState
+        state = self._get_lc_state
         poll = max(1, int(round(LANE_CHANGE_POLL / self.dt)))
-        pos = {vid: i for i, vid in enumerate(ids)}
-        cand = set(ids[self._steps % poll::poll]) | (self._asked & pos.keys())
-        self._asked &= pos.keys()
+        cand = ids[self._steps % poll::poll]
+        if self._asked:
+            on = set(ids)
+            self._asked &= on
+            cand = set(cand) | self._asked
+        asked = [vid for vid in cand
+                 if (state(vid, -1)[0] | state(vid, 1)[0]) & LCA_AMBLOCKINGFOLLOWER]
+        self._asked.difference_update(cand)
+        self._asked.update(asked)
+        if not asked:
+            return
+        pos = self._pos if ids is self._ids else {vid: i for i, vid in enumerate(ids)}
         P, M = self._P, self._M
-        for vid in cand:
-            if not (state(vid, -1)[0] | state(vid, 1)[0]) & LCA_AMBLOCKINGFOLLOWER:
-                self._asked.discard(vid)
-                continue
-            self._asked.add(vid)
+        for vid in asked:
             best = None                  # the nearest neighbour ahead changing into this lane
             for mode, side, bit in ((2, 1, LCA_RIGHT), (3, -1, LCA_LEFT)):
                 for nid, d in veh.getNeighbors(vid, mode):   # 2: left leaders, 3: right
