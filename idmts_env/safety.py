@@ -48,7 +48,6 @@ class HardBrakingEvents:
         self.threshold = float(threshold)
         self.events = 0
         self._braking: set[Hashable] = set()
-        self._below = np.zeros(64, dtype=bool)   # by integer key, for ``update_many``
 
     def update(self, key: Hashable, acc: float, counts: bool = True) -> bool:
         """Account for one vehicle's applied acceleration in a frame.
@@ -75,38 +74,6 @@ class HardBrakingEvents:
             return True
         self._braking.discard(key)
         return False
-
-    def update_many(self, keys: ArrayLike, acc: ArrayLike) -> int:
-        """``update`` for many vehicles of one frame at once, keyed by integers.
-
-        Parameters
-        ----------
-        keys : array_like of int
-            The vehicles (distinct integers >= 0; a separate key space from ``update``'s).
-        acc : array_like of float
-            Their applied accelerations (m/s2); NaN counts as a frame that cannot brake hard.
-
-        Returns
-        -------
-        int
-            Events starting in this frame.
-
-        Examples
-        --------
-        >>> ev = HardBrakingEvents(-3.0)
-        >>> [ev.update_many([0, 1], a) for a in ([-4.0, -1.0], [-5.0, -4.0], [-1.0, -4.0])]
-        [1, 1, 0]
-        """
-        k = np.asarray(keys, dtype=np.int64)
-        below = np.asarray(acc, dtype=float) < self.threshold
-        if k.size and k.max() >= self._below.size:
-            self._below = np.concatenate(
-                [self._below, np.zeros(max(int(k.max()) + 1, 2 * self._below.size)
-                                       - self._below.size, dtype=bool)])
-        new = int(np.count_nonzero(below & ~self._below[k]))
-        self._below[k] = below
-        self.events += new
-        return new
 
     def forget(self, key: Hashable) -> None:
         """Drop a vehicle that left the simulation.

@@ -338,9 +338,44 @@ def test_safety_counts_and_teleporting_vehicles_in_the_summary(tmp_path):
     assert {"collisions", "teleports", "emergency_stops"} <= set(SUMMARY_COLUMNS)
     m = _Metrics()
     v = np.array([10.0, -1.07e9, 14.0])
-    m.add(0.0, np.arange(3), v, np.full(3, 20.0), np.full(3, 12.0), np.array([0.0, -9.0, -4.0]))
+    m.step(0.0, np.full(3, -1), np.full(3, 18.0), np.full(3, 2.0), np.full(3, 12.0), v,
+           np.array([0.0, -9.0, -4.0]), np.arange(3))
     assert m.summary()["mean_speed"] == pytest.approx(12.0)
     assert m.summary()["hard_braking"] == 1          # the teleporting vehicle's -9 not counted
+    assert m.summary()["min_ttc"] == pytest.approx(10.0)   # 20 m closed at 2 m/s
+
+
+def test_the_compiled_step_measures_equal_the_safety_definitions():
+    # measure_step against idmts_env.safety's min_time_to_collision and HardBrakingEvents on
+    # random frames: leaders among the vehicles, other leaders, none; teleporting vehicles
+    from idmts_env.safety import HARD_BRAKING, HardBrakingEvents, min_time_to_collision
+    from idmts_env.sumo.control import NO_LEADER, measure_step
+
+    rng = np.random.default_rng(5)
+    ev = HardBrakingEvents(HARD_BRAKING)
+    below = np.zeros(40, dtype=bool)
+    total = 0
+    for _ in range(30):
+        n = 25
+        keys = rng.choice(40, n, replace=False)
+        v = rng.uniform(0, 30, n)
+        v[rng.random(n) < 0.1] = -1.07e9
+        li = rng.integers(-2, n, n)
+        li[(li >= 0) & (v[np.maximum(li, 0)] < 0)] = NO_LEADER
+        dist = rng.uniform(-1, 60, n)
+        mg = rng.uniform(0.5, 3, n)
+        vx = rng.uniform(0, 30, n)
+        acc = rng.uniform(-6, 2, n)
+        ssum, count, ttc, events = measure_step(li, dist, mg, vx, v, acc, keys, below,
+                                                HARD_BRAKING)
+        on = v >= 0
+        has = on & (li != NO_LEADER)
+        vl = np.where(li >= 0, v[np.maximum(li, 0)], vx)
+        assert count == on.sum() and ssum == pytest.approx(v[on].sum())
+        assert ttc == min_time_to_collision((dist + mg)[has], (v - vl)[has])
+        assert events == sum(ev.update(int(k), a) for k, a in zip(keys[on], acc[on], strict=True))
+        total += events
+    assert total > 0
 
 
 def test_braking_is_held_within_the_types_emergency_decel(line_net):

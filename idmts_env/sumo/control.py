@@ -56,7 +56,7 @@ from ..models.laws import (
 )
 from ..models.params import FIELDS, DriverParams
 from ..population import DriverPopulation, check_population, load_population
-from ..safety import HARD_BRAKING, HardBrakingEvents, min_time_to_collision, regime_shares
+from ..safety import HARD_BRAKING, regime_shares
 from ..sim.perception import MEM_WIDTH, PerceptionPlan, history_length, perceive
 
 DRIVER_BLOCK = 256
@@ -356,6 +356,61 @@ def couple_step(slot, li, dist, mg, vx, v, MODEL, A, B, S0, V0, TT, DL, GM, CAP,
             ps, pv, pdv = s_i, v[i], v[i] - vl_i
         _act(i, slot[i], ps, pv, pdv, v[i], MODEL, A, B, S0, V0, TT, DL, GM, CAP, dem, dt,
              acc, reg, ts, v_new, v_prev)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def measure_step(li, dist, mg, vx, v, acc, keys, below,
+                 threshold):  # pragma: no cover - compiled
+    """One step's safety measures of vehicles on the road, as ``idmts_env.safety`` defines
+    them (``min_time_to_collision``, ``HardBrakingEvents``), in one compiled call.
+
+    Parameters
+    ----------
+    li, dist, mg, vx, v : arrays (n,)
+        As in ``couple_step`` (real leaders only); a vehicle with v < 0 (teleporting) is left
+        out.
+    acc : float64 array (n,)
+        Applied accelerations (m/s2).
+    keys : int64 array (n,)
+        Each vehicle's index into ``below``.
+    below : bool array
+        Whether each vehicle's acceleration was below ``threshold`` at its last frame
+        (updated in place).
+    threshold : float
+        Hard-braking threshold (m/s2, <= 0).
+
+    Returns
+    -------
+    speed_sum : float
+        Sum of the speeds (m/s).
+    count : int
+        Vehicles counted.
+    min_ttc : float
+        Smallest gap / closing speed over the followers closing in (s; inf if none).
+    events : int
+        Hard-braking events starting in this step.
+    """
+    speed_sum = 0.0
+    count = 0
+    min_ttc = np.inf
+    events = 0
+    for i in range(v.shape[0]):
+        vi = v[i]
+        if not vi >= 0.0:
+            continue
+        speed_sum += vi
+        count += 1
+        l_i = li[i]
+        if l_i != NO_LEADER:
+            dv = vi - (v[l_i] if l_i >= 0 else vx[i])
+            if dv > 1e-9:
+                min_ttc = min(min_ttc, max(dist[i] + mg[i], 0.0) / dv)
+        k = keys[i]
+        hard = acc[i] < threshold
+        if hard and not below[k]:
+            events += 1
+        below[k] = hard
+    return speed_sum, count, min_ttc, events
 
 
 def backend_module(backend: str = "libsumo") -> Any:
@@ -1031,22 +1086,15 @@ class SumoSimulation:
         """Add the state at t_k of every vehicle on the road to the summary: the controlled
         ones from the law's inputs (their real leaders, before any virtual one, and the
         acceleration last applied), those SUMO drives from direct libsumo reads."""
-        has = li != NO_LEADER
-        gap = np.where(has, dist + mg, np.nan)
-        vl = np.where(li >= 0, v[np.maximum(li, 0)] if len(v) else 0.0,
-                      np.where(has, vx, np.nan))
-        acc = self._acc_last[slot]
+        m = self.metrics
+        m.step(self.time, li, dist, mg, vx, v, self._acc_last[slot], keys)
         if self._others:
-            o_keys, o_v, o_gap, o_vl, o_acc = self._read_others(ids, v)
-            keys = np.concatenate([keys, o_keys])
-            v, gap, vl, acc = (np.concatenate(p) for p in ((v, o_v), (gap, o_gap),
-                                                           (vl, o_vl), (acc, o_acc)))
-        self.metrics.add(self.time, keys, v, gap, vl, acc)
+            m.step(self.time, *self._read_others(ids, v))
 
-    def _read_others(self, ids: list[str], v_ctl: np.ndarray) -> tuple[
-            np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Keys, speeds, gaps, leader speeds and accelerations of the vehicles SUMO drives
-        (teleporting ones left out)."""
+    def _read_others(self, ids: list[str], v_ctl: np.ndarray) -> tuple[np.ndarray, ...]:
+        """``measure_step``'s inputs for the vehicles SUMO drives: leader indices (none or
+        another), distances, minimum gaps, leader speeds, speeds, accelerations and keys
+        (teleporting vehicles left out)."""
         veh = self.ts.vehicle
         gs = self._get_speed
         on = set(veh.getIDList())
@@ -1060,17 +1108,20 @@ class SumoSimulation:
         leaders = list(map(self._get_leader, others, repeat(self.lookahead)))
         acc = np.fromiter(map(veh.getAcceleration, others), float, n)
         speed = dict(zip(ids, v_ctl.tolist(), strict=True))
-        gap = np.full(n, np.nan)
-        vl = np.full(n, np.nan)
+        li = np.full(n, NO_LEADER, np.int64)
+        dist = np.zeros(n)
+        vx = np.zeros(n)
         for i, (lid, d) in enumerate(leaders):
             if lid:
                 u = speed.get(lid)
                 u = gs(lid) if u is None else u
                 if u >= 0.0:
-                    gap[i] = d + self.min_gap[others[i]]
-                    vl[i] = u
+                    li[i] = OTHER_LEADER
+                    dist[i] = d
+                    vx[i] = u
+        mg = np.fromiter(map(self.min_gap.__getitem__, others), float, n)
         keys = np.fromiter(map(self._key.__getitem__, others), np.int64, n)
-        return keys, v, gap, vl, acc
+        return li, dist, mg, vx, v, acc, keys
 
     def _red_lights(self, ids: list[str], v: np.ndarray, slot: np.ndarray, li: np.ndarray,
                     dist: np.ndarray, vx: np.ndarray, mg: np.ndarray) -> None:
@@ -1427,7 +1478,9 @@ class _Metrics:
         self.vehicles = 0
         self.speed_sum = 0.0
         self.samples = 0
-        self.braking = HardBrakingEvents(HARD_BRAKING)
+        self.hard_braking = HARD_BRAKING
+        self.hard_braking_events = 0
+        self._below = np.zeros(256, dtype=bool)   # by metrics key: braking hard at last frame
         self.min_ttc = math.inf
         self.regimes = np.zeros(len(REGIME_NAMES), dtype=np.int64)
         self.arrived = 0
@@ -1461,21 +1514,25 @@ class _Metrics:
                 self.travel_time += t - t0
                 self.trips_done += 1
 
-    def add(self, t: float, keys: np.ndarray, v: np.ndarray, gap: np.ndarray, vl: np.ndarray,
-            acc: np.ndarray) -> None:
-        """One step's state of the vehicles on the road: metrics keys, speeds (m/s), gaps (m;
-        NaN without a leader), leader speeds (m/s) and applied accelerations (m/s2); a
-        teleporting vehicle (a speed of about -1e9 m/s) is left out."""
+    def step(self, t: float, li: np.ndarray, dist: np.ndarray, mg: np.ndarray,
+             vx: np.ndarray, v: np.ndarray, acc: np.ndarray, keys: np.ndarray) -> None:
+        """One step's state of vehicles on the road (``measure_step``'s inputs: leader
+        indices, distances and minimum gaps (m), leader speeds and speeds (m/s), applied
+        accelerations (m/s2), metrics keys); a teleporting vehicle (a speed of about -1e9
+        m/s) is left out."""
         if self.t0 is None:
             self.t0 = t
         self.t1 = t
-        on = v >= 0.0
-        if not on.all():
-            keys, v, gap, vl, acc = keys[on], v[on], gap[on], vl[on], acc[on]
-        self.speed_sum += float(v.sum())
-        self.samples += len(v)
-        self.min_ttc = min(self.min_ttc, min_time_to_collision(gap, v - vl))
-        self.braking.update_many(keys, acc)
+        if len(keys) and keys.max() >= self._below.size:
+            grown = np.zeros(max(int(keys.max()) + 1, 2 * self._below.size), dtype=bool)
+            grown[:self._below.size] = self._below
+            self._below = grown
+        ssum, count, ttc, events = measure_step(li, dist, mg, vx, v, acc, keys, self._below,
+                                                self.hard_braking)
+        self.speed_sum += ssum
+        self.samples += count
+        self.min_ttc = min(self.min_ttc, ttc)
+        self.hard_braking_events += events
 
     def add_regimes(self, reg: np.ndarray) -> None:
         if len(reg):
@@ -1488,7 +1545,7 @@ class _Metrics:
             "duration": dur, "vehicles": self.vehicles, "arrived": self.arrived,
             "flow": self.arrived / dur * 3600.0 if dur > 0 else 0.0,
             "mean_speed": self.speed_sum / self.samples if self.samples else float("nan"),
-            "hard_braking": self.braking.events, "min_ttc": self.min_ttc,
+            "hard_braking": self.hard_braking_events, "min_ttc": self.min_ttc,
             "clipped": self.clipped / self.commanded if self.commanded else 0.0,
             "share_impaired": self.impaired / tot if tot else 0.0,
             "share_glancing": self.glancing / tot if tot else 0.0,
