@@ -452,6 +452,7 @@ def test_bad_cli_input_is_one_line_before_the_run(tmp_path, capsys):
         ([*base, "--plain", "--control", "car=idm:ngsim_i80"], "--plain"),
         ([*base, "--fcd", "/proc/nope/x.csv"], "--fcd"),
         ([*base, "--out", str(a_file)], "--out"),
+        ([*base, "--end", "5", "--warmup", "5"], "--warmup"),
     ]
     for argv, word in cases:
         capsys.readouterr()
@@ -705,3 +706,20 @@ def test_drivers_are_drawn_when_sumo_loads_the_vehicle(line_net):
             sim.step()
         assert veh.getSpeed("F") == pytest.approx(20.0)
         assert sim.params_of("F") == p
+
+
+def test_the_flow_leaves_the_warm_up_out(tmp_path):
+    # flow = arrivals after the warm-up per hour after it, against SUMO's own arrival list
+    sc = straight_road(tmp_path / "road", length=600.0, lanes=1, flow=1800.0, end=200.0)
+    with SumoSimulation(sumo_args(sc.net, sc.routes), [parse_control("car=idmts:ngsim_i80")],
+                        warmup=60.0) as sim:
+        late = 0
+        while sim.time < 150.0 - 1e-9:
+            sim.step()
+            late += len(sim.ts.simulation.getArrivedIDList()) * (sim.time > 60.0)
+        s = sim.summary()
+    assert late > 20 and s["warmup"] == 60.0
+    assert s["flow"] == pytest.approx(late / (150.0 - 60.0) * 3600.0)
+    assert s["arrived"] > late                       # arrivals before 60 s still counted
+    with pytest.raises(ValueError, match="warmup"):
+        SumoSimulation(sumo_args(sc.net, sc.routes), warmup=-1.0)

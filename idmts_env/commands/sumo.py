@@ -39,6 +39,8 @@ def configure_sumo(parser: argparse.ArgumentParser) -> None:
                              "--control or --plain")
     parser.add_argument("--step-length", type=float, default=0.1, help="step (s)")
     parser.add_argument("--end", type=float, default=300.0, help="end time (s)")
+    parser.add_argument("--warmup", type=float, default=0.0,
+                        help="seconds from the start left out of the flow (s; default 0)")
     parser.add_argument("--control", action="append", default=[], metavar="VTYPE=MODEL:SOURCE",
                         help="drive vehicle type VTYPE with MODEL (idm, idm+, idmts) and SOURCE "
                              "a population name/file (car=idmts:ngsim_i80) or parameters "
@@ -260,6 +262,9 @@ def run_sumo(args: argparse.Namespace) -> int:
     if not (args.end > args.step_length) or not math.isfinite(args.end):
         return _fail(f"--end must be a time after the first step (> --step-length "
                      f"{args.step_length}), got {args.end}")
+    if not (math.isfinite(args.warmup) and 0.0 <= args.warmup < args.end):
+        return _fail(f"--warmup must be >= 0 and below --end ({args.end:g}), got "
+                     f"{args.warmup:g}")
     if args.speed_mode is not None and not 0 <= args.speed_mode < 2 ** SPEED_MODE_BITS:
         return _fail(f"--speed-mode must be a SUMO speed mode in [0, "
                      f"{2 ** SPEED_MODE_BITS - 1}], got {args.speed_mode}")
@@ -306,7 +311,7 @@ def run_sumo(args: argparse.Namespace) -> int:
         try:
             sim = ctl.SumoSimulation(sumo_cmd, controls, distraction=distraction,
                                      seed=args.seed, speed_mode=args.speed_mode,
-                                     record=fpath is not None,
+                                     record=fpath is not None, warmup=args.warmup,
                                      impairment=impairment)
         except ValueError:
             raise

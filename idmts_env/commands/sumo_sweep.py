@@ -11,7 +11,7 @@ from typing import Any
 GRID_OPTIONS: dict[str, str] = {"seeds": "seeds", "control": "controls", "scales": "scales",
                                 "distractions": "distractions", "example": "example",
                                 "net": "net", "routes": "routes", "sumocfg": "sumocfg",
-                                "end": "end", "step_length": "step_length",
+                                "end": "end", "warmup": "warmup", "step_length": "step_length",
                                 "speed_mode": "speed_mode"}
 """Option (argparse destination) -> sweep key it sets (over the ``--grid`` file's)."""
 
@@ -25,7 +25,8 @@ def configure_sumo_sweep(parser: argparse.ArgumentParser) -> None:
         The sub-command's parser.
     """
     parser.add_argument("--grid", help="YAML mapping of the sweep (keys: example, net, routes, "
-                                       "sumocfg, end, step_length, speed_mode, seeds, controls, "
+                                       "sumocfg, end, warmup, step_length, speed_mode, seeds, "
+                                       "controls, "
                                        "scales, distractions); options below override it")
     from ..sumo.scenarios import EXAMPLES
 
@@ -48,9 +49,12 @@ def configure_sumo_sweep(parser: argparse.ArgumentParser) -> None:
                         help="distraction schedules of the controlled drivers, e.g. "
                              "none,stochastic (default none)")
     parser.add_argument("--end", type=float, default=None, help="end time of each run (s; 60)")
+    parser.add_argument("--warmup", type=float, default=None,
+                        help="seconds from the start left out of each run's flow (s; 0)")
     parser.add_argument("--step-length", type=float, default=None, help="step (s; 0.1)")
     parser.add_argument("--speed-mode", type=int, default=None,
-                        help="SUMO speed mode of the controlled vehicles (default: SUMO's)")
+                        help="SUMO speed mode of the controlled vehicles (default 24: the "
+                             "law decides, SUMO keeps right of way and its red-light backstop)")
     parser.add_argument("--out", required=True, help="the sweep CSV (one row per run)")
     parser.add_argument("--resume", action="store_true",
                         help="continue --out: runs already in it are skipped")

@@ -546,6 +546,9 @@ class SumoSimulation:
         The end of a lane without a successor, on a vehicle's way when its route goes on
         (an acceleration lane), is a standing virtual leader, so that the law stops before
         it while the lane-change model looks for a gap.
+    warmup : float, default 0
+        Seconds from the start that the summary's ``flow`` leaves out (the road filling up):
+        ``flow`` counts the arrivals after it, per hour of the run after it.
     lane_change_requests : bool, default True
         Honour the requests of SUMO's lane-change model to let a neighbour in: a controlled
         vehicle asked by a neighbour that wants to change in front of it
@@ -596,7 +599,8 @@ class SumoSimulation:
                  impairment: Any = None, speed_limits: bool = True,
                  traffic_lights: bool = True, lane_ends: bool = True,
                  driver_to_sumo: bool = True, entry_speed: bool = True,
-                 stops: bool = True, lane_change_requests: bool = True) -> None:
+                 stops: bool = True, lane_change_requests: bool = True,
+                 warmup: float = 0.0) -> None:
         if controls is None:
             controls = {}
         if not isinstance(controls, Mapping):
@@ -712,7 +716,10 @@ class SumoSimulation:
         self.time = float(self.ts.simulation.getTime())
         self.last: dict[str, Any] = self._empty()
         self.frame: dict[str, Any] | None = None
-        self.metrics = _Metrics()
+        if not (math.isfinite(warmup) and warmup >= 0.0):
+            self.close()
+            raise ValueError(f"warmup must be finite and >= 0 s, got {warmup!r}")
+        self.metrics = _Metrics(self.time, float(warmup))
         # recording subscribes every vehicle to what the records need; otherwise the
         # controlled vehicles' states are read by direct calls
         self._vars = [self._tc.VAR_SPEED, self._tc.VAR_LEADER, self._tc.VAR_DISTANCE,
@@ -1425,8 +1432,9 @@ class SumoSimulation:
         -------
         dict
             ``duration`` (s), ``vehicles`` (entered, count), ``arrived`` (count), ``flow``
-            (arrivals per hour, veh/h), ``mean_speed`` (m/s), ``hard_braking`` (events: a
-            vehicle's acceleration falling below ``HARD_BRAKING``), ``min_ttc`` (s; inf when
+            (arrivals per hour after the warm-up, veh/h), ``warmup`` (s), ``mean_speed``
+            (m/s), ``hard_braking`` (events: a vehicle's acceleration falling below
+            ``HARD_BRAKING``), ``min_ttc`` (s; inf when
             nobody closes in), ``share_fdr`` / ``share_cfr`` / ``share_bar`` (of controlled
             vehicle-steps), ``clipped`` (share of controlled vehicle-steps whose commanded speed
             SUMO's speed-mode checks changed), ``share_impaired`` / ``share_glancing`` (of
@@ -1472,7 +1480,11 @@ class SumoSimulation:
 class _Metrics:
     """Running sums of the summary."""
 
-    def __init__(self) -> None:
+    def __init__(self, start: float = 0.0, warmup: float = 0.0) -> None:
+        self.warmup = warmup
+        self.warm = start + warmup         # flow counts arrivals after this time (s)
+        self.arrived_warm = 0
+        self.t_now = start                 # the time after the last step (s)
         self.t0: float | None = None
         self.t1 = 0.0
         self.vehicles = 0
@@ -1505,10 +1517,12 @@ class _Metrics:
     def trips(self, t: float, departed: Iterable[str], arrived: Iterable[str]) -> None:
         """Count the arrivals of a step (every vehicle, the last step's included) and the
         travel times of those whose departure was seen."""
+        self.t_now = t
         for vid in departed:
             self.departs[vid] = t
         for vid in arrived:
             self.arrived += 1
+            self.arrived_warm += t > self.warm
             t0 = self.departs.pop(vid, None)
             if t0 is not None:
                 self.travel_time += t - t0
@@ -1543,7 +1557,9 @@ class _Metrics:
         tot = int(self.regimes.sum())
         out: dict[str, Any] = {
             "duration": dur, "vehicles": self.vehicles, "arrived": self.arrived,
-            "flow": self.arrived / dur * 3600.0 if dur > 0 else 0.0,
+            "flow": (self.arrived_warm / (self.t_now - self.warm) * 3600.0
+                     if self.t_now > self.warm else 0.0),
+            "warmup": self.warmup,
             "mean_speed": self.speed_sum / self.samples if self.samples else float("nan"),
             "hard_braking": self.hard_braking_events, "min_ttc": self.min_ttc,
             "clipped": self.clipped / self.commanded if self.commanded else 0.0,

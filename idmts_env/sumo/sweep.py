@@ -38,15 +38,16 @@ from typing import Any
 GRID_KEYS: tuple[str, ...] = ("seeds", "controls", "scales", "distractions")
 """The grid dimensions of a ``SweepSpec``, expanded in this order (the last varies fastest)."""
 
-SPEC_KEYS: tuple[str, ...] = ("example", "net", "routes", "sumocfg", "end", "step_length",
-                              "speed_mode", *GRID_KEYS)
+SPEC_KEYS: tuple[str, ...] = ("example", "net", "routes", "sumocfg", "end", "warmup",
+                              "step_length", "speed_mode", *GRID_KEYS)
 """Keys of a sweep mapping (``sweep_spec``; the YAML of ``idmts sumo-sweep --grid``)."""
 
-KEY_COLUMNS: tuple[str, ...] = ("scenario", "end", "step_length", "speed_mode", "seed",
-                                "controls", "control_spec", "scale", "distraction")
+KEY_COLUMNS: tuple[str, ...] = ("scenario", "end", "warmup", "step_length", "speed_mode",
+                                "seed", "controls", "control_spec", "scale", "distraction")
 """Columns that identify a run (a resumed sweep skips the runs whose key is already written):
-the scenario (example name, or the files), end time (s), step (s), speed mode of the
-controlled vehicles (empty: SUMO's), seed (SUMO's ``--seed`` and the parameter draws),
+the scenario (example name, or the files), end time (s), warm-up left out of the flow (s),
+step (s), speed mode of the
+controlled vehicles (empty: ``LAW_SPEED_MODE``), seed (SUMO's ``--seed`` and the parameter draws),
 control-set label and its ``VTYPE=MODEL:SOURCE`` specifications (``;``-separated; empty:
 plain SUMO), demand scale (SUMO ``--scale``, dimensionless) and distraction schedule
 (``make_schedule`` type; ``none``)."""
@@ -54,13 +55,14 @@ plain SUMO), demand scale (SUMO ``--scale``, dimensionless) and distraction sche
 SUMMARY_COLUMNS: tuple[str, ...] = (
     "duration", "vehicles", "arrived", "controlled", "flow", "mean_speed", "hard_braking",
     "min_ttc", "share_fdr", "share_cfr", "share_bar", "clipped", "collisions", "teleports",
-    "emergency_stops", "decel_capped")
+    "emergency_stops", "decel_capped", "mean_travel_time")
 """Columns from the run's summary (``SumoSimulation.summary``): recorded time (s), vehicles
-entered, arrived and driven by the laws (counts), flow (arrivals per hour, veh/h), mean speed
-over vehicle-steps (m/s), hard-braking events (count), minimum TTC (s; ``inf`` when nobody
-closed in), regime shares of the controlled vehicle-steps, the share of them clipped by SUMO's
-speed-mode checks (dimensionless), SUMO's own collision, teleport and emergency-stop counts,
-and the controlled vehicle-steps braked at ``emergencyDecel`` instead of the law's command."""
+entered, arrived and driven by the laws (counts), flow (arrivals per hour after the warm-up,
+veh/h), mean speed over vehicle-steps (m/s), hard-braking events (count), minimum TTC (s;
+``inf`` when nobody closed in), regime shares of the controlled vehicle-steps, the share of
+them clipped by SUMO's speed-mode checks (dimensionless), SUMO's own collision, teleport and
+emergency-stop counts, the controlled vehicle-steps braked at ``emergencyDecel`` instead of the
+law's command, and the mean travel time of the trips that departed and arrived (s)."""
 
 COLUMNS: tuple[str, ...] = (*KEY_COLUMNS, *SUMMARY_COLUMNS)
 """Columns of the sweep CSV, in order: one row per run."""
@@ -85,10 +87,12 @@ class SweepSpec:
         the same paths.
     end : float
         End time of every run (s).
+    warmup : float
+        Seconds from the start left out of each run's ``flow``.
     step_length : float
         SUMO step (s).
     speed_mode : int or None
-        SUMO speed mode of the controlled vehicles; None keeps SUMO's.
+        SUMO speed mode of the controlled vehicles; None: ``LAW_SPEED_MODE``.
     seeds : tuple of int
         Seeds (each run's SUMO ``--seed`` and the seed of its parameter draws).
     controls : tuple of (str, tuple of str)
@@ -105,6 +109,7 @@ class SweepSpec:
     routes: str | None
     sumocfg: str | None
     end: float
+    warmup: float
     step_length: float
     speed_mode: int | None
     seeds: tuple[int, ...]
@@ -308,8 +313,8 @@ def _positive(cfg: Mapping[str, Any], key: str) -> float:
 def sweep_spec(config: Mapping[str, Any]) -> SweepSpec:
     """Validate a sweep mapping (keys ``SPEC_KEYS``) into a ``SweepSpec``.
 
-    Defaults: ``end`` 60 s, ``step_length`` 0.1 s, ``speed_mode`` None, ``seeds`` [0],
-    ``scales`` [1], ``distractions`` [None]; ``controls`` ``DEFAULT_CONTROLS`` for an
+    Defaults: ``end`` 60 s, ``warmup`` 0 s, ``step_length`` 0.1 s, ``speed_mode`` None,
+    ``seeds`` [0], ``scales`` [1], ``distractions`` [None]; ``controls`` ``DEFAULT_CONTROLS`` for an
     example (required with files). ``controls`` is a list of ``LABEL=SPEC[;SPEC]`` strings
     (``parse_control_set``) or a mapping label -> spec(s); the other grid keys are lists or
     comma-separated strings (``seeds`` may hold ranges ``A-B``).
@@ -339,8 +344,8 @@ def sweep_spec(config: Mapping[str, Any]) -> SweepSpec:
     if unknown:
         raise ValueError(f"unknown sweep key(s) {unknown}; expected some of {list(SPEC_KEYS)}")
     cfg: dict[str, Any] = {"example": None, "net": None, "routes": None, "sumocfg": None,
-                           "end": 60.0, "step_length": 0.1, "speed_mode": None, "seeds": [0],
-                           "controls": None, "scales": [1.0], "distractions": [None]}
+                           "end": 60.0, "warmup": 0.0, "step_length": 0.1, "speed_mode": None,
+                           "seeds": [0], "controls": None, "scales": [1.0], "distractions": [None]}
     cfg.update({k: v for k, v in config.items() if v is not None})
     example = cfg["example"]
     files = {k: cfg[k] for k in ("net", "routes", "sumocfg") if cfg[k] is not None}
@@ -367,12 +372,19 @@ def sweep_spec(config: Mapping[str, Any]) -> SweepSpec:
         cfg["controls"] = [f"{k}={v}" for k, v in DEFAULT_CONTROLS.items()]
     end = _positive(cfg, "end")
     step = _positive(cfg, "step_length")
+    try:
+        warmup = float(cfg["warmup"])
+    except (TypeError, ValueError):
+        raise ValueError(f"sweep 'warmup': {cfg['warmup']!r} is not a number") from None
+    if not (math.isfinite(warmup) and 0.0 <= warmup < end):
+        raise ValueError(f"sweep 'warmup': {cfg['warmup']!r} must be >= 0 and below 'end' "
+                         f"({end:g})")
     sm = cfg["speed_mode"]
     if sm is not None and (isinstance(sm, bool) or not str(sm).lstrip("-").isdigit()):
         raise ValueError(f"sweep 'speed_mode': {sm!r} is not an integer")
     return SweepSpec(
         example=example, net=files.get("net"), routes=files.get("routes"),
-        sumocfg=files.get("sumocfg"), end=end, step_length=step,
+        sumocfg=files.get("sumocfg"), end=end, warmup=warmup, step_length=step,
         speed_mode=None if sm is None else int(sm), seeds=_seeds(cfg["seeds"]),
         controls=_controls(cfg["controls"]), scales=_scales(cfg["scales"]),
         distractions=_distractions(cfg["distractions"]))
@@ -415,7 +427,7 @@ def run_key(spec: SweepSpec, run: Run) -> dict[str, str]:
     -------
     dict of str to str
     """
-    return {"scenario": spec.scenario, "end": _fmt(spec.end),
+    return {"scenario": spec.scenario, "end": _fmt(spec.end), "warmup": _fmt(spec.warmup),
             "step_length": _fmt(spec.step_length), "speed_mode": _fmt(spec.speed_mode),
             "seed": str(run.seed), "controls": run.controls,
             "control_spec": ";".join(run.control_spec), "scale": _fmt(float(run.scale)),
@@ -502,7 +514,7 @@ def run_one(spec: Mapping[str, Any], run: Mapping[str, Any]) -> dict[str, str]:
     controls = [parse_control(s) for s in r.control_spec]
     try:
         with SumoSimulation(args, controls, distraction=r.distraction, seed=r.seed,
-                            speed_mode=sp.speed_mode) as sim:
+                            speed_mode=sp.speed_mode, warmup=sp.warmup) as sim:
             summary = sim.run(sp.end)
     except ValueError:
         raise
