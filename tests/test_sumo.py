@@ -723,3 +723,31 @@ def test_the_flow_leaves_the_warm_up_out(tmp_path):
     assert s["arrived"] > late                       # arrivals before 60 s still counted
     with pytest.raises(ValueError, match="warmup"):
         SumoSimulation(sumo_args(sc.net, sc.routes), warmup=-1.0)
+
+
+def test_drivers_slow_down_for_a_slower_turn_ahead(tmp_path):
+    # a turn's internal lane is slower than the street (netgenerate: 6.5 and 8 against
+    # 13.9 m/s); with slow_links the driver's v0 is capped by the speed from which it reaches
+    # the turn's limit braking at b, so it enters the turn far nearer that limit
+    from idmts_env.sumo import city_grid
+
+    sc = city_grid(tmp_path / "g", size=3, flow=120.0, end=100.0)
+    excess = {}
+    for on in (True, False):
+        with SumoSimulation(sumo_args(sc.net, sc.routes, extra=["--no-warnings"]),
+                            [parse_control("car=idm:a=2.6,b=4.5,s0=2.5,v0=33,T=1.0")],
+                            slow_links=on) as sim:
+            veh, lane = sim.ts.vehicle, sim.ts.lane
+            seen: dict = {}
+            while sim.time < 100.0:
+                sim.step()
+                for vid in sim.controlled:
+                    ln = veh.getLaneID(vid)
+                    if ln.startswith(":") and (ln, vid) not in seen and lane.getMaxSpeed(ln) < 13:
+                        seen[ln, vid] = veh.getSpeed(vid) - lane.getMaxSpeed(ln)
+            s = sim.summary()
+        excess[on] = np.array(list(seen.values()))
+        assert s["collisions"] == s["teleports"] == s["emergency_stops"] == 0
+        assert (s["slow_link_steps"] > 0) == on
+    assert len(excess[True]) >= 10
+    assert excess[True].mean() < 0.5 * excess[False].mean()

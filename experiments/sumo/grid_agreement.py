@@ -4,8 +4,9 @@ A user-style ``carFollowModel="IDM"`` type (a 2.6, b 4.5, s0 2.5, T 1.0, v0 33) 
 SUMO itself and by the package's IDM under the defaults (speed mode 24, lights, lane ends and
 speed limits in the law) on the same files: inflows until 300 s, run to 900 s. Prints, per
 grid, arrivals, mean speed (m/s) and mean travel time (s) of both, and the package's
-collisions, teleports, emergency stops and overridden commands (``clipped``); then the 3 x 3
-grid with the lights left out of the law. Run: ``python experiments/sumo/grid_agreement.py``.
+collisions, teleports, emergency stops and overridden commands (``clipped``); then each grid
+with the slower turns ahead left out of the law, and the 3 x 3 grid with the lights left out.
+Run: ``python experiments/sumo/grid_agreement.py``.
 """
 
 from __future__ import annotations
@@ -35,12 +36,15 @@ def main() -> None:
     print("| grid | veh/h per flow | arrived (SUMO / law) | mean speed m/s (SUMO / law) | "
           "travel time s (SUMO / law) | collisions | teleports | emergency stops | clipped |")
     print("|---|---|---|---|---|---|---|---|---|")
+    ablation = []
     for size, flow in GRIDS:
         with tempfile.TemporaryDirectory() as d:
             sc = city_grid(d, size=size, flow=flow, end=300.0, vtype_xml=VTYPE)
             ref, got = _run(sc, []), _run(sc, [parse_control(CONTROL)])
             if (size, flow) == GRIDS[0]:
                 blind = _run(sc, [parse_control(CONTROL)], traffic_lights=False)
+            no_turns = _run(sc, [parse_control(CONTROL)], slow_links=False)
+            ablation.append((size, flow, no_turns))
         print(f"| {size} x {size} | {flow:g} | {ref['arrived']} / {got['arrived']} | "
               f"{ref['mean_speed']:.2f} / {got['mean_speed']:.2f} "
               f"({100 * (got['mean_speed'] / ref['mean_speed'] - 1):+.1f} %) | "
@@ -48,6 +52,8 @@ def main() -> None:
               f"({100 * (got['mean_travel_time'] / ref['mean_travel_time'] - 1):+.1f} %) | "
               f"{got['collisions']} | {got['teleports']} | {got['emergency_stops']} | "
               f"{100 * got['clipped']:.1f} % |")
+    print("\nthe slower turns ahead left out of the law (slow_links=False): mean speed "
+          + ", ".join(f"{s} x {s} at {f:g}: {r['mean_speed']:.2f} m/s" for s, f, r in ablation))
     print(f"\nlights left out of the law, {GRIDS[0][0]} x {GRIDS[0][0]}: emergency stops "
           f"{blind['emergency_stops']}, clipped {100 * blind['clipped']:.1f} %, collisions "
           f"{blind['collisions']}")

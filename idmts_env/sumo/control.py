@@ -546,6 +546,12 @@ class SumoSimulation:
         The end of a lane without a successor, on a vehicle's way when its route goes on
         (an acceleration lane), is a standing virtual leader, so that the law stops before
         it while the lane-change model looks for a gap.
+    slow_links : bool, default True
+        Where a light is ahead and the junction's internal lane the vehicle will take is
+        slower than the lanes leading into it (a turn), cap its driver's v0 by
+        sqrt(v_turn^2 + 2 b d), the highest speed from which it reaches the turn's limit
+        (times its ``speedFactor``) braking at b over the distance d to the stop line, as
+        SUMO's own drivers slow down before a slower lane. Counted as ``slow_link_steps``.
     warmup : float, default 0
         Seconds from the start that the summary's ``flow`` leaves out (the road filling up):
         ``flow`` counts the arrivals after it, per hour of the run after it.
@@ -600,7 +606,7 @@ class SumoSimulation:
                  traffic_lights: bool = True, lane_ends: bool = True,
                  driver_to_sumo: bool = True, entry_speed: bool = True,
                  stops: bool = True, lane_change_requests: bool = True,
-                 warmup: float = 0.0) -> None:
+                 warmup: float = 0.0, slow_links: bool = True) -> None:
         if controls is None:
             controls = {}
         if not isinstance(controls, Mapping):
@@ -635,6 +641,7 @@ class SumoSimulation:
         self.stops = bool(stops)
         self._stopping: set[str] = set()      # controlled vehicles with a <stop> ahead
         self.lane_change_requests = bool(lane_change_requests)
+        self.slow_links = bool(slow_links)
         self._asked: set[str] = set()         # controlled vehicles asked to let one in
         self._steps = 0
         self.driver_to_sumo = bool(driver_to_sumo)
@@ -669,6 +676,17 @@ class SumoSimulation:
                            if any(linked for _, linked in lanes)
                            for ln, linked in lanes if not linked}
         self._has_lights = self.ts.trafficlight.getIDCount() > 0
+        # a junction's internal lanes slower than the lanes leading into them (turns)
+        into: dict[str, float] = {}
+        for ln in lane.getIDList():
+            if not ln.startswith(":"):
+                for link in lane.getLinks(ln):
+                    if link[4]:
+                        into[link[4]] = max(into.get(link[4], 0.0), lane.getMaxSpeed(ln))
+        self._slow_via = {via: lane.getMaxSpeed(via) for via, vin in into.items()
+                          if lane.getMaxSpeed(via) < vin - 1e-9}
+        self._next_links = self.ts.vehicle.getNextLinks
+        self._speed_factor = self.ts.vehicle.getSpeedFactor
         self._through: dict[str, str] = {}  # vehicle -> the light it committed to pass
         self._entering: set[str] = set()     # controlled vehicles inserted at the last step
         self._next_switch = self.ts.trafficlight.getNextSwitch
@@ -1035,7 +1053,9 @@ class SumoSimulation:
                 v0 = v0.copy()
                 v0[slot] = np.minimum(v0[slot], allowed)
             if self.traffic_lights and self._has_lights:
-                self._red_lights(ids, v, slot, li, dist, vx, mg)
+                if v0 is P["v0"]:
+                    v0 = v0.copy()
+                self._red_lights(ids, v, slot, li, dist, vx, mg, v0)
             if self.lane_ends and self._dead_ends:
                 self._lane_ends(ids, li, dist, vx, mg)
             if self._stopping:
@@ -1131,16 +1151,30 @@ class SumoSimulation:
         return li, dist, mg, vx, v, acc, keys
 
     def _red_lights(self, ids: list[str], v: np.ndarray, slot: np.ndarray, li: np.ndarray,
-                    dist: np.ndarray, vx: np.ndarray, mg: np.ndarray) -> None:
+                    dist: np.ndarray, vx: np.ndarray, mg: np.ndarray, v0: np.ndarray) -> None:
         """Make a light the driver must stop for a standing leader at its stop line where it
-        is nearer than the vehicle ahead (in place on ``li``, ``dist``, ``vx``)."""
+        is nearer than the vehicle ahead (in place on ``li``, ``dist``, ``vx``); with
+        ``slow_links``, cap the desired speed (in place on ``v0``) where the lane beyond the
+        light is slower."""
         b = self._P["b"]
         look = self.lookahead
         go = self._through
+        slow = self._slow_via if self.slow_links else None
         for i, tls in enumerate(map(self._get_tls, ids)):
             if not tls:
                 continue
             tl, _, d, state = tls[0]
+            if slow and d <= look:
+                j = slot[i]
+                if d < v[i] * v[i] / (2.0 * b[j]) + 5.0:   # within reach of braking at b
+                    links = self._next_links(ids[i])
+                    vn = slow.get(links[0][4]) if links else None
+                    if vn is not None:
+                        vn *= self._speed_factor(ids[i])
+                        cap = math.sqrt(vn * vn + 2.0 * b[j] * d)
+                        if cap < v0[j]:
+                            v0[j] = cap
+                            self.metrics.slow_link_steps += 1
             passed = go.get(ids[i])
             if passed is not None and passed != tl:
                 del go[ids[i]]        # past the light it committed to: decide afresh
@@ -1449,7 +1483,8 @@ class SumoSimulation:
             leave), ``stop_leader_steps`` (the same for a ``<stop>`` of their route),
             ``entry_capped`` (controlled vehicles whose insertion speed was lowered to
             what their driver accepts), ``lane_change_yields`` (controlled vehicle-steps
-            whose leader was a neighbour they let in), ``mean_travel_time`` (s, over the
+            whose leader was a neighbour they let in), ``slow_link_steps`` (those whose v0 a
+            slower turn ahead capped), ``mean_travel_time`` (s, over the
             vehicles that departed and arrived during the run),
             ``controlled`` (vehicles driven by the laws, count).
         """
@@ -1510,6 +1545,7 @@ class _Metrics:
         self.stop_leader_steps = 0
         self.entry_capped = 0
         self.lane_change_yields = 0
+        self.slow_link_steps = 0
         self.departs: dict[str, float] = {}
         self.travel_time = 0.0
         self.trips_done = 0
@@ -1570,6 +1606,7 @@ class _Metrics:
             "decel_capped": self.decel_capped, "red_light_stops": self.red_light_stops,
             "lane_end_stops": self.lane_end_stops, "stop_leader_steps": self.stop_leader_steps,
             "entry_capped": self.entry_capped, "lane_change_yields": self.lane_change_yields,
+            "slow_link_steps": self.slow_link_steps,
             "mean_travel_time": (self.travel_time / self.trips_done if self.trips_done
                                  else float("nan")),
         }
