@@ -751,3 +751,26 @@ def test_drivers_slow_down_for_a_slower_turn_ahead(tmp_path):
         assert (s["slow_link_steps"] > 0) == on
     assert len(excess[True]) >= 10
     assert excess[True].mean() < 0.5 * excess[False].mean()
+
+
+def test_positions_equal_the_fcd_frames_and_feed_the_time_space_diagram(tmp_path):
+    # without --fcd the time-space diagram is sampled by direct reads (positions()); they
+    # equal the FCD frame of the same time (SUMO's odometer from the entry position)
+    sc = example("road", tmp_path / "road")
+    with SumoSimulation(sumo_args(sc.net, sc.routes), [parse_control("car=idmts:ngsim_i80")],
+                        record=True) as sim:
+        checked = 0
+        while sim.time < 30.0:
+            sim.step()
+            ids, x, v = sim.positions()
+            sim.step()                                   # its frame: the state at that time
+            f = sim.frame
+            pos = {vid: i for i, vid in enumerate(f["id"])}
+            common = [i for i, vid in enumerate(ids) if vid in pos]
+            k = [pos[ids[i]] for i in common]
+            assert np.allclose(x[common], f["x"][k]) and np.allclose(v[common], f["v"][k])
+            checked += len(common)
+    assert checked > 100
+    out = tmp_path / "out"
+    assert main(["sumo", "--example", "ring", "--end", "10", "--out", str(out)]) == 0
+    assert (out / "time_space.png").stat().st_size > 1000 and not (out / "fcd.csv").exists()
