@@ -22,10 +22,14 @@ Each step (``SumoSimulation.step``):
 
 The law decides: the controlled vehicles run under ``LAW_SPEED_MODE`` (SUMO's right of way
 and red-light backstop, none of the checks of the type's own car-following model), and what
-SUMO's safe speed did enters the law itself: the lane's speed limit caps v0, a light the driver
-must stop for and the end of a lane it must leave are standing virtual leaders, and braking
-is capped at the type's ``emergencyDecel``. Lane changes stay SUMO's (LC2013 or SL2015, with
-the vehicle type's own car-following model in its gap checks).
+SUMO's safe speed did enters the law itself: the lane's speed limit caps v0 (and a slower turn
+beyond a light caps it by the speed from which the driver reaches the turn's limit braking at
+b), a light the driver must stop for, the end of a lane it must leave and a ``<stop>`` of its
+route are standing virtual leaders, a neighbour SUMO's lane-change model asks it to let in is a
+moving one, and braking is capped at the type's ``emergencyDecel``. Lane changes stay SUMO's
+(LC2013 or SL2015, with the vehicle type's own car-following model in its gap checks), judged
+by each vehicle's driver: its parameters become the vehicle's ``accel``, ``decel``, ``tau``,
+``minGap`` and ``maxSpeed`` when SUMO loads it.
 """
 
 from __future__ import annotations
