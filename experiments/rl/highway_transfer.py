@@ -9,12 +9,16 @@ actions) and the keep-lane baseline (IDLE) then run ``--episodes`` episodes in e
 the same config (both envs' defaults: 3 lanes, 20 IDMTS vehicles of ``ngsim_i80``, 40 s, 10 Hz
 simulation, 1 Hz agent; reset seeds EVAL_SEED ..). A learned row is the mean over its
 training seeds of the per-seed episode means, with a 95 % t-interval over the seeds; the
-baseline's interval is over episodes. The gap is (highway-v1 - fast) / fast per seed.
+baseline's interval is over episodes. The gap is (highway-v1 - fast) / fast per seed. Every
+seed's evaluation in one env shares its episodes (one driver pool, one set of reset seeds),
+so that interval leaves out how much the figures move with the episodes; ``--episode-sets K``
+re-evaluates the trained seeds in the fast env over K episode sets (driver pool seed p and
+reset seeds EVAL_SEED + 1000 p ..) to show it.
 
 Trainings and evaluations are cached under ``--runs``; writes the table between the
 ``<!-- table ALGO TIMESTEPS -->`` markers of ``highway_transfer.md`` (one per budget). Run:
 ``python experiments/rl/highway_transfer.py [--seeds 3] [--timesteps 200000]
-[--episodes 30]``.
+[--episodes 30] [--episode-sets 8]``.
 """
 
 from __future__ import annotations
@@ -51,12 +55,13 @@ def _cached(path: Path, make: Any) -> Any:
     return res
 
 
-def episodes(policy: Any, env_id: str, n: int) -> dict[str, list[float]]:
-    """Return, crash and length of ``n`` episodes (reset seeds EVAL_SEED ..)."""
-    env = gym.make(env_id)
+def episodes(policy: Any, env_id: str, n: int, first: int = EVAL_SEED,
+             config: dict[str, Any] | None = None) -> dict[str, list[float]]:
+    """Return, crash and length of ``n`` episodes (reset seeds ``first`` ..)."""
+    env = gym.make(env_id, config=config or {})
     out: dict[str, list[float]] = {"return": [], "crashed": [], "length": []}
     for k in range(n):
-        st = run_episode(env, policy, EVAL_SEED + k)
+        st = run_episode(env, policy, first + k)
         out["return"].append(float(st.ret))
         out["crashed"].append(float(bool(st.info.get("crashed", False))))
         out["length"].append(float(st.length))
@@ -87,6 +92,25 @@ def train_and_evaluate(algo: str, seed: int, timesteps: int, n: int, runs: Path
     return _cached(run / f"eval_{n}.json", evaluate)
 
 
+def episode_sets(algo: str, seeds: int, timesteps: int, n: int, sets: int, runs: Path
+                 ) -> list[dict[str, float]]:
+    """The trained seeds' mean return and crashed share in the fast env over ``sets``
+    episode sets: set p draws its driver pool with ``driver_pool_seed`` p and runs reset seeds
+    EVAL_SEED + 1000 p .. (set 0 is the main table's)."""
+    from idmts_env.rl.recipes import algo_class
+
+    def evaluate(seed: int) -> list[dict[str, list[float]]]:
+        model = algo_class(algo).load(runs / f"{algo}_s{seed}_{timesteps}" / "model.zip",
+                                      device="cpu")
+        return [episodes(model, ENVS[0], n, EVAL_SEED + 1000 * p, {"driver_pool_seed": p})
+                for p in range(sets)]
+
+    per_seed = [_cached(runs / f"{algo}_s{s}_{timesteps}" / f"sets_{sets}_{n}.json",
+                        lambda s=s: evaluate(s)) for s in range(seeds)]
+    return [{m: float(np.mean([np.mean(r[p][m]) for r in per_seed]))
+             for m in ("return", "crashed")} for p in range(sets)]
+
+
 def main() -> None:
     """Train, evaluate and write the table (module docstring)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -96,6 +120,9 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=30, help="evaluation episodes per env")
     ap.add_argument("--runs", default=str(HERE / "runs" / "highway_transfer"))
     ap.add_argument("--out", default=str(HERE / "highway_transfer.md"))
+    ap.add_argument("--episode-sets", type=int, default=0,
+                    help="also evaluate the trained seeds in the fast env over this many "
+                         "episode sets (driver pool and reset seeds varied together)")
     args = ap.parse_args()
     t0 = time.perf_counter()
     runs = Path(args.runs)
@@ -136,6 +163,24 @@ def main() -> None:
             f"share {gap('crashed')}. Wall time {(time.perf_counter() - t0) / 60.0:.1f} min "
             f"(cached parts not recomputed). {machine_line(LIBS)}.")
     table = head + "\n\n" + "\n".join(lines) + "\n"
+    if args.episode_sets > 1:
+        sets = episode_sets(args.algo, args.seeds, args.timesteps, args.episodes,
+                            args.episode_sets, runs)
+        slow_means = {m: float(np.mean([np.mean(r[slow][m]) for r in per_seed]))
+                      for m in ("return", "crashed")}
+        table += (f"\nThe same {args.seeds} policies in the fast env over "
+                  f"{args.episode_sets} episode sets (set p: driver pool seed p, reset seeds "
+                  f"{EVAL_SEED} + 1000 p .., {args.episodes} episodes; set 0 is the table's), "
+                  "mean over the seeds per set:\n\n| episode set | return / episode | "
+                  "crashed episodes (share) |\n|---|---|---|\n"
+                  + "".join(f"| {p} | {r['return']:.2f} | {r['crashed']:.3f} |\n"
+                            for p, r in enumerate(sets))
+                  + f"| range over the sets | {min(r['return'] for r in sets):.2f} - "
+                  f"{max(r['return'] for r in sets):.2f} | "
+                  f"{min(r['crashed'] for r in sets):.3f} - "
+                  f"{max(r['crashed'] for r in sets):.3f} |\n"
+                  f"| `idmts/highway-v1` (the table's episodes) | {slow_means['return']:.2f} "
+                  f"| {slow_means['crashed']:.3f} |\n")
     out = Path(args.out)
     mark = f"table {args.algo} {args.timesteps}"       # one table per algorithm and budget
     text = out.read_text() if out.exists() else ""
