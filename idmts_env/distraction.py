@@ -679,7 +679,7 @@ class TaskQueue:
     drawn by ``shares`` with a lognormal duration (``Task.lognormal``); at most ``max_pending``
     wait (an arrival at a full queue is lost), a task waiting ``max_wait`` expires, and
     ``deliver`` starts the oldest. The workload managers of highway-env (``WorkloadControl``)
-    and SUMO (``idmts/sumo-workload-v1``) share it; ``idmts/workload-v0`` compiles the same
+    and SUMO (``idmts/sumo-workload-v2``) share it; ``idmts/workload-v0`` compiles the same
     rules.
 
     Parameters

@@ -21,8 +21,8 @@ ENV_IDS: dict[str, str] = {
     "idmts/platoon-v1": "idmts_env.envs.platoon:PlatoonEnv",
     "idmts/workload-v0": "idmts_env.envs.ngsim_workload:NGSIMWorkloadEnv",
     "idmts/workload-v1": "idmts_env.envs.ngsim_workload:WorkloadV1Env",
-    "idmts/sumo-v1": "idmts_env.envs.sumo_env:SumoEnv",
-    "idmts/sumo-workload-v1": "idmts_env.envs.sumo_env:SumoWorkloadEnv",
+    "idmts/sumo-v2": "idmts_env.envs.sumo_env:SumoEnv",
+    "idmts/sumo-workload-v2": "idmts_env.envs.sumo_env:SumoWorkloadEnv",
     "idmts/highway-fast-v0": "idmts_env.envs.highway_fast:HighwayFastEnv",
 }
 """Environment id -> entry point of its single environment."""

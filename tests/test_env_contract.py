@@ -26,8 +26,8 @@ SMALL: dict[str, dict] = {
     "idmts/platoon-v1": {"duration": 5.0, "warmup": 5.0},
     "idmts/workload-v0": {},
     "idmts/workload-v1": {},
-    "idmts/sumo-v1": {"duration": 5.0, "warmup": 2.0},
-    "idmts/sumo-workload-v1": {"duration": 5.0, "warmup": 2.0, "task_rate": 0.5},
+    "idmts/sumo-v2": {"duration": 5.0, "warmup": 2.0},
+    "idmts/sumo-workload-v2": {"duration": 5.0, "warmup": 2.0, "task_rate": 0.5},
     "idmts/highway-fast-v0": {"duration": 3, "vehicles_count": 6},
 }
 
@@ -147,7 +147,7 @@ def test_runs_in_subprocess_workers(env_id):
 
 @pytest.mark.parametrize("env_id, key", [
     ("idmts/distraction-v1", "ego_driver"), ("idmts/platoon-v1", "driver_overrides"),
-    ("idmts/workload-v0", "driver"), ("idmts/sumo-v1", "ego_driver"),
+    ("idmts/workload-v0", "driver"), ("idmts/sumo-v2", "ego_driver"),
 ])
 def test_driver_overrides_are_checked_alike(env_id, key):
     # one reader of DriverParams overrides: an unknown field and a non-number are named
@@ -233,10 +233,14 @@ def test_the_docstring_follows_gymnasiums_sections(env_id):
 
 
 def test_an_old_version_points_to_the_new_one():
-    # ids whose v0 was removed (workload-v0 is kept beside its v1)
-    old = [i.replace("-v1", "-v0") for i in ENV_IDS
-           if i.endswith("-v1") and i.replace("-v1", "-v0") not in ENV_IDS]
-    assert old
-    for env_id in old:
-        with pytest.raises(gym.error.DeprecatedEnv, match=env_id.replace("-v0", "-v1")):
+    # every earlier version of a registered id that is not registered itself (workload-v0 is
+    # kept beside its v1) names the current one
+    old = []
+    for env_id in ENV_IDS:
+        name, _, ver = env_id.rpartition("-v")
+        old += [(f"{name}-v{k}", env_id) for k in range(int(ver))
+                if f"{name}-v{k}" not in ENV_IDS]
+    assert ("idmts/sumo-v1", "idmts/sumo-v2") in old
+    for env_id, new in old:
+        with pytest.raises(gym.error.DeprecatedEnv, match=new):
             gym.make(env_id)

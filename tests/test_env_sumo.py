@@ -1,4 +1,4 @@
-"""idmts/sumo-v1: API conformity, determinism per seed, the IDMTS ego against follow_leader,
+"""idmts/sumo-v2: API conformity, determinism per seed, the IDMTS ego against follow_leader,
 the action's kinematics in closed form, collisions, backends and bad configs."""
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def _rollout(env, actions, seed):
 
 
 def test_check_env_spaces_and_info():
-    env = gym.make("idmts/sumo-v1", duration=5.0, warmup=2.0)
+    env = gym.make("idmts/sumo-v2", duration=5.0, warmup=2.0)
     check_env(env.unwrapped)
     obs, info = env.reset(seed=1)
     assert obs.shape == (len(OBS_NAMES),) and obs.dtype == np.float32
@@ -213,11 +213,11 @@ def test_bad_config_names_the_key(cfg, word):
         SumoEnv(config=cfg)
 
 
-# -- idmts/sumo-workload-v1 ---------------------------------------------------------------------
+# -- idmts/sumo-workload-v2 ---------------------------------------------------------------------
 def test_workload_check_env_and_task_accounting():
     from idmts_env.envs.sumo_env import WORKLOAD_KEYS, WORKLOAD_OBS_NAMES
 
-    env = gym.make("idmts/sumo-workload-v1", duration=5.0, warmup=2.0, task_rate=0.5)
+    env = gym.make("idmts/sumo-workload-v2", duration=5.0, warmup=2.0, task_rate=0.5)
     check_env(env.unwrapped)
     for action in (0, 1):
         obs, info = env.reset(seed=4)

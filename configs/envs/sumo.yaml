@@ -1,6 +1,6 @@
-# idmts/sumo-v1: one ego vehicle's acceleration inside a SUMO scenario amid IDMTS drivers. Written
+# idmts/sumo-v2: one ego vehicle's acceleration inside a SUMO scenario amid IDMTS drivers. Written
 # by `python -m idmts_env.envs.spec --write` from the env's spec: these are the defaults. Every key
-# is optional; gym.make('idmts/sumo-v1', config=...) rejects unknown keys by name.
+# is optional; gym.make('idmts/sumo-v2', config=...) rejects unknown keys by name.
 scenario: ring                # the SUMO scenario written for each env
 step_length: 0.1              # s; SUMO's step
 action_repeat: 5              # SUMO steps per agent step

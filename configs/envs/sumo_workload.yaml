@@ -1,6 +1,6 @@
-# idmts/sumo-workload-v1: deliver (1) or hold (0) the oldest pending secondary task of the ego's
+# idmts/sumo-workload-v2: deliver (1) or hold (0) the oldest pending secondary task of the ego's
 # IDMTS driver in a SUMO scenario. Written by `python -m idmts_env.envs.spec --write` from the env's
-# spec: these are the defaults. Every key is optional; gym.make('idmts/sumo-workload-v1',
+# spec: these are the defaults. Every key is optional; gym.make('idmts/sumo-workload-v2',
 # config=...) rejects unknown keys by name.
 scenario: ring                # the SUMO scenario written for each env
 step_length: 0.1              # s; SUMO's step

@@ -29,8 +29,8 @@ SCENES: dict[str, tuple[dict, object, int]] = {
     "idmts/platoon-v1": ({"warmup": 60.0}, [0.0], 20),
     "idmts/workload-v0": ({}, 1, 30),
     "idmts/workload-v1": ({}, 1, 30),
-    "idmts/sumo-v1": ({"warmup": 20.0}, [0.0], 10),
-    "idmts/sumo-workload-v1": ({"warmup": 20.0, "task_rate": 0.5}, 1, 10),
+    "idmts/sumo-v2": ({"warmup": 20.0}, [0.0], 10),
+    "idmts/sumo-workload-v2": ({"warmup": 20.0, "task_rate": 0.5}, 1, 10),
     "idmts/highway-fast-v0": ({"vehicles_count": 20}, 1, 4),
 }
 

@@ -7,7 +7,7 @@
 - ``idmts/platoon-v1`` (``idmts_env.envs.platoon``): damp waves on a ring of IDMTS drivers;
 - ``idmts/workload-v1`` and ``-v0`` (``idmts_env.envs.ngsim_workload``): manage an IDMTS
   driver's tasks behind a replayed NGSIM I-80 leader, compiled, with native vector envs;
-- ``idmts/sumo-v1`` and ``idmts/sumo-workload-v1`` (``idmts_env.envs.sumo_env``): drive one
+- ``idmts/sumo-v2`` and ``idmts/sumo-workload-v2`` (``idmts_env.envs.sumo_env``): drive one
   vehicle, or manage its driver's tasks, inside a SUMO scenario amid IDMTS drivers;
 - ``idmts/highway-fast-v0`` (``idmts_env.envs.highway_fast``): ``idmts/highway-v1``'s scene
   compiled, with a native vector env.

@@ -1,4 +1,4 @@
-"""``idmts/sumo-v1`` and ``idmts/sumo-workload-v1``: one vehicle inside a SUMO scenario amid
+"""``idmts/sumo-v2`` and ``idmts/sumo-workload-v2``: one vehicle inside a SUMO scenario amid
 IDMTS drivers.
 
 ``SumoEnv`` (the agent drives the ego) and ``SumoWorkloadEnv`` (the agent manages the ego
@@ -30,7 +30,7 @@ from ..traffic import SHARE_KEYS, Baseline, ConstantPolicy, SaturationGate
 from .platoon import REWARD_KEYS
 from .spec import HARD_BRAKING_KEY, EnvSpec, Key, task_keys
 
-ENV_ID = "idmts/sumo-v1"
+ENV_ID = "idmts/sumo-v2"
 """The Gymnasium id ``idmts_env.registration`` registers."""
 
 EGO = "ego"
@@ -151,12 +151,12 @@ _END_KEYS: tuple[Key, ...] = (
         kind="choice", choices=BACKENDS),
 )
 _SAFETY_REWARD = ("ttc_penalty", "ttc_threshold", "hard_braking_penalty", "collision_penalty")
-SPEC = EnvSpec("idmts/sumo-v1", "one ego vehicle's acceleration inside a SUMO scenario amid "
+SPEC = EnvSpec("idmts/sumo-v2", "one ego vehicle's acceleration inside a SUMO scenario amid "
                "IDMTS drivers.", (*_COMMON_KEYS, *_DRIVE_KEYS, *_SPEED_KEYS, *REWARD_KEYS,
                                   *_END_KEYS), yaml_name="sumo.yaml")
-"""The config keys of ``idmts/sumo-v1``."""
+"""The config keys of ``idmts/sumo-v2``."""
 
-WORKLOAD_SPEC = EnvSpec("idmts/sumo-workload-v1", "deliver (1) or hold (0) the oldest pending "
+WORKLOAD_SPEC = EnvSpec("idmts/sumo-workload-v2", "deliver (1) or hold (0) the oldest pending "
                         "secondary task of the ego's IDMTS driver in a SUMO scenario.", (
     *_COMMON_KEYS, *_SPEED_KEYS, HARD_BRAKING_KEY,
     *(k for k in REWARD_KEYS if k.name in _SAFETY_REWARD), *task_keys(0.1),
@@ -164,7 +164,7 @@ WORKLOAD_SPEC = EnvSpec("idmts/sumo-workload-v1", "deliver (1) or hold (0) the o
     Key("expiry_penalty", 0.0, "reward weight per expired task"),
     Key("ts_threshold", 0.8, "task saturation of the SaturationGate baseline"),
     *_END_KEYS), yaml_name="sumo_workload.yaml")
-"""The config keys of ``idmts/sumo-workload-v1``."""
+"""The config keys of ``idmts/sumo-workload-v2``."""
 
 
 class SumoEnv(gym.Env):
@@ -252,10 +252,10 @@ class SumoEnv(gym.Env):
 
     ## Arguments
 
-    ``gym.make("idmts/sumo-v1", config={...})`` or keyword arguments, merged over
+    ``gym.make("idmts/sumo-v2", config={...})`` or keyword arguments, merged over
     ``default_config()``; unknown keys are rejected by name. Keys (default, unit; allowed):
 
-    <!-- keys idmts/sumo-v1 -->
+    <!-- keys idmts/sumo-v2 -->
     - `scenario` (ring; ring | road): the SUMO scenario written for each env
     - `step_length` (0.1 s; > 0): SUMO's step
     - `action_repeat` (5; integer >= 1): SUMO steps per agent step
@@ -301,6 +301,11 @@ class SumoEnv(gym.Env):
 
     ## Version History
 
+    - v2: the traffic's drivers are drawn when SUMO loads a vehicle, with maxSpeed from v0
+      too; a neighbour SUMO's lane-change model asks a driver to let in becomes its leader
+      where it can brake for it at b; a slower turn beyond a light caps v0; a free-road
+      insertion faster than the driver's v0 is lowered; the traffic's law always reads its
+      inputs directly (on the ring example the rollouts are unchanged).
     - v1: the IDMTS law's corrected demand floor; SUMO's warnings shown and collisions,
       teleports and emergency stops counted; speed limits cap every driver's v0; decelerations
       capped at the vehicle type's emergencyDecel; `hard_braking` is an acceleration (-3.0
@@ -330,7 +335,7 @@ class SumoEnv(gym.Env):
     --------
     >>> import gymnasium as gym
     >>> import idmts_env
-    >>> env = gym.make("idmts/sumo-v1", config={"duration": 5.0, "warmup": 2.0})
+    >>> env = gym.make("idmts/sumo-v2", config={"duration": 5.0, "warmup": 2.0})
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape == env.observation_space.shape and env.action_space.shape == (1,)
     True
@@ -455,19 +460,19 @@ class SumoEnv(gym.Env):
 
             if importlib.util.find_spec("libsumo") is None:
                 if importlib.util.find_spec("traci") is None:
-                    raise RuntimeError("idmts/sumo-v1 needs libsumo or traci; pip install "
+                    raise RuntimeError("idmts/sumo-v2 needs libsumo or traci; pip install "
                                        "'idmts-env[sumo]'")
                 lib = True  # no libsumo: TraCI
             if not lib:
                 return "libsumo"
             if not tra:
                 return "traci"
-            raise RuntimeError("idmts/sumo-v1: a libsumo and a TraCI simulation are already "
+            raise RuntimeError("idmts/sumo-v2: a libsumo and a TraCI simulation are already "
                                "open in this process (libsumo allows one per process, the "
                                "TraCI backend one connection); close one or run the "
                                "environments in subprocesses (SubprocVecEnv, AsyncVectorEnv)")
         if (want == "libsumo" and lib) or (want == "traci" and tra):
-            raise RuntimeError(f"idmts/sumo-v1: a {want} simulation is already open in this "
+            raise RuntimeError(f"idmts/sumo-v2: a {want} simulation is already open in this "
                                "process (one per process); use backend='auto' or run the "
                                "environments in subprocesses")
         return want
@@ -636,7 +641,7 @@ class SumoEnv(gym.Env):
             if self.sim.time > limit or self.ts.simulation.getMinExpectedNumber() <= 0:
                 self._close_sim()
                 name = self.config["scenario"]
-                raise RuntimeError(f"idmts/sumo-v1: the ego did not enter the {name} "
+                raise RuntimeError(f"idmts/sumo-v2: the ego did not enter the {name} "
                                    f"scenario within {limit:g} s")
         self._ep = {"collisions": 0, "hard_braking": 0}
         self._last_acc = self._acc
@@ -666,7 +671,7 @@ class SumoEnv(gym.Env):
             ``INFO_KEYS``, ``STEP_KEYS`` and ``reward_terms`` over the step.
         """
         if self.sim is None:
-            raise RuntimeError("idmts/sumo-v1: call reset() before step()")
+            raise RuntimeError("idmts/sumo-v2: call reset() before step()")
         cfg = self.config
         self._stats = self._empty_stats()
         cmd = self._command(action)
@@ -838,7 +843,7 @@ class SumoEnv(gym.Env):
 
 
 # -- the workload manager ----------------------------------------------------------------------
-WORKLOAD_ENV_ID = "idmts/sumo-workload-v1"
+WORKLOAD_ENV_ID = "idmts/sumo-workload-v2"
 """The Gymnasium id of ``SumoWorkloadEnv``."""
 
 DRIVE_KEYS: tuple[str, ...] = (
@@ -931,10 +936,10 @@ class SumoWorkloadEnv(SumoEnv):
 
     ## Arguments
 
-    ``gym.make("idmts/sumo-workload-v1", config={...})`` or keyword arguments, merged over
+    ``gym.make("idmts/sumo-workload-v2", config={...})`` or keyword arguments, merged over
     ``default_config()``; unknown keys are rejected by name. Keys (default, unit; allowed):
 
-    <!-- keys idmts/sumo-workload-v1 -->
+    <!-- keys idmts/sumo-workload-v2 -->
     - `scenario` (ring; ring | road): the SUMO scenario written for each env
     - `step_length` (0.1 s; > 0): SUMO's step
     - `action_repeat` (5; integer >= 1): SUMO steps per agent step
@@ -975,6 +980,7 @@ class SumoWorkloadEnv(SumoEnv):
 
     ## Version History
 
+    - v2: as ``idmts/sumo-v2``'s.
     - v1: as ``idmts/sumo-v1``'s.
     - v0: first version.
 
@@ -991,7 +997,7 @@ class SumoWorkloadEnv(SumoEnv):
     --------
     >>> import gymnasium as gym
     >>> import idmts_env
-    >>> env = gym.make("idmts/sumo-workload-v1", config={"duration": 5.0, "warmup": 2.0})
+    >>> env = gym.make("idmts/sumo-workload-v2", config={"duration": 5.0, "warmup": 2.0})
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape == env.observation_space.shape and env.action_space == gym.spaces.Discrete(2)
     True
