@@ -1380,7 +1380,8 @@ class SumoSimulation:
         v : ndarray
             Speed (m/s).
         """
-        ids = list(self.vehicle_type)
+        on = set(self.ts.vehicle.getIDList())
+        ids = [vid for vid in self.vehicle_type if vid in on]
         n = len(ids)
         v = np.fromiter(map(self._get_speed, ids), float, n)
         on = [i for i in range(n) if v[i] >= 0.0]
