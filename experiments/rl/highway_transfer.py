@@ -33,7 +33,7 @@ import gymnasium as gym
 import numpy as np
 
 import idmts_env  # noqa: F401 - registers the ids
-from idmts_env.calibration.report import write_atomic
+from idmts_env.calibration.report import write_atomic, write_section
 from idmts_env.episodes import run_episode
 from idmts_env.provenance import machine_line
 from idmts_env.rl.recipes import Recipe
@@ -181,13 +181,7 @@ def main() -> None:
                   f"{max(r['crashed'] for r in sets):.3f} |\n"
                   f"| `idmts/highway-v1` (the table's episodes) | {slow_means['return']:.2f} "
                   f"| {slow_means['crashed']:.3f} |\n")
-    out = Path(args.out)
-    mark = f"table {args.algo} {args.timesteps}"       # one table per algorithm and budget
-    text = out.read_text() if out.exists() else ""
-    if f"<!-- {mark} -->" not in text:
-        text += f"\n<!-- {mark} -->\n<!-- /{mark} -->\n"
-    a, b = text.index(f"<!-- {mark} -->"), text.index(f"<!-- /{mark} -->")
-    write_atomic(out, text[:a] + f"<!-- {mark} -->\n" + table + text[b:])
+    write_section(args.out, f"table {args.algo} {args.timesteps}", table)  # one per budget
     print(table)
 
 

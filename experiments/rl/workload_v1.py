@@ -39,7 +39,7 @@ import gymnasium as gym
 import numpy as np
 
 import idmts_env  # noqa: F401 - registers the ids
-from idmts_env.calibration.report import write_atomic
+from idmts_env.calibration.report import write_atomic, write_section
 from idmts_env.envs.ngsim_workload import WorkloadV1Env
 from idmts_env.provenance import machine_line
 from idmts_env.rl.recipes import Recipe
@@ -205,14 +205,9 @@ def main() -> None:
             f"{(time.perf_counter() - t0) / 60.0:.1f} min (cached parts not recomputed). "
             f"{machine_line(LIBS)}.")
     table = head + "\n\n" + "\n".join(lines) + "\n"
-    out = Path(args.out)
     mark = " ".join(["table", *([args.observation] if args.observation != "default" else []),
                      *(["impairment off"] if args.impairment == "off" else [])])
-    text = out.read_text() if out.exists() else ""
-    if f"<!-- {mark} -->" not in text:
-        text += f"\n<!-- {mark} -->\n<!-- /{mark} -->\n"
-    a, b = text.index(f"<!-- {mark} -->"), text.index(f"<!-- /{mark} -->")
-    write_atomic(out, text[:a] + f"<!-- {mark} -->\n" + table + text[b:])
+    write_section(args.out, mark, table)
     print(table)
 
 

@@ -81,6 +81,40 @@ def write_atomic(path: str | Path, text: str) -> None:
         fh.write(text)
 
 
+def write_section(path: str | Path, mark: str, body: str) -> None:
+    """Replace the text between ``<!-- mark -->`` and ``<!-- /mark -->`` of a text file
+    (the pair appended when missing, the file created), atomically; the rest is kept.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+    mark : str
+        The section's name.
+    body : str
+        Its new content.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> p = Path(tempfile.mkdtemp()) / "r.md"
+    >>> p.write_text("# R\\n") and write_section(p, "table", "old\\n")
+    >>> write_section(p, "table", "new\\n")
+    >>> print(p.read_text(), end="")
+    # R
+    <BLANKLINE>
+    <!-- table -->
+    new
+    <!-- /table -->
+    """
+    p = Path(path)
+    text = p.read_text() if p.exists() else ""
+    if f"<!-- {mark} -->" not in text:
+        text += f"\n<!-- {mark} -->\n<!-- /{mark} -->\n"
+    a, b = text.index(f"<!-- {mark} -->"), text.index(f"<!-- /{mark} -->")
+    write_atomic(p, text[:a] + f"<!-- {mark} -->\n" + body + text[b:])
+
+
 def _stats(x: np.ndarray) -> Stats:
     """mean, std (ddof 1; 0 for one value), min, max."""
     x = np.asarray(x, float)
