@@ -669,24 +669,24 @@ class SumoSimulation:
         self._get_lc_state = getattr(raw, "vehicle_getLaneChangeState",
                                      self.ts.vehicle.getLaneChangeState)
         self._get_lane = getattr(raw, "vehicle_getLaneID", self.ts.vehicle.getLaneID)
-        # lanes without a successor on edges that go on by other lanes (an acceleration
-        # lane): a vehicle on one whose route goes on must leave it
+        # one pass over the lanes' links: lanes without a successor on edges that go on by
+        # other lanes (an acceleration lane: a vehicle on one whose route goes on must leave
+        # it), and a junction's internal lanes slower than the lanes leading into them (turns)
         lane = self.ts.lane
         ends: dict[str, list[tuple[str, bool]]] = {}
+        into: dict[str, float] = {}
         for ln in lane.getIDList():
-            if not ln.startswith(":"):
-                ends.setdefault(lane.getEdgeID(ln), []).append((ln, bool(lane.getLinks(ln))))
+            if ln.startswith(":"):
+                continue
+            links = lane.getLinks(ln)
+            ends.setdefault(lane.getEdgeID(ln), []).append((ln, bool(links)))
+            for link in links:
+                if link[4]:
+                    into[link[4]] = max(into.get(link[4], 0.0), lane.getMaxSpeed(ln))
         self._dead_ends = {ln: lane.getLength(ln) for lanes in ends.values()
                            if any(linked for _, linked in lanes)
                            for ln, linked in lanes if not linked}
         self._has_lights = self.ts.trafficlight.getIDCount() > 0
-        # a junction's internal lanes slower than the lanes leading into them (turns)
-        into: dict[str, float] = {}
-        for ln in lane.getIDList():
-            if not ln.startswith(":"):
-                for link in lane.getLinks(ln):
-                    if link[4]:
-                        into[link[4]] = max(into.get(link[4], 0.0), lane.getMaxSpeed(ln))
         self._slow_via = {via: lane.getMaxSpeed(via) for via, vin in into.items()
                           if lane.getMaxSpeed(via) < vin - 1e-9}
         self._next_links = self.ts.vehicle.getNextLinks
