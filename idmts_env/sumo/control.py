@@ -1138,14 +1138,14 @@ class SumoSimulation:
         n = len(others)
         leaders = list(map(self._get_leader, others, repeat(self.lookahead)))
         acc = np.fromiter(map(veh.getAcceleration, others), float, n)
-        speed = dict(zip(ids, v_ctl.tolist(), strict=True))
+        pos = self._pos if ids is self._ids else {vid: i for i, vid in enumerate(ids)}
         li = np.full(n, NO_LEADER, np.int64)
         dist = np.zeros(n)
         vx = np.zeros(n)
         for i, (lid, d) in enumerate(leaders):
             if lid:
-                u = speed.get(lid)
-                u = gs(lid) if u is None else u
+                k = pos.get(lid, -1)
+                u = float(v_ctl[k]) if k >= 0 else gs(lid)
                 if u >= 0.0:
                     li[i] = OTHER_LEADER
                     dist[i] = d
