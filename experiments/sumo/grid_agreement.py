@@ -5,7 +5,8 @@ SUMO itself and by the package's IDM under the defaults (speed mode 24, lights, 
 speed limits in the law) on the same files: inflows until 300 s, run to 900 s. Prints, per
 grid, arrivals, mean speed (m/s) and mean travel time (s) of both, and the package's
 collisions, teleports, emergency stops and overridden commands (``clipped``); then each grid
-with the slower turns ahead left out of the law, and the 3 x 3 grid with the lights left out.
+with the slower turns ahead left out of the law, how fast drivers enter the turns with and
+without them, and the 3 x 3 grid with the lights left out.
 Run: ``python experiments/sumo/grid_agreement.py``.
 """
 
@@ -31,6 +32,30 @@ def _run(sc, controls, **kw) -> dict:
         return sim.run(900.0)
 
 
+def turn_entry_excess(size: int = 3, flow: float = 120.0, end: float = 150.0) -> dict[bool, float]:
+    """Mean speed above the limit (m/s) at which the package's drivers enter a turn slower
+    than 13 m/s, with and without ``slow_links``, over ``end`` seconds of a grid."""
+    import numpy as np
+
+    out = {}
+    with tempfile.TemporaryDirectory() as d:
+        sc = city_grid(d, size=size, flow=flow, end=end)
+        for on in (True, False):
+            with SumoSimulation(sumo_args(sc.net, sc.routes, extra=["--no-warnings"]),
+                                [parse_control(CONTROL)], slow_links=on) as sim:
+                veh, lane = sim.ts.vehicle, sim.ts.lane
+                seen: dict[tuple[str, str], float] = {}
+                while sim.time < end:
+                    sim.step()
+                    for vid in sim.controlled:
+                        ln = veh.getLaneID(vid)
+                        if ln.startswith(":") and (ln, vid) not in seen and \
+                                lane.getMaxSpeed(ln) < 13.0:
+                            seen[ln, vid] = veh.getSpeed(vid) - lane.getMaxSpeed(ln)
+            out[on] = float(np.mean(list(seen.values())))
+    return out
+
+
 def main() -> None:
     print(machine_line(("eclipse-sumo", "libsumo", "numpy")))
     print("| grid | veh/h per flow | arrived (SUMO / law) | mean speed m/s (SUMO / law) | "
@@ -54,6 +79,9 @@ def main() -> None:
               f"{100 * got['clipped']:.1f} % |")
     print("\nthe slower turns ahead left out of the law (slow_links=False): mean speed "
           + ", ".join(f"{s} x {s} at {f:g}: {r['mean_speed']:.2f} m/s" for s, f, r in ablation))
+    ex = turn_entry_excess()
+    print(f"\nturns entered above their limit (3 x 3 at 120 veh/h, 150 s): {ex[True]:.1f} m/s "
+          f"on average with the slower turns in the law, {ex[False]:.1f} without")
     print(f"\nlights left out of the law, {GRIDS[0][0]} x {GRIDS[0][0]}: emergency stops "
           f"{blind['emergency_stops']}, clipped {100 * blind['clipped']:.1f} %, collisions "
           f"{blind['collisions']}")
