@@ -684,6 +684,34 @@ def test_controlled_vehicles_let_merging_vehicles_in_when_sumo_asks(tmp_path):
     assert yes["collisions"] == yes["teleports"] == yes["emergency_stops"] == 0
 
 
+def test_a_blocked_merging_vehicle_is_held_to_sumos_speed_on_request(tmp_path):
+    # with own_lane_change_requests a ramp vehicle blocked in its needed change gets at most
+    # the speed SUMO's own models would give it (read before the step, seen after it, for the
+    # vehicles the step found blocked)
+    from idmts_env.sumo import merge_road
+
+    vt = ('<vType id="car" carFollowModel="IDM" length="5" minGap="2.5" accel="2.6" '
+          'decel="4.5" emergencyDecel="9" tau="1.0" sigma="0" speedDev="0" maxSpeed="33"/>')
+    sc = merge_road(tmp_path / "m", main_flow=3200.0, ramp_flow=700.0, end=100.0, vtype_xml=vt)
+    ctl = [parse_control("car=idm:a=2.6,b=4.5,s0=2.5,v0=33,T=1.0")]
+    held = 0
+    with SumoSimulation(sumo_args(sc.net, sc.routes, extra=["--no-warnings"]), ctl,
+                        own_lane_change_requests=True) as sim:
+        veh = sim.ts.vehicle
+        while sim.time < 120.0:
+            wanted = {vid: veh.getSpeedWithoutTraCI(vid) for vid in veh.getIDList()}
+            sim.step()
+            on = set(veh.getIDList())
+            for vid in sim._blocked & on:
+                assert veh.getSpeed(vid) <= wanted[vid] + 1e-6
+                held += 1
+        s = sim.summary()
+    assert held > 0 and s["own_request_steps"] > 0
+    assert s["collisions"] == s["teleports"] == s["emergency_stops"] == 0
+    with SumoSimulation(sumo_args(sc.net, sc.routes, extra=["--no-warnings"]), ctl) as sim:
+        assert sim.run(120.0)["own_request_steps"] == 0
+
+
 def test_drivers_are_drawn_when_sumo_loads_the_vehicle(line_net):
     # a vehicle of a route file is loaded before it departs: its driver's T, s0 and v0 are
     # SUMO's tau, minGap and maxSpeed by then, so SUMO inserts it at departSpeed="max" at the

@@ -1,14 +1,17 @@
 """The package's IDM against SUMO's own IDM at an on-ramp (``merge_road``), with and without
-the lane-change model's requests to let a merging vehicle in.
+the lane-change model's requests to let a merging vehicle in, and with a blocked merging
+vehicle's requests to itself.
 
 The user-style ``carFollowModel="IDM"`` type of ``grid_agreement.py`` (a 2.6, b 4.5, s0 2.5,
 T 1.0, v0 33, sigma 0) is driven by SUMO itself and by the package's IDM under the defaults
 (speed mode 24, lane ends and speed limits in the law), once with the requests honoured
-(``lane_change_requests=True``, the default) and once without, on the same files: a 2-lane
-motorway with an on-ramp, inflows until 300 s, run to 600 s. Prints, per demand, arrivals,
-mean speed (m/s) and mean travel time (s) of the three, and for the package's runs the
-vehicle-steps that let a neighbour in, the steps halted by the end of the acceleration lane,
-hard-braking events, collisions, teleports and emergency stops. Run:
+(``lane_change_requests=True``, the default), once without, and once with the blocked
+merging vehicle also held to SUMO's speed (``own_lane_change_requests=True``), on the same
+files: a 2-lane motorway with an on-ramp, inflows until 300 s, run to 600 s. Prints, per
+demand, arrivals, mean speed (m/s) and mean travel time (s), and for the package's runs the
+vehicle-steps that let a neighbour in, those held to SUMO's speed, the steps halted by the
+end of the acceleration lane, hard-braking events, collisions, teleports and emergency stops.
+Run:
 ``python experiments/sumo/merge_agreement.py``.
 """
 
@@ -28,6 +31,10 @@ DEMANDS = ((1600.0, 400.0), (2400.0, 600.0), (2800.0, 700.0), (3000.0, 800.0),
            (3200.0, 700.0), (3200.0, 800.0), (3400.0, 900.0), (3600.0, 800.0))
 """(main-road inflow, ramp inflow) in veh/h."""
 END = 600.0
+VARIANTS = {"honoured": {}, "ignored": {"lane_change_requests": False},
+            "honoured + own": {"own_lane_change_requests": True}}
+"""The package's runs: the requests to let a merging vehicle in honoured (the default),
+ignored, and honoured with the merging vehicle's own requests too."""
 
 
 def _run(sc, controls, **kw) -> dict:
@@ -43,10 +50,10 @@ def _pct(a: float, b: float) -> str:
 def main() -> None:
     print(machine_line(("eclipse-sumo", "libsumo", "numpy")))
     print("| main / ramp veh/h | requests | arrived (SUMO / law) | mean speed m/s (SUMO / law) "
-          "| travel time s (SUMO / law) | let-in steps | lane-end steps | hard braking (SUMO / "
-          "law) | collisions | teleports | emergency stops |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
-    err: dict[bool, list[float]] = {True: [], False: []}
+          "| travel time s (SUMO / law) | let-in steps | own-request steps | lane-end steps "
+          "| hard braking (SUMO / law) | collisions | teleports | emergency stops |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    err: dict[str, list[float]] = {name: [] for name in VARIANTS}
     shorter = 0
     for main_flow, ramp_flow in DEMANDS:
         tt = {}
@@ -54,22 +61,23 @@ def main() -> None:
             sc = merge_road(d, main_flow=main_flow, ramp_flow=ramp_flow, end=300.0,
                             vtype_xml=VTYPE)
             ref = _run(sc, [])
-            for on in (True, False):
-                got = _run(sc, [parse_control(CONTROL)], lane_change_requests=on)
-                tt[on] = got["mean_travel_time"]
-                err[on].append(abs(got["mean_travel_time"] - ref["mean_travel_time"]))
-                print(f"| {main_flow:g} / {ramp_flow:g} | {'honoured' if on else 'ignored'} | "
+            for name, kw in VARIANTS.items():
+                got = _run(sc, [parse_control(CONTROL)], **kw)
+                tt[name] = got["mean_travel_time"]
+                err[name].append(abs(got["mean_travel_time"] - ref["mean_travel_time"]))
+                print(f"| {main_flow:g} / {ramp_flow:g} | {name} | "
                       f"{ref['arrived']} / {got['arrived']} | {ref['mean_speed']:.2f} / "
                       f"{got['mean_speed']:.2f} ({_pct(got['mean_speed'], ref['mean_speed'])})"
                       f" | {ref['mean_travel_time']:.1f} / {got['mean_travel_time']:.1f} "
                       f"({_pct(got['mean_travel_time'], ref['mean_travel_time'])}) | "
-                      f"{got['lane_change_yields']} | {got['lane_end_stops']} | "
+                      f"{got['lane_change_yields']} | {got['own_request_steps']} | "
+                      f"{got['lane_end_stops']} | "
                       f"{ref['hard_braking']} / {got['hard_braking']} | {got['collisions']} | "
                       f"{got['teleports']} | {got['emergency_stops']} |")
-        shorter += tt[True] < tt[False]
-    print(f"\nmean |travel time - SUMO's| over the {len(DEMANDS)} demands: requests honoured "
-          f"{sum(err[True]) / len(DEMANDS):.1f} s, ignored {sum(err[False]) / len(DEMANDS):.1f} s;"
-          f" honouring shortens the mean travel time at {shorter} of {len(DEMANDS)} demands")
+        shorter += tt["honoured"] < tt["ignored"]
+    print(f"\nmean |travel time - SUMO's| over the {len(DEMANDS)} demands: "
+          + ", ".join(f"{name} {sum(e) / len(DEMANDS):.1f} s" for name, e in err.items())
+          + f"; honouring shortens the mean travel time at {shorter} of {len(DEMANDS)} demands")
 
 
 if __name__ == "__main__":

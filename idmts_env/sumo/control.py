@@ -287,6 +287,11 @@ OTHER_LEADER = -1
 LCA_LEFT, LCA_RIGHT = 1 << 1, 1 << 2
 """SUMO's lane-change state bits (``vehicle.getLaneChangeState``): wants to change left,
 right."""
+LCA_STRATEGIC, LCA_COOPERATIVE = 1 << 3, 1 << 4
+"""SUMO's lane-change state bits of a change the route needs, and of one that helps another."""
+LCA_BLOCKED = (1 << 9) | (1 << 10) | (1 << 11) | (1 << 12)
+"""SUMO's lane-change state bits of a wanted change blocked by a leader or follower on the left
+or right."""
 LCA_AMBLOCKINGFOLLOWER = 1 << 17
 """SUMO's lane-change state bit of a vehicle asked by a neighbour that wants to change in front
 of it to let it in (LC2013 and SL2015 ``informFollower``)."""
@@ -567,6 +572,14 @@ class SumoSimulation:
         least -b; else the neighbour waits for the next gap, as SUMO's own drivers decide);
         each vehicle's state is read every ``LANE_CHANGE_POLL`` seconds, and every step while
         it is asked. Counted as ``lane_change_yields``.
+    own_lane_change_requests : bool, default False
+        Honour the lane-change model's requests of a vehicle to itself: while a controlled
+        vehicle is blocked in a change its route needs (``LCA_STRATEGIC`` and a
+        ``LCA_BLOCKED_*`` bit, read as for ``lane_change_requests``), its speed is at most the
+        one SUMO would give it (``getSpeedWithoutTraCI``, one step old; its type's
+        car-following model with LC2013's adjustments to reach a gap). Counted as
+        ``own_request_steps``. Off by default: at the on-ramp of
+        ``experiments/sumo/merge_agreement.md`` it moves the law away from SUMO's own IDM.
     stops : bool, default True
         A ``<stop>`` of a controlled vehicle's route ahead within ``lookahead`` is a standing
         virtual leader placed so that the law halts the vehicle's front inside the stop's
@@ -610,6 +623,7 @@ class SumoSimulation:
                  traffic_lights: bool = True, lane_ends: bool = True,
                  driver_to_sumo: bool = True, entry_speed: bool = True,
                  stops: bool = True, lane_change_requests: bool = True,
+                 own_lane_change_requests: bool = False,
                  warmup: float = 0.0, slow_links: bool = True) -> None:
         if controls is None:
             controls = {}
@@ -647,6 +661,8 @@ class SumoSimulation:
         self.lane_change_requests = bool(lane_change_requests)
         self.slow_links = bool(slow_links)
         self._asked: set[str] = set()         # controlled vehicles asked to let one in
+        self._blocked: set[str] = set()       # controlled vehicles blocked in a needed change
+        self.own_lane_change_requests = bool(own_lane_change_requests)
         self._steps = 0
         self.driver_to_sumo = bool(driver_to_sumo)
         self.entry_speed = bool(entry_speed)
@@ -1064,14 +1080,18 @@ class SumoSimulation:
                 self._lane_ends(ids, li, dist, vx, mg)
             if self._stopping:
                 self._route_stops(ids, slot, li, dist, vx, mg)
-            if self.lane_change_requests:
-                self._let_in(ids, v, slot, li, dist, vx, mg, v0, dem)
+            if self.lane_change_requests or self.own_lane_change_requests:
+                asked = self._poll_lane_changes(ids)
+                if self.lane_change_requests:
+                    self._let_in(ids, asked, v, slot, li, dist, vx, mg, v0, dem)
             if self._entering and self.entry_speed:
                 self._cap_entry_speed(ids, v, slot, li, dist, vx, mg, v0)
             couple_step(slot, li, dist, mg, vx, v, self._M, P["a"], P["b"], P["s0"], v0,
                         P["T"], P["delta"], P["gamma"], P["capacity"], dem, self.dt,
                         prow, self._pk, self._pin, self._glance, self._xi, self._hist,
                         self._mem, s, vl, acc, reg, tsat, v_new, v_prev)
+            if self._blocked:
+                self._own_requests(ids, v, acc, v_new, v_prev)
             self._cap_deceleration(ids, v, acc, v_new, v_prev)
             deque(map(self._set_speed, ids, v_new.tolist()), maxlen=0)
             if self.exact_stop:
@@ -1276,23 +1296,37 @@ class SumoSimulation:
                 g = d + s0[slot[i]] - mg[i]
             self.metrics.stop_leader_steps += _stand(i, g, li, dist, vx)
 
-    def _let_in(self, ids: list[str], v: np.ndarray, slot: np.ndarray, li: np.ndarray,
-                dist: np.ndarray, vx: np.ndarray, mg: np.ndarray, v0: np.ndarray,
-                dem: np.ndarray) -> None:
-        """Make a neighbour that asks to change in front of a controlled vehicle its leader
-        where the driver can let it in braking at most at b (in place)."""
-        veh = self.ts.vehicle
+    def _poll_lane_changes(self, ids: list[str]) -> list[str]:
+        """Read the lane-change states of a fifth of the controlled vehicles (each every
+        ``LANE_CHANGE_POLL`` s) and of those asked or blocked at the last read; keep the
+        blocked ones (``_blocked``) and return the asked ones."""
         state = self._get_lc_state
         poll = max(1, int(round(LANE_CHANGE_POLL / self.dt)))
-        cand = ids[self._steps % poll::poll]
-        if self._asked:
+        cand: Iterable[str] = ids[self._steps % poll::poll]
+        if self._asked or self._blocked:
             on = set(ids)
             self._asked &= on
-            cand = set(cand) | self._asked
-        asked = [vid for vid in cand
-                 if (state(vid, -1)[0] | state(vid, 1)[0]) & LCA_AMBLOCKINGFOLLOWER]
-        self._asked.difference_update(cand)
+            self._blocked &= on
+            cand = set(cand) | self._asked | self._blocked
+        states = {vid: (state(vid, -1)[0], state(vid, 1)[0]) for vid in cand}
+        asked = [vid for vid, (r, le) in states.items() if (r | le) & LCA_AMBLOCKINGFOLLOWER]
+        self._asked.difference_update(states)
         self._asked.update(asked)
+        if self.own_lane_change_requests:
+            self._blocked.difference_update(states)
+            self._blocked.update(
+                vid for vid, rl in states.items()
+                if any(x & (LCA_LEFT | LCA_RIGHT) and x & LCA_STRATEGIC and x & LCA_BLOCKED
+                       for x in rl))
+        return asked
+
+    def _let_in(self, ids: list[str], asked: list[str], v: np.ndarray, slot: np.ndarray,
+                li: np.ndarray, dist: np.ndarray, vx: np.ndarray, mg: np.ndarray,
+                v0: np.ndarray, dem: np.ndarray) -> None:
+        """Make a neighbour that asks to change in front of a controlled vehicle (``asked``)
+        its leader where the driver can let it in braking at most at b (in place)."""
+        veh = self.ts.vehicle
+        state = self._get_lc_state
         if not asked:
             return
         pos = self._pos if ids is self._ids else {vid: i for i, vid in enumerate(ids)}
@@ -1313,6 +1347,24 @@ class SumoSimulation:
                        P["capacity"][j])
             if a >= -P["b"][j]:
                 self.metrics.lane_change_yields += _stand(i, best[1], li, dist, vx, u)
+
+    def _own_requests(self, ids: list[str], v: np.ndarray, acc: np.ndarray,
+                      v_new: np.ndarray, v_prev: np.ndarray) -> None:
+        """Hold a vehicle blocked in a change its route needs at no more than the speed SUMO
+        would give it (``vehicle.getSpeedWithoutTraCI``: its type's car-following model with
+        the lane-change model's adjustments, from the last step), in place."""
+        pos = self._pos if ids is self._ids else {vid: i for i, vid in enumerate(ids)}
+        get = self.ts.vehicle.getSpeedWithoutTraCI
+        for vid in self._blocked:
+            i = pos.get(vid)
+            if i is None:
+                continue
+            u = get(vid)
+            if 0.0 <= u < v_new[i]:
+                v_new[i] = u
+                v_prev[i] = v[i]
+                acc[i] = (u - v[i]) / self.dt
+                self.metrics.own_request_steps += 1
 
     def _cap_deceleration(self, ids: list[str], v: np.ndarray, acc: np.ndarray,
                           v_new: np.ndarray, v_prev: np.ndarray) -> None:
@@ -1488,7 +1540,8 @@ class SumoSimulation:
             leave), ``stop_leader_steps`` (the same for a ``<stop>`` of their route),
             ``entry_capped`` (controlled vehicles whose insertion speed was lowered to
             what their driver accepts), ``lane_change_yields`` (controlled vehicle-steps
-            whose leader was a neighbour they let in), ``slow_link_steps`` (those whose v0 a
+            whose leader was a neighbour they let in), ``own_request_steps`` (those held to
+            SUMO's speed while blocked in a needed change), ``slow_link_steps`` (those whose v0 a
             slower turn ahead capped), ``mean_travel_time`` (s, over the
             vehicles that departed and arrived during the run),
             ``controlled`` (vehicles driven by the laws, count).
@@ -1550,6 +1603,7 @@ class _Metrics:
         self.stop_leader_steps = 0
         self.entry_capped = 0
         self.lane_change_yields = 0
+        self.own_request_steps = 0
         self.slow_link_steps = 0
         self.departs: dict[str, float] = {}
         self.travel_time = 0.0
@@ -1611,6 +1665,7 @@ class _Metrics:
             "decel_capped": self.decel_capped, "red_light_stops": self.red_light_stops,
             "lane_end_stops": self.lane_end_stops, "stop_leader_steps": self.stop_leader_steps,
             "entry_capped": self.entry_capped, "lane_change_yields": self.lane_change_yields,
+            "own_request_steps": self.own_request_steps,
             "slow_link_steps": self.slow_link_steps,
             "mean_travel_time": (self.travel_time / self.trips_done if self.trips_done
                                  else float("nan")),
