@@ -755,20 +755,26 @@ def test_the_flow_leaves_the_warm_up_out(tmp_path):
 
 def test_drivers_slow_down_for_a_slower_turn_ahead(tmp_path):
     # a turn's internal lane is slower than the street (netgenerate: 6.5 and 8 against
-    # 13.9 m/s); with slow_links the driver's v0 is capped by the speed from which it reaches
-    # the turn's limit braking at b, so it enters the turn far nearer that limit
+    # 13.9 m/s); with slow_links the driver's v0 is capped so that its free-road term brakes
+    # at b along the profile that reaches the turn's limit at the line, so it enters the
+    # turn near that limit (SUMO's own drivers: at it) and needs no braking beyond b in it
     from idmts_env.sumo import city_grid
 
     sc = city_grid(tmp_path / "g", size=3, flow=120.0, end=100.0)
-    excess = {}
+    excess, braking = {}, {}
     for on in (True, False):
         with SumoSimulation(sumo_args(sc.net, sc.routes, extra=["--no-warnings"]),
                             [parse_control("car=idm:a=2.6,b=4.5,s0=2.5,v0=33,T=1.0")],
                             slow_links=on) as sim:
             veh, lane = sim.ts.vehicle, sim.ts.lane
             seen: dict = {}
+            braking[on] = 0.0
             while sim.time < 100.0:
+                turning = {vid for vid in sim.controlled if veh.getLaneID(vid).startswith(":")
+                           and lane.getMaxSpeed(veh.getLaneID(vid)) < 13}
                 sim.step()
+                braking[on] = min([braking[on]] + [a for vid, a in zip(
+                    sim.last["id"], sim.last["acc"], strict=True) if vid in turning])
                 for vid in sim.controlled:
                     ln = veh.getLaneID(vid)
                     if ln.startswith(":") and (ln, vid) not in seen and lane.getMaxSpeed(ln) < 13:
@@ -778,7 +784,8 @@ def test_drivers_slow_down_for_a_slower_turn_ahead(tmp_path):
         assert s["collisions"] == s["teleports"] == s["emergency_stops"] == 0
         assert (s["slow_link_steps"] > 0) == on
     assert len(excess[True]) >= 10
-    assert excess[True].mean() < 0.5 * excess[False].mean()
+    assert abs(excess[True].mean()) < 0.5 and excess[False].mean() > 2.0
+    assert braking[True] >= -4.5 > braking[False]
 
 
 def test_positions_equal_the_fcd_frames_and_feed_the_time_space_diagram(tmp_path):

@@ -32,27 +32,29 @@ def _run(sc, controls, **kw) -> dict:
         return sim.run(900.0)
 
 
-def turn_entry_excess(size: int = 3, flow: float = 120.0, end: float = 150.0) -> dict[bool, float]:
-    """Mean speed above the limit (m/s) at which the package's drivers enter a turn slower
-    than 13 m/s, with and without ``slow_links``, over ``end`` seconds of a grid."""
+def turn_entry_excess(size: int = 3, flow: float = 120.0, end: float = 150.0) -> dict[str, float]:
+    """Mean speed above the limit (m/s) at which drivers enter a turn slower than 13 m/s over
+    ``end`` seconds of a grid: the package's with and without ``slow_links``, and SUMO's own
+    (the same type driven by SUMO)."""
     import numpy as np
-
     out = {}
     with tempfile.TemporaryDirectory() as d:
         sc = city_grid(d, size=size, flow=flow, end=end)
-        for on in (True, False):
+        for name, controls, on in (("with", [parse_control(CONTROL)], True),
+                                   ("without", [parse_control(CONTROL)], False),
+                                   ("SUMO", [], True)):
             with SumoSimulation(sumo_args(sc.net, sc.routes, extra=["--no-warnings"]),
-                                [parse_control(CONTROL)], slow_links=on) as sim:
+                                controls, slow_links=on) as sim:
                 veh, lane = sim.ts.vehicle, sim.ts.lane
                 seen: dict[tuple[str, str], float] = {}
                 while sim.time < end:
                     sim.step()
-                    for vid in sim.controlled:
+                    for vid in veh.getIDList():
                         ln = veh.getLaneID(vid)
                         if ln.startswith(":") and (ln, vid) not in seen and \
                                 lane.getMaxSpeed(ln) < 13.0:
                             seen[ln, vid] = veh.getSpeed(vid) - lane.getMaxSpeed(ln)
-            out[on] = float(np.mean(list(seen.values())))
+            out[name] = float(np.mean(list(seen.values())))
     return out
 
 
@@ -80,8 +82,9 @@ def main() -> None:
     print("\nthe slower turns ahead left out of the law (slow_links=False): mean speed "
           + ", ".join(f"{s} x {s} at {f:g}: {r['mean_speed']:.2f} m/s" for s, f, r in ablation))
     ex = turn_entry_excess()
-    print(f"\nturns entered above their limit (3 x 3 at 120 veh/h, 150 s): {ex[True]:.1f} m/s "
-          f"on average with the slower turns in the law, {ex[False]:.1f} without")
+    print(f"\nturns entered above their limit (3 x 3 at 120 veh/h, 150 s): {ex['with']:.1f} m/s "
+          f"on average with the slower turns in the law, {ex['without']:.1f} without, "
+          f"{ex['SUMO']:.1f} for SUMO's own drivers")
     print(f"\nlights left out of the law, {GRIDS[0][0]} x {GRIDS[0][0]}: emergency stops "
           f"{blind['emergency_stops']}, clipped {100 * blind['clipped']:.1f} %, collisions "
           f"{blind['collisions']}")

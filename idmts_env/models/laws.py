@@ -206,6 +206,10 @@ as the leader gets far and vanishes on an empty road (see ``task_saturation_scal
 modelling choice of this package: the paper defines TS for car following only, and no study
 measures the headway at which a secondary task stops competing with it."""
 
+FREE_ROAD_EXPONENT = 4
+"""The exponent of the free-road term 1 - (v/v0)^4 of every law here (IDM, IDM+, IDMTS), as
+Treiber et al. (2000) set it; written out as (r^2)^2 in ``law``."""
+
 FREE_ROAD_SLOWDOWN = 0.1
 """Fraction (dimensionless) by which a driver whose secondary-task demand reaches their task
 capacity lowers the free-road speed; proportionally less for less demand, no more for more,
@@ -214,7 +218,7 @@ constant: Choudhary & Velaga (2017) report mean speed reductions of 2.62 m/s (ph
 conversation) and 5.29 m/s (texting), 10-35 % at 15-25 m/s, while the meta-analysis of Caird
 et al. (2008) finds little speed compensation. 10 % sits at the low end of the former."""
 
-_FREE_ROAD_TERM = 1.0 - (1.0 - FREE_ROAD_SLOWDOWN) ** 4
+_FREE_ROAD_TERM = 1.0 - (1.0 - FREE_ROAD_SLOWDOWN) ** FREE_ROAD_EXPONENT
 """psi_1, the free-term reduction at demand = capacity: (1 - psi_1)^(1/4) = 1 -
 ``FREE_ROAD_SLOWDOWN``; psi = min(b / a, psi_1 min(1, demand / capacity)) < 1."""
 

@@ -51,6 +51,7 @@ import numpy as np
 from ..distraction import DistractionSchedule, make_schedule
 from ..impairment import TaskImpairments, impairment_from_config
 from ..models.laws import (
+    FREE_ROAD_EXPONENT,
     MODEL_NAMES,
     REGIME_NAMES,
     kernel_model_id,
@@ -558,9 +559,11 @@ class SumoSimulation:
     slow_links : bool, default True
         Where a light is ahead and the junction's internal lane the vehicle will take is
         slower than the lanes leading into it (a turn), cap its driver's v0 by
-        sqrt(v_turn^2 + 2 b d), the highest speed from which it reaches the turn's limit
-        (times its ``speedFactor``) braking at b over the distance d to the stop line, as
-        SUMO's own drivers slow down before a slower lane. Counted as ``slow_link_steps``.
+        max(v_turn, w (1 + b/a)^(-1/4)) with w = sqrt(v_turn^2 + 2 b d), the speed from which
+        braking at b reaches the turn's limit v_turn (times its ``speedFactor``) over the
+        distance d to the stop line: on that profile the free-road term 1 - (v/v0)^4 brakes
+        at b, so the driver enters the turn at about its limit, as SUMO's own drivers do.
+        Counted as ``slow_link_steps``.
     warmup : float, default 0
         Seconds from the start that the summary's ``flow`` leaves out (the road filling up):
         ``flow`` counts the arrivals after it, per hour of the run after it.
@@ -1180,7 +1183,7 @@ class SumoSimulation:
         is nearer than the vehicle ahead (in place on ``li``, ``dist``, ``vx``); with
         ``slow_links``, cap the desired speed (in place on ``v0``) where the lane beyond the
         light is slower."""
-        b = self._P["b"]
+        a, b = self._P["a"], self._P["b"]
         look = self.lookahead
         go = self._through
         slow = self._slow_via if self.slow_links else None
@@ -1188,6 +1191,7 @@ class SumoSimulation:
             if not tls:
                 continue
             tl, _, d, state = tls[0]
+            reach = v[i]            # the speed at which the vehicle reaches the line, at least
             if slow and d <= look:
                 j = slot[i]
                 if d < v[i] * v[i] / (2.0 * b[j]) + 5.0:   # within reach of braking at b
@@ -1195,7 +1199,11 @@ class SumoSimulation:
                     vn = slow.get(links[0][4]) if links else None
                     if vn is not None:
                         vn *= self._speed_factor(ids[i])
-                        cap = math.sqrt(vn * vn + 2.0 * b[j] * d)
+                        # the desired speed at which the free-road term brakes at b on
+                        # the profile that reaches vn at the line braking at b
+                        w = math.sqrt(vn * vn + 2.0 * b[j] * d)
+                        cap = max(vn, w * (1.0 + b[j] / a[j]) ** (-1.0 / FREE_ROAD_EXPONENT))
+                        reach = min(reach, vn)
                         if cap < v0[j]:
                             v0[j] = cap
                             self.metrics.slow_link_steps += 1
@@ -1207,9 +1215,9 @@ class SumoSimulation:
             if d > look or state not in STOP_STATES:
                 continue
             if state in "yY" and v[i] * v[i] > 2.0 * b[slot[i]] * d and \
-                    d <= v[i] * (self._next_switch(tl) - self.time):
-                go[ids[i]] = tl       # too near to stop at b, and through before the red:
-                continue              # it drives on, committed
+                    d <= 0.5 * (v[i] + reach) * (self._next_switch(tl) - self.time):
+                go[ids[i]] = tl       # too near to stop at b, and through before the red
+                continue              # (slowing to a slower turn on the way): it drives on
             # as vehicle.getLeader reports: the gap less minGap
             self.metrics.red_light_stops += _stand(i, d - mg[i], li, dist, vx)
 
