@@ -788,6 +788,45 @@ def test_drivers_slow_down_for_a_slower_turn_ahead(tmp_path):
     assert braking[True] >= -4.5 > braking[False]
 
 
+def test_drivers_slow_down_for_a_slower_road_ahead_without_a_light(tmp_path):
+    # a 30 m/s road becomes a 10 m/s one at a junction without a light: under slow_links the
+    # driver reaches the slower road at about its limit, as SUMO's own IDM does, and brakes
+    # no harder than b on the way; without it, it enters fast and brakes hard on the new road
+    net = tmp_path / "slow.net.xml"
+    _netconvert(tmp_path, '<nodes><node id="A" x="0" y="0"/><node id="B" x="800" y="0" '
+                'type="priority"/><node id="C" x="1300" y="0"/></nodes>',
+                '<edges><edge id="E1" from="A" to="B" numLanes="1" speed="30"/>'
+                '<edge id="E2" from="B" to="C" numLanes="1" speed="10"/></edges>', net)
+    routes = tmp_path / "slow.rou.xml"
+    routes.write_text("""<routes>
+<vType id="car" carFollowModel="IDM" length="5" minGap="2" accel="1.5" decel="2" emergencyDecel="9"
+       tau="1.2" sigma="0" speedFactor="1" speedDev="0" maxSpeed="30"/>
+<route id="r" edges="E1 E2"/>
+<vehicle id="F" type="car" route="r" depart="0" departSpeed="25"/>
+</routes>""")
+    out = {}
+    for name, controls, on in (("sumo", [], True), ("on", None, True), ("off", None, False)):
+        ctl = [parse_control("car=idm:a=1.5,b=2,s0=2,v0=30,T=1.2")] if controls is None else []
+        with SumoSimulation(sumo_args(net, routes), ctl, slow_links=on) as sim:
+            veh = sim.ts.vehicle
+            entry, low = None, 0.0
+            while "F" not in veh.getIDList() or veh.getRoadID("F") != "E2" or entry is None:
+                v_before = veh.getSpeed("F") if "F" in veh.getIDList() else None
+                sim.step()
+                if "F" in veh.getIDList() and v_before is not None:
+                    low = min(low, (veh.getSpeed("F") - v_before) / sim.dt)
+                    if veh.getRoadID("F") == "E2" and entry is None:
+                        entry = veh.getSpeed("F")
+            for _ in range(50):      # 5 s on the slower road
+                v_before = veh.getSpeed("F")
+                sim.step()
+                low = min(low, (veh.getSpeed("F") - v_before) / sim.dt)
+            out[name] = (entry, low, sim.summary()["slow_link_steps"])
+    assert abs(out["sumo"][0] - 10.0) < 0.5
+    assert abs(out["on"][0] - 10.0) < 0.8 and out["on"][1] >= -2.0 - 1e-6 and out["on"][2] > 0
+    assert out["off"][0] > 12.0 and out["off"][1] < -2.5 and out["off"][2] == 0
+
+
 def test_positions_equal_the_fcd_frames_and_feed_the_time_space_diagram(tmp_path):
     # without --fcd the time-space diagram is sampled by direct reads (positions()); they
     # equal the FCD frame of the same time (SUMO's odometer from the entry position)

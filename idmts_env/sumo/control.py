@@ -302,6 +302,22 @@ to let a neighbour in (s): about a driver's reaction time, at a fifth of the cos
 it every 0.1 s step; a vehicle being asked is read every step until the request ends."""
 
 
+def _slow_cap(v: float, vn: float, d: float, a: float, b: float) -> float:
+    """The desired speed (m/s) that makes the free-road term a (1 - (v/v0)^4) slow a driver
+    at speed ``v`` to a lower limit ``vn`` reached in ``d`` m, braking at most at b: on the
+    profile w = sqrt(vn^2 + 2 b d) that reaches vn braking at b, w (1 + b/a)^(-1/4) (the v0 at
+    which the term brakes at b there); on the last metres, where that falls below vn, the v0
+    at which it brakes at the deceleration still needed, (v^2 - vn^2) / (2 d), at most b."""
+    k = -1.0 / FREE_ROAD_EXPONENT
+    cap = math.sqrt(vn * vn + 2.0 * b * d) * (1.0 + b / a) ** k
+    if cap >= vn:
+        return cap
+    if v <= vn:
+        return vn
+    need = (v * v - vn * vn) / (2.0 * d) if d > 0.0 else b
+    return v * (1.0 + min(need, b) / a) ** k
+
+
 def _stand(i: int, g: float, li: np.ndarray, dist: np.ndarray, vx: np.ndarray,
            speed: float = 0.0) -> bool:
     """Make an obstacle at ``vehicle.getLeader`` distance ``g`` (m), moving at ``speed`` (m/s;
@@ -557,13 +573,12 @@ class SumoSimulation:
         (an acceleration lane), is a standing virtual leader, so that the law stops before
         it while the lane-change model looks for a gap.
     slow_links : bool, default True
-        Where a light is ahead and the junction's internal lane the vehicle will take is
-        slower than the lanes leading into it (a turn), cap its driver's v0 by
-        max(v_turn, w (1 + b/a)^(-1/4)) with w = sqrt(v_turn^2 + 2 b d), the speed from which
-        braking at b reaches the turn's limit v_turn (times its ``speedFactor``) over the
-        distance d to the stop line: on that profile the free-road term 1 - (v/v0)^4 brakes
-        at b, so the driver enters the turn at about its limit, as SUMO's own drivers do.
-        Counted as ``slow_link_steps``.
+        Where the next lane on a vehicle's way (a turn's internal lane, or the lane beyond
+        the junction) is slower than its own, cap its driver's v0 so that the free-road term
+        slows it to that limit v_n (times its ``speedFactor``) by then, braking at most at b
+        (``_slow_cap``: on the profile sqrt(v_n^2 + 2 b d) that reaches v_n braking at b, the
+        v0 at which the term brakes at b), as SUMO's own drivers slow down before a slower
+        lane. Counted as ``slow_link_steps``.
     warmup : float, default 0
         Seconds from the start that the summary's ``flow`` leaves out (the road filling up):
         ``flow`` counts the arrivals after it, per hour of the run after it.
@@ -688,26 +703,29 @@ class SumoSimulation:
         self._get_lc_state = getattr(raw, "vehicle_getLaneChangeState",
                                      self.ts.vehicle.getLaneChangeState)
         self._get_lane = getattr(raw, "vehicle_getLaneID", self.ts.vehicle.getLaneID)
+        self._get_lane_pos = getattr(raw, "vehicle_getLanePosition",
+                                     self.ts.vehicle.getLanePosition)
         # one pass over the lanes' links: lanes without a successor on edges that go on by
         # other lanes (an acceleration lane: a vehicle on one whose route goes on must leave
-        # it), and a junction's internal lanes slower than the lanes leading into them (turns)
+        # it), and lanes with a link into a slower lane (a turn's internal lane, or a slower
+        # lane beyond the junction)
         lane = self.ts.lane
         ends: dict[str, list[tuple[str, bool]]] = {}
-        into: dict[str, float] = {}
-        for ln in lane.getIDList():
-            if ln.startswith(":"):
-                continue
+        limit = {ln: lane.getMaxSpeed(ln) for ln in lane.getIDList()}
+        self._lane_length = {ln: lane.getLength(ln) for ln in limit}
+        self._slow_next: set[str] = set()
+        for ln, u in limit.items():
             links = lane.getLinks(ln)
-            ends.setdefault(lane.getEdgeID(ln), []).append((ln, bool(links)))
-            for link in links:
-                if link[4]:
-                    into[link[4]] = max(into.get(link[4], 0.0), lane.getMaxSpeed(ln))
-        self._dead_ends = {ln: lane.getLength(ln) for lanes in ends.values()
+            if not ln.startswith(":"):
+                ends.setdefault(lane.getEdgeID(ln), []).append((ln, bool(links)))
+            if any(min(limit.get(link[0], u), limit.get(link[4], u)) < u - 1e-9
+                   for link in links):
+                self._slow_next.add(ln)
+        self._limit = limit
+        self._dead_ends = {ln: self._lane_length[ln] for lanes in ends.values()
                            if any(linked for _, linked in lanes)
                            for ln, linked in lanes if not linked}
         self._has_lights = self.ts.trafficlight.getIDCount() > 0
-        self._slow_via = {via: lane.getMaxSpeed(via) for via, vin in into.items()
-                          if lane.getMaxSpeed(via) < vin - 1e-9}
         self._next_links = self.ts.vehicle.getNextLinks
         self._speed_factor = self.ts.vehicle.getSpeedFactor
         self._through: dict[str, str] = {}  # vehicle -> the light it committed to pass
@@ -1075,12 +1093,18 @@ class SumoSimulation:
                 allowed = np.fromiter(map(self._get_allowed, ids), float, n)
                 v0 = v0.copy()
                 v0[slot] = np.minimum(v0[slot], allowed)
-            if self.traffic_lights and self._has_lights:
+            lanes = (list(map(self._get_lane, ids))
+                     if (self.lane_ends and self._dead_ends)
+                     or (self.slow_links and self._slow_next) else None)
+            reach = np.full(n, np.inf)
+            if self.slow_links and self._slow_next:
                 if v0 is P["v0"]:
                     v0 = v0.copy()
-                self._red_lights(ids, v, slot, li, dist, vx, mg, v0)
+                reach = self._slow_ahead(ids, lanes, v, slot, v0)
+            if self.traffic_lights and self._has_lights:
+                self._red_lights(ids, v, slot, li, dist, vx, mg, reach)
             if self.lane_ends and self._dead_ends:
-                self._lane_ends(ids, li, dist, vx, mg)
+                self._lane_ends(ids, lanes, li, dist, vx, mg)
             if self._stopping:
                 self._route_stops(ids, slot, li, dist, vx, mg)
             if self.lane_change_requests or self.own_lane_change_requests:
@@ -1177,36 +1201,56 @@ class SumoSimulation:
         keys = np.fromiter(map(self._key.__getitem__, others), np.int64, n)
         return li, dist, mg, vx, v, acc, keys
 
+    def _slow_ahead(self, ids: list[str], lanes: list[str], v: np.ndarray, slot: np.ndarray,
+                    v0: np.ndarray) -> np.ndarray:
+        """Cap the desired speed (in place on ``v0``) of a vehicle whose next lane on its way
+        (a turn's internal lane, or the lane beyond the junction) is slower than its own,
+        within reach of braking at b; return the lowest limit ahead of each vehicle (inf
+        where none)."""
+        reach = np.full(len(ids), np.inf)
+        P, limit, length = self._P, self._limit, self._lane_length
+        a, b = P["a"], P["b"]
+        slow = self._slow_next
+        for i, ln in enumerate(lanes):
+            if ln not in slow:
+                continue
+            j = slot[i]
+            root = math.sqrt(1.0 + b[j] / a[j])   # (1 + b/a)^(2/4): the cap's reach
+            d = length[ln] - self._get_lane_pos(ids[i])
+            if d > v[i] * v[i] * root / (2.0 * b[j]) + 5.0:
+                continue                # too far for the cap to bind
+            links = self._next_links(ids[i])
+            if not links:
+                continue
+            via, target = links[0][4], links[0][0]
+            u = limit[ln]
+            f = self._speed_factor(ids[i])
+            for nxt, at in ((via, d), (target, d + length.get(via, 0.0))):
+                vn = limit.get(nxt, u)
+                if vn >= u - 1e-9:
+                    continue
+                vn *= f
+                cap = _slow_cap(v[i], vn, at, a[j], b[j])
+                reach[i] = min(reach[i], vn)
+                if cap < v0[j]:
+                    v0[j] = cap
+                    self.metrics.slow_link_steps += 1
+        return reach
+
     def _red_lights(self, ids: list[str], v: np.ndarray, slot: np.ndarray, li: np.ndarray,
-                    dist: np.ndarray, vx: np.ndarray, mg: np.ndarray, v0: np.ndarray) -> None:
+                    dist: np.ndarray, vx: np.ndarray, mg: np.ndarray,
+                    reach: np.ndarray) -> None:
         """Make a light the driver must stop for a standing leader at its stop line where it
-        is nearer than the vehicle ahead (in place on ``li``, ``dist``, ``vx``); with
-        ``slow_links``, cap the desired speed (in place on ``v0``) where the lane beyond the
-        light is slower."""
-        a, b = self._P["a"], self._P["b"]
+        is nearer than the vehicle ahead (in place on ``li``, ``dist``, ``vx``); on yellow a
+        driver that cannot stop at b drives on if it passes before the red, slowing on the way
+        to ``reach`` (the lowest limit ahead, ``_slow_ahead``)."""
+        b = self._P["b"]
         look = self.lookahead
         go = self._through
-        slow = self._slow_via if self.slow_links else None
         for i, tls in enumerate(map(self._get_tls, ids)):
             if not tls:
                 continue
             tl, _, d, state = tls[0]
-            reach = v[i]            # the speed at which the vehicle reaches the line, at least
-            if slow and d <= look:
-                j = slot[i]
-                if d < v[i] * v[i] / (2.0 * b[j]) + 5.0:   # within reach of braking at b
-                    links = self._next_links(ids[i])
-                    vn = slow.get(links[0][4]) if links else None
-                    if vn is not None:
-                        vn *= self._speed_factor(ids[i])
-                        # the desired speed at which the free-road term brakes at b on
-                        # the profile that reaches vn at the line braking at b
-                        w = math.sqrt(vn * vn + 2.0 * b[j] * d)
-                        cap = max(vn, w * (1.0 + b[j] / a[j]) ** (-1.0 / FREE_ROAD_EXPONENT))
-                        reach = min(reach, vn)
-                        if cap < v0[j]:
-                            v0[j] = cap
-                            self.metrics.slow_link_steps += 1
             passed = go.get(ids[i])
             if passed is not None and passed != tl:
                 del go[ids[i]]        # past the light it committed to: decide afresh
@@ -1215,7 +1259,8 @@ class SumoSimulation:
             if d > look or state not in STOP_STATES:
                 continue
             if state in "yY" and v[i] * v[i] > 2.0 * b[slot[i]] * d and \
-                    d <= 0.5 * (v[i] + reach) * (self._next_switch(tl) - self.time):
+                    d <= 0.5 * (v[i] + min(v[i], reach[i])) * (self._next_switch(tl)
+                                                                - self.time):
                 go[ids[i]] = tl       # too near to stop at b, and through before the red
                 continue              # (slowing to a slower turn on the way): it drives on
             # as vehicle.getLeader reports: the gap less minGap
@@ -1259,13 +1304,13 @@ class SumoSimulation:
             self.ts.vehicle.setPreviousSpeed(vid, lo)
             self.metrics.entry_capped += 1
 
-    def _lane_ends(self, ids: list[str], li: np.ndarray, dist: np.ndarray, vx: np.ndarray,
-                   mg: np.ndarray) -> None:
+    def _lane_ends(self, ids: list[str], lanes: list[str], li: np.ndarray, dist: np.ndarray,
+                   vx: np.ndarray, mg: np.ndarray) -> None:
         """Make the end of a lane the vehicle must leave (it has no successor and the route
         goes on) a standing leader where it is nearer than the vehicle ahead."""
         veh = self.ts.vehicle
         ends = self._dead_ends
-        for i, ln in enumerate(map(self._get_lane, ids)):
+        for i, ln in enumerate(lanes):
             length = ends.get(ln)
             if length is None:
                 continue
