@@ -5,7 +5,8 @@ time the secondary tasks of an IDMTS driver better than the simple rules, and ho
 gap to the realisable reference (the present-state planner) and to the clairvoyant rollout do
 they close?
 
-Protocol. For each algorithm, ``--seeds`` training seeds (0 .. seeds - 1), each trained for
+Protocol. For each algorithm, ``--seeds`` training seeds (0 .. seeds - 1; ``ppo=5,dqn=3``
+gives each algorithm its own count), each trained for
 ``--timesteps`` env steps on the *train* pairs with the recipe
 ``configs/agents/<algo>_workload.yaml`` on ``idmts/workload-v1`` (the env's compiled vector
 env), with checkpoints at a quarter, half and all of the budget (the learning curve). The
@@ -129,6 +130,24 @@ def train_and_evaluate(algo: str, seed: int, timesteps: int, draws: int, runs: P
     return _cached(run / f"eval_test_{draws}.json", evaluate)
 
 
+def _seed_counts(text: str, algos: list[str]) -> dict[str, int]:
+    """``--seeds``: one count for every algorithm, or ``algo=count`` pairs naming each."""
+    if "=" not in text:
+        return dict.fromkeys(algos, int(text))
+    pairs = dict(item.split("=") for item in text.split(","))
+    missing = [a for a in algos if a not in pairs]
+    if missing or set(pairs) - set(algos):
+        raise SystemExit(f"--seeds {text}: give a count for each of --algos {','.join(algos)}")
+    return {a: int(pairs[a]) for a in algos}
+
+
+def _seed_text(seeds: dict[str, int]) -> str:
+    counts = set(seeds.values())
+    if len(counts) == 1:
+        return f"{counts.pop()} training seeds"
+    return "training seeds " + ", ".join(f"{a.upper()} {n}" for a, n in seeds.items())
+
+
 def _pair_interval(per_pair: list[list[float]]) -> tuple[float, float]:
     return t_interval([float(np.mean(p)) for p in per_pair])
 
@@ -137,7 +156,9 @@ def main() -> None:
     """Train, evaluate and write the table (module docstring)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--algos", default="ppo,dqn,recurrentppo")
-    ap.add_argument("--seeds", type=int, default=3, help="training seeds per algorithm")
+    ap.add_argument("--seeds", default="3",
+                    help="training seeds per algorithm: a count, or algo=count pairs "
+                         "(ppo=5,dqn=3)")
     ap.add_argument("--timesteps", type=int, default=2_000_000)
     ap.add_argument("--draws", type=int, default=2, help="driver draws per test pair")
     ap.add_argument("--runs", default=str(HERE / "runs" / "workload_v1"))
@@ -152,6 +173,7 @@ def main() -> None:
     impairment = "default" if args.impairment == "on" else None
     runs = Path(args.runs) / ("" if args.impairment == "on" else "impairment_off")
     algos = [a for a in args.algos.split(",") if a]
+    seeds = _seed_counts(args.seeds, algos)
     # the reference rule, chosen on the train pairs before any test episode
     base = WorkloadV1Env.baselines()
     train_rules = {name: _cached(runs / f"train_{name.replace(' ', '_')}_{args.draws}.json",
@@ -164,8 +186,8 @@ def main() -> None:
                           lambda b=base[name]: per_pair_returns(b.factory, "test", args.draws,
                                                                 impairment=impairment))
             for name in (*RULES, PLANNER, CLAIRVOYANT)}
-    for seed in range(args.seeds):          # seed-major: an interrupted run has whole seeds
-        for algo in algos:
+    for seed in range(max(seeds.values())):  # seed-major: an interrupted run has whole seeds
+        for algo in (a for a in algos if seed < seeds[a]):
             train_and_evaluate(algo, seed, args.timesteps, args.draws, runs, args.observation,
                                impairment)
     rule = float(np.mean(refs[ref_rule]))
@@ -181,13 +203,13 @@ def main() -> None:
     for algo in algos:
         per_seed = [train_and_evaluate(algo, s, args.timesteps, args.draws, runs,
                                        args.observation, impairment)
-                    for s in range(args.seeds)]
+                    for s in range(seeds[algo])]
         for share in CURVE:
             means = [float(np.mean(r[str(share)])) for r in per_seed]
             gaps = [fmt([(m - rule) / span[r] for m in means]) if span[r] > 0 else ""
                     for r in (PLANNER, CLAIRVOYANT)]
             lines.append(f"| {algo.upper()}, {int(share * args.timesteps):,} steps "
-                         f"({args.seeds} seeds) | {fmt(means)} | {gaps[0]} | {gaps[1]} |")
+                         f"({seeds[algo]} seeds) | {fmt(means)} | {gaps[0]} | {gaps[1]} |")
     for name in (*RULES, PLANNER, CLAIRVOYANT):
         m, h = _pair_interval(refs[name])
         mark = " (reference rule)" if name == ref_rule else ""
@@ -196,7 +218,7 @@ def main() -> None:
         lines.append(f"| {name}{mark} | {m:.2f} ± {h:.2f} | {g[0]} | {g[1]} |")
     npairs = len(refs[ref_rule])
     head = (f"Observation {args.observation}, impairment {args.impairment}. "
-            f"{args.seeds} training seeds x {args.timesteps:,} env steps per algorithm on the "
+            f"{_seed_text(seeds)} x {args.timesteps:,} env steps per algorithm on the "
             f"train pairs; every one of the {npairs} test pairs from its record's start, "
             f"{args.draws} driver draws each (its own reset seeds), the same "
             f"episodes for every policy. Learned rows: mean ± 95 % t-interval over training "
