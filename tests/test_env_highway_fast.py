@@ -100,7 +100,7 @@ def _frame(b, action=1):
     act = np.zeros(2)
     act[:np.size(action)] = action
     return k.step_env(0, act, b.VF, b.VI, b.EF, b.EI, b.R, b.DS,
-                      b.obs, cf, ci, tsp, ofeat, frlo, frhi, frhas, acodes, LL, LC, SEL)
+                      b.obs, cf, ci, tsp, ofeat, frlo, frhi, frhas, acodes, LL, LC, SEL, b.PP)
 
 
 def _state(road):
@@ -345,6 +345,104 @@ def test_a_stochastic_schedule_is_the_classes_renewal_process():
     assert abs(got[0].mean() - want) < 5 * got[0].std() / math.sqrt(n)
     assert abs(ref[:, :n][0].mean() - want) < 5 * ref[0].std() / math.sqrt(n)
     assert b.EF[0, k.S_DIST] == np.count_nonzero(got[-1])
+
+
+def test_a_delayed_drivers_perception_acts_as_on_the_vehicle_classes():
+    # drivers 0, 2 and 5 on a task that delays their stimulus by 0.6 s from 2 s to 8 s, frame
+    # by frame against IDMTSVehicle with enable_impairment and its impairment set at each
+    # frame's start (TrafficDistraction.apply): the kernel records and perceives as the class
+    from idmts_env.impairment import Impairment
+
+    sched = {"type": "fixed", "intervals": [[2.0, 8.0]], "demand": 0.3, "drivers": [0, 2, 5]}
+    rng = np.random.default_rng(11)
+    m = 8
+    xs = 20.0 + np.cumsum(rng.uniform(10.0, 25.0, m))
+    traffic = [(float(x), int(rng.integers(3)), float(rng.uniform(18, 26)), 0.5) for x in xs]
+    road = _scene(3, (0.0, 1, 25.0), traffic, _drivers(m, 11))
+    for v in road.vehicles[1:]:
+        v.enable_impairment(np.random.default_rng(0))
+    b = _kernel(road, config={"distraction": sched, "impairment": {"reaction_delay": 0.6}})
+    b.VI[0, k.DSEL, [1, 3, 6]] = 1
+    imp = Impairment(reaction_delay=0.6)
+    for f in range(120):
+        t = f * 0.1
+        on = 2.0 <= t < 8.0
+        for i, v in enumerate(road.vehicles[1:]):
+            v.demand = 0.3 if i in (0, 2, 5) and on else 0.0
+            v.impairment = imp if i in (0, 2, 5) and on else None
+        road.act()
+        road.step(0.1)
+        _frame(b)
+        np.testing.assert_allclose(_kstate(b)[0], _state(road)[0], rtol=0, atol=1e-6,
+                                   err_msg=f"frame {f}")
+        assert b.EF[0, k.S_IMP] == (3 if on else 0)
+    plain = _scene(3, (0.0, 1, 25.0), traffic, _drivers(m, 11))
+    for f in range(120):
+        for i, v in enumerate(plain.vehicles[1:]):
+            v.demand = 0.3 if i in (0, 2, 5) and 2.0 <= f * 0.1 < 8.0 else 0.0
+        plain.act()
+        plain.step(0.1)
+    assert np.abs(_state(plain)[0][1:] - _kstate(b)[0][1:]).max() > 0.05   # the delay acted
+
+
+def test_each_task_kinds_impairment_is_the_classes():
+    # a visual-manual and a cognitive task (StochasticEpisodes), each with its impairment:
+    # each driver's perception inputs at each frame are TaskImpairments.of_active's combined
+    # impairment (the longer delay, the errors combined) as PerceptionPlan turns it into
+    # inputs; glances only while dialling, about their long-run share of its time; the
+    # schedule's draws are those without impairment
+    from idmts_env.distraction import make_schedule
+    from idmts_env.impairment import impairment_from_config
+
+    tasks = [{"name": "talking_on_phone", "exposure": 1.0, "rate": 60.0, "mean_duration": 30.0},
+             {"name": "dialling", "exposure": 1.0, "rate": 150.0, "mean_duration": 12.0,
+              "demand": 0.5}]
+    impairment = {"dialling": {"reaction_delay": 0.3, "glances": "default",
+                               "noise": {"gap_cv": 0.05, "rate_sd": 0.02,
+                                         "correlation_time": 10.0}},
+                  "talking_on_phone": {"reaction_delay": 0.5, "noise": "default"}}
+    cfg = {"vehicles_count": 30, "distraction": {"type": "stochastic", "tasks": tasks},
+           "duration": 60}
+    env = HighwayFastEnv({**cfg, "impairment": impairment})
+    calm = HighwayFastEnv(cfg)
+    names = make_schedule(cfg["distraction"]).task_names
+    imps = impairment_from_config(impairment)
+    both = 0
+    env.reset(seed=5)
+    calm.reset(seed=5)
+    b = env.batch
+    dt = 1.0 / env.setup.values["simulation_frequency"]
+    glance_frames = glancing = impaired = 0
+    for _ in range(60):
+        env.step(1)
+        calm.step(1)
+        t = b.EI[0, k.I_STEPS] * dt - dt          # the step's last frame
+        ds = b.DS[0]
+        np.testing.assert_array_equal(ds, calm.batch.DS[0])     # the same tasks
+        active = (b.VI[0, k.DSEL, 1:, None] != 0) & (ds[1:, :, k.DS_EXPOSED] != 0) & \
+            (ds[1:, :, k.DS_START] <= t) & (t < ds[1:, :, k.DS_END])
+        want = imps.of_active(names, active)
+        _, mem, pin, gl, _, _ = b.PP
+        for j, imp in enumerate(want, start=1):
+            row = pin[j]
+            if imp is None:
+                assert tuple(row) == (0.0, 1.0, 0.0, 0.0) and gl[j] == 0.0
+                continue
+            impaired += 1
+            both += imp.reaction_delay == 0.5 and imp.glances is not None
+            assert row[0] == pytest.approx(imp.reaction_delay / dt)
+            if imp.noise is not None:
+                assert row[1] == pytest.approx(math.exp(-dt / imp.noise.correlation_time))
+                assert (row[2], row[3]) == (imp.noise.gap_cv, imp.noise.rate_sd)
+            if imp.glances is None:
+                assert gl[j] == 0.0
+            else:
+                glance_frames += 1
+                glancing += gl[j] != 0.0
+        assert env.batch.info(0)["impaired"] == sum(imp is not None for imp in want)
+    assert impaired > 100 and glance_frames > 100 and both > 10
+    share = imps.of("dialling").glances.share_off_road
+    assert abs(glancing / glance_frames - share) < 0.2
 
 
 def test_a_continuous_ego_moves_as_highway_envs_vehicle_amid_the_traffic():

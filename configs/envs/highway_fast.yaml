@@ -10,6 +10,9 @@ distraction: null         # the traffic's schedule (additive demand): null, or a
                           # config of type fixed (e.g. {type: fixed, intervals: [[20, 60]], demand:
                           # 0.3}) or stochastic (e.g. {type: stochastic}); index i is the i-th
                           # traffic vehicle in spawn order
+impairment: null          # how the schedule's task kinds impair perception
+                          # (impairment_from_config): null off, "default" per task kind, or a
+                          # mapping
 hard_braking: -3.0        # m/s2; an applied acceleration below this is a hard-braking event
 lanes_count: 3            # lanes (highway-v0: 4, as idmts/highway-v1)
 vehicles_count: 20        # traffic vehicles (highway-v0: 50, as idmts/highway-v1)

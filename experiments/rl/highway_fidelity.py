@@ -3,7 +3,9 @@
 Both envs run the same scene (population ``ngsim_i80``, 3 lanes, 20 traffic vehicles, density
 1, 10 Hz, 40 s), without distraction and with the naturalistic stochastic schedule
 (``{type: stochastic, demand_scale: 3}``: the package's naturalistic tasks at three times their
-demand, so that the tasks show), with the ego on the keep-lane baseline (IDLE every step), over
+demand, so that the tasks show), and with that schedule impairing the drivers
+(``impairment: default``: each task kind's delay and glances), with the ego on the keep-lane
+baseline (IDLE every step), over
 ``--episodes`` seeds each (0, 1, ...; the two envs draw their scenes from generators of their
 own, so seed i is not the same scene in both: the comparison is between distributions). After
 every agent step (1 s) the traffic is sampled with one function for both envs (``sample``):
@@ -43,9 +45,12 @@ SCENE: dict[str, Any] = {"population": "ngsim_i80", "lanes_count": 3, "vehicles_
                          "policy_frequency": 1, "duration": 40}
 """The scene of both envs (idmts/highway-v1's defaults, spelled out)."""
 IDS = ("idmts/highway-v1", "idmts/highway-fast-v0")
-DISTRACTIONS: dict[str, Any] = {"none": None,
-                                "stochastic x3": {"type": "stochastic", "demand_scale": 3.0}}
-"""The schedules compared (``distraction`` of both envs)."""
+_X3 = {"type": "stochastic", "demand_scale": 3.0}
+DISTRACTIONS: dict[str, dict[str, Any]] = {
+    "none": {"distraction": None},
+    "stochastic x3": {"distraction": _X3},
+    "stochastic x3, impaired": {"distraction": _X3, "impairment": "default"}}
+"""The schedules compared (``distraction`` and ``impairment`` of both envs)."""
 IDLE = 1
 
 
@@ -123,10 +128,11 @@ def episode(env: Any, seed: int, state: Any) -> tuple[dict[str, float], np.ndarr
             "length": float(steps)}, hw
 
 
-def run(env_id: str, episodes: int, distraction: Any = None
+def run(env_id: str, episodes: int, tasks: dict[str, Any] | None = None
         ) -> tuple[list[dict[str, float]], np.ndarray, float]:
-    """``episodes`` keep-lane episodes of ``env_id`` on seeds 0, 1, ..."""
-    env = gym.make(env_id, config={**SCENE, "distraction": distraction})
+    """``episodes`` keep-lane episodes of ``env_id`` on seeds 0, 1, ...; ``tasks``: the
+    ``distraction`` and ``impairment`` keys."""
+    env = gym.make(env_id, config={**SCENE, **(tasks or {})})
     state = _state_fast if env_id.endswith("fast-v0") else _state_v1
     episode(env, 0, state)  # warm-up (compilation)
     t = time.perf_counter()

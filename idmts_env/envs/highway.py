@@ -25,7 +25,7 @@ from ..config import (
 from ..impairment import impairment_from_config
 from ..traffic import Baseline, ConstantPolicy, TrafficDistraction
 from ..vehicles import class_path
-from .spec import HARD_BRAKING_KEY, EnvSpec, Key
+from .spec import HARD_BRAKING_KEY, IMPAIRMENT_KEY, EnvSpec, Key
 
 POPULATION_KEY = Key("population", "ngsim_i80", "the traffic's drivers: a population name "
                      "(configs/populations), a path, or a mapping of that layout", kind="any",
@@ -68,9 +68,7 @@ SPEC = EnvSpec("idmts/highway-v1", "highway-env's highway with IDMTS traffic; th
         "fixed, intervals: [[20, 60]], demand: 0.3}, {type: stochastic}) or a "
         "DistractionSchedule; index i is the i-th traffic vehicle in spawn order", kind="any",
         values="null, mapping or DistractionSchedule"),
-    Key("impairment", None, "how the schedule's task kinds impair perception "
-        "(impairment_from_config): null off, \"default\" per task kind, or a mapping",
-        kind="any", values="null, \"default\" or mapping"),
+    IMPAIRMENT_KEY,
     HARD_BRAKING_KEY, *highway_keys(20, 40)),
     base=HighwayEnv.default_config, yaml_name="highway.yaml")
 """The config keys of ``idmts/highway-v1`` (and every key of highway-env's ``highway-v0``)."""

@@ -29,11 +29,15 @@ from numpy.typing import ArrayLike
 
 from ..config import hard_braking_threshold, resolve_population, schedule_from_config
 from ..distraction import FixedIntervals, NoDistraction, StochasticEpisodes
+from ..impairment import impairment_from_config
 from ..models import FIELDS
 from ..models.laws import kernel_model_id
+from ..sim.perception import MEM_WIDTH, history_length
+from ..sim.random import seed_states
+from ..stats import lognormal_params
 from ..traffic import Baseline, ConstantPolicy
 from . import highway_fast_kernel as k
-from .spec import HARD_BRAKING_KEY, EnvSpec, Key
+from .spec import HARD_BRAKING_KEY, IMPAIRMENT_KEY, EnvSpec, Key
 from .vector import NativeVectorEnv
 
 ENV_ID = "idmts/highway-fast-v0"
@@ -90,6 +94,7 @@ SPEC = EnvSpec(ENV_ID, "highway-env's highway-v0 with IDMTS traffic, compiled: t
         "make_schedule config of type fixed (e.g. {type: fixed, intervals: [[20, 60]], demand: "
         "0.3}) or stochastic (e.g. {type: stochastic}); index i is the i-th traffic vehicle in "
         "spawn order", kind="any", values="null or {type: fixed | stochastic, ...}"),
+    IMPAIRMENT_KEY,
     HARD_BRAKING_KEY,
     Key("lanes_count", 3, "lanes (highway-v0: 4, as idmts/highway-v1)", kind="int", low=1),
     Key("vehicles_count", 20, "traffic vehicles (highway-v0: 50, as idmts/highway-v1)",
@@ -185,6 +190,9 @@ class _Setup:
         self.pool_model = np.array([kernel_model_id(pop.model, [g]) for g in self.pool[:, 6]],
                                    np.int64)
         self.schedule = self._schedule(cfg)
+        self.impairment = impairment_from_config(cfg["impairment"], "config['impairment']")
+        if self.impairment is None:
+            self.impairment = getattr(pop, "impairment", None)
         self._observation(cfg["observation"], lanes)
         self._action(cfg["action"])
         ci = np.zeros(k.NCI, np.int64)
@@ -226,6 +234,7 @@ class _Setup:
                              "collision_reward")
         self.values = v
         cf, ci = self._encode_schedule(cf, ci)
+        cf, ci = self._encode_impairment(cf, ci)
         self.cf, self.ci = cf, ci
         self.tables = (cf, ci, self.target_speeds, self.feature_codes, self.fr_lo, self.fr_hi,
                        self.fr_has, self.action_codes)
@@ -270,6 +279,35 @@ class _Setup:
             tail = np.array([[t.exposure, t.time_share, *t.lognormal, t.mean_off, t.demand]
                              for t in sched.tasks], float).reshape(-1)
         return np.concatenate([cf, tail]), np.concatenate([ci, idx])
+
+    def _encode_impairment(self, cf: np.ndarray, ci: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray]:
+        """One ``NIP`` block per task column of the schedule (``FixedIntervals``: its task;
+        ``StochasticEpisodes``: its tasks) after the schedule's numbers; ``CI[K_IMP]`` their
+        offset (0: no impairment, and no perception kept)."""
+        imps = self.impairment
+        if imps is None:
+            return cf, ci
+        names = self.schedule.task_names if not isinstance(self.schedule, NoDistraction) \
+            else ()
+        blocks = np.zeros((max(len(names), 1), k.NIP))
+        for q, name in enumerate(names):
+            imp = imps.of(name)
+            if imp is None or not imp.impairs:
+                continue
+            blocks[q, k.I_DELAY] = imp.reaction_delay
+            if imp.glances is not None:
+                g = imp.glances
+                blocks[q, k.I_GLANCE] = 1.0
+                blocks[q, k.I_OFF_MU:k.I_OFF_SIG + 1] = lognormal_params(g.off_mean, g.off_sd)
+                blocks[q, k.I_ON_MU:k.I_ON_SIG + 1] = lognormal_params(g.on_mean, g.on_sd)
+            if imp.noise is not None:
+                blocks[q, k.I_NOISE] = 1.0
+                blocks[q, k.I_GAP_CV] = imp.noise.gap_cv
+                blocks[q, k.I_RATE_SD] = imp.noise.rate_sd
+                blocks[q, k.I_CORR] = imp.noise.correlation_time
+        ci[k.K_IMP] = len(cf)
+        return np.concatenate([cf, blocks.reshape(-1)]), ci
 
     def _observation(self, value: Any, lanes: int) -> None:
         if not isinstance(value, Mapping) or value.get("type") != "Kinematics":
@@ -380,18 +418,29 @@ class _Batch:
                         np.zeros(nv * (nv + 1) // 2 + 1, np.int64))
         self.EF[:, k.S_MTTC] = math.inf
         self.EF[:, k.P_MTTC] = math.inf
+        # the traffic's perception, driver e * vehicles + j (the kernel's PP); one row when
+        # nobody is impaired
+        m = n * nv if setup.ci[k.K_IMP] else 1
+        depth = history_length(1.0 / setup.values["simulation_frequency"]) if m > 1 else 1
+        self.PP = (np.zeros((m, depth, 3)), np.zeros((m, MEM_WIDTH + 2)), np.zeros((m, 4)),
+                   np.zeros(m), np.zeros((m, 2)), np.zeros(n, np.uint64))
+
+    def seed(self, e: int, seed: int) -> None:
+        """Seed environment e's generators: the traffic's and the perception's."""
+        self.R[e], self.PP[5][e] = seed_states(seed, 2)
 
     def reset(self, mask: np.ndarray) -> None:
         s = self.setup
         cf, ci, tsp, ofeat, frlo, frhi, frhas, _ = s.tables
         k.reset_batch(mask, self.VF, self.VI, self.EF, self.EI, self.R, self.DS, self.obs, cf,
-                      ci, tsp, ofeat, frlo, frhi, frhas, s.pool, s.pool_model, *self.scratch)
+                      ci, tsp, ofeat, frlo, frhi, frhas, s.pool, s.pool_model, *self.scratch,
+                      self.PP)
 
     def step(self, autoreset: bool) -> None:
         s = self.setup
         k.step_batch(self.actions, autoreset, self.VF, self.VI, self.EF, self.EI, self.R,
                      self.DS, self.obs, self.rew, self.term, self.trunc, *s.tables, s.pool,
-                     s.pool_model, *self.scratch)
+                     s.pool_model, *self.scratch, self.PP)
 
     def set_action(self, e: int, action: Any) -> None:
         self.actions[e, :] = 0.0
@@ -408,6 +457,8 @@ class _Batch:
         out["rewards"] = {key: float(ef[k.W_COLL + c]) for c, key in enumerate(REWARD_NAMES)}
         out["time"] = float(ef[k.E_TIME])
         out["distracted"] = int(ef[k.S_DIST])
+        out["impaired"] = int(ef[k.S_IMP])
+        out["glancing"] = int(ef[k.S_GLN])
         return out
 
 
@@ -542,9 +593,15 @@ class HighwayFastEnv(gym.Env):
     Distraction: ``distraction`` takes a fixed (``FixedIntervals``) or stochastic
     (``StochasticEpisodes``: each driver's on/off renewal process per task, stationary at the
     start) schedule in additive mode, as ``idmts/highway-v1`` does: its demand enters the
-    drivers' law at every frame (the frame's start time). Not modelled (first version):
-    agent-controlled and switching schedules, impaired perception (``idmts/highway-v1``'s
-    ``impairment``), the road's end at 10 km (episodes end long before); observation types
+    drivers' law at every frame (the frame's start time). Impairment: ``impairment`` (as
+    ``idmts/highway-v1``'s: null, "default" per task kind, or a mapping) makes the law on a
+    driver's own lane act on what it perceives while its tasks impair it (delayed stimulus,
+    glances away, estimation errors: ``idmts_env.sim.perception.perceive``, from the driver's
+    second frame, as ``DriverVehicle``), lane changes and the target lane's leader on the truth;
+    glance durations and error draws come from a second generator of the env, so the traffic
+    and its tasks are the same with and without impairment on a seed. Not modelled (first
+    version): agent-controlled and switching schedules, the road's end at 10 km (episodes end
+    long before); observation types
     other than Kinematics and the ``shuffled`` order; ``BicycleVehicle`` (``dynamical``)
     actions. Random draws (spawn lanes, speeds, positions, drivers, the schedule's drivers and
     episodes) follow highway-env's and the package's distributions from the env's own
@@ -604,6 +661,8 @@ class HighwayFastEnv(gym.Env):
       (additive demand): null, or a make_schedule config of type fixed (e.g. {type: fixed,
       intervals: [[20, 60]], demand: 0.3}) or stochastic (e.g. {type: stochastic}); index i is
       the i-th traffic vehicle in spawn order
+    - `impairment` (null; null, "default" or mapping): how the schedule's task kinds impair
+      perception (impairment_from_config): null off, "default" per task kind, or a mapping
     - `hard_braking` (-3.0 m/s2; <= 0): an applied acceleration below this is a hard-braking
       event
     - `lanes_count` (3; integer >= 1): lanes (highway-v0: 4, as idmts/highway-v1)
@@ -730,9 +789,9 @@ class HighwayFastEnv(gym.Env):
         """
         super().reset(seed=seed)
         if seed is not None:
-            self._b.R[0] = k.seed_state(seed)
+            self._b.seed(0, seed)
         elif not self._seeded:
-            self._b.R[0] = k.seed_state(int(self.np_random.integers(0, 2**63 - 1)))
+            self._b.seed(0, int(self.np_random.integers(0, 2**63 - 1)))
         self._seeded = True
         self._b.reset(np.ones(1, np.bool_))
         info = self._b.info(0)
@@ -881,8 +940,8 @@ class HighwayFastVectorEnv(NativeVectorEnv):
         return self._b.EI[:, k.I_RESET] != 0
 
     def _seed_env(self, i: int, seed: int | None) -> None:
-        self._b.R[i] = (k.seed_state(seed) if seed is not None
-                        else np.random.SeedSequence().generate_state(1, np.uint64)[0])
+        self._b.seed(i, seed if seed is not None
+                     else int(np.random.SeedSequence().generate_state(1, np.uint64)[0] >> 1))
 
     def _reset_all(self) -> None:
         self._b.reset(self._all)
@@ -907,7 +966,9 @@ class HighwayFastVectorEnv(NativeVectorEnv):
         out["speed"] = b.VF[:, k.SP, 0].copy()
         out["time"] = ef[:, k.E_TIME]
         out["distracted"] = ef[:, k.S_DIST].astype(np.int64)
-        for key in ("crashed", "speed", "time", "distracted"):
+        out["impaired"] = ef[:, k.S_IMP].astype(np.int64)
+        out["glancing"] = ef[:, k.S_GLN].astype(np.int64)
+        for key in ("crashed", "speed", "time", "distracted", "impaired", "glancing"):
             out["_" + key] = mask
         out["rewards"] = {key: ef[:, k.W_COLL + c] for c, key in enumerate(REWARD_NAMES)}
         out["rewards"].update({"_" + key: mask for key in REWARD_NAMES})

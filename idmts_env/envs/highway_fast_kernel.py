@@ -15,7 +15,12 @@ which is highway-env's ``road.vehicles`` order):
 - ``VI[e, row, j]`` int64 rows ``LANE`` .. ``COUNTED``;
 - ``EF[e, col]`` and ``EI[e, col]``: the env's clock, the ego's target speed, the step's and
   episode's statistics and the reward terms;
-- ``R[e]``: a splitmix64 generator state per environment.
+- ``R[e]``: a splitmix64 generator state per environment;
+- ``PP``: the traffic's perception (``idmts_env.sim.perception``) when the drivers are impaired,
+  driver ``e * vehicles + j``: ``(hist, mem, pin, glancing, xi, RP)``, ``mem`` with the glance
+  process in its last two columns (``G_OFF``, ``G_LEFT``) and ``RP[e]`` the perception's own
+  generator (glance durations, error draws), so that impairment leaves the traffic's and the
+  schedule's draws unchanged.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ import numpy as np
 from numba.core.cpu import CPUTargetOptions
 
 from ..models.laws import S_MIN, desired_gap_scalar, law, task_saturation_scalar
+from ..sim.perception import GAP_CV, LAG, MEM_WIDTH, RATE_SD, RHO, perceive
 from ..sim.random import normal, randint, uniform
 from ..sim.random import seed_state as seed_state
 
@@ -81,8 +87,8 @@ NVF = PA + 8
 LANE, TLANE, CRASHED, HASIMP, REG, MID, BRAKING, COUNTED, DSEL = range(9)
 NVI = 9
 (E_TIME, E_TSPD, S_FDR, S_CFR, S_BAR, S_MTS, S_MSPD, S_MTTC, S_HARD, S_HFR, S_COLL,
- P_HARD, P_COLL, P_MTTC, W_COLL, W_RIGHT, W_SPEED, W_ONROAD, S_DIST) = range(19)
-NEF = 19
+ P_HARD, P_COLL, P_MTTC, W_COLL, W_RIGHT, W_SPEED, W_ONROAD, S_DIST, S_IMP, S_GLN) = range(21)
+NEF = 21
 I_SPIDX, I_DONE, I_RESET, I_STEPS = range(4)
 NEI = 4
 
@@ -95,8 +101,8 @@ NCF = 19
 t_end pairs, s)."""
 (K_N, K_LANES, K_FRAMES, K_ACTION, K_NTS, K_LONG, K_LAT, K_CLIP_ACT, K_OBS_VC, K_OBS_NF,
  K_OBS_NORM, K_OBS_ABS, K_OBS_BEHIND, K_OBS_CLIP, K_OFFROAD, K_NORM_REW, K_INIT_LANE,
- K_POOL, K_DSEL, K_NIV, K_NDRV, K_SCHED) = range(22)
-NCI = 22
+ K_POOL, K_DSEL, K_NIV, K_NDRV, K_SCHED, K_IMP) = range(23)
+NCI = 23
 """Length of the fixed part of ``CI``; ``CI[NCI:]`` holds the schedule's driver indices."""
 D_NONE, D_ALL, D_LIST, D_FRACTION = range(4)
 """How a schedule picks its drivers (``CI[K_DSEL]``): none, all, listed, a fraction."""
@@ -106,6 +112,16 @@ schedule's intervals, or a stochastic one's tasks (``NTK`` numbers each: exposur
 lognormal mu and sigma of the durations (s), mean gap (s), demand), follow ``NCF`` in ``CF``
 (``CI[K_NIV]`` of them)."""
 NTK = 6
+NIP = 10
+"""Numbers per task kind of the impairment blocks, at ``CF[CI[K_IMP]:]`` (``CI[K_IMP]`` 0: no
+impairment), one block per task column of the schedule: reaction delay (s), glances (1/0),
+lognormal mu and sigma of the off-road and of the on-road glances (s), noise (1/0), V_s,
+sigma_r (1/s), correlation time (s); all zero: the kind does not impair."""
+I_DELAY, I_GLANCE, I_OFF_MU, I_OFF_SIG, I_ON_MU, I_ON_SIG, I_NOISE, I_GAP_CV, I_RATE_SD, \
+    I_CORR = range(NIP)
+G_OFF, G_LEFT = MEM_WIDTH, MEM_WIDTH + 1
+"""Columns of the perception memory beyond ``perceive``'s: looking away (1/0) and the time
+left in the current glance (s), ``PerceptionPlan.off_road`` and ``.left``."""
 DS_EXPOSED, DS_START, DS_END, DS_HORIZON = range(4)
 """Columns of ``DS[e, j, task]``, a driver's renewal process per task (``StochasticEpisodes``):
 exposed (1/0), start and end of the latest episode (s), start of the next (s)."""
@@ -239,6 +255,26 @@ def law_of(e, asker, ego, front, VF, VI, EF, discrete):  # pragma: no cover - co
     parameters and the ego's target speed (``ControlledVehicle``) or the asker's v0."""
     if ego < 0:
         return 0.0, -1, math.inf, 0.0
+    s, v, dv = stimulus(e, ego, front, VF)
+    return law_on(e, asker, ego, s, v, dv, VF, VI, EF, discrete)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def stimulus(e, ego, front, VF):  # pragma: no cover - compiled
+    """(bumper-to-bumper gap m, speed m/s, approach rate m/s) of vehicle ``ego`` behind
+    ``front`` (-1: none; an infinite gap)."""
+    v = VF[e, SP, ego]
+    if front >= 0:
+        s = (VF[e, X, front] - VF[e, X, ego]) - 0.5 * (LENGTH + LENGTH)
+        dv = v - VF[e, SP, front] * _cos(VF[e, HD, front] - VF[e, HD, ego])
+        return s, v, dv
+    return math.inf, v, 0.0
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def law_on(e, asker, ego, s, v, dv, VF, VI, EF, discrete):  # pragma: no cover - compiled
+    """``law_of`` on a given stimulus (the true one, or what an impaired driver perceives);
+    the gap and approach rate returned are those given."""
     p = asker if ego == 0 else ego
     a = VF[e, PA, p]
     b = VF[e, PA + 1, p]
@@ -256,13 +292,6 @@ def law_of(e, asker, ego, front, VF, VI, EF, discrete):  # pragma: no cover - co
         v0 = SPEED_LIMIT
     if v0 < 0.01:
         v0 = 0.01
-    v = VF[e, SP, ego]
-    if front >= 0:
-        s = (VF[e, X, front] - VF[e, X, ego]) - 0.5 * (LENGTH + LENGTH)
-        dv = v - VF[e, SP, front] * _cos(VF[e, HD, front] - VF[e, HD, ego])
-    else:
-        s = math.inf
-        dv = 0.0
     acc, reg = law(mid, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, cap)
     return acc, reg, s, dv
 
@@ -487,8 +516,10 @@ def collisions(e, n, dt, VF, VI, SEL):  # pragma: no cover - compiled
 
 # -- one vehicle's frame -------------------------------------------------------------------------
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def traffic_act(e, j, n, lanes, VF, VI, EF, LL, LC, discrete):  # pragma: no cover - compiled
-    """``DriverVehicle.act`` of traffic vehicle j: lane change, steering, law, clipping."""
+def traffic_act(e, j, n, lanes, VF, VI, EF, LL, LC, discrete, kk, PP):  # pragma: no cover
+    """``DriverVehicle.act`` of traffic vehicle j: lane change, steering, law, clipping; with
+    ``kk`` >= 0 (the driver's perception step) the law on its own lane acts on what it
+    perceives (``perceive``), lane changes and the target lane's leader on the truth."""
     if VI[e, CRASHED, j]:
         return
     change_lane_policy(e, j, n, lanes, VF, VI, EF, LL, LC, discrete)
@@ -496,7 +527,13 @@ def traffic_act(e, j, n, lanes, VF, VI, EF, LL, LC, discrete):  # pragma: no cov
     steer = steering_control(VF[e, X, j], VF[e, Y, j], VF[e, HD, j], VF[e, SP, j], tl)
     lane = VI[e, LANE, j]
     front = neighbours(e, j, lane, VF, LL, LC)[0]
-    acc, reg, s, dv = law_of(e, j, j, front, VF, VI, EF, discrete)
+    s, v, dv = stimulus(e, j, front, VF)
+    if kk >= 0:
+        hist, mem, pin, glancing, xi, _ = PP
+        ps, pv, pdv = perceive(e * n + j, kk, s, v, dv, pin, glancing, xi, hist, mem)
+        acc, reg, _, _ = law_on(e, j, j, ps, pv, pdv, VF, VI, EF, discrete)
+    else:
+        acc, reg, _, _ = law_on(e, j, j, s, v, dv, VF, VI, EF, discrete)
     if lane != tl:
         front2 = neighbours(e, j, tl, VF, LL, LC)[0]
         acc2, reg2, _, _ = law_of(e, j, j, front2, VF, VI, EF, discrete)
@@ -758,10 +795,80 @@ def set_demand(e, t, n, VF, VI, EF, R, DS, CF, CI):  # pragma: no cover - compil
     EF[e, S_DIST] = c
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _task_active(e, j, q, t, VF, VI, DS, CI):  # pragma: no cover - compiled
+    """Whether traffic driver j does task column q at t (``active_tasks``; after
+    ``set_demand`` at t)."""
+    if CI[K_SCHED] == SCHED_FIXED:
+        return VF[e, DEM, j] > 0.0
+    return (VI[e, DSEL, j] != 0 and DS[e, j, q, DS_EXPOSED] != 0.0
+            and DS[e, j, q, DS_START] <= t < DS[e, j, q, DS_END])
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def plan_step(e, t, n, dt, VF, VI, EF, DS, CF, CI, PP):  # pragma: no cover - compiled
+    """``PerceptionPlan.step`` of every traffic driver at t: the impairment of the tasks it
+    does (``TaskImpairments.of_active``: the longest delay, the first active kind's glances,
+    the errors combined as ``Impairment.combine``) as ``perceive``'s inputs, the glance
+    process advanced by dt, and the error draws; counts the impaired and glancing drivers."""
+    hist, mem, pin, glancing, xi, RP = PP
+    o0 = CI[K_IMP]
+    n_imp = 0
+    n_gln = 0
+    for j in range(1, n):
+        i = e * n + j
+        delay = 0.0
+        go = -1
+        noisy = False
+        gcv = 0.0
+        rsd = 0.0
+        corr = math.inf
+        if CI[K_SCHED] != SCHED_NONE:
+            for q in range(CI[K_NIV] if CI[K_SCHED] == SCHED_STOCHASTIC else 1):
+                if not _task_active(e, j, q, t, VF, VI, DS, CI):
+                    continue
+                o = o0 + NIP * q
+                delay = max(delay, CF[o + I_DELAY])
+                if go < 0 and CF[o + I_GLANCE] != 0.0:
+                    go = o
+                if CF[o + I_NOISE] != 0.0:
+                    if noisy:
+                        gcv = max(gcv, CF[o + I_GAP_CV])
+                        rsd = max(rsd, CF[o + I_RATE_SD])
+                        corr = min(corr, CF[o + I_CORR])
+                    else:
+                        gcv = CF[o + I_GAP_CV]
+                        rsd = CF[o + I_RATE_SD]
+                        corr = CF[o + I_CORR]
+                    noisy = True
+        pin[i, LAG] = delay / dt
+        pin[i, RHO] = math.exp(-dt / corr) if noisy else 1.0
+        pin[i, GAP_CV] = gcv
+        pin[i, RATE_SD] = rsd
+        if noisy:
+            xi[i, 0] = normal(RP, e)
+            xi[i, 1] = normal(RP, e)
+        if go < 0:
+            mem[i, G_OFF] = 0.0
+            mem[i, G_LEFT] = 0.0
+        else:
+            if mem[i, G_LEFT] <= 0.0:   # a task starts with a glance away, then alternates
+                off = mem[i, G_OFF] == 0.0
+                mem[i, G_OFF] = 1.0 if off else 0.0
+                c = go + (I_OFF_MU if off else I_ON_MU)
+                mem[i, G_LEFT] += math.exp(CF[c] + CF[c + 1] * normal(RP, e))
+            mem[i, G_LEFT] -= dt
+        glancing[i] = mem[i, G_OFF]
+        n_imp += delay > 0.0 or go >= 0 or noisy
+        n_gln += mem[i, G_OFF] != 0.0
+    EF[e, S_IMP] = n_imp
+    EF[e, S_GLN] = n_gln
+
+
 # -- reset and step ------------------------------------------------------------------------------
 @nb.njit(**_KERNEL)
 def reset_env(e, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL, PMID,
-              LL, LC, SEL):  # pragma: no cover - compiled
+              LL, LC, SEL, PP):  # pragma: no cover - compiled
     """Place the ego and the traffic as ``HighwayEnv._create_vehicles`` does."""
     n = CI[K_N]
     lanes = CI[K_LANES]
@@ -781,6 +888,19 @@ def reset_env(e, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRH
         VI[e, COUNTED, j] = 0
         VF[e, DEM, j] = 0.0
         VI[e, DSEL, j] = 0
+    if CI[K_IMP]:            # fresh drivers: no stimulus seen, no glance, the true stimulus
+        _, mem, pin, glancing, _, _ = PP
+        for j in range(n):
+            i = e * n + j
+            for c in range(mem.shape[1]):
+                mem[i, c] = 0.0
+            pin[i, LAG] = 0.0
+            pin[i, RHO] = 1.0
+            pin[i, GAP_CV] = 0.0
+            pin[i, RATE_SD] = 0.0
+            glancing[i] = 0.0
+        EF[e, S_IMP] = 0.0
+        EF[e, S_GLN] = 0.0
     # the ego: Vehicle.create_random(speed=25, lane_id=initial_lane_id, spacing=ego_spacing)
     lane = CI[K_INIT_LANE] if CI[K_INIT_LANE] >= 0 else randint(R, e, lanes)
     speed = 25.0
@@ -878,7 +998,7 @@ def _apply_action(e, act, VF, VI, EF, EI, CF, CI, TSP, ACODES):  # pragma: no co
 
 @nb.njit(**_KERNEL)
 def step_env(e, act, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, ACODES,
-             LL, LC, SEL):  # pragma: no cover - compiled
+             LL, LC, SEL, PP):  # pragma: no cover - compiled
     """One agent step of environment e (``AbstractEnv.step``); returns (reward, terminated,
     truncated)."""
     n = CI[K_N]
@@ -901,15 +1021,21 @@ def step_env(e, act, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI,
     for frame in range(CI[K_FRAMES]):
         if frame == 0:
             _apply_action(e, act, VF, VI, EF, EI, CF, CI, TSP, ACODES)
+        t = (EI[e, I_STEPS] + frame) * dt
         if CI[K_DSEL] != D_NONE:
-            set_demand(e, (EI[e, I_STEPS] + frame) * dt, n, VF, VI, EF, R, DS, CF, CI)
+            set_demand(e, t, n, VF, VI, EF, R, DS, CF, CI)
+        # the drivers perceive from their second frame on, as DriverVehicle records its
+        # stimuli from its first step
+        kk = EI[e, I_STEPS] + frame - 1 if CI[K_IMP] else -1
+        if kk >= 0:
+            plan_step(e, t, n, dt, VF, VI, EF, DS, CF, CI, PP)
         # road.act()
         if discrete:
             VF[e, STEER, 0] = steering_control(VF[e, X, 0], VF[e, Y, 0], VF[e, HD, 0],
                                                VF[e, SP, 0], VI[e, TLANE, 0])
             VF[e, ACC, 0] = KP_A * (EF[e, E_TSPD] - VF[e, SP, 0])
         for j in range(1, n):
-            traffic_act(e, j, n, lanes, VF, VI, EF, LL, LC, discrete)
+            traffic_act(e, j, n, lanes, VF, VI, EF, LL, LC, discrete, kk, PP)
         # road.step(dt)
         for j in range(n):
             if j > 0:
@@ -976,16 +1102,16 @@ def step_env(e, act, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI,
 
 @nb.njit(**_KERNEL)
 def step_batch(actions, autoreset, VF, VI, EF, EI, R, DS, obs, rew, term, trunc, CF, CI, TSP,
-               OFEAT, FRLO, FRHI, FRHAS, ACODES, POOL, PMID, LL, LC,
-               SEL):  # pragma: no cover - compiled
+               OFEAT, FRLO, FRHI, FRHAS, ACODES, POOL, PMID, LL, LC, SEL,
+               PP):  # pragma: no cover - compiled
     """One agent step of every environment; with ``autoreset`` an environment that ended on the
     previous call is reset instead (reward 0, not terminated or truncated; ``EI[e, I_RESET]``).
     ``LL`` (lanes, vehicles), ``LC`` (lanes,) and ``SEL`` (vehicles (vehicles + 1) / 2,) are
-    int64 scratch."""
+    int64 scratch; ``PP`` the perception state (module docstring)."""
     for e in range(VF.shape[0]):
         if autoreset and EI[e, I_DONE]:
             reset_env(e, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL,
-                      PMID, LL, LC, SEL)
+                      PMID, LL, LC, SEL, PP)
             EI[e, I_RESET] = 1
             rew[e] = 0.0
             term[e] = False
@@ -993,7 +1119,7 @@ def step_batch(actions, autoreset, VF, VI, EF, EI, R, DS, obs, rew, term, trunc,
             continue
         EI[e, I_RESET] = 0
         r, te, tr = step_env(e, actions[e], VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO,
-                             FRHI, FRHAS, ACODES, LL, LC, SEL)
+                             FRHI, FRHAS, ACODES, LL, LC, SEL, PP)
         rew[e] = r
         term[e] = te
         trunc[e] = tr
@@ -1002,10 +1128,10 @@ def step_batch(actions, autoreset, VF, VI, EF, EI, R, DS, obs, rew, term, trunc,
 
 @nb.njit(**_KERNEL)
 def reset_batch(mask, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL,
-                PMID, LL, LC, SEL):  # pragma: no cover - compiled
+                PMID, LL, LC, SEL, PP):  # pragma: no cover - compiled
     """Reset the environments of ``mask`` (scratch as ``step_batch``)."""
     for e in range(VF.shape[0]):
         if mask[e]:
             reset_env(e, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, POOL,
-                      PMID, LL, LC, SEL)
+                      PMID, LL, LC, SEL, PP)
             EI[e, I_RESET] = 1

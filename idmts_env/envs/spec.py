@@ -304,6 +304,11 @@ HARD_BRAKING_KEY = Key("hard_braking", HARD_BRAKING, "an applied acceleration be
                        "hard-braking event", "m/s2", high=0.0, reader=hard_braking_threshold)
 """The hard-braking threshold, one sign in every env (an acceleration <= 0)."""
 
+IMPAIRMENT_KEY = Key("impairment", None, "how the schedule's task kinds impair perception "
+                     "(impairment_from_config): null off, \"default\" per task kind, or a "
+                     "mapping", kind="any", values="null, \"default\" or mapping")
+"""How the traffic's tasks impair its drivers, read the same way by every highway env."""
+
 
 def task_keys(task_rate: float, max_pending_high: int | None = None) -> tuple[Key, ...]:
     """The keys of a secondary-task queue (``idmts_env.distraction.TaskQueue``).
@@ -422,4 +427,5 @@ def main(argv: list[str] | None = None) -> int:
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
 
-__all__ = ["HARD_BRAKING_KEY", "KINDS", "EnvSpec", "Key", "all_specs", "stale_texts", "task_keys"]
+__all__ = ["HARD_BRAKING_KEY", "IMPAIRMENT_KEY", "KINDS", "EnvSpec", "Key", "all_specs",
+           "stale_texts", "task_keys"]
