@@ -20,14 +20,9 @@ being SUMO's default model, as a user's files would leave it): ``sumo -n ... -r 
 ``idmts sumo --net ... --routes ... --control ...`` (IDMTS with ``ngsim_i80`` drivers, IDM with
 the native run's parameters) for ``--cli-end`` simulated seconds, in CPU seconds of the child
 process, best of the repeats; ``idmts sumo`` ending after one step gives its start-up cost
-(Python, the package, loading the scenario). With positions recorded: the binary writing its
-own FCD (``--fcd-output`` with ``fcd_output_args``' attributes), ``idmts sumo --fcd`` (the
-package's CSV, written from Python) and ``idmts sumo --fcd-output`` (SUMO's writer, with the
-law's regime and task saturation set per vehicle and step). ``--cli-only`` runs this part
-alone.
+(Python, the package, loading the scenario).
 
     python benchmarks/bench_sumo.py [--warmup 250] [--measure 100] [--repeats 3] [--cli-end 600]
-        [--cli-only]
 """
 
 from __future__ import annotations
@@ -50,13 +45,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
-from idmts_env.sumo import (  # noqa: E402
-    SumoSimulation,
-    fcd_output_args,
-    parse_control,
-    straight_road,
-    sumo_args,
-)
+from idmts_env.sumo import SumoSimulation, parse_control, straight_road, sumo_args  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import cpu_name  # noqa: E402
@@ -140,13 +129,6 @@ def cli_vs_binary(folder: Path, end: float, repeats: int) -> None:
                                                       "car=idmts:ngsim_i80"],
             "idmts sumo, IDM (native's params)": idmts + ["--end", f"{end:g}", "--control",
                                                           IDM_SAME],
-            "sumo binary, --fcd-output": binary + fcd_output_args(folder / "bin_fcd.xml"),
-            "idmts sumo, IDMTS, --fcd (CSV)": idmts + [
-                "--end", f"{end:g}", "--control", "car=idmts:ngsim_i80", "--fcd",
-                str(folder / "fcd.csv")],
-            "idmts sumo, IDMTS, --fcd-output": idmts + [
-                "--end", f"{end:g}", "--control", "car=idmts:ngsim_i80", "--fcd-output",
-                str(folder / "fcd.xml")],
             "idmts sumo, start-up only (one step)": idmts + ["--end", "0.2", "--plain"]}
     best = {k: min(_child_cpu(cmd) for _ in range(repeats)) for k, cmd in runs.items()}
     ref = best["sumo binary (the files' own model)"]
@@ -167,8 +149,6 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--cli-end", type=float, default=600.0,
                     help="simulated seconds of the command-line comparison (s)")
-    ap.add_argument("--cli-only", action="store_true",
-                    help="only the command against the sumo binary")
     args = ap.parse_args()
     from importlib.metadata import version
 
@@ -179,10 +159,6 @@ def main() -> None:
     print("4-lane 5 km road, 4,000 veh/h, step 0.1 s, ballistic; best of "
           f"{args.repeats} interleaved, {args.measure:g} s measured after {args.warmup:g} s "
           "warm-up")
-    if args.cli_only:
-        with tempfile.TemporaryDirectory() as tmp:
-            cli_vs_binary(Path(tmp), args.cli_end, args.repeats)
-        return
     runs = {"SUMO native IDM": (None, False),
             "IDMTS (ngsim_i80) driven": ("car=idmts:ngsim_i80", False),
             "IDM (native's params) driven": (IDM_SAME, False),
