@@ -451,9 +451,6 @@ def test_bad_cli_input_is_one_line_before_the_run(tmp_path, capsys):
         (["--example", "ring", "--net", str(sc.net)], "--example"),
         ([*base, "--plain", "--control", "car=idm:ngsim_i80"], "--plain"),
         ([*base, "--fcd", "/proc/nope/x.csv"], "--fcd"),
-        ([*base, "--fcd-output", "/proc/nope/x.xml"], "--fcd-output"),
-        ([*base, "--fcd", str(tmp_path / "f"), "--fcd-output", str(tmp_path / "f")],
-         "same file"),
         ([*base, "--out", str(a_file)], "--out"),
         ([*base, "--end", "5", "--warmup", "5"], "--warmup"),
     ]
@@ -828,37 +825,6 @@ def test_drivers_slow_down_for_a_slower_road_ahead_without_a_light(tmp_path):
     assert abs(out["sumo"][0] - 10.0) < 0.5
     assert abs(out["on"][0] - 10.0) < 0.8 and out["on"][1] >= -2.0 - 1e-6 and out["on"][2] > 0
     assert out["off"][0] > 12.0 and out["off"][1] < -2.5 and out["off"][2] == 0
-
-
-def test_sumos_own_fcd_carries_the_laws_regime_and_task_saturation(tmp_path):
-    # --fcd-output: SUMO writes its FCD (XML) with each controlled vehicle's regime and task
-    # saturation; the row of time t carries those of the --fcd CSV row of the same time, and
-    # its position is where the CSV row of t + dt has the vehicle (SUMO labels a step's
-    # output with the step's start, TraCI's clock with its end)
-    import csv
-    import xml.etree.ElementTree as ET
-
-    from idmts_env.cli import main
-
-    out = tmp_path / "o"
-    assert main(["sumo", "--example", "merge", "--end", "30", "--distraction", "stochastic",
-                 "--fcd", "fcd.csv", "--fcd-output", "fcd.xml", "--out", str(out)]) == 0
-    rows = {(r["t"], r["id"]): r for r in csv.DictReader((out / "fcd.csv").open())}
-    checked = moved = 0
-    for step in ET.parse(out / "fcd.xml").getroot().iter("timestep"):
-        t = float(step.get("time"))
-        for veh in step.iter("vehicle"):
-            r = rows.get((f"{t:.3f}", veh.get("id")))
-            after = rows.get((f"{t + 0.1:.3f}", veh.get("id")))
-            if r is None or after is None:
-                continue
-            assert veh.get("idmts.regime") == r["regime"]
-            assert float(veh.get("idmts.task_saturation")) == pytest.approx(
-                float(r["task_saturation"]), rel=1e-3, abs=1e-4)
-            assert float(veh.get("speed")) == pytest.approx(float(after["v"]), abs=0.01)
-            checked += 1
-            moved += float(veh.get("idmts.task_saturation")) > 0
-    assert checked > 1000 and moved > 0
 
 
 def test_positions_equal_the_fcd_frames_and_feed_the_time_space_diagram(tmp_path):

@@ -63,13 +63,8 @@ def configure_sumo(parser: argparse.ArgumentParser) -> None:
                              "glances, noise); needs --distraction")
     parser.add_argument("--seed", type=int, default=0, help="seed of the parameter draws")
     parser.add_argument("--fcd", help="write one CSV row per vehicle and step here")
-    parser.add_argument("--fcd-output", help="let SUMO write its own FCD here (--fcd-output: "
-                                             "XML, with the acceleration, the leader and each "
-                                             "controlled vehicle's idmts.regime and "
-                                             "idmts.task_saturation), cheaper than --fcd")
     parser.add_argument("--out", help="write summary.json and time_space.png (and the FCD if "
-                                      "--fcd or --fcd-output is a bare file name) into this "
-                                      "folder")
+                                      "--fcd is a bare file name) into this folder")
 
 
 def _config_value(text: str | None, what: str) -> Any:
@@ -274,7 +269,7 @@ def run_sumo(args: argparse.Namespace) -> int:
         return _fail(f"--speed-mode must be a SUMO speed mode in [0, "
                      f"{2 ** SPEED_MODE_BITS - 1}], got {args.speed_mode}")
     out = Path(args.out) if args.out else None
-    fpath = spath = None
+    fpath = None
     try:
         if out is not None and out.exists() and not out.is_dir():
             raise ValueError(f"--out: {str(out)!r} is a file, not a folder")
@@ -285,13 +280,6 @@ def run_sumo(args: argparse.Namespace) -> int:
             if out is not None and fpath.parent == Path("."):
                 fpath = out / fpath
             _writable(fpath, "--fcd")
-        if args.fcd_output:
-            spath = Path(args.fcd_output)
-            if out is not None and spath.parent == Path("."):
-                spath = out / spath
-            _writable(spath, "--fcd-output")
-            if spath == fpath:
-                raise ValueError("--fcd and --fcd-output name the same file")
     except ValueError as exc:
         return _fail(str(exc))
     try:
@@ -317,21 +305,14 @@ def run_sumo(args: argparse.Namespace) -> int:
         log = out / "sumo_warnings.log" if out is not None else None
         if log is not None:
             out.mkdir(parents=True, exist_ok=True)
-        extra = ["--error-log", str(log)] if log is not None else []
-        if spath is not None:
-            try:
-                spath.parent.mkdir(parents=True, exist_ok=True)
-            except OSError as exc:
-                raise ValueError(f"--fcd-output: cannot write {str(spath)!r} ({exc.strerror})"
-                                 ) from None
-            extra += ctl.fcd_output_args(spath)
         sumo_cmd = ctl.sumo_args(net, routes.split(",") if routes else None, cfg,
-                                 args.step_length, args.end, extra=extra)
+                                 args.step_length, args.end,
+                                 extra=["--error-log", str(log)] if log is not None else ())
         try:
             sim = ctl.SumoSimulation(sumo_cmd, controls, distraction=distraction,
                                      seed=args.seed, speed_mode=args.speed_mode,
                                      record=fpath is not None, warmup=args.warmup,
-                                     impairment=impairment, fcd_params=spath is not None)
+                                     impairment=impairment)
         except ValueError:
             raise
         except Exception as exc:  # SUMO refused the scenario

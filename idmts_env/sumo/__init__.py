@@ -8,7 +8,6 @@ Needs the ``sumo`` extra (``pip install 'idmts-env[sumo]'``: the ``eclipse-sumo`
 from .control import (
     DRAW_BATCH,
     DRIVER_BLOCK,
-    FCD_PARAMS,
     HARD_BRAKING,
     LAW_SPEED_MODE,
     PERCEPTION_STREAM,
@@ -17,7 +16,6 @@ from .control import (
     backend_module,
     control_step,
     couple_step,
-    fcd_output_args,
     parse_control,
     sumo_args,
 )
@@ -34,9 +32,9 @@ from .scenarios import (
 )
 
 __all__ = [
-    "DRAW_BATCH", "DRIVER_BLOCK", "EXAMPLES", "FCD_PARAMS", "HARD_BRAKING", "PERCEPTION_STREAM",
-    "Control", "LAW_SPEED_MODE", "Scenario", "SumoSimulation", "backend_module", "city_grid",
-    "control_step", "couple_step", "example", "fcd_output_args",
+    "DRAW_BATCH", "DRIVER_BLOCK", "EXAMPLES", "HARD_BRAKING", "PERCEPTION_STREAM", "Control",
+    "LAW_SPEED_MODE", "Scenario", "SumoSimulation", "backend_module", "city_grid",
+    "control_step", "couple_step", "example",
     "merge_road", "parse_control", "ring_road", "straight_road", "sumo_args", "sumo_binary",
     "write_sumocfg",
 ]

@@ -296,33 +296,6 @@ or right."""
 LCA_AMBLOCKINGFOLLOWER = 1 << 17
 """SUMO's lane-change state bit of a vehicle asked by a neighbour that wants to change in front
 of it to let it in (LC2013 and SL2015 ``informFollower``)."""
-FCD_PARAMS = ("idmts.regime", "idmts.task_saturation")
-"""The vehicle parameters ``fcd_params`` sets for SUMO's FCD output: the regime of the law's
-command (``REGIME_NAMES``) and the task saturation it saw (dimensionless)."""
-
-
-def fcd_output_args(path: str | Path, lookahead: float = 200.0) -> list[str]:
-    """SUMO options that write its own FCD with the package's columns.
-
-    Parameters
-    ----------
-    path : str or Path
-        The FCD file (SUMO's XML, or CSV or Parquet by the file's extension, as SUMO reads
-        ``--fcd-output``).
-    lookahead : float, default 200
-        Leader search distance of the ``leaderGap``/``leaderSpeed`` attributes (m).
-
-    Returns
-    -------
-    list of str
-        ``--fcd-output`` with the acceleration, the leader, and ``FCD_PARAMS`` (set by
-        ``SumoSimulation(..., fcd_params=True)``).
-    """
-    return ["--fcd-output", str(path), "--fcd-output.acceleration", "true",
-            "--fcd-output.max-leader-distance", f"{float(lookahead):g}",
-            "--fcd-output.params", ",".join(FCD_PARAMS)]
-
-
 LANE_CHANGE_POLL = 0.5
 """How often each controlled vehicle's lane-change state is read when it is not being asked
 to let a neighbour in (s): about a driver's reaction time, at a fifth of the cost of reading
@@ -583,13 +556,6 @@ class SumoSimulation:
         Collect every vehicle's state after each step in ``frame`` (for FCD; subscribes every
         vehicle). The summary is kept either way, from the law's inputs and direct reads, and
         the dynamics do not depend on it.
-    fcd_params : bool, default False
-        Set each controlled vehicle's ``FCD_PARAMS`` (``vehicle.setParameter``) every step:
-        the regime of the law's command (FDR, CFR, BAR) and the task saturation it saw, so
-        that SUMO's own ``--fcd-output`` writes them with ``--fcd-output.params`` (see
-        ``fcd_output_args``). SUMO's row of time t then carries the command SUMO carried out
-        in that step (its position the one after it), as the ``record`` frame of the same
-        time does (its position the one before it).
     backend : {"libsumo", "traci"}, default "libsumo"
     traffic_lights : bool, default True
         A red or red-yellow light ahead within ``lookahead``, or a yellow one the driver can
@@ -675,7 +641,7 @@ class SumoSimulation:
                  traffic_lights: bool = True, lane_ends: bool = True,
                  driver_to_sumo: bool = True, entry_speed: bool = True,
                  stops: bool = True, lane_change_requests: bool = True,
-                 own_lane_change_requests: bool = False, fcd_params: bool = False,
+                 own_lane_change_requests: bool = False,
                  warmup: float = 0.0, slow_links: bool = True) -> None:
         if controls is None:
             controls = {}
@@ -715,7 +681,6 @@ class SumoSimulation:
         self._asked: set[str] = set()         # controlled vehicles asked to let one in
         self._blocked: set[str] = set()       # controlled vehicles blocked in a needed change
         self.own_lane_change_requests = bool(own_lane_change_requests)
-        self.fcd_params = bool(fcd_params)
         self._steps = 0
         self.driver_to_sumo = bool(driver_to_sumo)
         self.entry_speed = bool(entry_speed)
@@ -734,7 +699,6 @@ class SumoSimulation:
             get = self.ts.vehicle.getLeader
             self._get_leader = lambda vid, dist: get(vid, dist) or ("", -1.0)
         self._set_speed = getattr(raw, "vehicle_setSpeed", self.ts.vehicle.setSpeed)
-        self._set_param = getattr(raw, "vehicle_setParameter", self.ts.vehicle.setParameter)
         self._get_tls = self.ts.vehicle.getNextTLS
         self._get_lc_state = getattr(raw, "vehicle_getLaneChangeState",
                                      self.ts.vehicle.getLaneChangeState)
@@ -1161,12 +1125,6 @@ class SumoSimulation:
                 for i in np.flatnonzero(v_prev != v).tolist():
                     ts.vehicle.setPreviousSpeed(ids[i], float(v_prev[i]))
             self._cmd_last[slot] = v_new
-            if self.fcd_params:
-                sp = self._set_param
-                deque(map(sp, ids, repeat(FCD_PARAMS[0]), map(REGIME_NAMES.__getitem__,
-                                                              reg.tolist())), maxlen=0)
-                deque(map(sp, ids, repeat(FCD_PARAMS[1]), map("{:.4g}".format, tsat.tolist())),
-                      maxlen=0)
             self._acc_last[slot] = acc
             if impaired is None:
                 imp_now = glancing = np.zeros(n, dtype=bool)
