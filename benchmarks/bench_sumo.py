@@ -20,9 +20,12 @@ being SUMO's default model, as a user's files would leave it): ``sumo -n ... -r 
 ``idmts sumo --net ... --routes ... --control ...`` (IDMTS with ``ngsim_i80`` drivers, IDM with
 the native run's parameters) for ``--cli-end`` simulated seconds, in CPU seconds of the child
 process, best of the repeats; ``idmts sumo`` ending after one step gives its start-up cost
-(Python, the package, loading the scenario).
+(Python, the package, loading the scenario). With positions recorded: the binary writing its
+own FCD (``--fcd-output``, SUMO's XML) and ``idmts sumo --fcd`` (the package's CSV with the
+regimes, written from Python). ``--cli-only`` runs this part alone.
 
     python benchmarks/bench_sumo.py [--warmup 250] [--measure 100] [--repeats 3] [--cli-end 600]
+        [--cli-only]
 """
 
 from __future__ import annotations
@@ -129,6 +132,10 @@ def cli_vs_binary(folder: Path, end: float, repeats: int) -> None:
                                                       "car=idmts:ngsim_i80"],
             "idmts sumo, IDM (native's params)": idmts + ["--end", f"{end:g}", "--control",
                                                           IDM_SAME],
+            "sumo binary, its own FCD": binary + ["--fcd-output", str(folder / "fcd.xml")],
+            "idmts sumo, IDMTS, --fcd": idmts + ["--end", f"{end:g}", "--control",
+                                                 "car=idmts:ngsim_i80", "--fcd",
+                                                 str(folder / "fcd.csv")],
             "idmts sumo, start-up only (one step)": idmts + ["--end", "0.2", "--plain"]}
     best = {k: min(_child_cpu(cmd) for _ in range(repeats)) for k, cmd in runs.items()}
     ref = best["sumo binary (the files' own model)"]
@@ -137,7 +144,7 @@ def cli_vs_binary(folder: Path, end: float, repeats: int) -> None:
           f"child, best of {repeats}:")
     print(f"{'run':>38} | CPU s | vs binary | less start-up, vs binary")
     for name, sec in best.items():
-        rest = "" if name == "idmts sumo, start-up only (one step)" or sec is ref else \
+        rest = "" if name.startswith(("idmts sumo, start-up", "sumo binary")) else \
             f"{(sec - start) / ref:.2f}x"
         print(f"{name:>38} | {sec:5.2f} | {sec / ref:8.2f}x | {rest}")
 
@@ -149,6 +156,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--cli-end", type=float, default=600.0,
                     help="simulated seconds of the command-line comparison (s)")
+    ap.add_argument("--cli-only", action="store_true",
+                    help="only the command against the sumo binary")
     args = ap.parse_args()
     from importlib.metadata import version
 
@@ -159,6 +168,10 @@ def main() -> None:
     print("4-lane 5 km road, 4,000 veh/h, step 0.1 s, ballistic; best of "
           f"{args.repeats} interleaved, {args.measure:g} s measured after {args.warmup:g} s "
           "warm-up")
+    if args.cli_only:
+        with tempfile.TemporaryDirectory() as tmp:
+            cli_vs_binary(Path(tmp), args.cli_end, args.repeats)
+        return
     runs = {"SUMO native IDM": (None, False),
             "IDMTS (ngsim_i80) driven": ("car=idmts:ngsim_i80", False),
             "IDM (native's params) driven": (IDM_SAME, False),

@@ -58,6 +58,14 @@ def _scene(lanes, ego, traffic, drivers, ego_target_speed=None):
     return road
 
 
+def _traffic(seed: int, m: int, spacing: tuple[float, float] = (12.0, 30.0)):
+    """m traffic vehicles (x, lane, speed, timer 0.5) spaced as create_random, ahead of an ego
+    at 0 on a 3-lane road."""
+    rng = np.random.default_rng(seed)
+    xs = 20.0 + np.cumsum(rng.uniform(*spacing, m))
+    return [(float(x), int(rng.integers(3)), float(rng.uniform(18, 26)), 0.5) for x in xs]
+
+
 def _kernel(road, config=None, mid=None):
     """A batch of one environment holding the highway-env road's state (frames of 0.1 s)."""
     n = len(road.vehicles) - 1
@@ -281,10 +289,8 @@ def test_a_fixed_schedules_demand_acts_as_on_the_vehicle_classes():
     # drivers 0, 2 and 5 (traffic in spawn order) on a 0.4 task from 2 s to 6 s, frame by frame
     # against IDMTSVehicle with its demand set at each frame's start time (TrafficDistraction)
     sched = {"type": "fixed", "intervals": [[2.0, 6.0]], "demand": 0.4, "drivers": [0, 2, 5]}
-    rng = np.random.default_rng(7)
     m = 8
-    xs = 20.0 + np.cumsum(rng.uniform(12.0, 30.0, m))
-    traffic = [(float(x), int(rng.integers(3)), float(rng.uniform(18, 26)), 0.5) for x in xs]
+    traffic = _traffic(7, m)
     road = _scene(3, (0.0, 1, 25.0), traffic, _drivers(m, 7))
     b = _kernel(road, config={"distraction": sched})
     b.VI[0, k.DSEL, [1, 3, 6]] = 1
@@ -354,10 +360,8 @@ def test_a_delayed_drivers_perception_acts_as_on_the_vehicle_classes():
     from idmts_env.impairment import Impairment
 
     sched = {"type": "fixed", "intervals": [[2.0, 8.0]], "demand": 0.3, "drivers": [0, 2, 5]}
-    rng = np.random.default_rng(11)
     m = 8
-    xs = 20.0 + np.cumsum(rng.uniform(10.0, 25.0, m))
-    traffic = [(float(x), int(rng.integers(3)), float(rng.uniform(18, 26)), 0.5) for x in xs]
+    traffic = _traffic(11, m, (10.0, 25.0))
     road = _scene(3, (0.0, 1, 25.0), traffic, _drivers(m, 11))
     for v in road.vehicles[1:]:
         v.enable_impairment(np.random.default_rng(0))
