@@ -6,7 +6,10 @@ speed limits in the law) on the same files: inflows until 300 s, run to 900 s. P
 grid, arrivals, mean speed (m/s) and mean travel time (s) of both, and the package's
 collisions, teleports, emergency stops and overridden commands (``clipped``); then each grid
 with the slower turns ahead left out of the law, how fast drivers enter the turns with and
-without them, and the 3 x 3 grid with the lights left out.
+without them, and the 3 x 3 grid with the lights left out; for the densest grid, SUMO's
+and the law's figures with SUMO's keep-clear rule switched off in the network (netconvert
+``--default.junctions.keep-clear false``: vehicles may enter a junction they cannot leave),
+and the vehicle-steps spent halted inside junctions by SUMO's and by the law's drivers.
 Run: ``python experiments/sumo/grid_agreement.py``.
 """
 
@@ -15,7 +18,7 @@ from __future__ import annotations
 import tempfile
 
 from idmts_env.provenance import machine_line
-from idmts_env.sumo import SumoSimulation, city_grid, parse_control, sumo_args
+from idmts_env.sumo import SumoSimulation, city_grid, parse_control, sumo_args, sumo_binary
 
 A, B, S0, V0, T = 2.6, 4.5, 2.5, 33.0, 1.0
 VTYPE = (f'<vType id="car" carFollowModel="IDM" length="5" minGap="{S0}" accel="{A}" '
@@ -58,6 +61,36 @@ def turn_entry_excess(size: int = 3, flow: float = 120.0, end: float = 150.0) ->
     return out
 
 
+def without_keep_clear(sc) -> object:
+    """The scenario with its network rebuilt by netconvert with keep-clear off at every
+    junction."""
+    import subprocess
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    net = Path(sc.net).with_name("no_keep_clear.net.xml")
+    subprocess.run([sumo_binary("netconvert"), "-s", str(sc.net),
+                    "--default.junctions.keep-clear", "false", "-o", str(net)],
+                   check=True, capture_output=True)
+    return SimpleNamespace(net=net, routes=sc.routes)
+
+
+def junction_halts(sc, controls) -> int:
+    """Vehicle-steps spent below 0.1 m/s on a junction's internal lanes (900 s)."""
+    halted = 0
+
+    def count(sim) -> None:
+        nonlocal halted
+        veh = sim.ts.vehicle
+        halted += sum(1 for vid in veh.getIDList()
+                      if veh.getSpeed(vid) < 0.1 and veh.getLaneID(vid).startswith(":"))
+
+    with SumoSimulation(sumo_args(sc.net, sc.routes, end=900.0, extra=["--no-warnings"]),
+                        controls) as sim:
+        sim.run(900.0, on_step=count)
+    return halted
+
+
 def main() -> None:
     print(machine_line(("eclipse-sumo", "libsumo", "numpy")))
     print("| grid | veh/h per flow | arrived (SUMO / law) | mean speed m/s (SUMO / law) | "
@@ -72,6 +105,10 @@ def main() -> None:
                 blind = _run(sc, [parse_control(CONTROL)], traffic_lights=False)
             no_turns = _run(sc, [parse_control(CONTROL)], slow_links=False)
             ablation.append((size, flow, no_turns))
+            if (size, flow) == GRIDS[-1]:
+                free = without_keep_clear(sc)
+                kc = (_run(free, []), _run(free, [parse_control(CONTROL)]))
+                halts = (junction_halts(sc, []), junction_halts(sc, [parse_control(CONTROL)]))
         print(f"| {size} x {size} | {flow:g} | {ref['arrived']} / {got['arrived']} | "
               f"{ref['mean_speed']:.2f} / {got['mean_speed']:.2f} "
               f"({100 * (got['mean_speed'] / ref['mean_speed'] - 1):+.1f} %) | "
@@ -88,6 +125,11 @@ def main() -> None:
     print(f"\nlights left out of the law, {GRIDS[0][0]} x {GRIDS[0][0]}: emergency stops "
           f"{blind['emergency_stops']}, clipped {100 * blind['clipped']:.1f} %, collisions "
           f"{blind['collisions']}")
+    size, flow = GRIDS[-1]
+    print(f"\n{size} x {size} at {flow:g} veh/h with keep-clear off: mean speed SUMO "
+          f"{kc[0]['mean_speed']:.2f} / law {kc[1]['mean_speed']:.2f} m/s, travel time "
+          f"{kc[0]['mean_travel_time']:.1f} / {kc[1]['mean_travel_time']:.1f} s; vehicle-steps "
+          f"halted inside junctions (keep-clear on): SUMO {halts[0]}, law {halts[1]}")
 
 
 if __name__ == "__main__":
