@@ -788,6 +788,26 @@ def test_drivers_slow_down_for_a_slower_turn_ahead(tmp_path):
     assert braking[True] >= -4.5 > braking[False]
 
 
+def test_drivers_yield_at_minor_links_and_do_not_collide_in_junctions(tmp_path):
+    # a dense signalised grid: turning drivers at a minor green ('g') wait at the stop line
+    # for the oncoming stream SUMO reports; without it they entered in front of it and SUMO,
+    # checking junctions, reported collisions inside them (its own drivers: none)
+    from idmts_env.sumo import city_grid
+
+    vt = ('<vType id="car" carFollowModel="IDM" length="5" minGap="2.5" accel="2.6" '
+          'decel="4.5" emergencyDecel="9" tau="1.0" sigma="0" speedDev="0" maxSpeed="33"/>')
+    sc = city_grid(tmp_path / "g", size=3, flow=300.0, end=300.0, vtype_xml=vt)
+    out = {}
+    for on in (True, False):
+        with SumoSimulation(sumo_args(sc.net, sc.routes, extra=["--no-warnings"]),
+                            [parse_control("car=idm:a=2.6,b=4.5,s0=2.5,v0=33,T=1.0")],
+                            minor_links=on) as sim:
+            out[on] = sim.run(400.0)
+    assert out[True]["collisions"] == out[True]["teleports"] == 0
+    assert out[True]["minor_link_stops"] > 0 and out[True]["emergency_stops"] == 0
+    assert out[False]["collisions"] > 0 and out[False]["minor_link_stops"] == 0
+
+
 def test_drivers_slow_down_for_a_slower_road_ahead_without_a_light(tmp_path):
     # a 30 m/s road becomes a 10 m/s one at a junction without a light: under slow_links the
     # driver reaches the slower road at about its limit, as SUMO's own IDM does, and brakes

@@ -471,7 +471,8 @@ def sumo_args(net: str | Path | None = None,
     the standard error, or to a file with ``extra=["--error-log", PATH]``. A collision is a
     physical overlap (``--collision.mingap-factor 0``): SUMO's default counts any gap below
     the follower type's ``minGap`` as one and removes the vehicle, although the package's
-    drivers keep their own ``s0``, which may be smaller.
+    drivers keep their own ``s0``, which may be smaller. Collisions inside junctions are
+    counted too (``--collision.check-junctions``, off in SUMO by default).
 
     Parameters
     ----------
@@ -513,7 +514,8 @@ def sumo_args(net: str | Path | None = None,
         files = [routes] if isinstance(routes, (str, Path)) else list(routes)
         args += ["-r", ",".join(_existing(f, "--routes") for f in files)]
     args += ["--step-length", f"{step_length:g}", "--step-method.ballistic", "true",
-             "--no-step-log", "true", "--collision.mingap-factor", "0", "--seed", "42"]
+             "--no-step-log", "true", "--collision.mingap-factor", "0",
+             "--collision.check-junctions", "true", "--seed", "42"]
     if end is not None:
         args += ["--end", f"{end:g}"]
     return args + list(extra)
@@ -590,6 +592,13 @@ class SumoSimulation:
         least -b; else the neighbour waits for the next gap, as SUMO's own drivers decide);
         each vehicle's state is read every ``LANE_CHANGE_POLL`` seconds, and every step while
         it is asked. Counted as ``lane_change_yields``.
+    minor_links : bool, default True
+        At a link without priority (a turn across oncoming traffic at a green light, a minor
+        road) whose foe SUMO reports approaching (``vehicle.getNextLinks``), the stop line is
+        a standing leader while the driver can still stop there at b, as SUMO's own drivers
+        yield. Under the law's speed mode SUMO's right-of-way check alone let such vehicles
+        enter in front of foes: collisions inside the junctions of the city grids
+        (``experiments/sumo/grid_agreement.md``). Counted as ``minor_link_stops``.
     own_lane_change_requests : bool, default False
         Honour the lane-change model's requests of a vehicle to itself: while a controlled
         vehicle is blocked in a change its route needs (``LCA_STRATEGIC`` and a
@@ -641,7 +650,7 @@ class SumoSimulation:
                  traffic_lights: bool = True, lane_ends: bool = True,
                  driver_to_sumo: bool = True, entry_speed: bool = True,
                  stops: bool = True, lane_change_requests: bool = True,
-                 own_lane_change_requests: bool = False,
+                 own_lane_change_requests: bool = False, minor_links: bool = True,
                  warmup: float = 0.0, slow_links: bool = True) -> None:
         if controls is None:
             controls = {}
@@ -681,6 +690,7 @@ class SumoSimulation:
         self._asked: set[str] = set()         # controlled vehicles asked to let one in
         self._blocked: set[str] = set()       # controlled vehicles blocked in a needed change
         self.own_lane_change_requests = bool(own_lane_change_requests)
+        self.minor_links = bool(minor_links)
         self._steps = 0
         self.driver_to_sumo = bool(driver_to_sumo)
         self.entry_speed = bool(entry_speed)
@@ -714,10 +724,14 @@ class SumoSimulation:
         limit = {ln: lane.getMaxSpeed(ln) for ln in lane.getIDList()}
         self._lane_length = {ln: lane.getLength(ln) for ln in limit}
         self._slow_next: set[str] = set()
+        self._conflict: set[str] = set()     # lanes into a junction with crossing streams
         for ln, u in limit.items():
             links = lane.getLinks(ln)
             if not ln.startswith(":"):
                 ends.setdefault(lane.getEdgeID(ln), []).append((ln, bool(links)))
+            if not ln.startswith(":") and any(
+                    link[4] and lane.getInternalFoes(link[4]) for link in links):
+                self._conflict.add(ln)
             if any(min(limit.get(link[0], u), limit.get(link[4], u)) < u - 1e-9
                    for link in links):
                 self._slow_next.add(ln)
@@ -1095,7 +1109,8 @@ class SumoSimulation:
                 v0[slot] = np.minimum(v0[slot], allowed)
             lanes = (list(map(self._get_lane, ids))
                      if (self.lane_ends and self._dead_ends)
-                     or (self.slow_links and self._slow_next) else None)
+                     or (self.slow_links and self._slow_next)
+                     or (self.minor_links and self._conflict) else None)
             reach = np.full(n, np.inf)
             if self.slow_links and self._slow_next:
                 if v0 is P["v0"]:
@@ -1107,6 +1122,8 @@ class SumoSimulation:
                 self._lane_ends(ids, lanes, li, dist, vx, mg)
             if self._stopping:
                 self._route_stops(ids, slot, li, dist, vx, mg)
+            if self.minor_links and self._conflict:
+                self._minor_links(ids, lanes, v, slot, li, dist, vx, mg)
             if self.lane_change_requests or self.own_lane_change_requests:
                 asked = self._poll_lane_changes(ids)
                 if self.lane_change_requests:
@@ -1348,6 +1365,29 @@ class SumoSimulation:
                     continue                  # beyond the lookahead, or not on its way
                 g = d + s0[slot[i]] - mg[i]
             self.metrics.stop_leader_steps += _stand(i, g, li, dist, vx)
+
+    def _minor_links(self, ids: list[str], lanes: list[str], v: np.ndarray,
+                     slot: np.ndarray, li: np.ndarray, dist: np.ndarray, vx: np.ndarray,
+                     mg: np.ndarray) -> None:
+        """Make the stop line a standing leader (in place) where the vehicle's next link has
+        no priority and SUMO reports a foe approaching it (``vehicle.getNextLinks``: open,
+        without priority, with a foe), and the driver can stop there at b, as SUMO's own
+        drivers yield at a minor link; checked within a second and 10 m beyond the braking
+        distance."""
+        b = self._P["b"]
+        conflict = self._conflict
+        length = self._lane_length
+        for i, ln in enumerate(lanes):
+            if ln not in conflict:
+                continue
+            vi = max(float(v[i]), 0.0)
+            stop = vi * vi / (2.0 * b[slot[i]])
+            d = length[ln] - self._get_lane_pos(ids[i])
+            if not stop <= d <= stop + vi + 10.0:
+                continue              # cannot stop at b any more (committed), or far yet
+            link = self._next_links(ids[i])[:1]
+            if link and link[0][2] and not link[0][1] and link[0][3]:
+                self.metrics.minor_link_stops += _stand(i, d - mg[i], li, dist, vx)
 
     def _poll_lane_changes(self, ids: list[str]) -> list[str]:
         """Read the lane-change states of a fifth of the controlled vehicles (each every
@@ -1594,7 +1634,8 @@ class SumoSimulation:
             ``entry_capped`` (controlled vehicles whose insertion speed was lowered to
             what their driver accepts), ``lane_change_yields`` (controlled vehicle-steps
             whose leader was a neighbour they let in), ``own_request_steps`` (those held to
-            SUMO's speed while blocked in a needed change), ``slow_link_steps`` (those whose v0 a
+            SUMO's speed while blocked in a needed change), ``minor_link_stops`` (those
+            waiting at a minor link for a foe), ``slow_link_steps`` (those whose v0 a
             slower turn ahead capped), ``mean_travel_time`` (s, over the
             vehicles that departed and arrived during the run),
             ``controlled`` (vehicles driven by the laws, count).
@@ -1657,6 +1698,7 @@ class _Metrics:
         self.entry_capped = 0
         self.lane_change_yields = 0
         self.own_request_steps = 0
+        self.minor_link_stops = 0
         self.slow_link_steps = 0
         self.departs: dict[str, float] = {}
         self.travel_time = 0.0
@@ -1719,6 +1761,7 @@ class _Metrics:
             "lane_end_stops": self.lane_end_stops, "stop_leader_steps": self.stop_leader_steps,
             "entry_capped": self.entry_capped, "lane_change_yields": self.lane_change_yields,
             "own_request_steps": self.own_request_steps,
+            "minor_link_stops": self.minor_link_stops,
             "slow_link_steps": self.slow_link_steps,
             "mean_travel_time": (self.travel_time / self.trips_done if self.trips_done
                                  else float("nan")),
