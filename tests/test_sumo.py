@@ -808,6 +808,26 @@ def test_drivers_yield_at_minor_links_and_do_not_collide_in_junctions(tmp_path):
     assert out[False]["collisions"] > 0 and out[False]["minor_link_stops"] == 0
 
 
+def test_idmts_drivers_wait_at_a_turns_internal_stop(tmp_path):
+    # the grid example's ngsim_i80 drivers, seed 1: left turners wait at the internal stop
+    # inside the junction (lane.getLinks of the turn's first internal lane) while the
+    # oncoming stream passes; without that rule they collided there (6 in this run)
+    from idmts_env.sumo import example
+
+    sc = example("grid", tmp_path / "grid")
+    with SumoSimulation(sumo_args(sc.net, sc.routes, extra=["--no-warnings"]),
+                        [parse_control("car=idmts:ngsim_i80")], seed=1) as sim:
+        veh = sim.ts.vehicle
+        inside = 0
+        while sim.time < 300.0:
+            sim.step()
+            inside += sum(1 for vid in sim.controlled if veh.getSpeed(vid) < 0.1
+                          and veh.getLaneID(vid).startswith(":"))
+        s = sim.summary()
+    assert s["collisions"] == s["teleports"] == s["emergency_stops"] == 0
+    assert s["minor_link_stops"] > 0 and inside > 0
+
+
 def test_drivers_slow_down_for_a_slower_road_ahead_without_a_light(tmp_path):
     # a 30 m/s road becomes a 10 m/s one at a junction without a light: under slow_links the
     # driver reaches the slower road at about its limit, as SUMO's own IDM does, and brakes

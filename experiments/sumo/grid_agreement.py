@@ -1,15 +1,16 @@
 """The package's IDM against SUMO's own IDM in signalised city grids (``city_grid``).
 
 A user-style ``carFollowModel="IDM"`` type (a 2.6, b 4.5, s0 2.5, T 1.0, v0 33) is driven by
-SUMO itself and by the package's IDM under the defaults (speed mode 24, lights, lane ends and
-speed limits in the law) on the same files: inflows until 300 s, run to 900 s. Prints, per
-grid, arrivals, mean speed (m/s) and mean travel time (s) of both, and the package's
-collisions, teleports, emergency stops and overridden commands (``clipped``); then each grid
-with the slower turns ahead left out of the law, how fast drivers enter the turns with and
-without them, and the 3 x 3 grid with the lights left out; for the densest grid, SUMO's
-and the law's figures with SUMO's keep-clear rule switched off in the network (netconvert
-``--default.junctions.keep-clear false``: vehicles may enter a junction they cannot leave),
-and the vehicle-steps spent halted inside junctions by SUMO's and by the law's drivers.
+SUMO itself and by the package's IDM under the defaults (speed mode 24, lights, minor links,
+lane ends and speed limits in the law) on the same files: inflows until 300 s, run to 900 s.
+Prints, per grid, arrivals, mean speed (m/s) and mean travel time (s) of both, and the
+package's collisions (inside junctions included), teleports, emergency stops and overridden
+commands (``clipped``); then each grid with the slower turns ahead left out of the law, and
+with no waiting at minor links; how fast drivers enter the turns with and without the slower
+turns; the 3 x 3 grid with the lights left out; and for the densest grid, SUMO's and the law's
+figures with SUMO's keep-clear rule switched off in the network (netconvert
+``--default.junctions.keep-clear false``: vehicles may enter a junction they cannot leave) and
+the vehicle-steps spent halted inside junctions by SUMO's and by the law's drivers.
 Run: ``python experiments/sumo/grid_agreement.py``.
 """
 
@@ -104,7 +105,8 @@ def main() -> None:
             if (size, flow) == GRIDS[0]:
                 blind = _run(sc, [parse_control(CONTROL)], traffic_lights=False)
             no_turns = _run(sc, [parse_control(CONTROL)], slow_links=False)
-            ablation.append((size, flow, no_turns))
+            no_yield = _run(sc, [parse_control(CONTROL)], minor_links=False)
+            ablation.append((size, flow, no_turns, no_yield))
             if (size, flow) == GRIDS[-1]:
                 free = without_keep_clear(sc)
                 kc = (_run(free, []), _run(free, [parse_control(CONTROL)]))
@@ -117,7 +119,10 @@ def main() -> None:
               f"{got['collisions']} | {got['teleports']} | {got['emergency_stops']} | "
               f"{100 * got['clipped']:.1f} % |")
     print("\nthe slower turns ahead left out of the law (slow_links=False): mean speed "
-          + ", ".join(f"{s} x {s} at {f:g}: {r['mean_speed']:.2f} m/s" for s, f, r in ablation))
+          + ", ".join(f"{s} x {s} at {f:g}: {r['mean_speed']:.2f} m/s" for s, f, r, _ in ablation))
+    print("\nno waiting at minor links (minor_links=False): collisions inside junctions "
+          + ", ".join(f"{s} x {s} at {f:g}: {y['collisions']} (mean speed {y['mean_speed']:.2f}"
+                      " m/s)" for s, f, _, y in ablation))
     ex = turn_entry_excess()
     print(f"\nturns entered above their limit (3 x 3 at 120 veh/h, 150 s): {ex['with']:.1f} m/s "
           f"on average with the slower turns in the law, {ex['without']:.1f} without, "

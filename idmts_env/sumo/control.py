@@ -732,6 +732,8 @@ class SumoSimulation:
             if not ln.startswith(":") and any(
                     link[4] and lane.getInternalFoes(link[4]) for link in links):
                 self._conflict.add(ln)
+            elif ln.startswith(":") and any(link[4] for link in links):
+                self._conflict.add(ln)    # a turn's first part, before its internal stop
             if any(min(limit.get(link[0], u), limit.get(link[4], u)) < u - 1e-9
                    for link in links):
                 self._slow_next.add(ln)
@@ -1372,11 +1374,13 @@ class SumoSimulation:
         """Make the stop line a standing leader (in place) where the vehicle's next link has
         no priority and SUMO reports a foe approaching it (``vehicle.getNextLinks``: open,
         without priority, with a foe), and the driver can stop there at b, as SUMO's own
-        drivers yield at a minor link; checked within a second and 10 m beyond the braking
-        distance."""
+        drivers yield at a minor link; the same at a turn's internal stop inside a junction
+        (the end of its first internal lane, ``lane.getLinks``). Checked within a second and
+        10 m beyond the braking distance."""
         b = self._P["b"]
         conflict = self._conflict
         length = self._lane_length
+        lane_links = self.ts.lane.getLinks
         for i, ln in enumerate(lanes):
             if ln not in conflict:
                 continue
@@ -1385,8 +1389,13 @@ class SumoSimulation:
             d = length[ln] - self._get_lane_pos(ids[i])
             if not stop <= d <= stop + vi + 10.0:
                 continue              # cannot stop at b any more (committed), or far yet
-            link = self._next_links(ids[i])[:1]
-            if link and link[0][2] and not link[0][1] and link[0][3]:
+            if ln.startswith(":"):    # a turn's internal stop: the junction's own link
+                link = lane_links(ln)[:1]
+                wait = bool(link) and not link[0][1] and link[0][3]
+            else:
+                link = self._next_links(ids[i])[:1]
+                wait = bool(link) and link[0][2] and not link[0][1] and link[0][3]
+            if wait:
                 self.metrics.minor_link_stops += _stand(i, d - mg[i], li, dist, vx)
 
     def _poll_lane_changes(self, ids: list[str]) -> list[str]:
