@@ -29,6 +29,13 @@ IDM_P = DriverParams(a=1.5, b=2.0, s0=2.0, v0=30.0, T=1.2)
 DT = 0.1
 
 
+USER_IDM = ('<vType id="car" carFollowModel="IDM" length="5" minGap="2.5" accel="2.6" '
+            'decel="4.5" emergencyDecel="9" tau="1.0" sigma="0" speedDev="0" maxSpeed="33"/>')
+"""A user-style SUMO IDM type (SUMO's docs' attributes, deterministic)."""
+USER_IDM_CONTROL = "car=idm:a=2.6,b=4.5,s0=2.5,v0=33,T=1.0"
+"""The package's IDM with ``USER_IDM``'s parameters."""
+
+
 @pytest.fixture(scope="module")
 def line_net(tmp_path_factory):
     d = tmp_path_factory.mktemp("line")
@@ -486,14 +493,9 @@ def test_in_a_signalised_grid_the_package_idm_is_sumos_idm(tmp_path):
     # overridden command, and SUMO's own IDM's arrivals, mean speed and travel time
     from idmts_env.sumo import city_grid
 
-    a, b, s0, v0, T = 2.6, 4.5, 2.5, 33.0, 1.0
-    vt = (f'<vType id="car" carFollowModel="IDM" length="5" minGap="{s0}" accel="{a}" '
-          f'decel="{b}" emergencyDecel="9" tau="{T}" sigma="0" speedFactor="1" speedDev="0" '
-          f'maxSpeed="{v0}"/>')
-    sc = city_grid(tmp_path / "grid", size=3, flow=120.0, end=200.0, vtype_xml=vt)
+    sc = city_grid(tmp_path / "grid", size=3, flow=120.0, end=200.0, vtype_xml=USER_IDM)
     out = {}
-    for name, controls in (("sumo", []), ("law", [parse_control(
-            f"car=idm:a={a},b={b},s0={s0},v0={v0},T={T}")])):
+    for name, controls in (("sumo", []), ("law", [parse_control(USER_IDM_CONTROL)])):
         with SumoSimulation(sumo_args(sc.net, sc.routes, end=500.0), controls,
                             record=True) as sim:
             out[name] = sim.run(500.0)
@@ -506,9 +508,9 @@ def test_in_a_signalised_grid_the_package_idm_is_sumos_idm(tmp_path):
     assert got["mean_speed"] == pytest.approx(ref["mean_speed"], rel=0.03)
     assert got["mean_travel_time"] == pytest.approx(ref["mean_travel_time"], rel=0.03)
     # without the lights in the law, SUMO's red-light backstop has to brake for it
-    with SumoSimulation(sumo_args(sc.net, sc.routes, end=500.0), [parse_control(
-            f"car=idm:a={a},b={b},s0={s0},v0={v0},T={T}")], record=True,
-            traffic_lights=False) as sim:
+    with SumoSimulation(sumo_args(sc.net, sc.routes, end=500.0),
+                        [parse_control(USER_IDM_CONTROL)], record=True,
+                        traffic_lights=False) as sim:
         blind = sim.run(500.0)
     assert blind["emergency_stops"] > 0 and blind["clipped"] > 0.0
 
@@ -662,21 +664,25 @@ def test_the_summary_and_the_dynamics_do_not_depend_on_recording(tmp_path):
     assert s["hard_braking"] > 0 and abs(s["hard_braking"] - ev.events) <= 2
 
 
+def _on_off(sc, end: float, option: str) -> dict[bool, dict]:
+    """Summaries of ``USER_IDM_CONTROL`` on ``sc`` with ``option`` on and off."""
+    out = {}
+    for on in (True, False):
+        with SumoSimulation(sumo_args(sc.net, sc.routes, extra=["--no-warnings"]),
+                            [parse_control(USER_IDM_CONTROL)], **{option: on}) as sim:
+            out[on] = sim.run(end)
+    return out
+
+
 def test_controlled_vehicles_let_merging_vehicles_in_when_sumo_asks(tmp_path):
     # at a busy on-ramp SUMO's lane-change model asks main-road vehicles to let ramp
     # vehicles in (LCA_AMBLOCKINGFOLLOWER); honoured, the ramp vehicles wait less at the end
     # of the acceleration lane and trips are shorter, with nothing unsafe
     from idmts_env.sumo import merge_road
 
-    vt = ('<vType id="car" carFollowModel="IDM" length="5" minGap="2.5" accel="2.6" '
-          'decel="4.5" emergencyDecel="9" tau="1.0" sigma="0" speedDev="0" maxSpeed="33"/>')
-    sc = merge_road(tmp_path / "m", main_flow=3200.0, ramp_flow=700.0, end=200.0, vtype_xml=vt)
-    out = {}
-    for on in (True, False):
-        with SumoSimulation(sumo_args(sc.net, sc.routes, extra=["--no-warnings"]),
-                            [parse_control("car=idm:a=2.6,b=4.5,s0=2.5,v0=33,T=1.0")],
-                            lane_change_requests=on) as sim:
-            out[on] = sim.run(400.0)
+    sc = merge_road(tmp_path / "m", main_flow=3200.0, ramp_flow=700.0, end=200.0,
+                    vtype_xml=USER_IDM)
+    out = _on_off(sc, 400.0, "lane_change_requests")
     yes, no = out[True], out[False]
     assert no["lane_change_yields"] == 0 < yes["lane_change_yields"]
     assert yes["lane_end_stops"] < no["lane_end_stops"]
@@ -690,10 +696,9 @@ def test_a_blocked_merging_vehicle_is_held_to_sumos_speed_on_request(tmp_path):
     # vehicles the step found blocked)
     from idmts_env.sumo import merge_road
 
-    vt = ('<vType id="car" carFollowModel="IDM" length="5" minGap="2.5" accel="2.6" '
-          'decel="4.5" emergencyDecel="9" tau="1.0" sigma="0" speedDev="0" maxSpeed="33"/>')
-    sc = merge_road(tmp_path / "m", main_flow=3200.0, ramp_flow=700.0, end=100.0, vtype_xml=vt)
-    ctl = [parse_control("car=idm:a=2.6,b=4.5,s0=2.5,v0=33,T=1.0")]
+    sc = merge_road(tmp_path / "m", main_flow=3200.0, ramp_flow=700.0, end=100.0,
+                    vtype_xml=USER_IDM)
+    ctl = [parse_control(USER_IDM_CONTROL)]
     held = 0
     with SumoSimulation(sumo_args(sc.net, sc.routes, extra=["--no-warnings"]), ctl,
                         own_lane_change_requests=True) as sim:
@@ -794,15 +799,8 @@ def test_drivers_yield_at_minor_links_and_do_not_collide_in_junctions(tmp_path):
     # checking junctions, reported collisions inside them (its own drivers: none)
     from idmts_env.sumo import city_grid
 
-    vt = ('<vType id="car" carFollowModel="IDM" length="5" minGap="2.5" accel="2.6" '
-          'decel="4.5" emergencyDecel="9" tau="1.0" sigma="0" speedDev="0" maxSpeed="33"/>')
-    sc = city_grid(tmp_path / "g", size=3, flow=300.0, end=300.0, vtype_xml=vt)
-    out = {}
-    for on in (True, False):
-        with SumoSimulation(sumo_args(sc.net, sc.routes, extra=["--no-warnings"]),
-                            [parse_control("car=idm:a=2.6,b=4.5,s0=2.5,v0=33,T=1.0")],
-                            minor_links=on) as sim:
-            out[on] = sim.run(400.0)
+    sc = city_grid(tmp_path / "g", size=3, flow=300.0, end=300.0, vtype_xml=USER_IDM)
+    out = _on_off(sc, 400.0, "minor_links")
     assert out[True]["collisions"] == out[True]["teleports"] == 0
     assert out[True]["minor_link_stops"] > 0 and out[True]["emergency_stops"] == 0
     assert out[False]["collisions"] > 0 and out[False]["minor_link_stops"] == 0
