@@ -148,6 +148,13 @@ def _seed_text(seeds: dict[str, int]) -> str:
     return "training seeds " + ", ".join(f"{a.upper()} {n}" for a, n in seeds.items())
 
 
+def _wall_text(seconds: float) -> str:
+    """The run's wall time, or that it was all read from the cache."""
+    if seconds < 3.0:
+        return "Every training and evaluation read from the cache of earlier runs."
+    return f"Wall time of this run {seconds / 60.0:.1f} min (cached parts not recomputed)."
+
+
 def _pair_interval(per_pair: list[list[float]]) -> tuple[float, float]:
     return t_interval([float(np.mean(p)) for p in per_pair])
 
@@ -192,8 +199,15 @@ def main() -> None:
                                impairment)
     rule = float(np.mean(refs[ref_rule]))
     span = {r: float(np.mean(refs[r])) - rule for r in (PLANNER, CLAIRVOYANT)}
-    cols = ("policy", "test return (95 % CI)", "gap closed to the planner",
-            "gap closed to the clairvoyant rollout")
+    cols = ("policy", "test return (95 % CI)", "minus the rule, paired over the test pairs",
+            "gap closed to the planner", "gap closed to the clairvoyant rollout")
+    rule_pairs = np.array([float(np.mean(p)) for p in refs[ref_rule]])
+
+    def paired(pair_means: np.ndarray) -> str:
+        """Mean over the test pairs of (policy - reference rule), 95 % t-interval over them."""
+        m, h = t_interval(list(pair_means - rule_pairs))
+        return f"{m:+.2f} ± {h:.2f}"
+
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
 
     def fmt(values: list[float], digits: int = 2) -> str:
@@ -208,23 +222,29 @@ def main() -> None:
             means = [float(np.mean(r[str(share)])) for r in per_seed]
             gaps = [fmt([(m - rule) / span[r] for m in means]) if span[r] > 0 else ""
                     for r in (PLANNER, CLAIRVOYANT)]
+            pairs = np.mean([[float(np.mean(p)) for p in r[str(share)]] for r in per_seed],
+                            axis=0)
             lines.append(f"| {algo.upper()}, {int(share * args.timesteps):,} steps "
-                         f"({seeds[algo]} seeds) | {fmt(means)} | {gaps[0]} | {gaps[1]} |")
+                         f"({seeds[algo]} seeds) | {fmt(means)} | {paired(pairs)} | "
+                         f"{gaps[0]} | {gaps[1]} |")
     for name in (*RULES, PLANNER, CLAIRVOYANT):
         m, h = _pair_interval(refs[name])
         mark = " (reference rule)" if name == ref_rule else ""
         g = [f"{(float(np.mean(refs[name])) - rule) / span[r]:.2f}" if span[r] > 0 else ""
              for r in (PLANNER, CLAIRVOYANT)]
-        lines.append(f"| {name}{mark} | {m:.2f} ± {h:.2f} | {g[0]} | {g[1]} |")
+        own = "" if name == ref_rule else paired(
+            np.array([float(np.mean(p)) for p in refs[name]]))
+        lines.append(f"| {name}{mark} | {m:.2f} ± {h:.2f} | {own} | {g[0]} | {g[1]} |")
     npairs = len(refs[ref_rule])
     head = (f"Observation {args.observation}, impairment {args.impairment}. "
             f"{_seed_text(seeds)} x {args.timesteps:,} env steps per algorithm on the "
             f"train pairs; every one of the {npairs} test pairs from its record's start, "
             f"{args.draws} driver draws each (its own reset seeds), the same "
             f"episodes for every policy. Learned rows: mean ± 95 % t-interval over training "
-            f"seeds; the others: over the pairs' means. Reference rule, the best on the train "
-            f"pairs: {ref_rule}. Wall time of this run "
-            f"{(time.perf_counter() - t0) / 60.0:.1f} min (cached parts not recomputed). "
+            f"seeds; the others: over the pairs' means. \"Minus the rule\": the policy's "
+            f"return on each test pair (a learned one's averaged over its seeds) less the "
+            f"reference rule's, 95 % t-interval over the pairs. Reference rule, the best on the "
+            f"train pairs: {ref_rule}. {_wall_text(time.perf_counter() - t0)} "
             f"{machine_line(LIBS)}.")
     table = head + "\n\n" + "\n".join(lines) + "\n"
     mark = " ".join(["table", *([args.observation] if args.observation != "default" else []),
