@@ -288,8 +288,8 @@ OTHER_LEADER = -1
 LCA_LEFT, LCA_RIGHT = 1 << 1, 1 << 2
 """SUMO's lane-change state bits (``vehicle.getLaneChangeState``): wants to change left,
 right."""
-LCA_STRATEGIC, LCA_COOPERATIVE = 1 << 3, 1 << 4
-"""SUMO's lane-change state bits of a change the route needs, and of one that helps another."""
+LCA_STRATEGIC = 1 << 3
+"""SUMO's lane-change state bit of a change the vehicle's route needs."""
 LCA_BLOCKED = (1 << 9) | (1 << 10) | (1 << 11) | (1 << 12)
 """SUMO's lane-change state bits of a wanted change blocked by a leader or follower on the left
 or right."""
