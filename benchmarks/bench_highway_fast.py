@@ -7,7 +7,9 @@ Run ``python benchmarks/bench_highway_fast.py`` (``--steps``, ``--python-steps``
 afterwards). Every scene has 50 traffic vehicles; the other keys are given per row (``SCENES``):
 highway-v0's own defaults (4 lanes, 15 Hz) for ``highway-v0``, ``idmts/highway-v1`` and
 ``idmts/highway-fast-v0``, and highway-env's ``highway-fast-v0`` defaults (3 lanes, 5 Hz,
-collisions checked for the ego only) for it and for a second ``idmts/highway-fast-v0`` row.
+collisions checked for the ego only) for it and for a second ``idmts/highway-fast-v0`` row;
+one more ``idmts/highway-fast-v0`` row in highway-v0's scene has the naturalistic stochastic
+tasks impairing the traffic (``TASKS``).
 Actions are random meta-actions; episodes reset as they end (``reset()`` in the single envs,
 next-step autoreset in the vector env), so resets are part of the figures. One core: the
 kernel runs single-threaded. Each figure is the median of ``--repeat`` timed runs.
@@ -32,10 +34,14 @@ FAST = {"vehicles_count": 50, "lanes_count": 3, "simulation_frequency": 5, "dura
         "ego_spacing": 1.5}
 """highway-env's highway-fast-v0 defaults with 50 vehicles."""
 
+TASKS = {**V0, "distraction": {"type": "stochastic"}, "impairment": "default"}
+"""highway-v0's scene with the naturalistic tasks impairing the traffic's drivers."""
+
 SCENES: tuple[tuple[str, dict, bool], ...] = (
     ("highway-v0", V0, False),
     ("idmts/highway-v1", V0, False),
     ("idmts/highway-fast-v0", V0, True),
+    ("idmts/highway-fast-v0", TASKS, True),
     ("highway-fast-v0", FAST, False),
     ("idmts/highway-fast-v0", FAST, True),
 )
@@ -129,13 +135,14 @@ def main() -> None:
         rate = statistics.median(bench_single(env_id, cfg, steps) for _ in range(args.repeat))
         scene = "fast" if cfg is FAST else "v0"
         base.setdefault(scene, rate)
-        label = f"{env_id} single ({scene} scene)"
-        print(f"{label:<46s} {rate:>12,.0f} env steps/s  x{rate / base[scene]:>9,.1f}"
+        what = f"{scene} scene" + (", impaired tasks" if cfg is TASKS else "")
+        label = f"{env_id} single ({what})"
+        print(f"{label:<62s} {rate:>12,.0f} env steps/s  x{rate / base[scene]:>9,.1f}"
               + ("  (target >= 5,000)" if compiled else ""))
         if compiled:
             vec = bench_vector(cfg, args.num_envs, args.vector_steps, args.repeat)
-            label = f"{env_id} vector x {args.num_envs} ({scene} scene)"
-            print(f"{label:<46s} {vec:>12,.0f} env steps/s  x{vec / base[scene]:>9,.1f}"
+            label = f"{env_id} vector x {args.num_envs} ({what})"
+            print(f"{label:<62s} {vec:>12,.0f} env steps/s  x{vec / base[scene]:>9,.1f}"
                   "  (target >= 200,000)")
     print("x: ratio to highway-env's own env of the same scene (highway-v0, highway-fast-v0)")
 
