@@ -22,13 +22,14 @@ Each step (``SumoSimulation.step``):
 
 The law decides: the controlled vehicles run under ``LAW_SPEED_MODE`` (SUMO's right of way
 and red-light backstop, none of the checks of the type's own car-following model), and what
-SUMO's safe speed did enters the law itself: the lane's speed limit caps v0 (and a slower turn
-beyond a light caps it by the speed from which the driver reaches the turn's limit braking at
-b), a light the driver must stop for, the end of a lane it must leave and a ``<stop>`` of its
-route are standing virtual leaders, a neighbour SUMO's lane-change model asks it to let in is a
-moving one, and braking is capped at the type's ``emergencyDecel``. Lane changes stay SUMO's
-(LC2013 or SL2015, with the vehicle type's own car-following model in its gap checks), judged
-by each vehicle's driver: its parameters become the vehicle's ``accel``, ``decel``, ``tau``,
+SUMO's safe speed did enters the law itself: the lane's speed limit caps v0 (and a slower lane
+ahead, a turn or the road beyond a junction, caps it so that the free-road term slows the
+driver to that limit braking at most at b, ``_slow_cap``), a light the driver must stop for, a
+minor link or a turn's internal stop with a foe coming, the end of a lane it must leave and a
+``<stop>`` of its route are standing virtual leaders, a neighbour SUMO's lane-change model asks
+it to let in is a moving one, and braking is capped at the type's ``emergencyDecel``. Lane
+changes stay SUMO's (LC2013 or SL2015, with the vehicle type's own car-following model in its
+gap checks), judged by each vehicle's driver: its parameters become the vehicle's ``accel``, ``decel``, ``tau``,
 ``minGap`` and ``maxSpeed`` when SUMO loads it.
 """
 
@@ -1113,7 +1114,7 @@ class SumoSimulation:
                      if (self.lane_ends and self._dead_ends)
                      or (self.slow_links and self._slow_next)
                      or (self.minor_links and self._conflict) else None)
-            reach = np.full(n, np.inf)
+            reach = None              # the lowest limit ahead, where a slower lane is ahead
             if self.slow_links and self._slow_next:
                 if v0 is P["v0"]:
                     v0 = v0.copy()
@@ -1258,11 +1259,11 @@ class SumoSimulation:
 
     def _red_lights(self, ids: list[str], v: np.ndarray, slot: np.ndarray, li: np.ndarray,
                     dist: np.ndarray, vx: np.ndarray, mg: np.ndarray,
-                    reach: np.ndarray) -> None:
+                    reach: np.ndarray | None) -> None:
         """Make a light the driver must stop for a standing leader at its stop line where it
         is nearer than the vehicle ahead (in place on ``li``, ``dist``, ``vx``); on yellow a
         driver that cannot stop at b drives on if it passes before the red, slowing on the way
-        to ``reach`` (the lowest limit ahead, ``_slow_ahead``)."""
+        to ``reach`` (the lowest limit ahead, ``_slow_ahead``; None: none)."""
         b = self._P["b"]
         look = self.lookahead
         go = self._through
@@ -1278,8 +1279,8 @@ class SumoSimulation:
             if d > look or state not in STOP_STATES:
                 continue
             if state in "yY" and v[i] * v[i] > 2.0 * b[slot[i]] * d and \
-                    d <= 0.5 * (v[i] + min(v[i], reach[i])) * (self._next_switch(tl)
-                                                                - self.time):
+                    d <= 0.5 * (v[i] + (v[i] if reach is None else min(v[i], reach[i]))
+                                ) * (self._next_switch(tl) - self.time):
                 go[ids[i]] = tl       # too near to stop at b, and through before the red
                 continue              # (slowing to a slower turn on the way): it drives on
             # as vehicle.getLeader reports: the gap less minGap
