@@ -29,8 +29,8 @@ minor link or a turn's internal stop with a foe coming, the end of a lane it mus
 ``<stop>`` of its route are standing virtual leaders, a neighbour SUMO's lane-change model asks
 it to let in is a moving one, and braking is capped at the type's ``emergencyDecel``. Lane
 changes stay SUMO's (LC2013 or SL2015, with the vehicle type's own car-following model in its
-gap checks), judged by each vehicle's driver: its parameters become the vehicle's ``accel``, ``decel``, ``tau``,
-``minGap`` and ``maxSpeed`` when SUMO loads it.
+gap checks), judged by each vehicle's driver: its parameters become the vehicle's ``accel``,
+``decel``, ``tau``, ``minGap`` and ``maxSpeed`` when SUMO loads it.
 """
 
 from __future__ import annotations
