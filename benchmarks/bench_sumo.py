@@ -22,7 +22,10 @@ the native run's parameters) for ``--cli-end`` simulated seconds, in CPU seconds
 process, best of the repeats; ``idmts sumo`` ending after one step gives its start-up cost
 (Python, the package, loading the scenario). With positions recorded: the binary writing its
 own FCD (``--fcd-output``, SUMO's XML) and ``idmts sumo --fcd`` (the package's CSV with the
-regimes, written from Python). ``--cli-only`` runs this part alone.
+regimes, written from Python). Last, the floor of any coupling through libsumo on those
+files, in this process: SUMO's own steps on the driven traffic (``sumo_seconds``) plus the
+three calls per vehicle-step timed alone (its "vs binary" adds the start-up).
+``--cli-only`` runs this part alone.
 
     python benchmarks/bench_sumo.py [--warmup 250] [--measure 100] [--repeats 3] [--cli-end 600]
         [--cli-only]
@@ -121,8 +124,28 @@ def _child_cpu(cmd: list[str]) -> float:
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
+def floor_seconds(net: Path, routes: Path, control: str, end: float) -> float:
+    """What no coupling through libsumo avoids on a run of ``idmts sumo``: SUMO's own steps on
+    the driven traffic plus, per vehicle-step, the three calls the law needs (``getSpeed``,
+    ``getLeader``, ``setSpeed``) timed alone, in CPU seconds of this process (the start-up
+    not included)."""
+    sim = SumoSimulation(sumo_args(net, routes, end=end), [parse_control(control)], seed=0)
+    veh_steps = 0
+
+    def count(s: SumoSimulation) -> None:
+        nonlocal veh_steps
+        veh_steps += s.ts.vehicle.getIDCount()
+
+    try:
+        sim.run(end, on_step=count)
+        return sim.sumo_seconds + _calls_alone(sim) * 1e-6 * veh_steps
+    finally:
+        sim.close()
+
+
 def cli_vs_binary(folder: Path, end: float, repeats: int) -> None:
-    """Print the ``sumo`` binary against ``idmts sumo`` on the same files."""
+    """Print the ``sumo`` binary against ``idmts sumo`` on the same files, and the floor of
+    the coupling."""
     sc = straight_road(folder, length=5000.0, lanes=4, flow=4000.0, end=end + 10.0)
     binary = sumo_args(sc.net, sc.routes, end=end, extra=["--no-warnings"])
     idmts = [shutil.which("idmts") or "idmts", "sumo", "--net", str(sc.net), "--routes",
@@ -147,6 +170,13 @@ def cli_vs_binary(folder: Path, end: float, repeats: int) -> None:
         rest = "" if name.startswith(("idmts sumo, start-up", "sumo binary")) else \
             f"{(sec - start) / ref:.2f}x"
         print(f"{name:>38} | {sec:5.2f} | {sec / ref:8.2f}x | {rest}")
+    print("the floor (SUMO's own steps on the driven traffic + the three calls per "
+          "vehicle-step alone), in this process:")
+    for name, control in (("IDMTS (ngsim_i80)", "car=idmts:ngsim_i80"),
+                          ("IDM (native's params)", IDM_SAME)):
+        sec = floor_seconds(sc.net, sc.routes, control, end)
+        print(f"{'floor, ' + name:>38} | {sec:5.2f} | {(sec + start) / ref:8.2f}x | "
+              f"{sec / ref:.2f}x")
 
 
 def main() -> None:

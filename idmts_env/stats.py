@@ -1,5 +1,5 @@
-"""Intervals the package reports: Student's t over independent replicates, Wilson's for a
-proportion, order statistics for a median.
+"""Intervals the package reports: Student's t over independent replicates, a crossed design's
+(training seeds x evaluation units), Wilson's for a proportion, order statistics for a median.
 
 The RL experiments' convention: a learned policy's figure (return, collisions per episode,
 ...) is first averaged over the evaluation episodes of one training seed; the seeds are then
@@ -17,6 +17,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 def lognormal_params(mean: float, sd: float) -> tuple[float, float]:
@@ -74,6 +75,66 @@ def t_interval(x: Sequence[float], level: float = 0.95) -> tuple[float, float]:
 
     half = stats.t.ppf(0.5 + level / 2.0, a.size - 1) * a.std(ddof=1) / math.sqrt(a.size)
     return float(a.mean()), float(half)
+
+
+def crossed_interval(y: ArrayLike, level: float = 0.95) -> tuple[float, float]:
+    """Mean and half-width of the interval of a crossed design's grand mean.
+
+    ``y[s, p]`` is one training seed's figure on one evaluation unit (a test pair), every seed
+    evaluated on the same units, so that both the seeds and the units are random draws and
+    the mean varies with each: with seed, unit and residual variances sa2, sp2 and se2,
+    Var(mean) = sa2 / S + sp2 / P + se2 / (S P). The two-way ANOVA mean squares have
+    E[MS_seeds] = se2 + P sa2 and E[MS_units] = se2 + S sp2, so (MS_seeds + MS_units) / (S P)
+    estimates Var(mean) + se2 / (S P): conservative by the residual term once more, never
+    negative (the pigeonhole bootstrap's expectation, Owen 2007). The half-width is Student's
+    t at the Satterthwaite degrees of freedom of that sum. With one seed it is
+    ``t_interval`` over the units, with one unit ``t_interval`` over the seeds.
+
+    Parameters
+    ----------
+    y : array_like, shape (seeds, units)
+        The figure (any unit), no NaN.
+    level : float, default 0.95
+        Coverage (dimensionless, in (0, 1)).
+
+    Returns
+    -------
+    tuple of float
+        Mean and half-width (units of ``y``).
+
+    Raises
+    ------
+    ValueError
+        If ``y`` is not two-dimensional and non-empty, holds a NaN, or ``level`` is not in
+        (0, 1).
+
+    Examples
+    --------
+    >>> m, h = crossed_interval([[1.0, 2.0, 4.0], [2.0, 2.0, 5.0]])
+    >>> round(m, 3), round(h, 2)
+    (2.667, 3.56)
+    """
+    a = np.asarray(y, float)
+    if a.ndim != 2 or a.size == 0:
+        raise ValueError(f"y must be a non-empty (seeds, units) array, got shape {a.shape}")
+    if np.isnan(a).any():
+        raise ValueError("y holds a NaN")
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level must be in (0, 1), got {level!r}")
+    n_s, n_p = a.shape
+    if n_s == 1 or n_p == 1:
+        return t_interval(a.ravel(), level)
+    mean = float(a.mean())
+    ms_s = n_p * float(np.sum((a.mean(axis=1) - mean) ** 2)) / (n_s - 1)
+    ms_p = n_s * float(np.sum((a.mean(axis=0) - mean) ** 2)) / (n_p - 1)
+    total = ms_s + ms_p
+    if total == 0.0:
+        return mean, 0.0
+    dof = total ** 2 / (ms_s ** 2 / (n_s - 1) + ms_p ** 2 / (n_p - 1))
+    from scipy import stats
+
+    half = stats.t.ppf(0.5 + level / 2.0, dof) * math.sqrt(total / (n_s * n_p))
+    return mean, float(half)
 
 
 def format_interval(x: Sequence[float], digits: int = 2, level: float = 0.95) -> str:
@@ -163,8 +224,8 @@ def seed_cell(values: Sequence[float], how: str, digits: int, episodes: int) -> 
     return format_interval(values, digits)
 
 
-__all__ = ["format_interval", "lognormal_params", "median_interval", "per_seed", "seed_cell",
-           "t_interval", "wilson_interval"]
+__all__ = ["crossed_interval", "format_interval", "lognormal_params", "median_interval",
+           "per_seed", "seed_cell", "t_interval", "wilson_interval"]
 
 
 def wilson_interval(k: int, n: int, level: float = 0.95) -> tuple[float, float]:

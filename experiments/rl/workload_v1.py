@@ -15,10 +15,14 @@ Every policy (learned ones with deterministic actions and, for RecurrentPPO, the
 carried through each episode) runs every *test* pair from the start of its record, once per
 driver draw (pair k with reset seeds k * draws .., its own drivers), the same episodes for
 every policy. A learned
-row is the mean over its training seeds, with a 95 % t-interval over the seeds; a rule's or
+row's return, and its return less the reference rule's on the same pairs, is the mean over
+its training seeds and the test pairs with a 95 % interval of that crossed design
+(``idmts_env.stats.crossed_interval``: the seeds and the pairs both random, so that the
+interval answers for another training seed and other drivers alike); a rule's or
 reference's row has a 95 % t-interval over the pairs' means (the pairs are the independent
-unit of the test set). "Gap closed" is (return - reference rule) / (reference - reference
-rule) per training seed, towards the planner and towards the clairvoyant rollout.
+unit of the test set), which is what the crossed interval is with one seed. "Gap closed" is
+(return - reference rule) / (reference - reference rule) per training seed, with a
+t-interval over the seeds, towards the planner and towards the clairvoyant rollout.
 
 Trainings and evaluations are cached under ``--runs`` (a trained seed is not trained again),
 so an interrupted run resumes. Writes the table between the ``<!-- table -->`` markers of
@@ -44,7 +48,7 @@ from idmts_env.calibration.report import write_atomic, write_section
 from idmts_env.envs.ngsim_workload import WorkloadV1Env
 from idmts_env.provenance import machine_line
 from idmts_env.rl.recipes import Recipe
-from idmts_env.stats import t_interval
+from idmts_env.stats import crossed_interval, t_interval
 from idmts_env.traffic import as_policy
 
 HERE = Path(__file__).resolve().parent
@@ -199,14 +203,14 @@ def main() -> None:
                                impairment)
     rule = float(np.mean(refs[ref_rule]))
     span = {r: float(np.mean(refs[r])) - rule for r in (PLANNER, CLAIRVOYANT)}
-    cols = ("policy", "test return (95 % CI)", "minus the rule, paired over the test pairs",
+    cols = ("policy", "test return (95 % CI)", "minus the rule on the same pairs",
             "gap closed to the planner", "gap closed to the clairvoyant rollout")
     rule_pairs = np.array([float(np.mean(p)) for p in refs[ref_rule]])
 
-    def paired(pair_means: np.ndarray) -> str:
-        """Mean over the test pairs of (policy - reference rule), 95 % t-interval over them."""
-        m, h = t_interval(list(pair_means - rule_pairs))
-        return f"{m:+.2f} ± {h:.2f}"
+    def crossed(pair_means: np.ndarray, sign: str = "") -> str:
+        """Mean over the seeds (rows) and test pairs (columns), its crossed 95 % interval."""
+        m, h = crossed_interval(np.atleast_2d(pair_means))
+        return f"{m:{sign}.2f} ± {h:.2f}"
 
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
 
@@ -222,28 +226,28 @@ def main() -> None:
             means = [float(np.mean(r[str(share)])) for r in per_seed]
             gaps = [fmt([(m - rule) / span[r] for m in means]) if span[r] > 0 else ""
                     for r in (PLANNER, CLAIRVOYANT)]
-            pairs = np.mean([[float(np.mean(p)) for p in r[str(share)]] for r in per_seed],
-                            axis=0)
+            pairs = np.array([[float(np.mean(p)) for p in r[str(share)]] for r in per_seed])
             lines.append(f"| {algo.upper()}, {int(share * args.timesteps):,} steps "
-                         f"({seeds[algo]} seeds) | {fmt(means)} | {paired(pairs)} | "
-                         f"{gaps[0]} | {gaps[1]} |")
+                         f"({seeds[algo]} seeds) | {crossed(pairs)} | "
+                         f"{crossed(pairs - rule_pairs, '+')} | {gaps[0]} | {gaps[1]} |")
     for name in (*RULES, PLANNER, CLAIRVOYANT):
         m, h = _pair_interval(refs[name])
         mark = " (reference rule)" if name == ref_rule else ""
         g = [f"{(float(np.mean(refs[name])) - rule) / span[r]:.2f}" if span[r] > 0 else ""
              for r in (PLANNER, CLAIRVOYANT)]
-        own = "" if name == ref_rule else paired(
-            np.array([float(np.mean(p)) for p in refs[name]]))
+        own = "" if name == ref_rule else crossed(
+            np.array([float(np.mean(p)) for p in refs[name]]) - rule_pairs, "+")
         lines.append(f"| {name}{mark} | {m:.2f} ± {h:.2f} | {own} | {g[0]} | {g[1]} |")
     npairs = len(refs[ref_rule])
     head = (f"Observation {args.observation}, impairment {args.impairment}. "
             f"{_seed_text(seeds)} x {args.timesteps:,} env steps per algorithm on the "
             f"train pairs; every one of the {npairs} test pairs from its record's start, "
             f"{args.draws} driver draws each (its own reset seeds), the same "
-            f"episodes for every policy. Learned rows: mean ± 95 % t-interval over training "
-            f"seeds; the others: over the pairs' means. \"Minus the rule\": the policy's "
-            f"return on each test pair (a learned one's averaged over its seeds) less the "
-            f"reference rule's, 95 % t-interval over the pairs. Reference rule, the best on the "
+            f"episodes for every policy. Learned rows: mean over the training seeds and the "
+            f"test pairs, 95 % interval of that crossed design (seeds and pairs both random; "
+            f"gap closed: t-interval over the seeds); the others: t-interval over the pairs' "
+            f"means. \"Minus the rule\": the policy's return on each test pair less the "
+            f"reference rule's on it, with the same intervals. Reference rule, the best on the "
             f"train pairs: {ref_rule}. {_wall_text(time.perf_counter() - t0)} "
             f"{machine_line(LIBS)}.")
     table = head + "\n\n" + "\n".join(lines) + "\n"
