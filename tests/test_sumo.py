@@ -664,14 +664,32 @@ def test_the_summary_and_the_dynamics_do_not_depend_on_recording(tmp_path):
     assert s["hard_braking"] > 0 and abs(s["hard_braking"] - ev.events) <= 2
 
 
-def _on_off(sc, end: float, option: str) -> dict[bool, dict]:
-    """Summaries of ``USER_IDM_CONTROL`` on ``sc`` with ``option`` on and off."""
+def _on_off(sc, end: float, option: str, control: str = USER_IDM_CONTROL
+            ) -> dict[bool, dict]:
+    """Summaries of ``control`` on ``sc`` with ``option`` on and off."""
     out = {}
     for on in (True, False):
         with SumoSimulation(sumo_args(sc.net, sc.routes, extra=["--no-warnings"]),
-                            [parse_control(USER_IDM_CONTROL)], **{option: on}) as sim:
+                            [parse_control(control)], **{option: on}) as sim:
             out[on] = sim.run(end)
     return out
+
+
+def test_lane_changes_the_laws_reject_are_held_back(tmp_path):
+    # SUMO's lane-change model accepts a gap by its own secure gap (about nil behind a faster
+    # leader); IDMTS drivers of ngsim_i80 then brake out of it beyond emergencyDecel. Holding
+    # back the changes that MOBIL's safety criterion with the laws rejects cuts those steps
+    # by far, with the same trips and nothing unsafe
+    sc = straight_road(tmp_path / "r", length=2000.0, lanes=3, flow=3000.0, end=150.0,
+                       car_follow_model=None)
+    out = _on_off(sc, 150.0, "lane_change_safety", "car=idmts:ngsim_i80")
+    yes, no = out[True], out[False]
+    assert no["lane_change_holds"] == 0 < yes["lane_change_holds"]
+    assert no["decel_capped"] > 50
+    assert yes["decel_capped"] < 0.3 * no["decel_capped"]
+    assert yes["hard_braking"] < no["hard_braking"]
+    assert abs(yes["arrived"] - no["arrived"]) <= 0.2 * no["arrived"]
+    assert yes["collisions"] == yes["teleports"] == yes["emergency_stops"] == 0
 
 
 def test_controlled_vehicles_let_merging_vehicles_in_when_sumo_asks(tmp_path):

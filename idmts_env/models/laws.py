@@ -292,7 +292,9 @@ def law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # pr
      " float64, float64, float64, float64)"],
     cache=True,
 )
-def _acc_ufunc(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # noqa: E501
+def law_acceleration(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity):  # noqa: E501
+    """``law``'s acceleration (m/s2) element by element (a NumPy ufunc): kernel model ids and
+    each driver's parameters as arrays, arguments as in ``law``."""
     return law(model, s, v, dv, a, b, s0, v0, T, delta, gamma, demand, capacity)[0]
 
 
@@ -375,7 +377,7 @@ def acceleration(
     numpy.ndarray
         Acceleration (m/s2).
     """
-    return _acc_ufunc(*_args(model, s, v, dv, params, demand, capacity))
+    return law_acceleration(*_args(model, s, v, dv, params, demand, capacity))
 
 
 @accepts_model_first

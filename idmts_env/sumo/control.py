@@ -57,6 +57,7 @@ from ..models.laws import (
     REGIME_NAMES,
     kernel_model_id,
     law,
+    law_acceleration,
     model_name,
     task_saturation_scalar,
 )
@@ -301,6 +302,11 @@ LANE_CHANGE_POLL = 0.5
 """How often each controlled vehicle's lane-change state is read when it is not being asked
 to let a neighbour in (s): about a driver's reaction time, at a fifth of the cost of reading
 it every 0.1 s step; a vehicle being asked is read every step until the request ends."""
+
+LANE_CHANGE_SAFETY_POLL = 1.0
+"""How often each controlled vehicle's neighbours are checked for ``lane_change_safety``, and
+how long a vehicle found unsafe to change is held in its lane (s): the interval at which
+highway-env's ``IDMVehicle`` takes its MOBIL decisions (``LANE_CHANGE_DELAY``)."""
 
 
 def _slow_cap(v: float, vn: float, d: float, a: float, b: float) -> float:
@@ -608,6 +614,17 @@ class SumoSimulation:
         car-following model with LC2013's adjustments to reach a gap). Counted as
         ``own_request_steps``. Off by default: at the on-ramp of
         ``experiments/sumo/merge_agreement.md`` it moves the law away from SUMO's own IDM.
+    lane_change_safety : bool, default True
+        Hold a controlled vehicle in its lane where a change would make its own law brake
+        harder than b (and than it brakes now) behind the leader on the target lane, or a
+        controlled follower there brake so behind it, unless its route needs the change
+        (MOBIL's safety criterion, with the laws): SUMO's lane-change model accepts a gap by
+        the secure gap of the type's car-following model, about nil behind a faster leader,
+        while the IDMTS law brakes at a short time headway whatever the closing speed. Each
+        vehicle's neighbours are read every ``LANE_CHANGE_SAFETY_POLL`` s
+        (``vehicle.getNeighbors``) and a vehicle held stays in its lane until its next read
+        (``vehicle.changeLane`` to its own lane). Counted as ``lane_change_holds``; nothing
+        is read on a network without a lane beside another.
     stops : bool, default True
         A ``<stop>`` of a controlled vehicle's route ahead within ``lookahead`` is a standing
         virtual leader placed so that the law halts the vehicle's front inside the stop's
@@ -652,7 +669,8 @@ class SumoSimulation:
                  driver_to_sumo: bool = True, entry_speed: bool = True,
                  stops: bool = True, lane_change_requests: bool = True,
                  own_lane_change_requests: bool = False, minor_links: bool = True,
-                 warmup: float = 0.0, slow_links: bool = True) -> None:
+                 warmup: float = 0.0, slow_links: bool = True,
+                 lane_change_safety: bool = True) -> None:
         if controls is None:
             controls = {}
         if not isinstance(controls, Mapping):
@@ -692,6 +710,8 @@ class SumoSimulation:
         self._blocked: set[str] = set()       # controlled vehicles blocked in a needed change
         self.own_lane_change_requests = bool(own_lane_change_requests)
         self.minor_links = bool(minor_links)
+        self.lane_change_safety = bool(lane_change_safety)
+        self._lc_states: dict[str, tuple[int, int]] = {}  # the last poll: vehicle -> (right, left)
         self._steps = 0
         self.driver_to_sumo = bool(driver_to_sumo)
         self.entry_speed = bool(entry_speed)
@@ -739,6 +759,7 @@ class SumoSimulation:
                    for link in links):
                 self._slow_next.add(ln)
         self._limit = limit
+        self._multi_lane = any(len(lanes) > 1 for lanes in ends.values())
         self._dead_ends = {ln: self._lane_length[ln] for lanes in ends.values()
                            if any(linked for _, linked in lanes)
                            for ln, linked in lanes if not linked}
@@ -1127,10 +1148,13 @@ class SumoSimulation:
                 self._route_stops(ids, slot, li, dist, vx, mg)
             if self.minor_links and self._conflict:
                 self._minor_links(ids, lanes, v, slot, li, dist, vx, mg)
-            if self.lane_change_requests or self.own_lane_change_requests:
+            safety = self.lane_change_safety and self._multi_lane
+            if self.lane_change_requests or self.own_lane_change_requests or safety:
                 asked = self._poll_lane_changes(ids)
                 if self.lane_change_requests:
                     self._let_in(ids, asked, v, slot, li, dist, vx, mg, v0, dem)
+                if safety:
+                    self._hold_unsafe_changes(ids, v, slot, mg, v0, dem)
             if self._entering and self.entry_speed:
                 self._cap_entry_speed(ids, v, slot, li, dist, vx, mg, v0)
             couple_step(slot, li, dist, mg, vx, v, self._M, P["a"], P["b"], P["s0"], v0,
@@ -1412,6 +1436,7 @@ class SumoSimulation:
             self._blocked &= on
             cand = set(cand) | self._asked | self._blocked
         states = {vid: (state(vid, -1)[0], state(vid, 1)[0]) for vid in cand}
+        self._lc_states = states
         asked = [vid for vid, (r, le) in states.items() if (r | le) & LCA_AMBLOCKINGFOLLOWER]
         self._asked.difference_update(states)
         self._asked.update(asked)
@@ -1450,6 +1475,50 @@ class SumoSimulation:
                        P["capacity"][j])
             if a >= -P["b"][j]:
                 self.metrics.lane_change_yields += _stand(i, best[1], li, dist, vx, u)
+
+    def _hold_unsafe_changes(self, ids: list[str], v: np.ndarray, slot: np.ndarray,
+                             mg: np.ndarray, v0: np.ndarray, dem: np.ndarray) -> None:
+        """Keep a vehicle polled this step (each every ``LANE_CHANGE_SAFETY_POLL`` s) in its
+        lane until its next poll where, on a neighbouring lane, its law behind the leader
+        there, or a controlled follower's law behind it, would brake harder than b and than
+        it brakes now, unless its route needs the change (``LCA_STRATEGIC``): MOBIL's safety
+        criterion, with the laws of the changer and of its new follower."""
+        poll = max(1, int(round(LANE_CHANGE_SAFETY_POLL / self.dt)))
+        veh = self.ts.vehicle
+        pos = self._pos if ids is self._ids else {vid: i for i, vid in enumerate(ids)}
+        gs, states = self._get_speed, self._lc_states
+        changer, driver, gaps, lead = [], [], [], []   # who would change; whose law is asked
+        for vid in ids[self._steps % poll::poll]:
+            if any(x & LCA_STRATEGIC for x in states.get(vid, ())):
+                continue
+            i = pos[vid]
+            for mode in (2, 3):                       # the leaders on the left, on the right
+                for nid, d in veh.getNeighbors(vid, mode):
+                    k = pos.get(nid, -1)
+                    changer.append(i)
+                    driver.append(i)
+                    gaps.append(d + mg[i])
+                    lead.append(float(v[k]) if k >= 0 else gs(nid))
+            for mode in (0, 1):                       # a controlled follower there, behind it
+                for nid, d in veh.getNeighbors(vid, mode):
+                    k = pos.get(nid, -1)
+                    if k >= 0:
+                        changer.append(i)
+                        driver.append(k)
+                        gaps.append(d + mg[k])
+                        lead.append(float(v[i]))
+        if not changer:
+            return
+        r, q = np.array(changer), np.array(driver)
+        j = slot[q]
+        P = self._P
+        acc = law_acceleration(self._M[j], np.maximum(gaps, 1e-3), v[q], v[q] - np.array(lead),
+                               P["a"][j], P["b"][j], P["s0"][j], v0[j], P["T"][j],
+                               P["delta"][j], P["gamma"][j], dem[q], P["capacity"][j])
+        worse = acc < np.minimum(-P["b"][j], self._acc_last[j])
+        for i in sorted(set(r[worse].tolist())):
+            veh.changeLane(ids[i], veh.getLaneIndex(ids[i]), poll * self.dt)
+            self.metrics.lane_change_holds += 1
 
     def _own_requests(self, ids: list[str], v: np.ndarray, acc: np.ndarray,
                       v_new: np.ndarray, v_prev: np.ndarray) -> None:
@@ -1643,7 +1712,9 @@ class SumoSimulation:
             leave), ``stop_leader_steps`` (the same for a ``<stop>`` of their route),
             ``entry_capped`` (controlled vehicles whose insertion speed was lowered to
             what their driver accepts), ``lane_change_yields`` (controlled vehicle-steps
-            whose leader was a neighbour they let in), ``own_request_steps`` (those held to
+            whose leader was a neighbour they let in), ``lane_change_holds`` (polls that held
+            a controlled vehicle in its lane, ``lane_change_safety``), ``own_request_steps``
+            (those held to
             SUMO's speed while blocked in a needed change), ``minor_link_stops`` (those
             waiting at a minor link for a foe), ``slow_link_steps`` (those whose v0 a
             slower turn ahead capped), ``mean_travel_time`` (s, over the
@@ -1707,6 +1778,7 @@ class _Metrics:
         self.stop_leader_steps = 0
         self.entry_capped = 0
         self.lane_change_yields = 0
+        self.lane_change_holds = 0
         self.own_request_steps = 0
         self.minor_link_stops = 0
         self.slow_link_steps = 0
@@ -1770,6 +1842,7 @@ class _Metrics:
             "decel_capped": self.decel_capped, "red_light_stops": self.red_light_stops,
             "lane_end_stops": self.lane_end_stops, "stop_leader_steps": self.stop_leader_steps,
             "entry_capped": self.entry_capped, "lane_change_yields": self.lane_change_yields,
+            "lane_change_holds": self.lane_change_holds,
             "own_request_steps": self.own_request_steps,
             "minor_link_stops": self.minor_link_stops,
             "slow_link_steps": self.slow_link_steps,
