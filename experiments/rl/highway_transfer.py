@@ -3,7 +3,7 @@ in ``idmts/highway-v1`` (highway-env with IDMTS traffic).
 
 Question: does a policy trained in the compiled highway keep its return and collision rate in
 the highway-env composition it re-states? For ``--seeds`` training seeds (0 .. seeds - 1)
-the recipe ``configs/agents/ppo_highway_fast.yaml`` (or ``--algo dqn``, its DQN variant)
+the recipe ``configs/agents/ppo_highway_fast.yaml`` (``--algo dqn``: ``dqn_highway_fast.yaml``)
 trains for ``--timesteps`` env steps in the compiled env. Each trained policy (deterministic
 actions) and the keep-lane baseline (IDLE) then run ``--episodes`` episodes in each env with
 the same config (both envs' defaults: 3 lanes, 20 IDMTS vehicles of ``ngsim_i80``, 40 s, 10 Hz
@@ -114,7 +114,7 @@ def episode_sets(algo: str, seeds: int, timesteps: int, n: int, sets: int, runs:
 def main() -> None:
     """Train, evaluate and write the table (module docstring)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--algo", default="ppo", choices=("ppo",))
+    ap.add_argument("--algo", default="ppo", choices=("ppo", "dqn"))
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--timesteps", type=int, default=200_000)
     ap.add_argument("--episodes", type=int, default=30, help="evaluation episodes per env")
