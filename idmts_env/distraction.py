@@ -400,6 +400,9 @@ class StochasticEpisodes(DistractionSchedule):
         self._starts: list[list[list[float]]] = []
         self._ends: list[list[list[float]]] = []
         self._horizon: list[list[float]] = []
+        # the latest episode of each (driver, task) and the next start, as arrays: a step
+        # touches in Python only the pairs whose next episode has begun
+        self._cur_start = self._cur_end = self._next = np.zeros((0, 0))
 
     def _reset(self, rng: np.random.Generator) -> None:
         n, k = self.n_drivers, len(self.tasks)
@@ -409,6 +412,9 @@ class StochasticEpisodes(DistractionSchedule):
         self._starts = [[[] for _ in range(k)] for _ in range(n)]
         self._ends = [[[] for _ in range(k)] for _ in range(n)]
         self._horizon = [[0.0] * k for _ in range(n)]
+        self._cur_start = np.full((n, k), -math.inf)   # no episode yet
+        self._cur_end = np.full((n, k), -math.inf)
+        self._next = np.full((n, k), math.inf)
         self._last_t, self._last_on = math.nan, np.zeros((n, k), dtype=bool)
         self.exposed = np.zeros((n, k), dtype=bool)
         for i in range(n):
@@ -420,7 +426,7 @@ class StochasticEpisodes(DistractionSchedule):
                 elif g.random() < task.time_share:
                     self._push(i, j, 0.0)
                 else:
-                    self._horizon[i][j] = float(g.exponential(task.mean_off))
+                    self._horizon[i][j] = self._next[i, j] = float(g.exponential(task.mean_off))
 
     def _push(self, i: int, j: int, start: float) -> None:
         g = self._streams[i][j]
@@ -429,6 +435,8 @@ class StochasticEpisodes(DistractionSchedule):
         self._starts[i][j].append(start)
         self._ends[i][j].append(end)
         self._horizon[i][j] = end + float(g.exponential(self.tasks[j].mean_off))
+        self._cur_start[i, j], self._cur_end[i, j] = start, end
+        self._next[i, j] = self._horizon[i][j]
 
     def episodes(self, i: int, j: int, until: float) -> list[tuple[float, float]]:
         """Episodes of driver ``i`` on task ``j`` that start before ``until``.
@@ -455,17 +463,23 @@ class StochasticEpisodes(DistractionSchedule):
     def _engaged(self, t: float) -> np.ndarray:
         """(n_drivers, n_tasks) bool: who is in an episode of which task at ``t`` (s).
 
-        The answer for the latest ``t`` is kept: demand and active tasks at one time (as a
-        simulation step asks for both) cost one pass over the drivers. Read-only."""
+        Episodes follow one another (each ends before the next starts), so once every
+        episode starting by ``t`` is drawn, the latest one is the only one that can hold
+        ``t``: the pairs whose next episode has begun are advanced in Python, the rest is
+        array arithmetic, and only a time before a pair's latest episode (asked after
+        ``episodes`` drew ahead) searches its history. The answer for the latest ``t`` is
+        kept: demand and active tasks at one time (as a simulation step asks for both) cost
+        one pass. Read-only."""
         if t == self._last_t:
             return self._last_on
-        on = np.zeros((self.n_drivers, len(self.tasks)), dtype=bool)
-        for i in np.flatnonzero(self.mask & self.exposed.any(axis=1)).tolist():
-            for j in range(len(self.tasks)):
-                while self._horizon[i][j] <= t:
-                    self._push(i, j, self._horizon[i][j])
-                k = bisect.bisect_right(self._starts[i][j], t) - 1
-                on[i, j] = k >= 0 and t < self._ends[i][j][k]
+        live = self.mask[:, None] & self.exposed
+        for i, j in zip(*np.nonzero(live & (self._next <= t)), strict=True):
+            while self._horizon[i][j] <= t:
+                self._push(i, j, self._horizon[i][j])
+        on = live & (self._cur_start <= t) & (t < self._cur_end)
+        for i, j in zip(*np.nonzero(live & (self._cur_start > t)), strict=True):
+            k = bisect.bisect_right(self._starts[i][j], t) - 1
+            on[i, j] = k >= 0 and t < self._ends[i][j][k]
         self._last_t, self._last_on = t, on
         return on
 

@@ -85,6 +85,24 @@ def test_stochastic_long_run_exposure_and_durations():
         assert math.isclose(d[i], exp)
 
 
+def test_stochastic_active_tasks_in_any_query_order_are_the_episodes():
+    # forward steps, jumps back and draws ahead: who is on which task at t is whether t lies
+    # in one of the (start, end) episodes the schedule reports
+    s = make_schedule({"type": "stochastic"})
+    n = 40
+    s.reset(n, np.random.default_rng(5))
+    rng = np.random.default_rng(6)
+    times = list(np.arange(0.0, 200.0, 0.1)) + list(rng.uniform(0.0, 400.0, 60))
+    for k, t in enumerate(times):
+        if k % 97 == 0:
+            s.episodes(int(rng.integers(n)), 0, 500.0)       # draws ahead of t
+        got = s.active_tasks(t)
+        for i in range(0, n, 7):
+            for j in range(len(s.tasks)):
+                want = any(a <= t < b for a, b in s.episodes(i, j, t + 1e-9))
+                assert got[i, j] == want, (t, i, j)
+
+
 def test_stochastic_deterministic_for_seed_and_query_pattern_independent():
     a = make_schedule({"type": "stochastic"})
     b = make_schedule({"type": "stochastic"})
