@@ -108,7 +108,8 @@ def _frame(b, action=1):
     act = np.zeros(2)
     act[:np.size(action)] = action
     return k.step_env(0, act, b.VF, b.VI, b.EF, b.EI, b.R, b.DS,
-                      b.obs, cf, ci, tsp, ofeat, frlo, frhi, frhas, acodes, LL, LC, SEL, b.PP)
+                      b.obs_flat, cf, ci, tsp, ofeat, frlo, frhi, frhas, acodes, LL, LC, SEL,
+                      b.PP)
 
 
 def _state(road):
@@ -501,7 +502,7 @@ def test_the_observation_and_reward_are_highway_envs(obs_cfg):
         b = _kernel(ref.road, config={"observation": obs_cfg})
         _, _, SEL = _scratch(b)
         cf, ci, tsp, ofeat, frlo, frhi, frhas, _ = b.setup.tables
-        k.observe(0, b.VF, b.VI, b.obs, ci, ofeat, frlo, frhi, frhas, SEL)
+        k.observe(0, b.VF, b.VI, b.EI, b.obs_flat, cf, ci, tsp, ofeat, frlo, frhi, frhas, SEL)
         want = ref.observation_type.observe()
         np.testing.assert_allclose(b.obs[0], want, rtol=1e-6, atol=1e-6)
         r = k.reward_terms(0, b.VF, b.VI, b.EF, cf, ci)
@@ -510,6 +511,39 @@ def test_the_observation_and_reward_are_highway_envs(obs_cfg):
                           "on_road_reward"), b.EF[0, k.W_COLL:k.W_ONROAD + 1], strict=True))
         assert terms == pytest.approx(ref._rewards(1), abs=1e-12)
     ref.close()
+
+
+@pytest.mark.parametrize("horizon, policy_frequency", [(10, 1), (3, 5)])
+def test_the_time_to_collision_observation_is_highway_envs(horizon, policy_frequency):
+    obs_cfg = {"type": "TimeToCollision", "horizon": horizon}
+    cfg = {"vehicles_count": 15, "lanes_count": 3, "observation": obs_cfg,
+           "policy_frequency": policy_frequency, "simulation_frequency": 15}
+    ref = gym.make("highway-v0", config={**cfg, "other_vehicles_type":
+                                         "idmts_env.vehicles.IDMTSVehicle"}).unwrapped
+    cells = 0
+    for seed in range(4):
+        ref.reset(seed=seed)
+        for a in (3, 1, 0, 4, 2)[:seed + 2]:      # FASTER first: other speed indices too
+            ref.step(a)
+        b = _kernel(ref.road, config={"observation": obs_cfg,
+                                      "policy_frequency": policy_frequency})
+        _, _, SEL = _scratch(b)
+        cf, ci, tsp, ofeat, frlo, frhi, frhas, _ = b.setup.tables
+        k.observe(0, b.VF, b.VI, b.EI, b.obs_flat, cf, ci, tsp, ofeat, frlo, frhi, frhas, SEL)
+        want = ref.observation_type.observe()
+        assert b.obs[0].shape == want.shape == (3, 3, horizon * policy_frequency)
+        np.testing.assert_array_equal(b.obs[0], want)
+        cells += int(np.count_nonzero((want > 0) & (want < 1)))
+    assert cells > 0                    # some vehicle was in reach at a half cost
+    ref.close()
+    env = HighwayFastEnv(config={"observation": obs_cfg, "policy_frequency": policy_frequency})
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    assert env.observation_space.contains(env.step(1)[0])
+    with pytest.raises(ValueError, match="DiscreteMetaAction"):
+        HighwayFastEnv(config={"observation": obs_cfg, "action": {"type": "ContinuousAction"}})
+    with pytest.raises(ValueError, match="horizon"):
+        HighwayFastEnv(config={"observation": {"type": "TimeToCollision", "horizon": 0}})
 
 
 def test_the_spawn_follows_highway_envs_create_random():

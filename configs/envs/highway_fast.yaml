@@ -34,7 +34,7 @@ reward_speed_range: [20.0, 30.0]
 normalize_reward: true    # map the reward from [collision_reward, high_speed_reward +
                           # right_lane_reward] to [0, 1]
 offroad_terminal: false   # terminate when the ego leaves the road
-# observation: highway-env's observation config: type Kinematics with its keys (vehicles_count, features, features_range, absolute, order sorted, normalize, clip, see_behind)
+# observation: highway-env's observation config: type Kinematics with its keys (vehicles_count, features, features_range, absolute, order sorted, normalize, clip, see_behind), or TimeToCollision (horizon, s; with DiscreteMetaAction)
 observation: {type: Kinematics}
 # action: highway-env's action config: DiscreteMetaAction (longitudinal, lateral, target_speeds) or ContinuousAction (acceleration_range, steering_range, speed_range, longitudinal, lateral, clip)
 action: {type: DiscreteMetaAction}

@@ -46,7 +46,9 @@ OBS_DEFAULTS: dict[str, Any] = {
     "type": "Kinematics", "vehicles_count": 5, "features": ["presence", "x", "y", "vx", "vy"],
     "features_range": None, "absolute": False, "order": "sorted", "normalize": True,
     "clip": True, "see_behind": False, "observe_intentions": False, "include_obstacles": True}
-"""highway-env's ``KinematicObservation`` arguments and defaults (the supported observation)."""
+"""highway-env's ``KinematicObservation`` arguments and defaults."""
+TTC_OBS_DEFAULTS: dict[str, Any] = {"type": "TimeToCollision", "horizon": 10}
+"""highway-env's ``TimeToCollisionObservation`` arguments and defaults (horizon, s)."""
 
 ACTION_DEFAULTS: dict[str, dict[str, Any]] = {
     "DiscreteMetaAction": {"longitudinal": True, "lateral": True,
@@ -123,7 +125,8 @@ SPEC = EnvSpec(ENV_ID, "highway-env's highway-v0 with IDMTS traffic, compiled: t
     Key("offroad_terminal", False, "terminate when the ego leaves the road", kind="bool"),
     Key("observation", {"type": "Kinematics"}, "highway-env's observation config: type "
         "Kinematics with its keys (vehicles_count, features, features_range, absolute, order "
-        "sorted, normalize, clip, see_behind)", kind="any", values="mapping"),
+        "sorted, normalize, clip, see_behind), or TimeToCollision (horizon, s; with "
+        "DiscreteMetaAction)", kind="any", values="mapping"),
     Key("action", {"type": "DiscreteMetaAction"}, "highway-env's action config: "
         "DiscreteMetaAction (longitudinal, lateral, target_speeds) or ContinuousAction "
         "(acceleration_range, steering_range, speed_range, longitudinal, lateral, clip)",
@@ -193,8 +196,8 @@ class _Setup:
         self.impairment = impairment_from_config(cfg["impairment"], "config['impairment']")
         if self.impairment is None:
             self.impairment = getattr(pop, "impairment", None)
-        self._observation(cfg["observation"], lanes)
         self._action(cfg["action"])
+        self._observation(cfg["observation"], lanes, v["policy_frequency"])
         ci = np.zeros(k.NCI, np.int64)
         cf = np.zeros(k.NCF)
         ci[k.K_N] = v["vehicles_count"] + 1
@@ -211,6 +214,8 @@ class _Setup:
         ci[k.K_OBS_ABS] = self.obs_cfg["absolute"]
         ci[k.K_OBS_BEHIND] = self.obs_cfg["see_behind"]
         ci[k.K_OBS_CLIP] = self.obs_cfg["clip"]
+        ci[k.K_OBS_TYPE] = self.obs_type
+        ci[k.K_OBS_H] = self.obs_cells
         ci[k.K_OFFROAD] = v["offroad_terminal"]
         ci[k.K_NORM_REW] = v["normalize_reward"]
         ci[k.K_INIT_LANE] = -1 if v["initial_lane_id"] is None else v["initial_lane_id"]
@@ -309,10 +314,16 @@ class _Setup:
         ci[k.K_IMP] = len(cf)
         return np.concatenate([cf, blocks.reshape(-1)]), ci
 
-    def _observation(self, value: Any, lanes: int) -> None:
-        if not isinstance(value, Mapping) or value.get("type") != "Kinematics":
-            raise ValueError("config['observation'] must be {type: Kinematics, ...} (the "
-                             f"supported observation type), got {value!r}")
+    def _observation(self, value: Any, lanes: int, policy_frequency: int) -> None:
+        kind = value.get("type") if isinstance(value, Mapping) else None
+        if kind == "TimeToCollision":
+            self._ttc_observation(value, policy_frequency)
+            return
+        if kind != "Kinematics":
+            raise ValueError("config['observation'] must be {type: Kinematics, ...} or "
+                             "{type: TimeToCollision, ...} (the supported observation types), "
+                             f"got {value!r}")
+        self.obs_type, self.obs_cells = k.KINEMATICS, 0
         o = _sub(value, OBS_DEFAULTS, "observation")
         for key in ("absolute", "normalize", "clip", "see_behind", "observe_intentions",
                     "include_obstacles"):
@@ -349,6 +360,29 @@ class _Setup:
         self.feature_codes = np.array([k.FEATURES.index(f) for f in feats], np.int64)
         self.obs_count = int(vc)
         self.observation_space = spaces.Box(-np.inf, np.inf, (self.obs_count, n), np.float32)
+
+    def _ttc_observation(self, value: Mapping[str, Any], policy_frequency: int) -> None:
+        o = _sub(value, TTC_OBS_DEFAULTS, "observation")
+        if self.action_kind != k.DISCRETE:
+            raise ValueError("config['observation'] TimeToCollision needs the ego's target "
+                             "speeds: use it with action {type: DiscreteMetaAction}")
+        horizon = o["horizon"]
+        if isinstance(horizon, bool) or not isinstance(horizon, (int, float, np.integer)) or \
+                not (0 < horizon < math.inf):
+            raise ValueError(f"config['observation']['horizon'] must be a time > 0 (s), got "
+                             f"{horizon!r}")
+        cells = int(horizon * policy_frequency)     # TimeToCollisionObservation's time axis
+        if cells < 1:
+            raise ValueError(f"config['observation']['horizon'] {horizon!r} s holds no agent "
+                             f"step at policy_frequency {policy_frequency}")
+        self.obs_cfg = {**o, "normalize": False, "absolute": False, "see_behind": False,
+                        "clip": False}
+        self.obs_type, self.obs_cells = k.TIME_TO_COLLISION, cells
+        self.features = ()
+        self.feature_codes = np.zeros(1, np.int64)
+        self.fr_lo, self.fr_hi, self.fr_has = np.zeros(1), np.ones(1), np.zeros(1, np.int64)
+        self.obs_count = 0
+        self.observation_space = spaces.Box(0.0, 1.0, (3, 3, cells), np.float32)
 
     def _action(self, value: Any) -> None:
         kind = value.get("type") if isinstance(value, Mapping) else None
@@ -408,7 +442,9 @@ class _Batch:
         self.EI = np.zeros((n, k.NEI), np.int64)
         self.R = np.zeros(n, np.uint64)
         self.DS = np.zeros((n, nv, setup.n_tasks, 4))
-        self.obs = np.zeros((n, *setup.observation_space.shape), np.float32)
+        shape = setup.observation_space.shape
+        self.obs_flat = np.zeros((n, int(np.prod(shape))), np.float32)   # the kernel's
+        self.obs = self.obs_flat.reshape(n, *shape)                       # a view of it
         self.rew = np.zeros(n)
         self.term = np.zeros(n, np.bool_)
         self.trunc = np.zeros(n, np.bool_)
@@ -432,14 +468,14 @@ class _Batch:
     def reset(self, mask: np.ndarray) -> None:
         s = self.setup
         cf, ci, tsp, ofeat, frlo, frhi, frhas, _ = s.tables
-        k.reset_batch(mask, self.VF, self.VI, self.EF, self.EI, self.R, self.DS, self.obs, cf,
-                      ci, tsp, ofeat, frlo, frhi, frhas, s.pool, s.pool_model, *self.scratch,
-                      self.PP)
+        k.reset_batch(mask, self.VF, self.VI, self.EF, self.EI, self.R, self.DS, self.obs_flat,
+                      cf, ci, tsp, ofeat, frlo, frhi, frhas, s.pool, s.pool_model,
+                      *self.scratch, self.PP)
 
     def step(self, autoreset: bool) -> None:
         s = self.setup
         k.step_batch(self.actions, autoreset, self.VF, self.VI, self.EF, self.EI, self.R,
-                     self.DS, self.obs, self.rew, self.term, self.trunc, *s.tables, s.pool,
+                     self.DS, self.obs_flat, self.rew, self.term, self.trunc, *s.tables, s.pool,
                      s.pool_model, *self.scratch, self.PP)
 
     def set_action(self, e: int, action: Any) -> None:
@@ -601,11 +637,11 @@ class HighwayFastEnv(gym.Env):
     glance durations and error draws come from a second generator of the env, so the traffic
     and its tasks are the same with and without impairment on a seed. Not modelled (first
     version): agent-controlled and switching schedules, the road's end at 10 km (episodes end
-    long before); observation types
-    other than Kinematics and the ``shuffled`` order; ``BicycleVehicle`` (``dynamical``)
-    actions. Random draws (spawn lanes, speeds, positions, drivers, the schedule's drivers and
-    episodes) follow highway-env's and the package's distributions from the env's own
-    generator, so a seed gives another scene than in highway-env.
+    long before); observation types other than Kinematics and TimeToCollision, and the
+    ``shuffled`` order; ``BicycleVehicle`` (``dynamical``) actions. Random draws (spawn
+    lanes, speeds, positions, drivers, the schedule's drivers and episodes) follow
+    highway-env's and the package's distributions from the env's own generator, so a seed
+    gives another scene than in highway-env.
 
     ## Action Space
 
@@ -620,6 +656,12 @@ class HighwayFastEnv(gym.Env):
     row then the nearest vehicles ahead (within 200 m, sorted by longitudinal distance;
     ``see_behind`` adds those behind), features presence, x, y, vx, vy relative to the ego
     and normalised to [-1, 1] (x by 200 m, y by 4 m times the lanes, speeds by 80 m/s).
+    highway-env's ``TimeToCollision`` (``{type: TimeToCollision, horizon: 10}``, with
+    ``DiscreteMetaAction``): ``Box(0, 1, (3, 3, horizon x policy_frequency), float32)``, the
+    predicted collisions (1 at the vehicle, 0.5 at a length before or after it) per agent step
+    ahead, for the ego's speed index and its neighbours and for its lane and its neighbours
+    (1 beyond the road), as ``compute_ttc_grid`` on the straight road; tested equal to
+    highway-env's on its scenes.
 
     ## Rewards
 
@@ -691,7 +733,8 @@ class HighwayFastEnv(gym.Env):
     - `offroad_terminal` (false; true | false): terminate when the ego leaves the road
     - `observation` ({type: Kinematics}; mapping): highway-env's observation config: type
       Kinematics with its keys (vehicles_count, features, features_range, absolute, order
-      sorted, normalize, clip, see_behind)
+      sorted, normalize, clip, see_behind), or TimeToCollision (horizon, s; with
+      DiscreteMetaAction)
     - `action` ({type: DiscreteMetaAction}; mapping): highway-env's action config:
       DiscreteMetaAction (longitudinal, lateral, target_speeds) or ContinuousAction
       (acceleration_range, steering_range, speed_range, longitudinal, lateral, clip)

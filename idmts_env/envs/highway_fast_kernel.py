@@ -101,8 +101,8 @@ NCF = 19
 t_end pairs, s)."""
 (K_N, K_LANES, K_FRAMES, K_ACTION, K_NTS, K_LONG, K_LAT, K_CLIP_ACT, K_OBS_VC, K_OBS_NF,
  K_OBS_NORM, K_OBS_ABS, K_OBS_BEHIND, K_OBS_CLIP, K_OFFROAD, K_NORM_REW, K_INIT_LANE,
- K_POOL, K_DSEL, K_NIV, K_NDRV, K_SCHED, K_IMP) = range(23)
-NCI = 23
+ K_POOL, K_DSEL, K_NIV, K_NDRV, K_SCHED, K_IMP, K_OBS_TYPE, K_OBS_H) = range(25)
+NCI = 25
 """Length of the fixed part of ``CI``; ``CI[NCI:]`` holds the schedule's driver indices."""
 D_NONE, D_ALL, D_LIST, D_FRACTION = range(4)
 """How a schedule picks its drivers (``CI[K_DSEL]``): none, all, listed, a fraction."""
@@ -128,6 +128,10 @@ exposed (1/0), start and end of the latest episode (s), start of the next (s).""
 
 DISCRETE, CONTINUOUS = 0, 1
 """Action types: ``DiscreteMetaAction`` and ``ContinuousAction``."""
+KINEMATICS, TIME_TO_COLLISION = 0, 1
+"""Observation types (``CI[K_OBS_TYPE]``): ``KinematicObservation`` (``CI[K_OBS_VC]`` rows of
+``CI[K_OBS_NF]`` features) and ``TimeToCollisionObservation`` (3 speeds x 3 lanes x
+``CI[K_OBS_H]`` time cells); the batch holds either flat, one row per environment."""
 LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
 """Meta-action codes (``DiscreteMetaAction.ACTIONS_ALL`` order)."""
 FEATURES: tuple[str, ...] = ("presence", "x", "y", "vx", "vy", "heading", "cos_h", "sin_h",
@@ -630,8 +634,65 @@ def _feature(e, k, code, VF, VI):  # pragma: no cover - compiled
 
 
 @nb.njit(**_KERNEL)
-def observe(e, VF, VI, obs, CI, OFEAT, FRLO, FRHI, FRHAS, SEL):  # pragma: no cover
-    """``KinematicObservation.observe`` of the ego into ``obs[e]`` (float32)."""
+def observe(e, VF, VI, EI, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, SEL):  # pragma: no cover
+    """The configured observation of the ego into ``obs[e]`` (flat, float32)."""
+    if CI[K_OBS_TYPE] == TIME_TO_COLLISION:
+        observe_ttc(e, VF, VI, EI, obs, CF, CI, TSP)
+    else:
+        observe_kinematics(e, VF, VI, obs, CI, OFEAT, FRLO, FRHI, FRHAS, SEL)
+
+
+@nb.njit(**_KERNEL)
+def observe_ttc(e, VF, VI, EI, obs, CF, CI, TSP):  # pragma: no cover - compiled
+    """``TimeToCollisionObservation.observe`` of the ego into ``obs[e]`` (flat 3 x 3 x H).
+
+    ``compute_ttc_grid`` on the straight road: for each target speed u of the ego and each
+    other vehicle, the times to reach it at the points (0, cost 1) and (-+5 m, cost 0.5)
+    (half the two lengths) with its speed projected on the ego's heading, quantised down and
+    up to the agent's step (``CF[C_POLICY_DT]``; ``CI[K_OBS_H]`` cells over the horizon),
+    raised to the cost in the vehicle's lane; then the ego's lane and its neighbours (1
+    beyond the road) and its speed index and the neighbouring ones (clamped to the target
+    speeds)."""
+    n = CI[K_N]
+    nts = CI[K_NTS]
+    lanes = CI[K_LANES]
+    hcells = CI[K_OBS_H]
+    x0 = VF[e, X, 0]
+    h0 = VF[e, HD, 0]
+    si = EI[e, I_SPIDX]
+    lane0 = VI[e, LANE, 0]
+    for q in range(9 * hcells):
+        obs[e, q] = 0.0
+    for a in range(3):                      # the observed speed rows: index si - 1 .. si + 1
+        h = min(max(si - 1 + a, 0), nts - 1)
+        u = TSP[h]
+        for c in range(3):                  # the observed lanes: lane0 - 1 .. lane0 + 1
+            ln = lane0 - 1 + c
+            base = (a * 3 + c) * hcells
+            if ln < 0 or ln >= lanes:
+                for t in range(hcells):
+                    obs[e, base + t] = 1.0
+                continue
+            for k in range(1, n):
+                if VI[e, LANE, k] != ln or u == VF[e, SP, k]:
+                    continue
+                proj = VF[e, SP, k] * math.cos(VF[e, HD, k] - h0)
+                rel = _not_zero(u - proj)
+                for m in range(3):
+                    off = 0.0 if m == 0 else (-LENGTH if m == 1 else LENGTH)
+                    cost = 1.0 if m == 0 else 0.5
+                    ttc = (VF[e, X, k] - x0 + off) / rel
+                    if ttc < 0.0:
+                        continue
+                    cell = ttc / CF[C_POLICY_DT]
+                    for t in (np.int64(cell), np.int64(math.ceil(cell))):
+                        if 0 <= t < hcells and obs[e, base + t] < cost:
+                            obs[e, base + t] = cost
+
+
+@nb.njit(**_KERNEL)
+def observe_kinematics(e, VF, VI, obs, CI, OFEAT, FRLO, FRHI, FRHAS, SEL):  # pragma: no cover
+    """``KinematicObservation.observe`` of the ego into ``obs[e]`` (rows of features, flat)."""
     n = CI[K_N]
     vc = CI[K_OBS_VC]
     nf = CI[K_OBS_NF]
@@ -665,7 +726,7 @@ def observe(e, VF, VI, obs, CI, OFEAT, FRLO, FRHI, FRHAS, SEL):  # pragma: no co
     for row in range(vc):
         for f in range(nf):
             if row > count:
-                obs[e, row, f] = 0.0
+                obs[e, row * nf + f] = 0.0
                 continue
             code = OFEAT[f]
             k = 0 if row == 0 else SEL[row - 1]
@@ -676,7 +737,7 @@ def observe(e, VF, VI, obs, CI, OFEAT, FRLO, FRHI, FRHAS, SEL):  # pragma: no co
                 val = -1.0 + (val - FRLO[f]) * 2.0 / (FRHI[f] - FRLO[f])
                 if CI[K_OBS_CLIP]:
                     val = _clip(val, -1.0, 1.0)
-            obs[e, row, f] = val
+            obs[e, row * nf + f] = val
 
 
 @nb.njit(**_KERNEL)
@@ -957,7 +1018,7 @@ def reset_env(e, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRH
     EI[e, I_DONE] = 0
     EI[e, I_STEPS] = 0
     build_lanes(e, VF, n, lanes, LL, LC)
-    observe(e, VF, VI, obs, CI, OFEAT, FRLO, FRHI, FRHAS, SEL)
+    observe(e, VF, VI, EI, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, SEL)
     reward_terms(e, VF, VI, EF, CF, CI)
 
 
@@ -1093,7 +1154,7 @@ def step_env(e, act, VF, VI, EF, EI, R, DS, obs, CF, CI, TSP, OFEAT, FRLO, FRHI,
     EF[e, P_HARD] += hard
     EF[e, P_COLL] += coll
     EF[e, P_MTTC] = min(EF[e, P_MTTC], min_ttc)
-    observe(e, VF, VI, obs, CI, OFEAT, FRLO, FRHI, FRHAS, SEL)
+    observe(e, VF, VI, EI, obs, CF, CI, TSP, OFEAT, FRLO, FRHI, FRHAS, SEL)
     rew = reward_terms(e, VF, VI, EF, CF, CI)
     term = VI[e, CRASHED, 0] != 0 or (CI[K_OFFROAD] != 0 and EF[e, W_ONROAD] == 0.0)
     trunc = EF[e, E_TIME] >= CF[C_DURATION]
