@@ -60,11 +60,16 @@ RULES = ("never deliver", "always deliver", "TS threshold", "calm traffic")
 PLANNER, CLAIRVOYANT = "present-state planner", "clairvoyant rollout"
 
 
+_COMPUTED: list[str] = []
+"""What this run computed (trainings and evaluations not read from the cache)."""
+
+
 def _cached(path: Path, make: Any) -> Any:
     if path.exists():
         return json.loads(path.read_text())
     res = make()
     write_atomic(path, json.dumps(res))
+    _COMPUTED.append(str(path))
     return res
 
 
@@ -154,7 +159,7 @@ def _seed_text(seeds: dict[str, int]) -> str:
 
 def _wall_text(seconds: float) -> str:
     """The run's wall time, or that it was all read from the cache."""
-    if seconds < 3.0:
+    if not _COMPUTED:
         return "Every training and evaluation read from the cache of earlier runs."
     return f"Wall time of this run {seconds / 60.0:.1f} min (cached parts not recomputed)."
 
