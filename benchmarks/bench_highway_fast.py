@@ -8,8 +8,9 @@ afterwards). Every scene has 50 traffic vehicles; the other keys are given per r
 highway-v0's own defaults (4 lanes, 15 Hz) for ``highway-v0``, ``idmts/highway-v1`` and
 ``idmts/highway-fast-v0``, and highway-env's ``highway-fast-v0`` defaults (3 lanes, 5 Hz,
 collisions checked for the ego only) for it and for a second ``idmts/highway-fast-v0`` row;
-one more ``idmts/highway-fast-v0`` row in highway-v0's scene has the naturalistic stochastic
-tasks impairing the traffic (``TASKS``).
+two more ``idmts/highway-fast-v0`` rows in highway-v0's scene have the naturalistic stochastic
+tasks impairing the traffic (``TASKS``) and highway-env's TimeToCollision observation
+(``TTC``).
 Actions are random meta-actions; episodes reset as they end (``reset()`` in the single envs,
 next-step autoreset in the vector env), so resets are part of the figures. One core: the
 kernel runs single-threaded. Each figure is the median of ``--repeat`` timed runs.
@@ -36,12 +37,15 @@ FAST = {"vehicles_count": 50, "lanes_count": 3, "simulation_frequency": 5, "dura
 
 TASKS = {**V0, "distraction": {"type": "stochastic"}, "impairment": "default"}
 """highway-v0's scene with the naturalistic tasks impairing the traffic's drivers."""
+TTC = {**V0, "observation": {"type": "TimeToCollision"}}
+"""highway-v0's scene with highway-env's TimeToCollision observation."""
 
 SCENES: tuple[tuple[str, dict, bool], ...] = (
     ("highway-v0", V0, False),
     ("idmts/highway-v1", V0, False),
     ("idmts/highway-fast-v0", V0, True),
     ("idmts/highway-fast-v0", TASKS, True),
+    ("idmts/highway-fast-v0", TTC, True),
     ("highway-fast-v0", FAST, False),
     ("idmts/highway-fast-v0", FAST, True),
 )
@@ -135,7 +139,8 @@ def main() -> None:
         rate = statistics.median(bench_single(env_id, cfg, steps) for _ in range(args.repeat))
         scene = "fast" if cfg is FAST else "v0"
         base.setdefault(scene, rate)
-        what = f"{scene} scene" + (", impaired tasks" if cfg is TASKS else "")
+        what = f"{scene} scene" + (", impaired tasks" if cfg is TASKS else
+                                   ", TimeToCollision" if cfg is TTC else "")
         label = f"{env_id} single ({what})"
         print(f"{label:<62s} {rate:>12,.0f} env steps/s  x{rate / base[scene]:>9,.1f}"
               + ("  (target >= 5,000)" if compiled else ""))
