@@ -325,6 +325,11 @@ def _slow_cap(v: float, vn: float, d: float, a: float, b: float) -> float:
     return v * (1.0 + min(need, b) / a) ** k
 
 
+def _either(states: tuple[int, int]) -> int:
+    """The bits of a vehicle's lane-change states to the right and to the left together."""
+    return states[0] | states[1]
+
+
 def _stand(i: int, g: float, li: np.ndarray, dist: np.ndarray, vx: np.ndarray,
            speed: float = 0.0) -> bool:
     """Make an obstacle at ``vehicle.getLeader`` distance ``g`` (m), moving at ``speed`` (m/s;
@@ -734,6 +739,11 @@ class SumoSimulation:
         self._get_lc_state = getattr(raw, "vehicle_getLaneChangeState",
                                      self.ts.vehicle.getLaneChangeState)
         self._get_lane = getattr(raw, "vehicle_getLaneID", self.ts.vehicle.getLaneID)
+        self._get_neighbors = getattr(raw, "vehicle_getNeighbors",
+                                      self.ts.vehicle.getNeighbors)
+        self._get_lane_index = getattr(raw, "vehicle_getLaneIndex",
+                                       self.ts.vehicle.getLaneIndex)
+        self._change_lane = getattr(raw, "vehicle_changeLane", self.ts.vehicle.changeLane)
         self._get_lane_pos = getattr(raw, "vehicle_getLanePosition",
                                      self.ts.vehicle.getLanePosition)
         # one pass over the lanes' links: lanes without a successor on edges that go on by
@@ -1484,41 +1494,32 @@ class SumoSimulation:
         it brakes now, unless its route needs the change (``LCA_STRATEGIC``): MOBIL's safety
         criterion, with the laws of the changer and of its new follower."""
         poll = max(1, int(round(LANE_CHANGE_SAFETY_POLL / self.dt)))
-        veh = self.ts.vehicle
         pos = self._pos if ids is self._ids else {vid: i for i, vid in enumerate(ids)}
-        gs, states = self._get_speed, self._lc_states
-        changer, driver, gaps, lead = [], [], [], []   # who would change; whose law is asked
-        for vid in ids[self._steps % poll::poll]:
-            if any(x & LCA_STRATEGIC for x in states.get(vid, ())):
-                continue
-            i = pos[vid]
-            for mode in (2, 3):                       # the leaders on the left, on the right
-                for nid, d in veh.getNeighbors(vid, mode):
-                    k = pos.get(nid, -1)
-                    changer.append(i)
-                    driver.append(i)
-                    gaps.append(d + mg[i])
-                    lead.append(float(v[k]) if k >= 0 else gs(nid))
-            for mode in (0, 1):                       # a controlled follower there, behind it
-                for nid, d in veh.getNeighbors(vid, mode):
-                    k = pos.get(nid, -1)
-                    if k >= 0:
-                        changer.append(i)
-                        driver.append(k)
-                        gaps.append(d + mg[k])
-                        lead.append(float(v[i]))
-        if not changer:
+        nb, states = self._get_neighbors, self._lc_states
+        polled = [vid for vid in ids[self._steps % poll::poll]
+                  if not (_either(states.get(vid, (0, 0))) & LCA_STRATEGIC)]
+        # (changer, the driver whose law is asked, its gap (m), its leader: a position or a
+        # SUMO-driven vehicle's id); leaders on the left (mode 2) and right (3), then
+        # followers there (0, 1), these only where the law drives them
+        pairs = [(pos[vid], pos[vid], d, pos.get(nid, nid)) for vid in polled
+                 for mode in (2, 3) for nid, d in nb(vid, mode)]
+        pairs += [(pos[vid], k, d, pos[vid]) for vid in polled for mode in (0, 1)
+                  for nid, d in nb(vid, mode) if (k := pos.get(nid, -1)) >= 0]
+        if not pairs:
             return
-        r, q = np.array(changer), np.array(driver)
+        r, q, gap, lead = zip(*pairs, strict=True)
+        q = np.array(q)
+        u = np.array([float(v[x]) if isinstance(x, int) else self._get_speed(x) for x in lead])
         j = slot[q]
         P = self._P
-        acc = law_acceleration(self._M[j], np.maximum(gaps, 1e-3), v[q], v[q] - np.array(lead),
-                               P["a"][j], P["b"][j], P["s0"][j], v0[j], P["T"][j],
+        acc = law_acceleration(self._M[j], np.maximum(np.array(gap) + mg[q], 1e-3), v[q],
+                               v[q] - u, P["a"][j], P["b"][j], P["s0"][j], v0[j], P["T"][j],
                                P["delta"][j], P["gamma"][j], dem[q], P["capacity"][j])
         worse = acc < np.minimum(-P["b"][j], self._acc_last[j])
-        for i in sorted(set(r[worse].tolist())):
-            veh.changeLane(ids[i], veh.getLaneIndex(ids[i]), poll * self.dt)
-            self.metrics.lane_change_holds += 1
+        held = sorted(set(np.array(r)[worse].tolist()))
+        for i in held:
+            self._change_lane(ids[i], self._get_lane_index(ids[i]), poll * self.dt)
+        self.metrics.lane_change_holds += len(held)
 
     def _own_requests(self, ids: list[str], v: np.ndarray, acc: np.ndarray,
                       v_new: np.ndarray, v_prev: np.ndarray) -> None:
